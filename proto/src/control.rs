@@ -1,0 +1,167 @@
+//! Control-plane requests: queries to a worker's control queryable
+//! ([`keyexpr::worker_control`](crate::keyexpr::worker_control)). Each is answered by one
+//! [`ControlReply`](crate::ControlReply), an error included, never by silence.
+
+use serde::{Deserialize, Serialize};
+
+use crate::text;
+
+/// A control-plane request. Wire: `u32` variant index (Open 0, Reset 1, Close 2, GetAttr 3,
+/// SetAttr 4, Render 5), then the request struct.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ControlRequest {
+    /// Open a session; answered by `ControlReply::Opened`.
+    Open(OpenRequest),
+    /// Reset every env of a session; answered by `ControlReply::Reset`.
+    Reset(ResetRequest),
+    /// Close a session and free its slots; answered by `ControlReply::Closed`.
+    Close(CloseRequest),
+    /// Read an attribute of some envs; answered by `ControlReply::Attr`.
+    GetAttr(GetAttrRequest),
+    /// Write an attribute of some envs; answered by `ControlReply::AttrSet`.
+    SetAttr(SetAttrRequest),
+    /// Render some envs; answered by `ControlReply::Rendered`.
+    Render(RenderRequest),
+}
+
+impl ControlRequest {
+    /// The session the request is about.
+    pub fn session_id(&self) -> u64 {
+        match self {
+            ControlRequest::Open(r) => r.session_id,
+            ControlRequest::Reset(r) => r.session_id,
+            ControlRequest::Close(r) => r.session_id,
+            ControlRequest::GetAttr(r) => r.session_id,
+            ControlRequest::SetAttr(r) => r.session_id,
+            ControlRequest::Render(r) => r.session_id,
+        }
+    }
+}
+
+/// Open a session of `env_indices.len()` env slots on the worker. The envs are not reset: the
+/// learner sends a [`ResetRequest`] next.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct OpenRequest {
+    /// The learner's id (a valid key segment, the `<id>` of its liveliness token). The worker
+    /// frees the session when that token disappears.
+    #[serde(deserialize_with = "text::string")]
+    pub learner_id: String,
+    /// Session id chosen by the learner, unique among its own sessions; the session is known
+    /// on the worker as (`learner_id`, `session_id`).
+    pub session_id: u64,
+    /// Preset name, one of [`WorkerInfo::presets`](crate::WorkerInfo::presets).
+    #[serde(deserialize_with = "text::string")]
+    pub preset: String,
+    /// TOML text merged over the preset's configuration; empty for none.
+    #[serde(deserialize_with = "text::string")]
+    pub config_overrides: String,
+    /// Simulation profile: `"default"` or `"reference"`.
+    #[serde(deserialize_with = "text::string")]
+    pub profile: String,
+    /// The run seed: env `i` draws its randomness from (`run_seed`, `i`, episode number).
+    pub run_seed: u64,
+    /// The global env index of each slot (slot `k` of the session is env `env_indices[k]` of
+    /// the run): the determinism key, so an env behaves the same on whichever worker hosts it.
+    pub env_indices: Vec<u32>,
+}
+
+/// Reset every env of a session; the reply carries the first observations.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ResetRequest {
+    /// The session to reset.
+    pub session_id: u64,
+    /// A new run seed (SB3 `VecEnv.seed`): replaces `OpenRequest::run_seed` and restarts the
+    /// episode counters. `None` continues the current streams with the next episode.
+    pub reseed: Option<u64>,
+    /// Reset options as a JSON object (SB3 `set_options`), `""` or `"{}"` for none.
+    #[serde(deserialize_with = "text::string")]
+    pub options_json: String,
+}
+
+/// Close a session and free its slots. Closing an unknown session is an
+/// `ErrorCode::UnknownSession` error.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CloseRequest {
+    /// The session to close.
+    pub session_id: u64,
+}
+
+/// Read an attribute of some envs of a session (SB3 `get_attr`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct GetAttrRequest {
+    /// The session.
+    pub session_id: u64,
+    /// Attribute name.
+    #[serde(deserialize_with = "text::string")]
+    pub name: String,
+    /// Session-local slot indices (0 ..< K) to read; empty means every slot, in order.
+    pub slots: Vec<u32>,
+}
+
+/// Write one value to an attribute of some envs of a session (SB3 `set_attr`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SetAttrRequest {
+    /// The session.
+    pub session_id: u64,
+    /// Attribute name.
+    #[serde(deserialize_with = "text::string")]
+    pub name: String,
+    /// The value, as JSON.
+    #[serde(deserialize_with = "text::string")]
+    pub value_json: String,
+    /// Session-local slot indices (0 ..< K) to write; empty means every slot.
+    pub slots: Vec<u32>,
+}
+
+/// Render some envs of a session to RGB images.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RenderRequest {
+    /// The session.
+    pub session_id: u64,
+    /// Session-local slot indices (0 ..< K) to render; empty means every slot, in order.
+    pub slots: Vec<u32>,
+    /// Image scale, pixels per meter of field.
+    pub px_per_m: u32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{decode, encode, HEADER_LEN};
+
+    #[test]
+    fn variant_index_is_a_u32_after_the_header() {
+        let close = ControlRequest::Close(CloseRequest { session_id: 9 });
+        let bytes = encode(&close);
+        assert_eq!(&bytes[HEADER_LEN..], &[2, 0, 0, 0, 9, 0, 0, 0, 0, 0, 0, 0]);
+        assert_eq!(close.session_id(), 9);
+    }
+
+    #[test]
+    fn every_request_round_trips() {
+        let requests = [
+            ControlRequest::Open(OpenRequest {
+                learner_id: "l".into(),
+                session_id: 1,
+                preset: "p".into(),
+                config_overrides: String::new(),
+                profile: "default".into(),
+                run_seed: 3,
+                env_indices: vec![4, 5],
+            }),
+            ControlRequest::Reset(ResetRequest { session_id: 1, reseed: None, options_json: "{}".into() }),
+            ControlRequest::Close(CloseRequest { session_id: 1 }),
+            ControlRequest::GetAttr(GetAttrRequest { session_id: 1, name: "n".into(), slots: vec![] }),
+            ControlRequest::SetAttr(SetAttrRequest {
+                session_id: 1,
+                name: "n".into(),
+                value_json: "1".into(),
+                slots: vec![0],
+            }),
+            ControlRequest::Render(RenderRequest { session_id: 1, slots: vec![1], px_per_m: 10 }),
+        ];
+        for request in requests {
+            assert_eq!(decode::<ControlRequest>(&encode(&request)), Ok(request));
+        }
+    }
+}

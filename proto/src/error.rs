@@ -1,0 +1,96 @@
+//! [`DecodeError`]: everything that can be wrong with bytes received from the network.
+
+use crate::header::MessageKind;
+use crate::codec::MAX_MESSAGE_BYTES;
+
+/// Why a byte string is not the expected lookout message.
+///
+/// Every variant is an expected condition on untrusted input: a worker answers a bad control
+/// request with an error reply built from this (see [`ErrorCode::from`](crate::ErrorCode)),
+/// and counts and drops a bad data-plane message.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DecodeError {
+    /// The bytes end before the message does (a cut-off payload or a length prefix that
+    /// points past the end).
+    #[error("message truncated: the payload ends before the message does")]
+    Truncated,
+    /// The payload does not start with [`MAGIC`](crate::MAGIC).
+    #[error(
+        "not a lookout message: the payload does not start with the magic bytes \"LKT\\0\" \
+         (is something else publishing under the lookout/ keys?)"
+    )]
+    BadMagic,
+    /// The sender speaks another protocol version.
+    #[error(
+        "protocol version mismatch: this peer speaks v{ours}, the message is v{theirs} \
+         (run the same lookout release on the learner and every worker)"
+    )]
+    VersionMismatch {
+        /// [`PROTOCOL_VERSION`](crate::PROTOCOL_VERSION) of this build.
+        ours: u16,
+        /// The version in the message's header.
+        theirs: u16,
+    },
+    /// The header's kind byte names no message of this protocol version.
+    #[error("unknown message kind byte {0} (this peer knows kinds 1 to 7)")]
+    UnknownKind(u8),
+    /// The payload holds a different message than the one asked for.
+    #[error("wrong message kind: expected {expected}, found {found} (is it on the right key?)")]
+    WrongKind {
+        /// The kind the caller decoded for.
+        expected: MessageKind,
+        /// The kind in the header.
+        found: MessageKind,
+    },
+    /// The body is not a valid encoding of the message (bad enum index, bad bool, invalid
+    /// UTF-8, ...); the string says what bincode found.
+    #[error("malformed message body: {0}")]
+    Malformed(String),
+    /// The payload, or a length inside it, exceeds [`MAX_MESSAGE_BYTES`].
+    #[error("message too large: the payload or a length inside it exceeds the {MAX_MESSAGE_BYTES}-byte limit")]
+    TooLarge,
+    /// A complete message was decoded but bytes remain after it.
+    #[error("{extra} trailing bytes after a complete message (sender and receiver disagree on the layout)")]
+    TrailingBytes {
+        /// How many bytes were left over.
+        extra: usize,
+    },
+}
+
+impl DecodeError {
+    /// Maps bincode's error onto ours.
+    pub(crate) fn from_bincode(err: bincode::error::DecodeError) -> DecodeError {
+        use bincode::error::DecodeError as B;
+        match err {
+            B::UnexpectedEnd { .. } => DecodeError::Truncated,
+            B::LimitExceeded | B::OutsideUsizeRange(_) => DecodeError::TooLarge,
+            other => DecodeError::Malformed(other.to_string()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn version_mismatch_names_both_versions() {
+        let text = DecodeError::VersionMismatch { ours: 1, theirs: 2 }.to_string();
+        assert!(
+            text.starts_with("protocol version mismatch: this peer speaks v1, the message is v2"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn bincode_errors_map_onto_variants() {
+        use bincode::error::DecodeError as B;
+        assert_eq!(DecodeError::from_bincode(B::UnexpectedEnd { additional: 3 }), DecodeError::Truncated);
+        assert_eq!(DecodeError::from_bincode(B::LimitExceeded), DecodeError::TooLarge);
+        assert!(matches!(
+            DecodeError::from_bincode(B::InvalidBooleanValue(7)),
+            DecodeError::Malformed(text) if text.contains('7')
+        ));
+    }
+}

@@ -1,0 +1,162 @@
+//! The fixed 7-byte header that opens every message (layout in the crate docs).
+
+use std::fmt;
+
+use crate::error::DecodeError;
+
+/// The four bytes every lookout message starts with: `b"LKT\0"` (`4C 4B 54 00`).
+pub const MAGIC: [u8; 4] = *b"LKT\0";
+
+/// The protocol version this build speaks. Bumped on any change to a message's bytes; peers
+/// with different versions refuse each other's messages with
+/// [`DecodeError::VersionMismatch`].
+pub const PROTOCOL_VERSION: u16 = 1;
+
+/// Length of the [`Header`] in bytes: 4 (magic) + 2 (version) + 1 (kind).
+pub const HEADER_LEN: usize = 7;
+
+/// Which message a payload carries: byte 6 of the header.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum MessageKind {
+    /// [`WorkerInfo`](crate::WorkerInfo), the reply of the info queryable.
+    WorkerInfo = 1,
+    /// [`ControlRequest`](crate::ControlRequest), a query to a worker's control queryable.
+    ControlRequest = 2,
+    /// [`ControlReply`](crate::ControlReply), the reply to a control request.
+    ControlReply = 3,
+    /// [`StepRequest`](crate::StepRequest), the actions of one vector step.
+    StepRequest = 4,
+    /// [`StepReply`](crate::StepReply), the outcome of one vector step.
+    StepReply = 5,
+    /// [`StepError`](crate::StepError), a refused step request.
+    StepError = 6,
+    /// [`Goodbye`](crate::Goodbye), a worker shutting down.
+    Goodbye = 7,
+}
+
+impl MessageKind {
+    /// Every kind, in byte order.
+    pub const ALL: [MessageKind; 7] = [
+        MessageKind::WorkerInfo,
+        MessageKind::ControlRequest,
+        MessageKind::ControlReply,
+        MessageKind::StepRequest,
+        MessageKind::StepReply,
+        MessageKind::StepError,
+        MessageKind::Goodbye,
+    ];
+
+    /// The kind with wire byte `byte`, or `None` for a byte no message uses.
+    pub fn from_u8(byte: u8) -> Option<MessageKind> {
+        MessageKind::ALL.into_iter().find(|kind| kind.as_u8() == byte)
+    }
+
+    /// The wire byte of this kind.
+    pub fn as_u8(self) -> u8 {
+        self as u8
+    }
+
+    /// The Rust type name of the message, e.g. `"StepReply"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            MessageKind::WorkerInfo => "WorkerInfo",
+            MessageKind::ControlRequest => "ControlRequest",
+            MessageKind::ControlReply => "ControlReply",
+            MessageKind::StepRequest => "StepRequest",
+            MessageKind::StepReply => "StepReply",
+            MessageKind::StepError => "StepError",
+            MessageKind::Goodbye => "Goodbye",
+        }
+    }
+}
+
+impl fmt::Display for MessageKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} (kind {})", self.name(), self.as_u8())
+    }
+}
+
+/// The header of a message: magic, protocol version and kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Header {
+    /// Always [`MAGIC`] in a header that parsed.
+    pub magic: [u8; 4],
+    /// The sender's protocol version; equal to [`PROTOCOL_VERSION`] in a header that parsed.
+    pub protocol_version: u16,
+    /// Which message follows.
+    pub kind: MessageKind,
+}
+
+impl Header {
+    /// The header this build writes in front of a message of `kind`.
+    pub fn new(kind: MessageKind) -> Header {
+        Header { magic: MAGIC, protocol_version: PROTOCOL_VERSION, kind }
+    }
+
+    /// The 7 header bytes.
+    pub fn to_bytes(&self) -> [u8; HEADER_LEN] {
+        let [m0, m1, m2, m3] = self.magic;
+        let [v0, v1] = self.protocol_version.to_le_bytes();
+        [m0, m1, m2, m3, v0, v1, self.kind.as_u8()]
+    }
+
+    /// Parses and checks the header at the start of `bytes`, in this order: magic (as far as
+    /// `bytes` reaches), length, version, kind.
+    pub(crate) fn parse(bytes: &[u8]) -> Result<Header, DecodeError> {
+        let seen = bytes.len().min(MAGIC.len());
+        if bytes[..seen] != MAGIC[..seen] {
+            return Err(DecodeError::BadMagic);
+        }
+        let Some(&[m0, m1, m2, m3, v0, v1, kind]) = bytes.first_chunk::<HEADER_LEN>() else {
+            return Err(DecodeError::Truncated);
+        };
+        let protocol_version = u16::from_le_bytes([v0, v1]);
+        if protocol_version != PROTOCOL_VERSION {
+            return Err(DecodeError::VersionMismatch {
+                ours: PROTOCOL_VERSION,
+                theirs: protocol_version,
+            });
+        }
+        let kind = MessageKind::from_u8(kind).ok_or(DecodeError::UnknownKind(kind))?;
+        Ok(Header { magic: [m0, m1, m2, m3], protocol_version, kind })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_bytes_are_magic_version_kind() {
+        let bytes = Header::new(MessageKind::StepReply).to_bytes();
+        assert_eq!(bytes, [0x4C, 0x4B, 0x54, 0x00, 0x01, 0x00, 0x05]);
+        assert_eq!(Header::parse(&bytes), Ok(Header::new(MessageKind::StepReply)));
+    }
+
+    #[test]
+    fn kind_bytes_round_trip_and_zero_is_unused() {
+        for kind in MessageKind::ALL {
+            assert_eq!(MessageKind::from_u8(kind.as_u8()), Some(kind));
+        }
+        assert_eq!(MessageKind::from_u8(0), None);
+        assert_eq!(MessageKind::from_u8(8), None);
+    }
+
+    #[test]
+    fn parse_checks_magic_before_length() {
+        assert_eq!(Header::parse(b""), Err(DecodeError::Truncated));
+        assert_eq!(Header::parse(b"LK"), Err(DecodeError::Truncated));
+        assert_eq!(Header::parse(b"{\"a"), Err(DecodeError::BadMagic));
+        assert_eq!(Header::parse(b"LKT\0\x01\x00"), Err(DecodeError::Truncated));
+    }
+
+    #[test]
+    fn parse_reports_version_then_kind() {
+        assert_eq!(
+            Header::parse(b"LKT\0\x02\x00\x05"),
+            Err(DecodeError::VersionMismatch { ours: 1, theirs: 2 })
+        );
+        assert_eq!(Header::parse(b"LKT\0\x01\x00\x09"), Err(DecodeError::UnknownKind(9)));
+    }
+}

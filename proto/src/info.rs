@@ -1,0 +1,88 @@
+//! Worker presence: the info queryable's reply and the shutdown notice.
+
+use serde::{Deserialize, Serialize};
+
+use crate::text;
+
+/// What a worker says about itself: the reply of its info queryable
+/// ([`keyexpr::worker_info`](crate::keyexpr::worker_info)). The learner places env slots by
+/// `free_slots` and checks `protocol_version` before opening sessions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WorkerInfo {
+    /// The worker's id, the `<id>` of its keys (a valid key segment).
+    #[serde(deserialize_with = "text::string")]
+    pub worker_id: String,
+    /// The worker's crate version, e.g. `"0.1.0"`.
+    #[serde(deserialize_with = "text::string")]
+    pub version: String,
+    /// The [`PROTOCOL_VERSION`](crate::PROTOCOL_VERSION) the worker speaks.
+    pub protocol_version: u16,
+    /// Host name of the machine the worker runs on.
+    #[serde(deserialize_with = "text::string")]
+    pub host: String,
+    /// CPU cores the worker steps envs on.
+    pub cores: u32,
+    /// Env slots the worker hosts in total.
+    pub capacity: u32,
+    /// Env slots not held by any session right now.
+    pub free_slots: u32,
+    /// Names of the presets an [`OpenRequest`](crate::OpenRequest) may ask for.
+    #[serde(deserialize_with = "text::strings")]
+    pub presets: Vec<String>,
+    /// Open sessions.
+    pub sessions: u32,
+    /// Env steps taken since the worker started (one vector step of K envs counts K).
+    pub env_steps_total: u64,
+    /// Recent throughput, env steps per second.
+    pub env_steps_per_s: f64,
+    /// Data-plane messages counted and dropped (malformed, wrong version, unknown session,
+    /// out-of-order sequence number) since the worker started.
+    pub dropped_messages: u64,
+    /// Seconds since the worker started.
+    pub uptime_s: f64,
+}
+
+/// A worker shutting down (SIGTERM/SIGINT), published on
+/// [`keyexpr::worker_goodbye`](crate::keyexpr::worker_goodbye) before its liveliness token is
+/// withdrawn, so learners reopen its sessions elsewhere without waiting for a timeout.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Goodbye {
+    /// The departing worker's id.
+    #[serde(deserialize_with = "text::string")]
+    pub worker_id: String,
+    /// Why it leaves, for logs (e.g. `"SIGTERM"`).
+    #[serde(deserialize_with = "text::string")]
+    pub reason: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{decode, encode};
+
+    #[test]
+    fn worker_info_round_trips() {
+        let info = WorkerInfo {
+            worker_id: "w".into(),
+            version: "0.1.0".into(),
+            protocol_version: 1,
+            host: "h".into(),
+            cores: 2,
+            capacity: 8,
+            free_slots: 3,
+            presets: vec!["a".into(), "b".into()],
+            sessions: 1,
+            env_steps_total: 10,
+            env_steps_per_s: 2.5,
+            dropped_messages: 0,
+            uptime_s: 1.0,
+        };
+        assert_eq!(decode::<WorkerInfo>(&encode(&info)), Ok(info));
+    }
+
+    #[test]
+    fn goodbye_round_trips() {
+        let bye = Goodbye { worker_id: "w".into(), reason: "SIGTERM".into() };
+        assert_eq!(decode::<Goodbye>(&encode(&bye)), Ok(bye));
+    }
+}

@@ -1,0 +1,100 @@
+//! The wire contract of lookout: every message a learner and a worker exchange, their byte
+//! encoding, the protocol version, and every Zenoh key expression. This crate does not talk to
+//! the network (it does not depend on `zenoh`); it only says what the bytes mean, so the Rust
+//! worker, the Rust client and the Python codec all agree on one definition.
+//!
+//! # Layout
+//!
+//! - `header`: the 7-byte [`Header`] (magic, [`PROTOCOL_VERSION`], [`MessageKind`]).
+//! - `codec`: [`encode`], [`encode_into`], [`decode`], [`peek_header`], the [`Message`] trait
+//!   and [`MAX_MESSAGE_BYTES`].
+//! - `error`: [`DecodeError`], what can go wrong reading bytes from the network.
+//! - `info`: worker presence messages, [`WorkerInfo`] and [`Goodbye`].
+//! - `control`: control-plane requests, [`ControlRequest`] and its request structs.
+//! - `reply`: control-plane replies, [`ControlReply`], [`ErrorReply`] and [`ErrorCode`].
+//! - `spec`: [`EnvSpec`] (spaces of a session) and [`ObservationBatch`].
+//! - `step`: the data plane, [`StepRequest`], [`StepReply`], [`EpisodeEnd`], [`StepError`].
+//! - [`keyexpr`] (public): every key expression as a function, and [`validate_segment`].
+//! - `text`: allocation-safe string decoding used by the message types.
+//!
+//! # Example
+//!
+//! ```
+//! use lookout_proto::{decode, encode, StepRequest};
+//!
+//! let request = StepRequest { session_id: 7, seq: 1, actions: vec![0.5, -0.5] };
+//! let bytes = encode(&request);
+//! assert_eq!(&bytes[..4], b"LKT\0");
+//! let back: StepRequest = decode(&bytes)?;
+//! assert_eq!(back, request);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # Wire format
+//!
+//! Every message is a 7-byte header followed by the body:
+//!
+//! | offset | size | field              | value                                         |
+//! |--------|------|--------------------|-----------------------------------------------|
+//! | 0      | 4    | magic              | `4C 4B 54 00` (`b"LKT\0"`, [`MAGIC`])          |
+//! | 4      | 2    | `protocol_version` | `u16` little-endian, [`PROTOCOL_VERSION`] = 1 |
+//! | 6      | 1    | `kind`             | `u8`, [`MessageKind`] (1 ..= 7, table below)  |
+//! | 7      | ...  | body               | the message, encoded as described next        |
+//!
+//! Kinds: 1 [`WorkerInfo`], 2 [`ControlRequest`], 3 [`ControlReply`], 4 [`StepRequest`],
+//! 5 [`StepReply`], 6 [`StepError`], 7 [`Goodbye`]; 0 is never used.
+//!
+//! The body is bincode 2 (serde) with fixed-width little-endian integers and no padding:
+//! the fields of a struct in declaration order, each encoded as
+//!
+//! | type                    | bytes                                                     |
+//! |-------------------------|-----------------------------------------------------------|
+//! | `u8`, `bool`            | 1 (`bool` is 0 or 1, anything else is rejected)           |
+//! | `u16` / `u32` / `u64`   | 2 / 4 / 8, little-endian                                  |
+//! | `f32` / `f64`           | 4 / 8, IEEE 754 little-endian                             |
+//! | `String`                | `u64` byte length, then UTF-8 bytes                       |
+//! | `Vec<T>`                | `u64` element count, then the elements back to back       |
+//! | `Option<T>`             | `u8` 0 (None) or 1 (Some) then `T`                        |
+//! | `[T; N]`                | `N` elements, no length                                   |
+//! | enum                    | `u32` variant index (declaration order from 0), then data |
+//!
+//! **Finding the arrays.** The hot-path messages put every fixed-size field first and every
+//! array last, so a reader skips the fixed prefix once and then walks the arrays: at offset `o`
+//! read the `u64` count `n`; the data is `n * size_of(T)` bytes at `o + 8` (hand that to
+//! `numpy.frombuffer(payload, dtype, n, o + 8)`); the next array starts at `o + 8 + n * size`.
+//! The first array's count is at offset 23 (data at 31) in a [`StepRequest`] (`actions`) and
+//! in a `ControlReply::Reset` (`obs`, after the reply's 4-byte variant index), and at offset 31
+//! (data at 39) in a [`StepReply`] (`rewards`).
+//! [`EpisodeEnd`] is fixed-size (65 bytes), so `StepReply::episodes` is a packed numpy
+//! structured array. Offsets are not aligned to the element size; numpy reads unaligned data.
+//!
+//! Decoding is total: any byte string gives a message or a [`DecodeError`], never a panic, and
+//! never allocates much more than the input's own size. `proto/golden/*.bin` hold one encoded
+//! instance of every message (`proto/golden/README.md` lists their values) for the Python codec.
+#![deny(missing_docs)]
+
+mod codec;
+mod control;
+mod error;
+mod header;
+mod info;
+pub mod keyexpr;
+mod reply;
+mod spec;
+mod step;
+mod text;
+
+pub use crate::{
+    codec::{decode, encode, encode_into, peek_header, Message, MAX_MESSAGE_BYTES},
+    control::{
+        CloseRequest, ControlRequest, GetAttrRequest, OpenRequest, RenderRequest, ResetRequest,
+        SetAttrRequest,
+    },
+    error::DecodeError,
+    header::{Header, MessageKind, HEADER_LEN, MAGIC, PROTOCOL_VERSION},
+    info::{Goodbye, WorkerInfo},
+    keyexpr::{validate_segment, KeyError},
+    reply::{AttrReply, ControlReply, ErrorCode, ErrorReply, OpenReply, RenderReply},
+    spec::{EnvSpec, ObsPart, ObservationBatch},
+    step::{EpisodeEnd, StepError, StepReply, StepRequest},
+};

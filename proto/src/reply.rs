@@ -1,0 +1,159 @@
+//! Control-plane replies: one [`ControlReply`] answers each
+//! [`ControlRequest`](crate::ControlRequest).
+
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::DecodeError;
+use crate::spec::{EnvSpec, ObservationBatch};
+use crate::text;
+
+/// The answer to a control request. Wire: `u32` variant index (Opened 0, Reset 1, Closed 2,
+/// Attr 3, AttrSet 4, Rendered 5, Error 6), then the payload.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum ControlReply {
+    /// The session is open; here are its spaces.
+    Opened(OpenReply),
+    /// The session was reset; here are the first observations of every env.
+    Reset(ObservationBatch),
+    /// The session is closed and its slots are free.
+    Closed,
+    /// The attribute values asked for.
+    Attr(AttrReply),
+    /// The attribute was written.
+    AttrSet,
+    /// The rendered images.
+    Rendered(RenderReply),
+    /// The request failed; nothing changed on the worker.
+    Error(ErrorReply),
+}
+
+/// Payload of `ControlReply::Opened`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OpenReply {
+    /// The session id of the request, echoed.
+    pub session_id: u64,
+    /// The session's spaces and resolved configuration.
+    pub spec: EnvSpec,
+}
+
+/// Payload of `ControlReply::Attr`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AttrReply {
+    /// One JSON value per requested slot, in the order of the request's `slots`.
+    #[serde(deserialize_with = "text::strings")]
+    pub values_json: Vec<String>,
+}
+
+/// Payload of `ControlReply::Rendered`: one RGB image per requested slot.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RenderReply {
+    /// Image width, pixels.
+    pub width_px: u32,
+    /// Image height, pixels.
+    pub height_px: u32,
+    /// `K x height_px x width_px x 3` bytes (RGB, row-major), K = the number of requested
+    /// slots, in the request's order.
+    pub frames: Vec<u8>,
+}
+
+/// Payload of `ControlReply::Error`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ErrorReply {
+    /// What kind of failure, for programs.
+    pub code: ErrorCode,
+    /// What went wrong and what to do, for people.
+    #[serde(deserialize_with = "text::string")]
+    pub message: String,
+}
+
+/// Why a worker refused a request. Wire: `u32` in declaration order (BadRequest 0 ..
+/// Internal 7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum ErrorCode {
+    /// The request could not be decoded, or its contents are inconsistent (e.g. the wrong
+    /// number of actions, a slot index out of range).
+    BadRequest,
+    /// The request was written for another protocol version.
+    VersionMismatch,
+    /// No session with this id is open for this learner.
+    UnknownSession,
+    /// The worker has fewer free slots than the session needs.
+    CapacityExhausted,
+    /// The worker does not offer the requested preset.
+    UnknownPreset,
+    /// The configuration overrides or the profile do not resolve to a valid configuration.
+    InvalidConfig,
+    /// The env has no attribute of that name (or it cannot be set to that value).
+    UnknownAttribute,
+    /// The worker failed on its side; the message says how.
+    Internal,
+}
+
+impl ErrorCode {
+    /// The code's name, e.g. `"UnknownSession"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ErrorCode::BadRequest => "BadRequest",
+            ErrorCode::VersionMismatch => "VersionMismatch",
+            ErrorCode::UnknownSession => "UnknownSession",
+            ErrorCode::CapacityExhausted => "CapacityExhausted",
+            ErrorCode::UnknownPreset => "UnknownPreset",
+            ErrorCode::InvalidConfig => "InvalidConfig",
+            ErrorCode::UnknownAttribute => "UnknownAttribute",
+            ErrorCode::Internal => "Internal",
+        }
+    }
+}
+
+impl fmt::Display for ErrorCode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl From<&DecodeError> for ErrorCode {
+    /// The code a worker replies with when a request does not decode.
+    fn from(err: &DecodeError) -> ErrorCode {
+        match err {
+            DecodeError::VersionMismatch { .. } => ErrorCode::VersionMismatch,
+            _ => ErrorCode::BadRequest,
+        }
+    }
+}
+
+impl From<&DecodeError> for ErrorReply {
+    /// The reply a worker sends when a request does not decode: the code and the error text.
+    fn from(err: &DecodeError) -> ErrorReply {
+        ErrorReply { code: err.into(), message: err.to_string() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{decode, encode, HEADER_LEN};
+
+    #[test]
+    fn unit_replies_are_a_bare_variant_index() {
+        assert_eq!(&encode(&ControlReply::Closed)[HEADER_LEN..], &[2, 0, 0, 0]);
+        assert_eq!(&encode(&ControlReply::AttrSet)[HEADER_LEN..], &[4, 0, 0, 0]);
+    }
+
+    #[test]
+    fn error_codes_are_u32_in_declaration_order() {
+        let reply = ControlReply::Error(ErrorReply { code: ErrorCode::Internal, message: String::new() });
+        let bytes = encode(&reply);
+        assert_eq!(&bytes[HEADER_LEN..HEADER_LEN + 8], &[6, 0, 0, 0, 7, 0, 0, 0]);
+        assert_eq!(decode::<ControlReply>(&bytes), Ok(reply));
+    }
+
+    #[test]
+    fn a_version_mismatch_becomes_a_named_error_reply() {
+        let reply = ErrorReply::from(&DecodeError::VersionMismatch { ours: 1, theirs: 2 });
+        assert_eq!(reply.code, ErrorCode::VersionMismatch);
+        assert!(reply.message.contains("v1") && reply.message.contains("v2"), "{}", reply.message);
+        assert_eq!(ErrorCode::from(&DecodeError::Truncated), ErrorCode::BadRequest);
+    }
+}

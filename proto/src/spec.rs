@@ -1,0 +1,115 @@
+//! The spaces of a session ([`EnvSpec`]) and a batch of observations ([`ObservationBatch`]).
+
+use serde::{Deserialize, Serialize};
+
+use crate::text;
+
+/// Observation and action spaces of a session, and the resolved configuration: the payload of
+/// `ControlReply::Opened`. The learner builds its gymnasium spaces from this.
+///
+/// Observations are `obs_dim` `f32`s per env, the concatenation of `obs_parts` in order; with
+/// `map_shape = Some([c, r, w])` each env also has a `u8` map of `c x r x w` (channels, rows,
+/// columns, row-major) and the gymnasium space is a `Dict` of both. Actions are `action_dim`
+/// `f32`s per env in `[action_low, action_high]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnvSpec {
+    /// The preset the session runs.
+    #[serde(deserialize_with = "text::string")]
+    pub preset: String,
+    /// The simulation profile, `"default"` or `"reference"`.
+    #[serde(deserialize_with = "text::string")]
+    pub profile: String,
+    /// Length of one env's observation vector (`f32`s); the sum of `obs_parts[..].dims`.
+    pub obs_dim: u32,
+    /// The named parts of the observation vector, in order.
+    pub obs_parts: Vec<ObsPart>,
+    /// Shape of one env's map observation, `[channels, rows, cols]`; `None` when the
+    /// observation is the vector alone (a gymnasium `Box`).
+    pub map_shape: Option<[u32; 3]>,
+    /// Length of one env's action vector (`f32`s).
+    pub action_dim: u32,
+    /// Lower bound of every action component.
+    pub action_low: f32,
+    /// Upper bound of every action component.
+    pub action_high: f32,
+    /// Steps after which an episode is truncated (time limit).
+    pub episode_steps: u32,
+    /// Simulated time per env step, seconds.
+    pub dt_s: f64,
+    /// The full resolved configuration (preset + overrides) as TOML, for run records.
+    #[serde(deserialize_with = "text::string")]
+    pub config_toml: String,
+}
+
+impl EnvSpec {
+    /// Bytes of one env's map observation (`c * r * w`), 0 without maps.
+    pub fn map_len(&self) -> usize {
+        self.map_shape.map_or(0, |[c, r, w]| c as usize * r as usize * w as usize)
+    }
+}
+
+/// A named slice of the observation vector.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ObsPart {
+    /// Name of the part, e.g. `"ball"` (its meaning and units are documented by the sim env).
+    #[serde(deserialize_with = "text::string")]
+    pub name: String,
+    /// Number of `f32`s the part takes.
+    pub dims: u32,
+}
+
+/// The observations of every env of a session: the payload of `ControlReply::Reset`.
+///
+/// Wire, after the header and the reply's `u32` variant index (1): `session_id` at offset 11,
+/// `num_envs` at 19, then `obs` (its `u64` count at 23, data at 31) and `maps`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObservationBatch {
+    /// The session.
+    pub session_id: u64,
+    /// Envs in the session (K).
+    pub num_envs: u32,
+    /// Observations, `num_envs x obs_dim`, row-major (env after env).
+    pub obs: Vec<f32>,
+    /// Map observations, `num_envs x channels x rows x cols`, row-major; empty without maps.
+    pub maps: Vec<u8>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{decode, encode, ControlReply};
+
+    #[test]
+    fn reset_reply_obs_start_at_offset_31() {
+        let batch = ObservationBatch { session_id: 5, num_envs: 2, obs: vec![1.0, 2.0], maps: vec![7] };
+        let bytes = encode(&ControlReply::Reset(batch.clone()));
+        assert_eq!(&bytes[7..11], &1u32.to_le_bytes());
+        assert_eq!(&bytes[11..19], &5u64.to_le_bytes());
+        assert_eq!(&bytes[19..23], &2u32.to_le_bytes());
+        assert_eq!(&bytes[23..31], &2u64.to_le_bytes());
+        assert_eq!(&bytes[31..35], &1.0f32.to_le_bytes());
+        assert_eq!(&bytes[39..47], &1u64.to_le_bytes());
+        assert_eq!(bytes[47], 7);
+        assert_eq!(decode::<ControlReply>(&bytes), Ok(ControlReply::Reset(batch)));
+    }
+
+    #[test]
+    fn map_len_multiplies_the_shape() {
+        let mut spec = EnvSpec {
+            preset: "p".into(),
+            profile: "default".into(),
+            obs_dim: 2,
+            obs_parts: vec![ObsPart { name: "ball".into(), dims: 2 }],
+            map_shape: Some([2, 3, 4]),
+            action_dim: 2,
+            action_low: -1.0,
+            action_high: 1.0,
+            episode_steps: 10,
+            dt_s: 0.05,
+            config_toml: String::new(),
+        };
+        assert_eq!(spec.map_len(), 24);
+        spec.map_shape = None;
+        assert_eq!(spec.map_len(), 0);
+    }
+}

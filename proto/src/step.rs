@@ -1,0 +1,183 @@
+//! The data plane: one [`StepRequest`] per session per vector step, answered by one
+//! [`StepReply`] (or a [`StepError`]). Fixed-size fields come first and arrays last, so
+//! numpy reads the arrays in place (see "Finding the arrays" in the crate docs).
+
+use serde::{Deserialize, Serialize};
+
+use crate::reply::ErrorCode;
+use crate::text;
+
+/// The actions of every env of a session for one vector step, published on
+/// [`keyexpr::step_actions`](crate::keyexpr::step_actions).
+///
+/// Wire: `session_id` at offset 7, `seq` at 15, `actions` count at 23, data at 31.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepRequest {
+    /// The session.
+    pub session_id: u64,
+    /// Sequence number, strictly increasing per session (the learner starts at 1 and adds 1
+    /// per step). The reply echoes it; the worker counts and drops a request whose `seq` is
+    /// not above the last one it stepped, so a duplicate or late message is never used.
+    pub seq: u64,
+    /// Actions, `num_envs x action_dim`, row-major (env after env).
+    pub actions: Vec<f32>,
+}
+
+/// The outcome of one vector step of a session, published on
+/// [`keyexpr::step_results`](crate::keyexpr::step_results). Envs whose episode ended were
+/// reset in the same step: `obs` holds their first new observation, `terminal_obs` their last
+/// one.
+///
+/// Wire: `session_id` at offset 7, `seq` at 15, `num_envs` at 23, `step_time_us` at 27, then
+/// the arrays in field order from offset 31 (`rewards` count at 31, data at 39), each a `u64`
+/// count and its elements; `episodes` elements are [`EpisodeEnd::WIRE_LEN`] bytes each.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepReply {
+    /// The session.
+    pub session_id: u64,
+    /// The `seq` of the request this answers.
+    pub seq: u64,
+    /// Envs in the session (K).
+    pub num_envs: u32,
+    /// Wall time the worker spent stepping the envs of this request, microseconds
+    /// (diagnostics: separates simulation cost from transport cost).
+    pub step_time_us: u32,
+    /// Reward of each env for this step, `num_envs`.
+    pub rewards: Vec<f32>,
+    /// 1 where the env's episode terminated this step (a terminal state), else 0; `num_envs`.
+    pub terminated: Vec<u8>,
+    /// 1 where the env's episode was truncated this step (time limit), else 0; `num_envs`.
+    pub truncated: Vec<u8>,
+    /// One entry per env whose episode ended this step (terminated or truncated), by slot.
+    pub episodes: Vec<EpisodeEnd>,
+    /// The last observation of each ended episode, `episodes.len() x obs_dim`, same order.
+    pub terminal_obs: Vec<f32>,
+    /// The last map of each ended episode, `episodes.len() x C x R x W`; empty without maps.
+    pub terminal_maps: Vec<u8>,
+    /// Observations after the step (after the auto-reset for ended envs),
+    /// `num_envs x obs_dim`.
+    pub obs: Vec<f32>,
+    /// Maps after the step, `num_envs x C x R x W`; empty without maps.
+    pub maps: Vec<u8>,
+}
+
+/// Statistics of an episode that ended (SB3 `infos[i]["episode"]` and lookout's extras).
+///
+/// Fixed-size on the wire ([`EpisodeEnd::WIRE_LEN`] = 65 bytes, fields in order, no padding):
+/// numpy dtype `[("slot", "<u4"), ("length", "<u4"), ("episode_return", "<f8"),
+/// ("mean_ball_confidence", "<f8"), ("std_ball_confidence", "<f8"),
+/// ("mean_robot_confidence", "<f8"), ("std_robot_confidence", "<f8"),
+/// ("ball_visible_fraction", "<f8"), ("mean_visible_robots", "<f8"), ("worker_lost", "u1")]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeEnd {
+    /// Session-local slot (0 ..< K) of the env.
+    pub slot: u32,
+    /// Steps in the episode.
+    pub length: u32,
+    /// Sum of the episode's rewards (undiscounted).
+    pub episode_return: f64,
+    /// Mean over the episode's steps of the ball-belief confidence, in [0, 1].
+    pub mean_ball_confidence: f64,
+    /// Standard deviation of the same, in [0, 1].
+    pub std_ball_confidence: f64,
+    /// Mean over steps and robots of the robot-belief confidence, in [0, 1].
+    pub mean_robot_confidence: f64,
+    /// Standard deviation of the same, in [0, 1].
+    pub std_robot_confidence: f64,
+    /// Fraction of the episode's steps in which the ball was in view, in [0, 1].
+    pub ball_visible_fraction: f64,
+    /// Mean number of robots in view per step.
+    pub mean_visible_robots: f64,
+    /// True when the episode was cut short because its worker was lost (set by the learner
+    /// side when it synthesises the ending; a worker always sends false).
+    pub worker_lost: bool,
+}
+
+impl EpisodeEnd {
+    /// Encoded size of one `EpisodeEnd`, bytes: 2 x 4 + 7 x 8 + 1.
+    pub const WIRE_LEN: usize = 65;
+}
+
+/// A step request the worker refused (malformed actions, unknown session, wrong action count),
+/// published on [`keyexpr::step_errors`](crate::keyexpr::step_errors) so the learner fails
+/// fast instead of timing out.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StepError {
+    /// The session the request named.
+    pub session_id: u64,
+    /// The `seq` of the refused request.
+    pub seq: u64,
+    /// What kind of failure.
+    pub code: ErrorCode,
+    /// What went wrong and what to do.
+    #[serde(deserialize_with = "text::string")]
+    pub message: String,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{decode, encode};
+
+    fn u64_at(bytes: &[u8], at: usize) -> usize {
+        u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize
+    }
+
+    #[test]
+    fn step_request_actions_start_at_offset_31() {
+        let request = StepRequest { session_id: 1, seq: 2, actions: vec![0.5, 1.5] };
+        let bytes = encode(&request);
+        assert_eq!(u64_at(&bytes, 23), 2);
+        assert_eq!(&bytes[31..35], &0.5f32.to_le_bytes());
+        assert_eq!(bytes.len(), 39);
+        assert_eq!(decode::<StepRequest>(&bytes), Ok(request));
+    }
+
+    #[test]
+    fn step_reply_arrays_follow_each_other_from_offset_31() {
+        let end = EpisodeEnd {
+            slot: 1,
+            length: 2,
+            episode_return: 0.5,
+            mean_ball_confidence: 0.0,
+            std_ball_confidence: 0.0,
+            mean_robot_confidence: 0.0,
+            std_robot_confidence: 0.0,
+            ball_visible_fraction: 0.0,
+            mean_visible_robots: 0.0,
+            worker_lost: true,
+        };
+        let reply = StepReply {
+            session_id: 1,
+            seq: 2,
+            num_envs: 2,
+            step_time_us: 3,
+            rewards: vec![1.0, 2.0],
+            terminated: vec![0, 1],
+            truncated: vec![0, 0],
+            episodes: vec![end],
+            terminal_obs: vec![9.0],
+            terminal_maps: vec![],
+            obs: vec![4.0, 5.0],
+            maps: vec![],
+        };
+        let bytes = encode(&reply);
+        // Walk the arrays as the Python codec does: (element size, expected count).
+        let arrays = [(4, 2), (1, 2), (1, 2), (EpisodeEnd::WIRE_LEN, 1), (4, 1), (1, 0), (4, 2), (1, 0)];
+        let mut at = 31;
+        for (size, count) in arrays {
+            assert_eq!(u64_at(&bytes, at), count, "array at offset {at}");
+            at += 8 + size * count;
+        }
+        assert_eq!(at, bytes.len());
+        // the last byte of the one EpisodeEnd is worker_lost
+        assert_eq!(bytes[31 + 16 + 10 + 10 + 8 + EpisodeEnd::WIRE_LEN - 1], 1);
+        assert_eq!(decode::<StepReply>(&bytes), Ok(reply));
+    }
+
+    #[test]
+    fn step_error_round_trips() {
+        let err = StepError { session_id: 1, seq: 2, code: ErrorCode::UnknownSession, message: "m".into() };
+        assert_eq!(decode::<StepError>(&encode(&err)), Ok(err));
+    }
+}

@@ -1,0 +1,198 @@
+//! One deterministic instance of every message; `proto/golden/README.md` lists the same values
+//! for the Python codec. Floats are exact binary fractions so every language rebuilds them
+//! bit for bit.
+
+use lookout_proto::*;
+
+/// A sample: its golden file name, kind, bytes and a check that bytes decode back to it.
+pub struct Sample {
+    /// File stem under `proto/golden/`.
+    pub name: &'static str,
+    /// The kind in its header.
+    pub kind: MessageKind,
+    /// `encode(&message)`.
+    pub bytes: Vec<u8>,
+    /// Whether the given bytes decode to exactly this sample's message.
+    pub decodes_to_itself: Box<dyn Fn(&[u8]) -> bool>,
+}
+
+fn sample<M: Message + PartialEq + 'static>(name: &'static str, message: M) -> Sample {
+    Sample {
+        name,
+        kind: M::KIND,
+        bytes: encode(&message),
+        decodes_to_itself: Box::new(move |bytes| decode::<M>(bytes).as_ref() == Ok(&message)),
+    }
+}
+
+/// Decodes `bytes` as the message of `kind` and encodes the result again.
+pub fn reencode_as(kind: MessageKind, bytes: &[u8]) -> Result<Vec<u8>, DecodeError> {
+    fn re<M: Message>(bytes: &[u8]) -> Result<Vec<u8>, DecodeError> {
+        decode::<M>(bytes).map(|message| encode(&message))
+    }
+    match kind {
+        MessageKind::WorkerInfo => re::<WorkerInfo>(bytes),
+        MessageKind::ControlRequest => re::<ControlRequest>(bytes),
+        MessageKind::ControlReply => re::<ControlReply>(bytes),
+        MessageKind::StepRequest => re::<StepRequest>(bytes),
+        MessageKind::StepReply => re::<StepReply>(bytes),
+        MessageKind::StepError => re::<StepError>(bytes),
+        MessageKind::Goodbye => re::<Goodbye>(bytes),
+    }
+}
+
+const SESSION: u64 = 42;
+
+/// `count` floats `start, start + step, ...`.
+fn ramp(count: usize, start: f32, step: f32) -> Vec<f32> {
+    (0..count).map(|i| start + step * i as f32).collect()
+}
+
+/// `count` bytes `start, start + 1, ...` (wrapping).
+fn bytes_from(count: usize, start: u8) -> Vec<u8> {
+    (0..count).map(|i| start.wrapping_add(i as u8)).collect()
+}
+
+fn spec() -> EnvSpec {
+    EnvSpec {
+        preset: "pattern_base".into(),
+        profile: "default".into(),
+        obs_dim: 4,
+        obs_parts: vec![ObsPart { name: "ball".into(), dims: 2 }, ObsPart { name: "robots".into(), dims: 2 }],
+        map_shape: Some([2, 3, 4]),
+        action_dim: 2,
+        action_low: -1.0,
+        action_high: 1.0,
+        episode_steps: 500,
+        dt_s: 0.0625,
+        config_toml: "preset = \"pattern_base\"\n".into(),
+    }
+}
+
+/// Every sample, in golden-file order.
+pub fn all() -> Vec<Sample> {
+    vec![
+        sample(
+            "worker_info",
+            WorkerInfo {
+                worker_id: "w-0".into(),
+                version: "0.1.0".into(),
+                protocol_version: 1,
+                host: "host-a".into(),
+                cores: 2,
+                capacity: 64,
+                free_slots: 61,
+                presets: vec!["pattern_base".into(), "fast".into()],
+                sessions: 1,
+                env_steps_total: 123_456_789,
+                env_steps_per_s: 500_000.5,
+                dropped_messages: 3,
+                uptime_s: 12.25,
+            },
+        ),
+        sample(
+            "control_request_open",
+            ControlRequest::Open(OpenRequest {
+                learner_id: "learner-1".into(),
+                session_id: SESSION,
+                preset: "pattern_base".into(),
+                config_overrides: "[reward]\nscale = 2.0\n".into(),
+                profile: "default".into(),
+                run_seed: 1234,
+                env_indices: vec![0, 1, 2],
+            }),
+        ),
+        sample(
+            "control_request_reset",
+            ControlRequest::Reset(ResetRequest { session_id: SESSION, reseed: Some(99), options_json: "{}".into() }),
+        ),
+        sample("control_request_close", ControlRequest::Close(CloseRequest { session_id: SESSION })),
+        sample(
+            "control_request_get_attr",
+            ControlRequest::GetAttr(GetAttrRequest { session_id: SESSION, name: "render_mode".into(), slots: vec![0, 2] }),
+        ),
+        sample(
+            "control_request_set_attr",
+            ControlRequest::SetAttr(SetAttrRequest {
+                session_id: SESSION,
+                name: "difficulty".into(),
+                value_json: "0.5".into(),
+                slots: vec![],
+            }),
+        ),
+        sample(
+            "control_request_render",
+            ControlRequest::Render(RenderRequest { session_id: SESSION, slots: vec![1], px_per_m: 20 }),
+        ),
+        sample("control_reply_opened", ControlReply::Opened(OpenReply { session_id: SESSION, spec: spec() })),
+        sample(
+            "control_reply_reset",
+            ControlReply::Reset(ObservationBatch {
+                session_id: SESSION,
+                num_envs: 3,
+                obs: ramp(12, 0.0, 0.25),
+                maps: bytes_from(72, 0),
+            }),
+        ),
+        sample("control_reply_closed", ControlReply::Closed),
+        sample(
+            "control_reply_attr",
+            ControlReply::Attr(AttrReply { values_json: vec!["null".into(), "\"rgb_array\"".into()] }),
+        ),
+        sample("control_reply_attr_set", ControlReply::AttrSet),
+        sample(
+            "control_reply_rendered",
+            ControlReply::Rendered(RenderReply {
+                width_px: 4,
+                height_px: 2,
+                frames: (0..24u8).map(|i| i * 10).collect(),
+            }),
+        ),
+        sample(
+            "control_reply_error",
+            ControlReply::Error(ErrorReply {
+                code: ErrorCode::CapacityExhausted,
+                message: "worker w-0 has 0 free slots, 3 requested".into(),
+            }),
+        ),
+        sample("step_request", StepRequest { session_id: SESSION, seq: 7, actions: ramp(6, -0.5, 0.25) }),
+        sample(
+            "step_reply",
+            StepReply {
+                session_id: SESSION,
+                seq: 7,
+                num_envs: 3,
+                step_time_us: 250,
+                rewards: vec![1.0, -0.5, 0.25],
+                terminated: vec![0, 1, 0],
+                truncated: vec![0, 0, 0],
+                episodes: vec![EpisodeEnd {
+                    slot: 1,
+                    length: 17,
+                    episode_return: 3.5,
+                    mean_ball_confidence: 0.75,
+                    std_ball_confidence: 0.125,
+                    mean_robot_confidence: 0.5,
+                    std_robot_confidence: 0.25,
+                    ball_visible_fraction: 0.875,
+                    mean_visible_robots: 1.5,
+                    worker_lost: false,
+                }],
+                terminal_obs: ramp(4, 10.0, 0.5),
+                terminal_maps: bytes_from(24, 200),
+                obs: ramp(12, -1.0, 0.25),
+                maps: bytes_from(72, 0),
+            },
+        ),
+        sample(
+            "step_error",
+            StepError {
+                session_id: SESSION,
+                seq: 8,
+                code: ErrorCode::BadRequest,
+                message: "expected 6 actions (3 envs x 2), got 5".into(),
+            },
+        ),
+        sample("goodbye", Goodbye { worker_id: "w-0".into(), reason: "SIGTERM".into() }),
+    ]
+}

@@ -1,0 +1,200 @@
+//! Action spaces (SPEC section 7) and the neck joint actuation that follows them.
+//!
+//! The policy outputs x in [-1, 1]^n, mapped to a = (x + 1) / 2. Position, Velocity and Pattern
+//! give normalised joint targets (pan_n 0.5 = straight ahead, tilt_n 0 = horizontal); Absolute
+//! gives a field point to look at, resolved to joint angles after the motion step, from the
+//! agent's current pose. Targets then pass the joint range rule and the speed limit.
+
+use std::f64::consts::TAU;
+
+use nalgebra::Vector2;
+
+use crate::camera::JointLimits;
+use crate::config::{ActionConfig, ActionKind, JointConfig, JointMotion, OutOfRangeTarget, VelocityTiltInput};
+use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M};
+
+/// Maps one policy output component from [-1, 1] to [0, 1] (not clipped).
+#[inline]
+pub fn unit_action(x: f32) -> f64 {
+    (f64::from(x) + 1.0) / 2.0
+}
+
+/// What an action asks the neck to do this step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JointTarget {
+    /// Normalised joint targets; may lie outside [0, 1] (the range rule decides).
+    Normalised {
+        /// Pan target, normalised.
+        pan_n: f64,
+        /// Tilt target, normalised.
+        tilt_n: f64,
+    },
+    /// Look at this ground point (field frame, metres).
+    LookAt(Vector2<f64>),
+}
+
+/// The joint target of action `x` at step `k` (SPEC step 1); `current` is the normalised
+/// (pan_n, tilt_n) before the step. `x` has exactly `kind.dims()` components.
+pub fn joint_target(cfg: &ActionConfig, x: &[f32], k: u32, dt_s: f64, current: (f64, f64)) -> JointTarget {
+    let a = |i: usize| unit_action(x[i]);
+    match cfg.kind {
+        ActionKind::Position => JointTarget::Normalised { pan_n: a(0), tilt_n: a(1) },
+        ActionKind::Velocity => {
+            let tilt_input = match cfg.velocity_tilt_input {
+                VelocityTiltInput::Own => a(1),
+                VelocityTiltInput::Pan => a(0),
+            };
+            JointTarget::Normalised {
+                pan_n: current.0 + (a(0) - 0.5) * dt_s,
+                tilt_n: current.1 + (tilt_input - 0.5) * dt_s,
+            }
+        }
+        ActionKind::Pattern => {
+            let t_s = f64::from(k) * dt_s;
+            let wave = |period_s: f64| ((TAU * t_s / period_s).sin() + 1.0) / 2.0;
+            JointTarget::Normalised {
+                pan_n: (wave(cfg.pattern_pan_period_s) * a(0) + a(1) - 0.5).clamp(0.0, 1.0),
+                tilt_n: (wave(cfg.pattern_tilt_period_s) * a(2) + a(3) - 0.5).clamp(0.0, 1.0),
+            }
+        }
+        ActionKind::Absolute => JointTarget::LookAt(Vector2::new(a(0) * FIELD_LENGTH_M, a(1) * FIELD_WIDTH_M)),
+    }
+}
+
+/// Applies the range rule to one normalised target: clipped, or ignored (keep `current_n`).
+#[inline]
+fn in_range(rule: OutOfRangeTarget, target_n: f64, current_n: f64) -> f64 {
+    match rule {
+        OutOfRangeTarget::Clip => target_n.clamp(0.0, 1.0),
+        OutOfRangeTarget::Ignore if (0.0..=1.0).contains(&target_n) => target_n,
+        OutOfRangeTarget::Ignore => current_n,
+    }
+}
+
+/// Moves one joint from `current_rad` towards `target_rad` by at most `max_step_rad`.
+#[inline]
+fn approach(current_rad: f64, target_rad: f64, max_step_rad: f64) -> f64 {
+    current_rad + (target_rad - current_rad).clamp(-max_step_rad, max_step_rad)
+}
+
+/// Neck joint state in radians, with the actuation rules of one configuration.
+#[derive(Clone, Copy, Debug)]
+pub struct Neck {
+    limits: JointLimits,
+    rule: OutOfRangeTarget,
+    max_step_rad: f64,
+    /// Pan angle, radians, positive = left.
+    pub pan_rad: f64,
+    /// Tilt angle, radians, positive = down.
+    pub tilt_rad: f64,
+}
+
+impl Neck {
+    /// A neck at pan 0 (straight ahead) and tilt 0 (horizontal), as the reference starts.
+    pub fn new(limits: JointLimits, cfg: &JointConfig, dt_s: f64) -> Self {
+        let max_step_rad = match cfg.motion {
+            JointMotion::SpeedLimited => cfg.max_speed_rad_s * dt_s,
+            JointMotion::Instant => f64::INFINITY,
+        };
+        Neck { limits, rule: cfg.out_of_range_target, max_step_rad, pan_rad: 0.0, tilt_rad: 0.0 }
+    }
+
+    /// Back to the initial pose.
+    pub fn reset(&mut self) {
+        self.pan_rad = 0.0;
+        self.tilt_rad = 0.0;
+    }
+
+    /// Normalised (pan_n, tilt_n) in [0, 1].
+    pub fn normalised(&self) -> (f64, f64) {
+        (self.limits.pan_n(self.pan_rad), self.limits.tilt_n(self.tilt_rad))
+    }
+
+    /// Moves towards normalised targets under the range rule and the speed limit.
+    pub fn drive_normalised(&mut self, pan_n: f64, tilt_n: f64) {
+        let (cur_pan_n, cur_tilt_n) = self.normalised();
+        let pan_rad = self.limits.pan_rad(in_range(self.rule, pan_n, cur_pan_n));
+        let tilt_rad = self.limits.tilt_rad(in_range(self.rule, tilt_n, cur_tilt_n));
+        self.drive_rad(pan_rad, tilt_rad);
+    }
+
+    /// Moves towards joint angles already inside the range, under the speed limit.
+    pub fn drive_rad(&mut self, pan_rad: f64, tilt_rad: f64) {
+        self.pan_rad = approach(self.pan_rad, pan_rad, self.max_step_rad);
+        self.tilt_rad = approach(self.tilt_rad, tilt_rad, self.max_step_rad);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::CameraConfig;
+
+    fn neck(cfg: &JointConfig) -> Neck {
+        Neck::new(JointLimits::from_config(&CameraConfig::default()), cfg, 0.1)
+    }
+
+    fn pattern_pan(k: u32) -> f64 {
+        let cfg = ActionConfig { kind: ActionKind::Pattern, ..ActionConfig::default() };
+        match joint_target(&cfg, &[1.0, 0.0, 1.0, 0.0], k, 0.1, (0.5, 0.0)) {
+            JointTarget::Normalised { pan_n, .. } => pan_n,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn pattern_pan_repeats_every_4_s_and_tilt_every_8_s() {
+        let cfg = ActionConfig { kind: ActionKind::Pattern, ..ActionConfig::default() };
+        let target = |k| match joint_target(&cfg, &[1.0, 0.0, 1.0, 0.0], k, 0.1, (0.5, 0.0)) {
+            JointTarget::Normalised { pan_n, tilt_n } => (pan_n, tilt_n),
+            other => panic!("{other:?}"),
+        };
+        for k in 0..100 {
+            assert!((target(k).0 - target(k + 40).0).abs() < 1e-9, "pan period 4 s at k={k}");
+            assert!((target(k).1 - target(k + 80).1).abs() < 1e-9, "tilt period 8 s at k={k}");
+        }
+        assert!((target(10).0 - 1.0).abs() < 1e-9, "pan peaks at t = 1 s");
+        assert!((target(20).1 - 1.0).abs() < 1e-9, "tilt peaks at t = 2 s");
+        assert!((target(10).0 - target(30).0).abs() > 0.9, "half a pan period apart");
+        assert!((pattern_pan(0) - 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn velocity_moves_at_most_005_per_step_and_reference_tilt_follows_pan() {
+        let cfg = ActionConfig { kind: ActionKind::Velocity, ..ActionConfig::default() };
+        assert_eq!(
+            joint_target(&cfg, &[1.0, -1.0], 0, 0.1, (0.5, 0.5)),
+            JointTarget::Normalised { pan_n: 0.55, tilt_n: 0.45 }
+        );
+        let reference = ActionConfig { velocity_tilt_input: VelocityTiltInput::Pan, ..cfg };
+        assert_eq!(
+            joint_target(&reference, &[1.0, -1.0], 0, 0.1, (0.5, 0.5)),
+            JointTarget::Normalised { pan_n: 0.55, tilt_n: 0.55 }
+        );
+    }
+
+    #[test]
+    fn absolute_maps_to_field_points() {
+        let cfg = ActionConfig { kind: ActionKind::Absolute, ..ActionConfig::default() };
+        assert_eq!(joint_target(&cfg, &[1.0, -1.0], 0, 0.1, (0.5, 0.0)), JointTarget::LookAt(Vector2::new(9.0, 0.0)));
+    }
+
+    #[test]
+    fn joints_obey_the_speed_limit_and_the_range_rule() {
+        let mut n = neck(&JointConfig::default());
+        n.drive_normalised(1.0, 1.0);
+        assert!((n.pan_rad - 0.817).abs() < 1e-12, "one step moves 8.17 rad/s * 0.1 s");
+        assert!((n.tilt_rad - 0.817).abs() < 1e-12, "60 deg takes two steps");
+        n.drive_normalised(2.0, -1.0);
+        assert!((n.pan_rad - 90f64.to_radians()).abs() < 1e-12, "clipped to +90 deg");
+        assert!(n.tilt_rad.abs() < 1e-12, "clipped to 0 deg");
+
+        let reference = JointConfig { out_of_range_target: OutOfRangeTarget::Ignore, motion: JointMotion::Instant, ..JointConfig::default() };
+        let mut r = neck(&reference);
+        r.drive_normalised(1.0, 0.5);
+        assert!((r.pan_rad - 90f64.to_radians()).abs() < 1e-12, "instant");
+        r.drive_normalised(1.2, 0.25);
+        assert!((r.pan_rad - 90f64.to_radians()).abs() < 1e-12, "out of range ignored on pan");
+        assert!((r.tilt_rad - 15f64.to_radians()).abs() < 1e-12, "tilt still moves");
+    }
+}

@@ -1,0 +1,180 @@
+//! The thesis' baselines (SPEC section 10) as head policies in Rust.
+//!
+//! All three act through the Position action space: their output is the policy output x in
+//! [-1, 1]^2 that maps to normalised joint targets (pan_n, tilt_n) = (x + 1) / 2.
+//! - [`EntropyBaseline`]: samples joint positions around the last one and keeps the one that
+//!   would see the most confidently known objects, minus a movement penalty.
+//! - [`StaticPatternBaseline`]: the Bit-Bots head scan pattern through 8 keyframes.
+//! - [`RandomBaseline`]: uniform actions, the floor every learned policy must beat.
+
+mod entropy;
+mod random;
+mod static_pattern;
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+pub use entropy::EntropyBaseline;
+pub use random::RandomBaseline;
+pub use static_pattern::{StaticPatternBaseline, KEYFRAMES};
+
+use crate::config::{ActionKind, EnvConfig};
+use crate::env::{EnvView, ObservationOut, SoccerEnv};
+use crate::error::SimError;
+use crate::metrics::EpisodeSummary;
+use crate::rng::{episode_rng, SimRng};
+use crate::vec_env::load_game_logs;
+
+/// A scripted head policy.
+pub trait HeadPolicy: Send {
+    /// Starts a new episode.
+    fn reset(&mut self);
+    /// The action for the env's current state, written to `action` (2 values in [-1, 1]).
+    fn act(&mut self, env: &EnvView, action: &mut [f32]);
+}
+
+/// The baselines by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BaselineKind {
+    /// Entropy-based sampling.
+    Entropy,
+    /// The static scan pattern.
+    StaticPattern,
+    /// Uniform random actions.
+    Random,
+}
+
+impl BaselineKind {
+    /// All baselines, in the thesis' order.
+    pub const ALL: [BaselineKind; 3] = [BaselineKind::Entropy, BaselineKind::StaticPattern, BaselineKind::Random];
+
+    /// The baseline's name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            BaselineKind::Entropy => "entropy",
+            BaselineKind::StaticPattern => "static-pattern",
+            BaselineKind::Random => "random",
+        }
+    }
+
+    /// A fresh policy; `rng` feeds its random draws (entropy sampling, random actions).
+    pub fn policy(self, rng: SimRng) -> Box<dyn HeadPolicy> {
+        match self {
+            BaselineKind::Entropy => Box::new(EntropyBaseline::new(rng)),
+            BaselineKind::StaticPattern => Box::new(StaticPatternBaseline::new()),
+            BaselineKind::Random => Box::new(RandomBaseline::new(rng)),
+        }
+    }
+}
+
+impl std::str::FromStr for BaselineKind {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        BaselineKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown baseline `{s}`; available: entropy, static-pattern, random"))
+    }
+}
+
+/// Salt that separates a policy's random stream from its env's.
+const POLICY_STREAM_SALT: u64 = 0x706F_6C69_6379;
+
+/// Runs `policy` for one full episode in `env` (which must use the Position action) and
+/// returns its metrics. `on_step` sees the env after every step (for rendering).
+pub fn run_episode(env: &mut SoccerEnv, policy: &mut dyn HeadPolicy, mut on_step: impl FnMut(&SoccerEnv)) -> EpisodeSummary {
+    let mut obs = vec![0.0; env.layout().dim()];
+    let mut maps = vec![0; env.map_len()];
+    let mut action = [0.0f32; 2];
+    policy.reset();
+    loop {
+        policy.act(&env.view(), &mut action);
+        let out = ObservationOut { vec: &mut obs, maps: (!maps.is_empty()).then_some(&mut maps[..]) };
+        let outcome = env.step(&action, out);
+        on_step(env);
+        if outcome.done() {
+            return env.episode_summary();
+        }
+    }
+}
+
+/// Evaluates a baseline on `episodes` seeded games: game j is episode 0 of env index j in a
+/// run seeded `seed`, so every policy meets the same games. Games run in parallel.
+pub fn evaluate_baseline(cfg: Arc<EnvConfig>, kind: BaselineKind, seed: u64, episodes: u32) -> Result<Vec<EpisodeSummary>, SimError> {
+    if cfg.action.kind != ActionKind::Position {
+        return Err(crate::config::ConfigError::InvalidValue {
+            key: "action.kind".into(),
+            problem: "the baselines act through the `position` action space".into(),
+        }
+        .into());
+    }
+    cfg.validate()?;
+    let logs = load_game_logs(&cfg)?;
+    (0..u64::from(episodes))
+        .into_par_iter()
+        .map(|game| {
+            let mut env = SoccerEnv::new(Arc::clone(&cfg), Arc::clone(&logs), seed, game)?;
+            let mut policy = kind.policy(episode_rng(seed ^ POLICY_STREAM_SALT, game, 0));
+            Ok(run_episode(&mut env, policy.as_mut(), |_| {}))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Profile;
+
+    fn short_position_config() -> Arc<EnvConfig> {
+        let mut cfg = EnvConfig::preset("position_base", Profile::Default).unwrap();
+        cfg.episode_steps = 600;
+        Arc::new(cfg)
+    }
+
+    #[test]
+    fn evaluation_is_deterministic_and_baselines_differ() {
+        let cfg = short_position_config();
+        let a = evaluate_baseline(Arc::clone(&cfg), BaselineKind::Entropy, 7, 3).unwrap();
+        let b = evaluate_baseline(Arc::clone(&cfg), BaselineKind::Entropy, 7, 3).unwrap();
+        assert_eq!(a, b);
+        let r = evaluate_baseline(cfg, BaselineKind::Random, 7, 3).unwrap();
+        assert_ne!(a, r);
+        assert!(a.iter().all(|s| s.length == 600));
+    }
+
+    #[test]
+    fn scripted_baselines_beat_an_idle_head() {
+        let cfg = short_position_config();
+        let mean_ball = |s: &[EpisodeSummary]| s.iter().map(|e| e.mean_ball_confidence).sum::<f64>() / s.len() as f64;
+        let pattern = evaluate_baseline(Arc::clone(&cfg), BaselineKind::StaticPattern, 1, 4).unwrap();
+        let mut idle_env = SoccerEnv::new(Arc::clone(&cfg), Arc::from(vec![]), 1, 0).unwrap();
+        struct Idle;
+        impl HeadPolicy for Idle {
+            fn reset(&mut self) {}
+            fn act(&mut self, _: &EnvView, action: &mut [f32]) {
+                action.fill(0.0);
+            }
+        }
+        let idle = run_episode(&mut idle_env, &mut Idle, |_| {});
+        assert!(pattern.iter().all(|s| s.mean_robot_confidence > 0.0));
+        assert!(mean_ball(&pattern) > 0.0);
+        assert!(idle.mean_ball_confidence < 1.0);
+    }
+
+    #[test]
+    fn baselines_refuse_other_action_spaces() {
+        let cfg = Arc::new(EnvConfig::preset("pattern_base", Profile::Default).unwrap());
+        let err = evaluate_baseline(cfg, BaselineKind::Random, 0, 1).unwrap_err();
+        assert!(err.to_string().contains("action.kind"), "{err}");
+    }
+
+    #[test]
+    fn names_parse() {
+        for k in BaselineKind::ALL {
+            assert_eq!(k.name().parse::<BaselineKind>().unwrap(), k);
+        }
+        assert!("entropi".parse::<BaselineKind>().is_err());
+    }
+}

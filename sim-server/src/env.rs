@@ -1,0 +1,396 @@
+//! One soccer-world environment: the agent's head control problem of the thesis.
+//!
+//! ## Description
+//! Four robots and a ball move on a 9 m x 6 m field. Robot 0, the agent, carries a Wolfgang-OP
+//! camera on a pan/tilt neck; the policy moves the neck to keep a world model of the ball and
+//! the three other robots confident. One step is 0.1 s.
+//!
+//! ## Action Space
+//! `Box(-1, 1, (n,), float32)`, n = 2 (Position, Velocity, Absolute) or 4 (Pattern); see
+//! [`crate::action`].
+//!
+//! ## Observation Space
+//! `Box(0, 1, (18 | 19 | 22,), float32)` laid out by [`crate::observation`], or with feature
+//! maps a dict `{"vec": ..., "map": Box(0, 255, (2, 60, 90), uint8)}` ([`crate::maps`]).
+//!
+//! ## Rewards
+//! [`crate::reward`]: visibility of the ball and the robots by default, plus the demonstration
+//! term in the Demonstration configurations.
+//!
+//! ## Starting State
+//! Motion sources drawn from the episode's random stream, neck at pan 0 and tilt 0, world model
+//! empty (confidence 0). `reset` returns the observation of this fresh world (reference
+//! profile: zeros).
+//!
+//! ## Episode End
+//! No termination exists: after `episode_steps` (4000 = 400 s) the episode is *truncated*
+//! (reference profile: 4002 steps, then terminated).
+//!
+//! ## Step order (SPEC section 6)
+//! 1. map the action to joint targets (uses the step counter k); 2. advance every motion source
+//! and draw the pose noise; 3. drive the neck joints; 4. visibility and world-model update;
+//! 5. build the observation and the histories, k += 1; 6. the reward from the state after the
+//! step (so its demonstration term uses the advanced k, as the reference code does).
+
+use std::sync::Arc;
+
+use nalgebra::Vector2;
+
+use crate::action::{joint_target, unit_action, JointTarget, Neck};
+use crate::camera::{BasePose, Camera, CameraPose};
+use crate::config::{ActionKind, EnvConfig, EpisodeEnd, FirstObservation};
+use crate::field::{clip_to_field, NUM_OBSERVED_ROBOTS, NUM_ROBOTS};
+use crate::maps::FeatureMaps;
+use crate::metrics::{EpisodeAccumulator, EpisodeSummary};
+use crate::motion::{EpisodeMotion, GameLog, GameLogError, Pose2};
+use crate::observation::{ObservationInputs, ObservationLayout};
+use crate::reward::{reward, RewardInputs};
+use crate::rng::{episode_rng, normal, SimRng};
+use crate::world_model::WorldModel;
+
+/// The outcome of one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepOutcome {
+    /// The reward.
+    pub reward: f64,
+    /// The episode reached a terminal state (reference profile only).
+    pub terminated: bool,
+    /// The episode hit its time limit.
+    pub truncated: bool,
+}
+
+impl StepOutcome {
+    /// Whether the episode is over.
+    pub fn done(&self) -> bool {
+        self.terminated || self.truncated
+    }
+}
+
+/// Where one step's observation goes.
+pub struct ObservationOut<'a> {
+    /// The vector part, `layout.dim()` floats.
+    pub vec: &'a mut [f32],
+    /// The maps, `2 x rows x cols` bytes, when the configuration has them.
+    pub maps: Option<&'a mut [u8]>,
+}
+
+/// The per-episode state that `reset` draws anew.
+struct Episode {
+    rng: SimRng,
+    motion: EpisodeMotion,
+    /// Steps taken, k.
+    k: u32,
+    /// Robot index (1..NUM_ROBOTS) of each observation slot.
+    slot_robot: [usize; NUM_OBSERVED_ROBOTS],
+    /// Noisy ball position this step, metres.
+    ball_m: Vector2<f64>,
+    /// Noisy robot poses this step; index 0 is the agent.
+    robots: [BasePose; NUM_ROBOTS],
+    neck: Neck,
+    previous_neck_n: (f64, f64),
+    previous_action: [f64; 2],
+    world_model: WorldModel,
+    camera_pose: CameraPose,
+    ball_visible: bool,
+    /// Visibility per observation slot.
+    robot_visible: [bool; NUM_OBSERVED_ROBOTS],
+    metrics: EpisodeAccumulator,
+}
+
+/// One environment. Steps allocate nothing.
+pub struct SoccerEnv {
+    cfg: Arc<EnvConfig>,
+    logs: Arc<[Arc<GameLog>]>,
+    camera: Camera,
+    layout: ObservationLayout,
+    /// View history and map channels; present when the observation or the reward needs them.
+    maps: Option<FeatureMaps>,
+    orientation_sigma_rad: f64,
+    decay_per_step: f64,
+    run_seed: u64,
+    env_index: u64,
+    episode_index: u64,
+    episode: Episode,
+}
+
+impl SoccerEnv {
+    /// A new env `env_index` of a run seeded `run_seed`, already reset to its episode 0.
+    pub fn new(cfg: Arc<EnvConfig>, logs: Arc<[Arc<GameLog>]>, run_seed: u64, env_index: u64) -> Result<Self, GameLogError> {
+        let camera = Camera::new(&cfg.camera);
+        let layout = ObservationLayout::new(&cfg.observation);
+        let needs_maps = cfg.observation.maps.enabled || cfg.reward.uses_coverage();
+        let maps = needs_maps.then(|| FeatureMaps::new(&cfg.observation.maps));
+        let episode = Self::draw_episode(&cfg, &logs, &camera, episode_rng(run_seed, env_index, 0))?;
+        Ok(SoccerEnv {
+            orientation_sigma_rad: cfg.robot_orientation_sigma_rad(),
+            decay_per_step: cfg.world_model.confidence_decay_per_s * cfg.dt_s,
+            cfg,
+            logs,
+            camera,
+            layout,
+            maps,
+            run_seed,
+            env_index,
+            episode_index: 0,
+            episode,
+        })
+    }
+
+    fn draw_episode(cfg: &EnvConfig, logs: &[Arc<GameLog>], camera: &Camera, mut rng: SimRng) -> Result<Episode, GameLogError> {
+        let motion = EpisodeMotion::new(&cfg.motion, logs, cfg.episode_steps, cfg.dt_s, &mut rng)?;
+        let mut slot_robot = [1, 2, 3];
+        for i in (1..NUM_OBSERVED_ROBOTS).rev() {
+            let j = (rand::Rng::random::<u64>(&mut rng) % (i as u64 + 1)) as usize;
+            slot_robot.swap(i, j);
+        }
+        let neck = Neck::new(camera.limits(), &cfg.joints, cfg.dt_s);
+        let mut episode = Episode {
+            rng,
+            motion,
+            k: 0,
+            slot_robot,
+            ball_m: Vector2::zeros(),
+            robots: [BasePose::default(); NUM_ROBOTS],
+            neck,
+            previous_neck_n: (0.5, 0.5),
+            previous_action: [0.5, 0.5],
+            world_model: WorldModel::default(),
+            camera_pose: camera.pose(&BasePose::default(), 0.0, 0.0),
+            ball_visible: false,
+            robot_visible: [false; NUM_OBSERVED_ROBOTS],
+            metrics: EpisodeAccumulator::default(),
+        };
+        let (ball, robots) = episode.motion.current();
+        episode.apply_noise(cfg, cfg.robot_orientation_sigma_rad(), ball, &robots);
+        episode.camera_pose = camera.pose(&episode.robots[0], 0.0, 0.0);
+        Ok(episode)
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.cfg
+    }
+
+    /// The observation layout.
+    pub fn layout(&self) -> &ObservationLayout {
+        &self.layout
+    }
+
+    /// Bytes of the map observation (0 without maps).
+    pub fn map_len(&self) -> usize {
+        match &self.maps {
+            Some(m) if self.cfg.observation.maps.enabled => m.out_len(),
+            _ => 0,
+        }
+    }
+
+    /// Number of action dimensions.
+    pub fn action_dim(&self) -> usize {
+        self.cfg.action.kind.dims()
+    }
+
+    /// Episodes started so far minus one (the current episode's index).
+    pub fn episode_index(&self) -> u64 {
+        self.episode_index
+    }
+
+    /// Sets a new run seed; the next `reset` starts episode 0 of that seed's stream.
+    pub fn reseed(&mut self, run_seed: u64) {
+        self.run_seed = run_seed;
+        self.episode_index = u64::MAX;
+    }
+
+    /// Starts the next episode (episode index + 1) and writes its first observation.
+    pub fn reset(&mut self, out: ObservationOut) -> Result<(), GameLogError> {
+        self.episode_index = self.episode_index.wrapping_add(1);
+        let rng = episode_rng(self.run_seed, self.env_index, self.episode_index);
+        self.episode = Self::draw_episode(&self.cfg, &self.logs, &self.camera, rng)?;
+        if let Some(maps) = &mut self.maps {
+            maps.clear();
+        }
+        match self.cfg.first_observation {
+            FirstObservation::FreshWorld => {
+                write_observation(&self.cfg, &self.layout, self.maps.as_ref(), &self.episode, out)
+            }
+            FirstObservation::Zeros => {
+                out.vec.fill(0.0);
+                if let Some(m) = out.maps {
+                    m.fill(0);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// One step with the policy output `action` (`action_dim()` values in [-1, 1]).
+    pub fn step(&mut self, action: &[f32], out: ObservationOut) -> StepOutcome {
+        debug_assert_eq!(action.len(), self.action_dim());
+        let SoccerEnv { cfg, camera, layout, maps, episode: ep, orientation_sigma_rad, decay_per_step, .. } = self;
+        let cfg = &**cfg;
+        let target = joint_target(&cfg.action, action, ep.k, cfg.dt_s, ep.neck.normalised());
+        let (ball, robots) = ep.motion.step(&cfg.motion, cfg.dt_s, &mut ep.rng);
+        ep.apply_noise(cfg, *orientation_sigma_rad, ball, &robots);
+        match target {
+            JointTarget::Normalised { pan_n, tilt_n } => ep.neck.drive_normalised(pan_n, tilt_n),
+            JointTarget::LookAt(point_m) => {
+                let (pan, tilt) = camera.look_at(&ep.robots[0], point_m, ep.neck.pan_rad, ep.neck.tilt_rad, cfg.action.look_at);
+                ep.neck.drive_rad(pan, tilt);
+            }
+        }
+        ep.observe(camera, *decay_per_step);
+        let view_mean_std = update_view_history(maps.as_mut(), &ep.camera_pose, cfg.reward.uses_coverage());
+        ep.previous_action = [unit_action(action[0]), unit_action(action[1])];
+        write_observation(cfg, layout, maps.as_ref(), ep, out);
+        ep.previous_neck_n = ep.neck.normalised();
+        ep.k += 1;
+        let visible_robots = ep.robot_visible.iter().filter(|&&v| v).count();
+        let r = reward(
+            &cfg.reward,
+            &RewardInputs {
+                ball_visible: ep.ball_visible,
+                visible_robots,
+                world_model: &ep.world_model,
+                view_mean_std,
+                pan_n: ep.neck.normalised().0,
+                t_s: f64::from(ep.k) * cfg.dt_s,
+            },
+        );
+        ep.metrics.add(r, &ep.world_model, ep.ball_visible, visible_robots);
+        let over = ep.k >= cfg.episode_steps;
+        StepOutcome {
+            reward: r,
+            terminated: over && cfg.episode_end == EpisodeEnd::Terminated,
+            truncated: over && cfg.episode_end == EpisodeEnd::Truncated,
+        }
+    }
+
+    /// The metrics of the current episode so far (the finished one right after a done step).
+    pub fn episode_summary(&self) -> EpisodeSummary {
+        self.episode.metrics.summary()
+    }
+
+    /// Read access to the state of the current step, for baselines, rendering and tests.
+    pub fn view(&self) -> EnvView<'_> {
+        EnvView { env: self }
+    }
+}
+
+/// Decays and refills the view history when kept; returns its mean and std when the reward
+/// needs them (else zeros, which the reward weighs by 0).
+fn update_view_history(maps: Option<&mut FeatureMaps>, pose: &CameraPose, coverage: bool) -> (f64, f64) {
+    let Some(maps) = maps else { return (0.0, 0.0) };
+    maps.update_view(&pose.fov_polygon());
+    if coverage {
+        maps.view_mean_std()
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+/// Writes the observation of the episode's current state (phase at t = k dt, before k
+/// advances; neck history from the step before).
+fn write_observation(cfg: &EnvConfig, layout: &ObservationLayout, maps: Option<&FeatureMaps>, ep: &Episode, out: ObservationOut) {
+    let inputs = ObservationInputs {
+        agent: &ep.robots[0],
+        neck_n: ep.neck.normalised(),
+        previous_neck_n: ep.previous_neck_n,
+        t_s: f64::from(ep.k) * cfg.dt_s,
+        previous_action: ep.previous_action,
+        world_model: &ep.world_model,
+    };
+    layout.write(&cfg.observation, &inputs, out.vec);
+    if let (Some(maps), Some(map_out)) = (maps, out.maps) {
+        maps.write(&ep.world_model.robots, map_out);
+    }
+}
+
+impl Episode {
+    /// The noisy poses of this step from the true ones (SPEC section 2, "Noise").
+    fn apply_noise(&mut self, cfg: &EnvConfig, orientation_sigma_rad: f64, ball: Vector2<f64>, robots: &[Pose2; NUM_ROBOTS]) {
+        let rng = &mut self.rng;
+        let sigma_ball = cfg.noise.ball_position_sigma_m;
+        self.ball_m = clip_to_field(ball + Vector2::new(normal(rng), normal(rng)) * sigma_ball);
+        let sigma_pos = cfg.noise.robot_position_sigma_m;
+        for (noisy, truth) in self.robots.iter_mut().zip(robots) {
+            let p = clip_to_field(truth.position_m + Vector2::new(normal(rng), normal(rng)) * sigma_pos);
+            *noisy = BasePose {
+                x_m: p.x,
+                y_m: p.y,
+                roll_rad: normal(rng) * orientation_sigma_rad,
+                pitch_rad: normal(rng) * orientation_sigma_rad,
+                yaw_rad: truth.yaw_rad + normal(rng) * orientation_sigma_rad,
+            };
+        }
+    }
+
+    /// Visibility and the world-model update (SPEC sections 4-5).
+    fn observe(&mut self, camera: &Camera, decay_per_step: f64) {
+        self.camera_pose = camera.pose(&self.robots[0], self.neck.pan_rad, self.neck.tilt_rad);
+        self.ball_visible = self.camera_pose.is_visible(self.ball_m);
+        let seen = |visible: bool, p: Vector2<f64>| visible.then_some(p);
+        self.world_model.ball.update(decay_per_step, seen(self.ball_visible, self.ball_m));
+        for (slot, &robot) in self.slot_robot.iter().enumerate() {
+            let p = Vector2::new(self.robots[robot].x_m, self.robots[robot].y_m);
+            let visible = self.camera_pose.is_visible(p);
+            self.robot_visible[slot] = visible;
+            self.world_model.robots[slot].update(decay_per_step, seen(visible, p));
+        }
+    }
+}
+
+/// Read-only view of an env's current step.
+#[derive(Clone, Copy)]
+pub struct EnvView<'a> {
+    env: &'a SoccerEnv,
+}
+
+impl<'a> EnvView<'a> {
+    /// Steps taken in this episode.
+    pub fn step_index(&self) -> u32 {
+        self.env.episode.k
+    }
+    /// The camera model.
+    pub fn camera(&self) -> &'a Camera {
+        &self.env.camera
+    }
+    /// The camera pose of this step.
+    pub fn camera_pose(&self) -> &'a CameraPose {
+        &self.env.episode.camera_pose
+    }
+    /// The (noisy) robot poses; index 0 is the agent.
+    pub fn robots(&self) -> &'a [BasePose; NUM_ROBOTS] {
+        &self.env.episode.robots
+    }
+    /// The robot index shown in each observation slot.
+    pub fn slot_robot(&self) -> [usize; NUM_OBSERVED_ROBOTS] {
+        self.env.episode.slot_robot
+    }
+    /// The (noisy) ball position, metres.
+    pub fn ball_m(&self) -> Vector2<f64> {
+        self.env.episode.ball_m
+    }
+    /// Whether the ball is in view.
+    pub fn ball_visible(&self) -> bool {
+        self.env.episode.ball_visible
+    }
+    /// Whether each observation slot's robot is in view.
+    pub fn robot_visible(&self) -> [bool; NUM_OBSERVED_ROBOTS] {
+        self.env.episode.robot_visible
+    }
+    /// The world model.
+    pub fn world_model(&self) -> &'a WorldModel {
+        &self.env.episode.world_model
+    }
+    /// Neck joints, normalised (pan_n, tilt_n).
+    pub fn neck_n(&self) -> (f64, f64) {
+        self.env.episode.neck.normalised()
+    }
+    /// The view history grid, when kept.
+    pub fn maps(&self) -> Option<&'a FeatureMaps> {
+        self.env.maps.as_ref()
+    }
+    /// The action space kind.
+    pub fn action_kind(&self) -> ActionKind {
+        self.env.cfg.action.kind
+    }
+}

@@ -1,0 +1,35 @@
+//! The simulation library's error type.
+
+use crate::config::ConfigError;
+use crate::motion::GameLogError;
+
+/// Why a simulation call failed. Every message names the problem and the offending input.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// The configuration is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A game log could not be used.
+    #[error(transparent)]
+    GameLog(#[from] GameLogError),
+    /// A vector env needs at least one env.
+    #[error("a vector env needs at least one env")]
+    NoEnvs,
+    /// The action batch has the wrong length.
+    #[error("expected {expected} action values (envs x action dims), got {got}")]
+    ActionCount {
+        /// num_envs x action_dim.
+        expected: usize,
+        /// What arrived.
+        got: usize,
+    },
+    /// An action value is NaN or infinite.
+    #[error("action {index} of env {env} is not a finite number")]
+    NonFiniteAction {
+        /// Slot of the env.
+        env: usize,
+        /// Component index.
+        index: usize,
+    },
+}

@@ -1,0 +1,17 @@
+//! lookout simulation.
+pub mod action;
+pub mod baselines;
+pub mod camera;
+pub mod config;
+pub mod env;
+pub mod error;
+pub mod field;
+pub mod maps;
+pub mod metrics;
+pub mod motion;
+pub mod observation;
+pub mod render;
+pub mod reward;
+pub mod rng;
+pub mod vec_env;
+pub mod world_model;

@@ -1,0 +1,100 @@
+//! Per-episode metrics: the thesis' evaluation numbers, accumulated step by step.
+
+use crate::field::NUM_OBSERVED_ROBOTS;
+use crate::world_model::WorldModel;
+
+/// What one finished episode achieved.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EpisodeSummary {
+    /// Sum of rewards.
+    pub episode_return: f64,
+    /// Number of steps.
+    pub length: u32,
+    /// Mean over steps of the ball confidence (the thesis metric).
+    pub mean_ball_confidence: f64,
+    /// Mean over steps of the mean robot confidence (the thesis metric).
+    pub mean_robot_confidence: f64,
+    /// Standard deviation over steps of the ball confidence.
+    pub std_ball_confidence: f64,
+    /// Standard deviation over steps of the mean robot confidence.
+    pub std_robot_confidence: f64,
+    /// Fraction of steps with the ball in view.
+    pub ball_visible_fraction: f64,
+    /// Mean number of observed robots in view per step.
+    pub mean_visible_robots: f64,
+}
+
+/// Running sums for one episode.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct EpisodeAccumulator {
+    episode_return: f64,
+    length: u32,
+    ball_confidence: (f64, f64),
+    robot_confidence: (f64, f64),
+    ball_visible_steps: u32,
+    visible_robots: u64,
+}
+
+fn mean_std((sum, sum_sq): (f64, f64), n: f64) -> (f64, f64) {
+    let mean = sum / n;
+    (mean, (sum_sq / n - mean * mean).max(0.0).sqrt())
+}
+
+impl EpisodeAccumulator {
+    /// Adds one step.
+    #[inline]
+    pub fn add(&mut self, reward: f64, world_model: &WorldModel, ball_visible: bool, visible_robots: usize) {
+        debug_assert!(visible_robots <= NUM_OBSERVED_ROBOTS);
+        let c_ball = world_model.ball.confidence;
+        let c_robots = world_model.mean_robot_confidence();
+        self.episode_return += reward;
+        self.length += 1;
+        self.ball_confidence.0 += c_ball;
+        self.ball_confidence.1 += c_ball * c_ball;
+        self.robot_confidence.0 += c_robots;
+        self.robot_confidence.1 += c_robots * c_robots;
+        self.ball_visible_steps += u32::from(ball_visible);
+        self.visible_robots += visible_robots as u64;
+    }
+
+    /// The summary so far (all zeros before the first step).
+    pub fn summary(&self) -> EpisodeSummary {
+        if self.length == 0 {
+            return EpisodeSummary::default();
+        }
+        let n = f64::from(self.length);
+        let (mean_ball_confidence, std_ball_confidence) = mean_std(self.ball_confidence, n);
+        let (mean_robot_confidence, std_robot_confidence) = mean_std(self.robot_confidence, n);
+        EpisodeSummary {
+            episode_return: self.episode_return,
+            length: self.length,
+            mean_ball_confidence,
+            mean_robot_confidence,
+            std_ball_confidence,
+            std_robot_confidence,
+            ball_visible_fraction: f64::from(self.ball_visible_steps) / n,
+            mean_visible_robots: self.visible_robots as f64 / n,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn summary_means_and_stds_over_steps() {
+        let mut acc = EpisodeAccumulator::default();
+        let mut wm = WorldModel::default();
+        acc.add(1.0, &wm, false, 0);
+        wm.ball.update(0.0, Some(nalgebra::Vector2::zeros()));
+        acc.add(2.0, &wm, true, 3);
+        let s = acc.summary();
+        assert_eq!((s.episode_return, s.length), (3.0, 2));
+        assert!((s.mean_ball_confidence - 0.5).abs() < 1e-12);
+        assert!((s.std_ball_confidence - 0.5).abs() < 1e-12);
+        assert_eq!(s.ball_visible_fraction, 0.5);
+        assert_eq!(s.mean_visible_robots, 1.5);
+        assert_eq!(s.mean_robot_confidence, 0.0);
+    }
+}

@@ -1,0 +1,218 @@
+//! The observation vector (SPEC section 8): its layout and how it is built.
+//!
+//! This is the one place that defines the order, size and normalisation of the observation.
+//! Every entry is a float32 in [0, 1]:
+//!
+//! | part | dims | value | in configs |
+//! |---|---|---|---|
+//! | `base_position` | 2 | x/9, y/6 of the agent | all |
+//! | `base_heading` | 2 | (sin yaw + 1)/2, (cos yaw + 1)/2 | all |
+//! | `neck_joints` | 2 | pan_n, tilt_n | all |
+//! | `neck_history` | 2 | pan_n, tilt_n of the previous step (0.5, 0.5 at start) | History |
+//! | `phase` | 1 | (sin(2 pi t / 10 s) + 1)/2, t = k dt | Demonstration |
+//! | `action_history` | 2 | the previous action a in [0, 1] (0.5, 0.5 at start) | History |
+//! | `ball` | 3 | p_x/9, p_y/6, confidence of the world-model ball | all |
+//! | `robots` | 3 x 3 | p_x/9, p_y/6, confidence of each world-model robot (slot order) | all |
+
+use std::f64::consts::TAU;
+
+use crate::camera::BasePose;
+use crate::config::{ActionHistoryEncoding, ObservationConfig};
+use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M, NUM_OBSERVED_ROBOTS};
+use crate::world_model::{Estimate, WorldModel};
+
+/// One part of the observation vector.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObsPart {
+    /// Agent position, normalised.
+    BasePosition,
+    /// Agent heading as shifted sine and cosine.
+    BaseHeading,
+    /// Current neck joints, normalised.
+    NeckJoints,
+    /// Neck joints of the previous step.
+    NeckHistory,
+    /// Phase of the demonstration sine.
+    Phase,
+    /// The previous action.
+    ActionHistory,
+    /// World-model ball estimate.
+    Ball,
+    /// World-model robot estimates.
+    Robots,
+}
+
+impl ObsPart {
+    /// The part's name on the wire and in model metadata.
+    pub fn name(self) -> &'static str {
+        match self {
+            ObsPart::BasePosition => "base_position",
+            ObsPart::BaseHeading => "base_heading",
+            ObsPart::NeckJoints => "neck_joints",
+            ObsPart::NeckHistory => "neck_history",
+            ObsPart::Phase => "phase",
+            ObsPart::ActionHistory => "action_history",
+            ObsPart::Ball => "ball",
+            ObsPart::Robots => "robots",
+        }
+    }
+
+    /// Number of float entries.
+    pub fn dims(self) -> usize {
+        match self {
+            ObsPart::Phase => 1,
+            ObsPart::Ball => 3,
+            ObsPart::Robots => 3 * NUM_OBSERVED_ROBOTS,
+            _ => 2,
+        }
+    }
+}
+
+/// The parts of one configuration's observation, in order.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ObservationLayout {
+    parts: Vec<ObsPart>,
+    dim: usize,
+}
+
+impl ObservationLayout {
+    /// The layout a configuration implies.
+    pub fn new(cfg: &ObservationConfig) -> Self {
+        let optional = |on: bool, part: ObsPart| on.then_some(part);
+        let parts: Vec<ObsPart> = [
+            Some(ObsPart::BasePosition),
+            Some(ObsPart::BaseHeading),
+            Some(ObsPart::NeckJoints),
+            optional(cfg.neck_history, ObsPart::NeckHistory),
+            optional(cfg.phase, ObsPart::Phase),
+            optional(cfg.action_history, ObsPart::ActionHistory),
+            Some(ObsPart::Ball),
+            Some(ObsPart::Robots),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        let dim = parts.iter().map(|p| p.dims()).sum();
+        ObservationLayout { parts, dim }
+    }
+
+    /// The parts in order.
+    pub fn parts(&self) -> &[ObsPart] {
+        &self.parts
+    }
+
+    /// Total number of entries.
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+}
+
+/// Everything the observation is built from, for one step.
+#[derive(Clone, Copy, Debug)]
+pub struct ObservationInputs<'a> {
+    /// The agent's (noisy) base pose.
+    pub agent: &'a BasePose,
+    /// Current neck joints, normalised (pan_n, tilt_n).
+    pub neck_n: (f64, f64),
+    /// Neck joints of the previous step, normalised.
+    pub previous_neck_n: (f64, f64),
+    /// Time since the episode start, seconds (t = k dt).
+    pub t_s: f64,
+    /// The previous action mapped to [0, 1] (first two components).
+    pub previous_action: [f64; 2],
+    /// The world model.
+    pub world_model: &'a WorldModel,
+}
+
+fn estimate_entries(e: &Estimate) -> [f64; 3] {
+    [e.position_m.x / FIELD_LENGTH_M, e.position_m.y / FIELD_WIDTH_M, e.confidence]
+}
+
+impl ObservationLayout {
+    /// Writes the observation into `out` (length [`dim`](Self::dim)).
+    pub fn write(&self, cfg: &ObservationConfig, inputs: &ObservationInputs, out: &mut [f32]) {
+        let mut i = 0;
+        let mut push = |v: f64| {
+            out[i] = v as f32;
+            i += 1;
+        };
+        for part in &self.parts {
+            match part {
+                ObsPart::BasePosition => {
+                    push(inputs.agent.x_m / FIELD_LENGTH_M);
+                    push(inputs.agent.y_m / FIELD_WIDTH_M);
+                }
+                ObsPart::BaseHeading => {
+                    let (sin, cos) = inputs.agent.yaw_rad.sin_cos();
+                    push((sin + 1.0) / 2.0);
+                    push((cos + 1.0) / 2.0);
+                }
+                ObsPart::NeckJoints => {
+                    push(inputs.neck_n.0);
+                    push(inputs.neck_n.1);
+                }
+                ObsPart::NeckHistory => {
+                    push(inputs.previous_neck_n.0);
+                    push(inputs.previous_neck_n.1);
+                }
+                ObsPart::Phase => push(((TAU * inputs.t_s / cfg.phase_period_s).sin() + 1.0) / 2.0),
+                ObsPart::ActionHistory => {
+                    for a in inputs.previous_action {
+                        let a = a.clamp(0.0, 1.0);
+                        push(match cfg.action_history_encoding {
+                            ActionHistoryEncoding::Unit => a,
+                            ActionHistoryEncoding::ReferenceDoubleMapped => (a + 1.0) / 2.0,
+                        });
+                    }
+                }
+                ObsPart::Ball => estimate_entries(&inputs.world_model.ball).into_iter().for_each(&mut push),
+                ObsPart::Robots => {
+                    for robot in &inputs.world_model.robots {
+                        estimate_entries(robot).into_iter().for_each(&mut push);
+                    }
+                }
+            }
+        }
+        debug_assert_eq!(i, self.dim);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn layout(neck_history: bool, phase: bool, action_history: bool) -> ObservationLayout {
+        ObservationLayout::new(&ObservationConfig { neck_history, phase, action_history, ..Default::default() })
+    }
+
+    #[test]
+    fn sizes_match_the_thesis() {
+        assert_eq!(layout(false, false, false).dim(), 18, "Base");
+        assert_eq!(layout(false, true, false).dim(), 19, "Demonstration");
+        assert_eq!(layout(true, false, true).dim(), 22, "History");
+    }
+
+    #[test]
+    fn entries_are_written_in_order_and_normalised() {
+        let cfg = ObservationConfig { neck_history: true, phase: true, action_history: true, ..Default::default() };
+        let layout = ObservationLayout::new(&cfg);
+        let mut wm = WorldModel::default();
+        wm.ball.update(0.01, Some(nalgebra::Vector2::new(4.5, 3.0)));
+        let agent = BasePose { x_m: 9.0, y_m: 1.5, yaw_rad: std::f64::consts::FRAC_PI_2, ..Default::default() };
+        let inputs = ObservationInputs {
+            agent: &agent,
+            neck_n: (0.25, 1.0),
+            previous_neck_n: (0.5, 0.5),
+            t_s: 2.5,
+            previous_action: [0.0, 1.0],
+            world_model: &wm,
+        };
+        let mut out = vec![f32::NAN; layout.dim()];
+        layout.write(&cfg, &inputs, &mut out);
+        let expected = [1.0, 0.25, 1.0, 0.5, 0.25, 1.0, 0.5, 0.5, 1.0, 0.0, 1.0, 0.5, 0.5, 1.0, 0.0, 0.0, 0.0];
+        for (i, e) in expected.iter().enumerate() {
+            assert!((out[i] - e).abs() < 1e-6, "entry {i}: {} != {e}", out[i]);
+        }
+        assert!(out.iter().all(|v| (0.0..=1.0).contains(v)));
+    }
+}

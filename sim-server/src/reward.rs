@@ -1,0 +1,95 @@
+//! The reward (SPEC section 9), computed from the state after the step.
+//!
+//! r = base + w_ball_vis [ball visible] + w_robot_vis (visible robots / 3)
+//!   + w_ball_conf c_ball + w_robot_conf mean(c_robots)
+//!   + w_cov_mean mean(view history)/255 + w_cov_std std(view history)/255
+//!   + w_demo (pan_n - (sin(2 pi t / 10 s) + 1)/2)^2
+
+use std::f64::consts::TAU;
+
+use crate::config::RewardConfig;
+use crate::field::NUM_OBSERVED_ROBOTS;
+use crate::world_model::WorldModel;
+
+/// What the reward is computed from.
+#[derive(Clone, Copy, Debug)]
+pub struct RewardInputs<'a> {
+    /// Whether the ball is in view this step.
+    pub ball_visible: bool,
+    /// Number of observed robots in view this step.
+    pub visible_robots: usize,
+    /// The world model after this step's update.
+    pub world_model: &'a WorldModel,
+    /// Mean and std of the view history in [0, 255] (zeros when no coverage term is used).
+    pub view_mean_std: (f64, f64),
+    /// Current pan, normalised.
+    pub pan_n: f64,
+    /// Time of the demonstration, seconds (t = k dt with k already advanced).
+    pub t_s: f64,
+}
+
+/// The demonstration's pan target at time `t_s`.
+pub fn demonstration_pan_n(cfg: &RewardConfig, t_s: f64) -> f64 {
+    ((TAU * t_s / cfg.demonstration_period_s).sin() + 1.0) / 2.0
+}
+
+/// The reward of one step.
+pub fn reward(cfg: &RewardConfig, inputs: &RewardInputs) -> f64 {
+    let wm = inputs.world_model;
+    let ball_visible = if inputs.ball_visible { 1.0 } else { 0.0 };
+    let demo_error = inputs.pan_n - demonstration_pan_n(cfg, inputs.t_s);
+    cfg.base
+        + cfg.ball_visible * ball_visible
+        + cfg.robot_visible * inputs.visible_robots as f64 / NUM_OBSERVED_ROBOTS as f64
+        + cfg.ball_confidence * wm.ball.confidence
+        + cfg.robot_confidence * wm.mean_robot_confidence()
+        + cfg.coverage_mean * inputs.view_mean_std.0 / 255.0
+        + cfg.coverage_std * inputs.view_mean_std.1 / 255.0
+        + cfg.demonstration * demo_error * demo_error
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn inputs(wm: &WorldModel) -> RewardInputs<'_> {
+        RewardInputs { ball_visible: true, visible_robots: 2, world_model: wm, view_mean_std: (51.0, 25.5), pan_n: 1.0, t_s: 2.5 }
+    }
+
+    #[test]
+    fn thesis_weights_reward_visibility_only() {
+        let wm = WorldModel::default();
+        let r = reward(&RewardConfig::default(), &inputs(&wm));
+        assert!((r - (1.0 + 2.0 / 3.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn every_weight_enters() {
+        let mut wm = WorldModel::default();
+        wm.ball.update(0.0, Some(nalgebra::Vector2::new(1.0, 1.0)));
+        let cfg = RewardConfig {
+            base: 1.0,
+            ball_visible: 0.0,
+            robot_visible: 0.0,
+            ball_confidence: 2.0,
+            robot_confidence: 3.0,
+            coverage_mean: 5.0,
+            coverage_std: 10.0,
+            demonstration: -1.0,
+            demonstration_period_s: 10.0,
+        };
+        let mut i = inputs(&wm);
+        i.pan_n = 0.5;
+        let r = reward(&cfg, &i);
+        let expected = 1.0 + 2.0 * 1.0 + 3.0 * 0.0 + 5.0 * 0.2 + 10.0 * 0.1 - 0.25;
+        assert!((r - expected).abs() < 1e-12, "{r} vs {expected}");
+    }
+
+    #[test]
+    fn demonstration_has_a_10_s_period() {
+        let cfg = RewardConfig::default();
+        assert!((demonstration_pan_n(&cfg, 2.5) - 1.0).abs() < 1e-12);
+        assert!((demonstration_pan_n(&cfg, 7.5) - 0.0).abs() < 1e-12);
+        assert!((demonstration_pan_n(&cfg, 3.0) - demonstration_pan_n(&cfg, 13.0)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,276 @@
+//! Step N environments at once, on all cores, with auto-reset.
+//!
+//! Outputs live in contiguous buffers (`num_envs x obs_dim` floats, `num_envs x map_len` bytes,
+//! one reward and flag per env) that stay allocated across steps, so a step allocates nothing.
+//! When an env's episode ends, its terminal observation is kept (in slot order of
+//! [`VecEnv::finished`]), its episode summary recorded, and the env is reset in the same step:
+//! the observation buffer then holds the first observation of the next episode.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::config::EnvConfig;
+use crate::env::{ObservationOut, SoccerEnv, StepOutcome};
+use crate::error::SimError;
+use crate::metrics::EpisodeSummary;
+use crate::motion::GameLog;
+use crate::observation::ObservationLayout;
+
+/// An episode that ended in the last step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FinishedEpisode {
+    /// Index of the env within this vector env.
+    pub slot: usize,
+    /// The episode's metrics.
+    pub summary: EpisodeSummary,
+}
+
+/// Per-env scratch written by the parallel step and gathered afterwards.
+#[derive(Debug)]
+struct SlotScratch {
+    outcome: Option<StepOutcome>,
+    finished: Option<EpisodeSummary>,
+    terminal_obs: Vec<f32>,
+    terminal_maps: Vec<u8>,
+    reset_error: Option<SimError>,
+}
+
+impl SlotScratch {
+    fn new(obs_dim: usize, map_len: usize) -> Self {
+        SlotScratch {
+            outcome: None,
+            finished: None,
+            terminal_obs: vec![0.0; obs_dim],
+            terminal_maps: vec![0; map_len],
+            reset_error: None,
+        }
+    }
+}
+
+/// N environments of one configuration.
+pub struct VecEnv {
+    envs: Vec<SoccerEnv>,
+    pool: Option<Arc<rayon::ThreadPool>>,
+    obs_dim: usize,
+    map_len: usize,
+    obs: Vec<f32>,
+    /// `num_envs x map_len.max(1)` bytes: rayon chunks must be non-empty, so without maps
+    /// each env owns one unused byte. [`VecEnv::maps`] exposes only the real part.
+    maps: Vec<u8>,
+    rewards: Vec<f32>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    scratch: Vec<SlotScratch>,
+    finished: Vec<FinishedEpisode>,
+    terminal_obs: Vec<f32>,
+    terminal_maps: Vec<u8>,
+}
+
+/// Loads every game log a configuration names.
+pub fn load_game_logs(cfg: &EnvConfig) -> Result<Arc<[Arc<GameLog>]>, SimError> {
+    let logs: Result<Vec<_>, _> = cfg.motion.game_logs.iter().map(|p| GameLog::load(p, cfg.dt_s).map(Arc::new)).collect();
+    Ok(logs?.into())
+}
+
+impl VecEnv {
+    /// Envs with the given global indices (the determinism key of each), reset to episode 0.
+    pub fn new(cfg: Arc<EnvConfig>, run_seed: u64, env_indices: &[u64]) -> Result<Self, SimError> {
+        cfg.validate()?;
+        let logs = load_game_logs(&cfg)?;
+        let envs = env_indices
+            .iter()
+            .map(|&i| SoccerEnv::new(Arc::clone(&cfg), Arc::clone(&logs), run_seed, i))
+            .collect::<Result<Vec<_>, _>>()?;
+        let first = envs.first().ok_or(SimError::NoEnvs)?;
+        let (obs_dim, map_len) = (first.layout().dim(), first.map_len());
+        let n = envs.len();
+        let mut v = VecEnv {
+            envs,
+            pool: None,
+            obs_dim,
+            map_len,
+            obs: vec![0.0; n * obs_dim],
+            maps: vec![0; n * map_len.max(1)],
+            rewards: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            scratch: (0..n).map(|_| SlotScratch::new(obs_dim, map_len)).collect(),
+            finished: Vec::with_capacity(n),
+            terminal_obs: Vec::with_capacity(n * obs_dim),
+            terminal_maps: Vec::with_capacity(n * map_len),
+        };
+        v.reset_all(None)?;
+        Ok(v)
+    }
+
+    /// Runs steps on this pool instead of rayon's global one.
+    pub fn with_thread_pool(mut self, pool: Arc<rayon::ThreadPool>) -> Self {
+        self.pool = Some(pool);
+        self
+    }
+
+    /// Number of envs.
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Floats per observation vector.
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// Bytes per map observation (0 without maps).
+    pub fn map_len(&self) -> usize {
+        self.map_len
+    }
+
+    /// Action values per env.
+    pub fn action_dim(&self) -> usize {
+        self.envs[0].action_dim()
+    }
+
+    /// The observation layout.
+    pub fn layout(&self) -> &ObservationLayout {
+        self.envs[0].layout()
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EnvConfig {
+        self.envs[0].config()
+    }
+
+    /// The env in slot `i`.
+    pub fn env(&self, i: usize) -> &SoccerEnv {
+        &self.envs[i]
+    }
+
+    /// Starts a new episode in every env, after switching to `reseed` when given (episode
+    /// counters restart at 0 of the new seed's streams).
+    pub fn reset_all(&mut self, reseed: Option<u64>) -> Result<(), SimError> {
+        let (d, m) = (self.obs_dim, self.map_len);
+        let mc = m.max(1);
+        for (i, env) in self.envs.iter_mut().enumerate() {
+            if let Some(seed) = reseed {
+                env.reseed(seed);
+            }
+            let maps = (m > 0).then(|| &mut self.maps[i * mc..i * mc + m]);
+            env.reset(ObservationOut { vec: &mut self.obs[i * d..(i + 1) * d], maps })?;
+        }
+        self.finished.clear();
+        self.terminal_obs.clear();
+        self.terminal_maps.clear();
+        Ok(())
+    }
+
+    /// One step of every env with `actions` (`num_envs x action_dim`, row-major).
+    pub fn step(&mut self, actions: &[f32]) -> Result<(), SimError> {
+        self.check_actions(actions)?;
+        let (d, m, a) = (self.obs_dim, self.map_len, self.action_dim());
+        let VecEnv { envs, pool, obs, maps, scratch, .. } = self;
+        let mut work = move || {
+            envs.par_iter_mut()
+                .zip(obs.par_chunks_mut(d))
+                .zip(maps.par_chunks_mut(m.max(1)))
+                .zip(scratch.par_iter_mut())
+                .zip(actions.par_chunks(a))
+                .for_each(|((((env, obs), maps), scratch), action)| step_one(env, action, obs, &mut maps[..m], scratch));
+        };
+        match pool {
+            Some(pool) => pool.install(work),
+            None => work(),
+        }
+        self.gather()
+    }
+
+    fn check_actions(&self, actions: &[f32]) -> Result<(), SimError> {
+        let expected = self.num_envs() * self.action_dim();
+        if actions.len() != expected {
+            return Err(SimError::ActionCount { expected, got: actions.len() });
+        }
+        match actions.iter().position(|x| !x.is_finite()) {
+            Some(i) => Err(SimError::NonFiniteAction { env: i / self.action_dim(), index: i % self.action_dim() }),
+            None => Ok(()),
+        }
+    }
+
+    /// Serial pass after the parallel step: flags, rewards, finished episodes in slot order.
+    fn gather(&mut self) -> Result<(), SimError> {
+        self.finished.clear();
+        self.terminal_obs.clear();
+        self.terminal_maps.clear();
+        for (slot, s) in self.scratch.iter_mut().enumerate() {
+            if let Some(err) = s.reset_error.take() {
+                return Err(err);
+            }
+            let outcome = s.outcome.take().expect("every env stepped");
+            self.rewards[slot] = outcome.reward as f32;
+            self.terminated[slot] = outcome.terminated;
+            self.truncated[slot] = outcome.truncated;
+            if let Some(summary) = s.finished.take() {
+                self.finished.push(FinishedEpisode { slot, summary });
+                self.terminal_obs.extend_from_slice(&s.terminal_obs);
+                self.terminal_maps.extend_from_slice(&s.terminal_maps);
+            }
+        }
+        Ok(())
+    }
+
+    /// Observations after the last step or reset, `num_envs x obs_dim`.
+    pub fn obs(&self) -> &[f32] {
+        &self.obs
+    }
+
+    /// Maps after the last step or reset, `num_envs x map_len` (empty without maps).
+    pub fn maps(&self) -> &[u8] {
+        if self.map_len == 0 {
+            &[]
+        } else {
+            &self.maps
+        }
+    }
+
+    /// Rewards of the last step.
+    pub fn rewards(&self) -> &[f32] {
+        &self.rewards
+    }
+
+    /// Termination flags of the last step.
+    pub fn terminated(&self) -> &[bool] {
+        &self.terminated
+    }
+
+    /// Truncation flags of the last step.
+    pub fn truncated(&self) -> &[bool] {
+        &self.truncated
+    }
+
+    /// Episodes that ended in the last step, in slot order.
+    pub fn finished(&self) -> &[FinishedEpisode] {
+        &self.finished
+    }
+
+    /// Terminal observations of [`finished`](Self::finished), one row each, same order.
+    pub fn terminal_obs(&self) -> &[f32] {
+        &self.terminal_obs
+    }
+
+    /// Terminal maps of [`finished`](Self::finished), one block each (empty without maps).
+    pub fn terminal_maps(&self) -> &[u8] {
+        &self.terminal_maps
+    }
+}
+
+fn step_one(env: &mut SoccerEnv, action: &[f32], obs: &mut [f32], maps: &mut [u8], scratch: &mut SlotScratch) {
+    let has_maps = !maps.is_empty();
+    let outcome = env.step(action, ObservationOut { vec: obs, maps: has_maps.then_some(&mut *maps) });
+    scratch.outcome = Some(outcome);
+    if outcome.done() {
+        scratch.finished = Some(env.episode_summary());
+        scratch.terminal_obs.copy_from_slice(obs);
+        scratch.terminal_maps.copy_from_slice(maps);
+        if let Err(e) = env.reset(ObservationOut { vec: obs, maps: has_maps.then_some(maps) }) {
+            scratch.reset_error = Some(e.into());
+        }
+    }
+}
