@@ -42,7 +42,15 @@ macro_rules! messages {
         }
     )*};
 }
-messages!(WorkerInfo, ControlRequest, ControlReply, StepRequest, StepReply, StepError, Goodbye);
+messages!(
+    WorkerInfo,
+    ControlRequest,
+    ControlReply,
+    StepRequest,
+    StepReply,
+    StepError,
+    Goodbye
+);
 
 /// Encodes `message` (header + body) into a new buffer. On the hot path prefer
 /// [`encode_into`], which reuses one.
@@ -87,11 +95,14 @@ pub fn peek_header(bytes: &[u8]) -> Result<Header, DecodeError> {
 pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
     let header = peek_header(bytes)?;
     if header.kind != M::KIND {
-        return Err(DecodeError::WrongKind { expected: M::KIND, found: header.kind });
+        return Err(DecodeError::WrongKind {
+            expected: M::KIND,
+            found: header.kind,
+        });
     }
     let body = bytes.get(HEADER_LEN..).ok_or(DecodeError::Truncated)?;
-    let (message, used) = bincode::serde::decode_from_slice::<M, _>(body, wire_config())
-        .map_err(DecodeError::from_bincode)?;
+    let (message, used) =
+        bincode::serde::decode_from_slice::<M, _>(body, wire_config()).map_err(DecodeError::from_bincode)?;
     match body.len() - used {
         0 => Ok(message),
         extra => Err(DecodeError::TrailingBytes { extra }),
@@ -104,7 +115,10 @@ mod tests {
     use crate::{ControlReply, Goodbye, StepRequest};
 
     fn goodbye() -> Goodbye {
-        Goodbye { worker_id: "w".into(), reason: "bye".into() }
+        Goodbye {
+            worker_id: "w".into(),
+            reason: "bye".into(),
+        }
     }
 
     #[test]
@@ -128,10 +142,16 @@ mod tests {
         let mut bytes = encode(&goodbye());
         assert_eq!(
             decode::<StepRequest>(&bytes),
-            Err(DecodeError::WrongKind { expected: MessageKind::StepRequest, found: MessageKind::Goodbye })
+            Err(DecodeError::WrongKind {
+                expected: MessageKind::StepRequest,
+                found: MessageKind::Goodbye
+            })
         );
         bytes.extend_from_slice(&[0, 0]);
-        assert_eq!(decode::<Goodbye>(&bytes), Err(DecodeError::TrailingBytes { extra: 2 }));
+        assert_eq!(
+            decode::<Goodbye>(&bytes),
+            Err(DecodeError::TrailingBytes { extra: 2 })
+        );
     }
 
     #[test]

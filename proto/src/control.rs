@@ -149,16 +149,28 @@ mod tests {
                 run_seed: 3,
                 env_indices: vec![4, 5],
             }),
-            ControlRequest::Reset(ResetRequest { session_id: 1, reseed: None, options_json: "{}".into() }),
+            ControlRequest::Reset(ResetRequest {
+                session_id: 1,
+                reseed: None,
+                options_json: "{}".into(),
+            }),
             ControlRequest::Close(CloseRequest { session_id: 1 }),
-            ControlRequest::GetAttr(GetAttrRequest { session_id: 1, name: "n".into(), slots: vec![] }),
+            ControlRequest::GetAttr(GetAttrRequest {
+                session_id: 1,
+                name: "n".into(),
+                slots: vec![],
+            }),
             ControlRequest::SetAttr(SetAttrRequest {
                 session_id: 1,
                 name: "n".into(),
                 value_json: "1".into(),
                 slots: vec![0],
             }),
-            ControlRequest::Render(RenderRequest { session_id: 1, slots: vec![1], px_per_m: 10 }),
+            ControlRequest::Render(RenderRequest {
+                session_id: 1,
+                slots: vec![1],
+                px_per_m: 10,
+            }),
         ];
         for request in requests {
             assert_eq!(decode::<ControlRequest>(&encode(&request)), Ok(request));

@@ -1,7 +1,7 @@
 //! [`DecodeError`]: everything that can be wrong with bytes received from the network.
 
-use crate::header::MessageKind;
 use crate::codec::MAX_MESSAGE_BYTES;
+use crate::header::MessageKind;
 
 /// Why a byte string is not the expected lookout message.
 ///
@@ -48,7 +48,9 @@ pub enum DecodeError {
     #[error("malformed message body: {0}")]
     Malformed(String),
     /// The payload, or a length inside it, exceeds [`MAX_MESSAGE_BYTES`].
-    #[error("message too large: the payload or a length inside it exceeds the {MAX_MESSAGE_BYTES}-byte limit")]
+    #[error(
+        "message too large: the payload or a length inside it exceeds the {MAX_MESSAGE_BYTES}-byte limit"
+    )]
     TooLarge,
     /// A complete message was decoded but bytes remain after it.
     #[error("{extra} trailing bytes after a complete message (sender and receiver disagree on the layout)")]
@@ -86,7 +88,10 @@ mod tests {
     #[test]
     fn bincode_errors_map_onto_variants() {
         use bincode::error::DecodeError as B;
-        assert_eq!(DecodeError::from_bincode(B::UnexpectedEnd { additional: 3 }), DecodeError::Truncated);
+        assert_eq!(
+            DecodeError::from_bincode(B::UnexpectedEnd { additional: 3 }),
+            DecodeError::Truncated
+        );
         assert_eq!(DecodeError::from_bincode(B::LimitExceeded), DecodeError::TooLarge);
         assert!(matches!(
             DecodeError::from_bincode(B::InvalidBooleanValue(7)),

@@ -91,7 +91,11 @@ pub struct Header {
 impl Header {
     /// The header this build writes in front of a message of `kind`.
     pub fn new(kind: MessageKind) -> Header {
-        Header { magic: MAGIC, protocol_version: PROTOCOL_VERSION, kind }
+        Header {
+            magic: MAGIC,
+            protocol_version: PROTOCOL_VERSION,
+            kind,
+        }
     }
 
     /// The 7 header bytes.
@@ -119,7 +123,11 @@ impl Header {
             });
         }
         let kind = MessageKind::from_u8(kind).ok_or(DecodeError::UnknownKind(kind))?;
-        Ok(Header { magic: [m0, m1, m2, m3], protocol_version, kind })
+        Ok(Header {
+            magic: [m0, m1, m2, m3],
+            protocol_version,
+            kind,
+        })
     }
 }
 
@@ -157,6 +165,9 @@ mod tests {
             Header::parse(b"LKT\0\x02\x00\x05"),
             Err(DecodeError::VersionMismatch { ours: 1, theirs: 2 })
         );
-        assert_eq!(Header::parse(b"LKT\0\x01\x00\x09"), Err(DecodeError::UnknownKind(9)));
+        assert_eq!(
+            Header::parse(b"LKT\0\x01\x00\x09"),
+            Err(DecodeError::UnknownKind(9))
+        );
     }
 }

@@ -82,7 +82,10 @@ mod tests {
 
     #[test]
     fn goodbye_round_trips() {
-        let bye = Goodbye { worker_id: "w".into(), reason: "SIGTERM".into() };
+        let bye = Goodbye {
+            worker_id: "w".into(),
+            reason: "SIGTERM".into(),
+        };
         assert_eq!(decode::<Goodbye>(&encode(&bye)), Ok(bye));
     }
 }

@@ -59,8 +59,14 @@ pub fn validate_segment(segment: &str) -> Result<(), KeyError> {
     if segment.is_empty() {
         return Err(KeyError::Empty);
     }
-    match segment.chars().find(|&c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'))) {
-        Some(found) => Err(KeyError::BadChar { segment: segment.to_owned(), found }),
+    match segment
+        .chars()
+        .find(|&c| !(c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.')))
+    {
+        Some(found) => Err(KeyError::BadChar {
+            segment: segment.to_owned(),
+            found,
+        }),
         None => Ok(()),
     }
 }
@@ -119,7 +125,17 @@ pub fn worker_goodbyes(ns: &str) -> String {
 }
 
 fn session_key(ns: &str, worker_id: &str, learner_id: &str, session_id: u64, leaf: &str) -> String {
-    key(ns, &["worker", worker_id, "session", learner_id, &session_id.to_string(), leaf])
+    key(
+        ns,
+        &[
+            "worker",
+            worker_id,
+            "session",
+            learner_id,
+            &session_id.to_string(),
+            leaf,
+        ],
+    )
 }
 
 /// `lookout/<ns>/worker/<wid>/session/<lid>/<sid>/actions`: where a learner publishes the
@@ -200,12 +216,24 @@ pub struct SessionKey<'a> {
 pub fn parse_session_key(key: &str) -> Option<SessionKey<'_>> {
     let mut chunks = key.split('/');
     let mut next = || chunks.next();
-    let (root, namespace, worker, worker_id, session, learner_id, sid, leaf, rest) =
-        (next()?, next()?, next()?, next()?, next()?, next()?, next()?, next()?, next());
+    let (root, namespace, worker, worker_id, session, learner_id, sid, leaf, rest) = (
+        next()?,
+        next()?,
+        next()?,
+        next()?,
+        next()?,
+        next()?,
+        next()?,
+        next()?,
+        next(),
+    );
     if root != ROOT || worker != "worker" || session != "session" || rest.is_some() {
         return None;
     }
-    if [namespace, worker_id, learner_id].iter().any(|s| validate_segment(s).is_err()) {
+    if [namespace, worker_id, learner_id]
+        .iter()
+        .any(|s| validate_segment(s).is_err())
+    {
         return None;
     }
     let session_id: u64 = sid.parse().ok()?;
@@ -218,7 +246,13 @@ pub fn parse_session_key(key: &str) -> Option<SessionKey<'_>> {
         "errors" => StepChannel::Errors,
         _ => return None,
     };
-    Some(SessionKey { namespace, worker_id, learner_id, session_id, channel })
+    Some(SessionKey {
+        namespace,
+        worker_id,
+        learner_id,
+        session_id,
+        channel,
+    })
 }
 
 #[cfg(test)]
@@ -236,12 +270,30 @@ mod tests {
             (worker_control("ns", "w1"), "lookout/ns/worker/w1/control"),
             (worker_goodbye("ns", "w1"), "lookout/ns/worker/w1/goodbye"),
             (worker_goodbyes("ns"), "lookout/ns/worker/*/goodbye"),
-            (step_actions("ns", "w1", "l1", 42), "lookout/ns/worker/w1/session/l1/42/actions"),
-            (step_actions_all("ns", "w1"), "lookout/ns/worker/w1/session/*/*/actions"),
-            (step_results("ns", "w1", "l1", 42), "lookout/ns/worker/w1/session/l1/42/results"),
-            (step_errors("ns", "w1", "l1", 42), "lookout/ns/worker/w1/session/l1/42/errors"),
-            (learner_step_results("ns", "l1"), "lookout/ns/worker/*/session/l1/*/results"),
-            (learner_step_errors("ns", "l1"), "lookout/ns/worker/*/session/l1/*/errors"),
+            (
+                step_actions("ns", "w1", "l1", 42),
+                "lookout/ns/worker/w1/session/l1/42/actions",
+            ),
+            (
+                step_actions_all("ns", "w1"),
+                "lookout/ns/worker/w1/session/*/*/actions",
+            ),
+            (
+                step_results("ns", "w1", "l1", 42),
+                "lookout/ns/worker/w1/session/l1/42/results",
+            ),
+            (
+                step_errors("ns", "w1", "l1", 42),
+                "lookout/ns/worker/w1/session/l1/42/errors",
+            ),
+            (
+                learner_step_results("ns", "l1"),
+                "lookout/ns/worker/*/session/l1/*/results",
+            ),
+            (
+                learner_step_errors("ns", "l1"),
+                "lookout/ns/worker/*/session/l1/*/errors",
+            ),
             (learner_token("ns", "l1"), "lookout/ns/learner/l1"),
             (learner_tokens("ns"), "lookout/ns/learner/*"),
         ];
@@ -261,9 +313,23 @@ mod tests {
     #[test]
     fn bad_segments_are_named_with_the_bad_character() {
         assert_eq!(validate_segment(""), Err(KeyError::Empty));
-        for (s, found) in [("a/b", '/'), ("*", '*'), ("$x", '$'), ("a?", '?'), ("a#", '#'), ("a b", ' '), ("é", 'é')] {
+        for (s, found) in [
+            ("a/b", '/'),
+            ("*", '*'),
+            ("$x", '$'),
+            ("a?", '?'),
+            ("a#", '#'),
+            ("a b", ' '),
+            ("é", 'é'),
+        ] {
             let err = validate_segment(s).unwrap_err();
-            assert_eq!(err, KeyError::BadChar { segment: s.into(), found });
+            assert_eq!(
+                err,
+                KeyError::BadChar {
+                    segment: s.into(),
+                    found
+                }
+            );
             assert!(err.to_string().contains(&format!("{s:?}")), "{err}");
         }
     }
@@ -274,10 +340,26 @@ mod tests {
         let parsed = parse_session_key(&key).unwrap();
         assert_eq!(
             parsed,
-            SessionKey { namespace: "ns", worker_id: "w1", learner_id: "l1", session_id: 42, channel: StepChannel::Actions }
+            SessionKey {
+                namespace: "ns",
+                worker_id: "w1",
+                learner_id: "l1",
+                session_id: 42,
+                channel: StepChannel::Actions
+            }
         );
-        assert_eq!(parse_session_key(&step_results("ns", "w", "l", 0)).unwrap().channel, StepChannel::Results);
-        assert_eq!(parse_session_key(&step_errors("ns", "w", "l", u64::MAX)).unwrap().session_id, u64::MAX);
+        assert_eq!(
+            parse_session_key(&step_results("ns", "w", "l", 0))
+                .unwrap()
+                .channel,
+            StepChannel::Results
+        );
+        assert_eq!(
+            parse_session_key(&step_errors("ns", "w", "l", u64::MAX))
+                .unwrap()
+                .session_id,
+            u64::MAX
+        );
     }
 
     #[test]

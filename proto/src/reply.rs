@@ -126,7 +126,10 @@ impl From<&DecodeError> for ErrorCode {
 impl From<&DecodeError> for ErrorReply {
     /// The reply a worker sends when a request does not decode: the code and the error text.
     fn from(err: &DecodeError) -> ErrorReply {
-        ErrorReply { code: err.into(), message: err.to_string() }
+        ErrorReply {
+            code: err.into(),
+            message: err.to_string(),
+        }
     }
 }
 
@@ -143,7 +146,10 @@ mod tests {
 
     #[test]
     fn error_codes_are_u32_in_declaration_order() {
-        let reply = ControlReply::Error(ErrorReply { code: ErrorCode::Internal, message: String::new() });
+        let reply = ControlReply::Error(ErrorReply {
+            code: ErrorCode::Internal,
+            message: String::new(),
+        });
         let bytes = encode(&reply);
         assert_eq!(&bytes[HEADER_LEN..HEADER_LEN + 8], &[6, 0, 0, 0, 7, 0, 0, 0]);
         assert_eq!(decode::<ControlReply>(&bytes), Ok(reply));
@@ -153,7 +159,11 @@ mod tests {
     fn a_version_mismatch_becomes_a_named_error_reply() {
         let reply = ErrorReply::from(&DecodeError::VersionMismatch { ours: 1, theirs: 2 });
         assert_eq!(reply.code, ErrorCode::VersionMismatch);
-        assert!(reply.message.contains("v1") && reply.message.contains("v2"), "{}", reply.message);
+        assert!(
+            reply.message.contains("v1") && reply.message.contains("v2"),
+            "{}",
+            reply.message
+        );
         assert_eq!(ErrorCode::from(&DecodeError::Truncated), ErrorCode::BadRequest);
     }
 }

@@ -44,7 +44,8 @@ pub struct EnvSpec {
 impl EnvSpec {
     /// Bytes of one env's map observation (`c * r * w`), 0 without maps.
     pub fn map_len(&self) -> usize {
-        self.map_shape.map_or(0, |[c, r, w]| c as usize * r as usize * w as usize)
+        self.map_shape
+            .map_or(0, |[c, r, w]| c as usize * r as usize * w as usize)
     }
 }
 
@@ -81,7 +82,12 @@ mod tests {
 
     #[test]
     fn reset_reply_obs_start_at_offset_31() {
-        let batch = ObservationBatch { session_id: 5, num_envs: 2, obs: vec![1.0, 2.0], maps: vec![7] };
+        let batch = ObservationBatch {
+            session_id: 5,
+            num_envs: 2,
+            obs: vec![1.0, 2.0],
+            maps: vec![7],
+        };
         let bytes = encode(&ControlReply::Reset(batch.clone()));
         assert_eq!(&bytes[7..11], &1u32.to_le_bytes());
         assert_eq!(&bytes[11..19], &5u64.to_le_bytes());
@@ -99,7 +105,10 @@ mod tests {
             preset: "p".into(),
             profile: "default".into(),
             obs_dim: 2,
-            obs_parts: vec![ObsPart { name: "ball".into(), dims: 2 }],
+            obs_parts: vec![ObsPart {
+                name: "ball".into(),
+                dims: 2,
+            }],
             map_shape: Some([2, 3, 4]),
             action_dim: 2,
             action_low: -1.0,

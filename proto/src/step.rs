@@ -125,7 +125,11 @@ mod tests {
 
     #[test]
     fn step_request_actions_start_at_offset_31() {
-        let request = StepRequest { session_id: 1, seq: 2, actions: vec![0.5, 1.5] };
+        let request = StepRequest {
+            session_id: 1,
+            seq: 2,
+            actions: vec![0.5, 1.5],
+        };
         let bytes = encode(&request);
         assert_eq!(u64_at(&bytes, 23), 2);
         assert_eq!(&bytes[31..35], &0.5f32.to_le_bytes());
@@ -163,7 +167,16 @@ mod tests {
         };
         let bytes = encode(&reply);
         // Walk the arrays as the Python codec does: (element size, expected count).
-        let arrays = [(4, 2), (1, 2), (1, 2), (EpisodeEnd::WIRE_LEN, 1), (4, 1), (1, 0), (4, 2), (1, 0)];
+        let arrays = [
+            (4, 2),
+            (1, 2),
+            (1, 2),
+            (EpisodeEnd::WIRE_LEN, 1),
+            (4, 1),
+            (1, 0),
+            (4, 2),
+            (1, 0),
+        ];
         let mut at = 31;
         for (size, count) in arrays {
             assert_eq!(u64_at(&bytes, at), count, "array at offset {at}");
@@ -177,7 +190,12 @@ mod tests {
 
     #[test]
     fn step_error_round_trips() {
-        let err = StepError { session_id: 1, seq: 2, code: ErrorCode::UnknownSession, message: "m".into() };
+        let err = StepError {
+            session_id: 1,
+            seq: 2,
+            code: ErrorCode::UnknownSession,
+            message: "m".into(),
+        };
         assert_eq!(decode::<StepError>(&encode(&err)), Ok(err));
     }
 }

@@ -83,12 +83,17 @@ mod tests {
     }
 
     fn config() -> impl bincode::config::Config {
-        bincode::config::standard().with_fixed_int_encoding().with_little_endian()
+        bincode::config::standard()
+            .with_fixed_int_encoding()
+            .with_little_endian()
     }
 
     #[test]
     fn strings_round_trip_like_plain_strings() {
-        let value = Texts { one: "héllo".into(), many: vec![String::new(), "x".into()] };
+        let value = Texts {
+            one: "héllo".into(),
+            many: vec![String::new(), "x".into()],
+        };
         let bytes = bincode::serde::encode_to_vec(&value, config()).unwrap();
         let (back, used): (Texts, usize) = bincode::serde::decode_from_slice(&bytes, config()).unwrap();
         assert_eq!((back, used), (value, bytes.len()));
@@ -99,6 +104,9 @@ mod tests {
         let mut bytes = (u64::MAX / 2).to_le_bytes().to_vec();
         bytes.extend_from_slice(b"abc");
         let result = bincode::serde::decode_from_slice::<Texts, _>(&bytes, config());
-        assert!(matches!(result, Err(bincode::error::DecodeError::UnexpectedEnd { .. })), "{result:?}");
+        assert!(
+            matches!(result, Err(bincode::error::DecodeError::UnexpectedEnd { .. })),
+            "{result:?}"
+        );
     }
 }

@@ -20,11 +20,16 @@ fn samples_match_the_golden_files() {
     for sample in samples::all() {
         let path = dir.join(format!("{}.bin", sample.name));
         if blessing() {
-            std::fs::write(&path, &sample.bytes).unwrap_or_else(|e| panic!("writing {}: {e}", path.display()));
+            std::fs::write(&path, &sample.bytes)
+                .unwrap_or_else(|e| panic!("writing {}: {e}", path.display()));
             continue;
         }
-        let golden = std::fs::read(&path)
-            .unwrap_or_else(|e| panic!("reading {} ({e}); run with LOOKOUT_BLESS=1 to create it", path.display()));
+        let golden = std::fs::read(&path).unwrap_or_else(|e| {
+            panic!(
+                "reading {} ({e}); run with LOOKOUT_BLESS=1 to create it",
+                path.display()
+            )
+        });
         if golden != sample.bytes {
             stale.push(sample.name);
         }
@@ -40,8 +45,14 @@ fn samples_match_the_golden_files() {
 fn golden_files_decode_to_their_samples() {
     for sample in samples::all() {
         let path = golden_dir().join(format!("{}.bin", sample.name));
-        let Ok(golden) = std::fs::read(&path) else { continue };
-        assert!((sample.decodes_to_itself)(&golden), "{} does not decode to its sample", path.display());
+        let Ok(golden) = std::fs::read(&path) else {
+            continue;
+        };
+        assert!(
+            (sample.decodes_to_itself)(&golden),
+            "{} does not decode to its sample",
+            path.display()
+        );
     }
 }
 
@@ -51,7 +62,13 @@ fn golden_dir_holds_exactly_the_samples() {
     expected.sort();
     let mut found: Vec<String> = std::fs::read_dir(golden_dir())
         .expect("proto/golden exists")
-        .map(|entry| entry.expect("readable dir entry").file_name().to_string_lossy().into_owned())
+        .map(|entry| {
+            entry
+                .expect("readable dir entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
         .filter(|name| name.ends_with(".bin"))
         .collect();
     found.sort();
@@ -67,7 +84,9 @@ fn readme_lists_every_file_with_its_size() {
         let file = format!("`{}.bin`", sample.name);
         let size = format!("| {} |", sample.bytes.len());
         assert!(
-            readme.lines().any(|line| line.contains(&file) && line.contains(&size)),
+            readme
+                .lines()
+                .any(|line| line.contains(&file) && line.contains(&size)),
             "README.md has no table row for {file} with size {}",
             sample.bytes.len()
         );

@@ -45,8 +45,18 @@ fn decode_as_everything(bytes: &[u8]) {
 fn every_sample_round_trips() {
     for sample in samples::all() {
         assert!((sample.decodes_to_itself)(&sample.bytes), "{}", sample.name);
-        assert_eq!(reencode_as(sample.kind, &sample.bytes).as_ref(), Ok(&sample.bytes), "{}", sample.name);
-        assert_eq!(peek_header(&sample.bytes), Ok(Header::new(sample.kind)), "{}", sample.name);
+        assert_eq!(
+            reencode_as(sample.kind, &sample.bytes).as_ref(),
+            Ok(&sample.bytes),
+            "{}",
+            sample.name
+        );
+        assert_eq!(
+            peek_header(&sample.bytes),
+            Ok(Header::new(sample.kind)),
+            "{}",
+            sample.name
+        );
     }
 }
 
@@ -55,7 +65,12 @@ fn every_truncation_is_reported_as_truncated() {
     for sample in samples::all() {
         for len in 0..sample.bytes.len() {
             let cut = &sample.bytes[..len];
-            assert_eq!(reencode_as(sample.kind, cut), Err(DecodeError::Truncated), "{} cut to {len}", sample.name);
+            assert_eq!(
+                reencode_as(sample.kind, cut),
+                Err(DecodeError::Truncated),
+                "{} cut to {len}",
+                sample.name
+            );
             decode_as_everything(cut);
         }
     }
@@ -124,7 +139,14 @@ fn samples_body_offset(rng: &mut XorShift, len: usize, width: usize) -> usize {
 
 #[test]
 fn huge_length_prefixes_are_refused_without_allocating() {
-    let huge = [u64::MAX, u64::MAX / 2, 1 << 40, MAX_MESSAGE_BYTES as u64 + 1, MAX_MESSAGE_BYTES as u64 - 1, 1 << 24];
+    let huge = [
+        u64::MAX,
+        u64::MAX / 2,
+        1 << 40,
+        MAX_MESSAGE_BYTES as u64 + 1,
+        MAX_MESSAGE_BYTES as u64 - 1,
+        1 << 24,
+    ];
     for sample in samples::all() {
         for at in HEADER_LEN..=sample.bytes.len().saturating_sub(8) {
             for value in huge {
@@ -143,13 +165,23 @@ fn huge_length_prefixes_are_refused_without_allocating() {
 
 #[test]
 fn a_huge_length_prefix_is_too_large_or_truncated() {
-    let goodbye = encode(&Goodbye { worker_id: "w-0".into(), reason: "x".into() });
-    let step = encode(&StepRequest { session_id: 1, seq: 1, actions: vec![1.0; 4] });
+    let goodbye = encode(&Goodbye {
+        worker_id: "w-0".into(),
+        reason: "x".into(),
+    });
+    let step = encode(&StepRequest {
+        session_id: 1,
+        seq: 1,
+        actions: vec![1.0; 4],
+    });
     // (bytes, offset of a length prefix)
     for (bytes, at) in [(goodbye, HEADER_LEN), (step, 23)] {
         for (value, want) in [
             (u64::MAX, [DecodeError::TooLarge, DecodeError::Truncated]),
-            (MAX_MESSAGE_BYTES as u64 + 1, [DecodeError::TooLarge, DecodeError::Truncated]),
+            (
+                MAX_MESSAGE_BYTES as u64 + 1,
+                [DecodeError::TooLarge, DecodeError::Truncated],
+            ),
             (1 << 20, [DecodeError::Truncated, DecodeError::Truncated]),
         ] {
             let mut bytes = bytes.clone();
@@ -160,7 +192,10 @@ fn a_huge_length_prefix_is_too_large_or_truncated() {
         }
     }
     // A string length beyond the limit is refused before it is compared with the input.
-    let mut bytes = encode(&Goodbye { worker_id: "w-0".into(), reason: "x".into() });
+    let mut bytes = encode(&Goodbye {
+        worker_id: "w-0".into(),
+        reason: "x".into(),
+    });
     bytes[HEADER_LEN..HEADER_LEN + 8].copy_from_slice(&u64::MAX.to_le_bytes());
     assert_eq!(decode::<Goodbye>(&bytes), Err(DecodeError::TooLarge));
 }
@@ -172,10 +207,20 @@ fn version_mismatch_names_both_versions() {
             let mut bytes = sample.bytes.clone();
             bytes[4..6].copy_from_slice(&theirs.to_le_bytes());
             let err = reencode_as(sample.kind, &bytes).unwrap_err();
-            assert_eq!(err, DecodeError::VersionMismatch { ours: PROTOCOL_VERSION, theirs }, "{}", sample.name);
+            assert_eq!(
+                err,
+                DecodeError::VersionMismatch {
+                    ours: PROTOCOL_VERSION,
+                    theirs
+                },
+                "{}",
+                sample.name
+            );
             let text = err.to_string();
             assert!(
-                text.contains(&format!("this peer speaks v{PROTOCOL_VERSION}, the message is v{theirs}")),
+                text.contains(&format!(
+                    "this peer speaks v{PROTOCOL_VERSION}, the message is v{theirs}"
+                )),
                 "{text}"
             );
         }
@@ -188,7 +233,10 @@ fn wrong_kind_is_reported() {
         for expected in MessageKind::ALL.into_iter().filter(|&k| k != sample.kind) {
             assert_eq!(
                 reencode_as(expected, &sample.bytes),
-                Err(DecodeError::WrongKind { expected, found: sample.kind }),
+                Err(DecodeError::WrongKind {
+                    expected,
+                    found: sample.kind
+                }),
                 "{} decoded as {expected}",
                 sample.name
             );
@@ -199,9 +247,18 @@ fn wrong_kind_is_reported() {
 #[test]
 fn foreign_and_damaged_headers_are_named() {
     assert_eq!(peek_header(b"{\"seq\": 1}"), Err(DecodeError::BadMagic));
-    assert_eq!(decode::<StepReply>(b"LKT\x01\x01\x00\x05"), Err(DecodeError::BadMagic));
-    assert_eq!(decode::<StepReply>(b"LKT\0\x01\x00\x00"), Err(DecodeError::UnknownKind(0)));
-    assert_eq!(decode::<StepReply>(b"LKT\0\x01\x00\xFF"), Err(DecodeError::UnknownKind(255)));
+    assert_eq!(
+        decode::<StepReply>(b"LKT\x01\x01\x00\x05"),
+        Err(DecodeError::BadMagic)
+    );
+    assert_eq!(
+        decode::<StepReply>(b"LKT\0\x01\x00\x00"),
+        Err(DecodeError::UnknownKind(0))
+    );
+    assert_eq!(
+        decode::<StepReply>(b"LKT\0\x01\x00\xFF"),
+        Err(DecodeError::UnknownKind(255))
+    );
 }
 
 #[test]
@@ -209,7 +266,12 @@ fn trailing_bytes_are_counted() {
     for sample in samples::all() {
         let mut bytes = sample.bytes.clone();
         bytes.extend_from_slice(&[0; 3]);
-        assert_eq!(reencode_as(sample.kind, &bytes), Err(DecodeError::TrailingBytes { extra: 3 }), "{}", sample.name);
+        assert_eq!(
+            reencode_as(sample.kind, &bytes),
+            Err(DecodeError::TrailingBytes { extra: 3 }),
+            "{}",
+            sample.name
+        );
     }
 }
 
@@ -217,14 +279,32 @@ fn trailing_bytes_are_counted() {
 fn bad_enum_bool_and_utf8_are_malformed() {
     // ControlRequest variant index 6 does not exist.
     let bytes = [b"LKT\0\x01\x00\x02".as_slice(), &[6, 0, 0, 0]].concat();
-    assert!(matches!(decode::<ControlRequest>(&bytes), Err(DecodeError::Malformed(_))));
+    assert!(matches!(
+        decode::<ControlRequest>(&bytes),
+        Err(DecodeError::Malformed(_))
+    ));
     // Goodbye with a worker id that is not UTF-8.
-    let bytes = [b"LKT\0\x01\x00\x07".as_slice(), &[1, 0, 0, 0, 0, 0, 0, 0, 0xFF], &[0; 8]].concat();
-    assert!(matches!(decode::<Goodbye>(&bytes), Err(DecodeError::Malformed(_))));
+    let bytes = [
+        b"LKT\0\x01\x00\x07".as_slice(),
+        &[1, 0, 0, 0, 0, 0, 0, 0, 0xFF],
+        &[0; 8],
+    ]
+    .concat();
+    assert!(matches!(
+        decode::<Goodbye>(&bytes),
+        Err(DecodeError::Malformed(_))
+    ));
     // EpisodeEnd.worker_lost = 2 is not a bool.
-    let mut reply = samples::all().into_iter().find(|s| s.name == "step_reply").unwrap().bytes;
+    let mut reply = samples::all()
+        .into_iter()
+        .find(|s| s.name == "step_reply")
+        .unwrap()
+        .bytes;
     let worker_lost = 31 + (8 + 12) + (8 + 3) + (8 + 3) + 8 + EpisodeEnd::WIRE_LEN - 1;
     assert_eq!(reply[worker_lost], 0);
     reply[worker_lost] = 2;
-    assert!(matches!(decode::<StepReply>(&reply), Err(DecodeError::Malformed(_))));
+    assert!(matches!(
+        decode::<StepReply>(&reply),
+        Err(DecodeError::Malformed(_))
+    ));
 }

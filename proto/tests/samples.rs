@@ -4,6 +4,9 @@
 
 use lookout_proto::*;
 
+/// Whether some bytes decode to exactly a sample's message.
+type DecodesTo = Box<dyn Fn(&[u8]) -> bool>;
+
 /// A sample: its golden file name, kind, bytes and a check that bytes decode back to it.
 pub struct Sample {
     /// File stem under `proto/golden/`.
@@ -13,7 +16,7 @@ pub struct Sample {
     /// `encode(&message)`.
     pub bytes: Vec<u8>,
     /// Whether the given bytes decode to exactly this sample's message.
-    pub decodes_to_itself: Box<dyn Fn(&[u8]) -> bool>,
+    pub decodes_to_itself: DecodesTo,
 }
 
 fn sample<M: Message + PartialEq + 'static>(name: &'static str, message: M) -> Sample {
@@ -58,7 +61,16 @@ fn spec() -> EnvSpec {
         preset: "pattern_base".into(),
         profile: "default".into(),
         obs_dim: 4,
-        obs_parts: vec![ObsPart { name: "ball".into(), dims: 2 }, ObsPart { name: "robots".into(), dims: 2 }],
+        obs_parts: vec![
+            ObsPart {
+                name: "ball".into(),
+                dims: 2,
+            },
+            ObsPart {
+                name: "robots".into(),
+                dims: 2,
+            },
+        ],
         map_shape: Some([2, 3, 4]),
         action_dim: 2,
         action_low: -1.0,
@@ -104,12 +116,23 @@ pub fn all() -> Vec<Sample> {
         ),
         sample(
             "control_request_reset",
-            ControlRequest::Reset(ResetRequest { session_id: SESSION, reseed: Some(99), options_json: "{}".into() }),
+            ControlRequest::Reset(ResetRequest {
+                session_id: SESSION,
+                reseed: Some(99),
+                options_json: "{}".into(),
+            }),
         ),
-        sample("control_request_close", ControlRequest::Close(CloseRequest { session_id: SESSION })),
+        sample(
+            "control_request_close",
+            ControlRequest::Close(CloseRequest { session_id: SESSION }),
+        ),
         sample(
             "control_request_get_attr",
-            ControlRequest::GetAttr(GetAttrRequest { session_id: SESSION, name: "render_mode".into(), slots: vec![0, 2] }),
+            ControlRequest::GetAttr(GetAttrRequest {
+                session_id: SESSION,
+                name: "render_mode".into(),
+                slots: vec![0, 2],
+            }),
         ),
         sample(
             "control_request_set_attr",
@@ -122,9 +145,19 @@ pub fn all() -> Vec<Sample> {
         ),
         sample(
             "control_request_render",
-            ControlRequest::Render(RenderRequest { session_id: SESSION, slots: vec![1], px_per_m: 20 }),
+            ControlRequest::Render(RenderRequest {
+                session_id: SESSION,
+                slots: vec![1],
+                px_per_m: 20,
+            }),
         ),
-        sample("control_reply_opened", ControlReply::Opened(OpenReply { session_id: SESSION, spec: spec() })),
+        sample(
+            "control_reply_opened",
+            ControlReply::Opened(OpenReply {
+                session_id: SESSION,
+                spec: spec(),
+            }),
+        ),
         sample(
             "control_reply_reset",
             ControlReply::Reset(ObservationBatch {
@@ -137,7 +170,9 @@ pub fn all() -> Vec<Sample> {
         sample("control_reply_closed", ControlReply::Closed),
         sample(
             "control_reply_attr",
-            ControlReply::Attr(AttrReply { values_json: vec!["null".into(), "\"rgb_array\"".into()] }),
+            ControlReply::Attr(AttrReply {
+                values_json: vec!["null".into(), "\"rgb_array\"".into()],
+            }),
         ),
         sample("control_reply_attr_set", ControlReply::AttrSet),
         sample(
@@ -155,7 +190,14 @@ pub fn all() -> Vec<Sample> {
                 message: "worker w-0 has 0 free slots, 3 requested".into(),
             }),
         ),
-        sample("step_request", StepRequest { session_id: SESSION, seq: 7, actions: ramp(6, -0.5, 0.25) }),
+        sample(
+            "step_request",
+            StepRequest {
+                session_id: SESSION,
+                seq: 7,
+                actions: ramp(6, -0.5, 0.25),
+            },
+        ),
         sample(
             "step_reply",
             StepReply {
@@ -193,6 +235,12 @@ pub fn all() -> Vec<Sample> {
                 message: "expected 6 actions (3 envs x 2), got 5".into(),
             },
         ),
-        sample("goodbye", Goodbye { worker_id: "w-0".into(), reason: "SIGTERM".into() }),
+        sample(
+            "goodbye",
+            Goodbye {
+                worker_id: "w-0".into(),
+                reason: "SIGTERM".into(),
+            },
+        ),
     ]
 }

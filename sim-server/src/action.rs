@@ -10,7 +10,9 @@ use std::f64::consts::TAU;
 use nalgebra::Vector2;
 
 use crate::camera::JointLimits;
-use crate::config::{ActionConfig, ActionKind, JointConfig, JointMotion, OutOfRangeTarget, VelocityTiltInput};
+use crate::config::{
+    ActionConfig, ActionKind, JointConfig, JointMotion, OutOfRangeTarget, VelocityTiltInput,
+};
 use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M};
 
 /// Maps one policy output component from [-1, 1] to [0, 1] (not clipped).
@@ -38,7 +40,10 @@ pub enum JointTarget {
 pub fn joint_target(cfg: &ActionConfig, x: &[f32], k: u32, dt_s: f64, current: (f64, f64)) -> JointTarget {
     let a = |i: usize| unit_action(x[i]);
     match cfg.kind {
-        ActionKind::Position => JointTarget::Normalised { pan_n: a(0), tilt_n: a(1) },
+        ActionKind::Position => JointTarget::Normalised {
+            pan_n: a(0),
+            tilt_n: a(1),
+        },
         ActionKind::Velocity => {
             let tilt_input = match cfg.velocity_tilt_input {
                 VelocityTiltInput::Own => a(1),
@@ -57,7 +62,9 @@ pub fn joint_target(cfg: &ActionConfig, x: &[f32], k: u32, dt_s: f64, current: (
                 tilt_n: (wave(cfg.pattern_tilt_period_s) * a(2) + a(3) - 0.5).clamp(0.0, 1.0),
             }
         }
-        ActionKind::Absolute => JointTarget::LookAt(Vector2::new(a(0) * FIELD_LENGTH_M, a(1) * FIELD_WIDTH_M)),
+        ActionKind::Absolute => {
+            JointTarget::LookAt(Vector2::new(a(0) * FIELD_LENGTH_M, a(1) * FIELD_WIDTH_M))
+        }
     }
 }
 
@@ -96,7 +103,13 @@ impl Neck {
             JointMotion::SpeedLimited => cfg.max_speed_rad_s * dt_s,
             JointMotion::Instant => f64::INFINITY,
         };
-        Neck { limits, rule: cfg.out_of_range_target, max_step_rad, pan_rad: 0.0, tilt_rad: 0.0 }
+        Neck {
+            limits,
+            rule: cfg.out_of_range_target,
+            max_step_rad,
+            pan_rad: 0.0,
+            tilt_rad: 0.0,
+        }
     }
 
     /// Back to the initial pose.
@@ -105,9 +118,13 @@ impl Neck {
         self.tilt_rad = 0.0;
     }
 
-    /// Normalised (pan_n, tilt_n) in [0, 1].
+    /// Normalised (pan_n, tilt_n) in [0, 1] (clamped: the joints stay in range, but the
+    /// radian round trip can leave a rounding residue of 1e-16 outside it).
     pub fn normalised(&self) -> (f64, f64) {
-        (self.limits.pan_n(self.pan_rad), self.limits.tilt_n(self.tilt_rad))
+        (
+            self.limits.pan_n(self.pan_rad).clamp(0.0, 1.0),
+            self.limits.tilt_n(self.tilt_rad).clamp(0.0, 1.0),
+        )
     }
 
     /// Moves towards normalised targets under the range rule and the speed limit.
@@ -135,7 +152,10 @@ mod tests {
     }
 
     fn pattern_pan(k: u32) -> f64 {
-        let cfg = ActionConfig { kind: ActionKind::Pattern, ..ActionConfig::default() };
+        let cfg = ActionConfig {
+            kind: ActionKind::Pattern,
+            ..ActionConfig::default()
+        };
         match joint_target(&cfg, &[1.0, 0.0, 1.0, 0.0], k, 0.1, (0.5, 0.0)) {
             JointTarget::Normalised { pan_n, .. } => pan_n,
             other => panic!("{other:?}"),
@@ -144,57 +164,103 @@ mod tests {
 
     #[test]
     fn pattern_pan_repeats_every_4_s_and_tilt_every_8_s() {
-        let cfg = ActionConfig { kind: ActionKind::Pattern, ..ActionConfig::default() };
+        let cfg = ActionConfig {
+            kind: ActionKind::Pattern,
+            ..ActionConfig::default()
+        };
         let target = |k| match joint_target(&cfg, &[1.0, 0.0, 1.0, 0.0], k, 0.1, (0.5, 0.0)) {
             JointTarget::Normalised { pan_n, tilt_n } => (pan_n, tilt_n),
             other => panic!("{other:?}"),
         };
         for k in 0..100 {
-            assert!((target(k).0 - target(k + 40).0).abs() < 1e-9, "pan period 4 s at k={k}");
-            assert!((target(k).1 - target(k + 80).1).abs() < 1e-9, "tilt period 8 s at k={k}");
+            assert!(
+                (target(k).0 - target(k + 40).0).abs() < 1e-9,
+                "pan period 4 s at k={k}"
+            );
+            assert!(
+                (target(k).1 - target(k + 80).1).abs() < 1e-9,
+                "tilt period 8 s at k={k}"
+            );
         }
         assert!((target(10).0 - 1.0).abs() < 1e-9, "pan peaks at t = 1 s");
         assert!((target(20).1 - 1.0).abs() < 1e-9, "tilt peaks at t = 2 s");
-        assert!((target(10).0 - target(30).0).abs() > 0.9, "half a pan period apart");
+        assert!(
+            (target(10).0 - target(30).0).abs() > 0.9,
+            "half a pan period apart"
+        );
         assert!((pattern_pan(0) - 0.5).abs() < 1e-9);
     }
 
     #[test]
     fn velocity_moves_at_most_005_per_step_and_reference_tilt_follows_pan() {
-        let cfg = ActionConfig { kind: ActionKind::Velocity, ..ActionConfig::default() };
+        let cfg = ActionConfig {
+            kind: ActionKind::Velocity,
+            ..ActionConfig::default()
+        };
         assert_eq!(
             joint_target(&cfg, &[1.0, -1.0], 0, 0.1, (0.5, 0.5)),
-            JointTarget::Normalised { pan_n: 0.55, tilt_n: 0.45 }
+            JointTarget::Normalised {
+                pan_n: 0.55,
+                tilt_n: 0.45
+            }
         );
-        let reference = ActionConfig { velocity_tilt_input: VelocityTiltInput::Pan, ..cfg };
+        let reference = ActionConfig {
+            velocity_tilt_input: VelocityTiltInput::Pan,
+            ..cfg
+        };
         assert_eq!(
             joint_target(&reference, &[1.0, -1.0], 0, 0.1, (0.5, 0.5)),
-            JointTarget::Normalised { pan_n: 0.55, tilt_n: 0.55 }
+            JointTarget::Normalised {
+                pan_n: 0.55,
+                tilt_n: 0.55
+            }
         );
     }
 
     #[test]
     fn absolute_maps_to_field_points() {
-        let cfg = ActionConfig { kind: ActionKind::Absolute, ..ActionConfig::default() };
-        assert_eq!(joint_target(&cfg, &[1.0, -1.0], 0, 0.1, (0.5, 0.0)), JointTarget::LookAt(Vector2::new(9.0, 0.0)));
+        let cfg = ActionConfig {
+            kind: ActionKind::Absolute,
+            ..ActionConfig::default()
+        };
+        assert_eq!(
+            joint_target(&cfg, &[1.0, -1.0], 0, 0.1, (0.5, 0.0)),
+            JointTarget::LookAt(Vector2::new(9.0, 0.0))
+        );
     }
 
     #[test]
     fn joints_obey_the_speed_limit_and_the_range_rule() {
         let mut n = neck(&JointConfig::default());
         n.drive_normalised(1.0, 1.0);
-        assert!((n.pan_rad - 0.817).abs() < 1e-12, "one step moves 8.17 rad/s * 0.1 s");
+        assert!(
+            (n.pan_rad - 0.817).abs() < 1e-12,
+            "one step moves 8.17 rad/s * 0.1 s"
+        );
         assert!((n.tilt_rad - 0.817).abs() < 1e-12, "60 deg takes two steps");
         n.drive_normalised(2.0, -1.0);
-        assert!((n.pan_rad - 90f64.to_radians()).abs() < 1e-12, "clipped to +90 deg");
+        assert!(
+            (n.pan_rad - 90f64.to_radians()).abs() < 1e-12,
+            "clipped to +90 deg"
+        );
         assert!(n.tilt_rad.abs() < 1e-12, "clipped to 0 deg");
 
-        let reference = JointConfig { out_of_range_target: OutOfRangeTarget::Ignore, motion: JointMotion::Instant, ..JointConfig::default() };
+        let reference = JointConfig {
+            out_of_range_target: OutOfRangeTarget::Ignore,
+            motion: JointMotion::Instant,
+            ..JointConfig::default()
+        };
         let mut r = neck(&reference);
         r.drive_normalised(1.0, 0.5);
         assert!((r.pan_rad - 90f64.to_radians()).abs() < 1e-12, "instant");
         r.drive_normalised(1.2, 0.25);
-        assert!((r.pan_rad - 90f64.to_radians()).abs() < 1e-12, "out of range ignored on pan");
-        assert!((r.tilt_rad - 15f64.to_radians()).abs() < 1e-12, "tilt still moves");
+        assert!(
+            (r.pan_rad - 90f64.to_radians()).abs() < 1e-12,
+            "out of range ignored on pan"
+        );
+        assert!(
+            (r.tilt_rad - 15f64.to_radians()).abs() < 1e-12,
+            "tilt still moves"
+        );
     }
 }

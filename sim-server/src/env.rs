@@ -27,10 +27,13 @@
 //! (reference profile: 4002 steps, then terminated).
 //!
 //! ## Step order (SPEC section 6)
-//! 1. map the action to joint targets (uses the step counter k); 2. advance every motion source
-//! and draw the pose noise; 3. drive the neck joints; 4. visibility and world-model update;
-//! 5. build the observation and the histories, k += 1; 6. the reward from the state after the
-//! step (so its demonstration term uses the advanced k, as the reference code does).
+//! 1. map the action to joint targets (uses the step counter k);
+//! 2. advance every motion source and draw the pose noise;
+//! 3. drive the neck joints;
+//! 4. visibility and world-model update;
+//! 5. build the observation and the histories, k += 1;
+//! 6. the reward from the state after the step (so its demonstration term uses the advanced
+//!    k, as the reference code does).
 
 use std::sync::Arc;
 
@@ -44,6 +47,7 @@ use crate::maps::FeatureMaps;
 use crate::metrics::{EpisodeAccumulator, EpisodeSummary};
 use crate::motion::{EpisodeMotion, GameLog, GameLogError, Pose2};
 use crate::observation::{ObservationInputs, ObservationLayout};
+use crate::render::{BallMark, Estimate as RenderEstimate, RobotMark, Scene, ViewHistory};
 use crate::reward::{reward, RewardInputs};
 use crate::rng::{episode_rng, normal, SimRng};
 use crate::world_model::WorldModel;
@@ -109,13 +113,21 @@ pub struct SoccerEnv {
     decay_per_step: f64,
     run_seed: u64,
     env_index: u64,
+    /// Index of the current episode in the env's stream; `u64::MAX` before the first reset,
+    /// which wraps it to 0.
     episode_index: u64,
     episode: Episode,
 }
 
 impl SoccerEnv {
-    /// A new env `env_index` of a run seeded `run_seed`, already reset to its episode 0.
-    pub fn new(cfg: Arc<EnvConfig>, logs: Arc<[Arc<GameLog>]>, run_seed: u64, env_index: u64) -> Result<Self, GameLogError> {
+    /// A new env `env_index` of a run seeded `run_seed`. Its state is episode 0 (so a view or a
+    /// step is valid at once), and the first `reset` starts episode 0 again, not episode 1.
+    pub fn new(
+        cfg: Arc<EnvConfig>,
+        logs: Arc<[Arc<GameLog>]>,
+        run_seed: u64,
+        env_index: u64,
+    ) -> Result<Self, GameLogError> {
         let camera = Camera::new(&cfg.camera);
         let layout = ObservationLayout::new(&cfg.observation);
         let needs_maps = cfg.observation.maps.enabled || cfg.reward.uses_coverage();
@@ -131,12 +143,17 @@ impl SoccerEnv {
             maps,
             run_seed,
             env_index,
-            episode_index: 0,
+            episode_index: u64::MAX,
             episode,
         })
     }
 
-    fn draw_episode(cfg: &EnvConfig, logs: &[Arc<GameLog>], camera: &Camera, mut rng: SimRng) -> Result<Episode, GameLogError> {
+    fn draw_episode(
+        cfg: &EnvConfig,
+        logs: &[Arc<GameLog>],
+        camera: &Camera,
+        mut rng: SimRng,
+    ) -> Result<Episode, GameLogError> {
         let motion = EpisodeMotion::new(&cfg.motion, logs, cfg.episode_steps, cfg.dt_s, &mut rng)?;
         let mut slot_robot = [1, 2, 3];
         for i in (1..NUM_OBSERVED_ROBOTS).rev() {
@@ -189,9 +206,13 @@ impl SoccerEnv {
         self.cfg.action.kind.dims()
     }
 
-    /// Episodes started so far minus one (the current episode's index).
+    /// The current episode's index in the env's stream (0 until the first reset has passed).
     pub fn episode_index(&self) -> u64 {
-        self.episode_index
+        if self.episode_index == u64::MAX {
+            0
+        } else {
+            self.episode_index
+        }
     }
 
     /// Sets a new run seed; the next `reset` starts episode 0 of that seed's stream.
@@ -225,7 +246,16 @@ impl SoccerEnv {
     /// One step with the policy output `action` (`action_dim()` values in [-1, 1]).
     pub fn step(&mut self, action: &[f32], out: ObservationOut) -> StepOutcome {
         debug_assert_eq!(action.len(), self.action_dim());
-        let SoccerEnv { cfg, camera, layout, maps, episode: ep, orientation_sigma_rad, decay_per_step, .. } = self;
+        let SoccerEnv {
+            cfg,
+            camera,
+            layout,
+            maps,
+            episode: ep,
+            orientation_sigma_rad,
+            decay_per_step,
+            ..
+        } = self;
         let cfg = &**cfg;
         let target = joint_target(&cfg.action, action, ep.k, cfg.dt_s, ep.neck.normalised());
         let (ball, robots) = ep.motion.step(&cfg.motion, cfg.dt_s, &mut ep.rng);
@@ -233,7 +263,13 @@ impl SoccerEnv {
         match target {
             JointTarget::Normalised { pan_n, tilt_n } => ep.neck.drive_normalised(pan_n, tilt_n),
             JointTarget::LookAt(point_m) => {
-                let (pan, tilt) = camera.look_at(&ep.robots[0], point_m, ep.neck.pan_rad, ep.neck.tilt_rad, cfg.action.look_at);
+                let (pan, tilt) = camera.look_at(
+                    &ep.robots[0],
+                    point_m,
+                    ep.neck.pan_rad,
+                    ep.neck.tilt_rad,
+                    cfg.action.look_at,
+                );
                 ep.neck.drive_rad(pan, tilt);
             }
         }
@@ -255,7 +291,8 @@ impl SoccerEnv {
                 t_s: f64::from(ep.k) * cfg.dt_s,
             },
         );
-        ep.metrics.add(r, &ep.world_model, ep.ball_visible, visible_robots);
+        ep.metrics
+            .add(r, &ep.world_model, ep.ball_visible, visible_robots);
         let over = ep.k >= cfg.episode_steps;
         StepOutcome {
             reward: r,
@@ -289,7 +326,13 @@ fn update_view_history(maps: Option<&mut FeatureMaps>, pose: &CameraPose, covera
 
 /// Writes the observation of the episode's current state (phase at t = k dt, before k
 /// advances; neck history from the step before).
-fn write_observation(cfg: &EnvConfig, layout: &ObservationLayout, maps: Option<&FeatureMaps>, ep: &Episode, out: ObservationOut) {
+fn write_observation(
+    cfg: &EnvConfig,
+    layout: &ObservationLayout,
+    maps: Option<&FeatureMaps>,
+    ep: &Episode,
+    out: ObservationOut,
+) {
     let inputs = ObservationInputs {
         agent: &ep.robots[0],
         neck_n: ep.neck.normalised(),
@@ -305,19 +348,34 @@ fn write_observation(cfg: &EnvConfig, layout: &ObservationLayout, maps: Option<&
 }
 
 impl Episode {
-    /// The noisy poses of this step from the true ones (SPEC section 2, "Noise").
-    fn apply_noise(&mut self, cfg: &EnvConfig, orientation_sigma_rad: f64, ball: Vector2<f64>, robots: &[Pose2; NUM_ROBOTS]) {
+    /// The noisy poses of this step from the true ones (SPEC section 2, "Noise"). Roll and
+    /// pitch noise is drawn for the agent only: nothing observes the other robots' sway.
+    fn apply_noise(
+        &mut self,
+        cfg: &EnvConfig,
+        orientation_sigma_rad: f64,
+        ball: Vector2<f64>,
+        robots: &[Pose2; NUM_ROBOTS],
+    ) {
         let rng = &mut self.rng;
         let sigma_ball = cfg.noise.ball_position_sigma_m;
         self.ball_m = clip_to_field(ball + Vector2::new(normal(rng), normal(rng)) * sigma_ball);
         let sigma_pos = cfg.noise.robot_position_sigma_m;
-        for (noisy, truth) in self.robots.iter_mut().zip(robots) {
+        for (i, (noisy, truth)) in self.robots.iter_mut().zip(robots).enumerate() {
             let p = clip_to_field(truth.position_m + Vector2::new(normal(rng), normal(rng)) * sigma_pos);
+            let (roll_rad, pitch_rad) = if i == 0 {
+                (
+                    normal(rng) * orientation_sigma_rad,
+                    normal(rng) * orientation_sigma_rad,
+                )
+            } else {
+                (0.0, 0.0)
+            };
             *noisy = BasePose {
                 x_m: p.x,
                 y_m: p.y,
-                roll_rad: normal(rng) * orientation_sigma_rad,
-                pitch_rad: normal(rng) * orientation_sigma_rad,
+                roll_rad,
+                pitch_rad,
                 yaw_rad: truth.yaw_rad + normal(rng) * orientation_sigma_rad,
             };
         }
@@ -328,7 +386,9 @@ impl Episode {
         self.camera_pose = camera.pose(&self.robots[0], self.neck.pan_rad, self.neck.tilt_rad);
         self.ball_visible = self.camera_pose.is_visible(self.ball_m);
         let seen = |visible: bool, p: Vector2<f64>| visible.then_some(p);
-        self.world_model.ball.update(decay_per_step, seen(self.ball_visible, self.ball_m));
+        self.world_model
+            .ball
+            .update(decay_per_step, seen(self.ball_visible, self.ball_m));
         for (slot, &robot) in self.slot_robot.iter().enumerate() {
             let p = Vector2::new(self.robots[robot].x_m, self.robots[robot].y_m);
             let visible = self.camera_pose.is_visible(p);
@@ -392,5 +452,56 @@ impl<'a> EnvView<'a> {
     /// The action space kind.
     pub fn action_kind(&self) -> ActionKind {
         self.env.cfg.action.kind
+    }
+
+    /// Calls `draw` with the top-down scene of this step (the view history overlaid when kept).
+    pub fn with_scene<R>(&self, caption: Option<&str>, draw: impl FnOnce(&Scene) -> R) -> R {
+        let ep = &self.env.episode;
+        let mark = |pose: &BasePose, visible: bool| RobotMark {
+            position_m: Vector2::new(pose.x_m, pose.y_m),
+            yaw_rad: pose.yaw_rad,
+            visible,
+        };
+        let robots: [RobotMark; NUM_OBSERVED_ROBOTS] =
+            std::array::from_fn(|slot| mark(&ep.robots[ep.slot_robot[slot]], ep.robot_visible[slot]));
+        let wm = &ep.world_model;
+        let estimate = |e: &crate::world_model::Estimate| RenderEstimate {
+            position_m: e.position_m,
+            confidence: e.confidence,
+        };
+        let estimates = [
+            estimate(&wm.ball),
+            estimate(&wm.robots[0]),
+            estimate(&wm.robots[1]),
+            estimate(&wm.robots[2]),
+        ];
+        let view_history = self.maps().map(|m| ViewHistory {
+            cells: m.view_history(),
+            rows: m.grid().rows,
+            cols: m.grid().cols,
+        });
+        draw(&Scene {
+            agent: mark(&ep.robots[0], true),
+            robots: &robots,
+            ball: BallMark {
+                position_m: ep.ball_m,
+                visible: ep.ball_visible,
+            },
+            fov_polygon_m: ep.camera_pose.fov_polygon(),
+            estimates: &estimates,
+            view_history,
+            caption,
+        })
+    }
+
+    /// A caption with the step and the world-model confidences.
+    pub fn caption(&self) -> String {
+        let wm = self.world_model();
+        format!(
+            "step {}  ball {:.2}  robots {:.2}",
+            self.step_index(),
+            wm.ball.confidence,
+            wm.mean_robot_confidence()
+        )
     }
 }

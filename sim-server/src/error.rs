@@ -24,6 +24,9 @@ pub enum SimError {
         /// What arrived.
         got: usize,
     },
+    /// A picture could not be written.
+    #[error("{0}")]
+    Render(String),
     /// An action value is NaN or infinite.
     #[error("action {index} of env {env} is not a finite number")]
     NonFiniteAction {

@@ -39,7 +39,10 @@ pub fn push_back_velocity(p_m: Vector2<f64>, back_speed_m_s: f64) -> Option<Vect
             0.0
         }
     };
-    Some(Vector2::new(axis(p_m.x, FIELD_LENGTH_M), axis(p_m.y, FIELD_WIDTH_M)))
+    Some(Vector2::new(
+        axis(p_m.x, FIELD_LENGTH_M),
+        axis(p_m.y, FIELD_WIDTH_M),
+    ))
 }
 
 #[cfg(test)]
@@ -49,8 +52,14 @@ mod tests {
     #[test]
     fn push_back_points_towards_the_field_per_axis() {
         assert_eq!(push_back_velocity(Vector2::new(4.0, 3.0), 1.0), None);
-        assert_eq!(push_back_velocity(Vector2::new(-0.1, 3.0), 1.0), Some(Vector2::new(1.0, 0.0)));
-        assert_eq!(push_back_velocity(Vector2::new(9.2, 6.5), 1.0), Some(Vector2::new(-1.0, -1.0)));
+        assert_eq!(
+            push_back_velocity(Vector2::new(-0.1, 3.0), 1.0),
+            Some(Vector2::new(1.0, 0.0))
+        );
+        assert_eq!(
+            push_back_velocity(Vector2::new(9.2, 6.5), 1.0),
+            Some(Vector2::new(-1.0, -1.0))
+        );
     }
 
     #[test]

@@ -1,10 +1,13 @@
 //! lookout simulation.
 pub mod action;
+pub mod baseline_report;
 pub mod baselines;
+pub mod bench;
 pub mod camera;
 pub mod config;
 pub mod env;
 pub mod error;
+pub mod evaluate;
 pub mod field;
 pub mod maps;
 pub mod metrics;

@@ -30,7 +30,11 @@ impl Grid {
     /// The field grid at `cells_per_m`.
     pub fn new(cells_per_m: u32) -> Self {
         let r = f64::from(cells_per_m);
-        Grid { cells_per_m, rows: (FIELD_WIDTH_M * r).round() as usize, cols: (FIELD_LENGTH_M * r).round() as usize }
+        Grid {
+            cells_per_m,
+            rows: (FIELD_WIDTH_M * r).round() as usize,
+            cols: (FIELD_LENGTH_M * r).round() as usize,
+        }
     }
 
     /// Number of cells.
@@ -56,7 +60,11 @@ impl Grid {
     pub fn for_each_span(&self, polygon_m: &[Vector2<f64>; 4], mut fill: impl FnMut(usize, usize, usize)) {
         let r = f64::from(self.cells_per_m);
         let pts = polygon_m.map(|p| p * r);
-        let (y_min, y_max) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.y), hi.max(p.y)));
+        let (y_min, y_max) = pts
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.y), hi.max(p.y))
+            });
         if !(y_min.is_finite() && y_max.is_finite()) {
             return;
         }
@@ -106,7 +114,12 @@ impl FeatureMaps {
         for (v, out) in decay_lut.iter_mut().enumerate() {
             *out = (v as f64 * cfg.view_decay) as u8;
         }
-        FeatureMaps { grid, decay_lut, robot_channel: cfg.robot_channel, view: vec![0; grid.len()] }
+        FeatureMaps {
+            grid,
+            decay_lut,
+            robot_channel: cfg.robot_channel,
+            view: vec![0; grid.len()],
+        }
     }
 
     /// The grid.
@@ -129,13 +142,17 @@ impl FeatureMaps {
         let lut = &self.decay_lut;
         self.view.iter_mut().for_each(|v| *v = lut[*v as usize]);
         let (cols, view) = (self.grid.cols, &mut self.view);
-        self.grid.for_each_span(fov_polygon_m, |row, c0, c1| view[row * cols + c0..=row * cols + c1].fill(255));
+        self.grid.for_each_span(fov_polygon_m, |row, c0, c1| {
+            view[row * cols + c0..=row * cols + c1].fill(255)
+        });
     }
 
     /// Mean and standard deviation of the view history, in cell units [0, 255].
     pub fn view_mean_std(&self) -> (f64, f64) {
         let n = self.view.len() as f64;
-        let (sum, sum_sq) = self.view.iter().fold((0u64, 0u64), |(s, q), &v| (s + u64::from(v), q + u64::from(v) * u64::from(v)));
+        let (sum, sum_sq) = self.view.iter().fold((0u64, 0u64), |(s, q), &v| {
+            (s + u64::from(v), q + u64::from(v) * u64::from(v))
+        });
         let mean = sum as f64 / n;
         (mean, (sum_sq as f64 / n - mean * mean).max(0.0).sqrt())
     }
@@ -164,7 +181,12 @@ mod tests {
     use super::*;
 
     fn square(x0: f64, y0: f64, x1: f64, y1: f64) -> [Vector2<f64>; 4] {
-        [Vector2::new(x0, y0), Vector2::new(x1, y0), Vector2::new(x1, y1), Vector2::new(x0, y1)]
+        [
+            Vector2::new(x0, y0),
+            Vector2::new(x1, y0),
+            Vector2::new(x1, y1),
+            Vector2::new(x0, y1),
+        ]
     }
 
     #[test]
@@ -186,13 +208,21 @@ mod tests {
         });
         assert_eq!(cells, 10 * 20);
         let mut total = 0;
-        g.for_each_span(&square(-1000.0, -1000.0, 1000.0, 1000.0), |_, c0, c1| total += c1 - c0 + 1);
-        assert_eq!(total, 5400, "a huge polygon fills the whole grid and nothing else");
+        g.for_each_span(&square(-1000.0, -1000.0, 1000.0, 1000.0), |_, c0, c1| {
+            total += c1 - c0 + 1
+        });
+        assert_eq!(
+            total, 5400,
+            "a huge polygon fills the whole grid and nothing else"
+        );
     }
 
     #[test]
     fn view_history_decays_by_truncation_then_refills() {
-        let cfg = MapConfig { enabled: true, ..MapConfig::default() };
+        let cfg = MapConfig {
+            enabled: true,
+            ..MapConfig::default()
+        };
         let mut maps = FeatureMaps::new(&cfg);
         maps.update_view(&square(0.0, 0.0, 1.0, 1.0));
         assert_eq!(maps.view_history()[0], 255);
@@ -211,8 +241,14 @@ mod tests {
         e.position_m = Vector2::new(4.55, 3.05);
         let mut out = vec![7u8; 2 * 5400];
         FeatureMaps::new(&MapConfig::default()).write(&[e], &mut out);
-        assert!(out.iter().all(|&v| v == 0), "channel 1 off: zeros (the thesis' CNN presets)");
-        let on = MapConfig { robot_channel: true, ..MapConfig::default() };
+        assert!(
+            out.iter().all(|&v| v == 0),
+            "channel 1 off: zeros (the thesis' CNN presets)"
+        );
+        let on = MapConfig {
+            robot_channel: true,
+            ..MapConfig::default()
+        };
         FeatureMaps::new(&on).write(&[e], &mut out);
         assert_eq!(out[5400 + 30 * 90 + 45], 1, "confidence 0 -> 0 * 254 + 1");
         assert_eq!(out[5400..].iter().filter(|&&v| v != 0).count(), 1);

@@ -125,7 +125,11 @@ pub struct ObservationInputs<'a> {
 }
 
 fn estimate_entries(e: &Estimate) -> [f64; 3] {
-    [e.position_m.x / FIELD_LENGTH_M, e.position_m.y / FIELD_WIDTH_M, e.confidence]
+    [
+        e.position_m.x / FIELD_LENGTH_M,
+        e.position_m.y / FIELD_WIDTH_M,
+        e.confidence,
+    ]
 }
 
 impl ObservationLayout {
@@ -165,7 +169,9 @@ impl ObservationLayout {
                         });
                     }
                 }
-                ObsPart::Ball => estimate_entries(&inputs.world_model.ball).into_iter().for_each(&mut push),
+                ObsPart::Ball => estimate_entries(&inputs.world_model.ball)
+                    .into_iter()
+                    .for_each(&mut push),
                 ObsPart::Robots => {
                     for robot in &inputs.world_model.robots {
                         estimate_entries(robot).into_iter().for_each(&mut push);
@@ -182,7 +188,12 @@ mod tests {
     use super::*;
 
     fn layout(neck_history: bool, phase: bool, action_history: bool) -> ObservationLayout {
-        ObservationLayout::new(&ObservationConfig { neck_history, phase, action_history, ..Default::default() })
+        ObservationLayout::new(&ObservationConfig {
+            neck_history,
+            phase,
+            action_history,
+            ..Default::default()
+        })
     }
 
     #[test]
@@ -194,11 +205,21 @@ mod tests {
 
     #[test]
     fn entries_are_written_in_order_and_normalised() {
-        let cfg = ObservationConfig { neck_history: true, phase: true, action_history: true, ..Default::default() };
+        let cfg = ObservationConfig {
+            neck_history: true,
+            phase: true,
+            action_history: true,
+            ..Default::default()
+        };
         let layout = ObservationLayout::new(&cfg);
         let mut wm = WorldModel::default();
         wm.ball.update(0.01, Some(nalgebra::Vector2::new(4.5, 3.0)));
-        let agent = BasePose { x_m: 9.0, y_m: 1.5, yaw_rad: std::f64::consts::FRAC_PI_2, ..Default::default() };
+        let agent = BasePose {
+            x_m: 9.0,
+            y_m: 1.5,
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+            ..Default::default()
+        };
         let inputs = ObservationInputs {
             agent: &agent,
             neck_n: (0.25, 1.0),
@@ -209,7 +230,9 @@ mod tests {
         };
         let mut out = vec![f32::NAN; layout.dim()];
         layout.write(&cfg, &inputs, &mut out);
-        let expected = [1.0, 0.25, 1.0, 0.5, 0.25, 1.0, 0.5, 0.5, 1.0, 0.0, 1.0, 0.5, 0.5, 1.0, 0.0, 0.0, 0.0];
+        let expected = [
+            1.0, 0.25, 1.0, 0.5, 0.25, 1.0, 0.5, 0.5, 1.0, 0.0, 1.0, 0.5, 0.5, 1.0, 0.0, 0.0, 0.0,
+        ];
         for (i, e) in expected.iter().enumerate() {
             assert!((out[i] - e).abs() < 1e-6, "entry {i}: {} != {e}", out[i]);
         }

@@ -200,9 +200,7 @@ mod tests {
 
     /// A view history that has seen the left third of the field recently.
     fn cells() -> Vec<u8> {
-        (0..60 * 90)
-            .map(|i| if i % 90 < 30 { 200 } else { 0 })
-            .collect()
+        (0..60 * 90).map(|i| if i % 90 < 30 { 200 } else { 0 }).collect()
     }
 
     /// The straight RGB colour at a field point.
@@ -239,11 +237,7 @@ mod tests {
         let [r, g, b] = rgb_at(pixmap, SEEN_AT_M, 50.0);
         assert!(g > 200 && r < 100 && b < 100, "seen robot {:?}", [r, g, b]);
         let [r, g, b] = rgb_at(pixmap, UNSEEN_AT_M, 50.0);
-        assert!(
-            r > 200 && g < 100 && b < 100,
-            "unseen robot {:?}",
-            [r, g, b]
-        );
+        assert!(r > 200 && g < 100 && b < 100, "unseen robot {:?}", [r, g, b]);
     }
 
     #[test]
@@ -267,9 +261,7 @@ mod tests {
         let mut renderer = Renderer::new(20);
         let pixmap = renderer.draw(&scene(&robots, &[], &cells()));
         let red_rows: Vec<u32> = (0..pixmap.height())
-            .filter(|&row| {
-                (0..pixmap.width()).any(|col| pixmap.pixel(col, row).is_some_and(|p| p == red()))
-            })
+            .filter(|&row| (0..pixmap.width()).any(|col| pixmap.pixel(col, row).is_some_and(|p| p == red())))
             .collect();
         assert!(
             !red_rows.is_empty() && red_rows.iter().all(|&row| row < pixmap.height() / 2),
@@ -308,10 +300,7 @@ mod tests {
             .save_png(&scene(&robots, &estimates, &cells), &path)
             .unwrap_err();
         assert!(matches!(err, RenderError::WritePng { .. }));
-        assert!(
-            err.to_string().contains(&path.display().to_string()),
-            "{err}"
-        );
+        assert!(err.to_string().contains(&path.display().to_string()), "{err}");
     }
 
     #[test]

@@ -37,7 +37,12 @@ pub fn demonstration_pan_n(cfg: &RewardConfig, t_s: f64) -> f64 {
 pub fn reward(cfg: &RewardConfig, inputs: &RewardInputs) -> f64 {
     let wm = inputs.world_model;
     let ball_visible = if inputs.ball_visible { 1.0 } else { 0.0 };
-    let demo_error = inputs.pan_n - demonstration_pan_n(cfg, inputs.t_s);
+    let demonstration = if cfg.demonstration == 0.0 {
+        0.0
+    } else {
+        let error = inputs.pan_n - demonstration_pan_n(cfg, inputs.t_s);
+        cfg.demonstration * error * error
+    };
     cfg.base
         + cfg.ball_visible * ball_visible
         + cfg.robot_visible * inputs.visible_robots as f64 / NUM_OBSERVED_ROBOTS as f64
@@ -45,7 +50,7 @@ pub fn reward(cfg: &RewardConfig, inputs: &RewardInputs) -> f64 {
         + cfg.robot_confidence * wm.mean_robot_confidence()
         + cfg.coverage_mean * inputs.view_mean_std.0 / 255.0
         + cfg.coverage_std * inputs.view_mean_std.1 / 255.0
-        + cfg.demonstration * demo_error * demo_error
+        + demonstration
 }
 
 #[cfg(test)]
@@ -53,7 +58,14 @@ mod tests {
     use super::*;
 
     fn inputs(wm: &WorldModel) -> RewardInputs<'_> {
-        RewardInputs { ball_visible: true, visible_robots: 2, world_model: wm, view_mean_std: (51.0, 25.5), pan_n: 1.0, t_s: 2.5 }
+        RewardInputs {
+            ball_visible: true,
+            visible_robots: 2,
+            world_model: wm,
+            view_mean_std: (51.0, 25.5),
+            pan_n: 1.0,
+            t_s: 2.5,
+        }
     }
 
     #[test]

@@ -69,7 +69,12 @@ pub struct VecEnv {
 
 /// Loads every game log a configuration names.
 pub fn load_game_logs(cfg: &EnvConfig) -> Result<Arc<[Arc<GameLog>]>, SimError> {
-    let logs: Result<Vec<_>, _> = cfg.motion.game_logs.iter().map(|p| GameLog::load(p, cfg.dt_s).map(Arc::new)).collect();
+    let logs: Result<Vec<_>, _> = cfg
+        .motion
+        .game_logs
+        .iter()
+        .map(|p| GameLog::load(p, cfg.dt_s).map(Arc::new))
+        .collect();
     Ok(logs?.into())
 }
 
@@ -104,7 +109,10 @@ impl VecEnv {
         Ok(v)
     }
 
-    /// Runs steps on this pool instead of rayon's global one.
+    /// Runs steps on this pool instead of rayon's global one. A step called from outside the
+    /// pool is injected into it, and rayon's injector queue allocates a block every 63 jobs;
+    /// drive the steps from inside `pool.install` (as the benchmark and the worker do) to keep
+    /// the hot path free of allocations.
     pub fn with_thread_pool(mut self, pool: Arc<rayon::ThreadPool>) -> Self {
         self.pool = Some(pool);
         self
@@ -155,7 +163,10 @@ impl VecEnv {
                 env.reseed(seed);
             }
             let maps = (m > 0).then(|| &mut self.maps[i * mc..i * mc + m]);
-            env.reset(ObservationOut { vec: &mut self.obs[i * d..(i + 1) * d], maps })?;
+            env.reset(ObservationOut {
+                vec: &mut self.obs[i * d..(i + 1) * d],
+                maps,
+            })?;
         }
         self.finished.clear();
         self.terminal_obs.clear();
@@ -167,18 +178,27 @@ impl VecEnv {
     pub fn step(&mut self, actions: &[f32]) -> Result<(), SimError> {
         self.check_actions(actions)?;
         let (d, m, a) = (self.obs_dim, self.map_len, self.action_dim());
-        let VecEnv { envs, pool, obs, maps, scratch, .. } = self;
+        let VecEnv {
+            envs,
+            pool,
+            obs,
+            maps,
+            scratch,
+            ..
+        } = self;
         let mut work = move || {
             envs.par_iter_mut()
                 .zip(obs.par_chunks_mut(d))
                 .zip(maps.par_chunks_mut(m.max(1)))
                 .zip(scratch.par_iter_mut())
                 .zip(actions.par_chunks(a))
-                .for_each(|((((env, obs), maps), scratch), action)| step_one(env, action, obs, &mut maps[..m], scratch));
+                .for_each(|((((env, obs), maps), scratch), action)| {
+                    step_one(env, action, obs, &mut maps[..m], scratch)
+                });
         };
         match pool {
-            Some(pool) => pool.install(work),
-            None => work(),
+            Some(pool) if pool.current_thread_index().is_none() => pool.install(work),
+            _ => work(),
         }
         self.gather()
     }
@@ -186,10 +206,16 @@ impl VecEnv {
     fn check_actions(&self, actions: &[f32]) -> Result<(), SimError> {
         let expected = self.num_envs() * self.action_dim();
         if actions.len() != expected {
-            return Err(SimError::ActionCount { expected, got: actions.len() });
+            return Err(SimError::ActionCount {
+                expected,
+                got: actions.len(),
+            });
         }
         match actions.iter().position(|x| !x.is_finite()) {
-            Some(i) => Err(SimError::NonFiniteAction { env: i / self.action_dim(), index: i % self.action_dim() }),
+            Some(i) => Err(SimError::NonFiniteAction {
+                env: i / self.action_dim(),
+                index: i % self.action_dim(),
+            }),
             None => Ok(()),
         }
     }
@@ -261,16 +287,180 @@ impl VecEnv {
     }
 }
 
-fn step_one(env: &mut SoccerEnv, action: &[f32], obs: &mut [f32], maps: &mut [u8], scratch: &mut SlotScratch) {
+fn step_one(
+    env: &mut SoccerEnv,
+    action: &[f32],
+    obs: &mut [f32],
+    maps: &mut [u8],
+    scratch: &mut SlotScratch,
+) {
     let has_maps = !maps.is_empty();
-    let outcome = env.step(action, ObservationOut { vec: obs, maps: has_maps.then_some(&mut *maps) });
+    let outcome = env.step(
+        action,
+        ObservationOut {
+            vec: obs,
+            maps: has_maps.then_some(&mut *maps),
+        },
+    );
     scratch.outcome = Some(outcome);
     if outcome.done() {
         scratch.finished = Some(env.episode_summary());
         scratch.terminal_obs.copy_from_slice(obs);
         scratch.terminal_maps.copy_from_slice(maps);
-        if let Err(e) = env.reset(ObservationOut { vec: obs, maps: has_maps.then_some(maps) }) {
+        if let Err(e) = env.reset(ObservationOut {
+            vec: obs,
+            maps: has_maps.then_some(maps),
+        }) {
             scratch.reset_error = Some(e.into());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{preset_names, Profile};
+    use crate::rng::{episode_rng, uniform};
+
+    fn config(preset: &str, profile: Profile, steps: u32) -> Arc<EnvConfig> {
+        let mut cfg = EnvConfig::preset(preset, profile).unwrap();
+        cfg.episode_steps = steps;
+        Arc::new(cfg)
+    }
+
+    /// Random actions for `steps` vector steps; returns every observation row of env `slot`.
+    fn trajectory(v: &mut VecEnv, slot: usize, steps: usize, action_seed: u64) -> Vec<f32> {
+        let a = v.action_dim();
+        let mut rows = v.obs()[slot * v.obs_dim()..(slot + 1) * v.obs_dim()].to_vec();
+        for t in 0..steps {
+            let actions: Vec<f32> = (0..v.num_envs())
+                .flat_map(|i| {
+                    let mut rng = episode_rng(
+                        action_seed,
+                        v.envs[i].episode_index() * 1_000_000 + t as u64,
+                        i as u64,
+                    );
+                    (0..a)
+                        .map(move |_| uniform(&mut rng, -1.0, 1.0) as f32)
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+            v.step(&actions).unwrap();
+            rows.extend_from_slice(&v.obs()[slot * v.obs_dim()..(slot + 1) * v.obs_dim()]);
+            rows.push(v.rewards()[slot]);
+        }
+        rows
+    }
+
+    #[test]
+    fn same_seed_same_episode_whatever_the_other_envs() {
+        let cfg = config("position_history", Profile::Default, 50);
+        let mut alone = VecEnv::new(Arc::clone(&cfg), 11, &[5]).unwrap();
+        let mut crowd = VecEnv::new(Arc::clone(&cfg), 11, &[0, 9, 5, 3]).unwrap();
+        let mut again = VecEnv::new(Arc::clone(&cfg), 11, &[5]).unwrap();
+        // Env 5 gets the same actions in every set-up only if actions depend on the env index:
+        // the action generator is keyed by the slot, so compare slot 0 of `alone` with slot 2.
+        let a = trajectory(&mut alone, 0, 120, 3);
+        let b = trajectory(&mut again, 0, 120, 3);
+        assert_eq!(a, b, "bit for bit across runs");
+        let mut crowd_single = VecEnv::new(Arc::clone(&cfg), 11, &[5, 0]).unwrap();
+        assert_eq!(
+            trajectory(&mut crowd_single, 0, 120, 3),
+            a,
+            "bit for bit with another env beside it"
+        );
+        let other = trajectory(&mut crowd, 0, 120, 3);
+        assert_ne!(other, a, "env 0 plays another game");
+        let reseeded = VecEnv::new(cfg, 12, &[5]).unwrap().obs().to_vec();
+        assert_ne!(reseeded[..], a[..alone.obs_dim()], "another seed, another game");
+    }
+
+    #[test]
+    fn auto_reset_keeps_the_terminal_observation_and_summary() {
+        let cfg = config("pattern_base", Profile::Default, 30);
+        let mut v = VecEnv::new(cfg, 0, &[0, 1]).unwrap();
+        let actions = vec![0.1f32; 2 * v.action_dim()];
+        for step in 1..=30 {
+            v.step(&actions).unwrap();
+            let done = step == 30;
+            assert_eq!(v.truncated(), &[done, done][..]);
+            assert_eq!(v.terminated(), &[false, false][..]);
+            assert_eq!(v.finished().len(), if done { 2 } else { 0 });
+        }
+        assert_eq!(v.terminal_obs().len(), 2 * v.obs_dim());
+        assert_ne!(
+            v.terminal_obs()[..v.obs_dim()],
+            v.obs()[..v.obs_dim()],
+            "obs is the next episode's first"
+        );
+        assert_eq!(v.finished()[1].slot, 1);
+        assert_eq!(v.finished()[0].summary.length, 30);
+        assert_eq!(v.env(0).episode_index(), 1);
+    }
+
+    #[test]
+    fn reference_profile_terminates_after_4002_steps_and_starts_from_zeros() {
+        let mut v = VecEnv::new(
+            Arc::new(EnvConfig::preset("velocity_base", Profile::Reference).unwrap()),
+            0,
+            &[0],
+        )
+        .unwrap();
+        assert!(v.obs().iter().all(|&x| x == 0.0));
+        let actions = [0.3f32, -0.3];
+        for _ in 0..4001 {
+            v.step(&actions).unwrap();
+            assert!(!v.terminated()[0] && !v.truncated()[0]);
+        }
+        v.step(&actions).unwrap();
+        assert!(v.terminated()[0] && !v.truncated()[0]);
+    }
+
+    #[test]
+    fn observations_stay_in_bounds_for_every_preset() {
+        for preset in preset_names() {
+            for profile in [Profile::Default, Profile::Reference] {
+                let mut v = VecEnv::new(config(&preset, profile, 1500), 1, &[0, 1]).unwrap();
+                let a = v.action_dim();
+                let mut rng = episode_rng(2, 0, 0);
+                for _ in 0..1600 {
+                    let actions: Vec<f32> = (0..2 * a).map(|_| uniform(&mut rng, -1.0, 1.0) as f32).collect();
+                    v.step(&actions).unwrap();
+                    for (i, x) in v.obs().iter().chain(v.terminal_obs()).enumerate() {
+                        assert!(
+                            (0.0..=1.0).contains(x),
+                            "{preset}/{profile:?}: entry {} = {x}",
+                            i % v.obs_dim()
+                        );
+                    }
+                }
+                assert_eq!(
+                    v.maps().len(),
+                    if preset.ends_with("_maps") {
+                        2 * 2 * 60 * 90
+                    } else {
+                        0
+                    }
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn bad_action_batches_are_refused() {
+        let mut v = VecEnv::new(config("position_base", Profile::Default, 10), 0, &[0, 1]).unwrap();
+        assert!(matches!(
+            v.step(&[0.0; 3]),
+            Err(SimError::ActionCount { expected: 4, got: 3 })
+        ));
+        assert!(matches!(
+            v.step(&[0.0, 0.0, f32::NAN, 0.0]),
+            Err(SimError::NonFiniteAction { env: 1, index: 0 })
+        ));
+        assert!(v.step(&[0.0; 4]).is_ok(), "the env is still usable");
+        assert!(matches!(
+            VecEnv::new(config("position_base", Profile::Default, 10), 0, &[]),
+            Err(SimError::NoEnvs)
+        ));
     }
 }

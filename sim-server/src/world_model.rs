@@ -23,7 +23,11 @@ pub struct Estimate {
 
 impl Default for Estimate {
     fn default() -> Self {
-        Estimate { position_m: Vector2::zeros(), confidence: 0.0, steps_unseen: u32::MAX }
+        Estimate {
+            position_m: Vector2::zeros(),
+            confidence: 0.0,
+            steps_unseen: u32::MAX,
+        }
     }
 }
 
@@ -80,7 +84,11 @@ mod tests {
         assert_eq!(e.confidence, 0.0);
         e.update(decay_per_step, None);
         assert_eq!(e.confidence, 0.0);
-        assert_eq!(e.position_m, Vector2::new(1.0, 2.0), "the last-seen position is kept");
+        assert_eq!(
+            e.position_m,
+            Vector2::new(1.0, 2.0),
+            "the last-seen position is kept"
+        );
     }
 
     #[test]

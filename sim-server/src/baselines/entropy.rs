@@ -32,7 +32,10 @@ pub struct EntropyBaseline {
 impl EntropyBaseline {
     /// Starts looking straight ahead at mid tilt, drawing from `rng`.
     pub fn new(rng: SimRng) -> Self {
-        EntropyBaseline { rng, last_n: (0.5, 0.5) }
+        EntropyBaseline {
+            rng,
+            last_n: (0.5, 0.5),
+        }
     }
 
     fn score(camera: &Camera, base: &BasePose, wm: &WorldModel, q: (f64, f64), last_n: (f64, f64)) -> f64 {
@@ -40,7 +43,8 @@ impl EntropyBaseline {
         let pose = camera.pose(base, limits.pan_rad(q.0), limits.tilt_rad(q.1));
         let confident_visible = |e: &Estimate| e.confidence > CONFIDENT && pose.is_visible(e.position_m);
         let ball = if confident_visible(&wm.ball) { 1.0 } else { 0.0 };
-        let robots = wm.robots.iter().filter(|e| confident_visible(e)).count() as f64 / NUM_OBSERVED_ROBOTS as f64;
+        let robots =
+            wm.robots.iter().filter(|e| confident_visible(e)).count() as f64 / NUM_OBSERVED_ROBOTS as f64;
         ball + robots - Vector2::new(q.0 - last_n.0, q.1 - last_n.1).norm()
     }
 
@@ -69,7 +73,12 @@ impl HeadPolicy for EntropyBaseline {
 
     fn act(&mut self, env: &EnvView, action: &mut [f32]) {
         let agent = env.robots()[0];
-        let planning_pose = BasePose { x_m: agent.x_m, y_m: agent.y_m, yaw_rad: agent.yaw_rad, ..BasePose::default() };
+        let planning_pose = BasePose {
+            x_m: agent.x_m,
+            y_m: agent.y_m,
+            yaw_rad: agent.yaw_rad,
+            ..BasePose::default()
+        };
         let (pan_n, tilt_n) = self.choose(env.camera(), &planning_pose, env.world_model());
         action[0] = (2.0 * pan_n - 1.0) as f32;
         action[1] = (2.0 * tilt_n - 1.0) as f32;
@@ -85,7 +94,11 @@ mod tests {
     #[test]
     fn turns_towards_a_confident_ball_and_ignores_unconfident_ones() {
         let camera = Camera::new(&CameraConfig::default());
-        let base = BasePose { x_m: 4.5, y_m: 3.0, ..BasePose::default() };
+        let base = BasePose {
+            x_m: 4.5,
+            y_m: 3.0,
+            ..BasePose::default()
+        };
         let mut wm = WorldModel::default();
         wm.ball.update(0.0, Some(Vector2::new(5.5, 4.2)));
         let mut policy = EntropyBaseline::new(episode_rng(0, 0, 0));
@@ -93,13 +106,20 @@ mod tests {
         for _ in 0..50 {
             let q = policy.choose(&camera, &base, &wm);
             let limits = camera.limits();
-            seen += usize::from(camera.pose(&base, limits.pan_rad(q.0), limits.tilt_rad(q.1)).is_visible(wm.ball.position_m));
+            seen += usize::from(
+                camera
+                    .pose(&base, limits.pan_rad(q.0), limits.tilt_rad(q.1))
+                    .is_visible(wm.ball.position_m),
+            );
         }
         assert!(seen > 40, "keeps a confident ball in view ({seen}/50)");
 
         let mut idle = EntropyBaseline::new(episode_rng(0, 0, 0));
         let empty = WorldModel::default();
         let q = idle.choose(&camera, &base, &empty);
-        assert!((q.0 - 0.5).abs() < 0.1 && (q.1 - 0.5).abs() < 0.1, "with nothing to see it barely moves: {q:?}");
+        assert!(
+            (q.0 - 0.5).abs() < 0.1 && (q.1 - 0.5).abs() < 0.1,
+            "with nothing to see it barely moves: {q:?}"
+        );
     }
 }

@@ -47,7 +47,11 @@ pub enum BaselineKind {
 
 impl BaselineKind {
     /// All baselines, in the thesis' order.
-    pub const ALL: [BaselineKind; 3] = [BaselineKind::Entropy, BaselineKind::StaticPattern, BaselineKind::Random];
+    pub const ALL: [BaselineKind; 3] = [
+        BaselineKind::Entropy,
+        BaselineKind::StaticPattern,
+        BaselineKind::Random,
+    ];
 
     /// The baseline's name on the command line.
     pub fn name(self) -> &'static str {
@@ -84,14 +88,21 @@ const POLICY_STREAM_SALT: u64 = 0x706F_6C69_6379;
 
 /// Runs `policy` for one full episode in `env` (which must use the Position action) and
 /// returns its metrics. `on_step` sees the env after every step (for rendering).
-pub fn run_episode(env: &mut SoccerEnv, policy: &mut dyn HeadPolicy, mut on_step: impl FnMut(&SoccerEnv)) -> EpisodeSummary {
+pub fn run_episode(
+    env: &mut SoccerEnv,
+    policy: &mut dyn HeadPolicy,
+    mut on_step: impl FnMut(&SoccerEnv),
+) -> EpisodeSummary {
     let mut obs = vec![0.0; env.layout().dim()];
     let mut maps = vec![0; env.map_len()];
     let mut action = [0.0f32; 2];
     policy.reset();
     loop {
         policy.act(&env.view(), &mut action);
-        let out = ObservationOut { vec: &mut obs, maps: (!maps.is_empty()).then_some(&mut maps[..]) };
+        let out = ObservationOut {
+            vec: &mut obs,
+            maps: (!maps.is_empty()).then_some(&mut maps[..]),
+        };
         let outcome = env.step(&action, out);
         on_step(env);
         if outcome.done() {
@@ -102,7 +113,12 @@ pub fn run_episode(env: &mut SoccerEnv, policy: &mut dyn HeadPolicy, mut on_step
 
 /// Evaluates a baseline on `episodes` seeded games: game j is episode 0 of env index j in a
 /// run seeded `seed`, so every policy meets the same games. Games run in parallel.
-pub fn evaluate_baseline(cfg: Arc<EnvConfig>, kind: BaselineKind, seed: u64, episodes: u32) -> Result<Vec<EpisodeSummary>, SimError> {
+pub fn evaluate_baseline(
+    cfg: Arc<EnvConfig>,
+    kind: BaselineKind,
+    seed: u64,
+    episodes: u32,
+) -> Result<Vec<EpisodeSummary>, SimError> {
     if cfg.action.kind != ActionKind::Position {
         return Err(crate::config::ConfigError::InvalidValue {
             key: "action.kind".into(),
@@ -147,7 +163,8 @@ mod tests {
     #[test]
     fn scripted_baselines_beat_an_idle_head() {
         let cfg = short_position_config();
-        let mean_ball = |s: &[EpisodeSummary]| s.iter().map(|e| e.mean_ball_confidence).sum::<f64>() / s.len() as f64;
+        let mean_ball =
+            |s: &[EpisodeSummary]| s.iter().map(|e| e.mean_ball_confidence).sum::<f64>() / s.len() as f64;
         let pattern = evaluate_baseline(Arc::clone(&cfg), BaselineKind::StaticPattern, 1, 4).unwrap();
         let mut idle_env = SoccerEnv::new(Arc::clone(&cfg), Arc::from(vec![]), 1, 0).unwrap();
         struct Idle;

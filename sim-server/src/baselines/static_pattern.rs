@@ -7,8 +7,16 @@ use crate::env::EnvView;
 /// 60 deg down), in the middle (0.5) and at the horizon (0); the horizon line is reduced to a
 /// single point at pan_n 0, as the Bit-Bots pattern generator does with
 /// `reduce_last_scanline = 0`.
-pub const KEYFRAMES: [(f64, f64); 8] =
-    [(0.0, 1.0), (1.0, 1.0), (1.0, 0.5), (0.0, 0.5), (0.0, 0.0), (0.0, 0.0), (1.0, 0.5), (0.0, 0.5)];
+pub const KEYFRAMES: [(f64, f64); 8] = [
+    (0.0, 1.0),
+    (1.0, 1.0),
+    (1.0, 0.5),
+    (0.0, 0.5),
+    (0.0, 0.0),
+    (0.0, 0.0),
+    (1.0, 0.5),
+    (0.0, 0.5),
+];
 
 /// Speed along the larger axis, normalised units per step.
 const MAX_STEP_N: f64 = 0.03;
@@ -79,7 +87,10 @@ mod tests {
             assert!((0.0..=1.0).contains(&pan) && (0.0..=1.0).contains(&tilt));
             if p.next_keyframe_index() != before {
                 let k = KEYFRAMES[before];
-                assert!((pan - k.0).abs() < 0.1 && (tilt - k.1).abs() < 0.1, "reached keyframe {before}");
+                assert!(
+                    (pan - k.0).abs() < 0.1 && (tilt - k.1).abs() < 0.1,
+                    "reached keyframe {before}"
+                );
                 visited.push(before);
             }
         }

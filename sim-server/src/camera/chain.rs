@@ -25,8 +25,7 @@ const HEAD_TILT_ORIGIN_M: [f64; 3] = [0.036, 0.0235, -0.024];
 /// Wolfgang-OP URDF: camera optical frame origin, taken on the tilt link, metres.
 const OPTICAL_ORIGIN_M: [f64; 3] = [0.0432, 0.08, -0.0235];
 /// Height of the optical centre above the torso at zero joints, metres (0.187).
-pub(super) const URDF_HEAD_HEIGHT_M: f64 =
-    HEAD_PAN_ORIGIN_M[2] + HEAD_TILT_ORIGIN_M[2] + OPTICAL_ORIGIN_M[2];
+pub(super) const URDF_HEAD_HEIGHT_M: f64 = HEAD_PAN_ORIGIN_M[2] + HEAD_TILT_ORIGIN_M[2] + OPTICAL_ORIGIN_M[2];
 
 /// The fixed translations of a chain, each in its parent frame, metres.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -264,10 +263,7 @@ mod tests {
     fn optical_centre_is_at_camera_height_at_zero_joints() {
         for chain in CHAINS {
             let pose = camera(chain).pose(&BasePose::default(), 0.0, 0.0);
-            assert!(
-                (pose.optical_centre_m().z - 0.70).abs() < 1e-12,
-                "{chain:?}"
-            );
+            assert!((pose.optical_centre_m().z - 0.70).abs() < 1e-12, "{chain:?}");
             assert!((pose.optical_axis() - Vector3::x()).norm() < 1e-12);
         }
         let urdf = camera(CameraChain::WolfgangUrdf).chain;
@@ -283,10 +279,7 @@ mod tests {
                     let pose = cam.pose(&base, f64::to_radians(pan_deg), f64::to_radians(tilt_deg));
                     let p = pose.optical_centre_m() + pose.optical_axis() * 3.0;
                     let pixel = pose.project(p).unwrap();
-                    assert!(
-                        (pixel - Vector2::new(960.0, 540.0)).norm() < 1e-9,
-                        "{pixel}"
-                    );
+                    assert!((pixel - Vector2::new(960.0, 540.0)).norm() < 1e-9, "{pixel}");
                     assert!((pose.optical_axis().norm() - 1.0).abs() < 1e-12);
                 }
             }

@@ -69,10 +69,8 @@ impl Camera {
         let pan = aim_pan(from_pan_joint, self.chain.lateral_offset_m()).unwrap_or(pan_rad);
         let pan = self.limits.clamp_pan_rad(pan);
         let (sp, cp) = pan.sin_cos();
-        let from_tilt_joint = Vector2::new(
-            cp * from_pan_joint.x + sp * from_pan_joint.y,
-            from_pan_joint.z,
-        ) - self.chain.pan_to_tilt_m.xz();
+        let from_tilt_joint = Vector2::new(cp * from_pan_joint.x + sp * from_pan_joint.y, from_pan_joint.z)
+            - self.chain.pan_to_tilt_m.xz();
         let tilt = aim_tilt(from_tilt_joint, self.chain.tilt_to_optical_m.z);
         (pan, self.limits.clamp_tilt_rad(tilt))
     }
@@ -149,12 +147,7 @@ mod tests {
         })
     }
 
-    fn pixel_of(
-        cam: &Camera,
-        base: &BasePose,
-        joints: (f64, f64),
-        target: Vector2<f64>,
-    ) -> Vector2<f64> {
+    fn pixel_of(cam: &Camera, base: &BasePose, joints: (f64, f64), target: Vector2<f64>) -> Vector2<f64> {
         let pose = cam.pose(base, joints.0, joints.1);
         pose.project(Vector3::new(target.x, target.y, 0.0))
             .expect("target in front")
@@ -184,8 +177,7 @@ mod tests {
                         let heading = base.yaw_rad + f64::to_radians(bearing_deg);
                         let target = Vector2::new(base.x_m, base.y_m)
                             + Vector2::new(heading.cos(), heading.sin()) * range_m;
-                        let joints =
-                            cam.look_at(&base, target, 0.0, 0.0, LookAtMode::NearestReachable);
+                        let joints = cam.look_at(&base, target, 0.0, 0.0, LookAtMode::NearestReachable);
                         assert!(cam.limits().contains_pan_rad(joints.0));
                         assert!(cam.limits().contains_tilt_rad(joints.1));
                         let error = (pixel_of(&cam, &base, joints, target) - CENTRE_PX).norm();
@@ -210,10 +202,7 @@ mod tests {
             let cam = camera(chain);
             let behind = Vector2::new(2.5, 3.0);
             let (pan, tilt) = cam.look_at(&base, behind, 0.0, 0.0, LookAtMode::NearestReachable);
-            assert!(
-                (pan.abs() - FRAC_PI_2).abs() < 1e-12,
-                "{chain:?}: pan {pan}"
-            );
+            assert!((pan.abs() - FRAC_PI_2).abs() < 1e-12, "{chain:?}: pan {pan}");
             assert!(cam.limits().contains_tilt_rad(tilt));
             // Behind on the left: pan stops at +90 deg, the target stays on the middle row.
             let back_left = Vector2::new(4.5 - 1.0, 3.0 + 2.75);
@@ -269,10 +258,7 @@ mod tests {
             let alpha = f64::atan2(p.x, p.z);
             let beta = f64::atan2(p.y, (p.x * p.x + p.z * p.z).sqrt());
             let got = cam.look_at(&base, target, pan0, tilt0, LookAtMode::ReferenceRelative);
-            assert_eq!(
-                got,
-                ((pan0 - alpha + PI).rem_euclid(TAU) - PI, tilt0 + beta)
-            );
+            assert_eq!(got, ((pan0 - alpha + PI).rem_euclid(TAU) - PI, tilt0 + beta));
         }
     }
 

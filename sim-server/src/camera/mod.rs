@@ -122,8 +122,7 @@ impl CameraConfig {
             "camera_height_m",
             "must be a positive number of metres",
         )?;
-        let urdf_ok =
-            self.chain != CameraChain::WolfgangUrdf || self.camera_height_m > URDF_HEAD_HEIGHT_M;
+        let urdf_ok = self.chain != CameraChain::WolfgangUrdf || self.camera_height_m > URDF_HEAD_HEIGHT_M;
         let urdf_msg = format!("must exceed {URDF_HEAD_HEIGHT_M} m (the head) with wolfgang_urdf");
         require(urdf_ok, "camera_height_m", &urdf_msg)?;
         let scale_ok = self.horizon_ray_scale.is_finite() && self.horizon_ray_scale > 0.0;
@@ -269,11 +268,7 @@ impl Intrinsics {
 
     /// Optical-frame ray through a pixel, scaled to optical z = 1.
     pub fn ray(&self, pixel: Vector2<f64>) -> Vector3<f64> {
-        Vector3::new(
-            (pixel.x - self.cx) / self.fx,
-            (pixel.y - self.cy) / self.fy,
-            1.0,
-        )
+        Vector3::new((pixel.x - self.cx) / self.fx, (pixel.y - self.cy) / self.fy, 1.0)
     }
 
     /// SPEC image test: 0 < u <= width and 0 < v <= height.
@@ -356,13 +351,7 @@ mod tests {
             }),
             "horizontal_fov_deg"
         );
-        assert_eq!(
-            key(CameraConfig {
-                width_px: 0,
-                ..base
-            }),
-            "width_px"
-        );
+        assert_eq!(key(CameraConfig { width_px: 0, ..base }), "width_px");
         assert_eq!(
             key(CameraConfig {
                 camera_height_m: 0.1,

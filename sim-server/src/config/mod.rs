@@ -58,7 +58,10 @@ pub enum ConfigError {
 
 impl ConfigError {
     fn invalid(key: impl Into<String>, problem: impl Into<String>) -> Self {
-        ConfigError::InvalidValue { key: key.into(), problem: problem.into() }
+        ConfigError::InvalidValue {
+            key: key.into(),
+            problem: problem.into(),
+        }
     }
 }
 
@@ -152,7 +155,12 @@ pub struct MapConfig {
 
 impl Default for MapConfig {
     fn default() -> Self {
-        MapConfig { enabled: false, cells_per_m: 10, view_decay: 0.99, robot_channel: false }
+        MapConfig {
+            enabled: false,
+            cells_per_m: 10,
+            view_decay: 0.99,
+            robot_channel: false,
+        }
     }
 }
 
@@ -287,7 +295,9 @@ pub struct WorldModelConfig {
 
 impl Default for WorldModelConfig {
     fn default() -> Self {
-        WorldModelConfig { confidence_decay_per_s: 0.1 }
+        WorldModelConfig {
+            confidence_decay_per_s: 0.1,
+        }
     }
 }
 
@@ -415,8 +425,16 @@ impl EnvConfig {
         finite_positive("action.pattern_tilt_period_s", self.action.pattern_tilt_period_s)?;
         finite_positive("observation.phase_period_s", self.observation.phase_period_s)?;
         let maps = &self.observation.maps;
-        check("observation.maps.cells_per_m", (1..=100).contains(&maps.cells_per_m), "must be in 1..=100")?;
-        check("observation.maps.view_decay", (0.0..=1.0).contains(&maps.view_decay), "must be in [0, 1]")?;
+        check(
+            "observation.maps.cells_per_m",
+            (1..=100).contains(&maps.cells_per_m),
+            "must be in 1..=100",
+        )?;
+        check(
+            "observation.maps.view_decay",
+            (0.0..=1.0).contains(&maps.view_decay),
+            "must be in [0, 1]",
+        )?;
         let r = &self.reward;
         for (key, v) in [
             ("reward.base", r.base),
@@ -442,8 +460,12 @@ impl EnvConfig {
             "noise.recorded_robot_orientation_sigma_rad",
             n.recorded_robot_orientation_sigma_rad,
         )?;
-        self.camera.validate().map_err(|(key, problem)| ConfigError::invalid(format!("camera.{key}"), problem))?;
-        self.motion.validate().map_err(|(key, problem)| ConfigError::invalid(format!("motion.{key}"), problem))
+        self.camera
+            .validate()
+            .map_err(|(key, problem)| ConfigError::invalid(format!("camera.{key}"), problem))?;
+        self.motion
+            .validate()
+            .map_err(|(key, problem)| ConfigError::invalid(format!("motion.{key}"), problem))
     }
 
     /// The orientation noise sigma in force: recorded games use their own.
@@ -483,7 +505,11 @@ mod tests {
         assert!(err.to_string().contains("noise.ball_position_sigma_m"), "{err}");
         let mut cfg = EnvConfig::default();
         cfg.observation.maps.view_decay = 1.5;
-        assert!(cfg.validate().unwrap_err().to_string().contains("observation.maps.view_decay"));
+        assert!(cfg
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("observation.maps.view_decay"));
     }
 
     #[test]

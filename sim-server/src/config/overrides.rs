@@ -52,7 +52,10 @@ pub struct ConfigFile {
 impl ConfigFile {
     /// Parses configuration text; `source` names it in errors (a path or `"overrides"`).
     pub fn parse(text: &str, format: ConfigFormat, source: &str) -> Result<Self, ConfigError> {
-        let file_error = |problem: String| ConfigError::File { path: source.to_string(), problem };
+        let file_error = |problem: String| ConfigError::File {
+            path: source.to_string(),
+            problem,
+        };
         let tree: Value = match format {
             ConfigFormat::Toml => {
                 let table: toml::Table = toml::from_str(text).map_err(|e| file_error(e.to_string()))?;
@@ -65,8 +68,14 @@ impl ConfigFile {
             return Err(file_error("the top level must be a table of keys".into()));
         };
         let preset = take_string(&mut overrides, "preset")?;
-        let profile = take_string(&mut overrides, "profile")?.map(|p| p.parse()).transpose()?;
-        Ok(ConfigFile { preset, profile, overrides })
+        let profile = take_string(&mut overrides, "profile")?
+            .map(|p| p.parse())
+            .transpose()?;
+        Ok(ConfigFile {
+            preset,
+            profile,
+            overrides,
+        })
     }
 
     /// Reads and parses a `.toml`, `.yaml` or `.yml` file.
@@ -116,14 +125,21 @@ impl EnvConfig {
 
 fn merge(base: &mut Value, overrides: &Map<String, Value>, prefix: &str) -> Result<(), ConfigError> {
     for (key, value) in overrides {
-        let path = if prefix.is_empty() { key.clone() } else { format!("{prefix}.{key}") };
+        let path = if prefix.is_empty() {
+            key.clone()
+        } else {
+            format!("{prefix}.{key}")
+        };
         let Some(slot) = base.as_object_mut().and_then(|m| m.get_mut(key)) else {
             return Err(ConfigError::UnknownKey { key: path });
         };
         match (slot.is_object(), value) {
             (true, Value::Object(inner)) => merge(slot, inner, &path)?,
             (true, _) => {
-                return Err(ConfigError::InvalidValue { key: path, problem: "must be a table".into() })
+                return Err(ConfigError::InvalidValue {
+                    key: path,
+                    problem: "must be a table".into(),
+                })
             }
             (false, _) => *slot = value.clone(),
         }
@@ -142,7 +158,11 @@ mod tests {
 
     #[test]
     fn toml_overrides_change_only_the_named_keys() {
-        let cfg = resolve("preset = \"position_demo\"\n[reward]\nball_visible = 2.5\n", ConfigFormat::Toml).unwrap();
+        let cfg = resolve(
+            "preset = \"position_demo\"\n[reward]\nball_visible = 2.5\n",
+            ConfigFormat::Toml,
+        )
+        .unwrap();
         let mut expected = EnvConfig::preset("position_demo", Profile::Default).unwrap();
         expected.reward.ball_visible = 2.5;
         assert_eq!(cfg, expected);
@@ -150,7 +170,11 @@ mod tests {
 
     #[test]
     fn yaml_overrides_and_profile_work() {
-        let cfg = resolve("profile: reference\naction:\n  kind: velocity\nepisode_steps: 50\n", ConfigFormat::Yaml).unwrap();
+        let cfg = resolve(
+            "profile: reference\naction:\n  kind: velocity\nepisode_steps: 50\n",
+            ConfigFormat::Yaml,
+        )
+        .unwrap();
         assert_eq!(cfg.action.kind, ActionKind::Velocity);
         assert_eq!(cfg.episode_steps, 50);
         assert_eq!(cfg.joints.max_speed_rad_s, 8.17);
@@ -160,15 +184,28 @@ mod tests {
     #[test]
     fn explicit_preset_wins_over_the_file() {
         let file = ConfigFile::parse("preset = \"velocity_base\"", ConfigFormat::Toml, "t").unwrap();
-        assert_eq!(file.resolve(Some("absolute_base"), None).unwrap().action.kind, ActionKind::Absolute);
+        assert_eq!(
+            file.resolve(Some("absolute_base"), None).unwrap().action.kind,
+            ActionKind::Absolute
+        );
     }
 
     #[test]
     fn unknown_keys_are_named() {
         let err = resolve("[reward]\nball_visble = 1.0\n", ConfigFormat::Toml).unwrap_err();
-        assert_eq!(err, ConfigError::UnknownKey { key: "reward.ball_visble".into() });
+        assert_eq!(
+            err,
+            ConfigError::UnknownKey {
+                key: "reward.ball_visble".into()
+            }
+        );
         let err = resolve("camera:\n  fov: 3\n", ConfigFormat::Yaml).unwrap_err();
-        assert_eq!(err, ConfigError::UnknownKey { key: "camera.fov".into() });
+        assert_eq!(
+            err,
+            ConfigError::UnknownKey {
+                key: "camera.fov".into()
+            }
+        );
     }
 
     #[test]
@@ -188,10 +225,24 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("run.yaml");
         std::fs::write(&path, "reward:\n  base: 0.5\n").unwrap();
-        assert_eq!(ConfigFile::load(&path).unwrap().resolve(None, None).unwrap().reward.base, 0.5);
+        assert_eq!(
+            ConfigFile::load(&path)
+                .unwrap()
+                .resolve(None, None)
+                .unwrap()
+                .reward
+                .base,
+            0.5
+        );
         let missing = dir.path().join("missing.toml");
-        assert!(ConfigFile::load(&missing).unwrap_err().to_string().contains("missing.toml"));
+        assert!(ConfigFile::load(&missing)
+            .unwrap_err()
+            .to_string()
+            .contains("missing.toml"));
         std::fs::write(dir.path().join("bad.toml"), "[reward\n").unwrap();
-        assert!(ConfigFile::load(&dir.path().join("bad.toml")).unwrap_err().to_string().contains("bad.toml"));
+        assert!(ConfigFile::load(&dir.path().join("bad.toml"))
+            .unwrap_err()
+            .to_string()
+            .contains("bad.toml"));
     }
 }

@@ -8,8 +8,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    ActionHistoryEncoding, ActionKind, ConfigError, EnvConfig, EpisodeEnd, FirstObservation,
-    JointMotion, OutOfRangeTarget, VelocityTiltInput,
+    ActionHistoryEncoding, ActionKind, ConfigError, EnvConfig, EpisodeEnd, FirstObservation, JointMotion,
+    OutOfRangeTarget, VelocityTiltInput,
 };
 use crate::camera::{CameraChain, LookAtMode};
 
@@ -92,11 +92,10 @@ fn parse_preset(name: &str) -> Option<(ActionKind, ObservationVariant, bool)> {
 impl EnvConfig {
     /// The configuration of a named preset under a profile.
     pub fn preset(name: &str, profile: Profile) -> Result<EnvConfig, ConfigError> {
-        let (action, observation, maps) =
-            parse_preset(name).ok_or_else(|| ConfigError::UnknownPreset {
-                name: name.to_string(),
-                available: preset_names().join(", "),
-            })?;
+        let (action, observation, maps) = parse_preset(name).ok_or_else(|| ConfigError::UnknownPreset {
+            name: name.to_string(),
+            available: preset_names().join(", "),
+        })?;
         let mut cfg = EnvConfig::default();
         cfg.action.kind = action;
         match observation {
@@ -187,8 +186,13 @@ mod tests {
 
     #[test]
     fn unknown_preset_lists_the_valid_ones() {
-        let err = EnvConfig::preset("pattern_bsae", Profile::Default).unwrap_err().to_string();
-        assert!(err.contains("pattern_bsae") && err.contains("position_demo"), "{err}");
+        let err = EnvConfig::preset("pattern_bsae", Profile::Default)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("pattern_bsae") && err.contains("position_demo"),
+            "{err}"
+        );
         assert!("refrence".parse::<Profile>().is_err());
     }
 }

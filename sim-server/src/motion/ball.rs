@@ -67,12 +67,7 @@ impl BallGenerator {
 
     /// One step. Draws, only while |v| <= `kick_max_speed_m_s`: the kick Bernoulli, then on a
     /// kick the normals n1, n2. Nothing else is random.
-    pub(super) fn step(
-        &mut self,
-        cfg: &BallGeneratorConfig,
-        dt_s: f64,
-        rng: &mut SimRng,
-    ) -> Vector2<f64> {
+    pub(super) fn step(&mut self, cfg: &BallGeneratorConfig, dt_s: f64, rng: &mut SimRng) -> Vector2<f64> {
         if self.velocity_m_s.norm() <= cfg.kick_max_speed_m_s && chance(rng, cfg.kick_probability) {
             let n1 = normal(rng);
             let n2 = normal(rng);
@@ -125,15 +120,9 @@ mod tests {
             .iter()
             .filter(|(b, _)| b.norm() <= cfg.kick_max_speed_m_s)
             .collect();
-        let kicks = resting
-            .iter()
-            .filter(|(b, a)| is_kick(&cfg, *b, *a))
-            .count();
+        let kicks = resting.iter().filter(|(b, a)| is_kick(&cfg, *b, *a)).count();
         let rate = kicks as f64 / resting.len() as f64;
-        assert!(
-            resting.len() > 100_000,
-            "the ball should rest most of the time"
-        );
+        assert!(resting.len() > 100_000, "the ball should rest most of the time");
         assert!((rate - 0.01).abs() < 0.001, "kick rate {rate}");
     }
 
@@ -193,11 +182,11 @@ mod tests {
                 .max(p_m.x - FIELD_LENGTH_M)
                 .max(-p_m.y)
                 .max(p_m.y - FIELD_WIDTH_M);
-            assert!(out_m < 2.5, "ball {out_m} m outside the field");
+            assert!(out_m < 2.0, "ball {out_m} m outside the field");
             outside_steps += usize::from(out_m > 0.0);
         }
         assert!(
-            outside_steps < 2_000,
+            outside_steps < 1_500,
             "ball outside the field in {outside_steps} steps"
         );
     }

@@ -24,6 +24,7 @@ use std::path::{Path, PathBuf};
 
 use super::Pose2;
 use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M, NUM_ROBOTS};
+use GameLogErrorKind as Kind;
 
 const BALL_NAME: &str = "robocup soccer ball";
 const ROBOT_NAME_PART: &str = "player";
@@ -35,13 +36,15 @@ const CENTRE_M: Vector2<f64> = Vector2::new(FIELD_LENGTH_M / 2.0, FIELD_WIDTH_M 
 #[error("game log `{}`: {kind}", path.display())]
 pub struct GameLogError {
     path: PathBuf,
-    #[source]
     kind: GameLogErrorKind,
 }
 
 impl GameLogError {
-    fn new(path: &Path, kind: GameLogErrorKind) -> Self {
-        Self { path: path.to_path_buf(), kind }
+    pub(super) fn new(path: &Path, kind: GameLogErrorKind) -> Self {
+        Self {
+            path: path.to_path_buf(),
+            kind,
+        }
     }
 
     /// The file concerned (the base path for errors about the whole log).
@@ -103,7 +106,10 @@ pub enum GameLogErrorKind {
     #[error("no Transform named `{BALL_NAME}` with an on-field pose")]
     NoBall,
     /// Fewer robots with an on-field pose than an episode needs.
-    #[error("{found} robots (Transforms named `.. player ..`) with an on-field pose; an episode needs {needed}")]
+    #[error(
+        "{found} robots (Transforms named `.. player ..`) with an on-field pose; \
+         an episode needs {needed}"
+    )]
     TooFewRobots {
         /// Usable robots found.
         found: usize,
@@ -111,7 +117,10 @@ pub enum GameLogErrorKind {
         needed: usize,
     },
     /// The log's common span holds fewer grid points than an episode needs.
-    #[error("{available_steps} grid points where the ball and all robots are on the field; an episode needs {needed_steps}")]
+    #[error(
+        "{available_steps} grid points where the ball and all robots are on the field; \
+         an episode needs {needed_steps}"
+    )]
     TooShort {
         /// Grid points in the common span.
         available_steps: usize,
@@ -119,7 +128,10 @@ pub enum GameLogErrorKind {
         needed_steps: usize,
     },
     /// The log was loaded for another time step than the episode runs at.
-    #[error("loaded for a {log_dt_s} s step, but the episode runs at {dt_s} s; load it with the episode's step")]
+    #[error(
+        "loaded for a {log_dt_s} s step, but the episode runs at {dt_s} s; \
+         load it with the episode's step"
+    )]
     TimeStepMismatch {
         /// The step the log was loaded for, s.
         log_dt_s: f64,
@@ -157,34 +169,24 @@ impl GameLog {
         );
         let path = strip_log_extension(base);
         let (x3d_path, json_path) = (with_suffix(&path, ".x3d"), with_suffix(&path, ".json"));
-        let scene = parse_scene(&x3d_path, &read(&x3d_path)?)?;
-        let log: LogJson =
-            serde_json::from_str(&read(&json_path)?).map_err(|source| GameLogError::Json {
-                path: json_path.clone(),
-                source,
-            })?;
-        let mut objects = scene.objects;
+        let (robot_names, mut objects) = parse_scene(&x3d_path, &read(&x3d_path)?)?;
+        let log: LogJson = serde_json::from_str(&read(&json_path)?)
+            .map_err(|e| GameLogError::new(&json_path, Kind::Json(e)))?;
         record_samples(&log.frames, &mut objects, &json_path)?;
-        let mut samples: Vec<Vec<Sample>> = objects
-            .into_iter()
-            .map(|o| on_field_unwrapped(o.samples))
-            .collect();
-        if samples[0].is_empty() {
-            return Err(GameLogError::NoBall { path: x3d_path });
-        }
-        let ball_samples = samples.remove(0);
-        let (robot_names, robot_samples): (Vec<String>, Vec<Vec<Sample>>) = scene
-            .robot_names
+        let mut samples = objects.into_iter().map(|o| on_field_unwrapped(o.samples));
+        let ball_samples = samples.next().filter(|s| !s.is_empty());
+        let ball_samples = ball_samples.ok_or_else(|| GameLogError::new(&x3d_path, Kind::NoBall))?;
+        let (robot_names, robot_samples): (Vec<String>, Vec<Vec<Sample>>) = robot_names
             .into_iter()
             .zip(samples)
             .filter(|(_, s)| !s.is_empty())
             .unzip();
         if robot_names.len() < NUM_ROBOTS {
-            return Err(GameLogError::TooFewRobots {
-                path: x3d_path,
+            let kind = Kind::TooFewRobots {
                 found: robot_names.len(),
                 needed: NUM_ROBOTS,
-            });
+            };
+            return Err(GameLogError::new(&x3d_path, kind));
         }
         let grid = Grid::common_span(std::iter::once(&ball_samples).chain(&robot_samples), dt_s);
         let ball_m = grid.interpolate(&ball_samples).position_m;
@@ -247,14 +249,9 @@ fn with_suffix(base: &Path, suffix: &str) -> PathBuf {
 }
 
 fn read(path: &Path) -> Result<String, GameLogError> {
-    std::fs::read_to_string(path).map_err(|source| match source.kind() {
-        std::io::ErrorKind::NotFound => GameLogError::MissingFile {
-            path: path.to_path_buf(),
-        },
-        _ => GameLogError::Read {
-            path: path.to_path_buf(),
-            source,
-        },
+    std::fs::read_to_string(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => GameLogError::new(path, Kind::MissingFile),
+        _ => GameLogError::new(path, Kind::Read(e)),
     })
 }
 
@@ -294,35 +291,22 @@ struct Sample {
     yaw_rad: f64,
 }
 
-/// The objects of an x3d scene: the ball at index 0, then the robots in `robot_names` order.
-struct Scene {
-    robot_names: Vec<String>,
-    objects: Vec<Recorder>,
-}
-
-fn parse_scene(path: &Path, text: &str) -> Result<Scene, GameLogError> {
+/// Rule 1 of the module doc: the robots' names, and the recorders of the ball (index 0) and
+/// the robots (in name order).
+fn parse_scene(path: &Path, text: &str) -> Result<(Vec<String>, Vec<Recorder>), GameLogError> {
     let options = roxmltree::ParsingOptions {
         allow_dtd: true,
         ..Default::default()
     };
-    let doc = roxmltree::Document::parse_with_options(text, options).map_err(|source| {
-        GameLogError::Xml {
-            path: path.to_path_buf(),
-            source,
-        }
-    })?;
+    let doc = roxmltree::Document::parse_with_options(text, options)
+        .map_err(|e| GameLogError::new(path, Kind::Xml(e)))?;
     let transforms: Vec<(&str, roxmltree::Node)> = doc
         .descendants()
         .filter(|n| n.has_tag_name("Transform"))
         .map(|n| (n.attribute("name").unwrap_or(""), n))
         .collect();
-    let no_ball = || GameLogError::NoBall {
-        path: path.to_path_buf(),
-    };
-    let (_, ball) = transforms
-        .iter()
-        .find(|(name, _)| *name == BALL_NAME)
-        .ok_or_else(no_ball)?;
+    let ball = transforms.iter().find(|(name, _)| *name == BALL_NAME);
+    let (_, ball) = ball.ok_or_else(|| GameLogError::new(path, Kind::NoBall))?;
     let mut robot_names: Vec<String> = Vec::new();
     let mut objects = vec![recorder(path, ball)?];
     for (name, node) in transforms
@@ -334,10 +318,7 @@ fn parse_scene(path: &Path, text: &str) -> Result<Scene, GameLogError> {
             objects.push(recorder(path, node)?);
         }
     }
-    Ok(Scene {
-        robot_names,
-        objects,
-    })
+    Ok((robot_names, objects))
 }
 
 fn recorder(path: &Path, node: &roxmltree::Node) -> Result<Recorder, GameLogError> {
@@ -345,23 +326,25 @@ fn recorder(path: &Path, node: &roxmltree::Node) -> Result<Recorder, GameLogErro
     let id = id_text
         .get(1..)
         .and_then(|digits| digits.parse().ok())
-        .ok_or_else(|| GameLogError::BadNodeId {
-            path: path.to_path_buf(),
-            name: node.attribute("name").unwrap_or("").to_owned(),
-            id: id_text.to_owned(),
+        .ok_or_else(|| {
+            let name = node.attribute("name").unwrap_or("").to_owned();
+            GameLogError::new(
+                path,
+                Kind::BadNodeId {
+                    name,
+                    id: id_text.to_owned(),
+                },
+            )
         })?;
+    let (translation_m, rotation) = ([0.0; 3], [0.0, 0.0, 1.0, 0.0]);
     let mut rec = Recorder {
         id,
-        translation_m: [0.0; 3],
-        rotation: [0.0, 0.0, 1.0, 0.0],
+        translation_m,
+        rotation,
         last_frame: 0,
         samples: Vec::new(),
     };
-    rec.update(
-        path,
-        node.attribute("translation"),
-        node.attribute("rotation"),
-    )?;
+    rec.update(path, node.attribute("translation"), node.attribute("rotation"))?;
     Ok(rec)
 }
 
@@ -382,15 +365,15 @@ impl Recorder {
     }
 
     fn sample(&self, t_s: f64) -> Sample {
-        let [x_m, y_m, _] = self.translation_m;
+        let xy_m = Vector2::new(self.translation_m[0], self.translation_m[1]);
         Sample {
             t_s,
-            xy_m: Vector2::new(x_m, y_m),
+            xy_m,
             yaw_rad: yaw_of_axis_angle(self.rotation),
         }
     }
 
-    /// Applies a pose listed in frame `frame` (time `t_s`; the previous frame was at `prev_t_s`).
+    /// Applies a pose of frame `frame` at `t_s`; the frame before was at `prev_t_s`.
     fn apply(
         &mut self,
         path: &Path,
@@ -418,29 +401,26 @@ fn parse_numbers<const N: usize>(
     field: &'static str,
     text: &str,
 ) -> Result<[f64; N], GameLogError> {
-    let malformed = || GameLogError::MalformedPose {
-        path: path.to_path_buf(),
-        id,
-        field,
-        value: text.to_owned(),
-        expected: N,
+    let malformed = || {
+        let kind = Kind::MalformedPose {
+            id,
+            field,
+            value: text.to_owned(),
+            expected: N,
+        };
+        GameLogError::new(path, kind)
     };
-    let mut out = [0.0; N];
-    let mut words = text.split_whitespace();
-    for slot in &mut out {
-        *slot = words
-            .next()
-            .and_then(|w| w.parse::<f64>().ok())
-            .filter(|v| v.is_finite())
-            .ok_or_else(malformed)?;
-    }
-    match words.next() {
-        Some(_) => Err(malformed()),
-        None => Ok(out),
-    }
+    let numbers: Vec<f64> = text.split_whitespace().map_while(|w| w.parse().ok()).collect();
+    let finite = numbers.iter().all(|v: &f64| v.is_finite());
+    let count_ok = numbers.len() == text.split_whitespace().count();
+    numbers
+        .try_into()
+        .ok()
+        .filter(|_| finite && count_ok)
+        .ok_or_else(malformed)
 }
 
-/// Yaw (rotation about z of the rotated x axis) of an axis-angle rotation; a zero axis is the
+/// Yaw (the heading of the rotated x axis) of an axis-angle rotation; a zero axis is the
 /// identity.
 fn yaw_of_axis_angle([ax, ay, az, angle_rad]: [f64; 4]) -> f64 {
     let norm = (ax * ax + ay * ay + az * az).sqrt();
@@ -453,27 +433,20 @@ fn yaw_of_axis_angle([ax, ay, az, angle_rad]: [f64; 4]) -> f64 {
 }
 
 /// Rule 2 of the module doc: fills every recorder's samples from the frames.
-fn record_samples(
-    frames: &[FrameJson],
-    objects: &mut [Recorder],
-    path: &Path,
-) -> Result<(), GameLogError> {
-    let index_of: HashMap<u64, usize> =
-        objects.iter().enumerate().map(|(i, o)| (o.id, i)).collect();
+fn record_samples(frames: &[FrameJson], objects: &mut [Recorder], path: &Path) -> Result<(), GameLogError> {
+    let index_of: HashMap<u64, usize> = objects.iter().enumerate().map(|(i, o)| (o.id, i)).collect();
     let mut prev_t_s = f64::NEG_INFINITY;
     for (index, frame) in frames.iter().enumerate() {
         let t_s = frame.time / 1000.0;
         if !t_s.is_finite() || t_s <= prev_t_s {
-            return Err(GameLogError::BadFrameTime {
-                path: path.to_path_buf(),
+            let kind = Kind::BadFrameTime {
                 index,
                 time_ms: frame.time,
-            });
+            };
+            return Err(GameLogError::new(path, kind));
         }
         if index == 0 {
-            objects
-                .iter_mut()
-                .for_each(|o| o.samples.push(o.sample(t_s)));
+            objects.iter_mut().for_each(|o| o.samples.push(o.sample(t_s)));
         }
         for pose in &frame.poses {
             if let Some(&i) = index_of.get(&pose.id) {
@@ -510,15 +483,11 @@ struct Grid {
 impl Grid {
     /// Rule 5 of the module doc; every series must be non-empty.
     fn common_span<'a>(series: impl Iterator<Item = &'a Vec<Sample>> + Clone, dt_s: f64) -> Grid {
-        let start_s = series
-            .clone()
-            .map(|s| s[0].t_s)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let end_s = series
-            .map(|s| s[s.len() - 1].t_s)
-            .fold(f64::INFINITY, f64::min);
-        let points = if end_s >= start_s {
-            ((end_s - start_s) / dt_s + 1e-9).floor() as usize + 1
+        let start_s = series.clone().map(|s| s[0].t_s).fold(f64::NEG_INFINITY, f64::max);
+        let end_s = series.map(|s| s[s.len() - 1].t_s).fold(f64::INFINITY, f64::min);
+        let span_steps = ((end_s - start_s) / dt_s + 1e-9).floor();
+        let points = if span_steps >= 0.0 {
+            span_steps as usize + 1
         } else {
             0
         };
@@ -529,8 +498,8 @@ impl Grid {
         }
     }
 
-    /// Linear interpolation of `samples` (which cover the span) at every grid point, shifted to
-    /// the field frame.
+    /// `samples` (which cover the span) linearly interpolated at every grid point and shifted
+    /// to the field frame.
     fn interpolate(&self, samples: &[Sample]) -> Track {
         let mut track = Track {
             position_m: Vec::with_capacity(self.points),
@@ -543,18 +512,12 @@ impl Grid {
                 j += 1;
             }
             let a = samples[j];
-            let (xy_m, yaw_rad) = match samples.get(j + 1) {
-                Some(b) if t_s > a.t_s => {
-                    let f = (t_s - a.t_s) / (b.t_s - a.t_s);
-                    (
-                        a.xy_m.lerp(&b.xy_m, f),
-                        a.yaw_rad + f * (b.yaw_rad - a.yaw_rad),
-                    )
-                }
-                _ => (a.xy_m, a.yaw_rad),
-            };
-            track.position_m.push(xy_m + CENTRE_M);
-            track.yaw_rad.push(yaw_rad);
+            let f = samples
+                .get(j + 1)
+                .map_or(0.0, |b| ((t_s - a.t_s) / (b.t_s - a.t_s)).max(0.0));
+            let b = samples.get(j + 1).unwrap_or(&a);
+            track.position_m.push(a.xy_m.lerp(&b.xy_m, f) + CENTRE_M);
+            track.yaw_rad.push(a.yaw_rad + f * (b.yaw_rad - a.yaw_rad));
         }
         track
     }
@@ -565,6 +528,7 @@ pub(super) mod tests {
     use super::*;
 
     const DT_S: f64 = 0.1;
+    const BALL: &str = r#"<Transform id="n10" name="robocup soccer ball"/>"#;
 
     /// Writes `<dir>/<name>.x3d` with the given Transforms and `<dir>/<name>.json` with the
     /// given frames; returns the base path.
@@ -575,96 +539,103 @@ pub(super) mod tests {
         frames: &[String],
     ) -> PathBuf {
         let base = dir.join(name);
-        let x3d = format!(
-            "<?xml version=\"1.0\"?>\n<!DOCTYPE X3D PUBLIC \"ISO//Web3D//DTD X3D 3.0//EN\" \
-             \"http://www.web3d.org/specifications/x3d-3.0.dtd\">\n<X3D><Scene>{transforms}</Scene></X3D>"
-        );
+        let doctype = r#"<!DOCTYPE X3D PUBLIC "ISO//Web3D//DTD X3D 3.0//EN" "x3d-3.0.dtd">"#;
+        let x3d = format!("<?xml version=\"1.0\"?>\n{doctype}\n<X3D><Scene>{transforms}</Scene></X3D>");
         std::fs::write(with_suffix(&base, ".x3d"), x3d).unwrap();
-        let json = format!(
-            "{{\"basicTimeStep\": 8, \"frames\": [{}]}}",
-            frames.join(",")
-        );
+        let json = format!(r#"{{"basicTimeStep": 8, "frames": [{}]}}"#, frames.join(","));
         std::fs::write(with_suffix(&base, ".json"), json).unwrap();
         base
     }
 
     fn frame(time_ms: u32, poses: &[String]) -> String {
-        format!("{{\"time\": {time_ms}, \"poses\": [{}]}}", poses.join(","))
+        format!(r#"{{"time": {time_ms}, "poses": [{}]}}"#, poses.join(","))
     }
 
-    fn pose(id: u32, translation: Option<String>, rotation: Option<&str>) -> String {
-        let mut fields = vec![format!("\"id\": {id}")];
-        fields.extend(translation.map(|t| format!("\"translation\": \"{t}\"")));
-        fields.extend(rotation.map(|r| format!("\"rotation\": \"{r}\"")));
+    fn pose(id: u32, translation: Option<&str>, rotation: Option<&str>) -> String {
+        let mut fields = vec![format!(r#""id": {id}"#)];
+        fields.extend(translation.map(|t| format!(r#""translation": "{t}""#)));
+        fields.extend(rotation.map(|r| format!(r#""rotation": "{r}""#)));
         format!("{{{}}}", fields.join(", "))
     }
 
-    /// A log of `frames` frames 100 ms apart with a ball and `robots` robots that can be read
-    /// back from a pose: robot i is at field x = 0.5 + i, and everything's field y is
-    /// 0.1 + 0.001 * frame.
-    pub(in crate::motion) fn linear_log(dir: &Path, robots: u32, frames: u32) -> PathBuf {
-        let mut transforms = String::from("<Transform id=\"n10\" name=\"robocup soccer ball\"/>");
-        (0..robots).for_each(|i| {
-            transforms += &format!("<Transform id=\"n{}\" name=\"red player {i}\"/>", 20 + i)
-        });
-        let frames: Vec<String> = (0..frames)
-            .map(|k| {
-                let y = -2.9 + 0.001 * f64::from(k);
-                let robot = |i: u32| {
-                    pose(
-                        20 + i,
-                        Some(format!("{} {y} 0.4", -4.0 + f64::from(i))),
-                        Some("0 0 1 1"),
-                    )
-                };
-                let poses: Vec<String> =
-                    std::iter::once(pose(10, Some(format!("0 {y} 0.07")), None))
-                        .chain((0..robots).map(robot))
-                        .collect();
-                frame(100 * k, &poses)
-            })
-            .collect();
-        write_log(dir, "linear", &transforms, &frames)
+    fn robot_nodes(names: &[&str]) -> String {
+        let node = |(i, name)| format!(r#"<Transform id="n{}" name="{name}"/>"#, 20 + i);
+        names.iter().enumerate().map(node).collect()
     }
 
-    /// Four robots and a ball over 1 s, frames 200 ms apart (see the assertions for the story).
+    /// `frames` frames 100 ms apart with a ball and `robots` robots whose poses tell what they
+    /// are: robot i is at field x = 0.5 + i, and every object's field y is 0.1 + 0.001 * frame.
+    pub(in crate::motion) fn linear_log(dir: &Path, robots: u32, frames: u32) -> PathBuf {
+        let names: Vec<String> = (0..robots).map(|i| format!("red player {i}")).collect();
+        let transforms =
+            BALL.to_owned() + &robot_nodes(&names.iter().map(String::as_str).collect::<Vec<_>>());
+        let frame_k = |k: u32| {
+            let y = -2.9 + 0.001 * f64::from(k);
+            let robot = |i: u32| {
+                pose(
+                    20 + i,
+                    Some(&format!("{} {y} 0.4", f64::from(i) - 4.0)),
+                    Some("0 0 1 1"),
+                )
+            };
+            let ball = pose(10, Some(&format!("0 {y} 0.07")), None);
+            frame(
+                100 * k,
+                &std::iter::once(ball)
+                    .chain((0..robots).map(robot))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        write_log(
+            dir,
+            "linear",
+            &transforms,
+            &(0..frames).map(frame_k).collect::<Vec<_>>(),
+        )
+    }
+
+    /// Four robots, a nested duplicate name and a referee, frames 0.2 s apart over 1 s. Ball:
+    /// x = -2 + 0.01 * frame. Robot 0: listed only in frame 5. Robot 1: rotation only in
+    /// frame 0. Robot 2: off the field in frames 1 (|y| = 3) and 3 (x = 5). Robot 3: turns
+    /// from yaw 3 to -3 rad in frame 1.
     fn handmade_log(dir: &Path) -> PathBuf {
-        let transforms = "<Transform id=\"n10\" name=\"robocup soccer ball\"/>\
-             <Transform id=\"n20\" name=\"red player 1\" translation=\"0 0 0.4\"><Transform id=\"n30\" name=\"red player 1\"/></Transform>\
-             <Transform id=\"n21\" name=\"red player 2\"/>\
-             <Transform id=\"n22\" name=\"blue player 1\"/>\
-             <Transform id=\"n23\" name=\"blue player 2\" translation=\"-1 -1 0.4\"/>\
-             <Transform id=\"n99\" name=\"referee\"/>";
-        let r2_x = [1.0, 1.5, 2.0, 5.0, 3.0, 3.5];
-        let frames: Vec<String> = (0..6)
+        let transforms = BALL.to_owned()
+            + r#"<Transform id="n20" name="red player 1" translation="0 0 0.4">"#
+            + r#"<Transform id="n30" name="red player 1"/></Transform>"#
+            + r#"<Transform id="n21" name="red player 2"/><Transform id="n22" name="blue player 1"/>"#
+            + r#"<Transform id="n23" name="blue player 2" translation="-1 -1 0.4"/>"#
+            + r#"<Transform id="n99" name="referee"/>"#;
+        let r2 = [
+            "1 0 0.4",
+            "1.5 -3 0.4",
+            "2 0 0.4",
+            "5 0 0.4",
+            "3 0 0.4",
+            "3.5 0 0.4",
+        ];
+        let frames: Vec<String> = (0..6u32)
             .map(|i| {
                 let f = f64::from(i);
-                let mut poses = vec![pose(10, Some(format!("{} 1 0.07", -2.0 + 0.01 * f)), None)];
-                poses.push(pose(
-                    21,
-                    Some(format!("{} 1 0.4", 1.0 + 0.1 * f)),
-                    (i == 0).then_some("0 0 1 0.5"),
-                ));
-                poses.push(pose(
-                    22,
-                    Some(format!(
-                        "{} {} 0.4",
-                        r2_x[i as usize],
-                        if i == 1 { -3.0 } else { 0.0 }
-                    )),
-                    None,
-                ));
-                poses.push(pose(99, Some("9 9 9".into()), None));
-                match i {
-                    0 => poses.push(pose(23, None, Some("0 0 1 3.0"))),
-                    1 => poses.push(pose(23, None, Some("0 0 -1 3.0"))),
-                    5 => poses.push(pose(20, Some("1 0 0.4".into()), None)),
-                    _ => {}
-                }
+                let mut poses = vec![
+                    pose(10, Some(&format!("{} 1 0.07", -2.0 + 0.01 * f)), None),
+                    pose(
+                        21,
+                        Some(&format!("{} 1 0.4", 1.0 + 0.1 * f)),
+                        (i == 0).then_some("0 0 1 0.5"),
+                    ),
+                    pose(22, Some(r2[i as usize]), None),
+                    pose(99, Some("9 9 9"), None),
+                ];
+                poses.extend(match i {
+                    0 => Some(pose(23, None, Some("0 0 1 3.0"))),
+                    1 => Some(pose(23, None, Some("0 0 -1 3.0"))),
+                    5 => Some(pose(20, Some("1 0 0.4"), None)),
+                    _ => None,
+                });
                 frame(200 * i, &poses)
             })
             .collect();
-        write_log(dir, "handmade", transforms, &frames)
+        write_log(dir, "handmade", &transforms, &frames)
     }
 
     fn assert_close(actual: f64, expected: f64) {
@@ -679,12 +650,7 @@ pub(super) mod tests {
     #[test]
     fn robots_are_the_player_nodes_in_document_order() {
         let log = loaded_handmade();
-        let names = [
-            "red player 1",
-            "red player 2",
-            "blue player 1",
-            "blue player 2",
-        ];
+        let names = ["red player 1", "red player 2", "blue player 1", "blue player 2"];
         assert_eq!(log.robot_names(), names);
         assert_eq!(log.duration_steps(), 11);
     }
@@ -738,18 +704,10 @@ pub(super) mod tests {
     #[test]
     fn the_tracks_cover_only_the_span_where_every_object_is_on_the_field() {
         let dir = tempfile::tempdir().unwrap();
-        let transforms = "<Transform id=\"n10\" name=\"robocup soccer ball\"/>\
-             <Transform id=\"n20\" name=\"a player\"/><Transform id=\"n21\" name=\"b player\"/>\
-             <Transform id=\"n22\" name=\"c player\"/><Transform id=\"n23\" name=\"d player\" translation=\"0 7 0\"/>";
-        let frames: Vec<String> = (0..11)
-            .map(|i| {
-                frame(
-                    100 * i,
-                    &[pose(23, Some(format!("0 {} 0", 7.0 - f64::from(i))), None)],
-                )
-            })
-            .collect();
-        let log = GameLog::load(&write_log(dir.path(), "late", transforms, &frames), DT_S).unwrap();
+        let transforms = BALL.to_owned() + &robot_nodes(&["a player", "b player", "c player", "d player"]);
+        let d_at = |i: u32| pose(23, Some(&format!("0 {} 0", 7.0 - f64::from(i))), None);
+        let frames: Vec<String> = (0..11).map(|i| frame(100 * i, &[d_at(i)])).collect();
+        let log = GameLog::load(&write_log(dir.path(), "late", &transforms, &frames), DT_S).unwrap();
         assert_eq!(
             log.duration_steps(),
             5,
@@ -771,18 +729,21 @@ pub(super) mod tests {
         }
     }
 
-    fn load_error(name: &str, transforms: &str, frames: &[String]) -> (GameLogError, String) {
+    /// Loads a log that must fail; checks that the message names the file `<base><suffix>`.
+    fn load_error(transforms: &str, frames: &[String], suffix: &str) -> GameLogErrorKind {
         let dir = tempfile::tempdir().unwrap();
-        let base = write_log(dir.path(), name, transforms, frames);
-        let err = GameLog::load(&base, DT_S).unwrap_err();
-        (err, base.display().to_string())
+        let file = with_suffix(&write_log(dir.path(), "bad", transforms, frames), suffix);
+        let err = GameLog::load(&file, DT_S).unwrap_err();
+        assert_eq!(err.path(), file);
+        assert!(err.to_string().contains(&file.display().to_string()), "{err}");
+        err.kind
     }
 
     #[test]
     fn a_missing_file_is_named() {
         let dir = tempfile::tempdir().unwrap();
         let err = GameLog::load(&dir.path().join("nothing"), DT_S).unwrap_err();
-        assert!(matches!(err, GameLogError::MissingFile { .. }));
+        assert!(matches!(err.kind(), Kind::MissingFile));
         assert!(
             err.to_string()
                 .contains(&format!("{}.x3d", dir.path().join("nothing").display())),
@@ -792,8 +753,7 @@ pub(super) mod tests {
         std::fs::remove_file(with_suffix(&base, ".json")).unwrap();
         let err = GameLog::load(&base, DT_S).unwrap_err();
         assert!(
-            err.to_string()
-                .contains(&format!("{}.json", base.display())),
+            err.to_string().contains(&format!("{}.json", base.display())),
             "{err}"
         );
     }
@@ -804,83 +764,69 @@ pub(super) mod tests {
         let base = handmade_log(dir.path());
         std::fs::write(
             with_suffix(&base, ".json"),
-            "{\"frames\": [{\"time\": 0, \"poses\": [",
+            r#"{"frames": [{"time": 0, "poses": ["#,
         )
         .unwrap();
         let err = GameLog::load(&base, DT_S).unwrap_err();
-        assert!(matches!(err, GameLogError::Json { .. }));
+        assert!(matches!(err.kind(), Kind::Json(_)));
         assert!(
-            err.to_string()
-                .contains(&format!("{}.json", base.display())),
+            err.to_string().contains(&format!("{}.json", base.display())),
             "{err}"
         );
     }
 
     #[test]
     fn three_robots_are_too_few() {
-        let transforms = "<Transform id=\"n10\" name=\"robocup soccer ball\"/><Transform id=\"n20\" name=\"a player\"/>\
-             <Transform id=\"n21\" name=\"b player\"/><Transform id=\"n22\" name=\"c player\"/>";
-        let (err, base) = load_error("three", transforms, &[frame(0, &[])]);
+        let transforms = BALL.to_owned() + &robot_nodes(&["a player", "b player", "c player"]);
+        let kind = load_error(&transforms, &[frame(0, &[])], ".x3d");
         assert!(
-            matches!(
-                err,
-                GameLogError::TooFewRobots {
-                    found: 3,
-                    needed: 4,
-                    ..
-                }
-            ),
-            "{err:?}"
+            matches!(kind, Kind::TooFewRobots { found: 3, needed: 4 }),
+            "{kind:?}"
         );
-        assert!(
-            err.to_string().contains(&format!("{base}.x3d"))
-                && err.to_string().contains(" 3 robots"),
-            "{err}"
-        );
+        assert!(kind.to_string().starts_with("3 robots"), "{kind}");
     }
 
     #[test]
     fn a_log_without_a_ball_is_rejected() {
-        let (err, base) = load_error(
-            "noball",
-            "<Transform id=\"n20\" name=\"a player\"/>",
-            &[frame(0, &[])],
-        );
-        assert!(matches!(err, GameLogError::NoBall { .. }));
-        assert!(err.to_string().contains(&base));
+        let kind = load_error(&robot_nodes(&["a player"; 4]), &[frame(0, &[])], ".x3d");
+        assert!(matches!(kind, Kind::NoBall), "{kind:?}");
     }
 
     #[test]
-    fn malformed_pose_fields_and_ids_are_rejected() {
-        let ball = "<Transform id=\"n10\" name=\"robocup soccer ball\"/>";
-        let (err, base) = load_error(
-            "short",
-            ball,
-            &[frame(0, &[pose(10, Some("1 2".into()), None)])],
-        );
+    fn malformed_pose_fields_ids_and_times_are_rejected() {
+        let kind = load_error(BALL, &[frame(0, &[pose(10, Some("1 2"), None)])], ".json");
         assert!(
             matches!(
-                err,
-                GameLogError::MalformedPose {
+                kind,
+                Kind::MalformedPose {
                     id: 10,
                     field: "translation",
                     expected: 3,
                     ..
                 }
             ),
-            "{err:?}"
+            "{kind:?}"
         );
-        assert!(err.to_string().contains(&format!("{base}.json")));
-        let (err, _) = load_error(
-            "id",
-            "<Transform id=\"ball\" name=\"robocup soccer ball\"/>",
-            &[],
-        );
-        assert!(matches!(err, GameLogError::BadNodeId { .. }), "{err:?}");
-        let (err, _) = load_error("time", ball, &[frame(100, &[]), frame(100, &[])]);
+        let kind = load_error(BALL, &[frame(0, &[pose(10, None, Some("0 0 1 x"))])], ".json");
         assert!(
-            matches!(err, GameLogError::BadFrameTime { index: 1, .. }),
-            "{err:?}"
+            matches!(
+                kind,
+                Kind::MalformedPose {
+                    field: "rotation",
+                    ..
+                }
+            ),
+            "{kind:?}"
         );
+        let kind = load_error(
+            r#"<Transform id="ball" name="robocup soccer ball"/>"#,
+            &[],
+            ".x3d",
+        );
+        assert!(matches!(kind, Kind::BadNodeId { .. }), "{kind:?}");
+        let kind = load_error(BALL, &[frame(100, &[]), frame(100, &[])], ".json");
+        assert!(matches!(kind, Kind::BadFrameTime { index: 1, .. }), "{kind:?}");
+        let kind = load_error("<X3D>", &[], ".x3d");
+        assert!(matches!(kind, Kind::Xml(_)), "{kind:?}");
     }
 }

@@ -87,12 +87,7 @@ mod tests {
             .map(|_| {
                 let (rate_before, yaw_before) = (heading.yaw_rate_rad_s, heading.yaw_rad);
                 heading.step(&cfg, DT_S, &mut rng);
-                (
-                    rate_before,
-                    heading.yaw_rate_rad_s,
-                    yaw_before,
-                    heading.yaw_rad,
-                )
+                (rate_before, heading.yaw_rate_rad_s, yaw_before, heading.yaw_rad)
             })
             .collect()
     }

@@ -5,12 +5,13 @@
 //! # Draw order
 //! Every draw comes from the episode's [`SimRng`], in this fixed order, so the same stream
 //! gives the same episode bit for bit.
-//! - Generators, [`EpisodeMotion::new`]: ball x, y; then for each robot 0..NUM_ROBOTS: x, y, yaw.
+//! - Generators, [`EpisodeMotion::new`]: ball x, y; then for each robot `0..NUM_ROBOTS`:
+//!   x, y, yaw.
 //! - Generators, [`EpisodeMotion::step`]: the ball (the kick Bernoulli only while
-//!   |v| <= `kick_max_speed_m_s`, then n1, n2 on a kick); then for each robot 0..NUM_ROBOTS:
+//!   |v| <= `kick_max_speed_m_s`, then n1, n2 on a kick); then for each robot `0..NUM_ROBOTS`:
 //!   walk Bernoulli, n1, n2 on a walk, stop Bernoulli, turn Bernoulli, n on a turn, stop
 //!   Bernoulli.
-//! - Replay, [`EpisodeMotion::new`]: the log index, the NUM_ROBOTS robot picks, the window
+//! - Replay, [`EpisodeMotion::new`]: the log index, the `NUM_ROBOTS` robot picks, the window
 //!   start (see `replay.rs`); [`EpisodeMotion::step`] draws nothing.
 
 mod ball;
@@ -20,7 +21,7 @@ mod replay;
 mod robot;
 
 pub use ball::BallGeneratorConfig;
-pub use game_log::{GameLog, GameLogError};
+pub use game_log::{GameLog, GameLogError, GameLogErrorKind};
 pub use heading::HeadingTurnConfig;
 pub use robot::RobotWalkConfig;
 
@@ -79,11 +80,7 @@ impl MotionConfig {
         non_negative("robot.walk_speed_sigma_m_s", r.walk_speed_sigma_m_s)?;
         probability("robot.stop_probability", r.stop_probability)?;
         let finite_velocity = r.initial_velocity_m_s.iter().all(|v| v.is_finite());
-        check(
-            "robot.initial_velocity_m_s",
-            finite_velocity,
-            "must be finite",
-        )?;
+        check("robot.initial_velocity_m_s", finite_velocity, "must be finite")?;
         let y_ok = (0.0..=FIELD_WIDTH_M).contains(&r.initial_y_min_m);
         check(
             "robot.initial_y_min_m",
@@ -121,11 +118,7 @@ fn check(key: &str, ok: bool, what: &str) -> Result<(), (String, String)> {
 }
 
 fn probability(key: &str, p: f64) -> Result<(), (String, String)> {
-    check(
-        key,
-        (0.0..=1.0).contains(&p),
-        "must be a probability in [0, 1]",
-    )
+    check(key, (0.0..=1.0).contains(&p), "must be a probability in [0, 1]")
 }
 
 fn non_negative(key: &str, v: f64) -> Result<(), (String, String)> {
@@ -297,10 +290,7 @@ mod tests {
             "current() does not draw"
         );
         let stepped = motion.step(&cfg, DT_S, &mut rng);
-        assert_ne!(
-            stepped.1, robots,
-            "the initial walk velocity moves the robots"
-        );
+        assert_ne!(stepped.1, robots, "the initial walk velocity moves the robots");
         assert_eq!(motion.current(), stepped);
     }
 
@@ -338,19 +328,13 @@ mod tests {
             edit(&mut cfg);
             cfg.validate().unwrap_err().0
         };
-        assert_eq!(
-            bad(|c| c.ball.kick_probability = 1.5),
-            "ball.kick_probability"
-        );
+        assert_eq!(bad(|c| c.ball.kick_probability = 1.5), "ball.kick_probability");
         assert_eq!(bad(|c| c.ball.friction = -0.1), "ball.friction");
         assert_eq!(
             bad(|c| c.robot.walk_speed_sigma_m_s = f64::NAN),
             "robot.walk_speed_sigma_m_s"
         );
-        assert_eq!(
-            bad(|c| c.robot.initial_y_min_m = 6.5),
-            "robot.initial_y_min_m"
-        );
+        assert_eq!(bad(|c| c.robot.initial_y_min_m = 6.5), "robot.initial_y_min_m");
         assert_eq!(
             bad(|c| c.heading.stop_probability = -0.01),
             "heading.stop_probability"

@@ -10,7 +10,7 @@ use nalgebra::Vector2;
 use rand::Rng;
 use std::sync::Arc;
 
-use super::{GameLog, GameLogError, Pose2};
+use super::{GameLog, GameLogError, GameLogErrorKind, Pose2};
 use crate::field::NUM_ROBOTS;
 use crate::rng::SimRng;
 
@@ -35,24 +35,22 @@ impl Replay {
     ) -> Result<Self, GameLogError> {
         let log = Arc::clone(&logs[rng.random_range(0..logs.len())]);
         if (log.dt_s() - dt_s).abs() > 1e-12 {
-            let (path, log_dt_s) = (log.path().to_path_buf(), log.dt_s());
-            return Err(GameLogError::TimeStepMismatch {
-                path,
-                log_dt_s,
+            let kind = GameLogErrorKind::TimeStepMismatch {
+                log_dt_s: log.dt_s(),
                 dt_s,
-            });
+            };
+            return Err(GameLogError::new(log.path(), kind));
         }
         let robots = pick_robots(log.robot_names().len(), rng);
         let window_steps = episode_steps as usize;
         let needed_steps = window_steps + 1;
         let available_steps = log.duration_steps();
         if available_steps < needed_steps {
-            let path = log.path().to_path_buf();
-            return Err(GameLogError::TooShort {
-                path,
+            let kind = GameLogErrorKind::TooShort {
                 available_steps,
                 needed_steps,
-            });
+            };
+            return Err(GameLogError::new(log.path(), kind));
         }
         let start_step = rng.random_range(0..=available_steps - needed_steps);
         Ok(Self {
@@ -117,8 +115,7 @@ mod tests {
         let logs = [log(4, 150)];
         let mut starts = std::collections::BTreeSet::new();
         for seed in 0..1_000 {
-            let mut replay =
-                Replay::new(&logs, 100, DT_S, &mut SimRng::seed_from_u64(seed)).unwrap();
+            let mut replay = Replay::new(&logs, 100, DT_S, &mut SimRng::seed_from_u64(seed)).unwrap();
             let (_, first) = replay.current();
             let start = decode(first[0]).1;
             let last = (0..100).map(|_| replay.step()).last().unwrap();
@@ -149,11 +146,7 @@ mod tests {
         let logs = [log(4, 30)];
         let mut replay = Replay::new(&logs, 29, DT_S, &mut SimRng::seed_from_u64(1)).unwrap();
         let (ball_m, robots) = replay.current();
-        assert_eq!(
-            decode(robots[0]).1,
-            0,
-            "a 29-step episode fills the 30-point log"
-        );
+        assert_eq!(decode(robots[0]).1, 0, "a 29-step episode fills the 30-point log");
         assert!((ball_m - Vector2::new(4.5, 0.1)).norm() < 1e-9);
         assert!((robots[0].yaw_rad - 1.0).abs() < 1e-9);
         for k in 1..=29 {
@@ -167,8 +160,7 @@ mod tests {
     fn the_same_seed_replays_the_same_episode() {
         let logs = [log(5, 60), log(7, 60)];
         let run = |seed| {
-            let mut replay =
-                Replay::new(&logs, 20, DT_S, &mut SimRng::seed_from_u64(seed)).unwrap();
+            let mut replay = Replay::new(&logs, 20, DT_S, &mut SimRng::seed_from_u64(seed)).unwrap();
             (0..20).map(|_| replay.step()).collect::<Vec<_>>()
         };
         assert_eq!(run(3), run(3));
@@ -179,23 +171,22 @@ mod tests {
     fn a_log_shorter_than_an_episode_is_an_error_naming_it() {
         let logs = [log(4, 50)];
         let err = Replay::new(&logs, 50, DT_S, &mut SimRng::seed_from_u64(0)).unwrap_err();
+        let kind = err.kind();
         assert!(
             matches!(
-                err,
-                GameLogError::TooShort {
+                kind,
+                GameLogErrorKind::TooShort {
                     available_steps: 50,
-                    needed_steps: 51,
-                    ..
+                    needed_steps: 51
                 }
             ),
-            "{err:?}"
+            "{kind:?}"
         );
-        assert!(err
-            .to_string()
-            .contains(&logs[0].path().display().to_string()));
+        assert_eq!(err.path(), logs[0].path());
+        assert!(err.to_string().contains(&logs[0].path().display().to_string()));
         let err = Replay::new(&logs, 10, 0.05, &mut SimRng::seed_from_u64(0)).unwrap_err();
         assert!(
-            matches!(err, GameLogError::TimeStepMismatch { .. }),
+            matches!(err.kind(), GameLogErrorKind::TimeStepMismatch { .. }),
             "{err:?}"
         );
     }

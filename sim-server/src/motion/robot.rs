@@ -73,12 +73,7 @@ impl RobotWalk {
 
     /// One step. Draws: the walk Bernoulli, on a walk the normals n1, n2, then the stop
     /// Bernoulli (both Bernoullis every step).
-    pub(super) fn step(
-        &mut self,
-        cfg: &RobotWalkConfig,
-        dt_s: f64,
-        rng: &mut SimRng,
-    ) -> Vector2<f64> {
+    pub(super) fn step(&mut self, cfg: &RobotWalkConfig, dt_s: f64, rng: &mut SimRng) -> Vector2<f64> {
         if chance(rng, cfg.walk_probability) {
             let n1 = normal(rng);
             let n2 = normal(rng);
@@ -133,14 +128,8 @@ mod tests {
     #[test]
     fn robots_stop_at_the_configured_rate() {
         let pairs = velocity_pairs(400_000);
-        let moving: Vec<_> = pairs
-            .iter()
-            .filter(|(b, _)| *b != Vector2::zeros())
-            .collect();
-        let stops = moving
-            .iter()
-            .filter(|(_, a)| *a == Vector2::zeros())
-            .count();
+        let moving: Vec<_> = pairs.iter().filter(|(b, _)| *b != Vector2::zeros()).collect();
+        let stops = moving.iter().filter(|(_, a)| *a == Vector2::zeros()).count();
         let rate = stops as f64 / moving.len() as f64;
         assert!((rate - 0.01).abs() < 0.001, "stop rate {rate}");
     }
@@ -161,7 +150,7 @@ mod tests {
     }
 
     #[test]
-    fn robots_stay_within_a_step_of_the_field() {
+    fn robots_stay_on_the_field_within_a_few_centimetres() {
         let cfg = RobotWalkConfig::thesis();
         let mut rng = SimRng::seed_from_u64(9);
         let mut robot = RobotWalk::new(&cfg, &mut rng);
@@ -175,7 +164,7 @@ mod tests {
                     .max(p_m.y - FIELD_WIDTH_M),
             );
         }
-        assert!(max_out_m < 0.2, "robot {max_out_m} m outside the field");
+        assert!(max_out_m < 0.05, "robot {max_out_m} m outside the field");
     }
 
     #[test]
@@ -186,9 +175,7 @@ mod tests {
         };
         let mut rng = SimRng::seed_from_u64(2);
         let robots: Vec<_> = (0..2_000).map(|_| RobotWalk::new(&cfg, &mut rng)).collect();
-        assert!(robots
-            .iter()
-            .all(|r| r.velocity_m_s == Vector2::new(-0.1, -0.1)));
+        assert!(robots.iter().all(|r| r.velocity_m_s == Vector2::new(-0.1, -0.1)));
         assert!(robots
             .iter()
             .all(|r| (1.0..6.0).contains(&r.position_m.y) && (0.0..9.0).contains(&r.position_m.x)));

@@ -110,13 +110,7 @@ impl Canvas {
     fn paint_field(&mut self) {
         let (t, field) = (self.field_to_image, &self.field);
         fill(&mut self.pixmap, &field.goals, GOAL_FILL, t);
-        stroke(
-            &mut self.pixmap,
-            &field.goals,
-            LINE_WHITE,
-            1.5 * LINE_WIDTH_M,
-            t,
-        );
+        stroke(&mut self.pixmap, &field.goals, LINE_WHITE, 1.5 * LINE_WIDTH_M, t);
         stroke(&mut self.pixmap, &field.lines, LINE_WHITE, LINE_WIDTH_M, t);
         fill(&mut self.pixmap, &field.marks, LINE_WHITE, t);
     }
@@ -144,9 +138,7 @@ impl Canvas {
             *pixel = heat_color(cell);
         }
         let cell_m = (FIELD_LENGTH_M / cols as f64, FIELD_WIDTH_M / rows as f64);
-        let cell_to_image = self
-            .field_to_image
-            .pre_scale(cell_m.0 as f32, cell_m.1 as f32);
+        let cell_to_image = self.field_to_image.pre_scale(cell_m.0 as f32, cell_m.1 as f32);
         let paint = PixmapPaint {
             quality: FilterQuality::Nearest,
             ..PixmapPaint::default()
@@ -237,9 +229,7 @@ impl Canvas {
 
     /// The caption, white, vertically centred in the top margin.
     fn paint_caption(&mut self, caption: &str) {
-        let scale_px = (self.px_per_m / CAPTION_PX_PER_M_PER_FONT_PX)
-            .round()
-            .max(1.0) as u32;
+        let scale_px = (self.px_per_m / CAPTION_PX_PER_M_PER_FONT_PX).round().max(1.0) as u32;
         let margin_px = (MARGIN_M as f32 * self.px_per_m) as u32;
         let top_px = margin_px.saturating_sub(font::GLYPH_HEIGHT * scale_px) / 2;
         font::draw_text(

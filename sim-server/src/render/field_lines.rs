@@ -100,10 +100,7 @@ mod tests {
             (0.0, 0.0, 9.0, 6.0)
         );
         let goals = paths.goals.bounds();
-        assert_eq!(
-            (goals.left(), goals.right()),
-            (-GOAL_DEPTH_M, 9.0 + GOAL_DEPTH_M)
-        );
+        assert_eq!((goals.left(), goals.right()), (-GOAL_DEPTH_M, 9.0 + GOAL_DEPTH_M));
         assert!((goals.top() - 1.7).abs() < 1e-6 && (goals.bottom() - 4.3).abs() < 1e-6);
     }
 }

@@ -113,10 +113,7 @@ mod tests {
         let lit = |x: u32, y: u32| pixmap.pixel(x, y).expect("inside").alpha() == 255;
         assert!(lit(2, 0), "top of the '1' stem");
         assert!(!lit(0, 0), "left of the '1' top");
-        assert!(
-            !(8..14).any(|x| (0..10).any(|y| lit(x, y))),
-            "the space is blank"
-        );
+        assert!(!(8..14).any(|x| (0..10).any(|y| lit(x, y))), "the space is blank");
         assert!(lit(2 * 8 + 2, 8), "the '.' dot");
     }
 }

@@ -4,6 +4,7 @@ use nalgebra::Vector2;
 
 /// What one top-down frame shows. Field frame (origin at a corner, x along the 9 m side,
 /// y along the 6 m side), metres, radians.
+#[derive(Clone, Copy, Debug)]
 pub struct Scene<'a> {
     /// The camera carrier, drawn white.
     pub agent: RobotMark,

@@ -1,0 +1,75 @@
+//! Aggregates of per-episode metrics over a set of evaluation games.
+
+use serde::Serialize;
+
+use crate::metrics::EpisodeSummary;
+
+/// Mean and standard deviation over episodes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct MeanStd {
+    /// Mean.
+    pub mean: f64,
+    /// Population standard deviation.
+    pub std: f64,
+}
+
+impl MeanStd {
+    fn of(values: impl Iterator<Item = f64> + Clone) -> Self {
+        let n = values.clone().count().max(1) as f64;
+        let mean = values.clone().sum::<f64>() / n;
+        let var = values.map(|v| (v - mean) * (v - mean)).sum::<f64>() / n;
+        MeanStd {
+            mean,
+            std: var.sqrt(),
+        }
+    }
+}
+
+/// The thesis metrics over a set of episodes.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct EvaluationSummary {
+    /// Number of episodes.
+    pub episodes: usize,
+    /// Per-episode mean ball confidence, over episodes.
+    pub ball_confidence: MeanStd,
+    /// Per-episode mean robot confidence, over episodes.
+    pub robot_confidence: MeanStd,
+    /// Fraction of steps with the ball in view.
+    pub ball_visible_fraction: MeanStd,
+    /// Mean visible robots per step.
+    pub visible_robots: MeanStd,
+    /// Episode return.
+    pub episode_return: MeanStd,
+}
+
+impl EvaluationSummary {
+    /// Aggregates episodes.
+    pub fn of(episodes: &[EpisodeSummary]) -> Self {
+        let field = |f: fn(&EpisodeSummary) -> f64| MeanStd::of(episodes.iter().map(f));
+        EvaluationSummary {
+            episodes: episodes.len(),
+            ball_confidence: field(|e| e.mean_ball_confidence),
+            robot_confidence: field(|e| e.mean_robot_confidence),
+            ball_visible_fraction: field(|e| e.ball_visible_fraction),
+            visible_robots: field(|e| e.mean_visible_robots),
+            episode_return: field(|e| e.episode_return),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn aggregates_over_episodes() {
+        let e = |c| EpisodeSummary {
+            mean_ball_confidence: c,
+            ..Default::default()
+        };
+        let s = EvaluationSummary::of(&[e(0.2), e(0.4)]);
+        assert_eq!(s.episodes, 2);
+        assert!((s.ball_confidence.mean - 0.3).abs() < 1e-12);
+        assert!((s.ball_confidence.std - 0.1).abs() < 1e-12);
+    }
+}
