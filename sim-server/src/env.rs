@@ -215,6 +215,12 @@ impl SoccerEnv {
         }
     }
 
+    /// Makes the next `reset` start episode `episode` of the env's stream (a slot reopened on
+    /// another worker continues its episode numbering there).
+    pub fn set_next_episode(&mut self, episode: u64) {
+        self.episode_index = episode.wrapping_sub(1);
+    }
+
     /// Sets a new run seed; the next `reset` starts episode 0 of that seed's stream.
     pub fn reseed(&mut self, run_seed: u64) {
         self.run_seed = run_seed;

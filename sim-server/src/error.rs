@@ -27,6 +27,14 @@ pub enum SimError {
     /// A picture could not be written.
     #[error("{0}")]
     Render(String),
+    /// A per-env list has the wrong length.
+    #[error("expected one first-episode index per env ({expected}), got {got}")]
+    EpisodeCount {
+        /// num_envs.
+        expected: usize,
+        /// What arrived.
+        got: usize,
+    },
     /// An action value is NaN or infinite.
     #[error("action {index} of env {env} is not a finite number")]
     NonFiniteAction {

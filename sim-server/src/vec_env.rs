@@ -153,6 +153,21 @@ impl VecEnv {
         &self.envs[i]
     }
 
+    /// Makes the next reset of env `i` start episode `first_episodes[i]` of its stream, then
+    /// resets every env.
+    pub fn reset_at_episodes(&mut self, first_episodes: &[u64]) -> Result<(), SimError> {
+        if first_episodes.len() != self.num_envs() {
+            return Err(SimError::EpisodeCount {
+                expected: self.num_envs(),
+                got: first_episodes.len(),
+            });
+        }
+        for (env, &episode) in self.envs.iter_mut().zip(first_episodes) {
+            env.set_next_episode(episode);
+        }
+        self.reset_all(None)
+    }
+
     /// Starts a new episode in every env, after switching to `reseed` when given (episode
     /// counters restart at 0 of the new seed's streams).
     pub fn reset_all(&mut self, reseed: Option<u64>) -> Result<(), SimError> {
@@ -444,6 +459,27 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_reopened_slot_continues_its_episode_numbering() {
+        let cfg = config("pattern_base", Profile::Default, 5);
+        let mut original = VecEnv::new(Arc::clone(&cfg), 4, &[2]).unwrap();
+        for _ in 0..5 {
+            original.step(&[0.0; 4]).unwrap();
+        }
+        assert_eq!(original.env(0).episode_index(), 1);
+        let mut reopened = VecEnv::new(cfg, 4, &[2]).unwrap();
+        reopened.reset_at_episodes(&[1]).unwrap();
+        assert_eq!(
+            reopened.obs(),
+            original.obs(),
+            "episode 1 of env 2, wherever it runs"
+        );
+        assert!(matches!(
+            reopened.reset_at_episodes(&[]),
+            Err(SimError::EpisodeCount { expected: 1, got: 0 })
+        ));
     }
 
     #[test]
