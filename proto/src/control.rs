@@ -8,6 +8,10 @@ use crate::text;
 
 /// A control-plane request. Wire: `u32` variant index (Open 0, Reset 1, Close 2, GetAttr 3,
 /// SetAttr 4, Render 5), then the request struct.
+///
+/// A session on a worker is owned by (`learner_id`, `session_id`): every request names both,
+/// and a worker answers a request for a session another learner opened, or one that is not
+/// open, with `ErrorCode::UnknownSession`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ControlRequest {
     /// Open a session; answered by `ControlReply::Opened`.
@@ -25,6 +29,18 @@ pub enum ControlRequest {
 }
 
 impl ControlRequest {
+    /// The learner that owns (or, for `Open`, will own) the session.
+    pub fn learner_id(&self) -> &str {
+        match self {
+            ControlRequest::Open(r) => &r.learner_id,
+            ControlRequest::Reset(r) => &r.learner_id,
+            ControlRequest::Close(r) => &r.learner_id,
+            ControlRequest::GetAttr(r) => &r.learner_id,
+            ControlRequest::SetAttr(r) => &r.learner_id,
+            ControlRequest::Render(r) => &r.learner_id,
+        }
+    }
+
     /// The session the request is about.
     pub fn session_id(&self) -> u64 {
         match self {
@@ -63,11 +79,18 @@ pub struct OpenRequest {
     /// The global env index of each slot (slot `k` of the session is env `env_indices[k]` of
     /// the run): the determinism key, so an env behaves the same on whichever worker hosts it.
     pub env_indices: Vec<u32>,
+    /// The episode number each slot starts at on the first reset, one per slot; empty means
+    /// 0 for every slot. A learner that reopens slots after losing a worker passes each env's
+    /// next episode number, so the env continues its stream instead of replaying episode 0.
+    pub first_episodes: Vec<u64>,
 }
 
 /// Reset every env of a session; the reply carries the first observations.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ResetRequest {
+    /// The learner that owns the session (the `learner_id` it was opened with).
+    #[serde(deserialize_with = "text::string")]
+    pub learner_id: String,
     /// The session to reset.
     pub session_id: u64,
     /// A new run seed (SB3 `VecEnv.seed`): replaces `OpenRequest::run_seed` and restarts the
@@ -82,6 +105,9 @@ pub struct ResetRequest {
 /// `ErrorCode::UnknownSession` error.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct CloseRequest {
+    /// The learner that owns the session (the `learner_id` it was opened with).
+    #[serde(deserialize_with = "text::string")]
+    pub learner_id: String,
     /// The session to close.
     pub session_id: u64,
 }
@@ -89,6 +115,9 @@ pub struct CloseRequest {
 /// Read an attribute of some envs of a session (SB3 `get_attr`).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct GetAttrRequest {
+    /// The learner that owns the session (the `learner_id` it was opened with).
+    #[serde(deserialize_with = "text::string")]
+    pub learner_id: String,
     /// The session.
     pub session_id: u64,
     /// Attribute name.
@@ -101,6 +130,9 @@ pub struct GetAttrRequest {
 /// Write one value to an attribute of some envs of a session (SB3 `set_attr`).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SetAttrRequest {
+    /// The learner that owns the session (the `learner_id` it was opened with).
+    #[serde(deserialize_with = "text::string")]
+    pub learner_id: String,
     /// The session.
     pub session_id: u64,
     /// Attribute name.
@@ -116,6 +148,9 @@ pub struct SetAttrRequest {
 /// Render some envs of a session to RGB images.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RenderRequest {
+    /// The learner that owns the session (the `learner_id` it was opened with).
+    #[serde(deserialize_with = "text::string")]
+    pub learner_id: String,
     /// The session.
     pub session_id: u64,
     /// Session-local slot indices (0 ..< K) to render; empty means every slot, in order.
@@ -131,10 +166,15 @@ mod tests {
 
     #[test]
     fn variant_index_is_a_u32_after_the_header() {
-        let close = ControlRequest::Close(CloseRequest { session_id: 9 });
+        let close = ControlRequest::Close(CloseRequest {
+            learner_id: "l".into(),
+            session_id: 9,
+        });
         let bytes = encode(&close);
-        assert_eq!(&bytes[HEADER_LEN..], &[2, 0, 0, 0, 9, 0, 0, 0, 0, 0, 0, 0]);
-        assert_eq!(close.session_id(), 9);
+        // variant 2, learner_id (u64 length 1, "l"), session_id
+        let body = [2, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, b'l', 9, 0, 0, 0, 0, 0, 0, 0];
+        assert_eq!(&bytes[HEADER_LEN..], &body);
+        assert_eq!((close.learner_id(), close.session_id()), ("l", 9));
     }
 
     #[test]
@@ -148,25 +188,33 @@ mod tests {
                 profile: "default".into(),
                 run_seed: 3,
                 env_indices: vec![4, 5],
+                first_episodes: vec![0, 3],
             }),
             ControlRequest::Reset(ResetRequest {
+                learner_id: "l".into(),
                 session_id: 1,
                 reseed: None,
                 options_json: "{}".into(),
             }),
-            ControlRequest::Close(CloseRequest { session_id: 1 }),
+            ControlRequest::Close(CloseRequest {
+                learner_id: "l".into(),
+                session_id: 1,
+            }),
             ControlRequest::GetAttr(GetAttrRequest {
+                learner_id: "l".into(),
                 session_id: 1,
                 name: "n".into(),
                 slots: vec![],
             }),
             ControlRequest::SetAttr(SetAttrRequest {
+                learner_id: "l".into(),
                 session_id: 1,
                 name: "n".into(),
                 value_json: "1".into(),
                 slots: vec![0],
             }),
             ControlRequest::Render(RenderRequest {
+                learner_id: "l".into(),
                 session_id: 1,
                 slots: vec![1],
                 px_per_m: 10,

@@ -21,6 +21,9 @@
 //! | [`learner_token`]        | `lookout/<ns>/learner/<lid>` (liveliness)               |
 //! | [`learner_tokens`]       | `lookout/<ns>/learner/*`                                |
 //!
+//! [`parse_worker_token`] and [`parse_learner_token`] read the id back out of a token key (a
+//! liveliness sample's key), [`parse_session_key`] the parts of a step key.
+//!
 //! `<ns>`, `<wid>` (worker id) and `<lid>` (learner id) must pass [`validate_segment`]; check
 //! them once where they enter the program (CLI, config). `<sid>` is the session id in decimal.
 //! A session on a worker is (`<lid>`, `<sid>`), and [`parse_session_key`] recovers it from the
@@ -182,6 +185,24 @@ pub fn learner_token(ns: &str, learner_id: &str) -> String {
 /// `lookout/<ns>/learner/*`: every learner's liveliness token.
 pub fn learner_tokens(ns: &str) -> String {
     key(ns, &["learner", "*"])
+}
+
+/// The `<id>` of a token key `lookout/<ns>/<kind>/<id>`, when the key has exactly that shape.
+fn parse_token<'a>(ns: &str, kind: &str, key: &'a str) -> Option<&'a str> {
+    let mut chunks = key.split('/');
+    let (root, namespace, k, id) = (chunks.next()?, chunks.next()?, chunks.next()?, chunks.next()?);
+    let shaped = root == ROOT && namespace == ns && k == kind && chunks.next().is_none();
+    (shaped && validate_segment(id).is_ok()).then_some(id)
+}
+
+/// The worker id of a [`worker_token`] key of namespace `ns`; `None` for any other key.
+pub fn parse_worker_token<'a>(ns: &str, key: &'a str) -> Option<&'a str> {
+    parse_token(ns, "worker", key)
+}
+
+/// The learner id of a [`learner_token`] key of namespace `ns`; `None` for any other key.
+pub fn parse_learner_token<'a>(ns: &str, key: &'a str) -> Option<&'a str> {
+    parse_token(ns, "learner", key)
 }
 
 /// Which step channel of a session a key names.
@@ -360,6 +381,24 @@ mod tests {
                 .session_id,
             u64::MAX
         );
+    }
+
+    #[test]
+    fn token_keys_parse_back_to_their_ids() {
+        assert_eq!(parse_worker_token("ns", &worker_token("ns", "w-1")), Some("w-1"));
+        assert_eq!(
+            parse_learner_token("ns", &learner_token("ns", "l.2")),
+            Some("l.2")
+        );
+        for key in [
+            worker_token("other", "w"),
+            learner_token("ns", "w"),
+            worker_info("ns", "w"),
+            worker_tokens("ns"),
+        ] {
+            assert_eq!(parse_worker_token("ns", &key), None, "{key}");
+        }
+        assert_eq!(parse_learner_token("ns", &worker_token("ns", "l")), None);
     }
 
     #[test]

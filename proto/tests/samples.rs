@@ -45,6 +45,7 @@ pub fn reencode_as(kind: MessageKind, bytes: &[u8]) -> Result<Vec<u8>, DecodeErr
 }
 
 const SESSION: u64 = 42;
+const LEARNER: &str = "learner-1";
 
 /// `count` floats `start, start + step, ...`.
 fn ramp(count: usize, start: f32, step: f32) -> Vec<f32> {
@@ -105,18 +106,20 @@ pub fn all() -> Vec<Sample> {
         sample(
             "control_request_open",
             ControlRequest::Open(OpenRequest {
-                learner_id: "learner-1".into(),
+                learner_id: LEARNER.into(),
                 session_id: SESSION,
                 preset: "pattern_base".into(),
                 config_overrides: "[reward]\nscale = 2.0\n".into(),
                 profile: "default".into(),
                 run_seed: 1234,
                 env_indices: vec![0, 1, 2],
+                first_episodes: vec![0, 5, 7],
             }),
         ),
         sample(
             "control_request_reset",
             ControlRequest::Reset(ResetRequest {
+                learner_id: LEARNER.into(),
                 session_id: SESSION,
                 reseed: Some(99),
                 options_json: "{}".into(),
@@ -124,11 +127,15 @@ pub fn all() -> Vec<Sample> {
         ),
         sample(
             "control_request_close",
-            ControlRequest::Close(CloseRequest { session_id: SESSION }),
+            ControlRequest::Close(CloseRequest {
+                learner_id: LEARNER.into(),
+                session_id: SESSION,
+            }),
         ),
         sample(
             "control_request_get_attr",
             ControlRequest::GetAttr(GetAttrRequest {
+                learner_id: LEARNER.into(),
                 session_id: SESSION,
                 name: "render_mode".into(),
                 slots: vec![0, 2],
@@ -137,6 +144,7 @@ pub fn all() -> Vec<Sample> {
         sample(
             "control_request_set_attr",
             ControlRequest::SetAttr(SetAttrRequest {
+                learner_id: LEARNER.into(),
                 session_id: SESSION,
                 name: "difficulty".into(),
                 value_json: "0.5".into(),
@@ -146,6 +154,7 @@ pub fn all() -> Vec<Sample> {
         sample(
             "control_request_render",
             ControlRequest::Render(RenderRequest {
+                learner_id: LEARNER.into(),
                 session_id: SESSION,
                 slots: vec![1],
                 px_per_m: 20,

@@ -1,0 +1,162 @@
+"""Every exception the learner raises, each with a message that says what to do.
+
+Two families:
+
+- :class:`DecodeError` and its subclasses: bytes from the network that are not the expected
+  lookout message. They mirror ``lookout_proto::DecodeError`` variant for variant (same names,
+  same texts), so a log line reads the same on both sides.
+- :class:`LookoutError` subclasses for the distributed system: no workers, too little capacity,
+  a worker's error reply, a refused or timed-out step.
+"""
+
+from __future__ import annotations
+
+
+class LookoutError(Exception):
+    """Base class of every lookout error."""
+
+
+# --------------------------------------------------------------------------- wire decoding
+class DecodeError(LookoutError, ValueError):
+    """Bytes that are not the expected lookout message (``lookout_proto::DecodeError``)."""
+
+
+class Truncated(DecodeError):
+    """The payload ends before the message does."""
+
+    def __init__(self) -> None:
+        super().__init__("message truncated: the payload ends before the message does")
+
+
+class BadMagic(DecodeError):
+    """The payload does not start with ``b"LKT\\0"``."""
+
+    def __init__(self) -> None:
+        super().__init__(
+            'not a lookout message: the payload does not start with the magic bytes "LKT\\0" '
+            "(is something else publishing under the lookout/ keys?)"
+        )
+
+
+class ProtocolVersionMismatch(DecodeError):
+    """The peer speaks another protocol version; names both."""
+
+    def __init__(self, ours: int, theirs: int, peer: str | None = None) -> None:
+        self.ours = ours
+        self.theirs = theirs
+        self.peer = peer
+        who = f" ({peer})" if peer else ""
+        super().__init__(
+            f"protocol version mismatch: this peer speaks v{ours}, the message{who} is "
+            f"v{theirs} (run the same lookout release on the learner and every worker)"
+        )
+
+
+class UnknownKind(DecodeError):
+    """The header's kind byte names no message."""
+
+    def __init__(self, byte: int) -> None:
+        self.byte = byte
+        super().__init__(f"unknown message kind byte {byte} (this peer knows kinds 1 to 7)")
+
+
+class WrongKind(DecodeError):
+    """The payload holds another message than the one asked for."""
+
+    def __init__(self, expected: str, found: str) -> None:
+        self.expected = expected
+        self.found = found
+        super().__init__(
+            f"wrong message kind: expected {expected}, found {found} (is it on the right key?)"
+        )
+
+
+class Malformed(DecodeError):
+    """The body is not a valid encoding of the message (bad enum index, bool, UTF-8, ...)."""
+
+    def __init__(self, what: str) -> None:
+        super().__init__(f"malformed message body: {what}")
+
+
+class TooLarge(DecodeError):
+    """The payload, or a length inside it, exceeds ``MAX_MESSAGE_BYTES``."""
+
+    def __init__(self, limit: int) -> None:
+        super().__init__(
+            f"message too large: the payload or a length inside it exceeds the {limit}-byte limit"
+        )
+
+
+class TrailingBytes(DecodeError):
+    """A complete message was decoded but bytes remain."""
+
+    def __init__(self, extra: int) -> None:
+        self.extra = extra
+        super().__init__(
+            f"{extra} trailing bytes after a complete message "
+            "(sender and receiver disagree on the layout)"
+        )
+
+
+# --------------------------------------------------------------------------- the system
+class NoWorkersFound(LookoutError):
+    """No worker answered in the namespace within the discovery timeout."""
+
+    def __init__(self, namespace: str, timeout_s: float, detail: str = "") -> None:
+        self.namespace = namespace
+        self.timeout_s = timeout_s
+        extra = f"; {detail}" if detail else ""
+        super().__init__(
+            f"no lookout workers found in namespace {namespace!r} within {timeout_s:g} s{extra} "
+            f"(start one with `lookout-worker serve --namespace {namespace}`, or pass "
+            "connect=['tcp/<host>:<port>'] / --connect to reach workers on other hosts)"
+        )
+
+
+class CapacityShort(LookoutError):
+    """The workers of the namespace have fewer free env slots than the run needs."""
+
+    def __init__(self, namespace: str, needed: int, free: int, waited_s: float) -> None:
+        self.namespace = namespace
+        self.needed = needed
+        self.free = free
+        self.waited_s = waited_s
+        super().__init__(
+            f"capacity short in namespace {namespace!r}: {needed} env slots needed, "
+            f"{free} free on the workers found, after waiting {waited_s:g} s "
+            "(start more workers, give them more slots, or ask for fewer envs)"
+        )
+
+
+class WorkerErrorReply(LookoutError):
+    """A worker answered a control request with ``ControlReply::Error``."""
+
+    def __init__(self, worker_id: str, request: str, code: str, message: str) -> None:
+        self.worker_id = worker_id
+        self.request = request
+        self.code = code
+        self.message = message
+        super().__init__(f"worker {worker_id} refused {request}: {code}: {message}")
+
+
+class WorkerTimeout(LookoutError):
+    """A worker did not answer a control request in time."""
+
+    def __init__(self, worker_id: str, request: str, timeout_s: float) -> None:
+        self.worker_id = worker_id
+        self.request = request
+        self.timeout_s = timeout_s
+        super().__init__(
+            f"worker {worker_id} did not answer {request} within {timeout_s:g} s "
+            "(is it overloaded, hung, or on an unreachable network?)"
+        )
+
+
+class StepRefused(LookoutError):
+    """A worker refused a step request (``StepError``): a bug or a version skew, not a fault."""
+
+    def __init__(self, worker_id: str, code: str, message: str) -> None:
+        self.worker_id = worker_id
+        self.code = code
+        self.message = message
+        super().__init__(f"worker {worker_id} refused a step: {code}: {message}")

@@ -1,0 +1,120 @@
+"""Every Zenoh key expression the learner uses, as a function: the Python mirror of
+``proto/src/keyexpr.rs`` (same names, same shapes; a test checks them against the Rust docs
+table). No other Python module spells a key.
+
+All keys live under ``lookout/<ns>/``; ``<ns>``, worker ids and learner ids must pass
+:func:`validate_segment`.
+"""
+
+from __future__ import annotations
+
+import re
+
+ROOT = "lookout"
+DEFAULT_NAMESPACE = "default"
+_SEGMENT = re.compile(r"[A-Za-z0-9_.\-]+")
+_ALLOWED = "use only ASCII letters, digits, '_', '-' and '.'"
+
+
+def validate_segment(segment: str) -> str:
+    """Returns ``segment`` if it is one non-empty key chunk of ``[A-Za-z0-9_.-]``, else raises
+    ``ValueError`` naming the first bad character."""
+    if not segment:
+        raise ValueError(f"empty namespace or id: it must be at least one character ({_ALLOWED})")
+    if not _SEGMENT.fullmatch(segment):
+        bad = next(c for c in segment if not _SEGMENT.fullmatch(c))
+        raise ValueError(
+            f"invalid namespace or id {segment!r}: character {bad!r} is not allowed ({_ALLOWED})"
+        )
+    return segment
+
+
+def _key(ns: str, *rest: str) -> str:
+    return "/".join((ROOT, ns, *rest))
+
+
+def namespace_all(ns: str) -> str:
+    """``lookout/<ns>/**``."""
+    return _key(ns, "**")
+
+
+def worker_token(ns: str, worker_id: str) -> str:
+    """``lookout/<ns>/worker/<wid>``: a worker's liveliness token."""
+    return _key(ns, "worker", worker_id)
+
+
+def worker_tokens(ns: str) -> str:
+    """``lookout/<ns>/worker/*``: every worker's liveliness token."""
+    return _key(ns, "worker", "*")
+
+
+def worker_info(ns: str, worker_id: str) -> str:
+    """``lookout/<ns>/worker/<wid>/info``: a worker's info queryable."""
+    return _key(ns, "worker", worker_id, "info")
+
+
+def worker_infos(ns: str) -> str:
+    """``lookout/<ns>/worker/*/info``: every worker's info queryable."""
+    return _key(ns, "worker", "*", "info")
+
+
+def worker_control(ns: str, worker_id: str) -> str:
+    """``lookout/<ns>/worker/<wid>/control``: a worker's control queryable."""
+    return _key(ns, "worker", worker_id, "control")
+
+
+def worker_goodbye(ns: str, worker_id: str) -> str:
+    """``lookout/<ns>/worker/<wid>/goodbye``."""
+    return _key(ns, "worker", worker_id, "goodbye")
+
+
+def worker_goodbyes(ns: str) -> str:
+    """``lookout/<ns>/worker/*/goodbye``: every worker's goodbye."""
+    return _key(ns, "worker", "*", "goodbye")
+
+
+def step_actions(ns: str, worker_id: str, learner_id: str, session_id: int) -> str:
+    """``lookout/<ns>/worker/<wid>/session/<lid>/<sid>/actions``: where the learner publishes."""
+    return _key(ns, "worker", worker_id, "session", learner_id, str(session_id), "actions")
+
+
+def step_actions_all(ns: str, worker_id: str) -> str:
+    """``lookout/<ns>/worker/<wid>/session/*/*/actions``."""
+    return _key(ns, "worker", worker_id, "session", "*", "*", "actions")
+
+
+def step_results(ns: str, worker_id: str, learner_id: str, session_id: int) -> str:
+    """``lookout/<ns>/worker/<wid>/session/<lid>/<sid>/results``: where a worker answers."""
+    return _key(ns, "worker", worker_id, "session", learner_id, str(session_id), "results")
+
+
+def step_errors(ns: str, worker_id: str, learner_id: str, session_id: int) -> str:
+    """``lookout/<ns>/worker/<wid>/session/<lid>/<sid>/errors``."""
+    return _key(ns, "worker", worker_id, "session", learner_id, str(session_id), "errors")
+
+
+def learner_step_results(ns: str, learner_id: str) -> str:
+    """``lookout/<ns>/worker/*/session/<lid>/*/results``: the learner's one result subscription."""
+    return _key(ns, "worker", "*", "session", learner_id, "*", "results")
+
+
+def learner_step_errors(ns: str, learner_id: str) -> str:
+    """``lookout/<ns>/worker/*/session/<lid>/*/errors``: the learner's one error subscription."""
+    return _key(ns, "worker", "*", "session", learner_id, "*", "errors")
+
+
+def learner_token(ns: str, learner_id: str) -> str:
+    """``lookout/<ns>/learner/<lid>``: the learner's liveliness token."""
+    return _key(ns, "learner", learner_id)
+
+
+def learner_tokens(ns: str) -> str:
+    """``lookout/<ns>/learner/*``."""
+    return _key(ns, "learner", "*")
+
+
+def token_worker_id(ns: str, key: str) -> str | None:
+    """The ``<wid>`` of a concrete worker liveliness key, ``None`` for any other key."""
+    prefix = _key(ns, "worker", "")
+    rest = key[len(prefix) :] if key.startswith(prefix) else ""
+    return rest if rest and "/" not in rest else None

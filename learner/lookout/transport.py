@@ -1,0 +1,289 @@
+"""The learner's Zenoh side: the only module that imports ``zenoh``.
+
+One :class:`Transport` per ``ZenohVecEnv`` owns one Zenoh session and, on it:
+
+- the learner's liveliness token ``lookout/<ns>/learner/<lid>`` (a worker frees every session
+  of a learner whose token disappears);
+- a liveliness subscriber on the worker tokens (``history=True``) and a goodbye subscriber:
+  a token's ``DELETE`` or a ``Goodbye`` marks the worker lost;
+- the step results subscriber (default FIFO handler; blocking ``recv()`` is the fastest
+  receive path measured, see ``reference/zenoh-notes.md``) and a step-error subscriber;
+- a watchdog thread that enforces the step deadline without per-step cost: ``recv()`` has no
+  timeout, so when the armed deadline passes, or a worker is lost or refuses a step while the
+  learner waits, an empty sample is put on the learner's own results key, which wakes the
+  blocked ``recv()``.
+
+Control requests are ``session.get`` queries with a timeout; both reply arms are handled.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import threading
+import time
+from collections import deque
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from lookout import codec, keyexpr
+from lookout import messages as m
+from lookout.errors import DecodeError, ProtocolVersionMismatch, WorkerErrorReply, WorkerTimeout
+
+log = logging.getLogger("lookout.transport")
+
+#: How often the watchdog checks the armed deadline, seconds.
+WATCHDOG_PERIOD_S = 0.05
+
+
+def make_config(
+    zenoh_config: None | str | os.PathLike[str] | Mapping[str, Any] | zenoh.Config = None,
+    connect: Sequence[str] | None = None,
+    listen: Sequence[str] | None = None,
+) -> zenoh.Config:
+    """A Zenoh config: ``zenoh_config`` (a file path, a dict of the JSON5 structure, a
+    ``zenoh.Config``, or ``None`` for ``$ZENOH_CONFIG`` or the defaults), then ``connect`` /
+    ``listen`` endpoints on top. With explicit ``connect`` endpoints and no config, multicast
+    scouting is turned off: the endpoints say where the workers are, and scouting would
+    announce this host's addresses on every interface."""
+    if isinstance(zenoh_config, zenoh.Config):
+        config = zenoh_config
+    elif isinstance(zenoh_config, (str, os.PathLike)):
+        path = Path(zenoh_config)
+        if not path.is_file():
+            raise FileNotFoundError(f"zenoh config file {str(path)!r} does not exist")
+        config = zenoh.Config.from_file(str(path))
+    elif isinstance(zenoh_config, Mapping):
+        config = zenoh.Config.from_json5(json.dumps(zenoh_config))
+    elif zenoh_config is None:
+        config = zenoh.Config.from_env() if os.environ.get("ZENOH_CONFIG") else zenoh.Config()
+        if connect:
+            config.insert_json5("scouting/multicast/enabled", "false")
+    else:
+        raise TypeError(f"zenoh_config must be None, a path, a dict or a zenoh.Config, not {zenoh_config!r}")
+    if connect:
+        config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    if listen is not None:
+        config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    return config
+
+
+class Transport:
+    """One Zenoh session of a learner and everything it declares (see the module docs)."""
+
+    def __init__(self, namespace: str, learner_id: str, config: zenoh.Config) -> None:
+        self.namespace = keyexpr.validate_segment(namespace)
+        self.learner_id = keyexpr.validate_segment(learner_id)
+        self._lock = threading.Lock()
+        self._lost: dict[str, str] = {}  # worker id -> why, since the last take_lost()
+        self._alive: set[str] = set()
+        self._step_errors: deque[tuple[str, m.StepError]] = deque()
+        #: Bumped by every callback event (worker lost/joined, step error): the hot loop
+        #: compares one int instead of taking the lock.
+        self.events = 0
+        self._deadline: float | None = None
+        self._woken = False
+        self._closed = False
+        ns, lid = self.namespace, self.learner_id
+        self._wake_key = keyexpr.step_results(ns, "_wake", lid, 0)
+        self.session = zenoh.open(config)
+        try:
+            live = self.session.liveliness()
+            self._token = live.declare_token(keyexpr.learner_token(ns, lid))
+            self._results = self.session.declare_subscriber(keyexpr.learner_step_results(ns, lid))
+            self._errors = self.session.declare_subscriber(
+                keyexpr.learner_step_errors(ns, lid), self._on_step_error
+            )
+            self._tokens = live.declare_subscriber(keyexpr.worker_tokens(ns), self._on_token, history=True)
+            self._goodbyes = self.session.declare_subscriber(keyexpr.worker_goodbyes(ns), self._on_goodbye)
+        except BaseException:
+            self.session.close()
+            raise
+        self._stop = threading.Event()
+        self._watchdog = threading.Thread(target=self._watch, name="lookout-step-watchdog", daemon=True)
+        self._watchdog.start()
+
+    # ----------------------------------------------------------------- callbacks (zenoh threads)
+    def _event(self) -> None:
+        self.events += 1
+        if self._deadline is not None:
+            self.wake()
+
+    def _on_token(self, sample: zenoh.Sample) -> None:
+        wid = keyexpr.token_worker_id(self.namespace, str(sample.key_expr))
+        if wid is None:
+            return
+        with self._lock:
+            if sample.kind == zenoh.SampleKind.DELETE:
+                self._alive.discard(wid)
+                self._lost[wid] = "its liveliness token disappeared"
+            else:
+                self._alive.add(wid)
+                self._lost.pop(wid, None)
+        self._event()
+
+    def _on_goodbye(self, sample: zenoh.Sample) -> None:
+        try:
+            bye = codec.decode_goodbye(sample.payload.to_bytes())
+        except DecodeError as err:
+            log.warning("ignoring a malformed goodbye on %s: %s", sample.key_expr, err)
+            return
+        with self._lock:
+            self._alive.discard(bye.worker_id)
+            self._lost[bye.worker_id] = f"it said goodbye ({bye.reason})"
+        self._event()
+
+    def _on_step_error(self, sample: zenoh.Sample) -> None:
+        wid = str(sample.key_expr).split("/")[3]
+        try:
+            err = codec.decode_step_error(sample.payload.to_bytes())
+        except DecodeError as decode_err:
+            log.warning("ignoring a malformed step error from worker %s: %s", wid, decode_err)
+            return
+        self._step_errors.append((wid, err))
+        self._event()
+
+    def _watch(self) -> None:
+        while not self._stop.wait(WATCHDOG_PERIOD_S):
+            deadline = self._deadline
+            if deadline is not None and not self._woken and time.monotonic() >= deadline:
+                self._woken = True
+                self.wake()
+
+    # ----------------------------------------------------------------- events (learner thread)
+    def take_lost(self) -> dict[str, str]:
+        """Workers lost since the last call, with the reason."""
+        with self._lock:
+            lost, self._lost = self._lost, {}
+        return lost
+
+    def alive(self) -> set[str]:
+        """Worker ids whose liveliness token is present."""
+        with self._lock:
+            return set(self._alive)
+
+    def take_step_errors(self) -> list[tuple[str, m.StepError]]:
+        """Step errors received since the last call, as ``(worker_id, error)``."""
+        out = []
+        while self._step_errors:
+            out.append(self._step_errors.popleft())
+        return out
+
+    # ----------------------------------------------------------------- data plane
+    def arm(self, deadline: float) -> None:
+        """Wake :meth:`recv` at ``deadline`` (monotonic seconds) if it is still blocked."""
+        self._woken = False
+        self._deadline = deadline
+
+    def disarm(self) -> None:
+        self._deadline = None
+
+    def wake(self) -> None:
+        """Makes a blocked :meth:`recv` return ``b""``."""
+        if not self._closed:
+            self.session.put(self._wake_key, b"")
+
+    def recv(self) -> bytes:
+        """The next step result payload (blocking); ``b""`` is a wake-up, not a message."""
+        return self._results.recv().payload.to_bytes()
+
+    def publisher(self, worker_id: str, session_id: int) -> zenoh.Publisher:
+        """The publisher of a session's step requests."""
+        key = keyexpr.step_actions(self.namespace, worker_id, self.learner_id, session_id)
+        return self.session.declare_publisher(key)
+
+    # ----------------------------------------------------------------- discovery and control
+    def worker_tokens(self, timeout_s: float) -> set[str]:
+        """Worker ids with a liveliness token, by a liveliness query."""
+        found = set()
+        for reply in self.session.liveliness().get(keyexpr.worker_tokens(self.namespace), timeout=timeout_s):
+            if reply.ok is not None:
+                wid = keyexpr.token_worker_id(self.namespace, str(reply.ok.key_expr))
+                if wid is not None:
+                    found.add(wid)
+        return found
+
+    def worker_infos(self, timeout_s: float) -> list[m.WorkerInfo | DecodeError]:
+        """Every worker's ``WorkerInfo`` (or why its reply did not decode), one query."""
+        out: list[m.WorkerInfo | DecodeError] = []
+        replies = self.session.get(
+            keyexpr.worker_infos(self.namespace),
+            timeout=timeout_s,
+            consolidation=zenoh.ConsolidationMode.NONE,
+        )
+        for reply in replies:
+            if reply.ok is None:
+                log.warning("a worker info query failed: %s", _err_text(reply))
+                continue
+            try:
+                out.append(codec.decode_worker_info(reply.ok.payload.to_bytes()))
+            except DecodeError as err:
+                out.append(with_peer(err, str(reply.ok.key_expr)))
+        return out
+
+    def control_many(
+        self, requests: Sequence[tuple[str, m.ControlRequest]], timeout_s: float
+    ) -> list[m.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError]:
+        """Sends every ``(worker_id, request)`` at once, then collects the replies in order.
+
+        A reply that is a Zenoh error becomes a :class:`WorkerErrorReply`, no reply a
+        :class:`WorkerTimeout`, an undecodable one its :class:`DecodeError`; a lookout
+        ``ControlReply::Error`` is returned as the :class:`ErrorReply` value it is.
+        """
+        handlers = []
+        for wid, req in requests:
+            key = keyexpr.worker_control(self.namespace, wid)
+            payload = codec.encode_control_request(req)
+            handlers.append(
+                self.session.get(key, payload=payload, timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE)
+            )
+        results: list[m.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError] = []
+        for (wid, req), handler in zip(requests, handlers, strict=True):
+            what = type(req).__name__
+            result: m.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError
+            result = WorkerTimeout(wid, what, timeout_s)
+            for reply in handler:
+                if reply.ok is None:
+                    result = WorkerErrorReply(wid, what, "zenoh", _err_text(reply))
+                else:
+                    try:
+                        result = codec.decode_control_reply(reply.ok.payload.to_bytes())
+                    except DecodeError as err:
+                        result = with_peer(err, f"worker {wid}")
+                break
+            results.append(result)
+        return results
+
+    def close(self) -> None:
+        """Stops the watchdog, undeclares everything and closes the session. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._deadline = None
+        self._stop.set()
+        self._watchdog.join(timeout=1.0)
+        for entity in (self._goodbyes, self._tokens, self._errors, self._results, self._token):
+            try:
+                entity.undeclare()
+            except Exception as err:  # noqa: BLE001 - closing must not fail half way
+                log.debug("undeclare failed while closing: %s", err)
+        self.session.close()
+
+
+def with_peer(err: DecodeError, peer: str) -> DecodeError:
+    """``err`` naming the peer it came from."""
+    if isinstance(err, ProtocolVersionMismatch):
+        return ProtocolVersionMismatch(err.ours, err.theirs, peer=peer)
+    err.add_note(f"received from {peer}")
+    return err
+
+
+def _err_text(reply: zenoh.Reply) -> str:
+    err = reply.err
+    if err is None:
+        return "unknown error"
+    return err.payload.to_bytes().decode("utf-8", errors="replace")

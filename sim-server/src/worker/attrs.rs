@@ -1,0 +1,246 @@
+//! Attributes (SB3 `get_attr` / `set_attr`) and rendering of a session's envs.
+//!
+//! Built-in attributes are read-only: `preset`, `profile`, `config` (the resolved TOML),
+//! `spec` (the `EnvSpec` as JSON), `render_mode` (`"rgb_array"`), and per slot
+//! `episode_index` and `episode_summary` (the current episode's metrics so far, a JSON
+//! object). Any other name is a per-slot user attribute: `set_attr` stores a JSON value,
+//! `get_attr` returns it. The store is bounded so a learner cannot exhaust the worker's memory.
+
+use std::collections::HashMap;
+
+use lookout_proto::{RenderReply, MAX_MESSAGE_BYTES};
+use serde_json::json;
+
+use super::error::RequestError;
+use super::session::Session;
+use crate::render::Renderer;
+
+/// Longest attribute name, bytes.
+const MAX_NAME_BYTES: usize = 256;
+/// Most bytes of user attribute names and values a session may hold (4 MiB).
+const MAX_STORE_BYTES: usize = 4 << 20;
+/// Largest render scale, pixels per metre (a 1040 x 740 frame).
+pub(crate) const MAX_PX_PER_M: u32 = 100;
+
+/// The per-slot user attributes of a session.
+#[derive(Debug)]
+pub(crate) struct UserAttributes {
+    slots: Vec<HashMap<String, String>>,
+    bytes: usize,
+}
+
+impl UserAttributes {
+    /// No attributes on any of `num_envs` slots.
+    pub(crate) fn new(num_envs: usize) -> UserAttributes {
+        UserAttributes {
+            slots: vec![HashMap::new(); num_envs],
+            bytes: 0,
+        }
+    }
+
+    fn set(&mut self, slot: usize, name: &str, value_json: &str) -> Result<(), RequestError> {
+        let added = name.len() + value_json.len();
+        let map = &mut self.slots[slot];
+        let removed = map.get(name).map_or(0, |old| name.len() + old.len());
+        let bytes = self.bytes - removed + added;
+        if bytes > MAX_STORE_BYTES {
+            return Err(RequestError::AttributeLimit(format!(
+                "user attributes of this session would take {bytes} bytes, over the {MAX_STORE_BYTES} byte \
+                 limit; store less, or fewer attributes"
+            )));
+        }
+        map.insert(name.to_owned(), value_json.to_owned());
+        self.bytes = bytes;
+        Ok(())
+    }
+}
+
+/// Whether `name` is a built-in (read-only) attribute.
+fn is_built_in(name: &str) -> bool {
+    matches!(
+        name,
+        "preset" | "profile" | "config" | "spec" | "render_mode" | "episode_index" | "episode_summary"
+    )
+}
+
+impl Session {
+    /// The slots a request names (empty = all), each checked against the session's size.
+    fn slots(&self, requested: &[u32]) -> Result<Vec<usize>, RequestError> {
+        let num_envs = self.envs().num_envs();
+        if requested.is_empty() {
+            return Ok((0..num_envs).collect());
+        }
+        requested
+            .iter()
+            .map(|&slot| {
+                usize::try_from(slot)
+                    .ok()
+                    .filter(|&s| s < num_envs)
+                    .ok_or(RequestError::SlotOutOfRange { slot, num_envs })
+            })
+            .collect()
+    }
+
+    /// One JSON value of attribute `name` per requested slot.
+    pub(crate) fn get_attr(&self, name: &str, slots: &[u32]) -> Result<Vec<String>, RequestError> {
+        self.slots(slots)?
+            .into_iter()
+            .map(|slot| self.attr_of(name, slot))
+            .collect()
+    }
+
+    fn attr_of(&self, name: &str, slot: usize) -> Result<String, RequestError> {
+        let env = self.envs().env(slot);
+        let value = match name {
+            "preset" => json!(self.spec().preset),
+            "profile" => json!(self.spec().profile),
+            "config" => json!(self.spec().config_toml),
+            "spec" => json!(self.spec()),
+            "render_mode" => json!("rgb_array"),
+            "episode_index" => json!(env.episode_index()),
+            "episode_summary" => {
+                let s = env.episode_summary();
+                json!({
+                    "episode_return": s.episode_return,
+                    "length": s.length,
+                    "mean_ball_confidence": s.mean_ball_confidence,
+                    "std_ball_confidence": s.std_ball_confidence,
+                    "mean_robot_confidence": s.mean_robot_confidence,
+                    "std_robot_confidence": s.std_robot_confidence,
+                    "ball_visible_fraction": s.ball_visible_fraction,
+                    "mean_visible_robots": s.mean_visible_robots,
+                })
+            }
+            _ => {
+                return self.attrs.slots[slot]
+                    .get(name)
+                    .cloned()
+                    .ok_or_else(|| RequestError::UnknownAttribute {
+                        name: name.to_owned(),
+                        slot: u32::try_from(slot).unwrap_or(u32::MAX),
+                    })
+            }
+        };
+        Ok(value.to_string())
+    }
+
+    /// Stores the JSON `value_json` as user attribute `name` of the requested slots.
+    pub(crate) fn set_attr(&mut self, name: &str, value_json: &str, slots: &[u32]) -> Result<(), RequestError> {
+        if is_built_in(name) {
+            return Err(RequestError::ReadOnlyAttribute(name.to_owned()));
+        }
+        if name.is_empty() || name.len() > MAX_NAME_BYTES {
+            return Err(RequestError::AttributeLimit(format!(
+                "attribute names must be 1 to {MAX_NAME_BYTES} bytes, got {}",
+                name.len()
+            )));
+        }
+        let value: serde_json::Value = serde_json::from_str(value_json).map_err(|e| RequestError::BadJson {
+            what: "value_json",
+            problem: e.to_string(),
+        })?;
+        let canonical = value.to_string();
+        for slot in self.slots(slots)? {
+            self.attrs.set(slot, name, &canonical)?;
+        }
+        Ok(())
+    }
+
+    /// Top-down RGB frames of the requested slots at `px_per_m`, concatenated.
+    pub(crate) fn render(&mut self, slots: &[u32], px_per_m: u32) -> Result<RenderReply, RequestError> {
+        if !(1..=MAX_PX_PER_M).contains(&px_per_m) {
+            return Err(RequestError::PxPerM {
+                got: px_per_m,
+                max: MAX_PX_PER_M,
+            });
+        }
+        let slots = self.slots(slots)?;
+        let mut renderer = match self.renderer.take() {
+            Some((px, renderer)) if px == px_per_m => renderer,
+            _ => Renderer::new(px_per_m),
+        };
+        let (width_px, height_px) = (renderer.width_px(), renderer.height_px());
+        let frame_len = width_px as usize * height_px as usize * 3;
+        let bytes = frame_len.saturating_mul(slots.len());
+        if bytes > MAX_MESSAGE_BYTES - 1024 {
+            return Err(RequestError::FramesTooLarge {
+                frames: slots.len(),
+                width_px,
+                height_px,
+                bytes,
+                max: MAX_MESSAGE_BYTES,
+            });
+        }
+        let mut frames = Vec::with_capacity(bytes);
+        let mut frame = Vec::with_capacity(frame_len);
+        for slot in slots {
+            let view = self.envs().env(slot).view();
+            let caption = view.caption();
+            view.with_scene(Some(&caption), |scene| renderer.rgb_frame(scene, &mut frame));
+            frames.extend_from_slice(&frame);
+        }
+        self.renderer = Some((px_per_m, renderer));
+        Ok(RenderReply {
+            width_px,
+            height_px,
+            frames,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::session::tests::session;
+    use super::*;
+
+    #[test]
+    fn built_ins_are_readable_and_read_only() {
+        let mut s = session(2, "");
+        assert_eq!(s.get_attr("preset", &[]).unwrap(), ["\"pattern_base\""; 2]);
+        assert_eq!(s.get_attr("episode_index", &[1]).unwrap(), ["0"]);
+        let summary: serde_json::Value = serde_json::from_str(&s.get_attr("episode_summary", &[0]).unwrap()[0]).unwrap();
+        assert_eq!(summary["length"], 0);
+        let spec: serde_json::Value = serde_json::from_str(&s.get_attr("spec", &[0]).unwrap()[0]).unwrap();
+        assert_eq!(spec["action_dim"], 4);
+        let err = s.set_attr("preset", "1", &[]).unwrap_err();
+        assert!(err.to_string().contains("read-only"), "{err}");
+    }
+
+    #[test]
+    fn user_attributes_are_per_slot() {
+        let mut s = session(3, "");
+        s.set_attr("difficulty", " 0.5 ", &[1]).unwrap();
+        assert_eq!(s.get_attr("difficulty", &[1]).unwrap(), ["0.5"]);
+        let err = s.get_attr("difficulty", &[]).unwrap_err();
+        assert!(matches!(err, RequestError::UnknownAttribute { slot: 0, .. }), "{err}");
+        assert!(matches!(
+            s.set_attr("x", "{nope", &[]),
+            Err(RequestError::BadJson { .. })
+        ));
+        assert!(matches!(
+            s.get_attr("preset", &[3]),
+            Err(RequestError::SlotOutOfRange { slot: 3, num_envs: 3 })
+        ));
+        let big = format!("\"{}\"", "x".repeat(MAX_STORE_BYTES));
+        assert!(matches!(
+            s.set_attr("big", &big, &[0]),
+            Err(RequestError::AttributeLimit(_))
+        ));
+    }
+
+    #[test]
+    fn frames_are_concatenated_in_slot_order() {
+        let mut s = session(2, "");
+        let reply = s.render(&[1, 0], 10).unwrap();
+        let frame = reply.width_px as usize * reply.height_px as usize * 3;
+        assert_eq!(reply.frames.len(), 2 * frame);
+        assert!(matches!(
+            s.render(&[], 0),
+            Err(RequestError::PxPerM { got: 0, .. })
+        ));
+        assert!(matches!(
+            s.render(&[0; 100], MAX_PX_PER_M),
+            Err(RequestError::FramesTooLarge { .. })
+        ));
+    }
+}

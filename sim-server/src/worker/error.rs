@@ -1,0 +1,294 @@
+//! Why the worker refuses a request: [`RequestError`] (control plane, sent back as a
+//! `ControlReply::Error`) and [`StepRejection`] (data plane, published as a `StepError`).
+//! Each message names the offending value and says what to do instead.
+
+use lookout_proto::{DecodeError, ErrorCode, ErrorReply, KeyError};
+
+use crate::config::ConfigError;
+use crate::error::SimError;
+
+/// The attributes every session has and nobody can set, in the order error messages list them.
+pub(crate) const BUILT_IN_ATTRIBUTES: &str =
+    "preset, profile, config, spec, render_mode, episode_index, episode_summary";
+
+/// A refused control request; nothing changed on the worker.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RequestError {
+    /// The payload is not a `ControlRequest` of this protocol version.
+    #[error(transparent)]
+    Decode(#[from] DecodeError),
+    /// The learner id cannot be a key segment.
+    #[error("bad learner id: {0}")]
+    LearnerId(KeyError),
+    /// No such session for this learner.
+    #[error(
+        "learner {learner_id} has no session {session_id} on worker {worker_id}: it was closed, freed \
+         after the learner's liveliness token disappeared, or never opened; open a new one"
+    )]
+    UnknownSession {
+        /// The worker.
+        worker_id: String,
+        /// The learner the request named.
+        learner_id: String,
+        /// The session the request named.
+        session_id: u64,
+    },
+    /// The learner already has a session of this id here.
+    #[error(
+        "learner {learner_id} already has a session {session_id} on worker {worker_id}; close it first \
+         or open under another session id"
+    )]
+    DuplicateSession {
+        /// The worker.
+        worker_id: String,
+        /// The learner.
+        learner_id: String,
+        /// The session id in use.
+        session_id: u64,
+    },
+    /// Not enough free env slots.
+    #[error(
+        "worker {worker_id} has {free} free slots, {requested} requested; open fewer envs here or place \
+         them on another worker"
+    )]
+    CapacityExhausted {
+        /// The worker.
+        worker_id: String,
+        /// Slots the request asked for.
+        requested: usize,
+        /// Slots free right now.
+        free: u32,
+    },
+    /// The preset does not exist (the message lists the ones that do).
+    #[error("{0}")]
+    UnknownPreset(ConfigError),
+    /// The overrides or the profile do not give a valid configuration.
+    #[error("invalid configuration: {0}")]
+    InvalidConfig(ConfigError),
+    /// An open request without envs.
+    #[error("an open request needs at least one env index in env_indices")]
+    NoEnvs,
+    /// `first_episodes` does not match `env_indices`.
+    #[error("first_episodes has {got} entries for {envs} envs: give one per env, or none for all 0")]
+    FirstEpisodes {
+        /// Entries given.
+        got: usize,
+        /// Envs requested.
+        envs: usize,
+    },
+    /// A slot index beyond the session.
+    #[error("slot {slot} is out of range: the session has {num_envs} envs (slots 0 to {last})", last = num_envs - 1)]
+    SlotOutOfRange {
+        /// The slot asked for.
+        slot: u32,
+        /// Envs in the session.
+        num_envs: usize,
+    },
+    /// `set_attr` on a built-in attribute.
+    #[error("attribute `{0}` is read-only (built-ins: {BUILT_IN_ATTRIBUTES}); set_attr takes any other name")]
+    ReadOnlyAttribute(String),
+    /// `get_attr` of an attribute nobody set.
+    #[error(
+        "slot {slot} has no attribute `{name}`: built-ins are {BUILT_IN_ATTRIBUTES}; any other name exists \
+         once set_attr has set it"
+    )]
+    UnknownAttribute {
+        /// The attribute.
+        name: String,
+        /// The slot that lacks it.
+        slot: u32,
+    },
+    /// An attribute value or reset options that are not JSON.
+    #[error("{what} is not valid JSON: {problem}")]
+    BadJson {
+        /// Which field.
+        what: &'static str,
+        /// The parser's message.
+        problem: String,
+    },
+    /// The user attribute store would grow beyond its limits.
+    #[error("{0}")]
+    AttributeLimit(String),
+    /// Reset options the envs do not understand.
+    #[error("reset options must be a JSON object; lookout envs take no reset options, got {0}")]
+    UnsupportedOptions(String),
+    /// A render scale out of range.
+    #[error("px_per_m must be in 1..={max}, got {got}")]
+    PxPerM {
+        /// The scale asked for.
+        got: u32,
+        /// The largest allowed.
+        max: u32,
+    },
+    /// The frames would not fit in one message.
+    #[error(
+        "{frames} frames of {width_px} x {height_px} px are {bytes} bytes, over the {max} byte message \
+         limit; render fewer slots or use a smaller px_per_m"
+    )]
+    FramesTooLarge {
+        /// Frames asked for.
+        frames: usize,
+        /// Frame width.
+        width_px: u32,
+        /// Frame height.
+        height_px: u32,
+        /// Bytes they would take.
+        bytes: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// The simulation failed while serving the request.
+    #[error("simulation error: {0}")]
+    Sim(#[from] SimError),
+    /// Zenoh refused a declaration the request needs.
+    #[error("worker transport error: {0}")]
+    Transport(String),
+}
+
+impl RequestError {
+    /// The code a learner can branch on.
+    pub fn code(&self) -> ErrorCode {
+        match self {
+            RequestError::Decode(err) => ErrorCode::from(err),
+            RequestError::UnknownSession { .. } => ErrorCode::UnknownSession,
+            RequestError::CapacityExhausted { .. } => ErrorCode::CapacityExhausted,
+            RequestError::UnknownPreset(_) => ErrorCode::UnknownPreset,
+            RequestError::InvalidConfig(_) => ErrorCode::InvalidConfig,
+            RequestError::ReadOnlyAttribute(_) | RequestError::UnknownAttribute { .. } => {
+                ErrorCode::UnknownAttribute
+            }
+            RequestError::Sim(_) | RequestError::Transport(_) => ErrorCode::Internal,
+            _ => ErrorCode::BadRequest,
+        }
+    }
+
+    /// The error reply sent back.
+    pub fn to_reply(&self) -> ErrorReply {
+        ErrorReply {
+            code: self.code(),
+            message: self.to_string(),
+        }
+    }
+}
+
+impl From<ConfigError> for RequestError {
+    fn from(err: ConfigError) -> RequestError {
+        match err {
+            ConfigError::UnknownPreset { .. } => RequestError::UnknownPreset(err),
+            other => RequestError::InvalidConfig(other),
+        }
+    }
+}
+
+/// A refused step request: counted as dropped, and published as a `StepError` when the key
+/// names a session.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum StepRejection {
+    /// The payload is not a `StepRequest` of this protocol version.
+    #[error("step request does not decode: {0}")]
+    Decode(#[from] DecodeError),
+    /// No such session for this learner.
+    #[error(
+        "learner {learner_id} has no session {session_id} on this worker (closed, freed, or never \
+         opened); open one before stepping"
+    )]
+    UnknownSession {
+        /// The learner of the key.
+        learner_id: String,
+        /// The session of the key.
+        session_id: u64,
+    },
+    /// Body and key disagree on the session.
+    #[error("the request body names session {body} but was published on the key of session {key}")]
+    SessionMismatch {
+        /// Session id in the key.
+        key: u64,
+        /// Session id in the body.
+        body: u64,
+    },
+    /// A duplicate or late request.
+    #[error("seq {seq} is not above the last stepped seq {last}: a duplicate or late request, dropped")]
+    Stale {
+        /// The request's seq.
+        seq: u64,
+        /// The last seq stepped.
+        last: u64,
+    },
+    /// Wrong number of actions.
+    #[error("expected {expected} actions ({envs} envs x {dims}), got {got}")]
+    ActionCount {
+        /// envs x dims.
+        expected: usize,
+        /// Envs in the session.
+        envs: usize,
+        /// Action dims per env.
+        dims: usize,
+        /// Actions sent.
+        got: usize,
+    },
+    /// NaN or infinity among the actions.
+    #[error("action {index} of env slot {slot} is not a finite number; send values in [-1, 1]")]
+    NonFinite {
+        /// Env slot.
+        slot: usize,
+        /// Component.
+        index: usize,
+    },
+    /// The simulation failed.
+    #[error("simulation error: {0}")]
+    Sim(SimError),
+}
+
+impl StepRejection {
+    /// The code of the published `StepError`.
+    pub fn code(&self) -> ErrorCode {
+        match self {
+            StepRejection::Decode(err) => ErrorCode::from(err),
+            StepRejection::UnknownSession { .. } => ErrorCode::UnknownSession,
+            StepRejection::Sim(_) => ErrorCode::Internal,
+            _ => ErrorCode::BadRequest,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_follow_the_variants() {
+        let version = RequestError::Decode(DecodeError::VersionMismatch { ours: 1, theirs: 2 });
+        assert_eq!(version.code(), ErrorCode::VersionMismatch);
+        assert!(version.to_reply().message.contains("v2"));
+        let capacity = RequestError::CapacityExhausted {
+            worker_id: "w".into(),
+            requested: 4,
+            free: 2,
+        };
+        assert_eq!(capacity.code(), ErrorCode::CapacityExhausted);
+        assert!(capacity.to_string().contains("2 free slots, 4 requested"));
+        assert_eq!(
+            RequestError::ReadOnlyAttribute("preset".into()).code(),
+            ErrorCode::UnknownAttribute
+        );
+        assert_eq!(
+            RequestError::SlotOutOfRange { slot: 9, num_envs: 2 }.to_string(),
+            "slot 9 is out of range: the session has 2 envs (slots 0 to 1)"
+        );
+    }
+
+    #[test]
+    fn config_errors_split_into_preset_and_config() {
+        let preset = ConfigError::UnknownPreset {
+            name: "x".into(),
+            available: "a".into(),
+        };
+        assert_eq!(RequestError::from(preset).code(), ErrorCode::UnknownPreset);
+        let key = ConfigError::UnknownKey { key: "reward.x".into() };
+        let err = RequestError::from(key);
+        assert_eq!(err.code(), ErrorCode::InvalidConfig);
+        assert!(err.to_string().contains("reward.x"));
+    }
+}

@@ -1,0 +1,266 @@
+//! The session table: which learner owns which sessions, how many env slots are free, and
+//! which learners have shown a liveliness token.
+//!
+//! Opening a session takes a [`Reservation`] first (slots counted, id taken) and commits it
+//! once the envs are built, so a slow open never holds the table lock and two opens never
+//! oversubscribe the worker. Every lock is taken through [`lock`], which ignores poisoning:
+//! nothing panics while holding one, and the table stays consistent between calls.
+
+use std::collections::{HashMap, HashSet};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::time::{Duration, Instant};
+
+use super::error::RequestError;
+use super::session::Session;
+
+/// Locks `mutex`, recovering the data if a previous holder panicked.
+pub(crate) fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
+    mutex.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// An open session and the handle its step replies go out on.
+pub(crate) struct Entry<O> {
+    /// The session; locked for the duration of one request on it.
+    pub(crate) session: Mutex<Session>,
+    /// Where its step replies are published (a Zenoh publisher in the daemon).
+    pub(crate) outbox: O,
+    num_envs: u32,
+}
+
+/// The sessions of one learner.
+struct Learner<O> {
+    sessions: HashMap<u64, Arc<Entry<O>>>,
+    /// Session ids reserved by opens still building their envs.
+    pending: HashSet<u64>,
+    /// When this learner's first session was opened (for the no-token grace period).
+    since: Instant,
+}
+
+impl<O> Learner<O> {
+    fn new() -> Self {
+        Learner {
+            sessions: HashMap::new(),
+            pending: HashSet::new(),
+            since: Instant::now(),
+        }
+    }
+}
+
+struct Inner<O> {
+    /// Slots held by sessions and reservations.
+    used: u32,
+    learners: HashMap<String, Learner<O>>,
+    /// Learners whose liveliness token is present.
+    alive: HashSet<String>,
+}
+
+/// Every session of the worker, by (learner id, session id).
+pub(crate) struct SessionTable<O> {
+    worker_id: String,
+    capacity: u32,
+    inner: Mutex<Inner<O>>,
+}
+
+impl<O> SessionTable<O> {
+    /// An empty table of `capacity` env slots.
+    pub(crate) fn new(worker_id: &str, capacity: u32) -> Self {
+        SessionTable {
+            worker_id: worker_id.to_owned(),
+            capacity,
+            inner: Mutex::new(Inner {
+                used: 0,
+                learners: HashMap::new(),
+                alive: HashSet::new(),
+            }),
+        }
+    }
+
+    /// Env slots in total.
+    pub(crate) fn capacity(&self) -> u32 {
+        self.capacity
+    }
+
+    /// (free slots, open sessions).
+    pub(crate) fn usage(&self) -> (u32, u32) {
+        let inner = lock(&self.inner);
+        let sessions = inner.learners.values().map(|l| l.sessions.len()).sum::<usize>();
+        (
+            self.capacity - inner.used,
+            u32::try_from(sessions).unwrap_or(u32::MAX),
+        )
+    }
+
+    /// Takes `envs` slots and the id (`learner_id`, `session_id`) for an open in progress.
+    pub(crate) fn reserve(
+        &self,
+        learner_id: &str,
+        session_id: u64,
+        envs: usize,
+    ) -> Result<Reservation<'_, O>, RequestError> {
+        let mut inner = lock(&self.inner);
+        let free = self.capacity - inner.used;
+        let slots = u32::try_from(envs).ok().filter(|&n| n <= free);
+        let Some(slots) = slots else {
+            return Err(RequestError::CapacityExhausted {
+                worker_id: self.worker_id.clone(),
+                requested: envs,
+                free,
+            });
+        };
+        let learner = inner
+            .learners
+            .entry(learner_id.to_owned())
+            .or_insert_with(Learner::new);
+        if learner.sessions.contains_key(&session_id) || !learner.pending.insert(session_id) {
+            return Err(RequestError::DuplicateSession {
+                worker_id: self.worker_id.clone(),
+                learner_id: learner_id.to_owned(),
+                session_id,
+            });
+        }
+        inner.used += slots;
+        Ok(Reservation {
+            table: self,
+            learner_id: learner_id.to_owned(),
+            session_id,
+            slots,
+            committed: false,
+        })
+    }
+
+    /// The session (`learner_id`, `session_id`), if open.
+    pub(crate) fn get(&self, learner_id: &str, session_id: u64) -> Option<Arc<Entry<O>>> {
+        let inner = lock(&self.inner);
+        inner.learners.get(learner_id)?.sessions.get(&session_id).cloned()
+    }
+
+    /// Like [`get`](Self::get), with the error a control request answers.
+    pub(crate) fn find(&self, learner_id: &str, session_id: u64) -> Result<Arc<Entry<O>>, RequestError> {
+        self.get(learner_id, session_id)
+            .ok_or_else(|| self.unknown(learner_id, session_id))
+    }
+
+    /// Removes the session and frees its slots.
+    pub(crate) fn close(&self, learner_id: &str, session_id: u64) -> Result<Arc<Entry<O>>, RequestError> {
+        let mut inner = lock(&self.inner);
+        let entry = inner
+            .learners
+            .get_mut(learner_id)
+            .and_then(|l| l.sessions.remove(&session_id))
+            .ok_or_else(|| self.unknown(learner_id, session_id))?;
+        inner.used -= entry.num_envs;
+        Self::forget_if_empty(&mut inner, learner_id);
+        Ok(entry)
+    }
+
+    /// Records that `learner_id`'s liveliness token is present.
+    pub(crate) fn learner_alive(&self, learner_id: &str) {
+        lock(&self.inner).alive.insert(learner_id.to_owned());
+    }
+
+    /// The learner's token disappeared: frees all its sessions; returns how many.
+    pub(crate) fn learner_gone(&self, learner_id: &str) -> usize {
+        let mut inner = lock(&self.inner);
+        inner.alive.remove(learner_id);
+        Self::free_learner(&mut inner, learner_id)
+    }
+
+    /// Frees the sessions of every learner that has held sessions for longer than `grace`
+    /// without ever showing a liveliness token; returns (learner, sessions freed) pairs.
+    pub(crate) fn reap_tokenless(&self, grace: Duration) -> Vec<(String, usize)> {
+        let mut inner = lock(&self.inner);
+        let overdue: Vec<String> = inner
+            .learners
+            .iter()
+            .filter(|(id, l)| !inner.alive.contains(*id) && l.since.elapsed() > grace && l.pending.is_empty())
+            .map(|(id, _)| id.clone())
+            .collect();
+        overdue
+            .into_iter()
+            .map(|id| {
+                let freed = Self::free_learner(&mut inner, &id);
+                (id, freed)
+            })
+            .collect()
+    }
+
+    /// Removes every session (shutdown); returns how many there were.
+    pub(crate) fn clear(&self) -> usize {
+        let mut inner = lock(&self.inner);
+        let ids: Vec<String> = inner.learners.keys().cloned().collect();
+        ids.iter().map(|id| Self::free_learner(&mut inner, id)).sum()
+    }
+
+    fn free_learner(inner: &mut Inner<O>, learner_id: &str) -> usize {
+        let Some(learner) = inner.learners.get_mut(learner_id) else {
+            return 0;
+        };
+        let sessions: Vec<_> = learner.sessions.drain().map(|(_, e)| e).collect();
+        for entry in &sessions {
+            inner.used -= entry.num_envs;
+        }
+        Self::forget_if_empty(inner, learner_id);
+        sessions.len()
+    }
+
+    fn forget_if_empty(inner: &mut Inner<O>, learner_id: &str) {
+        if inner
+            .learners
+            .get(learner_id)
+            .is_some_and(|l| l.sessions.is_empty() && l.pending.is_empty())
+        {
+            inner.learners.remove(learner_id);
+        }
+    }
+
+    fn unknown(&self, learner_id: &str, session_id: u64) -> RequestError {
+        RequestError::UnknownSession {
+            worker_id: self.worker_id.clone(),
+            learner_id: learner_id.to_owned(),
+            session_id,
+        }
+    }
+}
+
+/// Slots and an id held for an open in progress; released on drop unless committed.
+pub(crate) struct Reservation<'t, O> {
+    table: &'t SessionTable<O>,
+    learner_id: String,
+    session_id: u64,
+    slots: u32,
+    committed: bool,
+}
+
+impl<O> Reservation<'_, O> {
+    /// Turns the reservation into the open session.
+    pub(crate) fn commit(mut self, session: Session, outbox: O) -> Arc<Entry<O>> {
+        let entry = Arc::new(Entry {
+            session: Mutex::new(session),
+            outbox,
+            num_envs: self.slots,
+        });
+        let mut inner = lock(&self.table.inner);
+        let learner = inner
+            .learners
+            .entry(self.learner_id.clone())
+            .or_insert_with(Learner::new);
+        learner.pending.remove(&self.session_id);
+        learner.sessions.insert(self.session_id, Arc::clone(&entry));
+        self.committed = true;
+        entry
+    }
+}
+
+impl<O> Drop for Reservation<'_, O> {
+    fn drop(&mut self) {
+        if self.committed {
+            return;
+        }
+        let mut inner = lock(&self.table.inner);
+        inner.used -= self.slots;
+        if let Some(learner) = inner.learners.get_mut(&self.learner_id) {
+            learner.pending.remove(&self.session_id);
+        }
+        SessionTable::forget_if_empty(&mut inner, &self.learner_id);
+    }
+}
