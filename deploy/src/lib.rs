@@ -1,1 +1,51 @@
-//! lookout deployment runtime.
+//! The lookout deployment runtime: exported head policies (`lookout export`, ONNX) run in Rust
+//! with `tract`, no Python, for evaluation in the simulation and as a robot's head-behaviour
+//! node over Zenoh.
+//!
+//! A model is always checked against the simulation preset it is to run in: the observation
+//! layout, action space, protocol version and (when recorded) the whole simulation
+//! configuration of the training run must match what the sim library builds for that preset,
+//! or loading fails with every difference named. Observations are built by the sim library
+//! itself ([`lookout_sim::env`] in evaluation, [`lookout_sim::head::HeadBridge`] on the robot),
+//! so the deployed policy sees exactly what it was trained on.
+//!
+//! # Layout
+//! - [`spec`]: [`EnvSpecLike`], what a preset's observation and action spaces are.
+//! - [`metadata`]: [`ModelSpec`], what a model records, and how it differs from a spec.
+//! - [`policy`]: [`Policy`] (load, check, act at batch 1) and [`SharedPolicy`] (one model,
+//!   many threads).
+//! - [`eval`]: seeded games in the simulation, [`EvalReport`].
+//! - [`node`]: the head-behaviour node: [`HeadNode`] (decisions) and [`node::serve`] (Zenoh).
+//! - [`cli`]: the `lookout-deploy` command line; [`error`]: [`DeployError`].
+//!
+//! # Example
+//! ```
+//! use lookout_deploy::{EnvSpecLike, Policy};
+//! use lookout_sim::config::Profile;
+//!
+//! let model = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/position_history.onnx");
+//! let spec = EnvSpecLike::for_preset("position_history", Profile::Default)?;
+//! let mut policy = Policy::load(model, &spec)?;
+//! let action = policy.act(&vec![0.5; spec.obs_dim()])?;
+//! assert!(action.len() == 2 && action.iter().all(|a| (-1.0..=1.0).contains(a)));
+//! assert!(Policy::load(model, &EnvSpecLike::for_preset("position_base", Profile::Default)?).is_err());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+
+pub mod cli;
+pub mod error;
+pub mod eval;
+pub mod metadata;
+pub mod node;
+pub mod policy;
+pub mod spec;
+
+pub use crate::{
+    error::DeployError,
+    eval::{evaluate, EvalReport},
+    metadata::ModelSpec,
+    node::{HeadNode, NodeSettings, NodeStats},
+    policy::{Policy, SharedPolicy},
+    spec::EnvSpecLike,
+};

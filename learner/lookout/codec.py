@@ -56,6 +56,10 @@ class Kind(enum.IntEnum):
     StepReply = 5
     StepError = 6
     Goodbye = 7
+    #: The head-behaviour node's input and output (``proto/src/head.rs``); the learner never
+    #: sends or receives them, but knows their kind bytes.
+    RobotState = 8
+    NeckGoal = 9
 
 
 _HEADER = struct.Struct("<4sHB")
@@ -68,6 +72,9 @@ T = TypeVar("T")
 def header(kind: Kind) -> bytes:
     """The 7 header bytes this learner writes in front of a message of ``kind``."""
     return _HEADER.pack(MAGIC, PROTOCOL_VERSION, kind)
+
+
+_HEADERS = {kind: header(kind) for kind in Kind}
 
 
 def peek_kind(buf: bytes | bytearray | memoryview) -> Kind:
@@ -85,11 +92,13 @@ def peek_kind(buf: bytes | bytearray | memoryview) -> Kind:
     try:
         return Kind(kind)
     except ValueError:
-        raise UnknownKind(kind) from None
+        raise UnknownKind(kind, int(max(Kind))) from None
 
 
 def check_header(buf: bytes | bytearray | memoryview, expected: Kind) -> None:
     """Like :func:`peek_kind`, and the kind must be ``expected`` (else :class:`WrongKind`)."""
+    if buf[:HEADER_LEN] == _HEADERS[expected] and len(buf) <= MAX_MESSAGE_BYTES:
+        return  # the common case, one comparison
     found = peek_kind(buf)
     if found != expected:
         raise WrongKind(f"{expected.name} (kind {expected.value})", f"{found.name} (kind {found.value})")
@@ -387,6 +396,8 @@ def decode_control_reply(buf: bytes) -> m.ControlReply:
 # StepReply: session_id 7, seq 15, num_envs 23, step_time_us 27, arrays from 31.
 _STEP_REPLY_FIXED = struct.Struct("<QQII")
 _STEP_REPLY_ARRAYS = (_F32_DT, _U8_DT, _U8_DT, m.EPISODE_DTYPE, _F32_DT, _U8_DT, _F32_DT, _U8_DT)
+# Most steps end no episode and many presets have no maps: empty arrays share one constant.
+_EMPTY = {dt: np.frombuffer(b"", dt) for dt in _STEP_REPLY_ARRAYS}
 STEP_REPLY_ARRAYS_AT = 31
 
 
@@ -410,7 +421,7 @@ def decode_step_reply(buf: bytes) -> m.StepReply:
         pos += 8
         if pos + size > end:
             raise Truncated()
-        arrays.append(np.frombuffer(buf, dtype, n, pos))
+        arrays.append(np.frombuffer(buf, dtype, n, pos) if n else _EMPTY[dtype])
         pos += size
     if pos != end:
         raise TrailingBytes(end - pos)

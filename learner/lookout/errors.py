@@ -55,9 +55,9 @@ class ProtocolVersionMismatch(DecodeError):
 class UnknownKind(DecodeError):
     """The header's kind byte names no message."""
 
-    def __init__(self, byte: int) -> None:
+    def __init__(self, byte: int, last_known: int) -> None:
         self.byte = byte
-        super().__init__(f"unknown message kind byte {byte} (this peer knows kinds 1 to 7)")
+        super().__init__(f"unknown message kind byte {byte} (this peer knows kinds 1 to {last_known})")
 
 
 class WrongKind(DecodeError):

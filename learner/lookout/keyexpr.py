@@ -113,8 +113,28 @@ def learner_tokens(ns: str) -> str:
     return _key(ns, "learner", "*")
 
 
-def token_worker_id(ns: str, key: str) -> str | None:
-    """The ``<wid>`` of a concrete worker liveliness key, ``None`` for any other key."""
-    prefix = _key(ns, "worker", "")
-    rest = key[len(prefix) :] if key.startswith(prefix) else ""
-    return rest if rest and "/" not in rest else None
+def robot_state(ns: str, robot_id: str) -> str:
+    """``lookout/<ns>/robot/<rid>/state``: a robot's world-model state (the deploy node reads it)."""
+    return _key(ns, "robot", robot_id, "state")
+
+
+def neck_goal(ns: str, robot_id: str) -> str:
+    """``lookout/<ns>/robot/<rid>/neck_goal``: the head-behaviour node's neck joint goals."""
+    return _key(ns, "robot", robot_id, "neck_goal")
+
+
+def _parse_token(ns: str, kind: str, key: str) -> str | None:
+    chunks = key.split("/")
+    if len(chunks) != 4 or chunks[:3] != [ROOT, ns, kind]:
+        return None
+    return chunks[3] if _SEGMENT.fullmatch(chunks[3]) else None
+
+
+def parse_worker_token(ns: str, key: str) -> str | None:
+    """The worker id of a :func:`worker_token` key of namespace ``ns``; ``None`` otherwise."""
+    return _parse_token(ns, "worker", key)
+
+
+def parse_learner_token(ns: str, key: str) -> str | None:
+    """The learner id of a :func:`learner_token` key of namespace ``ns``; ``None`` otherwise."""
+    return _parse_token(ns, "learner", key)

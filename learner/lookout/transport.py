@@ -18,11 +18,13 @@ Control requests are ``session.get`` queries with a timeout; both reply arms are
 
 from __future__ import annotations
 
+import atexit
 import json
 import logging
 import os
 import threading
 import time
+import weakref
 from collections import deque
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -39,17 +41,52 @@ log = logging.getLogger("lookout.transport")
 #: How often the watchdog checks the armed deadline, seconds.
 WATCHDOG_PERIOD_S = 0.05
 
+# A Zenoh session left open with Python callbacks declared hangs the interpreter at exit:
+# zenoh-python runs callbacks on non-daemon threads, which `threading._shutdown` joins before
+# `atexit` hooks run. So every transport still open then is closed first, by the hook that
+# `concurrent.futures` uses for the same reason (ZenohVecEnv users forget close()).
+_OPEN: weakref.WeakSet[Transport] = weakref.WeakSet()
+
+
+def _close_open_transports() -> None:
+    for transport in list(_OPEN):
+        transport.close()
+
+
+_register = getattr(threading, "_register_atexit", atexit.register)
+_register(_close_open_transports)
+
+
+#: The Zenoh lease this learner announces, ms (as the Rust programs' ``--lease-ms``): a worker
+#: notices a hung learner after about 0.75 x this.
+DEFAULT_LEASE_MS = 1000
+
+
+def local_default_config() -> zenoh.Config:
+    """What ``lookout-worker`` uses without ``--config``: peer mode, multicast scouting on the
+    loopback interface only, listening on ``tcp/127.0.0.1:<any port>``, so a learner and the
+    workers on one host find each other with no set-up and no traffic leaves the machine."""
+    config = zenoh.Config()
+    config.insert_json5("mode", '"peer"')
+    config.insert_json5("scouting/multicast/enabled", "true")
+    config.insert_json5("scouting/multicast/interface", '"lo"')
+    config.insert_json5("listen/endpoints", '["tcp/127.0.0.1:0"]')
+    return config
+
 
 def make_config(
     zenoh_config: None | str | os.PathLike[str] | Mapping[str, Any] | zenoh.Config = None,
     connect: Sequence[str] | None = None,
     listen: Sequence[str] | None = None,
+    lease_ms: int = DEFAULT_LEASE_MS,
+    multicast: bool | None = None,
 ) -> zenoh.Config:
-    """A Zenoh config: ``zenoh_config`` (a file path, a dict of the JSON5 structure, a
-    ``zenoh.Config``, or ``None`` for ``$ZENOH_CONFIG`` or the defaults), then ``connect`` /
-    ``listen`` endpoints on top. With explicit ``connect`` endpoints and no config, multicast
-    scouting is turned off: the endpoints say where the workers are, and scouting would
-    announce this host's addresses on every interface."""
+    """The learner's Zenoh config, built as the Rust programs build theirs: ``zenoh_config``
+    (a JSON5 file path, a dict of the JSON5 structure, a ``zenoh.Config``; ``None`` means
+    ``$ZENOH_CONFIG`` if set, else :func:`local_default_config`), then ``connect`` /
+    ``listen`` endpoints, ``multicast`` scouting (``None`` keeps the config's) and the lease
+    on top. TLS, user/password and access control come
+    from the file unchanged."""
     if isinstance(zenoh_config, zenoh.Config):
         config = zenoh_config
     elif isinstance(zenoh_config, (str, os.PathLike)):
@@ -60,15 +97,16 @@ def make_config(
     elif isinstance(zenoh_config, Mapping):
         config = zenoh.Config.from_json5(json.dumps(zenoh_config))
     elif zenoh_config is None:
-        config = zenoh.Config.from_env() if os.environ.get("ZENOH_CONFIG") else zenoh.Config()
-        if connect:
-            config.insert_json5("scouting/multicast/enabled", "false")
+        config = zenoh.Config.from_env() if os.environ.get("ZENOH_CONFIG") else local_default_config()
     else:
         raise TypeError(f"zenoh_config must be None, a path, a dict or a zenoh.Config, not {zenoh_config!r}")
     if connect:
         config.insert_json5("connect/endpoints", json.dumps(list(connect)))
     if listen is not None:
         config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    if multicast is not None:
+        config.insert_json5("scouting/multicast/enabled", "true" if multicast else "false")
+    config.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
     return config
 
 
@@ -81,6 +119,7 @@ class Transport:
         self._lock = threading.Lock()
         self._lost: dict[str, str] = {}  # worker id -> why, since the last take_lost()
         self._alive: set[str] = set()
+        self._departed: set[str] = set()  # said goodbye or lost their token, not back since
         self._step_errors: deque[tuple[str, m.StepError]] = deque()
         #: Bumped by every callback event (worker lost/joined, step error): the hot loop
         #: compares one int instead of taking the lock.
@@ -106,6 +145,7 @@ class Transport:
         self._stop = threading.Event()
         self._watchdog = threading.Thread(target=self._watch, name="lookout-step-watchdog", daemon=True)
         self._watchdog.start()
+        _OPEN.add(self)
 
     # ----------------------------------------------------------------- callbacks (zenoh threads)
     def _event(self) -> None:
@@ -114,15 +154,17 @@ class Transport:
             self.wake()
 
     def _on_token(self, sample: zenoh.Sample) -> None:
-        wid = keyexpr.token_worker_id(self.namespace, str(sample.key_expr))
+        wid = keyexpr.parse_worker_token(self.namespace, str(sample.key_expr))
         if wid is None:
             return
         with self._lock:
             if sample.kind == zenoh.SampleKind.DELETE:
                 self._alive.discard(wid)
+                self._departed.add(wid)
                 self._lost[wid] = "its liveliness token disappeared"
             else:
                 self._alive.add(wid)
+                self._departed.discard(wid)
                 self._lost.pop(wid, None)
         self._event()
 
@@ -134,6 +176,7 @@ class Transport:
             return
         with self._lock:
             self._alive.discard(bye.worker_id)
+            self._departed.add(bye.worker_id)
             self._lost[bye.worker_id] = f"it said goodbye ({bye.reason})"
         self._event()
 
@@ -165,6 +208,12 @@ class Transport:
         """Worker ids whose liveliness token is present."""
         with self._lock:
             return set(self._alive)
+
+    def departed(self) -> set[str]:
+        """Workers that said goodbye or lost their token and have not declared one again:
+        never placed on, even while their info queryable still answers."""
+        with self._lock:
+            return set(self._departed)
 
     def take_step_errors(self) -> list[tuple[str, m.StepError]]:
         """Step errors received since the last call, as ``(worker_id, error)``."""
@@ -202,7 +251,7 @@ class Transport:
         found = set()
         for reply in self.session.liveliness().get(keyexpr.worker_tokens(self.namespace), timeout=timeout_s):
             if reply.ok is not None:
-                wid = keyexpr.token_worker_id(self.namespace, str(reply.ok.key_expr))
+                wid = keyexpr.parse_worker_token(self.namespace, str(reply.ok.key_expr))
                 if wid is not None:
                     found.add(wid)
         return found
@@ -263,6 +312,7 @@ class Transport:
         if self._closed:
             return
         self._closed = True
+        _OPEN.discard(self)
         self._deadline = None
         self._stop.set()
         self._watchdog.join(timeout=1.0)

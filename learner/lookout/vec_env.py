@@ -54,8 +54,9 @@ a truncated step with its last observation as ``terminal_observation`` and
 | `env`                | preset name, one of the workers' `presets`                            | `"pattern_base"` |
 | `seed`               | run seed (None: random); `seed(s)` replaces it at the next `reset()` | None             |
 | `namespace`          | Zenoh key namespace `lookout/<ns>/`                                   | `"default"`      |
-| `zenoh_config`       | Zenoh config file path, dict of its JSON5 structure, or `zenoh.Config`| None (defaults)  |
+| `zenoh_config`       | Zenoh config file path, dict of its JSON5 structure, or `zenoh.Config`| None: `$ZENOH_CONFIG`, else local (peer, multicast on `lo`) |
 | `connect`            | Zenoh endpoints to connect to, e.g. `["tcp/10.0.0.2:7447"]`           | None             |
+| `multicast`          | force multicast scouting on/off (None: as the config says)            | None             |
 | `step_timeout_s`     | a worker that does not answer a step within this is dropped, s        | 5.0              |
 | `env_overrides`      | TOML text or nested dict merged over the preset                       | None             |
 | `profile`            | simulation profile, `"default"` or `"reference"`                      | `"default"`      |
@@ -70,7 +71,6 @@ a truncated step with its last observation as ``terminal_observation`` and
 
 from __future__ import annotations
 
-import itertools
 import json
 import logging
 import os
@@ -87,30 +87,16 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-from lookout import codec, infos as info_dicts, keyexpr
+from lookout import codec, keyexpr
+from lookout import infos as info_dicts
 from lookout import messages as m
-from lookout.errors import (
-    CapacityShort,
-    DecodeError,
-    LookoutError,
-    Malformed,
-    NoWorkersFound,
-    ProtocolVersionMismatch,
-    StepRefused,
-    WorkerErrorReply,
-    WorkerTimeout,
-)
+from lookout.errors import DecodeError, LookoutError, Malformed
+from lookout.fleet import Fleet, FleetSettings, reply_error
 from lookout.overrides import overrides_toml
-from lookout.placement import NotEnoughSlots, WorkerSlots, place
 from lookout.session import Session
 from lookout.transport import Transport, make_config
 
 log = logging.getLogger("lookout.vec_env")
-
-#: How often discovery re-asks the workers while it waits, seconds.
-POLL_S = 0.25
-#: How often a capacity wait repeats its message, seconds.
-WAIT_LOG_EVERY_S = 5.0
 
 
 def spaces_from_spec(spec: m.EnvSpec) -> tuple[spaces.Space, spaces.Box]:
@@ -141,6 +127,7 @@ class ZenohVecEnv(VecEnv):
         namespace: str = keyexpr.DEFAULT_NAMESPACE,
         zenoh_config: Any = None,
         connect: Sequence[str] | None = None,
+        multicast: bool | None = None,
         step_timeout_s: float = 5.0,
         env_overrides: None | str | Mapping[str, Any] = None,
         profile: str = "default",
@@ -153,28 +140,26 @@ class ZenohVecEnv(VecEnv):
         # Everything close() looks at exists before anything can fail.
         self._closed = False
         self.waiting = False
-        self._sessions: list[Session] = []
         self.transport: Transport | None = None
+        self._fleet: Fleet | None = None
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, not {num_envs}")
         self.env_name = env
         self.namespace = keyexpr.validate_segment(namespace)
         self.learner_id = keyexpr.validate_segment(learner_id or default_learner_id())
-        self.profile = profile
         self.step_timeout_s = float(step_timeout_s)
-        self.discover_timeout_s = float(discover_timeout_s)
-        self.capacity_wait_s = float(capacity_wait_s)
-        self.control_timeout_s = float(control_timeout_s)
         self.render_px_per_m = int(render_px_per_m)
-        self._overrides = overrides_toml(env_overrides)
-        self._run_seed = secrets.randbits(63) if seed is None else _check_seed(seed)
-        self._pending_seed: int | None = None
-        self._session_ids = itertools.count(1)
-        self._excluded: dict[str, str] = {}  # worker id -> why it is not used again
-        self._lost_workers: dict[str, str] = {}
-        self._events_seen = -1
-        self._spec: m.EnvSpec | None = None
+        settings = FleetSettings(
+            env_name=env,
+            profile=profile,
+            overrides_toml=overrides_toml(env_overrides),
+            discover_timeout_s=float(discover_timeout_s),
+            capacity_wait_s=float(capacity_wait_s),
+            control_timeout_s=float(control_timeout_s),
+        )
+        run_seed = secrets.randbits(63) if seed is None else _check_seed(seed)
         self._n = num_envs
+        self._pending_seed: int | None = None
         self._ep_num = np.full(num_envs, -1, np.int64)  # current episode of each env's stream
         self._ready = False
         self._last_obs: VecEnvObs | None = None
@@ -187,35 +172,39 @@ class ZenohVecEnv(VecEnv):
         self.last_step_time_us = 0
         self._t0 = time.monotonic()
         try:
-            self.transport = Transport(self.namespace, self.learner_id, make_config(zenoh_config, connect))
-            self._open(np.arange(num_envs), None, self.discover_timeout_s)
+            config = make_config(zenoh_config, connect, multicast=multicast)
+            self.transport = Transport(self.namespace, self.learner_id, config)
+            self._fleet = Fleet(self.transport, settings, run_seed)
+            self._fleet.open(np.arange(num_envs), None, settings.discover_timeout_s)
         except BaseException:
             self.close()
             raise
-        assert self._spec is not None
-        observation_space, action_space = spaces_from_spec(self._spec)
+        observation_space, action_space = spaces_from_spec(self.spec)
         super().__init__(num_envs, observation_space, action_space)
 
     # ================================================================= the VecEnv contract
     def reset(self) -> VecEnvObs:
-        self._check_open()
+        fleet = self._open_fleet()
         dead: list[tuple[Session, str]] = []
         if self.waiting:  # a pending step is cancelled: collect and discard it
-            _, dead = self._collect()
-            self.waiting = False
-        dead += self._sessions_of_lost_workers()
+            try:
+                _, dead = self._collect()
+            finally:
+                self.waiting = False
+        known = {s for s, _ in dead}
+        dead += [d for d in fleet.dead_sessions() if d[0] not in known]
         options_json = self._options_json()
         reseed, self._pending_seed = self._pending_seed, None
         if reseed is not None:
-            self._run_seed = reseed
+            fleet.run_seed = reseed
             target = np.zeros(self._n, np.int64)
         else:
             target = self._ep_num + 1
         obs = self._new_obs()
-        reopened = self._reopen(dead, target) if dead else []
-        old = [s for s in self._sessions if s not in reopened]
-        self._reset_sessions(old, reseed, options_json, target, obs)
-        self._reset_sessions(reopened, None, options_json, target, obs)
+        write = self._writer(obs)
+        reopened = fleet.reopen(dead, target) if dead else []
+        fleet.reset([s for s in fleet.sessions if s not in reopened], reseed, options_json, target, write)
+        fleet.reset(reopened, None, options_json, target, write)
         self._ep_num = target
         self._last_options_json = options_json
         self.reset_infos = [{} for _ in range(self._n)]
@@ -226,34 +215,35 @@ class ZenohVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._check_open()
+        fleet = self._open_fleet()
         if not self._ready:
             raise RuntimeError("call reset() before step(): the envs have no episode yet")
         if self.waiting:
             raise RuntimeError("step_async() called twice without step_wait()")
-        assert self._spec is not None
+        action_dim = self.spec.action_dim
         actions = np.asarray(actions)
-        if actions.size != self._n * self._spec.action_dim:
-            raise ValueError(
-                f"expected {self._n} x {self._spec.action_dim} actions, got shape {actions.shape}"
-            )
-        actions = actions.reshape(self._n, self._spec.action_dim)
-        self._poll_events()
+        if actions.size != self._n * action_dim:
+            raise ValueError(f"expected {self._n} x {action_dim} actions, got shape {actions.shape}")
+        actions = actions.reshape(self._n, action_dim)
+        fleet.poll_events()
         self._deadline = time.monotonic() + self.step_timeout_s
         assert self.transport is not None
         self.transport.arm(self._deadline)
-        for s in self._sessions:
-            if s.worker_id not in self._lost_workers:
+        lost = fleet.lost_workers
+        for s in fleet.sessions:
+            if s.worker_id not in lost:
                 s.seq += 1
                 s.publisher.put(s.encoder.encode(s.seq, actions[s.sel]))
         self.waiting = True
 
     def step_wait(self) -> VecEnvStepReturn:
-        replies, dead = self._collect()
-        self.waiting = False
-        assert self._spec is not None
-        n = self._n
+        try:
+            replies, dead = self._collect()
+        finally:
+            self.waiting = False
+        spec, n = self.spec, self._n
         obs = self._new_obs()
+        write = self._writer(obs)
         rewards = np.zeros(n, np.float32)
         terminated = np.zeros(n, bool)
         truncated = np.zeros(n, bool)
@@ -261,19 +251,20 @@ class ZenohVecEnv(VecEnv):
         elapsed = time.monotonic() - self._t0
         slowest = 0
         for s, r in replies.items():
-            self._check_step_reply(s, r)
+            _check_step_reply(s, r)
             rewards[s.sel] = r.rewards
             terminated[s.sel] = r.terminated
             truncated[s.sel] = r.truncated
-            self._write_obs(obs, s, r.obs, r.maps)
+            write(s, r.obs, r.maps)
             if r.episodes.shape[0]:
-                info_dicts.fill_episode_ends(infos, r, s.env_indices, self._spec, elapsed)
+                info_dicts.fill_episode_ends(infos, r, s.env_indices, spec, elapsed)
             slowest = max(slowest, r.step_time_us)
         self.last_step_time_us = slowest
         if dead:
+            fleet = self._open_fleet()
             lost = np.sort(np.concatenate([s.env_indices for s, _ in dead]))
-            reopened = self._reopen(dead, self._ep_num + 1)
-            self._reset_sessions(reopened, None, self._last_options_json, self._ep_num + 1, obs)
+            target = self._ep_num + 1
+            fleet.reset(fleet.reopen(dead, target), None, self._last_options_json, target, write)
             info_dicts.fill_worker_lost(infos, lost, self._last_obs)
             truncated[lost] = True
             terminated[lost] = False
@@ -288,26 +279,18 @@ class ZenohVecEnv(VecEnv):
         if self._closed:
             return
         self._closed = True
-        transport = self.transport
-        if transport is None:
-            return
         try:
-            if self.waiting:
+            if self.waiting and self._fleet is not None:
                 try:
                     self._collect()
                 except LookoutError as err:
                     log.debug("ignoring %s while draining the last step", err)
                 self.waiting = False
-            lost = transport.alive()
-            closable = [s for s in self._sessions if s.worker_id in lost]
-            if closable:
-                requests = [(s.worker_id, m.CloseRequest(self.learner_id, s.session_id)) for s in closable]
-                transport.control_many(requests, min(2.0, self.control_timeout_s))
-            for s in self._sessions:
-                s.close()
-            self._sessions = []
+            if self._fleet is not None:
+                self._fleet.close()
         finally:
-            transport.close()
+            if self.transport is not None:
+                self.transport.close()
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         """Sets the run seed used from the next ``reset()`` on: env ``i`` then draws episode
@@ -323,26 +306,32 @@ class ZenohVecEnv(VecEnv):
         targets = self._indices(indices)
         if attr_name == "render_mode":
             return [self._render_mode] * len(targets)
+        fleet = self._open_fleet()
         out: list[Any] = [None] * len(targets)
-        groups = self._group(targets)
-        requests = [(s.worker_id, m.GetAttrRequest(self.learner_id, s.session_id, attr_name, slots)) for s, slots, _ in groups]
-        for (s, slots, positions), res in zip(groups, self._control(requests), strict=True):
+        groups = fleet.group(targets)
+        lid = self.learner_id
+        requests = [(s.worker_id, m.GetAttrRequest(lid, s.session_id, attr_name, slots)) for s, slots, _ in groups]
+        for (s, slots, positions), res in zip(groups, fleet.control(requests), strict=True):
             if not isinstance(res, m.Attr) or len(res.values_json) != len(slots):
-                raise self._attr_error(s, f"GetAttr {attr_name!r}", res)
+                raise _attr_error(s, f"GetAttr {attr_name!r}", res)
             for pos, text in zip(positions, res.values_json, strict=True):
-                out[pos] = json.loads(text)
+                try:
+                    out[pos] = json.loads(text)
+                except json.JSONDecodeError as err:
+                    raise Malformed(f"worker {s.worker_id} sent {attr_name!r} as invalid JSON: {err}") from None
         return out
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        fleet = self._open_fleet()
         value_json = json.dumps(value, default=_json_default)
-        groups = self._group(self._indices(indices))
+        groups = fleet.group(self._indices(indices))
+        lid = self.learner_id
         requests = [
-            (s.worker_id, m.SetAttrRequest(self.learner_id, s.session_id, attr_name, value_json, slots))
-            for s, slots, _ in groups
+            (s.worker_id, m.SetAttrRequest(lid, s.session_id, attr_name, value_json, slots)) for s, slots, _ in groups
         ]
-        for (s, _, _), res in zip(groups, self._control(requests), strict=True):
+        for (s, _, _), res in zip(groups, fleet.control(requests), strict=True):
             if not isinstance(res, m.AttrSet):
-                raise self._attr_error(s, f"SetAttr {attr_name!r}", res)
+                raise _attr_error(s, f"SetAttr {attr_name!r}", res)
 
     def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
         """The Rust envs have no Python methods; the gymnasium ones that map onto the protocol
@@ -373,40 +362,43 @@ class ZenohVecEnv(VecEnv):
     @property
     def spec(self) -> m.EnvSpec:
         """The ``EnvSpec`` the workers sent (spaces, episode length, resolved config TOML)."""
-        assert self._spec is not None
-        return self._spec
+        assert self._fleet is not None and self._fleet.spec is not None
+        return self._fleet.spec
 
     @property
     def run_seed(self) -> int:
         """The run seed the envs' streams derive from now."""
-        return self._run_seed
+        assert self._fleet is not None
+        return self._fleet.run_seed
 
     def placement(self) -> list[tuple[str, list[int]]]:
         """``(worker_id, global env indices)`` of every open session."""
-        return [(s.worker_id, s.env_indices.tolist()) for s in self._sessions]
+        return [(s.worker_id, s.env_indices.tolist()) for s in self._open_fleet().sessions]
 
     # ================================================================= data plane internals
     def _collect(self) -> tuple[dict[Session, m.StepReply], list[tuple[Session, str]]]:
         """Receives one reply per live session until all arrived, their worker is lost, or the
         deadline passes; late, duplicate and undecodable messages are counted and dropped."""
-        assert self.transport is not None
-        transport = self.transport
-        pending = {s.session_id: s for s in self._sessions}
+        assert self.transport is not None and self._fleet is not None
+        transport, fleet = self.transport, self._fleet
+        lost = fleet.lost_workers
         replies: dict[Session, m.StepReply] = {}
-        dead: list[tuple[Session, str]] = []
+        # Sessions of workers lost before step_async were sent nothing.
+        dead = [(s, lost[s.worker_id]) for s in fleet.sessions if s.worker_id in lost]
+        pending = {s.session_id: s for s in fleet.sessions if s.worker_id not in lost}
         try:
             while pending:
-                if transport.events != self._events_seen:
-                    self._poll_events()
+                if fleet.has_events():
+                    fleet.poll_events()
                     for sid, s in list(pending.items()):
-                        if s.worker_id in self._lost_workers:
-                            dead.append((s, self._lost_workers[s.worker_id]))
+                        if s.worker_id in lost:
+                            dead.append((s, lost[s.worker_id]))
                             del pending[sid]
                     continue
                 if time.monotonic() >= self._deadline:
+                    reason = f"no step reply within {self.step_timeout_s:g} s"
                     for s in pending.values():
-                        reason = f"no step reply within {self.step_timeout_s:g} s"
-                        self._exclude(s.worker_id, reason)
+                        fleet.exclude(s.worker_id, reason)
                         dead.append((s, reason))
                     break
                 payload = transport.recv()
@@ -428,31 +420,6 @@ class ZenohVecEnv(VecEnv):
             transport.disarm()
         return replies, dead
 
-    def _poll_events(self) -> None:
-        """Takes liveliness/goodbye losses and step errors from the transport."""
-        assert self.transport is not None
-        self._events_seen = self.transport.events
-        for wid, why in self.transport.take_lost().items():
-            if any(s.worker_id == wid for s in self._sessions):
-                self._lost_workers[wid] = why
-        errors = self.transport.take_step_errors()
-        for wid, err in errors:
-            if any(s.session_id == err.session_id and s.worker_id == wid for s in self._sessions):
-                raise StepRefused(wid, err.code.name, err.message)
-
-    def _sessions_of_lost_workers(self) -> list[tuple[Session, str]]:
-        self._poll_events()
-        return [(s, self._lost_workers[s.worker_id]) for s in self._sessions if s.worker_id in self._lost_workers]
-
-    def _check_step_reply(self, s: Session, r: m.StepReply) -> None:
-        spec, k, e = s.spec, s.k, r.episodes.shape[0]
-        sizes = (r.num_envs, r.rewards.size, r.terminated.size, r.truncated.size)
-        ok = sizes == (k, k, k, k)
-        ok = ok and r.obs.size == k * spec.obs_dim and r.maps.size == k * spec.map_len
-        ok = ok and r.terminal_obs.size == e * spec.obs_dim and r.terminal_maps.size == e * spec.map_len
-        if not ok or (e and int(r.episodes["slot"].max()) >= k):
-            raise Malformed(f"step reply of worker {s.worker_id} session {s.session_id} does not match its {k} envs")
-
     def _new_obs(self) -> VecEnvObs:
         spec = self.spec
         vec = np.empty((self._n, spec.obs_dim), np.float32)
@@ -460,172 +427,32 @@ class ZenohVecEnv(VecEnv):
             return vec
         return {"vec": vec, "map": np.empty((self._n, *spec.map_shape), np.uint8)}
 
-    def _write_obs(self, obs: VecEnvObs, s: Session, vec: np.ndarray, maps: np.ndarray) -> None:
-        spec = s.spec
+    def _writer(self, obs: VecEnvObs):
+        """A function writing one session's flat observations into ``obs``."""
         if isinstance(obs, dict):
-            obs["vec"][s.sel] = vec.reshape(s.k, spec.obs_dim)
-            obs["map"][s.sel] = maps.reshape(s.k, *spec.map_shape)
-        else:
-            obs[s.sel] = vec.reshape(s.k, spec.obs_dim)
+            vec_out, map_out = obs["vec"], obs["map"]
 
-    # ================================================================= sessions and placement
-    def _open(self, indices: np.ndarray, first_episodes: np.ndarray | None, find_timeout_s: float) -> list[Session]:
-        """Opens sessions for the global env ``indices`` on the workers with free slots,
-        waiting (bounded) for capacity; ``first_episodes`` (indexed by global env index) makes
-        reopened slots continue their episode numbering."""
-        assert self.transport is not None
-        opened: list[Session] = []
-        remaining = [int(i) for i in indices]
-        t0 = time.monotonic()
-        while remaining:
-            workers = self._find_workers(len(remaining), find_timeout_s, t0)
-            plan = place(remaining, [WorkerSlots(w.worker_id, w.free_slots) for w in workers])
-            requests = []
-            for wid, idx in plan:
-                firsts = [] if first_episodes is None else [int(first_episodes[i]) for i in idx]
-                req = m.OpenRequest(
-                    self.learner_id, next(self._session_ids), self.env_name, self._overrides,
-                    self.profile, self._run_seed, idx, firsts,
-                )
-                requests.append((wid, req))
-            remaining = []
-            for (wid, req), res in zip(requests, self.transport.control_many(requests, self.control_timeout_s), strict=True):
-                if isinstance(res, m.Opened):
-                    s = self._new_session(wid, req, res.spec)
-                    self._sessions.append(s)
-                    opened.append(s)
-                elif isinstance(res, m.ErrorReply) and res.code == m.ErrorCode.CapacityExhausted:
-                    log.info(">> [learner] worker %s is full (%s); placing its envs again", wid, res.message)
-                    remaining += req.env_indices
-                elif isinstance(res, WorkerTimeout):
-                    self._exclude(wid, "it did not answer an Open request")
-                    remaining += req.env_indices
-                else:
-                    raise self._reply_error(wid, "Open", res)
-        self._spec = self._spec or opened[0].spec
-        return opened
+            def write_dict(s: Session, vec: np.ndarray, maps: np.ndarray) -> None:
+                vec_out[s.sel] = vec.reshape(s.k, s.spec.obs_dim)
+                map_out[s.sel] = maps.reshape(s.k, *s.spec.map_shape)
 
-    def _reopen(self, dead: list[tuple[Session, str]], target: np.ndarray) -> list[Session]:
-        """Drops the sessions of lost workers and reopens their envs elsewhere at episode
-        ``target[i]`` (not yet reset)."""
-        indices = np.sort(np.concatenate([s.env_indices for s, _ in dead]))
-        for s, why in dead:
-            log.warning(
-                ">> [learner] worker %s lost (%s): envs %s truncated, reopening them on the other workers",
-                s.worker_id, why, s.env_indices.tolist(),
-            )
-            self._drop_session(s)
-        return self._open(indices, target, self.capacity_wait_s)
+            return write_dict
 
-    def _reset_sessions(
-        self, sessions: list[Session], reseed: int | None, options_json: str, target: np.ndarray, obs: VecEnvObs
-    ) -> None:
-        """Resets ``sessions`` and writes their first observations into ``obs``; a session
-        whose worker is gone or does not answer is reopened elsewhere at ``target``."""
-        if not sessions:
-            return
-        requests = [(s.worker_id, m.ResetRequest(self.learner_id, s.session_id, reseed, options_json)) for s in sessions]
-        failed: list[tuple[Session, str]] = []
-        for s, res in zip(sessions, self._control(requests), strict=True):
-            if isinstance(res, m.ObservationBatch):
-                if res.num_envs != s.k or res.obs.size != s.k * s.spec.obs_dim or res.maps.size != s.k * s.spec.map_len:
-                    raise Malformed(f"reset reply of worker {s.worker_id} does not match its {s.k} envs")
-                self._write_obs(obs, s, res.obs, res.maps)
-            elif isinstance(res, WorkerTimeout):
-                self._exclude(s.worker_id, "it did not answer a Reset request")
-                failed.append((s, "it did not answer a Reset request"))
-            else:
-                raise self._reply_error(s.worker_id, "Reset", res)
-        if failed:
-            reopened = self._reopen(failed, target)
-            self._reset_sessions(reopened, None, options_json, target, obs)
+        def write_box(s: Session, vec: np.ndarray, maps: np.ndarray) -> None:
+            obs[s.sel] = vec.reshape(s.k, s.spec.obs_dim)
 
-    def _find_workers(self, needed: int, no_worker_timeout_s: float, t0: float) -> list[m.WorkerInfo]:
-        """Workers offering the preset with at least ``needed`` free slots in total; polls
-        until they exist, raising NoWorkersFound / CapacityShort / the version mismatch."""
-        assert self.transport is not None
-        last_log = 0.0
-        while True:
-            answers = self.transport.worker_infos(min(2.0, self.control_timeout_s))
-            infos = [a for a in answers if isinstance(a, m.WorkerInfo) and a.protocol_version == codec.PROTOCOL_VERSION]
-            mismatched = [a for a in answers if isinstance(a, ProtocolVersionMismatch)]
-            mismatched += [
-                ProtocolVersionMismatch(codec.PROTOCOL_VERSION, a.protocol_version, f"worker {a.worker_id}")
-                for a in answers if isinstance(a, m.WorkerInfo) and a.protocol_version != codec.PROTOCOL_VERSION
-            ]
-            usable = [w for w in infos if w.worker_id not in self._excluded and w.worker_id not in self._lost_workers]
-            if infos and not any(self.env_name in w.presets for w in infos):
-                offered = sorted({p for w in infos for p in w.presets})
-                raise LookoutError(f"no worker in namespace {self.namespace!r} offers preset {self.env_name!r}; offered: {', '.join(offered)}")
-            usable = [w for w in usable if self.env_name in w.presets]
-            free = sum(w.free_slots for w in usable)
-            waited = time.monotonic() - t0
-            if usable and free >= needed:
-                return usable
-            if not usable and waited >= no_worker_timeout_s:
-                if mismatched and not infos:
-                    raise mismatched[0]
-                tokens = self.transport.worker_tokens(1.0)
-                detail = f"{len(tokens)} worker tokens seen but no usable info reply" if tokens else ""
-                raise NoWorkersFound(self.namespace, no_worker_timeout_s, detail)
-            if usable and waited >= self.capacity_wait_s:
-                raise CapacityShort(self.namespace, needed, free, round(waited, 1))
-            if usable and time.monotonic() - last_log >= WAIT_LOG_EVERY_S:
-                last_log = time.monotonic()
-                log.warning(
-                    ">> [learner] waiting for %d free env slots in namespace %r: %d free on %d workers "
-                    "(waiting up to %g s)", needed, self.namespace, free, len(usable), self.capacity_wait_s,
-                )
-            time.sleep(POLL_S)
+        return write_box
 
-    def _new_session(self, wid: str, req: m.OpenRequest, spec: m.EnvSpec) -> Session:
-        if self._spec is not None and _space_key(spec) != _space_key(self._spec):
-            raise LookoutError(
-                f"worker {wid} reports other spaces for {self.env_name!r} than the first worker "
-                f"({_space_key(spec)} vs {_space_key(self._spec)}): run one lookout release everywhere"
-            )
-        assert self.transport is not None
-        return Session.open(self.transport, wid, req.session_id, np.asarray(req.env_indices, np.int64), spec)
-
-    def _drop_session(self, s: Session) -> None:
-        self._sessions.remove(s)
-        s.close()
-        if not any(o.worker_id == s.worker_id for o in self._sessions):
-            self._lost_workers.pop(s.worker_id, None)
-
-    def _exclude(self, wid: str, why: str) -> None:
-        if wid not in self._excluded:
-            log.warning(">> [learner] not using worker %s again in this run: %s", wid, why)
-            self._excluded[wid] = why
-
-    # ================================================================= control helpers
-    def _control(self, requests: list[tuple[str, m.ControlRequest]]) -> list[Any]:
-        assert self.transport is not None
-        return self.transport.control_many(requests, self.control_timeout_s)
-
-    def _reply_error(self, wid: str, what: str, res: Any) -> Exception:
-        if isinstance(res, m.ErrorReply):
-            if res.code == m.ErrorCode.VersionMismatch:
-                found = re.search(r"speaks v(\d+)", res.message)
-                theirs = int(found.group(1)) if found else -1
-                return ProtocolVersionMismatch(codec.PROTOCOL_VERSION, theirs, f"worker {wid}")
-            return WorkerErrorReply(wid, what, res.code.name, res.message)
-        if isinstance(res, Exception):
-            return res
-        return LookoutError(f"worker {wid} answered {what} with an unexpected {type(res).__name__}")
-
-    def _attr_error(self, s: Session, what: str, res: Any) -> Exception:
-        if isinstance(res, m.ErrorReply) and res.code == m.ErrorCode.UnknownAttribute:
-            return AttributeError(f"worker {s.worker_id}: {res.message}")
-        return self._reply_error(s.worker_id, what, res)
-
+    # ================================================================= helpers
     def _render(self, targets: list[int]) -> list[np.ndarray]:
+        fleet = self._open_fleet()
         out: list[Any] = [None] * len(targets)
-        groups = self._group(targets)
-        requests = [(s.worker_id, m.RenderRequest(self.learner_id, s.session_id, slots, self.render_px_per_m)) for s, slots, _ in groups]
-        for (s, slots, positions), res in zip(groups, self._control(requests), strict=True):
+        groups = fleet.group(targets)
+        lid, px = self.learner_id, self.render_px_per_m
+        requests = [(s.worker_id, m.RenderRequest(lid, s.session_id, slots, px)) for s, slots, _ in groups]
+        for (s, slots, positions), res in zip(groups, fleet.control(requests), strict=True):
             if not isinstance(res, m.Rendered):
-                raise self._reply_error(s.worker_id, "Render", res)
+                raise reply_error(s.worker_id, "Render", res)
             images = res.images().copy()
             if images.shape[0] != len(slots):
                 raise Malformed(f"worker {s.worker_id} rendered {images.shape[0]} frames for {len(slots)} envs")
@@ -636,33 +463,31 @@ class ZenohVecEnv(VecEnv):
     def _indices(self, indices: VecEnvIndices) -> list[int]:
         return [range(self._n)[i] for i in self._get_indices(indices)]
 
-    def _group(self, targets: list[int]) -> list[tuple[Session, list[int], list[int]]]:
-        """``(session, slots, positions in targets)`` for the sessions hosting ``targets``."""
-        where: dict[int, tuple[Session, int]] = {}
-        for s in self._sessions:
-            for slot, i in enumerate(s.env_indices.tolist()):
-                where[i] = (s, slot)
-        groups: dict[int, tuple[Session, list[int], list[int]]] = {}
-        for pos, i in enumerate(targets):
-            s, slot = where[i]
-            group = groups.setdefault(s.session_id, (s, [], []))
-            group[1].append(slot)
-            group[2].append(pos)
-        return list(groups.values())
-
     def _options_json(self) -> str:
         first = self._options[0]
         if any(o != first for o in self._options):
             raise ValueError("lookout workers take one reset options object for all envs; got different ones per env")
         return json.dumps(first, default=_json_default) if first else "{}"
 
-    def _check_open(self) -> None:
-        if self._closed:
+    def _open_fleet(self) -> Fleet:
+        if self._closed or self._fleet is None:
             raise RuntimeError("this ZenohVecEnv is closed")
+        return self._fleet
 
 
-def _space_key(spec: m.EnvSpec) -> tuple:
-    return (spec.obs_dim, spec.map_shape, spec.action_dim, spec.action_low, spec.action_high)
+def _check_step_reply(s: Session, r: m.StepReply) -> None:
+    spec, k, e = s.spec, s.k, r.episodes.shape[0]
+    ok = (r.num_envs, r.rewards.size, r.terminated.size, r.truncated.size) == (k, k, k, k)
+    ok = ok and r.obs.size == k * spec.obs_dim and r.maps.size == k * spec.map_len
+    ok = ok and r.terminal_obs.size == e * spec.obs_dim and r.terminal_maps.size == e * spec.map_len
+    if not ok or (e and int(r.episodes["slot"].max()) >= k):
+        raise Malformed(f"step reply of worker {s.worker_id} session {s.session_id} does not match its {k} envs")
+
+
+def _attr_error(s: Session, what: str, res: Any) -> Exception:
+    if isinstance(res, m.ErrorReply) and res.code == m.ErrorCode.UnknownAttribute:
+        return AttributeError(f"worker {s.worker_id}: {res.message}")
+    return reply_error(s.worker_id, what, res)
 
 
 def _check_seed(seed: int) -> int:

@@ -27,8 +27,9 @@ mod sealed {
 ///
 /// Implemented by [`WorkerInfo`](crate::WorkerInfo), [`ControlRequest`](crate::ControlRequest),
 /// [`ControlReply`](crate::ControlReply), [`StepRequest`](crate::StepRequest),
-/// [`StepReply`](crate::StepReply), [`StepError`](crate::StepError) and
-/// [`Goodbye`](crate::Goodbye); sealed, because the set is the protocol.
+/// [`StepReply`](crate::StepReply), [`StepError`](crate::StepError),
+/// [`Goodbye`](crate::Goodbye), [`RobotState`](crate::RobotState) and
+/// [`NeckGoal`](crate::NeckGoal); sealed, because the set is the protocol.
 pub trait Message: Serialize + DeserializeOwned + sealed::Sealed {
     /// The kind byte this message carries in its header.
     const KIND: MessageKind;
@@ -49,7 +50,9 @@ messages!(
     StepRequest,
     StepReply,
     StepError,
-    Goodbye
+    Goodbye,
+    RobotState,
+    NeckGoal
 );
 
 /// Encodes `message` (header + body) into a new buffer. On the hot path prefer

@@ -33,7 +33,7 @@ pub enum DecodeError {
         theirs: u16,
     },
     /// The header's kind byte names no message of this protocol version.
-    #[error("unknown message kind byte {0} (this peer knows kinds 1 to 7)")]
+    #[error("unknown message kind byte {0} (this peer knows kinds 1 to 9)")]
     UnknownKind(u8),
     /// The payload holds a different message than the one asked for.
     #[error("wrong message kind: expected {expected}, found {found} (is it on the right key?)")]

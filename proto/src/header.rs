@@ -33,11 +33,15 @@ pub enum MessageKind {
     StepError = 6,
     /// [`Goodbye`](crate::Goodbye), a worker shutting down.
     Goodbye = 7,
+    /// [`RobotState`](crate::RobotState), the input of the head-behaviour node.
+    RobotState = 8,
+    /// [`NeckGoal`](crate::NeckGoal), the output of the head-behaviour node.
+    NeckGoal = 9,
 }
 
 impl MessageKind {
     /// Every kind, in byte order.
-    pub const ALL: [MessageKind; 7] = [
+    pub const ALL: [MessageKind; 9] = [
         MessageKind::WorkerInfo,
         MessageKind::ControlRequest,
         MessageKind::ControlReply,
@@ -45,6 +49,8 @@ impl MessageKind {
         MessageKind::StepReply,
         MessageKind::StepError,
         MessageKind::Goodbye,
+        MessageKind::RobotState,
+        MessageKind::NeckGoal,
     ];
 
     /// The kind with wire byte `byte`, or `None` for a byte no message uses.
@@ -67,6 +73,8 @@ impl MessageKind {
             MessageKind::StepReply => "StepReply",
             MessageKind::StepError => "StepError",
             MessageKind::Goodbye => "Goodbye",
+            MessageKind::RobotState => "RobotState",
+            MessageKind::NeckGoal => "NeckGoal",
         }
     }
 }
@@ -148,7 +156,7 @@ mod tests {
             assert_eq!(MessageKind::from_u8(kind.as_u8()), Some(kind));
         }
         assert_eq!(MessageKind::from_u8(0), None);
-        assert_eq!(MessageKind::from_u8(8), None);
+        assert_eq!(MessageKind::from_u8(10), None);
     }
 
     #[test]
@@ -166,8 +174,8 @@ mod tests {
             Err(DecodeError::VersionMismatch { ours: 1, theirs: 2 })
         );
         assert_eq!(
-            Header::parse(b"LKT\0\x01\x00\x09"),
-            Err(DecodeError::UnknownKind(9))
+            Header::parse(b"LKT\0\x01\x00\x0a"),
+            Err(DecodeError::UnknownKind(10))
         );
     }
 }

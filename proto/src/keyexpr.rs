@@ -20,6 +20,8 @@
 //! | [`learner_step_errors`]  | `lookout/<ns>/worker/*/session/<lid>/*/errors`          |
 //! | [`learner_token`]        | `lookout/<ns>/learner/<lid>` (liveliness)               |
 //! | [`learner_tokens`]       | `lookout/<ns>/learner/*`                                |
+//! | [`robot_state`]          | `lookout/<ns>/robot/<rid>/state` (pub/sub)              |
+//! | [`neck_goal`]            | `lookout/<ns>/robot/<rid>/neck_goal` (pub/sub)          |
 //!
 //! [`parse_worker_token`] and [`parse_learner_token`] read the id back out of a token key (a
 //! liveliness sample's key), [`parse_session_key`] the parts of a step key.
@@ -187,6 +189,18 @@ pub fn learner_tokens(ns: &str) -> String {
     key(ns, &["learner", "*"])
 }
 
+/// `lookout/<ns>/robot/<rid>/state`: where a robot publishes its
+/// [`RobotState`](crate::RobotState) for the head-behaviour node; `<rid>` is the robot's id.
+pub fn robot_state(ns: &str, robot_id: &str) -> String {
+    key(ns, &["robot", robot_id, "state"])
+}
+
+/// `lookout/<ns>/robot/<rid>/neck_goal`: where the head-behaviour node publishes its
+/// [`NeckGoal`](crate::NeckGoal)s for robot `<rid>`.
+pub fn neck_goal(ns: &str, robot_id: &str) -> String {
+    key(ns, &["robot", robot_id, "neck_goal"])
+}
+
 /// The `<id>` of a token key `lookout/<ns>/<kind>/<id>`, when the key has exactly that shape.
 fn parse_token<'a>(ns: &str, kind: &str, key: &'a str) -> Option<&'a str> {
     let mut chunks = key.split('/');
@@ -317,6 +331,8 @@ mod tests {
             ),
             (learner_token("ns", "l1"), "lookout/ns/learner/l1"),
             (learner_tokens("ns"), "lookout/ns/learner/*"),
+            (robot_state("ns", "r1"), "lookout/ns/robot/r1/state"),
+            (neck_goal("ns", "r1"), "lookout/ns/robot/r1/neck_goal"),
         ];
         for (got, want) in cases {
             assert_eq!(got, want);

@@ -14,6 +14,7 @@
 //! - `reply`: control-plane replies, [`ControlReply`], [`ErrorReply`] and [`ErrorCode`].
 //! - `spec`: [`EnvSpec`] (spaces of a session) and [`ObservationBatch`].
 //! - `step`: the data plane, [`StepRequest`], [`StepReply`], [`EpisodeEnd`], [`StepError`].
+//! - `head`: the head-behaviour node's [`RobotState`] (input) and [`NeckGoal`] (output).
 //! - [`keyexpr`] (public): every key expression as a function, and [`validate_segment`].
 //! - `text`: allocation-safe string decoding used by the message types.
 //!
@@ -38,11 +39,12 @@
 //! |--------|------|--------------------|-----------------------------------------------|
 //! | 0      | 4    | magic              | `4C 4B 54 00` (`b"LKT\0"`, [`MAGIC`])          |
 //! | 4      | 2    | `protocol_version` | `u16` little-endian, [`PROTOCOL_VERSION`] = 1 |
-//! | 6      | 1    | `kind`             | `u8`, [`MessageKind`] (1 ..= 7, table below)  |
+//! | 6      | 1    | `kind`             | `u8`, [`MessageKind`] (1 ..= 9, table below)  |
 //! | 7      | ...  | body               | the message, encoded as described next        |
 //!
 //! Kinds: 1 [`WorkerInfo`], 2 [`ControlRequest`], 3 [`ControlReply`], 4 [`StepRequest`],
-//! 5 [`StepReply`], 6 [`StepError`], 7 [`Goodbye`]; 0 is never used.
+//! 5 [`StepReply`], 6 [`StepError`], 7 [`Goodbye`], 8 [`RobotState`], 9 [`NeckGoal`]; 0 is
+//! never used.
 //!
 //! The body is bincode 2 (serde) with fixed-width little-endian integers and no padding:
 //! the fields of a struct in declaration order, each encoded as
@@ -76,6 +78,7 @@
 mod codec;
 mod control;
 mod error;
+mod head;
 mod header;
 mod info;
 pub mod keyexpr;
@@ -91,6 +94,7 @@ pub use crate::{
         SetAttrRequest,
     },
     error::DecodeError,
+    head::{BasePose, GoalStatus, NeckGoal, ObjectEstimate, RobotState},
     header::{Header, MessageKind, HEADER_LEN, MAGIC, PROTOCOL_VERSION},
     info::{Goodbye, WorkerInfo},
     keyexpr::{validate_segment, KeyError},

@@ -41,6 +41,8 @@ pub fn reencode_as(kind: MessageKind, bytes: &[u8]) -> Result<Vec<u8>, DecodeErr
         MessageKind::StepReply => re::<StepReply>(bytes),
         MessageKind::StepError => re::<StepError>(bytes),
         MessageKind::Goodbye => re::<Goodbye>(bytes),
+        MessageKind::RobotState => re::<RobotState>(bytes),
+        MessageKind::NeckGoal => re::<NeckGoal>(bytes),
     }
 }
 
@@ -79,6 +81,28 @@ fn spec() -> EnvSpec {
         episode_steps: 500,
         dt_s: 0.0625,
         config_toml: "preset = \"pattern_base\"\n".into(),
+    }
+}
+
+fn robot_state() -> RobotState {
+    let estimate = |x_m, y_m, confidence| ObjectEstimate { x_m, y_m, confidence };
+    RobotState {
+        stamp_s: 1000.25,
+        base: BasePose {
+            x_m: 4.5,
+            y_m: 3.0,
+            yaw_rad: 0.5,
+            roll_rad: 0.0,
+            pitch_rad: -0.125,
+        },
+        neck_pan_rad: 0.25,
+        neck_tilt_rad: 0.75,
+        ball: estimate(1.5, 2.5, 0.875),
+        robots: vec![
+            estimate(6.0, 1.0, 1.0),
+            estimate(2.0, 5.0, 0.5),
+            estimate(0.0, 0.0, 0.0),
+        ],
     }
 }
 
@@ -249,6 +273,17 @@ pub fn all() -> Vec<Sample> {
             Goodbye {
                 worker_id: "w-0".into(),
                 reason: "SIGTERM".into(),
+            },
+        ),
+        sample("robot_state", robot_state()),
+        sample(
+            "neck_goal",
+            NeckGoal {
+                stamp_s: 1000.5,
+                state_stamp_s: 1000.25,
+                pan_rad: 0.5,
+                tilt_rad: -0.25,
+                status: GoalStatus::Active,
             },
         ),
     ]

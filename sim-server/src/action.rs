@@ -15,6 +15,12 @@ use crate::config::{
 };
 use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M};
 
+/// Lower bound of every policy output component: the action space is
+/// `Box(ACTION_LOW, ACTION_HIGH, (kind.dims(),))`.
+pub const ACTION_LOW: f32 = -1.0;
+/// Upper bound of every policy output component; see [`ACTION_LOW`].
+pub const ACTION_HIGH: f32 = 1.0;
+
 /// Maps one policy output component from [-1, 1] to [0, 1] (not clipped).
 #[inline]
 pub fn unit_action(x: f32) -> f64 {

@@ -451,6 +451,10 @@ impl<'a> EnvView<'a> {
     pub fn neck_n(&self) -> (f64, f64) {
         self.env.episode.neck.normalised()
     }
+    /// Neck joints, radians (pan, tilt).
+    pub fn neck_rad(&self) -> (f64, f64) {
+        (self.env.episode.neck.pan_rad, self.env.episode.neck.tilt_rad)
+    }
     /// The view history grid, when kept.
     pub fn maps(&self) -> Option<&'a FeatureMaps> {
         self.env.maps.as_ref()

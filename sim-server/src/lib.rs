@@ -17,8 +17,12 @@
 //! - [`world_model`], [`action`], [`observation`], [`maps`], [`reward`], [`metrics`]: the
 //!   pieces of one step.
 //! - [`env`]: one environment; [`vec_env`]: N of them on all cores with auto-reset.
+//! - [`head`]: the same observation and action mapping outside an env, from robot-state
+//!   snapshots (the deployed head-behaviour node).
 //! - [`baselines`]: entropy sampling, the static scan pattern, random.
 //! - [`render`]: top-down pictures; [`bench`], [`evaluate`], [`baseline_report`]: tools.
+//! - [`worker`]: the `lookout-worker` daemon serving env slots over Zenoh; [`client`]: the
+//!   Rust learner-side client and the load generator; [`cli`]: the binary's command line.
 //!
 //! # Example
 //! ```
@@ -40,11 +44,14 @@ pub mod baseline_report;
 pub mod baselines;
 pub mod bench;
 pub mod camera;
+pub mod cli;
+pub mod client;
 pub mod config;
 pub mod env;
 pub mod error;
 pub mod evaluate;
 pub mod field;
+pub mod head;
 pub mod maps;
 pub mod metrics;
 pub mod motion;
@@ -52,5 +59,7 @@ pub mod observation;
 pub mod render;
 pub mod reward;
 pub mod rng;
+mod validate;
 pub mod vec_env;
+pub mod worker;
 pub mod world_model;

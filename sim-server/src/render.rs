@@ -118,8 +118,7 @@ impl Renderer {
         out.clear();
         out.reserve(pixels.len() * 3);
         for pixel in pixels {
-            let c = pixel.demultiply();
-            out.extend_from_slice(&[c.red(), c.green(), c.blue()]);
+            out.extend_from_slice(&brush::rgb(pixel.demultiply()));
         }
     }
 
@@ -144,7 +143,7 @@ mod tests {
     use nalgebra::Vector2;
     use tiny_skia::PremultipliedColorU8;
 
-    use super::brush::{FIELD_GREEN, UNSEEN_RED};
+    use super::brush::{rgb, FIELD_GREEN, UNSEEN_RED};
     use super::*;
     use crate::field::FIELD_WIDTH_M;
 
@@ -207,11 +206,10 @@ mod tests {
     fn rgb_at(pixmap: &Pixmap, at_m: [f64; 2], px_per_m: f64) -> [u8; 3] {
         let col = ((at_m[0] + MARGIN_M) * px_per_m) as u32;
         let row = ((FIELD_WIDTH_M + MARGIN_M - at_m[1]) * px_per_m) as u32;
-        let c = pixmap
+        rgb(pixmap
             .pixel(col, row)
             .expect("point inside the image")
-            .demultiply();
-        [c.red(), c.green(), c.blue()]
+            .demultiply())
     }
 
     #[test]
@@ -247,8 +245,7 @@ mod tests {
         let pixmap = renderer.draw(&scene(&robots, &estimates, &[0; 60 * 90]));
         let inside = rgb_at(pixmap, FOV_INSIDE_M, 50.0);
         let outside = rgb_at(pixmap, FOV_OUTSIDE_M, 50.0);
-        let field = [FIELD_GREEN.red(), FIELD_GREEN.green(), FIELD_GREEN.blue()];
-        assert_eq!(outside, field, "plain field");
+        assert_eq!(outside, rgb(FIELD_GREEN), "plain field");
         assert!(
             inside[0] > outside[0] + 50 && inside[1] > outside[1],
             "inside {inside:?} outside {outside:?}"

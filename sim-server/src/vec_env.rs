@@ -52,6 +52,8 @@ impl SlotScratch {
 pub struct VecEnv {
     envs: Vec<SoccerEnv>,
     pool: Option<Arc<rayon::ThreadPool>>,
+    /// Steps of fewer envs run serially on the calling thread (0: always in parallel).
+    parallel_min_envs: usize,
     obs_dim: usize,
     map_len: usize,
     obs: Vec<f32>,
@@ -93,6 +95,7 @@ impl VecEnv {
         let mut v = VecEnv {
             envs,
             pool: None,
+            parallel_min_envs: 0,
             obs_dim,
             map_len,
             obs: vec![0.0; n * obs_dim],
@@ -115,6 +118,15 @@ impl VecEnv {
     /// the hot path free of allocations.
     pub fn with_thread_pool(mut self, pool: Arc<rayon::ThreadPool>) -> Self {
         self.pool = Some(pool);
+        self
+    }
+
+    /// Steps serially on the calling thread when there are fewer than `min_envs` envs. Handing
+    /// a step to pool threads costs tens of microseconds of wake-ups, more than a few envs take
+    /// to step (about 1 us each for the vector presets): a latency-bound caller such as the
+    /// worker steps small sessions itself.
+    pub fn with_parallel_min_envs(mut self, min_envs: usize) -> Self {
+        self.parallel_min_envs = min_envs;
         self
     }
 
@@ -193,6 +205,7 @@ impl VecEnv {
     pub fn step(&mut self, actions: &[f32]) -> Result<(), SimError> {
         self.check_actions(actions)?;
         let (d, m, a) = (self.obs_dim, self.map_len, self.action_dim());
+        let serial = self.envs.len() < self.parallel_min_envs;
         let VecEnv {
             envs,
             pool,
@@ -201,6 +214,17 @@ impl VecEnv {
             scratch,
             ..
         } = self;
+        if serial {
+            let rows = envs
+                .iter_mut()
+                .zip(obs.chunks_mut(d))
+                .zip(maps.chunks_mut(m.max(1)));
+            for (((env, obs), maps), (scratch, action)) in rows.zip(scratch.iter_mut().zip(actions.chunks(a)))
+            {
+                step_one(env, action, obs, &mut maps[..m], scratch);
+            }
+            return self.gather();
+        }
         let mut work = move || {
             envs.par_iter_mut()
                 .zip(obs.par_chunks_mut(d))
@@ -411,6 +435,23 @@ mod tests {
         assert_eq!(v.finished()[1].slot, 1);
         assert_eq!(v.finished()[0].summary.length, 30);
         assert_eq!(v.env(0).episode_index(), 1);
+    }
+
+    #[test]
+    fn serial_and_parallel_steps_agree() {
+        let cfg = config("pattern_base_maps", Profile::Default, 5);
+        let mut parallel = VecEnv::new(Arc::clone(&cfg), 3, &[0, 1, 2]).unwrap();
+        let mut serial = VecEnv::new(cfg, 3, &[0, 1, 2]).unwrap().with_parallel_min_envs(4);
+        let actions: Vec<f32> = (0..12).map(|i| (i as f32 / 6.0) - 1.0).collect();
+        for _ in 0..7 {
+            parallel.step(&actions).unwrap();
+            serial.step(&actions).unwrap();
+            assert_eq!(parallel.obs(), serial.obs());
+            assert_eq!(parallel.maps(), serial.maps());
+            assert_eq!(parallel.rewards(), serial.rewards());
+            assert_eq!(parallel.finished(), serial.finished());
+            assert_eq!(parallel.terminal_obs(), serial.terminal_obs());
+        }
     }
 
     #[test]

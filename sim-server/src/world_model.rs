@@ -32,6 +32,17 @@ impl Default for Estimate {
 }
 
 impl Estimate {
+    /// An estimate as an external world model reports it (a robot's, for the head-behaviour
+    /// node): last position, metres, and confidence in [0, 1]. It carries no sighting count,
+    /// so it is for building observations; [`update`](Self::update) treats it as never seen.
+    pub fn reported(position_m: Vector2<f64>, confidence: f64) -> Self {
+        Estimate {
+            position_m,
+            confidence,
+            steps_unseen: u32::MAX,
+        }
+    }
+
     /// One step: decay by `decay_per_step` (never below 0), then refresh when `seen_at` is given.
     #[inline]
     pub fn update(&mut self, decay_per_step: f64, seen_at: Option<Vector2<f64>>) {

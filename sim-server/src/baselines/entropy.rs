@@ -8,7 +8,7 @@
 
 use nalgebra::Vector2;
 
-use super::HeadPolicy;
+use super::{write_position_action, HeadPolicy};
 use crate::camera::{BasePose, Camera};
 use crate::env::EnvView;
 use crate::field::NUM_OBSERVED_ROBOTS;
@@ -79,9 +79,10 @@ impl HeadPolicy for EntropyBaseline {
             yaw_rad: agent.yaw_rad,
             ..BasePose::default()
         };
-        let (pan_n, tilt_n) = self.choose(env.camera(), &planning_pose, env.world_model());
-        action[0] = (2.0 * pan_n - 1.0) as f32;
-        action[1] = (2.0 * tilt_n - 1.0) as f32;
+        write_position_action(
+            self.choose(env.camera(), &planning_pose, env.world_model()),
+            action,
+        );
     }
 }
 

@@ -34,6 +34,13 @@ pub trait HeadPolicy: Send {
     fn act(&mut self, env: &EnvView, action: &mut [f32]);
 }
 
+/// Writes normalised joint targets (pan_n, tilt_n) in [0, 1] as the Position action's policy
+/// output x = 2 a - 1.
+pub(crate) fn write_position_action(target_n: (f64, f64), action: &mut [f32]) {
+    action[0] = (2.0 * target_n.0 - 1.0) as f32;
+    action[1] = (2.0 * target_n.1 - 1.0) as f32;
+}
+
 /// The baselines by name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BaselineKind {

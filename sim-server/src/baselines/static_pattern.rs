@@ -1,6 +1,6 @@
 //! The static scan pattern (the Bit-Bots head pattern, SPEC section 10).
 
-use super::HeadPolicy;
+use super::{write_position_action, HeadPolicy};
 use crate::env::EnvView;
 
 /// Normalised (pan_n, tilt_n) keyframes, cycled: three scan lines, near the feet (tilt_n 1,
@@ -67,9 +67,7 @@ impl HeadPolicy for StaticPatternBaseline {
     }
 
     fn act(&mut self, _env: &EnvView, action: &mut [f32]) {
-        let (pan_n, tilt_n) = self.next_target();
-        action[0] = (2.0 * pan_n - 1.0) as f32;
-        action[1] = (2.0 * tilt_n - 1.0) as f32;
+        write_position_action(self.next_target(), action);
     }
 }
 

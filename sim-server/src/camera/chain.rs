@@ -217,19 +217,10 @@ impl CameraPose {
 
 #[cfg(test)]
 mod tests {
-    use super::super::CameraConfig;
+    use super::super::test_support::{base_at, camera, CHAINS};
     use super::*;
     use nalgebra::Rotation3;
     use std::f64::consts::FRAC_PI_2;
-
-    const CHAINS: [CameraChain; 2] = [CameraChain::WolfgangUrdf, CameraChain::PointCamera];
-
-    fn camera(chain: CameraChain) -> Camera {
-        Camera::new(&CameraConfig {
-            chain,
-            ..CameraConfig::default()
-        })
-    }
 
     fn swaying_bases() -> [BasePose; 3] {
         [
@@ -308,11 +299,7 @@ mod tests {
 
     #[test]
     fn footprint_at_tilt_0_cuts_the_far_corners_at_the_horizon_scale() {
-        let base = BasePose {
-            x_m: 2.0,
-            y_m: 3.0,
-            ..BasePose::default()
-        };
+        let base = base_at(2.0, 3.0);
         let pose = camera(CameraChain::PointCamera).pose(&base, 0.0, 0.0);
         let tan_h = 35_f64.to_radians().tan();
         let near_m = 0.7 * 1920.0 / (1080.0 * tan_h);
@@ -383,11 +370,7 @@ mod tests {
     fn positive_pan_looks_left() {
         for chain in CHAINS {
             let cam = camera(chain);
-            let base = BasePose {
-                x_m: 4.5,
-                y_m: 3.0,
-                ..BasePose::default()
-            };
+            let base = base_at(4.5, 3.0);
             let left = Vector2::new(4.5, 5.0);
             let tilt = 30_f64.to_radians();
             assert!(!cam.pose(&base, 0.0, tilt).is_visible(left));

@@ -133,19 +133,12 @@ fn wrap_angle(angle_rad: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::{CameraChain, CameraConfig};
+    use super::super::test_support::{base_at, camera, CHAINS};
+    use super::super::CameraChain;
     use super::*;
     use std::f64::consts::FRAC_PI_2;
 
-    const CHAINS: [CameraChain; 2] = [CameraChain::WolfgangUrdf, CameraChain::PointCamera];
     const CENTRE_PX: Vector2<f64> = Vector2::new(960.0, 540.0);
-
-    fn camera(chain: CameraChain) -> Camera {
-        Camera::new(&CameraConfig {
-            chain,
-            ..CameraConfig::default()
-        })
-    }
 
     fn pixel_of(cam: &Camera, base: &BasePose, joints: (f64, f64), target: Vector2<f64>) -> Vector2<f64> {
         let pose = cam.pose(base, joints.0, joints.1);
@@ -156,11 +149,7 @@ mod tests {
     #[test]
     fn reachable_targets_land_on_the_image_centre() {
         let bases = [
-            BasePose {
-                x_m: 4.5,
-                y_m: 3.0,
-                ..BasePose::default()
-            },
+            base_at(4.5, 3.0),
             BasePose {
                 x_m: 2.0,
                 y_m: 1.0,
@@ -193,11 +182,7 @@ mod tests {
 
     #[test]
     fn a_target_behind_is_clipped_to_the_pan_range() {
-        let base = BasePose {
-            x_m: 4.5,
-            y_m: 3.0,
-            ..BasePose::default()
-        };
+        let base = base_at(4.5, 3.0);
         for chain in CHAINS {
             let cam = camera(chain);
             let behind = Vector2::new(2.5, 3.0);
@@ -218,11 +203,7 @@ mod tests {
 
     #[test]
     fn a_target_under_the_robot_is_clipped_to_the_tilt_range() {
-        let base = BasePose {
-            x_m: 4.5,
-            y_m: 3.0,
-            ..BasePose::default()
-        };
+        let base = base_at(4.5, 3.0);
         for chain in CHAINS {
             let cam = camera(chain);
             let under = Vector2::new(4.6, 3.0);
@@ -264,11 +245,7 @@ mod tests {
 
     #[test]
     fn reference_mode_leaves_an_out_of_range_axis_alone() {
-        let base = BasePose {
-            x_m: 4.5,
-            y_m: 3.0,
-            ..BasePose::default()
-        };
+        let base = base_at(4.5, 3.0);
         let cam = camera(CameraChain::PointCamera);
         let mode = LookAtMode::ReferenceRelative;
         // Needs about 76 deg of tilt: tilt stays, pan (0 -> 0) is in range.

@@ -29,8 +29,12 @@
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::validate::{require, Invalid};
+
 mod chain;
 mod look_at;
+#[cfg(test)]
+mod test_support;
 
 pub use chain::{BasePose, CameraPose};
 pub use look_at::LookAtMode;
@@ -111,7 +115,7 @@ impl CameraConfig {
     }
 
     /// Checks every field; on failure returns the offending key and what is wrong with it.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), Invalid> {
         require(self.width_px > 0, "width_px", "must be at least 1 pixel")?;
         require(self.height_px > 0, "height_px", "must be at least 1 pixel")?;
         let fov_ok = self.horizontal_fov_deg > 0.0 && self.horizontal_fov_deg < 180.0;
@@ -143,16 +147,8 @@ impl CameraConfig {
 }
 
 /// `Ok` when `ok`, else the key and problem.
-fn require(ok: bool, key: &str, problem: &str) -> Result<(), (String, String)> {
-    if ok {
-        Ok(())
-    } else {
-        Err((key.to_owned(), problem.to_owned()))
-    }
-}
-
 /// A joint range `min < max` inside [-bound, bound] degrees.
-fn check_range(min: f64, max: f64, bound: f64, keys: (&str, &str)) -> Result<(), (String, String)> {
+fn check_range(min: f64, max: f64, bound: f64, keys: (&str, &str)) -> Result<(), Invalid> {
     let within = format!("must be in [-{bound}, {bound}] degrees");
     require((-bound..=bound).contains(&min), keys.0, &within)?;
     require((-bound..=bound).contains(&max), keys.1, &within)?;

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::camera::{CameraConfig, LookAtMode};
 use crate::motion::MotionConfig;
+use crate::validate::{finite, non_negative, positive, require, Invalid};
 
 pub use overrides::{ConfigFile, ConfigFormat};
 pub use presets::{preset_names, Profile};
@@ -54,15 +55,6 @@ pub enum ConfigError {
         /// The I/O or syntax error.
         problem: String,
     },
-}
-
-impl ConfigError {
-    fn invalid(key: impl Into<String>, problem: impl Into<String>) -> Self {
-        ConfigError::InvalidValue {
-            key: key.into(),
-            problem: problem.into(),
-        }
-    }
 }
 
 /// How the policy's action maps to neck joint targets (SPEC section 7).
@@ -396,43 +388,28 @@ impl Default for EnvConfig {
     }
 }
 
-fn check(key: &str, ok: bool, problem: &str) -> Result<(), ConfigError> {
-    if ok {
-        Ok(())
-    } else {
-        Err(ConfigError::invalid(key, problem))
-    }
-}
-
-fn finite_positive(key: &str, v: f64) -> Result<(), ConfigError> {
-    check(key, v.is_finite() && v > 0.0, "must be a finite number > 0")
-}
-
-fn finite_non_negative(key: &str, v: f64) -> Result<(), ConfigError> {
-    check(key, v.is_finite() && v >= 0.0, "must be a finite number >= 0")
-}
-
-fn finite(key: &str, v: f64) -> Result<(), ConfigError> {
-    check(key, v.is_finite(), "must be a finite number")
-}
-
 impl EnvConfig {
     /// Checks every range; the error names the first offending key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        finite_positive("dt_s", self.dt_s)?;
-        check("episode_steps", self.episode_steps >= 1, "must be at least 1")?;
-        finite_positive("action.pattern_pan_period_s", self.action.pattern_pan_period_s)?;
-        finite_positive("action.pattern_tilt_period_s", self.action.pattern_tilt_period_s)?;
-        finite_positive("observation.phase_period_s", self.observation.phase_period_s)?;
+        self.check_ranges()
+            .map_err(|(key, problem)| ConfigError::InvalidValue { key, problem })
+    }
+
+    fn check_ranges(&self) -> Result<(), Invalid> {
+        positive("dt_s", self.dt_s)?;
+        require(self.episode_steps >= 1, "episode_steps", "must be at least 1")?;
+        positive("action.pattern_pan_period_s", self.action.pattern_pan_period_s)?;
+        positive("action.pattern_tilt_period_s", self.action.pattern_tilt_period_s)?;
+        positive("observation.phase_period_s", self.observation.phase_period_s)?;
         let maps = &self.observation.maps;
-        check(
-            "observation.maps.cells_per_m",
+        require(
             (1..=100).contains(&maps.cells_per_m),
+            "observation.maps.cells_per_m",
             "must be in 1..=100",
         )?;
-        check(
-            "observation.maps.view_decay",
+        require(
             (0.0..=1.0).contains(&maps.view_decay),
+            "observation.maps.view_decay",
             "must be in [0, 1]",
         )?;
         let r = &self.reward;
@@ -448,24 +425,26 @@ impl EnvConfig {
         ] {
             finite(key, v)?;
         }
-        finite_positive("reward.demonstration_period_s", r.demonstration_period_s)?;
-        finite_positive("joints.max_speed_rad_s", self.joints.max_speed_rad_s)?;
-        let decay = self.world_model.confidence_decay_per_s;
-        finite_non_negative("world_model.confidence_decay_per_s", decay)?;
+        positive("reward.demonstration_period_s", r.demonstration_period_s)?;
+        positive("joints.max_speed_rad_s", self.joints.max_speed_rad_s)?;
+        non_negative(
+            "world_model.confidence_decay_per_s",
+            self.world_model.confidence_decay_per_s,
+        )?;
         let n = &self.noise;
-        finite_non_negative("noise.ball_position_sigma_m", n.ball_position_sigma_m)?;
-        finite_non_negative("noise.robot_position_sigma_m", n.robot_position_sigma_m)?;
-        finite_non_negative("noise.robot_orientation_sigma_rad", n.robot_orientation_sigma_rad)?;
-        finite_non_negative(
+        non_negative("noise.ball_position_sigma_m", n.ball_position_sigma_m)?;
+        non_negative("noise.robot_position_sigma_m", n.robot_position_sigma_m)?;
+        non_negative("noise.robot_orientation_sigma_rad", n.robot_orientation_sigma_rad)?;
+        non_negative(
             "noise.recorded_robot_orientation_sigma_rad",
             n.recorded_robot_orientation_sigma_rad,
         )?;
         self.camera
             .validate()
-            .map_err(|(key, problem)| ConfigError::invalid(format!("camera.{key}"), problem))?;
+            .map_err(|(key, problem)| (format!("camera.{key}"), problem))?;
         self.motion
             .validate()
-            .map_err(|(key, problem)| ConfigError::invalid(format!("motion.{key}"), problem))
+            .map_err(|(key, problem)| (format!("motion.{key}"), problem))
     }
 
     /// The orientation noise sigma in force: recorded games use their own.

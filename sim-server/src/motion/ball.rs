@@ -4,7 +4,8 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::field::{push_back_velocity, FIELD_LENGTH_M, FIELD_WIDTH_M};
+use super::push_back::push_back;
+use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M};
 use crate::rng::{chance, normal, uniform, SimRng};
 
 /// Parameters of the ball generator.
@@ -75,16 +76,19 @@ impl BallGenerator {
         }
         self.position_m += self.velocity_m_s * dt_s;
         self.velocity_m_s *= cfg.friction;
-        if let Some(back_m_s) = push_back_velocity(self.position_m, cfg.push_back_speed_m_s) {
-            self.velocity_m_s = back_m_s;
-            self.position_m += back_m_s * dt_s;
-        }
+        push_back(
+            &mut self.position_m,
+            &mut self.velocity_m_s,
+            cfg.push_back_speed_m_s,
+            dt_s,
+        );
         self.position_m
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::push_back::distance_outside_field_m;
     use super::*;
     use crate::field::is_inside_field;
     use rand::SeedableRng;
@@ -178,10 +182,7 @@ mod tests {
         let mut outside_steps = 0;
         for _ in 0..200_000 {
             let p_m = ball.step(&cfg, DT_S, &mut rng);
-            let out_m = (-p_m.x)
-                .max(p_m.x - FIELD_LENGTH_M)
-                .max(-p_m.y)
-                .max(p_m.y - FIELD_WIDTH_M);
+            let out_m = distance_outside_field_m(p_m);
             assert!(out_m < 2.0, "ball {out_m} m outside the field");
             outside_steps += usize::from(out_m > 0.0);
         }

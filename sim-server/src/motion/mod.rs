@@ -17,8 +17,11 @@
 mod ball;
 mod game_log;
 mod heading;
+mod push_back;
 mod replay;
 mod robot;
+#[cfg(test)]
+mod test_logs;
 
 pub use ball::BallGeneratorConfig;
 pub use game_log::{GameLog, GameLogError, GameLogErrorKind};
@@ -32,6 +35,7 @@ use std::sync::Arc;
 
 use crate::field::{FIELD_WIDTH_M, NUM_ROBOTS};
 use crate::rng::SimRng;
+use crate::validate::{non_negative, probability, require, Invalid};
 use ball::BallGenerator;
 use heading::HeadingTurn;
 use replay::Replay;
@@ -65,14 +69,14 @@ impl MotionConfig {
 
     /// Checks every parameter's range. On error returns the key path (e.g.
     /// `ball.kick_probability`) and what is wrong. Log files are checked when loaded.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), Invalid> {
         let (b, r, h) = (&self.ball, &self.robot, &self.heading);
         probability("ball.kick_probability", b.kick_probability)?;
         non_negative("ball.kick_speed_sigma_m_s", b.kick_speed_sigma_m_s)?;
         non_negative("ball.kick_max_speed_m_s", b.kick_max_speed_m_s)?;
-        check(
-            "ball.friction",
+        require(
             (0.0..=1.0).contains(&b.friction),
+            "ball.friction",
             "must be in [0, 1]",
         )?;
         non_negative("ball.push_back_speed_m_s", b.push_back_speed_m_s)?;
@@ -80,11 +84,11 @@ impl MotionConfig {
         non_negative("robot.walk_speed_sigma_m_s", r.walk_speed_sigma_m_s)?;
         probability("robot.stop_probability", r.stop_probability)?;
         let finite_velocity = r.initial_velocity_m_s.iter().all(|v| v.is_finite());
-        check("robot.initial_velocity_m_s", finite_velocity, "must be finite")?;
+        require(finite_velocity, "robot.initial_velocity_m_s", "must be finite")?;
         let y_ok = (0.0..=FIELD_WIDTH_M).contains(&r.initial_y_min_m);
-        check(
-            "robot.initial_y_min_m",
+        require(
             y_ok,
+            "robot.initial_y_min_m",
             "must be in [0, 6] m (the field width)",
         )?;
         non_negative("robot.push_back_speed_m_s", r.push_back_speed_m_s)?;
@@ -107,22 +111,6 @@ impl Default for MotionConfig {
     fn default() -> Self {
         Self::thesis()
     }
-}
-
-fn check(key: &str, ok: bool, what: &str) -> Result<(), (String, String)> {
-    if ok {
-        Ok(())
-    } else {
-        Err((key.to_owned(), what.to_owned()))
-    }
-}
-
-fn probability(key: &str, p: f64) -> Result<(), (String, String)> {
-    check(key, (0.0..=1.0).contains(&p), "must be a probability in [0, 1]")
-}
-
-fn non_negative(key: &str, v: f64) -> Result<(), (String, String)> {
-    check(key, v.is_finite() && v >= 0.0, "must be finite and >= 0")
 }
 
 /// A ground pose in the field frame (corner origin, see `field.rs`).
@@ -247,6 +235,7 @@ mod tests {
     use super::*;
     use crate::field::is_inside_field;
     use rand::SeedableRng;
+    use std::path::Path;
 
     const DT_S: f64 = 0.1;
 
@@ -363,7 +352,7 @@ mod tests {
     #[test]
     fn configured_game_logs_are_replayed() {
         let dir = tempfile::tempdir().unwrap();
-        let base = game_log::tests::linear_log(dir.path(), 4, 40);
+        let base = test_logs::linear_log(dir.path(), 4, 40);
         let cfg = MotionConfig {
             game_logs: vec![base],
             ..MotionConfig::thesis()
@@ -395,6 +384,6 @@ mod tests {
             ..MotionConfig::thesis()
         };
         let err = cfg.load_game_logs(DT_S).unwrap_err();
-        assert!(err.to_string().contains("/nonexistent/game.x3d"), "{err}");
+        test_logs::assert_names(&err, Path::new("/nonexistent/game.x3d"));
     }
 }

@@ -91,7 +91,7 @@ fn pick_robots(available: usize, rng: &mut SimRng) -> [usize; NUM_ROBOTS] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motion::game_log::tests::linear_log;
+    use crate::motion::test_logs::{assert_names, linear_log};
     use rand::SeedableRng;
 
     const DT_S: f64 = 0.1;
@@ -183,7 +183,7 @@ mod tests {
             "{kind:?}"
         );
         assert_eq!(err.path(), logs[0].path());
-        assert!(err.to_string().contains(&logs[0].path().display().to_string()));
+        assert_names(&err, logs[0].path());
         let err = Replay::new(&logs, 10, 0.05, &mut SimRng::seed_from_u64(0)).unwrap_err();
         assert!(
             matches!(err.kind(), GameLogErrorKind::TimeStepMismatch { .. }),

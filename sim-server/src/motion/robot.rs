@@ -5,7 +5,8 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::field::{push_back_velocity, FIELD_LENGTH_M, FIELD_WIDTH_M};
+use super::push_back::push_back;
+use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M};
 use crate::rng::{chance, normal, uniform, SimRng};
 
 /// Parameters of the robot position generator.
@@ -83,16 +84,19 @@ impl RobotWalk {
             self.velocity_m_s = Vector2::zeros();
         }
         self.position_m += self.velocity_m_s * dt_s;
-        if let Some(back_m_s) = push_back_velocity(self.position_m, cfg.push_back_speed_m_s) {
-            self.velocity_m_s = back_m_s;
-            self.position_m += back_m_s * dt_s;
-        }
+        push_back(
+            &mut self.position_m,
+            &mut self.velocity_m_s,
+            cfg.push_back_speed_m_s,
+            dt_s,
+        );
         self.position_m
     }
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::push_back::distance_outside_field_m;
     use super::*;
     use rand::SeedableRng;
 
@@ -157,12 +161,7 @@ mod tests {
         let mut max_out_m: f64 = 0.0;
         for _ in 0..200_000 {
             let p_m = robot.step(&cfg, DT_S, &mut rng);
-            max_out_m = max_out_m.max(
-                (-p_m.x)
-                    .max(p_m.x - FIELD_LENGTH_M)
-                    .max(-p_m.y)
-                    .max(p_m.y - FIELD_WIDTH_M),
-            );
+            max_out_m = max_out_m.max(distance_outside_field_m(p_m));
         }
         assert!(max_out_m < 0.05, "robot {max_out_m} m outside the field");
     }

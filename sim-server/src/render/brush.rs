@@ -19,6 +19,11 @@ pub(super) const fn rgba(r: u8, g: u8, b: u8, a: u8) -> ColorU8 {
     ColorU8::from_rgba(r, g, b, a)
 }
 
+/// The red, green and blue of `color`, without its alpha.
+pub(super) fn rgb(color: ColorU8) -> [u8; 3] {
+    [color.red(), color.green(), color.blue()]
+}
+
 /// `color` with its alpha replaced by `opacity` in [0, 1] (clamped).
 pub(super) fn with_opacity(color: ColorU8, opacity: f64) -> ColorU8 {
     let alpha = (opacity.clamp(0.0, 1.0) * 255.0).round() as u8;

@@ -154,20 +154,13 @@ impl Canvas {
         let max_m = Vector2::new(FIELD_LENGTH_M + slack_m, FIELD_WIDTH_M + slack_m);
         let (clipped_m, scratch_m) = (&mut self.clipped_m, &mut self.clip_scratch_m);
         clip::clip_to_rect(polygon_m, min_m, max_m, clipped_m, scratch_m);
-        let pb = self.path_buffer.take().map(Path::clear).unwrap_or_default();
+        let pb = self.reused_path_builder();
         let points = self.clipped_m.iter().map(|p| (p.x as f32, p.y as f32));
         let Some(path) = polygon_path(pb, points) else {
             return;
         };
         fill(&mut self.pixmap, &path, FOV_FILL, self.field_to_image);
-        stroke(
-            &mut self.pixmap,
-            &path,
-            FOV_YELLOW,
-            MARKER_LINE_WIDTH_M,
-            self.field_to_image,
-        );
-        self.path_buffer = Some(path);
+        self.stroke_marker(path);
     }
 
     /// The V marker: two short arms from the agent towards the far corners of the view.
@@ -175,7 +168,7 @@ impl Canvas {
         let distance_m = |corner: &Vector2<f64>| (corner - agent_m).norm_squared();
         let mut by_distance = *polygon_m;
         by_distance.sort_by(|a, b| distance_m(b).total_cmp(&distance_m(a)));
-        let mut pb = self.path_buffer.take().map(Path::clear).unwrap_or_default();
+        let mut pb = self.reused_path_builder();
         for corner in &by_distance[..2] {
             if let Some(direction) = (corner - agent_m).try_normalize(1e-9) {
                 let tip_m = agent_m + direction * VIEW_MARKER_LENGTH_M;
@@ -186,13 +179,19 @@ impl Canvas {
         let Some(path) = pb.finish() else {
             return;
         };
-        stroke(
-            &mut self.pixmap,
-            &path,
-            FOV_YELLOW,
-            MARKER_LINE_WIDTH_M,
-            self.field_to_image,
-        );
+        self.stroke_marker(path);
+    }
+
+    /// An empty path builder on the memory of the last per-frame path.
+    fn reused_path_builder(&mut self) -> PathBuilder {
+        self.path_buffer.take().map(Path::clear).unwrap_or_default()
+    }
+
+    /// Strokes `path` (field metres) as a yellow marker line, then keeps its memory for the
+    /// next per-frame path.
+    fn stroke_marker(&mut self, path: Path) {
+        let (t, width) = (self.field_to_image, MARKER_LINE_WIDTH_M);
+        stroke(&mut self.pixmap, &path, FOV_YELLOW, width, t);
         self.path_buffer = Some(path);
     }
 

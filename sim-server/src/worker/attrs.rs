@@ -112,20 +112,24 @@ impl Session {
                 })
             }
             _ => {
-                return self.attrs.slots[slot]
-                    .get(name)
-                    .cloned()
-                    .ok_or_else(|| RequestError::UnknownAttribute {
+                return self.attrs.slots[slot].get(name).cloned().ok_or_else(|| {
+                    RequestError::UnknownAttribute {
                         name: name.to_owned(),
                         slot: u32::try_from(slot).unwrap_or(u32::MAX),
-                    })
+                    }
+                })
             }
         };
         Ok(value.to_string())
     }
 
     /// Stores the JSON `value_json` as user attribute `name` of the requested slots.
-    pub(crate) fn set_attr(&mut self, name: &str, value_json: &str, slots: &[u32]) -> Result<(), RequestError> {
+    pub(crate) fn set_attr(
+        &mut self,
+        name: &str,
+        value_json: &str,
+        slots: &[u32],
+    ) -> Result<(), RequestError> {
         if is_built_in(name) {
             return Err(RequestError::ReadOnlyAttribute(name.to_owned()));
         }
@@ -135,10 +139,11 @@ impl Session {
                 name.len()
             )));
         }
-        let value: serde_json::Value = serde_json::from_str(value_json).map_err(|e| RequestError::BadJson {
-            what: "value_json",
-            problem: e.to_string(),
-        })?;
+        let value: serde_json::Value =
+            serde_json::from_str(value_json).map_err(|e| RequestError::BadJson {
+                what: "value_json",
+                problem: e.to_string(),
+            })?;
         let canonical = value.to_string();
         for slot in self.slots(slots)? {
             self.attrs.set(slot, name, &canonical)?;
@@ -198,7 +203,8 @@ mod tests {
         let mut s = session(2, "");
         assert_eq!(s.get_attr("preset", &[]).unwrap(), ["\"pattern_base\""; 2]);
         assert_eq!(s.get_attr("episode_index", &[1]).unwrap(), ["0"]);
-        let summary: serde_json::Value = serde_json::from_str(&s.get_attr("episode_summary", &[0]).unwrap()[0]).unwrap();
+        let summary: serde_json::Value =
+            serde_json::from_str(&s.get_attr("episode_summary", &[0]).unwrap()[0]).unwrap();
         assert_eq!(summary["length"], 0);
         let spec: serde_json::Value = serde_json::from_str(&s.get_attr("spec", &[0]).unwrap()[0]).unwrap();
         assert_eq!(spec["action_dim"], 4);
@@ -212,7 +218,10 @@ mod tests {
         s.set_attr("difficulty", " 0.5 ", &[1]).unwrap();
         assert_eq!(s.get_attr("difficulty", &[1]).unwrap(), ["0.5"]);
         let err = s.get_attr("difficulty", &[]).unwrap_err();
-        assert!(matches!(err, RequestError::UnknownAttribute { slot: 0, .. }), "{err}");
+        assert!(
+            matches!(err, RequestError::UnknownAttribute { slot: 0, .. }),
+            "{err}"
+        );
         assert!(matches!(
             s.set_attr("x", "{nope", &[]),
             Err(RequestError::BadJson { .. })

@@ -86,7 +86,9 @@ pub enum RequestError {
         num_envs: usize,
     },
     /// `set_attr` on a built-in attribute.
-    #[error("attribute `{0}` is read-only (built-ins: {BUILT_IN_ATTRIBUTES}); set_attr takes any other name")]
+    #[error(
+        "attribute `{0}` is read-only (built-ins: {BUILT_IN_ATTRIBUTES}); set_attr takes any other name"
+    )]
     ReadOnlyAttribute(String),
     /// `get_attr` of an attribute nobody set.
     #[error(
@@ -253,6 +255,27 @@ impl StepRejection {
     }
 }
 
+/// Why a worker could not start.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum WorkerError {
+    /// Zenoh refused one of the worker's declarations.
+    #[error(
+        "cannot declare the {what} on `{key}`: {cause} (check the Zenoh configuration and access control)"
+    )]
+    Declare {
+        /// What was declared.
+        what: &'static str,
+        /// Its key expression.
+        key: String,
+        /// Zenoh's error.
+        cause: String,
+    },
+    /// The stepping thread pool could not be built.
+    #[error("cannot start the stepping threads: {0} (try a smaller --threads)")]
+    Pool(String),
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -286,7 +309,9 @@ mod tests {
             available: "a".into(),
         };
         assert_eq!(RequestError::from(preset).code(), ErrorCode::UnknownPreset);
-        let key = ConfigError::UnknownKey { key: "reward.x".into() };
+        let key = ConfigError::UnknownKey {
+            key: "reward.x".into(),
+        };
         let err = RequestError::from(key);
         assert_eq!(err.code(), ErrorCode::InvalidConfig);
         assert!(err.to_string().contains("reward.x"));

@@ -3,6 +3,7 @@
 //! in, sessions freed. `zenoh_io` implements the transport and feeds this from its callbacks.
 
 use std::sync::Arc;
+use std::time::Duration;
 
 use lookout_proto::keyexpr::parse_session_key;
 use lookout_proto::{
@@ -18,6 +19,21 @@ use super::settings::Settings;
 use super::stats::{RateLimit, Stats};
 use super::table::{lock, SessionTable};
 use crate::config::preset_names;
+
+/// At most one log line per this interval about refused requests of each plane.
+const LOG_INTERVAL: Duration = Duration::from_secs(1);
+
+/// Offset of `seq` in an encoded `StepRequest` (header 7 + `session_id` 8).
+const SEQ_OFFSET: usize = 15;
+
+/// The `seq` a step payload claims, read without decoding (0 when it is too short), so the
+/// `StepError` for a request that does not decode still names the learner's seq.
+fn peek_seq(payload: &[u8]) -> u64 {
+    payload
+        .get(SEQ_OFFSET..SEQ_OFFSET + 8)
+        .and_then(|b| b.try_into().ok())
+        .map_or(0, u64::from_le_bytes)
+}
 
 /// How the service sends messages; implemented over Zenoh by `zenoh_io`.
 pub(crate) trait Transport: Send + Sync + 'static {
@@ -43,6 +59,7 @@ pub(crate) struct Service<T: Transport> {
     pool: Arc<ThreadPool>,
     host: String,
     drop_log: RateLimit,
+    refusal_log: RateLimit,
 }
 
 impl<T: Transport> Service<T> {
@@ -52,15 +69,15 @@ impl<T: Transport> Service<T> {
             table: SessionTable::new(&settings.worker_id, settings.capacity),
             host: super::settings::host_name(),
             stats: Stats::new(),
-            drop_log: RateLimit::new(std::time::Duration::from_secs(1)),
+            drop_log: RateLimit::new(LOG_INTERVAL),
+            refusal_log: RateLimit::new(LOG_INTERVAL),
             settings,
             transport,
             pool,
         }
     }
 
-    /// The rayon pool sessions step on.
-    pub(crate) fn pool(&self) -> &Arc<ThreadPool> {
+    pub(crate) fn pool_for_bench(&self) -> &Arc<ThreadPool> {
         &self.pool
     }
 
@@ -87,7 +104,9 @@ impl<T: Transport> Service<T> {
     /// Answers one control request payload; a failure is an error reply, never silence.
     pub(crate) fn control(&self, payload: &[u8]) -> ControlReply {
         self.try_control(payload).unwrap_or_else(|err| {
-            warn!(code = %err.code(), cause = %err, "control request refused");
+            if let Some(held_back) = self.refusal_log.permit() {
+                warn!(code = %err.code(), cause = %err, held_back, "control request refused");
+            }
             ControlReply::Error(err.to_reply())
         })
     }
@@ -128,8 +147,10 @@ impl<T: Transport> Service<T> {
     fn open(&self, request: &OpenRequest) -> Result<ControlReply, RequestError> {
         let (cfg, profile) = resolve_config(request)?;
         let envs = request.env_indices.len();
-        let reservation = self.table.reserve(&request.learner_id, request.session_id, envs)?;
-        let session = Session::new(request, cfg, profile, &self.pool)?;
+        let reservation = self
+            .table
+            .reserve(&request.learner_id, request.session_id, envs)?;
+        let session = Session::new(request, cfg, profile, &self.pool, self.settings.parallel_min_envs)?;
         let outbox = self
             .transport
             .outbox(&request.learner_id, request.session_id)
@@ -153,7 +174,10 @@ impl<T: Transport> Service<T> {
     /// counts, logs and (when the key names a session) publishes the refusal.
     pub(crate) fn step(&self, key: &str, payload: &[u8]) {
         let Some(parts) = parse_session_key(key) else {
-            self.drop_message(None, &format!("step request on a key that names no session: {key}"));
+            self.drop_message(
+                None,
+                &format!("step request on a key that names no session: {key}"),
+            );
             return;
         };
         let (learner_id, session_id) = (parts.learner_id, parts.session_id);
@@ -162,7 +186,7 @@ impl<T: Transport> Service<T> {
                 learner_id: learner_id.to_owned(),
                 session_id,
             };
-            return self.reject(learner_id, session_id, 0, &err);
+            return self.reject(learner_id, session_id, peek_seq(payload), &err);
         };
         let mut session = lock(&entry.session);
         match session.step(session_id, payload) {
@@ -171,9 +195,8 @@ impl<T: Transport> Service<T> {
                 self.stats.add_env_steps(session.envs().num_envs() as u64);
             }
             Err(err) => {
-                let seq = decode::<lookout_proto::StepRequest>(payload).map_or(0, |r| r.seq);
                 drop(session);
-                self.reject(learner_id, session_id, seq, &err);
+                self.reject(learner_id, session_id, peek_seq(payload), &err);
             }
         }
     }
@@ -216,5 +239,192 @@ impl<T: Transport> Service<T> {
         for (learner, sessions) in self.table.reap_tokenless(self.settings.learner_grace) {
             warn!(%learner, sessions, "learner never declared a liveliness token, its sessions freed");
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Mutex;
+
+    use lookout_proto::{
+        keyexpr, CloseRequest, ErrorCode, ResetRequest, StepReply, StepRequest, PROTOCOL_VERSION,
+    };
+
+    use super::*;
+    use crate::worker::session::tests::open_request;
+
+    /// Records what the service publishes: (key or outbox id, bytes).
+    #[derive(Default)]
+    struct Recorder {
+        sent: Mutex<Vec<(String, Vec<u8>)>>,
+    }
+
+    impl Transport for Recorder {
+        type Outbox = String;
+
+        fn outbox(&self, learner_id: &str, session_id: u64) -> Result<String, String> {
+            Ok(keyexpr::step_results("ns", "w", learner_id, session_id))
+        }
+
+        fn publish_reply(&self, outbox: &String, bytes: &[u8]) {
+            lock(&self.sent).push((outbox.clone(), bytes.to_vec()));
+        }
+
+        fn publish_error(&self, learner_id: &str, session_id: u64, bytes: &[u8]) {
+            let key = keyexpr::step_errors("ns", "w", learner_id, session_id);
+            lock(&self.sent).push((key, bytes.to_vec()));
+        }
+    }
+
+    fn service(capacity: u32) -> Service<Recorder> {
+        let mut settings = Settings::new("ns", "w").unwrap();
+        settings.capacity = capacity;
+        settings.learner_grace = Duration::ZERO;
+        let pool = Arc::new(rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap());
+        Service::new(settings, Recorder::default(), pool)
+    }
+
+    fn control(s: &Service<Recorder>, request: ControlRequest) -> ControlReply {
+        s.control(&encode(&request))
+    }
+
+    fn error_code(reply: ControlReply) -> ErrorCode {
+        match reply {
+            ControlReply::Error(err) => err.code,
+            other => panic!("expected an error, got {other:?}"),
+        }
+    }
+
+    fn open(s: &Service<Recorder>, learner: &str, session_id: u64, envs: u32) -> ControlReply {
+        let mut request = open_request(session_id, envs, "");
+        request.learner_id = learner.into();
+        control(s, ControlRequest::Open(request))
+    }
+
+    #[test]
+    fn slots_are_counted_and_refused_clearly() {
+        let s = service(8);
+        assert!(matches!(open(&s, "a", 1, 6), ControlReply::Opened(_)));
+        assert_eq!(
+            error_code(open(&s, "a", 1, 1)),
+            ErrorCode::BadRequest,
+            "duplicate"
+        );
+        let ControlReply::Error(full) = open(&s, "b", 1, 4) else {
+            panic!()
+        };
+        assert_eq!(full.code, ErrorCode::CapacityExhausted);
+        assert!(
+            full.message.contains("2 free slots, 4 requested"),
+            "{}",
+            full.message
+        );
+        assert_eq!((s.info().free_slots, s.info().sessions), (2, 1));
+        let close = |learner: &str| {
+            control(
+                &s,
+                ControlRequest::Close(CloseRequest {
+                    learner_id: learner.into(),
+                    session_id: 1,
+                }),
+            )
+        };
+        assert_eq!(
+            error_code(close("b")),
+            ErrorCode::UnknownSession,
+            "not b's session"
+        );
+        assert_eq!(close("a"), ControlReply::Closed);
+        assert_eq!(s.info().free_slots, 8);
+    }
+
+    #[test]
+    fn undecodable_requests_get_an_error_naming_the_problem() {
+        let s = service(8);
+        let mut bytes = encode(&ControlRequest::Close(CloseRequest {
+            learner_id: "a".into(),
+            session_id: 1,
+        }));
+        bytes[4..6].copy_from_slice(&(PROTOCOL_VERSION + 1).to_le_bytes());
+        let ControlReply::Error(err) = s.control(&bytes) else {
+            panic!()
+        };
+        assert_eq!(err.code, ErrorCode::VersionMismatch);
+        assert!(
+            err.message.contains("v1") && err.message.contains("v2"),
+            "{}",
+            err.message
+        );
+        assert_eq!(error_code(s.control(b"garbage")), ErrorCode::BadRequest);
+        let mut request = open_request(1, 1, "");
+        request.learner_id = "a/b".into();
+        assert_eq!(
+            error_code(control(&s, ControlRequest::Open(request))),
+            ErrorCode::BadRequest
+        );
+    }
+
+    #[test]
+    fn steps_are_published_and_refusals_counted() {
+        let s = service(8);
+        open(&s, "a", 3, 2);
+        let reset = control(
+            &s,
+            ControlRequest::Reset(ResetRequest {
+                learner_id: "a".into(),
+                session_id: 3,
+                reseed: None,
+                options_json: String::new(),
+            }),
+        );
+        assert!(matches!(reset, ControlReply::Reset(batch) if batch.num_envs == 2));
+        let step = |seq| {
+            encode(&StepRequest {
+                session_id: 3,
+                seq,
+                actions: vec![0.0; 8],
+            })
+        };
+        s.step(&keyexpr::step_actions("ns", "w", "a", 3), &step(1));
+        s.step(&keyexpr::step_actions("ns", "w", "a", 3), &step(1));
+        s.step(&keyexpr::step_actions("ns", "w", "b", 3), &step(2));
+        s.step("lookout/ns/not/a/step/key", &step(2));
+        let sent = lock(&s.transport.sent).clone();
+        assert_eq!(
+            sent.len(),
+            3,
+            "one reply, two errors; nothing for a key without a session"
+        );
+        let reply: StepReply = decode(&sent[0].1).unwrap();
+        assert_eq!((reply.seq, reply.rewards.len()), (1, 2));
+        let stale: StepError = decode(&sent[1].1).unwrap();
+        assert!(stale.message.contains("duplicate"), "{}", stale.message);
+        let unknown: StepError = decode(&sent[2].1).unwrap();
+        assert_eq!(
+            (unknown.code, sent[2].0.as_str()),
+            (
+                ErrorCode::UnknownSession,
+                "lookout/ns/worker/w/session/b/3/errors"
+            )
+        );
+        assert_eq!((s.info().env_steps_total, s.info().dropped_messages), (2, 3));
+    }
+
+    #[test]
+    fn learners_without_a_token_lose_their_sessions() {
+        let s = service(8);
+        open(&s, "gone", 1, 2);
+        open(&s, "alive", 1, 2);
+        s.learner_alive("alive");
+        s.learner_alive("gone");
+        s.learner_gone("gone");
+        assert_eq!(s.info().free_slots, 6);
+        open(&s, "silent", 1, 2);
+        s.reap_tokenless();
+        assert_eq!(
+            (s.info().free_slots, s.info().sessions),
+            (6, 1),
+            "grace 0: freed at once"
+        );
     }
 }

@@ -13,11 +13,12 @@ use rayon::ThreadPool;
 use super::attrs::UserAttributes;
 use super::error::{RequestError, StepRejection};
 use super::spec::{env_spec, episode_end};
-use crate::config::{ConfigFile, ConfigFormat, EnvConfig, Profile};
+use crate::config::{ConfigError, ConfigFile, ConfigFormat, EnvConfig, Profile};
 use crate::render::Renderer;
 use crate::vec_env::VecEnv;
 
-/// The resolved configuration and profile an `OpenRequest` asks for.
+/// The resolved configuration and profile an `OpenRequest` asks for. Game logs are refused:
+/// they are paths on the worker's machine, and a learner could name any file (`/dev/zero`).
 pub(crate) fn resolve_config(request: &OpenRequest) -> Result<(EnvConfig, Profile), RequestError> {
     let profile: Profile = match request.profile.as_str() {
         "" => Profile::default(),
@@ -25,12 +26,19 @@ pub(crate) fn resolve_config(request: &OpenRequest) -> Result<(EnvConfig, Profil
     };
     let file = ConfigFile::parse(&request.config_overrides, ConfigFormat::Toml, "config_overrides")?;
     let cfg = file.resolve(Some(&request.preset), Some(profile))?;
+    if !cfg.motion.game_logs.is_empty() {
+        return Err(RequestError::InvalidConfig(ConfigError::InvalidValue {
+            key: "motion.game_logs".into(),
+            problem: "a worker does not load game logs named by a learner (they are paths on the worker's \
+                      machine); use the procedural motion of the presets"
+                .into(),
+        }));
+    }
     Ok((cfg, profile))
 }
 
 /// An open session.
 pub(crate) struct Session {
-    learner_id: String,
     session_id: u64,
     envs: VecEnv,
     spec: EnvSpec,
@@ -46,12 +54,14 @@ pub(crate) struct Session {
 }
 
 impl Session {
-    /// Builds the envs of `request` (configuration from [`resolve_config`]) on `pool`.
+    /// Builds the envs of `request` (configuration from [`resolve_config`]); they step on
+    /// `pool` when there are at least `parallel_min_envs` of them, else on the caller's thread.
     pub(crate) fn new(
         request: &OpenRequest,
         cfg: EnvConfig,
         profile: Profile,
         pool: &Arc<ThreadPool>,
+        parallel_min_envs: usize,
     ) -> Result<Session, RequestError> {
         let n = request.env_indices.len();
         if n == 0 {
@@ -63,12 +73,11 @@ impl Session {
             got => return Err(RequestError::FirstEpisodes { got, envs: n }),
         };
         let indices: Vec<u64> = request.env_indices.iter().map(|&i| u64::from(i)).collect();
-        let envs = pool
-            .install(|| VecEnv::new(Arc::new(cfg), request.run_seed, &indices))?
-            .with_thread_pool(Arc::clone(pool));
+        let envs = VecEnv::new(Arc::new(cfg), request.run_seed, &indices)?
+            .with_thread_pool(Arc::clone(pool))
+            .with_parallel_min_envs(parallel_min_envs);
         let spec = env_spec(&envs, &request.preset, profile);
         Ok(Session {
-            learner_id: request.learner_id.clone(),
             session_id: request.session_id,
             reply: empty_reply(request.session_id, n),
             attrs: UserAttributes::new(n),
@@ -79,16 +88,6 @@ impl Session {
             envs,
             spec,
         })
-    }
-
-    /// The learner that owns the session.
-    pub(crate) fn learner_id(&self) -> &str {
-        &self.learner_id
-    }
-
-    /// The session id.
-    pub(crate) fn session_id(&self) -> u64 {
-        self.session_id
     }
 
     /// The envs.
@@ -175,9 +174,13 @@ impl Session {
         reply.step_time_us = step_time_us;
         refill(&mut reply.rewards, envs.rewards());
         reply.terminated.clear();
-        reply.terminated.extend(envs.terminated().iter().map(|&t| u8::from(t)));
+        reply
+            .terminated
+            .extend(envs.terminated().iter().map(|&t| u8::from(t)));
         reply.truncated.clear();
-        reply.truncated.extend(envs.truncated().iter().map(|&t| u8::from(t)));
+        reply
+            .truncated
+            .extend(envs.truncated().iter().map(|&t| u8::from(t)));
         reply.episodes.clear();
         reply.episodes.extend(envs.finished().iter().map(episode_end));
         refill(&mut reply.terminal_obs, envs.terminal_obs());
@@ -249,7 +252,7 @@ pub(crate) mod tests {
     pub(crate) fn session(envs: u32, overrides: &str) -> Session {
         let request = open_request(1, envs, overrides);
         let (cfg, profile) = resolve_config(&request).unwrap();
-        Session::new(&request, cfg, profile, &pool()).unwrap()
+        Session::new(&request, cfg, profile, &pool(), 0).unwrap()
     }
 
     fn step_bytes(seq: u64, actions: Vec<f32>) -> Vec<u8> {
@@ -264,7 +267,11 @@ pub(crate) mod tests {
     fn a_step_reply_matches_an_in_process_vec_env() {
         let mut s = session(2, "episode_steps = 3\n");
         let first = s.reset(None, "{}").unwrap();
-        let cfg = Arc::new(resolve_config(&open_request(1, 2, "episode_steps = 3\n")).unwrap().0);
+        let cfg = Arc::new(
+            resolve_config(&open_request(1, 2, "episode_steps = 3\n"))
+                .unwrap()
+                .0,
+        );
         let mut local = VecEnv::new(cfg, 5, &[0, 1]).unwrap();
         assert_eq!(first.obs, local.obs());
         for seq in 1..=3 {
@@ -288,14 +295,20 @@ pub(crate) mod tests {
         let mut nan = vec![0.0; 8];
         nan[5] = f32::NAN;
         let err = s.step(1, &step_bytes(1, nan)).unwrap_err();
-        assert!(matches!(err, StepRejection::NonFinite { slot: 1, index: 1 }), "{err}");
+        assert!(
+            matches!(err, StepRejection::NonFinite { slot: 1, index: 1 }),
+            "{err}"
+        );
         assert!(matches!(
             s.step(2, &step_bytes(1, vec![0.0; 8])).unwrap_err(),
             StepRejection::SessionMismatch { key: 2, body: 1 }
         ));
         s.step(1, &step_bytes(5, vec![0.0; 8])).unwrap();
         let stale = s.step(1, &step_bytes(5, vec![0.0; 8])).unwrap_err();
-        assert!(matches!(stale, StepRejection::Stale { seq: 5, last: 5 }), "{stale}");
+        assert!(
+            matches!(stale, StepRejection::Stale { seq: 5, last: 5 }),
+            "{stale}"
+        );
     }
 
     #[test]
@@ -303,7 +316,7 @@ pub(crate) mod tests {
         let mut request = open_request(1, 2, "");
         request.first_episodes = vec![3, 0];
         let (cfg, profile) = resolve_config(&request).unwrap();
-        let mut s = Session::new(&request, cfg, profile, &pool()).unwrap();
+        let mut s = Session::new(&request, cfg, profile, &pool(), 0).unwrap();
         s.reset(None, "").unwrap();
         assert_eq!(s.envs().env(0).episode_index(), 3);
         s.reset(None, "").unwrap();
@@ -313,7 +326,7 @@ pub(crate) mod tests {
         request.first_episodes = vec![1];
         let (cfg, profile) = resolve_config(&request).unwrap();
         assert!(matches!(
-            Session::new(&request, cfg, profile, &pool()),
+            Session::new(&request, cfg, profile, &pool(), 0),
             Err(RequestError::FirstEpisodes { got: 1, envs: 2 })
         ));
     }
@@ -326,20 +339,23 @@ pub(crate) mod tests {
         assert!(err.to_string().contains("reward.ball_visble"), "{err}");
         request.config_overrides.clear();
         request.preset = "nope".into();
-        assert_eq!(resolve_config(&request).unwrap_err().code(), ErrorCode::UnknownPreset);
+        assert_eq!(
+            resolve_config(&request).unwrap_err().code(),
+            ErrorCode::UnknownPreset
+        );
         request.preset = "pattern_base".into();
         request.profile = "weird".into();
-        assert_eq!(resolve_config(&request).unwrap_err().code(), ErrorCode::InvalidConfig);
+        assert_eq!(
+            resolve_config(&request).unwrap_err().code(),
+            ErrorCode::InvalidConfig
+        );
     }
 
     #[test]
     fn reset_options_must_be_an_empty_object() {
         let mut s = session(1, "");
         assert!(s.reset(None, " ").is_ok());
-        assert!(matches!(
-            s.reset(None, "[1"),
-            Err(RequestError::BadJson { .. })
-        ));
+        assert!(matches!(s.reset(None, "[1"), Err(RequestError::BadJson { .. })));
         let err = s.reset(None, r#"{"difficulty": 2}"#).unwrap_err();
         assert!(err.to_string().contains("difficulty"), "{err}");
     }

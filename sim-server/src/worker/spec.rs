@@ -80,7 +80,10 @@ mod tests {
         assert_eq!(spec.obs_parts.iter().map(|p| p.dims).sum::<u32>(), spec.obs_dim);
         assert_eq!(spec.map_len(), envs.map_len());
         assert_eq!(spec.map_shape, Some([2, 60, 90]));
-        assert_eq!((spec.action_dim, spec.action_low, spec.action_high), (4, -1.0, 1.0));
+        assert_eq!(
+            (spec.action_dim, spec.action_low, spec.action_high),
+            (4, -1.0, 1.0)
+        );
         assert_eq!(spec.profile, "default");
         let back: EnvConfig = toml::from_str(&spec.config_toml).unwrap();
         assert_eq!(&back, envs.config());

@@ -1,0 +1,59 @@
+//! `lookout-deploy`: evaluates an exported policy in the Rust simulation (`eval`) or runs it as
+//! the head-behaviour node over Zenoh (`serve`). The command line lives in
+//! `lookout_deploy::cli`.
+
+use anyhow::{anyhow, Context, Result};
+use clap::Parser;
+use lookout_deploy::cli::{Args, Command, EvalArgs, ServeArgs};
+use lookout_deploy::eval::{evaluate, EvalReport};
+use lookout_deploy::node::{self, HeadNode};
+use tracing_subscriber::EnvFilter;
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let filter = EnvFilter::try_new(&args.log_level)
+        .with_context(|| format!("bad --log-level {:?}", args.log_level))?;
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .init();
+    match &args.command {
+        Command::Eval(eval) => run_eval(eval),
+        Command::Serve(serve) => run_serve(serve),
+    }
+}
+
+fn run_eval(args: &EvalArgs) -> Result<()> {
+    let (policy, spec) = args.model.load()?;
+    let episodes = evaluate(&policy, &spec, args.seed, args.episodes)?;
+    let report = EvalReport::new(
+        &args.model.model.display().to_string(),
+        &spec,
+        args.seed,
+        &episodes,
+    );
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{}", report.table());
+    }
+    Ok(())
+}
+
+#[tokio::main]
+async fn run_serve(args: &ServeArgs) -> Result<()> {
+    let (settings, stale_after) = args.settings()?;
+    let (policy, spec) = args.model.load()?;
+    let node = HeadNode::new(policy.instance()?, &spec, stale_after);
+    let config = zenoh::Config::try_from(&args.zenoh)?;
+    let session = zenoh::open(config)
+        .await
+        .map_err(|err| anyhow!("{err}"))
+        .context("cannot open the Zenoh session (check --mode, --connect, --listen and --config)")?;
+    let shutdown = async {
+        let signal = lookout_sim::worker::shutdown_signal().await;
+        tracing::info!(signal, "shutting down");
+    };
+    node::serve(session, settings, node, shutdown).await?;
+    Ok(())
+}

@@ -1,0 +1,108 @@
+//! Evaluation of an exported policy in the Rust simulation, on the games the baselines and
+//! `lookout eval` meet: game j is episode 0 of env index j in a run seeded `seed` (as
+//! [`lookout_sim::baselines::evaluate_baseline`] seeds them), played to its end. Games run in
+//! parallel, each with its own [`Policy`] instance.
+
+use std::sync::Arc;
+
+use lookout_sim::env::{ObservationOut, SoccerEnv};
+use lookout_sim::error::SimError;
+use lookout_sim::evaluate::EvaluationSummary;
+use lookout_sim::metrics::EpisodeSummary;
+use lookout_sim::vec_env::load_game_logs;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::error::DeployError;
+use crate::policy::{Policy, SharedPolicy};
+use crate::spec::EnvSpecLike;
+
+/// The result of `lookout-deploy eval`, as printed with `--json`: the `summary` is the
+/// simulation's [`EvaluationSummary`], the shape `lookout-worker baselines --json` prints.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EvalReport {
+    /// The model file.
+    pub model: String,
+    /// The preset the games ran in.
+    pub preset: String,
+    /// The simulation profile.
+    pub profile: &'static str,
+    /// The run seed of the games.
+    pub seed: u64,
+    /// The thesis metrics over the games.
+    pub summary: EvaluationSummary,
+}
+
+impl EvalReport {
+    /// The report of `episodes` played by the model at `model` (a path, for the record).
+    pub fn new(model: &str, spec: &EnvSpecLike, seed: u64, episodes: &[EpisodeSummary]) -> Self {
+        EvalReport {
+            model: model.to_owned(),
+            preset: spec.preset().to_owned(),
+            profile: spec.profile().name(),
+            seed,
+            summary: EvaluationSummary::of(episodes),
+        }
+    }
+
+    /// A one-row table with the columns of `lookout-worker baselines`.
+    pub fn table(&self) -> String {
+        let s = &self.summary;
+        format!(
+            "| policy | profile | episodes | ball confidence | robot confidence | ball visible | visible robots |\n\
+             |---|---|---|---|---|---|---|\n\
+             | {} | {} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.2} |\n",
+            self.model,
+            self.profile,
+            s.episodes,
+            s.ball_confidence.mean,
+            s.ball_confidence.std,
+            s.robot_confidence.mean,
+            s.robot_confidence.std,
+            s.ball_visible_fraction.mean,
+            s.visible_robots.mean
+        )
+    }
+}
+
+/// Plays `episodes` seeded games of `spec`'s configuration with `policy`; one summary per
+/// game, in game order.
+pub fn evaluate(
+    policy: &SharedPolicy,
+    spec: &EnvSpecLike,
+    seed: u64,
+    episodes: u32,
+) -> Result<Vec<EpisodeSummary>, DeployError> {
+    let cfg = spec.config();
+    let logs = load_game_logs(cfg)?;
+    (0..u64::from(episodes))
+        .into_par_iter()
+        .map(|game| {
+            let mut env =
+                SoccerEnv::new(Arc::clone(cfg), Arc::clone(&logs), seed, game).map_err(SimError::from)?;
+            play_episode(&mut env, &mut policy.instance()?)
+        })
+        .collect()
+}
+
+/// Resets `env` (its next episode) and plays it to the end with `policy`.
+pub fn play_episode(env: &mut SoccerEnv, policy: &mut Policy) -> Result<EpisodeSummary, DeployError> {
+    let mut obs = vec![0.0; env.layout().dim()];
+    let mut maps = vec![0; env.map_len()];
+    let mut action = vec![0.0; env.action_dim()];
+    env.reset(out(&mut obs, &mut maps)).map_err(SimError::from)?;
+    loop {
+        action.copy_from_slice(policy.act_with_maps(&obs, &maps)?);
+        if env.step(&action, out(&mut obs, &mut maps)).done() {
+            return Ok(env.episode_summary());
+        }
+    }
+}
+
+/// Where one observation goes: the vector, and the maps when there are any.
+fn out<'a>(vec: &'a mut [f32], maps: &'a mut [u8]) -> ObservationOut<'a> {
+    ObservationOut {
+        vec,
+        maps: (!maps.is_empty()).then_some(maps),
+    }
+}

@@ -1,0 +1,362 @@
+//! [`ModelSpec`]: what a `lookout export` file says about itself (its `metadata_props`, keys
+//! listed in `learner/lookout/export.py`), and how it differs from an [`EnvSpecLike`].
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use lookout_proto::PROTOCOL_VERSION;
+use lookout_sim::config::{ConfigFile, ConfigFormat};
+use serde::Deserialize;
+use serde_json::Value;
+use tract_onnx::pb::ModelProto;
+use tract_onnx::prelude::Framework;
+
+use crate::error::DeployError;
+use crate::spec::EnvSpecLike;
+
+/// The version of the metadata table this build reads (`lookout.export_format`).
+pub const EXPORT_FORMAT: &str = "1";
+
+/// What the `action` output is (`lookout.action_output`): the Gaussian's mean clipped to the
+/// action bounds, i.e. `PPO.predict(obs, deterministic=True)`.
+pub const ACTION_OUTPUT: &str = "clip(mean)";
+
+/// How many differing configuration keys a mismatch lists before it summarises the rest.
+const LISTED_CONFIG_KEYS: usize = 6;
+
+/// One part of the observation as the model records it.
+#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
+pub struct PartRecord {
+    /// The part's name, e.g. `"neck_history"`.
+    pub name: String,
+    /// Its number of floats.
+    pub dims: usize,
+}
+
+/// The spaces and provenance a model records.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelSpec {
+    /// Simulation preset of the training run.
+    pub preset: String,
+    /// Simulation profile of the training run.
+    pub profile: String,
+    /// Floats in the vector observation.
+    pub obs_dim: usize,
+    /// The observation parts in order.
+    pub obs_parts: Vec<PartRecord>,
+    /// `[channels, rows, cols]` of the map observation, when the model has one.
+    pub map_shape: Option<[usize; 3]>,
+    /// Action values per step.
+    pub action_dim: usize,
+    /// Lower action bound.
+    pub action_low: f32,
+    /// Upper action bound.
+    pub action_high: f32,
+    /// Wire protocol version of the exporting learner.
+    pub protocol_version: u16,
+    /// The resolved simulation configuration (TOML) of the run, when recorded.
+    pub config_toml: Option<String>,
+}
+
+fn get<'a>(props: &'a HashMap<String, String>, key: &str) -> Result<&'a str, DeployError> {
+    props
+        .get(key)
+        .map(String::as_str)
+        .ok_or_else(|| DeployError::Metadata {
+            key: key.to_owned(),
+            problem: "missing".into(),
+        })
+}
+
+fn parse<T: std::str::FromStr>(props: &HashMap<String, String>, key: &str) -> Result<T, DeployError> {
+    let text = get(props, key)?;
+    text.parse().map_err(|_| DeployError::Metadata {
+        key: key.to_owned(),
+        problem: format!("cannot parse {text:?}"),
+    })
+}
+
+fn json<T: serde::de::DeserializeOwned>(
+    props: &HashMap<String, String>,
+    key: &str,
+) -> Result<T, DeployError> {
+    serde_json::from_str(get(props, key)?).map_err(|e| DeployError::Metadata {
+        key: key.to_owned(),
+        problem: e.to_string(),
+    })
+}
+
+/// Reads an ONNX file's protobuf (graph and metadata).
+pub(crate) fn read_proto(path: &Path) -> Result<ModelProto, DeployError> {
+    tract_onnx::onnx()
+        .proto_model_for_path(path)
+        .map_err(|e| DeployError::Read {
+            path: path.to_owned(),
+            problem: format!("{e:#}"),
+        })
+}
+
+impl ModelSpec {
+    /// What the model file at `path` records.
+    pub fn read(path: &Path) -> Result<Self, DeployError> {
+        Self::of_proto(&read_proto(path)?)
+    }
+
+    /// What a model's protobuf records.
+    pub(crate) fn of_proto(proto: &ModelProto) -> Result<Self, DeployError> {
+        let props: HashMap<String, String> = proto
+            .metadata_props
+            .iter()
+            .map(|p| (p.key.clone(), p.value.clone()))
+            .collect();
+        Self::from_metadata(&props)
+    }
+
+    /// Reads the `lookout.*` keys of a model's `metadata_props`.
+    pub fn from_metadata(props: &HashMap<String, String>) -> Result<Self, DeployError> {
+        let format = get(props, "lookout.export_format")?;
+        if format != EXPORT_FORMAT {
+            return Err(DeployError::Metadata {
+                key: "lookout.export_format".into(),
+                problem: format!("format {format:?}, this build reads format {EXPORT_FORMAT:?}"),
+            });
+        }
+        let action_output = get(props, "lookout.action_output")?;
+        if action_output != ACTION_OUTPUT {
+            return Err(DeployError::Metadata {
+                key: "lookout.action_output".into(),
+                problem: format!(
+                    "{action_output:?}, this build runs models whose action is {ACTION_OUTPUT:?}"
+                ),
+            });
+        }
+        Ok(ModelSpec {
+            preset: get(props, "lookout.preset")?.to_owned(),
+            profile: get(props, "lookout.profile")?.to_owned(),
+            obs_dim: parse(props, "lookout.obs_dim")?,
+            obs_parts: json(props, "lookout.obs_parts")?,
+            map_shape: json(props, "lookout.map_shape")?,
+            action_dim: parse(props, "lookout.action_dim")?,
+            action_low: parse(props, "lookout.action_low")?,
+            action_high: parse(props, "lookout.action_high")?,
+            protocol_version: parse(props, "lookout.protocol_version")?,
+            config_toml: props.get("lookout.config_toml").cloned(),
+        })
+    }
+
+    /// Every way the model differs from `expected`, in words; empty when it fits.
+    pub fn differences(&self, expected: &EnvSpecLike) -> Result<Vec<String>, DeployError> {
+        let mut out = Vec::new();
+        let (preset, profile) = (expected.preset(), expected.profile().name());
+        if self.preset != preset {
+            out.push(format!(
+                "model was trained on preset {}, not {preset}",
+                self.preset
+            ));
+        }
+        if self.profile != profile {
+            out.push(format!(
+                "model was trained with profile {}, not {profile}",
+                self.profile
+            ));
+        }
+        if self.obs_dim != expected.obs_dim() {
+            out.push(format!(
+                "model expects {} observation values ({}), preset {preset} has {}",
+                self.obs_dim,
+                self.preset,
+                expected.obs_dim()
+            ));
+        }
+        let parts = |names: Vec<(String, usize)>| {
+            names
+                .iter()
+                .map(|(n, d)| format!("{n}:{d}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let ours = parts(self.obs_parts.iter().map(|p| (p.name.clone(), p.dims)).collect());
+        let theirs = parts(
+            expected
+                .layout()
+                .parts()
+                .iter()
+                .map(|p| (p.name().to_owned(), p.dims()))
+                .collect(),
+        );
+        if ours != theirs {
+            out.push(format!(
+                "observation parts differ: model [{ours}], preset [{theirs}]"
+            ));
+        }
+        if self.map_shape != expected.map_shape() {
+            out.push(format!(
+                "model map observation is {:?}, preset {preset} has {:?}",
+                self.map_shape,
+                expected.map_shape()
+            ));
+        }
+        if self.action_dim != expected.action_dim() {
+            out.push(format!(
+                "model outputs {} action values, preset {preset} takes {} ({:?})",
+                self.action_dim,
+                expected.action_dim(),
+                expected.config().action.kind
+            ));
+        }
+        if (self.action_low, self.action_high) != expected.action_bounds() {
+            out.push(format!(
+                "model acts in [{}, {}], the simulation in {:?}",
+                self.action_low,
+                self.action_high,
+                expected.action_bounds()
+            ));
+        }
+        if self.protocol_version != PROTOCOL_VERSION {
+            out.push(format!(
+                "model was exported at protocol v{}, this build speaks v{PROTOCOL_VERSION}",
+                self.protocol_version
+            ));
+        }
+        if let Some(toml) = &self.config_toml {
+            out.extend(self.config_differences(toml, expected)?);
+        }
+        Ok(out)
+    }
+
+    /// The configuration keys whose values differ between the run's config and `expected`'s.
+    fn config_differences(&self, toml: &str, expected: &EnvSpecLike) -> Result<Vec<String>, DeployError> {
+        let bad = |problem: String| DeployError::Metadata {
+            key: "lookout.config_toml".into(),
+            problem,
+        };
+        let file = ConfigFile::parse(toml, ConfigFormat::Toml, "lookout.config_toml")
+            .map_err(|e| bad(e.to_string()))?;
+        let run = file
+            .resolve(Some(expected.preset()), Some(expected.profile()))
+            .map_err(|e| bad(e.to_string()))?;
+        let to_value = |cfg| serde_json::to_value(cfg).expect("EnvConfig serialises to JSON");
+        let mut keys = Vec::new();
+        diff_leaves(&to_value(&run), &to_value(&**expected.config()), "", &mut keys);
+        if keys.is_empty() {
+            return Ok(Vec::new());
+        }
+        let more = keys.len().saturating_sub(LISTED_CONFIG_KEYS);
+        keys.truncate(LISTED_CONFIG_KEYS);
+        let tail = if more > 0 {
+            format!(" and {more} more")
+        } else {
+            String::new()
+        };
+        Ok(vec![format!(
+            "the run's simulation config differs from the deployment's at {}{tail} (pass the run's \
+             overrides with --env-overrides)",
+            keys.join(", ")
+        )])
+    }
+}
+
+/// Appends `key (model A, deployment B)` for every leaf where `a` and `b` differ.
+fn diff_leaves(a: &Value, b: &Value, prefix: &str, out: &mut Vec<String>) {
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            for (key, va) in x {
+                let path = if prefix.is_empty() {
+                    key.clone()
+                } else {
+                    format!("{prefix}.{key}")
+                };
+                diff_leaves(va, y.get(key).unwrap_or(&Value::Null), &path, out);
+            }
+        }
+        _ if a != b => out.push(format!("{prefix} (model {a}, deployment {b})")),
+        _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use lookout_sim::config::Profile;
+
+    use super::*;
+
+    fn props(spec: &EnvSpecLike, preset: &str) -> HashMap<String, String> {
+        let parts: Vec<Value> = spec
+            .layout()
+            .parts()
+            .iter()
+            .map(|p| serde_json::json!({"name": p.name(), "dims": p.dims()}))
+            .collect();
+        [
+            ("lookout.export_format", EXPORT_FORMAT.to_owned()),
+            ("lookout.preset", preset.to_owned()),
+            ("lookout.profile", "default".to_owned()),
+            ("lookout.obs_dim", spec.obs_dim().to_string()),
+            ("lookout.obs_parts", Value::from(parts).to_string()),
+            ("lookout.map_shape", "null".to_owned()),
+            ("lookout.action_dim", spec.action_dim().to_string()),
+            ("lookout.action_low", "-1.0".to_owned()),
+            ("lookout.action_high", "1.0".to_owned()),
+            ("lookout.action_output", ACTION_OUTPUT.to_owned()),
+            ("lookout.protocol_version", PROTOCOL_VERSION.to_string()),
+            ("lookout.config_toml", spec.config().to_toml()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_owned(), v))
+        .collect()
+    }
+
+    #[test]
+    fn a_model_of_the_preset_fits() {
+        let spec = EnvSpecLike::for_preset("position_history", Profile::Default).unwrap();
+        let model = ModelSpec::from_metadata(&props(&spec, "position_history")).unwrap();
+        assert_eq!(model.differences(&spec).unwrap(), Vec::<String>::new());
+    }
+
+    #[test]
+    fn differences_are_named() {
+        let trained = EnvSpecLike::for_preset("position_history", Profile::Default).unwrap();
+        let model = ModelSpec::from_metadata(&props(&trained, "position_history")).unwrap();
+        let base = EnvSpecLike::for_preset("position_base", Profile::Default).unwrap();
+        let text = model.differences(&base).unwrap().join("; ");
+        assert!(
+            text.contains("model was trained on preset position_history, not position_base"),
+            "{text}"
+        );
+        assert!(
+            text.contains(
+                "model expects 22 observation values (position_history), preset position_base has 18"
+            ),
+            "{text}"
+        );
+        assert!(
+            text.contains("observation.neck_history (model true, deployment false)"),
+            "{text}"
+        );
+        let pattern = EnvSpecLike::for_preset("pattern_history", Profile::Default).unwrap();
+        let text = model.differences(&pattern).unwrap().join("; ");
+        assert!(
+            text.contains("model outputs 2 action values, preset pattern_history takes 4"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn missing_or_bad_metadata_is_named() {
+        let spec = EnvSpecLike::for_preset("position_base", Profile::Default).unwrap();
+        let mut p = props(&spec, "position_base");
+        p.remove("lookout.obs_dim");
+        let err = ModelSpec::from_metadata(&p).unwrap_err().to_string();
+        assert!(err.contains("`lookout.obs_dim`: missing"), "{err}");
+        p.insert("lookout.obs_dim".into(), "eighteen".into());
+        assert!(ModelSpec::from_metadata(&p)
+            .unwrap_err()
+            .to_string()
+            .contains("eighteen"));
+        p.insert("lookout.export_format".into(), "2".into());
+        assert!(ModelSpec::from_metadata(&p)
+            .unwrap_err()
+            .to_string()
+            .contains("format \"2\""));
+    }
+}

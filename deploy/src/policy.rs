@@ -1,0 +1,301 @@
+//! [`Policy`]: a `lookout export` ONNX file, checked against a simulation preset and run with
+//! tract at batch 1.
+//!
+//! Loading reads the model's metadata ([`ModelSpec`]) and graph signature, compares both with
+//! the [`EnvSpecLike`] of the preset it is to run in, and refuses any difference with a
+//! [`DeployError::Mismatch`] that lists them. The graph is then typed with fixed input shapes
+//! (batch 1), optimised and planned once; [`Policy::act`] copies the observation into an input
+//! tensor and runs the plan. tract allocates the intermediate tensors of every run (its plan
+//! API has no caller-owned buffers), so a call is a few small allocations, not zero.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use tract_onnx::pb::tensor_shape_proto::dimension::Value as Dim;
+use tract_onnx::pb::{type_proto, GraphProto, ValueInfoProto};
+use tract_onnx::prelude::*;
+
+use crate::error::DeployError;
+use crate::metadata::{read_proto, ModelSpec};
+use crate::spec::EnvSpecLike;
+
+/// The optimised, planned graph.
+type Plan = TypedSimplePlan<TypedModel>;
+/// A plan's run state (tract's values are reference-counted, so a state stays on its thread).
+type State = TypedSimpleState<TypedModel, Arc<Plan>>;
+
+/// ONNX `TensorProto.DataType` of float32.
+const ONNX_FLOAT: i32 = 1;
+/// ONNX `TensorProto.DataType` of uint8.
+const ONNX_UINT8: i32 = 2;
+/// The outputs of a lookout export, in order.
+const OUTPUTS: [&str; 2] = ["action", "value"];
+
+/// A loaded model, shareable across threads; [`SharedPolicy::instance`] makes a [`Policy`].
+#[derive(Clone, Debug)]
+pub struct SharedPolicy {
+    plan: Arc<Plan>,
+    spec: Arc<ModelSpec>,
+    /// Index of the vector input (`obs` or `vec`) among the graph's inputs.
+    vec_input: usize,
+    /// Index and shape of the map input, for map presets.
+    map_input: Option<(usize, [usize; 3])>,
+}
+
+/// A policy ready to act: the shared model plus its run state and output buffer.
+#[derive(Debug)]
+pub struct Policy {
+    shared: SharedPolicy,
+    state: State,
+    action: Vec<f32>,
+    value: f32,
+}
+
+impl Policy {
+    /// Loads `path` for the preset `expected` describes; refuses a model whose metadata, inputs
+    /// or outputs differ from it (the error lists every difference).
+    pub fn load(path: impl AsRef<Path>, expected: &EnvSpecLike) -> Result<Policy, DeployError> {
+        SharedPolicy::load(path.as_ref(), expected)?.instance()
+    }
+
+    /// The action for one vector observation (`obs_dim` floats): `action_dim` values, clipped
+    /// to the action bounds by the graph, exactly `PPO.predict(obs, deterministic=True)`.
+    pub fn act(&mut self, obs: &[f32]) -> Result<&[f32], DeployError> {
+        self.act_with_maps(obs, &[])
+    }
+
+    /// [`act`](Self::act) for map presets: `maps` is the `C x R x W` map observation (empty for
+    /// vector presets).
+    pub fn act_with_maps(&mut self, obs: &[f32], maps: &[u8]) -> Result<&[f32], DeployError> {
+        let shared = &self.shared;
+        let obs_dim = shared.spec.obs_dim;
+        if obs.len() != obs_dim {
+            return Err(DeployError::InputLength {
+                what: "observation values",
+                expected: obs_dim,
+                got: obs.len(),
+            });
+        }
+        let map_shape = shared.map_input.map(|(_, shape)| shape);
+        let map_len = map_shape.map_or(0, |[c, r, w]| c * r * w);
+        if maps.len() != map_len {
+            return Err(DeployError::InputLength {
+                what: "map bytes",
+                expected: map_len,
+                got: maps.len(),
+            });
+        }
+        let infer = |e: TractError| DeployError::Inference(format!("{e:#}"));
+        let vec_tensor = Tensor::from_shape(&[1, obs_dim], obs).map_err(infer)?;
+        let inputs: TVec<TValue> = match (shared.map_input, map_shape) {
+            (Some((map_index, _)), Some([c, r, w])) => {
+                let map_tensor = Tensor::from_shape(&[1, c, r, w], maps).map_err(infer)?;
+                let mut pair = [vec_tensor.into_tvalue(), map_tensor.into_tvalue()];
+                if map_index < shared.vec_input {
+                    pair.swap(0, 1);
+                }
+                pair.into_iter().collect()
+            }
+            _ => tvec![vec_tensor.into_tvalue()],
+        };
+        let outputs = self.state.run(inputs).map_err(infer)?;
+        let action = outputs[0].as_slice::<f32>().map_err(infer)?;
+        self.action.copy_from_slice(action);
+        self.value = outputs[1].as_slice::<f32>().map_err(infer)?[0];
+        Ok(&self.action)
+    }
+
+    /// The critic's value of the last observation passed to [`act`](Self::act).
+    pub fn value(&self) -> f32 {
+        self.value
+    }
+
+    /// What the model records about itself.
+    pub fn spec(&self) -> &ModelSpec {
+        &self.shared.spec
+    }
+
+    /// The shared model, to make more instances (one per thread).
+    pub fn shared(&self) -> &SharedPolicy {
+        &self.shared
+    }
+}
+
+impl SharedPolicy {
+    /// Loads and checks `path` (see [`Policy::load`]).
+    pub fn load(path: &Path, expected: &EnvSpecLike) -> Result<SharedPolicy, DeployError> {
+        let proto = read_proto(path)?;
+        let spec = ModelSpec::of_proto(&proto)?;
+        let graph = proto.graph.as_ref().ok_or_else(|| DeployError::Read {
+            path: path.to_owned(),
+            problem: "the file holds no graph".into(),
+        })?;
+        let mut differences = spec.differences(expected)?;
+        differences.extend(signature_differences(graph, &spec, expected));
+        let mismatch = |differences| DeployError::Mismatch {
+            path: path.to_owned(),
+            preset: expected.preset().to_owned(),
+            profile: expected.profile().name().to_owned(),
+            differences,
+        };
+        if !differences.is_empty() {
+            return Err(mismatch(differences));
+        }
+        let prepare = |e: TractError| DeployError::Model {
+            path: path.to_owned(),
+            problem: format!("{e:#}"),
+        };
+        let mut model = tract_onnx::onnx()
+            .model_for_proto_model(&proto)
+            .map_err(prepare)?;
+        let (mut vec_input, mut map_input) = (0, None);
+        for (index, name) in input_names(graph).iter().enumerate() {
+            let fact: InferenceFact = match (name.as_str(), expected.map_shape()) {
+                ("map", Some(shape @ [c, r, w])) => {
+                    map_input = Some((index, shape));
+                    u8::fact([1, c, r, w]).into()
+                }
+                _ => {
+                    vec_input = index;
+                    f32::fact([1, expected.obs_dim()]).into()
+                }
+            };
+            model.set_input_fact(index, fact).map_err(prepare)?;
+        }
+        let typed = model.into_optimized().map_err(prepare)?;
+        let shapes = output_shapes(&typed).map_err(prepare)?;
+        let want = [vec![1, expected.action_dim()], vec![1, 1]];
+        if shapes != want {
+            return Err(mismatch(vec![format!(
+                "the graph's outputs (action, value) have shapes {shapes:?} for one observation, the \
+                 preset needs {want:?}"
+            )]));
+        }
+        Ok(SharedPolicy {
+            plan: Arc::new(typed.into_runnable().map_err(prepare)?),
+            spec: Arc::new(spec),
+            vec_input,
+            map_input,
+        })
+    }
+
+    /// A [`Policy`] with its own run state.
+    pub fn instance(&self) -> Result<Policy, DeployError> {
+        let state =
+            State::new(Arc::clone(&self.plan)).map_err(|e| DeployError::Inference(format!("{e:#}")))?;
+        Ok(Policy {
+            action: vec![0.0; self.spec.action_dim],
+            value: 0.0,
+            state,
+            shared: self.clone(),
+        })
+    }
+
+    /// What the model records about itself.
+    pub fn spec(&self) -> &ModelSpec {
+        &self.spec
+    }
+}
+
+/// The graph's real inputs (initialisers excluded), in order.
+fn input_names(graph: &GraphProto) -> Vec<String> {
+    graph
+        .input
+        .iter()
+        .filter(|i| !graph.initializer.iter().any(|t| t.name == i.name))
+        .map(|i| i.name.clone())
+        .collect()
+}
+
+/// Element type and dims (None for symbolic) of a graph input.
+fn signature(info: &ValueInfoProto) -> (i32, Vec<Option<i64>>) {
+    match info.r#type.as_ref().and_then(|t| t.value.as_ref()) {
+        Some(type_proto::Value::TensorType(t)) => {
+            let dims = t.shape.as_ref().map_or_else(Vec::new, |s| {
+                s.dim
+                    .iter()
+                    .map(|d| match d.value {
+                        Some(Dim::DimValue(v)) => Some(v),
+                        _ => None,
+                    })
+                    .collect()
+            });
+            (t.elem_type, dims)
+        }
+        _ => (0, Vec::new()),
+    }
+}
+
+/// How the graph's inputs and outputs differ from a lookout export for `expected`.
+fn signature_differences(graph: &GraphProto, spec: &ModelSpec, expected: &EnvSpecLike) -> Vec<String> {
+    let mut out = Vec::new();
+    let names = input_names(graph);
+    let mut sorted = names.clone();
+    sorted.sort();
+    let want: &[&str] = if expected.map_shape().is_some() {
+        &["map", "vec"]
+    } else {
+        &["obs"]
+    };
+    if sorted != want {
+        out.push(format!(
+            "the graph's inputs are {names:?}, preset {} needs {want:?}",
+            expected.preset()
+        ));
+    }
+    for info in graph.input.iter().filter(|i| names.contains(&i.name)) {
+        let (elem, dims) = signature(info);
+        let (want_elem, want_dims) = match (info.name.as_str(), spec.map_shape) {
+            ("map", Some(shape)) => (ONNX_UINT8, shape.iter().map(|&d| d as i64).collect()),
+            ("map", None) => continue,
+            _ => (ONNX_FLOAT, vec![spec.obs_dim as i64]),
+        };
+        let declared: Vec<Option<i64>> = dims.iter().skip(1).copied().collect();
+        if elem != want_elem || declared != want_dims.iter().map(|&d| Some(d)).collect::<Vec<_>>() {
+            let shape = |dims: Vec<String>| format!("[batch, {}]", dims.join(", "));
+            let declared = shape(
+                declared
+                    .iter()
+                    .map(|d| d.map_or("?".into(), |d| d.to_string()))
+                    .collect(),
+            );
+            let wanted = shape(want_dims.iter().map(i64::to_string).collect());
+            out.push(format!(
+                "the graph's input `{}` is ONNX type {elem} of shape {declared}, but its metadata says type \
+                 {want_elem} of shape {wanted} (a damaged or hand-edited export)",
+                info.name
+            ));
+        }
+    }
+    let outputs: Vec<&str> = graph.output.iter().map(|o| o.name.as_str()).collect();
+    if outputs != OUTPUTS {
+        out.push(format!(
+            "the graph's outputs are {outputs:?}, a lookout export has {OUTPUTS:?}"
+        ));
+    }
+    out
+}
+
+/// Concrete shapes of the typed model's outputs.
+fn output_shapes(model: &TypedModel) -> TractResult<Vec<Vec<usize>>> {
+    (0..model.output_outlets()?.len())
+        .map(|i| {
+            let fact = model.output_fact(i)?;
+            fact.shape
+                .as_concrete()
+                .map(<[usize]>::to_vec)
+                .ok_or_else(|| anyhow::anyhow!("output {i} has a symbolic shape {:?}", fact.shape))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_shared_policy_crosses_threads() {
+        fn send_sync<T: Send + Sync>() {}
+        send_sync::<SharedPolicy>();
+    }
+}

@@ -1,0 +1,102 @@
+//! `lookout-deploy eval` against an evaluation of the same games through the simulation's
+//! `VecEnv` (the path the workers take for `lookout eval`), with the same ONNX policy: the
+//! numbers are identical, bit for bit.
+
+use std::process::Command;
+use std::sync::Arc;
+
+use lookout_deploy::eval::evaluate;
+use lookout_deploy::policy::SharedPolicy;
+use lookout_sim::evaluate::EvaluationSummary;
+use lookout_sim::metrics::EpisodeSummary;
+use lookout_sim::vec_env::VecEnv;
+use serde_json::Value;
+
+use crate::support;
+
+const SEED: u64 = 5;
+const GAMES: usize = 2;
+
+/// Episode 0 of envs 0..GAMES in a run seeded SEED, stepped together with the policy at
+/// batch 1 per env, as a worker session steps them.
+fn through_vec_env(policy: &SharedPolicy) -> Vec<EpisodeSummary> {
+    let spec = support::spec("position_history");
+    let indices: Vec<u64> = (0..GAMES as u64).collect();
+    let mut envs = VecEnv::new(Arc::clone(spec.config()), SEED, &indices).unwrap();
+    let (d, a) = (envs.obs_dim(), envs.action_dim());
+    let mut policy = policy.instance().unwrap();
+    let mut actions = vec![0.0; GAMES * a];
+    let mut summaries: Vec<Option<EpisodeSummary>> = vec![None; GAMES];
+    while summaries.iter().any(Option::is_none) {
+        for (i, action) in actions.chunks_mut(a).enumerate() {
+            action.copy_from_slice(policy.act(&envs.obs()[i * d..(i + 1) * d]).unwrap());
+        }
+        envs.step(&actions).unwrap();
+        for finished in envs.finished() {
+            summaries[finished.slot].get_or_insert(finished.summary);
+        }
+    }
+    summaries.into_iter().map(Option::unwrap).collect()
+}
+
+#[test]
+fn deploy_eval_equals_an_evaluation_through_vec_env() {
+    let model = support::fixture();
+    let out = Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
+        .args([
+            "eval",
+            "--episodes",
+            &GAMES.to_string(),
+            "--seed",
+            &SEED.to_string(),
+            "--json",
+            "--model",
+        ])
+        .arg(&model)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (report["preset"].as_str(), report["profile"].as_str()),
+        (Some("position_history"), Some("default"))
+    );
+    assert_eq!(report["seed"], SEED);
+
+    let spec = support::spec("position_history");
+    let policy = SharedPolicy::load(&model, &spec).unwrap();
+    let expected = through_vec_env(&policy);
+    assert!(expected.iter().all(|e| e.length == spec.config().episode_steps));
+    assert_eq!(
+        report["summary"],
+        serde_json::to_value(EvaluationSummary::of(&expected)).unwrap()
+    );
+    assert_eq!(
+        evaluate(&policy, &spec, SEED, GAMES as u32).unwrap(),
+        expected,
+        "the library path too"
+    );
+}
+
+#[test]
+fn eval_prints_a_table_by_default_and_refuses_a_mismatched_preset() {
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
+            .args(["eval", "--episodes", "1", "--model"])
+            .arg(support::fixture())
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["--env", "position_base"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("model expects 22 observation values (position_history), preset position_base has 18"),
+        "{err}"
+    );
+    let out = run(&["--profile", "reference"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr)
+        .contains("model was trained with profile default, not reference"));
+}

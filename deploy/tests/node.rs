@@ -1,0 +1,203 @@
+//! The head-behaviour node over real Zenoh (two in-process sessions on an explicit
+//! `tcp/127.0.0.1` endpoint, multicast scouting off), fed a scripted robot: it publishes the
+//! goals the policy implies, ignores garbage, and holds the head on stale input.
+
+use std::net::TcpListener;
+use std::time::Duration;
+
+use lookout_deploy::node::{self, HeadNode, NodeSettings};
+use lookout_deploy::policy::Policy;
+use lookout_proto::{decode, encode, keyexpr, BasePose, GoalStatus, NeckGoal, ObjectEstimate, RobotState};
+use lookout_sim::camera::BasePose as SimPose;
+use lookout_sim::cli::ZenohArgs;
+use lookout_sim::env::ObservationOut;
+use lookout_sim::head::{HeadBridge, RobotSnapshot};
+use lookout_sim::world_model::{Estimate, WorldModel};
+use nalgebra::Vector2;
+use tokio::time::timeout;
+
+use crate::support;
+
+const STALE: Duration = Duration::from_millis(300);
+const WAIT: Duration = Duration::from_secs(10);
+const SCRIPTED: u32 = 8;
+
+fn free_endpoint() -> String {
+    let port = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    format!("tcp/127.0.0.1:{port}")
+}
+
+async fn session(listen: Vec<String>, connect: Vec<String>) -> zenoh::Session {
+    let args = ZenohArgs {
+        listen,
+        connect,
+        no_multicast_scouting: true,
+        ..ZenohArgs::default()
+    };
+    zenoh::open(zenoh::Config::try_from(&args).unwrap())
+        .await
+        .unwrap()
+}
+
+/// The robot's state at script step `i`, its neck where the last goal sent it.
+fn state(i: u32, neck_rad: (f64, f64)) -> RobotState {
+    let f = f64::from(i);
+    let e = |x_m: f64, confidence: f64| ObjectEstimate {
+        x_m,
+        y_m: 2.0 + 0.2 * f,
+        confidence,
+    };
+    RobotState {
+        stamp_s: 50.0 + 0.1 * f,
+        base: BasePose {
+            x_m: 3.0 + 0.25 * f,
+            y_m: 2.5,
+            yaw_rad: 0.3 * f,
+            roll_rad: 0.01,
+            pitch_rad: -0.02,
+        },
+        neck_pan_rad: neck_rad.0,
+        neck_tilt_rad: neck_rad.1,
+        ball: e(4.5, 1.0 - 0.1 * f),
+        robots: vec![e(1.0, 0.5), e(6.0, 0.0), e(8.5, 0.9)],
+    }
+}
+
+/// The snapshot the node builds from `s` (positions inside the field, as scripted).
+fn snapshot(s: &RobotState) -> RobotSnapshot {
+    let est = |e: &ObjectEstimate| Estimate::reported(Vector2::new(e.x_m, e.y_m), e.confidence);
+    RobotSnapshot {
+        agent: SimPose {
+            x_m: s.base.x_m,
+            y_m: s.base.y_m,
+            roll_rad: s.base.roll_rad,
+            pitch_rad: s.base.pitch_rad,
+            yaw_rad: s.base.yaw_rad,
+        },
+        neck_pan_rad: s.neck_pan_rad,
+        neck_tilt_rad: s.neck_tilt_rad,
+        world_model: WorldModel {
+            ball: est(&s.ball),
+            robots: [est(&s.robots[0]), est(&s.robots[1]), est(&s.robots[2])],
+        },
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_node_publishes_the_policys_goals_and_holds_on_stale_input() {
+    let spec = support::spec("position_history");
+    let policy = Policy::load(support::fixture(), &spec).unwrap();
+    let endpoint = free_endpoint();
+    let node_session = session(vec![endpoint.clone()], vec![]).await;
+    let robot = session(vec![], vec![endpoint]).await;
+    let ns = format!("t-{}", std::process::id());
+    let mut settings = NodeSettings::new(&ns, "r1").unwrap();
+    settings.rate_hz = 20.0;
+    settings.on_update = true;
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let serve = node::serve(
+        node_session,
+        settings,
+        HeadNode::new(policy, &spec, STALE),
+        async {
+            stopped.await.ok();
+        },
+    );
+
+    let script = async {
+        let goals = robot
+            .declare_subscriber(keyexpr::neck_goal(&ns, "r1"))
+            .await
+            .unwrap();
+        let states = robot
+            .declare_publisher(keyexpr::robot_state(&ns, "r1"))
+            .await
+            .unwrap();
+        let next_goal = || async {
+            let sample = timeout(WAIT, goals.recv_async())
+                .await
+                .expect("a goal in time")
+                .unwrap();
+            decode::<NeckGoal>(&sample.payload().to_bytes()).unwrap()
+        };
+        // Warm up until the node answers (sessions connect, declarations propagate).
+        let probe = state(0, (0.2, 0.1));
+        let mut warm = None;
+        for _ in 0..50 {
+            states.put(encode(&probe)).await.unwrap();
+            if let Ok(Ok(sample)) = timeout(Duration::from_millis(200), goals.recv_async()).await {
+                warm = Some(decode::<NeckGoal>(&sample.payload().to_bytes()).unwrap());
+                break;
+            }
+        }
+        assert_eq!(warm.expect("the node answers").status, GoalStatus::Active);
+        // Silence: a hold at the last measured neck position.
+        let hold = loop {
+            let goal = next_goal().await;
+            if goal.status != GoalStatus::Active {
+                break goal;
+            }
+        };
+        assert_eq!(
+            (hold.status, hold.pan_rad, hold.tilt_rad),
+            (GoalStatus::HoldStaleInput, 0.2, 0.1)
+        );
+
+        // The scripted robot, closing the loop; garbage in between changes nothing.
+        let mut bridge = HeadBridge::new(spec.config());
+        let mut reference = Policy::load(support::fixture(), &spec).unwrap();
+        let mut obs = vec![0.0; spec.obs_dim()];
+        let (mut neck, mut measured) = ((0.0, 0.0), (0.0, 0.0));
+        for i in 0..SCRIPTED {
+            let s = state(i, neck);
+            measured = neck;
+            states.put(encode(&s)).await.unwrap();
+            let mut nan = s.clone();
+            nan.base.yaw_rad = f64::NAN;
+            states.put(encode(&nan)).await.unwrap();
+            states.put(b"not a robot state".to_vec()).await.unwrap();
+            let goal = loop {
+                let goal = next_goal().await;
+                if goal.status == GoalStatus::Active {
+                    break goal;
+                }
+            };
+            let snap = snapshot(&s);
+            bridge.observe(
+                &snap,
+                ObservationOut {
+                    vec: &mut obs,
+                    maps: None,
+                },
+            );
+            let action = reference.act(&obs).unwrap().to_vec();
+            let expected = bridge.neck_goal_rad(&snap, &action);
+            bridge.record_action(&action);
+            assert_eq!((goal.pan_rad, goal.tilt_rad), expected, "goal {i}");
+            assert_eq!(goal.state_stamp_s, s.stamp_s);
+            neck = expected;
+        }
+        let hold = next_goal().await;
+        let last = state(SCRIPTED - 1, (0.0, 0.0)).stamp_s;
+        assert_eq!(
+            (hold.status, hold.state_stamp_s),
+            (GoalStatus::HoldStaleInput, last)
+        );
+        assert_eq!(
+            (hold.pan_rad, hold.tilt_rad),
+            measured,
+            "held where the head was last measured"
+        );
+        stop.send(()).unwrap();
+    };
+    let (stats, ()) = tokio::join!(serve, script);
+    let stats = stats.unwrap();
+    assert_eq!(stats.rejected, u64::from(SCRIPTED), "{stats:?}");
+    assert_eq!(stats.malformed, u64::from(SCRIPTED), "{stats:?}");
+    assert_eq!(stats.goals, stats.states, "one goal per valid state: {stats:?}");
+    assert!(stats.holds >= 2, "{stats:?}");
+}

@@ -1,0 +1,116 @@
+//! Shared helpers: the committed fixture model, the simulation's env-spec records, and the
+//! models `support/make_models.py` exports with the real Python exporter (once per test run,
+//! when a Python with the learner's dependencies is found).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+use lookout_deploy::spec::EnvSpecLike;
+use lookout_sim::config::Profile;
+use serde_json::{json, Value};
+
+/// The crate's folder.
+pub fn manifest_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `tests/fixtures/position_history.onnx`: a 64-64 ReLU PPO policy for `position_history`
+/// (default profile) exported by `lookout export`, without a recorded config (so changes of
+/// unrelated simulation defaults do not invalidate it). Regenerate with
+/// `cargo test -p lookout-deploy --test deploy -- --ignored regenerate_fixture`.
+pub fn fixture() -> PathBuf {
+    manifest_dir().join("tests/fixtures/position_history.onnx")
+}
+
+/// The spec of `preset` (default profile).
+pub fn spec(preset: &str) -> EnvSpecLike {
+    EnvSpecLike::for_preset(preset, Profile::Default).unwrap()
+}
+
+/// The `env_spec` a worker reports for `preset` (what `run.json` records), built from the sim.
+pub fn spec_record(preset: &str, with_config: bool) -> Value {
+    let spec = spec(preset);
+    let parts: Vec<Value> = spec
+        .layout()
+        .parts()
+        .iter()
+        .map(|p| json!({"name": p.name(), "dims": p.dims()}))
+        .collect();
+    let (low, high) = spec.action_bounds();
+    json!({
+        "preset": preset,
+        "profile": spec.profile().name(),
+        "obs_dim": spec.obs_dim(),
+        "obs_parts": parts,
+        "map_shape": spec.map_shape(),
+        "action_dim": spec.action_dim(),
+        "action_low": low,
+        "action_high": high,
+        "episode_steps": spec.config().episode_steps,
+        "dt_s": spec.config().dt_s,
+        "config_toml": with_config.then(|| spec.config().to_toml()),
+    })
+}
+
+/// The Python that runs the exporter: `$LOOKOUT_PYTHON`, else the repository's `.venv`, else
+/// `/work/main/.venv`; `None` when none has torch, stable-baselines3, onnx and onnxruntime.
+pub fn python() -> Option<PathBuf> {
+    let candidates = std::env::var_os("LOOKOUT_PYTHON")
+        .map(PathBuf::from)
+        .into_iter()
+        .chain([
+            manifest_dir().join("../.venv/bin/python"),
+            PathBuf::from("/work/main/.venv/bin/python"),
+        ]);
+    candidates.into_iter().find(|python| {
+        Command::new(python)
+            .args(["-c", "import torch, stable_baselines3, onnx, onnxruntime"])
+            .output()
+            .is_ok_and(|out| out.status.success())
+    })
+}
+
+/// Runs `make_models.py` with `specs` into `out` (the learner package from this checkout).
+pub fn make_models(python: &Path, specs: &Value, out: &Path) {
+    let specs_path = out.join("specs.json");
+    std::fs::write(&specs_path, specs.to_string()).unwrap();
+    let script = manifest_dir().join("tests/support/make_models.py");
+    let result = Command::new(python)
+        .arg(&script)
+        .arg(&specs_path)
+        .arg(out)
+        .env("PYTHONPATH", manifest_dir().join("../learner"))
+        .output()
+        .expect("the Python exporter starts");
+    assert!(
+        result.status.success(),
+        "{} failed:\n{}",
+        script.display(),
+        String::from_utf8_lossy(&result.stderr)
+    );
+}
+
+/// The folder of Python-exported models (see `make_models.py`), or `None` (with a message
+/// saying why the test is skipped) when no suitable Python is found.
+pub fn python_models() -> Option<&'static Path> {
+    static MODELS: OnceLock<Option<tempfile::TempDir>> = OnceLock::new();
+    let dir = MODELS.get_or_init(|| {
+        let python = python()?;
+        let dir = tempfile::tempdir().unwrap();
+        let specs = json!({
+            "position_base": spec_record("position_base", true),
+            "position_history": spec_record("position_history", true),
+            "pattern_base_maps": spec_record("pattern_base_maps", true),
+        });
+        make_models(&python, &specs, dir.path());
+        Some(dir)
+    });
+    if dir.is_none() {
+        eprintln!(
+            "SKIPPED: no Python with torch, stable-baselines3, onnx and onnxruntime (set $LOOKOUT_PYTHON or \
+             create .venv) — the exporter parity tests need one"
+        );
+    }
+    dir.as_ref().map(tempfile::TempDir::path)
+}

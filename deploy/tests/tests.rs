@@ -1,0 +1,14 @@
+//! Integration tests of the deploy runtime, one binary. Groups:
+//!
+//! - `support`: the committed fixture model, spec records from the sim, and the models the
+//!   Python exporter makes (`support/make_models.py`, skipped without a suitable Python).
+//! - `eval`: `lookout-deploy eval` equals an evaluation of the same games through `VecEnv`.
+//! - `node`: the head-behaviour node over Zenoh, fed a scripted robot: goals, garbage, holds.
+//! - `parity`: tract against onnxruntime and torch within 1e-5 (vector and map policies).
+//! - `refusal`: models that do not fit the preset are refused, naming the difference.
+
+mod eval;
+mod node;
+mod parity;
+mod refusal;
+mod support;

@@ -1,0 +1,70 @@
+"""lookout: train active-vision head policies with Stable-Baselines3 against Rust simulation
+workers reached over Zenoh.
+
+# Layout
+- :mod:`lookout.vec_env`: :class:`ZenohVecEnv`, the SB3 ``VecEnv`` (spaces from the workers,
+  auto-reset infos, placement, fault tolerance).
+- :mod:`lookout.codec` / :mod:`lookout.messages`: the wire format of ``proto/`` in Python.
+- :mod:`lookout.fleet`: the learner's sessions across workers (discovery, placement with a
+  bounded capacity wait, reset, reopening after a worker is lost).
+- :mod:`lookout.transport`: the one module that talks Zenoh (session, liveliness, queries).
+- :mod:`lookout.session`, :mod:`lookout.placement`, :mod:`lookout.infos`,
+  :mod:`lookout.overrides`, :mod:`lookout.keyexpr`: the smaller pieces.
+- :mod:`lookout.errors`: every exception, each naming what to do.
+- :mod:`lookout.cli`: the ``lookout`` command.
+
+# Example
+```python
+from stable_baselines3 import PPO
+from lookout import ZenohVecEnv
+
+env = ZenohVecEnv(8, "pattern_base", seed=0, connect=["tcp/127.0.0.1:7447"])
+PPO("MlpPolicy", env).learn(10_000)
+env.close()
+```
+
+``ZenohVecEnv`` is imported lazily, so ``import lookout.codec`` does not pull in torch.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from lookout.codec import PROTOCOL_VERSION
+from lookout.errors import (
+    CapacityShort,
+    DecodeError,
+    LookoutError,
+    NoWorkersFound,
+    ProtocolVersionMismatch,
+    StepRefused,
+    WorkerErrorReply,
+    WorkerTimeout,
+)
+
+if TYPE_CHECKING:
+    from lookout.vec_env import ZenohVecEnv, spaces_from_spec
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "PROTOCOL_VERSION",
+    "CapacityShort",
+    "DecodeError",
+    "LookoutError",
+    "NoWorkersFound",
+    "ProtocolVersionMismatch",
+    "StepRefused",
+    "WorkerErrorReply",
+    "WorkerTimeout",
+    "ZenohVecEnv",
+    "spaces_from_spec",
+]
+
+
+def __getattr__(name: str) -> Any:
+    if name in ("ZenohVecEnv", "spaces_from_spec"):
+        from lookout import vec_env
+
+        return getattr(vec_env, name)
+    raise AttributeError(f"module 'lookout' has no attribute {name!r}")

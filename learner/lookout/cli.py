@@ -1,0 +1,163 @@
+"""The ``lookout`` command line.
+
+- ``lookout train``: PPO on the workers (starts local ones when none answer).
+- ``lookout workers start --count N``: worker daemons for this host, in the foreground.
+- ``lookout workers list``: who answers in a namespace.
+- ``lookout version``: package and protocol versions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+from lookout import __version__, keyexpr
+from lookout.codec import PROTOCOL_VERSION
+
+
+def _zenoh_args(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--namespace", default=keyexpr.DEFAULT_NAMESPACE, help="key namespace lookout/<ns>/")
+    parser.add_argument("--connect", action="append", default=[], metavar="ENDPOINT", help="Zenoh endpoint to connect to, e.g. tcp/10.0.0.2:7447 (repeatable)")
+    parser.add_argument("--config", default=None, help="Zenoh config file (JSON5)")
+
+
+def workers_list(args: argparse.Namespace) -> int:
+    """Prints every worker that answers in the namespace."""
+    from lookout.errors import DecodeError
+    from lookout.transport import Transport, make_config
+    from lookout.vec_env import default_learner_id
+
+    transport = Transport(args.namespace, default_learner_id(), make_config(args.config, args.connect))
+    try:
+        answers = []
+        for _ in range(max(1, int(args.wait_s / 0.25))):
+            answers = transport.worker_infos(2.0)
+            if answers:
+                break
+            time.sleep(0.25)
+    finally:
+        transport.close()
+    if not answers:
+        print(f">> [lookout] no workers answer in namespace {args.namespace!r}", file=sys.stderr)
+        return 1
+    print(f"{'worker':24} {'host':16} {'version':8} {'proto':5} {'cores':5} {'free/cap':9} {'sessions':8} {'env-steps/s':>12}")
+    for a in answers:
+        if isinstance(a, DecodeError):
+            print(f"{'?':24} {str(a)}")
+            continue
+        print(
+            f"{a.worker_id:24} {a.host:16} {a.version:8} {a.protocol_version:<5} {a.cores:<5} "
+            f"{f'{a.free_slots}/{a.capacity}':9} {a.sessions:<8} {a.env_steps_per_s:>12.0f}"
+        )
+    return 0
+
+
+def workers_start(args: argparse.Namespace) -> int:
+    """Runs ``--count`` worker daemons until Ctrl-C or SIGTERM."""
+    import signal
+
+    from lookout.local_workers import LocalWorkers
+
+    extra = [flag for endpoint in args.listen for flag in ("--listen", endpoint)]
+    extra += [flag for endpoint in args.connect for flag in ("--connect", endpoint)]
+    extra += ["--config", args.config] if args.config else []
+    extra += ["--capacity", str(args.capacity)] if args.capacity else []
+    extra += ["--threads", str(args.threads)] if args.threads else []
+    workers = LocalWorkers(count=args.count, namespace=args.namespace, isolated=False, extra_args=extra, log_level="info")
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    with workers:
+        try:
+            while all(workers.alive()):
+                time.sleep(0.5)
+            print(">> [workers] a worker exited; stopping the others", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            return 0
+
+
+def _train_parser(sub) -> None:
+    from lookout.train import TrainArgs
+
+    p = sub.add_parser("train", help="train a head policy with PPO on the workers")
+    d = TrainArgs()
+    p.add_argument("--env", default=d.env, help="simulation preset, e.g. pattern_base, position_demo")
+    p.add_argument("--steps", type=float, default=d.steps, help="total env steps (5e6 works)")
+    p.add_argument("--envs", type=int, default=None, help="number of envs (default: the PPO preset's)")
+    p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument("--preset", choices=["thesis", "fast"], default=d.preset, help="PPO hyperparameters")
+    p.add_argument("--profile", choices=["default", "reference"], default=d.profile, help="simulation profile")
+    p.add_argument("--env-overrides", default=None, help="TOML/YAML file of simulation overrides")
+    p.add_argument("--local-workers", type=int, default=d.local_workers, help="local workers to start when none answer (0: never)")
+    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default=d.device)
+    p.add_argument("--runs-dir", type=Path, default=d.runs_dir)
+    p.add_argument("--run-name", default=None)
+    p.add_argument("--resume", type=Path, default=None, help="checkpoint .zip to continue from")
+    p.add_argument("--checkpoint-every", type=float, default=d.checkpoint_every, help="env steps between checkpoints")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--step-timeout-s", type=float, default=d.step_timeout_s)
+    _zenoh_args(p)
+
+
+def train_command(args: argparse.Namespace) -> int:
+    from lookout.train import TrainArgs, train
+
+    overrides = Path(args.env_overrides).read_text() if args.env_overrides else None
+    run_dir = train(
+        TrainArgs(
+            env=args.env,
+            steps=int(args.steps),
+            envs=args.envs,
+            seed=args.seed,
+            preset=args.preset,
+            profile=args.profile,
+            env_overrides=overrides,
+            namespace=args.namespace,
+            connect=args.connect,
+            zenoh_config=args.config,
+            local_workers=args.local_workers,
+            device=args.device,
+            runs_dir=args.runs_dir,
+            run_name=args.run_name,
+            resume=args.resume,
+            checkpoint_every=int(args.checkpoint_every),
+            progress=not args.no_progress,
+            step_timeout_s=args.step_timeout_s,
+        )
+    )
+    print(run_dir)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``lookout`` console script."""
+    parser = argparse.ArgumentParser(prog="lookout", description="lookout learner tools")
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("version", help="print the package and protocol versions")
+    workers = sub.add_parser("workers", help="lookout-worker daemons").add_subparsers(dest="action", required=True)
+    listing = workers.add_parser("list", help="list the workers answering in a namespace")
+    _zenoh_args(listing)
+    listing.add_argument("--wait-s", type=float, default=3.0, help="how long to look for workers, s")
+    starting = workers.add_parser("start", help="run worker daemons for this host until Ctrl-C")
+    starting.add_argument("--count", type=int, default=1, help="number of daemons")
+    starting.add_argument("--capacity", type=int, default=None, help="env slots per daemon")
+    starting.add_argument("--threads", type=int, default=None, help="stepping threads per daemon")
+    starting.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", help="Zenoh endpoint to listen on (repeatable; with --count 1)")
+    _zenoh_args(starting)
+    _train_parser(sub)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    if args.command == "version":
+        print(f"lookout {__version__} (protocol v{PROTOCOL_VERSION})")
+        return 0
+    if args.command == "train":
+        return train_command(args)
+    if args.action == "start":
+        return workers_start(args)
+    return workers_list(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,278 @@
+"""The sessions of one learner across the workers of a namespace: discovery, placement,
+opening, resetting, reopening after a worker is lost, and closing.
+
+:class:`Fleet` is the control-plane half of ``ZenohVecEnv`` (the data-plane half, one
+message per session per step, stays in :mod:`lookout.vec_env`). It keeps the invariants the
+VecEnv relies on: every global env index 0..N-1 is hosted by exactly one open session; all
+sessions have the same spaces; a worker that was lost, said goodbye, or did not answer in time
+is never placed on again (unless it comes back with a new liveliness token, for the first two).
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import re
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lookout import codec
+from lookout import messages as m
+from lookout.errors import (
+    CapacityShort,
+    LookoutError,
+    Malformed,
+    NoWorkersFound,
+    ProtocolVersionMismatch,
+    StepRefused,
+    WorkerErrorReply,
+    WorkerTimeout,
+)
+from lookout.placement import WorkerSlots, place
+from lookout.session import Session
+from lookout.transport import Transport
+
+log = logging.getLogger("lookout.fleet")
+
+#: How often discovery re-asks the workers while it waits, seconds.
+POLL_S = 0.25
+#: How often a capacity wait repeats its message, seconds.
+WAIT_LOG_EVERY_S = 5.0
+
+#: Writes a session's first observations (flat vec, flat maps) into the learner's buffers.
+ObsWriter = Callable[[Session, np.ndarray, np.ndarray], None]
+
+
+@dataclass(frozen=True)
+class FleetSettings:
+    """What every OpenRequest carries, and the fleet's patience."""
+
+    env_name: str
+    profile: str
+    overrides_toml: str
+    discover_timeout_s: float
+    capacity_wait_s: float
+    control_timeout_s: float
+
+
+class Fleet:
+    """The open sessions of ``transport``'s learner (see the module docs)."""
+
+    def __init__(self, transport: Transport, settings: FleetSettings, run_seed: int) -> None:
+        self.transport = transport
+        self.settings = settings
+        #: The run seed new sessions are opened with (``ZenohVecEnv.seed`` changes it).
+        self.run_seed = run_seed
+        self.sessions: list[Session] = []
+        self.spec: m.EnvSpec | None = None
+        #: Workers with open sessions that were lost, with why (until the sessions are dropped).
+        self.lost_workers: dict[str, str] = {}
+        self._excluded: dict[str, str] = {}  # worker id -> why it is not used again
+        self._session_ids = itertools.count(1)
+        self._events_seen = -1
+
+    # ----------------------------------------------------------------- events
+    def has_events(self) -> bool:
+        """Whether a callback reported something since :meth:`poll_events` last ran."""
+        return self.transport.events != self._events_seen
+
+    def poll_events(self) -> None:
+        """Takes liveliness/goodbye losses and step errors from the transport; a step error
+        for one of our sessions raises :class:`StepRefused`."""
+        self._events_seen = self.transport.events
+        for wid, why in self.transport.take_lost().items():
+            if any(s.worker_id == wid for s in self.sessions):
+                self.lost_workers[wid] = why
+        for wid, err in self.transport.take_step_errors():
+            if any(s.session_id == err.session_id and s.worker_id == wid for s in self.sessions):
+                raise StepRefused(wid, err.code.name, err.message)
+
+    def dead_sessions(self) -> list[tuple[Session, str]]:
+        """Sessions on lost workers, with why."""
+        self.poll_events()
+        return [(s, self.lost_workers[s.worker_id]) for s in self.sessions if s.worker_id in self.lost_workers]
+
+    def exclude(self, wid: str, why: str) -> None:
+        """Never place on worker ``wid`` again in this run."""
+        if wid not in self._excluded:
+            log.warning(">> [learner] not using worker %s again in this run: %s", wid, why)
+            self._excluded[wid] = why
+
+    # ----------------------------------------------------------------- opening
+    def open(self, indices: np.ndarray, first_episodes: np.ndarray | None, find_timeout_s: float) -> list[Session]:
+        """Opens sessions hosting the global env ``indices`` on the workers with free slots,
+        waiting (bounded) for capacity. ``first_episodes[i]`` (indexed by global env index)
+        is the episode env ``i`` starts at; ``None`` starts every stream at episode 0."""
+        s_ = self.settings
+        opened: list[Session] = []
+        remaining = [int(i) for i in indices]
+        t0 = time.monotonic()
+        while remaining:
+            workers = self.find_workers(len(remaining), find_timeout_s, t0)
+            requests = []
+            for wid, idx in place(remaining, [WorkerSlots(w.worker_id, w.free_slots) for w in workers]):
+                firsts = [] if first_episodes is None else [int(first_episodes[i]) for i in idx]
+                req = m.OpenRequest(
+                    self.transport.learner_id, next(self._session_ids), s_.env_name, s_.overrides_toml,
+                    s_.profile, self.run_seed, idx, firsts,
+                )
+                requests.append((wid, req))
+            remaining = []
+            for (wid, req), res in zip(requests, self.control(requests), strict=True):
+                if isinstance(res, m.Opened):
+                    opened.append(self._add_session(wid, req, res.spec))
+                elif isinstance(res, m.ErrorReply) and res.code == m.ErrorCode.CapacityExhausted:
+                    log.info(">> [learner] worker %s is full (%s); placing its envs again", wid, res.message)
+                    remaining += req.env_indices
+                elif isinstance(res, WorkerTimeout):
+                    self.exclude(wid, "it did not answer an Open request")
+                    remaining += req.env_indices
+                else:
+                    raise reply_error(wid, "Open", res)
+        return opened
+
+    def reopen(self, dead: list[tuple[Session, str]], target: np.ndarray) -> list[Session]:
+        """Drops the sessions of lost workers and reopens their envs elsewhere, env ``i`` at
+        episode ``target[i]`` (the new sessions still need a reset)."""
+        indices = np.sort(np.concatenate([s.env_indices for s, _ in dead]))
+        for s, why in dead:
+            log.warning(
+                ">> [learner] worker %s lost (%s): envs %s truncated, reopening them on the other workers",
+                s.worker_id, why, s.env_indices.tolist(),
+            )
+            self.drop(s)
+        return self.open(indices, target, self.settings.capacity_wait_s)
+
+    def reset(
+        self, sessions: list[Session], reseed: int | None, options_json: str, target: np.ndarray, write: ObsWriter
+    ) -> None:
+        """Resets ``sessions``, handing each one's first observations to ``write``; a session
+        whose worker is gone or does not answer is reopened elsewhere at ``target``."""
+        if not sessions:
+            return
+        lid = self.transport.learner_id
+        requests = [(s.worker_id, m.ResetRequest(lid, s.session_id, reseed, options_json)) for s in sessions]
+        failed: list[tuple[Session, str]] = []
+        for s, res in zip(sessions, self.control(requests), strict=True):
+            if isinstance(res, m.ObservationBatch):
+                spec = s.spec
+                if res.num_envs != s.k or res.obs.size != s.k * spec.obs_dim or res.maps.size != s.k * spec.map_len:
+                    raise Malformed(f"reset reply of worker {s.worker_id} does not match its {s.k} envs")
+                write(s, res.obs, res.maps)
+            elif isinstance(res, WorkerTimeout):
+                self.exclude(s.worker_id, "it did not answer a Reset request")
+                failed.append((s, "it did not answer a Reset request"))
+            else:
+                raise reply_error(s.worker_id, "Reset", res)
+        if failed:
+            self.reset(self.reopen(failed, target), None, options_json, target, write)
+
+    def find_workers(self, needed: int, no_worker_timeout_s: float, t0: float) -> list[m.WorkerInfo]:
+        """Workers offering the preset with at least ``needed`` free slots in total; polls
+        until they exist, raising NoWorkersFound / CapacityShort / the version mismatch."""
+        s_ = self.settings
+        namespace = self.transport.namespace
+        last_log = 0.0
+        while True:
+            answers = self.transport.worker_infos(min(2.0, s_.control_timeout_s))
+            ours = codec.PROTOCOL_VERSION
+            infos = [a for a in answers if isinstance(a, m.WorkerInfo) and a.protocol_version == ours]
+            mismatched = [a for a in answers if isinstance(a, ProtocolVersionMismatch)] + [
+                ProtocolVersionMismatch(ours, a.protocol_version, f"worker {a.worker_id}")
+                for a in answers
+                if isinstance(a, m.WorkerInfo) and a.protocol_version != ours
+            ]
+            if infos and not any(s_.env_name in w.presets for w in infos):
+                offered = ", ".join(sorted({p for w in infos for p in w.presets}))
+                raise LookoutError(f"no worker in namespace {namespace!r} offers preset {s_.env_name!r}; offered: {offered}")
+            gone = self.transport.departed() | self._excluded.keys() | self.lost_workers.keys()
+            usable = [w for w in infos if w.worker_id not in gone and s_.env_name in w.presets]
+            free = sum(w.free_slots for w in usable)
+            waited = time.monotonic() - t0
+            if usable and free >= needed:
+                return usable
+            if not usable and waited >= no_worker_timeout_s:
+                if mismatched and not infos:
+                    raise mismatched[0]
+                tokens = self.transport.worker_tokens(1.0)
+                detail = f"{len(tokens)} worker tokens seen but no usable info reply" if tokens else ""
+                raise NoWorkersFound(namespace, no_worker_timeout_s, detail)
+            if usable and waited >= s_.capacity_wait_s:
+                raise CapacityShort(namespace, needed, free, round(waited, 1))
+            if usable and time.monotonic() - last_log >= WAIT_LOG_EVERY_S:
+                last_log = time.monotonic()
+                log.warning(
+                    ">> [learner] waiting for %d free env slots in namespace %r: %d free on %d workers "
+                    "(waiting up to %g s)", needed, namespace, free, len(usable), s_.capacity_wait_s,
+                )
+            time.sleep(POLL_S)
+
+    def _add_session(self, wid: str, req: m.OpenRequest, spec: m.EnvSpec) -> Session:
+        if self.spec is None:
+            self.spec = spec
+        elif space_key(spec) != space_key(self.spec):
+            raise LookoutError(
+                f"worker {wid} reports other spaces for {self.settings.env_name!r} than the first worker "
+                f"({space_key(spec)} vs {space_key(self.spec)}): run one lookout release everywhere"
+            )
+        s = Session.open(self.transport, wid, req.session_id, np.asarray(req.env_indices, np.int64), spec)
+        self.sessions.append(s)
+        return s
+
+    def drop(self, s: Session) -> None:
+        """Forgets a session (its worker is gone or will free it with our token)."""
+        self.sessions.remove(s)
+        s.close()
+        if not any(o.worker_id == s.worker_id for o in self.sessions):
+            self.lost_workers.pop(s.worker_id, None)
+
+    # ----------------------------------------------------------------- requests on env subsets
+    def control(self, requests: list[tuple[str, m.ControlRequest]]) -> list[Any]:
+        return self.transport.control_many(requests, self.settings.control_timeout_s)
+
+    def group(self, targets: list[int]) -> list[tuple[Session, list[int], list[int]]]:
+        """``(session, slots, positions in targets)`` for the sessions hosting ``targets``."""
+        where: dict[int, tuple[Session, int]] = {}
+        for s in self.sessions:
+            for slot, i in enumerate(s.env_indices.tolist()):
+                where[i] = (s, slot)
+        groups: dict[int, tuple[Session, list[int], list[int]]] = {}
+        for pos, i in enumerate(targets):
+            s, slot = where[i]
+            group = groups.setdefault(s.session_id, (s, [], []))
+            group[1].append(slot)
+            group[2].append(pos)
+        return list(groups.values())
+
+    def close(self, timeout_s: float = 2.0) -> None:
+        """Closes every session on the workers still alive (best effort) and forgets them."""
+        alive = self.transport.alive()
+        lid = self.transport.learner_id
+        closable = [(s.worker_id, m.CloseRequest(lid, s.session_id)) for s in self.sessions if s.worker_id in alive]
+        if closable:
+            self.transport.control_many(closable, timeout_s)
+        for s in self.sessions:
+            s.close()
+        self.sessions = []
+
+
+def reply_error(wid: str, what: str, res: Any) -> Exception:
+    """The exception for a reply that is not the expected one."""
+    if isinstance(res, m.ErrorReply):
+        if res.code == m.ErrorCode.VersionMismatch:
+            found = re.search(r"speaks v(\d+)", res.message)
+            theirs = int(found.group(1)) if found else -1
+            return ProtocolVersionMismatch(codec.PROTOCOL_VERSION, theirs, f"worker {wid}")
+        return WorkerErrorReply(wid, what, res.code.name, res.message)
+    if isinstance(res, Exception):
+        return res
+    return LookoutError(f"worker {wid} answered {what} with an unexpected {type(res).__name__}")
+
+
+def space_key(spec: m.EnvSpec) -> tuple:
+    """What must agree between the sessions of one VecEnv."""
+    return (spec.obs_dim, spec.map_shape, spec.action_dim, spec.action_low, spec.action_high)

@@ -1,0 +1,169 @@
+"""Local ``lookout-worker`` processes: find (or build) the binary, start N daemons on loopback,
+stop them on exit.
+
+One machine needs no set-up: ``lookout train`` starts local workers by itself when none answer
+in the namespace, and ``lookout workers start --count N`` runs daemons for a host in the
+foreground. Each local worker listens on its own ``tcp/127.0.0.1:<port>`` endpoint with
+multicast scouting off, and the learner connects to exactly those endpoints, so nothing leaves
+the machine and two runs on one host never see each other's workers.
+"""
+
+from __future__ import annotations
+
+import atexit
+import logging
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+WORKER_BINARY = "lookout-worker"
+#: Environment variable naming the worker binary explicitly.
+WORKER_ENV_VAR = "LOOKOUT_WORKER"
+
+
+class WorkerBinaryNotFound(RuntimeError):
+    """No ``lookout-worker`` binary could be found or built."""
+
+
+def repo_root() -> Path | None:
+    """The lookout checkout this package lives in (has ``Cargo.toml`` and ``sim-server/``)."""
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        if (parent / "Cargo.toml").is_file() and (parent / "sim-server").is_dir():
+            return parent
+    return None
+
+
+def find_worker_binary(build: bool = True) -> Path:
+    """The worker binary: ``$LOOKOUT_WORKER``, the checkout's release build, one on ``PATH``,
+    or (with ``build``) a fresh ``cargo build --release`` of the checkout."""
+    explicit = os.environ.get(WORKER_ENV_VAR)
+    if explicit:
+        path = Path(explicit)
+        if not path.is_file():
+            raise WorkerBinaryNotFound(f"${WORKER_ENV_VAR} names {path}, which does not exist")
+        return path
+    root = repo_root()
+    candidates = [root / "target" / "release" / WORKER_BINARY] if root else []
+    on_path = shutil.which(WORKER_BINARY)
+    candidates += [Path(on_path)] if on_path else []
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    if build and root is not None and shutil.which("cargo"):
+        log.info(">> [workers] building %s (cargo build --release) ...", WORKER_BINARY)
+        subprocess.run(
+            ["cargo", "build", "--release", "-p", "lookout-sim", "--bin", WORKER_BINARY],
+            cwd=root,
+            check=True,
+        )
+        return root / "target" / "release" / WORKER_BINARY
+    raise WorkerBinaryNotFound(
+        f"no {WORKER_BINARY} found: build it with `cargo build --release` in the lookout checkout, "
+        f"put it on PATH, or set ${WORKER_ENV_VAR}"
+    )
+
+
+def free_tcp_port() -> int:
+    """A TCP port on 127.0.0.1 that is free right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass
+class LocalWorkers:
+    """N local worker daemons; a context manager that stops them on exit (and at interpreter
+    exit, should the caller forget).
+
+    ``isolated`` (the default) gives each daemon its own ``tcp/127.0.0.1:<port>`` endpoint with
+    multicast scouting off: only a learner that connects to ``endpoints`` sees them. Otherwise
+    they use the worker's default Zenoh set-up (loopback multicast scouting) plus
+    ``extra_args``, so every learner on the host finds them.
+    """
+
+    count: int = 1
+    namespace: str = "default"
+    capacity: int | None = None
+    threads: int | None = None
+    binary: Path | None = None
+    log_level: str = "warn"
+    isolated: bool = True
+    extra_args: list[str] = field(default_factory=list)
+    processes: list[subprocess.Popen] = field(default_factory=list)
+    endpoints: list[str] = field(default_factory=list)
+
+    def start(self) -> "LocalWorkers":
+        """Starts the daemons; returns self (``endpoints`` lists where they listen)."""
+        binary = self.binary or find_worker_binary()
+        for i in range(self.count):
+            args = [str(binary), "--namespace", self.namespace, "--id", f"local-{os.getpid()}-{i}", "--log-level", self.log_level]
+            if self.isolated:
+                endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
+                args += ["--listen", endpoint, "--no-multicast-scouting"]
+                self.endpoints.append(endpoint)
+            args += self.extra_args
+            if self.capacity is not None:
+                args += ["--capacity", str(self.capacity)]
+            if self.threads is not None:
+                args += ["--threads", str(self.threads)]
+            self.processes.append(subprocess.Popen(args, stdin=subprocess.DEVNULL))
+        atexit.register(self.stop)
+        where = ", ".join(self.endpoints) or "loopback multicast scouting"
+        log.info(">> [workers] started %d local worker(s) in namespace %r (%s)", self.count, self.namespace, where)
+        return self
+
+    def alive(self) -> list[bool]:
+        """Whether each daemon still runs."""
+        return [p.poll() is None for p in self.processes]
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        """SIGTERM every daemon (graceful: goodbye, token withdrawn), SIGKILL what lingers."""
+        for p in self.processes:
+            if p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + timeout_s
+        for p in self.processes:
+            try:
+                p.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        self.processes.clear()
+
+    def __enter__(self) -> "LocalWorkers":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def open_vec_env(num_envs: int, *, local_workers: int = 1, zenoh_config=None, connect=None, **vec_env_kwargs):
+    """A ``ZenohVecEnv`` on the workers that answer in the namespace; when none does (and
+    ``local_workers`` > 0), on that many local workers started here. Returns
+    ``(venv, workers)``: ``workers`` is the :class:`LocalWorkers` to stop after ``venv.close()``,
+    or None."""
+    from lookout.errors import NoWorkersFound
+    from lookout.vec_env import ZenohVecEnv
+
+    try:
+        return ZenohVecEnv(num_envs, zenoh_config=zenoh_config, connect=connect, **vec_env_kwargs), None
+    except NoWorkersFound as err:
+        if local_workers <= 0:
+            raise
+        log.warning(">> [workers] %s; starting %d local worker(s)", err, local_workers)
+    namespace = vec_env_kwargs.get("namespace", "default")
+    workers = LocalWorkers(count=local_workers, namespace=namespace).start()
+    try:
+        venv = ZenohVecEnv(num_envs, connect=workers.endpoints, multicast=False, **vec_env_kwargs)
+    except BaseException:
+        workers.stop()
+        raise
+    return venv, workers

@@ -1,0 +1,223 @@
+"""``lookout train``: PPO (Stable-Baselines3) on the Rust workers through one ``ZenohVecEnv``.
+
+Reads top to bottom: resolve the PPO preset, find workers (or start local ones), build the
+model (or resume one), learn with checkpoints and a timing split, save the model and a run
+record. A run folder ``runs/<env>__<preset>__<seed>__<timestamp>/`` holds ``run.json`` (the
+full configuration and versions), ``tb/`` (tensorboard), ``checkpoints/`` and ``model.zip``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import platform
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
+
+from lookout.local_workers import open_vec_env
+from lookout.ppo_presets import preset as ppo_preset
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class TrainArgs:
+    """Arguments of ``lookout train``."""
+
+    env: str = "pattern_base"
+    """Simulation preset, e.g. ``pattern_base`` or ``position_demo``."""
+    steps: int = 5_000_000
+    """Total env steps to train for."""
+    envs: int | None = None
+    """Number of envs (default: the PPO preset's)."""
+    seed: int = 0
+    """Run seed: PPO's and the simulation's."""
+    preset: str = "thesis"
+    """PPO preset: ``thesis`` (table 5.3) or ``fast`` (wall time on a small CPU)."""
+    profile: str = "default"
+    """Simulation profile: ``default`` (thesis) or ``reference`` (the author's code)."""
+    env_overrides: str | None = None
+    """TOML/YAML text or file of simulation parameter overrides."""
+    namespace: str = "default"
+    """Zenoh namespace of the workers."""
+    connect: list[str] = field(default_factory=list)
+    """Zenoh endpoints to connect to (a router or workers on other hosts)."""
+    zenoh_config: str | None = None
+    """A Zenoh JSON5 config file (TLS, user/password, ...)."""
+    local_workers: int = 1
+    """Local workers to start when none answers in the namespace (0: never start any)."""
+    device: str = "auto"
+    """Torch device: ``auto``, ``cpu`` or ``cuda``."""
+    runs_dir: Path = Path("runs")
+    """Where run folders go."""
+    run_name: str | None = None
+    """Run folder name (default ``<env>__<preset>__<seed>__<timestamp>``)."""
+    resume: Path | None = None
+    """A checkpoint (``.zip``) to continue training from."""
+    checkpoint_every: int = 250_000
+    """Save a checkpoint every this many env steps."""
+    progress: bool = True
+    """Show a progress bar with steps/s."""
+    step_timeout_s: float = 5.0
+    """A worker that does not answer a step within this is dropped."""
+
+
+class TimingCallback(BaseCallback):
+    """Logs rollout (collection) time and update (gradient) time separately, per iteration and
+    in total, as ``time/rollout_s``, ``time/update_s`` and ``time/rollout_fraction``."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rollout_s = 0.0
+        self.update_s = 0.0
+        self._rollout_start: float | None = None
+        self._update_start: float | None = None
+
+    def _on_rollout_start(self) -> None:
+        now = time.perf_counter()
+        if self._update_start is not None:
+            self.update_s += now - self._update_start
+        self._rollout_start = now
+
+    def _on_rollout_end(self) -> None:
+        now = time.perf_counter()
+        self.rollout_s += now - self._rollout_start
+        self._update_start = now
+        total = self.rollout_s + self.update_s
+        self.logger.record("time/rollout_s", self.rollout_s)
+        self.logger.record("time/update_s", self.update_s)
+        self.logger.record("time/rollout_fraction", self.rollout_s / total if total else 1.0)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        if self._update_start is not None:
+            self.update_s += time.perf_counter() - self._update_start
+            self._update_start = None
+
+    def summary(self) -> dict:
+        """Totals for the run record."""
+        total = self.rollout_s + self.update_s
+        return {
+            "rollout_s": self.rollout_s,
+            "update_s": self.update_s,
+            "rollout_fraction": self.rollout_s / total if total else None,
+        }
+
+
+def run_name(args: TrainArgs) -> str:
+    """``<env>__<preset>__<seed>__<timestamp>`` unless given."""
+    return args.run_name or f"{args.env}__{args.preset}__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def versions() -> dict:
+    """Versions of everything that shapes a run."""
+    import gymnasium
+    import numpy
+    import stable_baselines3
+    import torch
+    import zenoh
+
+    from lookout import __version__
+    from lookout.codec import PROTOCOL_VERSION
+
+    return {
+        "lookout": __version__,
+        "protocol": PROTOCOL_VERSION,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "gymnasium": gymnasium.__version__,
+        "numpy": numpy.__version__,
+        "eclipse_zenoh": getattr(zenoh, "__version__", "unknown"),
+        "python": platform.python_version(),
+        "host": platform.node(),
+    }
+
+
+def build_model(args: TrainArgs, venv, run_dir: Path):
+    """A new PPO model, or the one in ``args.resume`` attached to ``venv``."""
+    from gymnasium import spaces
+    from stable_baselines3 import PPO
+
+    if args.resume is not None:
+        return PPO.load(args.resume, env=venv, device=args.device, tensorboard_log=str(run_dir / "tb"))
+    policy = "MultiInputPolicy" if isinstance(venv.observation_space, spaces.Dict) else "MlpPolicy"
+    return PPO(
+        policy,
+        venv,
+        seed=args.seed,
+        device=args.device,
+        tensorboard_log=str(run_dir / "tb"),
+        verbose=0,
+        **ppo_preset(args.preset).ppo_kwargs(),
+    )
+
+
+def write_record(run_dir: Path, args: TrainArgs, venv, timing: TimingCallback | None, extra: dict) -> None:
+    """``run.json``: arguments, PPO preset, env spec, versions, timings."""
+    record = {
+        "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
+        "ppo": ppo_preset(args.preset).record(),
+        "env_spec": venv.env_spec_record(),
+        "versions": versions(),
+        "timing": timing.summary() if timing else None,
+        **extra,
+    }
+    (run_dir / "run.json").write_text(json.dumps(record, indent=2, default=str))
+
+
+def train(args: TrainArgs) -> Path:
+    """Trains and returns the run folder."""
+    ppo = ppo_preset(args.preset)
+    num_envs = args.envs or ppo.num_envs
+    run_dir = args.runs_dir / run_name(args)
+    (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
+    venv, workers = open_vec_env(
+        num_envs,
+        local_workers=args.local_workers,
+        zenoh_config=args.zenoh_config,
+        connect=args.connect or None,
+        env=args.env,
+        seed=args.seed,
+        namespace=args.namespace,
+        step_timeout_s=args.step_timeout_s,
+        env_overrides=args.env_overrides,
+        profile=args.profile,
+    )
+    try:
+        model = build_model(args, venv, run_dir)
+        timing = TimingCallback()
+        write_record(run_dir, args, venv, None, {"status": "running"})
+        checkpoints = CheckpointCallback(
+            save_freq=max(1, args.checkpoint_every // num_envs),
+            save_path=str(run_dir / "checkpoints"),
+            name_prefix="ppo",
+        )
+        started = time.perf_counter()
+        model.learn(
+            total_timesteps=args.steps,
+            callback=CallbackList([timing, checkpoints]),
+            progress_bar=args.progress,
+            reset_num_timesteps=args.resume is None,
+            tb_log_name="ppo",
+        )
+        wall_s = time.perf_counter() - started
+        model.save(run_dir / "model.zip")
+        steps_done = model.num_timesteps
+        write_record(
+            run_dir,
+            args,
+            venv,
+            timing,
+            {"status": "done", "wall_s": wall_s, "num_timesteps": steps_done, "env_steps_per_s": steps_done / wall_s},
+        )
+        log.info(">> [train] done: %s (%.0f s, rollout %.0f%%)", run_dir, wall_s, 100 * (timing.summary()["rollout_fraction"] or 0))
+        return run_dir
+    finally:
+        venv.close()
+        if workers is not None:
+            workers.stop()

@@ -1,0 +1,184 @@
+"""Shared fixtures of the learner tests.
+
+Test files, by group:
+- ``test_codec.py``: the wire codec against ``proto/golden/`` and on bad input.
+- ``test_keyexpr.py``, ``test_placement.py``, ``test_infos.py``, ``test_overrides.py``: the
+  pure pieces of ``ZenohVecEnv`` (no network).
+- ``test_vec_env_fake.py``: ``ZenohVecEnv`` over real Zenoh against in-process Python fake
+  workers (``fake_worker.py``): placement, auto-reset, seeding, worker loss, timeouts, errors.
+- ``test_vec_env_contract.py``: the SB3 VecEnv contract, parametrised over a DummyVecEnv of
+  the toy env, ZenohVecEnv over fake workers, and ZenohVecEnv over real ``lookout-worker``
+  processes (the ``worker`` fixture; skipped when the binary or its daemon mode is missing).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+TESTS_DIR = Path(__file__).resolve().parent
+sys.path.insert(0, str(TESTS_DIR))  # toy_env, fake_worker
+
+REPO_ROOT = TESTS_DIR.parents[1]
+#: ``$LOOKOUT_GOLDEN_DIR`` checks against freshly blessed files before they land in proto/.
+GOLDEN_DIR = Path(os.environ.get("LOOKOUT_GOLDEN_DIR", REPO_ROOT / "proto" / "golden"))
+WORKER_ENV_VAR = "LOOKOUT_WORKER"
+
+
+def free_port() -> int:
+    """A TCP port that was free a moment ago on 127.0.0.1."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def unique_namespace(prefix: str = "t") -> str:
+    return f"{prefix}-{uuid.uuid4().hex[:10]}"
+
+
+def loopback_config(endpoints: list[str]) -> dict:
+    """The learner's Zenoh config for tests: peer, no multicast, connect to ``endpoints``."""
+    return {"mode": "peer", "scouting": {"multicast": {"enabled": False}}, "connect": {"endpoints": endpoints}}
+
+
+# --------------------------------------------------------------------------- fake workers
+@pytest.fixture
+def fake_workers() -> Iterator[Callable[..., object]]:
+    """Factory of in-process fake workers on loopback in one fresh namespace.
+
+    ``make(**kwargs)`` returns a started ``FakeWorker``; ``make.namespace`` and
+    ``make.endpoints`` say where they are. All are closed at teardown.
+    """
+    from fake_worker import FakeWorker
+
+    namespace = unique_namespace("fake")
+    started: list[FakeWorker] = []
+    counter = itertools.count()
+
+    def make(**kwargs) -> FakeWorker:
+        endpoint = f"tcp/127.0.0.1:{free_port()}"
+        worker = FakeWorker(namespace, kwargs.pop("worker_id", f"w{next(counter)}"), endpoint, **kwargs)
+        started.append(worker)
+        make.endpoints.append(endpoint)
+        return worker
+
+    make.namespace = namespace
+    make.endpoints = []
+    yield make
+    for worker in started:
+        worker.close()
+
+
+# --------------------------------------------------------------------------- real workers
+def worker_binary() -> Path | None:
+    """``$LOOKOUT_WORKER``, else ``target/release/lookout-worker``, else the debug build."""
+    explicit = os.environ.get(WORKER_ENV_VAR)
+    if explicit:
+        return Path(explicit)
+    for profile in ("release", "debug"):
+        path = REPO_ROOT / "target" / profile / "lookout-worker"
+        if path.is_file() and os.access(path, os.X_OK):
+            return path
+    return None
+
+
+def has_daemon_mode(binary: Path) -> bool:
+    """Whether ``lookout-worker --help`` shows the daemon's ``--namespace`` flag."""
+    try:
+        out = subprocess.run([str(binary), "--help"], capture_output=True, text=True, timeout=20)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return out.returncode == 0 and "--namespace" in out.stdout
+
+
+def skip_reason() -> str | None:
+    binary = worker_binary()
+    if binary is None:
+        return "no lookout-worker binary: run `cargo build --release -p lookout-sim` (or set $LOOKOUT_WORKER)"
+    if not has_daemon_mode(binary):
+        return f"{binary} has no daemon mode yet (`lookout-worker --help` lists no --namespace)"
+    return None
+
+
+class WorkerProcess:
+    """A ``lookout-worker`` daemon child process listening on ``endpoint``."""
+
+    def __init__(self, binary: Path, namespace: str, endpoint: str, worker_id: str, capacity: int, threads: int | None) -> None:
+        self.namespace, self.endpoint, self.worker_id = namespace, endpoint, worker_id
+        args = [
+            str(binary), "--namespace", namespace, "--id", worker_id, "--capacity", str(capacity),
+            "--listen", endpoint, "--no-multicast-scouting", "--lease-ms", "1000",
+        ]
+        if threads is not None:
+            args += ["--threads", str(threads)]
+        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+    def kill(self, signal_number: int = 9) -> None:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal_number)
+            self.proc.wait(timeout=10)
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+@pytest.fixture
+def worker() -> Iterator[Callable[..., WorkerProcess]]:
+    """Factory of real ``lookout-worker`` daemons on ``tcp/127.0.0.1:<free port>``, multicast
+    scouting off (``--no-multicast-scouting``), in one unique namespace; stopped at teardown.
+
+    ``start(capacity=16)`` returns a :class:`WorkerProcess` once its info queryable answers;
+    ``start.namespace`` and ``start.endpoints`` are what a learner passes.
+    """
+    reason = skip_reason()
+    if reason:
+        pytest.skip(reason)
+    binary = worker_binary()
+    assert binary is not None
+    namespace = unique_namespace("real")
+    procs: list[WorkerProcess] = []
+    counter = itertools.count()
+
+    def start(capacity: int = 16, threads: int | None = None) -> WorkerProcess:
+        endpoint = f"tcp/127.0.0.1:{free_port()}"
+        proc = WorkerProcess(binary, namespace, endpoint, f"w{next(counter)}", capacity, threads)
+        procs.append(proc)
+        start.endpoints.append(endpoint)
+        _wait_listening(endpoint, proc)
+        return proc
+
+    start.namespace = namespace
+    start.endpoints = []
+    yield start
+    for proc in procs:
+        proc.stop()
+
+
+def _wait_listening(endpoint: str, proc: WorkerProcess, timeout_s: float = 20.0) -> None:
+    host, port = endpoint.removeprefix("tcp/").rsplit(":", 1)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if proc.proc.poll() is not None:
+            out = proc.proc.stdout.read() if proc.proc.stdout else ""
+            pytest.fail(f"lookout-worker exited with {proc.proc.returncode}:\n{out}")
+        try:
+            with socket.create_connection((host, int(port)), timeout=0.2):
+                return
+        except OSError:
+            time.sleep(0.05)
+    pytest.fail(f"lookout-worker did not listen on {endpoint} within {timeout_s} s")

@@ -1,0 +1,89 @@
+"""The gymnasium adapter: registered ids, gymnasium's and SB3's env checkers against a real
+worker, and the preset list matching the worker's."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from lookout.gym_env import LookoutEnv, register_envs
+from lookout.presets import PRESETS, gym_id
+
+pytestmark = pytest.mark.worker
+
+
+@pytest.fixture
+def env_kwargs(worker):
+    w = worker()
+    return dict(namespace=worker.namespace, connect=[w.endpoint], multicast=False, local_workers=0)
+
+
+def test_preset_ids_are_registered_for_every_preset():
+    register_envs()
+    assert gym_id("position_demo_maps") == "lookout/PositionDemoMaps-v0"
+    assert all(gym_id(p) in gym.registry for p in PRESETS)
+
+
+def test_python_preset_list_matches_the_worker(env_kwargs):
+    from lookout.transport import Transport, make_config
+
+    config = make_config(None, env_kwargs["connect"], multicast=False)
+    transport = Transport(env_kwargs["namespace"], "preset-check", config)
+    try:
+        infos = []
+        for _ in range(40):
+            infos = transport.worker_infos(1.0)
+            if infos:
+                break
+    finally:
+        transport.close()
+    assert infos, "the worker answers its info query"
+    assert sorted(PRESETS) == sorted(infos[0].presets)
+
+
+def test_gymnasium_check_env_passes(env_kwargs):
+    from gymnasium.utils.env_checker import check_env
+
+    register_envs()
+    env = gym.make("lookout/PatternBase-v0", **env_kwargs)
+    try:
+        check_env(env.unwrapped, skip_render_check=False)
+    finally:
+        env.close()
+
+
+def test_sb3_check_env_passes(env_kwargs):
+    from stable_baselines3.common.env_checker import check_env
+
+    env = LookoutEnv("position_history", **env_kwargs)
+    try:
+        check_env(env, warn=True)
+    finally:
+        env.close()
+
+
+def test_episode_end_returns_the_terminal_observation_then_the_next_episode(env_kwargs):
+    env = LookoutEnv("pattern_base", env_overrides={"episode_steps": 5}, **env_kwargs)
+    try:
+        first, _ = env.reset(seed=3)
+        for t in range(5):
+            obs, reward, terminated, truncated, info = env.step(np.zeros(4, np.float32))
+        assert (terminated, truncated) == (False, True)
+        assert obs in env.observation_space
+        nxt, _ = env.reset()
+        again, _ = env.reset(seed=3)
+        np.testing.assert_array_equal(again, first)
+        assert not np.array_equal(nxt, first), "the episode after the first is another game"
+    finally:
+        env.close()
+
+
+def test_render_returns_an_rgb_frame(env_kwargs):
+    env = LookoutEnv("pattern_base", render_mode="rgb_array", **env_kwargs)
+    try:
+        env.reset(seed=0)
+        frame = env.render()
+        assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    finally:
+        env.close()

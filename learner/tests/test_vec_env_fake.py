@@ -1,0 +1,337 @@
+"""``ZenohVecEnv`` over real Zenoh against in-process Python fake workers: placement, the
+auto-reset infos, seeding, worker loss and timeouts, capacity waits and the named errors."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from lookout import (
+    CapacityShort,
+    LookoutError,
+    NoWorkersFound,
+    ProtocolVersionMismatch,
+    StepRefused,
+    ZenohVecEnv,
+)
+from lookout import codec
+
+from conftest import free_port, loopback_config, unique_namespace
+from toy_env import EPISODE_STEPS, toy_map, toy_obs
+
+def make_env(fakes, num_envs: int, **kwargs) -> ZenohVecEnv:
+    kwargs.setdefault("seed", 3)
+    kwargs.setdefault("discover_timeout_s", 5.0)
+    kwargs.setdefault("capacity_wait_s", 5.0)
+    return ZenohVecEnv(num_envs, namespace=fakes.namespace, zenoh_config=loopback_config(fakes.endpoints), **kwargs)
+
+
+def zeros(n: int) -> np.ndarray:
+    return np.zeros((n, 2), np.float32)
+
+
+def test_spaces_come_from_the_worker_and_reset_gives_episode_zero(fake_workers) -> None:
+    fake_workers(capacity=8)
+    env = make_env(fake_workers, 4)
+    try:
+        assert env.observation_space.shape == (4,) and env.observation_space.dtype == np.float32
+        assert env.action_space.shape == (2,) and env.action_space.low.min() == -1.0
+        assert env.render_mode == "rgb_array"
+        obs = env.reset()
+        assert obs.shape == (4, 4)
+        for i in range(4):
+            np.testing.assert_array_equal(obs[i], toy_obs(3, i, 0, 0))
+        assert env.reset_infos == [{}, {}, {}, {}]
+    finally:
+        env.close()
+
+
+def test_auto_reset_fills_terminal_observation_and_episode(fake_workers) -> None:
+    fake_workers(capacity=8)
+    env = make_env(fake_workers, 2)
+    try:
+        prev = env.reset()
+        for step in range(1, EPISODE_STEPS + 1):
+            obs, rewards, dones, infos = env.step(zeros(2))
+            np.testing.assert_array_equal(rewards, [0.5, 0.5])
+            assert rewards.dtype == np.float32 and dones.dtype == bool
+            if step < EPISODE_STEPS:
+                assert not dones.any()
+                assert all("terminal_observation" not in info for info in infos)
+                assert all(info["TimeLimit.truncated"] is False for info in infos)
+            prev_step = obs
+        assert dones.all()
+        for i, info in enumerate(infos):
+            np.testing.assert_array_equal(info["terminal_observation"], toy_obs(3, i, 0, EPISODE_STEPS))
+            np.testing.assert_array_equal(obs[i], toy_obs(3, i, 1, 0))
+            assert info["TimeLimit.truncated"] is True
+            assert info["episode"]["l"] == EPISODE_STEPS and info["episode"]["r"] == pytest.approx(2.5)
+            assert info["lookout.metrics"]["mean_ball_confidence"] == 0.5
+        del prev, prev_step
+    finally:
+        env.close()
+
+
+def test_dict_observations_with_maps(fake_workers) -> None:
+    fake_workers(capacity=4, map_shape=(2, 3, 5))
+    env = make_env(fake_workers, 2)
+    try:
+        assert set(env.observation_space.spaces) == {"vec", "map"}
+        assert env.observation_space["map"].dtype == np.uint8
+        obs = env.reset()
+        assert obs["map"].shape == (2, 2, 3, 5)
+        np.testing.assert_array_equal(obs["map"][1], toy_map(1, 0, 0, (2, 3, 5)))
+        for _ in range(EPISODE_STEPS):
+            obs, _, dones, infos = env.step(zeros(2))
+        term = infos[1]["terminal_observation"]
+        np.testing.assert_array_equal(term["map"], toy_map(1, 0, EPISODE_STEPS, (2, 3, 5)))
+        np.testing.assert_array_equal(term["vec"], toy_obs(3, 1, 0, EPISODE_STEPS))
+        assert env.observation_space.contains({k: v[0] for k, v in obs.items()})
+    finally:
+        env.close()
+
+
+def test_seed_is_consumed_at_the_next_reset(fake_workers) -> None:
+    fake_workers(capacity=4)
+    env = make_env(fake_workers, 2, seed=3)
+    try:
+        env.reset()
+        assert env.seed(11) == [11, 11]
+        assert env.run_seed == 3  # not yet
+        obs = env.reset()
+        assert env.run_seed == 11
+        np.testing.assert_array_equal(obs[1], toy_obs(11, 1, 0, 0))
+        obs = env.reset()  # no new seed: the stream continues with the next episode
+        np.testing.assert_array_equal(obs[1], toy_obs(11, 1, 1, 0))
+    finally:
+        env.close()
+
+
+def trajectory(env: ZenohVecEnv, steps: int) -> list[np.ndarray]:
+    out = [env.reset()]
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        obs, rewards, dones, _ = env.step(rng.uniform(-1, 1, (env.num_envs, 2)).astype(np.float32))
+        out += [obs, rewards, dones]
+    return out
+
+
+def test_same_seed_same_trajectories_on_one_or_three_workers(fake_workers) -> None:
+    one = fake_workers(capacity=6)
+    env = make_env(fake_workers, 6, seed=5)
+    assert [w for w, _ in env.placement()] == [one.wid]
+    single = trajectory(env, 12)
+    env.close()
+    one.close()
+    fake_workers.endpoints.clear()
+    for _ in range(3):
+        fake_workers(capacity=2)
+    env = make_env(fake_workers, 6, seed=5)
+    assert len(env.placement()) == 3
+    spread = trajectory(env, 12)
+    env.close()
+    for a, b in zip(single, spread, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_placement_spreads_envs_by_free_capacity(fake_workers) -> None:
+    fake_workers(worker_id="small", capacity=4)
+    fake_workers(worker_id="big", capacity=12)
+    env = make_env(fake_workers, 8)
+    try:
+        assert env.placement() == [("big", [0, 1, 2, 3, 4, 5]), ("small", [6, 7])]
+    finally:
+        env.close()
+
+
+def test_capacity_short_waits_then_names_the_shortfall(fake_workers, caplog) -> None:
+    fake_workers(capacity=2)
+    caplog.set_level(logging.WARNING, "lookout")
+    t0 = time.monotonic()
+    with pytest.raises(CapacityShort, match=r"4 env slots needed, 2 free") as caught:
+        make_env(fake_workers, 4, capacity_wait_s=0.6)
+    assert 0.5 < time.monotonic() - t0 < 5
+    assert caught.value.namespace == fake_workers.namespace
+    assert "waiting for 4 free env slots" in caplog.text
+
+
+def test_capacity_wait_ends_when_a_worker_joins(fake_workers) -> None:
+    fake_workers(capacity=2)
+    learner_endpoint = f"tcp/127.0.0.1:{free_port()}"
+    config = loopback_config(fake_workers.endpoints)
+    config["listen"] = {"endpoints": [learner_endpoint]}
+    joiner = threading.Timer(0.8, lambda: fake_workers(capacity=2, connect=[learner_endpoint]))
+    joiner.start()
+    env = ZenohVecEnv(4, namespace=fake_workers.namespace, zenoh_config=config, capacity_wait_s=10)
+    try:
+        assert sum(len(idx) for _, idx in env.placement()) == 4
+        assert len(env.placement()) == 2
+    finally:
+        joiner.join()
+        env.close()
+
+
+@pytest.mark.parametrize("how", ["token", "goodbye", "timeout"])
+def test_a_lost_worker_costs_a_truncated_step_not_the_run(fake_workers, how: str) -> None:
+    a = fake_workers(worker_id="a", capacity=4)
+    fake_workers(worker_id="b", capacity=8)
+    env = make_env(fake_workers, 8, step_timeout_s=0.5)
+    try:
+        hosted = dict(env.placement())
+        on_a = hosted["a"]
+        env.reset()
+        for _ in range(2):
+            last, _, _, _ = env.step(zeros(8))
+        if how == "token":
+            a.close()
+        elif how == "goodbye":
+            a.hang = True
+            a.goodbye("SIGTERM")
+        else:
+            a.hang = True
+        time.sleep(0.2 if how != "timeout" else 0.0)
+        t0 = time.monotonic()
+        obs, rewards, dones, infos = env.step(zeros(8))
+        assert time.monotonic() - t0 < 3.0
+        for i in range(8):
+            if i in on_a:
+                assert dones[i] and rewards[i] == 0.0
+                assert infos[i]["lookout.worker_lost"] is True
+                assert infos[i]["TimeLimit.truncated"] is True
+                assert "episode" not in infos[i]
+                np.testing.assert_array_equal(infos[i]["terminal_observation"], last[i])
+                # reopened on b, continuing with the env's next episode
+                np.testing.assert_array_equal(obs[i], toy_obs(3, i, 1, 0))
+            else:
+                assert not dones[i] and "lookout.worker_lost" not in infos[i]
+                np.testing.assert_array_equal(obs[i], toy_obs(3, i, 0, 3))
+        assert [w for w, _ in env.placement()] == ["b", "b"]
+        for _ in range(EPISODE_STEPS):
+            obs, _, dones, infos = env.step(zeros(8))
+        assert dones[on_a].all() and not dones[hosted["b"]].any()  # reopened envs started later
+    finally:
+        env.close()
+
+
+def test_losing_every_worker_waits_then_raises(fake_workers) -> None:
+    a = fake_workers(capacity=4)
+    env = make_env(fake_workers, 2, capacity_wait_s=0.5)
+    try:
+        env.reset()
+        a.close()
+        time.sleep(0.2)
+        with pytest.raises(NoWorkersFound, match=fake_workers.namespace):
+            env.step(zeros(2))
+    finally:
+        env.close()
+
+
+def test_no_workers_found_names_the_namespace() -> None:
+    namespace = unique_namespace("empty")
+    t0 = time.monotonic()
+    with pytest.raises(NoWorkersFound, match=rf"namespace '{namespace}' within 0.5 s"):
+        ZenohVecEnv(2, namespace=namespace, zenoh_config=loopback_config([]), discover_timeout_s=0.5)
+    assert time.monotonic() - t0 < 5
+
+
+def test_a_worker_of_another_protocol_version_is_named(fake_workers) -> None:
+    fake_workers(protocol_version=codec.PROTOCOL_VERSION + 1)
+    with pytest.raises(ProtocolVersionMismatch, match=r"speaks v1, the message \(.*\) is v2") as caught:
+        make_env(fake_workers, 2, discover_timeout_s=0.5)
+    assert (caught.value.ours, caught.value.theirs) == (1, 2)
+
+
+def test_an_unknown_preset_lists_the_offered_ones(fake_workers) -> None:
+    fake_workers(presets=("pattern_base", "position_base"))
+    with pytest.raises(LookoutError, match="offers preset 'nope'; offered: pattern_base, position_base"):
+        make_env(fake_workers, 2, env="nope")
+
+
+def test_a_refused_step_raises_at_once(fake_workers) -> None:
+    fake_workers(capacity=4)
+    env = make_env(fake_workers, 2, step_timeout_s=10)
+    try:
+        env.reset()
+        session = env._fleet.sessions[0]
+
+        class ShortEncoder:  # sends one action too few
+            def encode(self, seq: int, actions: np.ndarray) -> bytes:
+                return codec.encode_step_request(session.session_id, seq, actions.ravel()[:3])
+
+        session.encoder = ShortEncoder()
+        t0 = time.monotonic()
+        with pytest.raises(StepRefused, match="BadRequest: expected 4 actions, got 3"):
+            env.step(zeros(2))
+        assert time.monotonic() - t0 < 3
+    finally:
+        env.close()
+
+
+def test_attributes_render_and_methods(fake_workers) -> None:
+    fake_workers(capacity=2)
+    fake_workers(capacity=2)
+    env = make_env(fake_workers, 4)
+    try:
+        env.reset()
+        env.set_attr("difficulty", np.float32(0.5), indices=[0, -1])
+        assert env.get_attr("difficulty", indices=[3, 0]) == [0.5, 0.5]
+        env.set_attr("difficulty", 2)
+        assert env.get_attr("difficulty") == [2, 2, 2, 2]
+        assert env.get_attr("episode_index") == [0, 0, 0, 0]
+        assert env.env_method("get_wrapper_attr", "episode_index", indices=[1]) == [0]
+        with pytest.raises(AttributeError, match="missing"):
+            env.get_attr("missing")
+        assert env.has_attr("difficulty") and not env.has_attr("missing")
+        assert env.env_is_wrapped(object) == [False] * 4
+        with pytest.raises(AttributeError, match="no method 'custom'"):
+            env.env_method("custom")
+        frames = env.get_images()
+        assert len(frames) == 4 and frames[3].shape == (2, 4, 3) and frames[3][0, 0, 0] == 3
+        assert env.render().shape == (4, 8, 3)  # 4 frames tiled 2 x 2
+        assert env.env_method("render", indices=[2])[0][0, 0, 0] == 2
+    finally:
+        env.close()
+
+
+def test_close_is_idempotent_and_drains_a_pending_step(fake_workers) -> None:
+    worker = fake_workers(capacity=2)
+    env = make_env(fake_workers, 2)
+    env.reset()
+    env.step_async(zeros(2))
+    env.close()
+    env.close()
+    assert worker.sessions == {}  # the worker freed the slots
+    with pytest.raises(RuntimeError, match="closed"):
+        env.reset()
+
+
+def test_step_before_reset_and_bad_action_shapes(fake_workers) -> None:
+    fake_workers(capacity=2)
+    env = make_env(fake_workers, 2)
+    try:
+        with pytest.raises(RuntimeError, match="reset"):
+            env.step(zeros(2))
+        env.reset()
+        with pytest.raises(ValueError, match="expected 2 x 2 actions"):
+            env.step(np.zeros((2, 3)))
+        env.step(np.zeros(4))  # flat actions of the right size are fine
+    finally:
+        env.close()
+
+
+def test_reset_cancels_a_pending_step(fake_workers) -> None:
+    fake_workers(capacity=2)
+    env = make_env(fake_workers, 2)
+    try:
+        env.reset()
+        env.step_async(zeros(2))
+        obs = env.reset()
+        np.testing.assert_array_equal(obs[0], toy_obs(3, 0, 1, 0))
+        obs, _, _, _ = env.step(zeros(2))
+        np.testing.assert_array_equal(obs[0], toy_obs(3, 0, 1, 1))
+    finally:
+        env.close()

@@ -1,0 +1,205 @@
+//! The Zenoh flags every lookout program shares ([`ZenohArgs`]) and their conversion to a
+//! `zenoh::Config`: a JSON5 file (`--config`) if given, else the local default, then each flag
+//! on top. Any Zenoh setting the flags do not cover (TLS, user/password, access control, ...)
+//! comes from the file unchanged.
+
+use std::path::PathBuf;
+
+use serde_json::{json, Value};
+use zenoh::Config;
+
+/// The Zenoh lease lookout programs announce, milliseconds: peers notice a hung process after
+/// about 0.75 x this (a crashed one within milliseconds, by the closed TCP connection).
+pub const DEFAULT_LEASE_MS: u64 = 1000;
+
+/// The Zenoh session role.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Talk to other peers directly (one host, or a LAN).
+    Peer,
+    /// Go through a router (`--connect tcp/<router>:7447`).
+    Client,
+    /// Be a router others connect to.
+    Router,
+}
+
+impl Mode {
+    fn as_str(self) -> &'static str {
+        match self {
+            Mode::Peer => "peer",
+            Mode::Client => "client",
+            Mode::Router => "router",
+        }
+    }
+}
+
+/// Where and how to join the Zenoh network.
+///
+/// Without `--config`, the default keeps everything on this machine: peer mode, multicast
+/// scouting on the loopback interface only (`lo`), listening on `tcp/127.0.0.1:<any port>`,
+/// so workers and learners on one host find each other and no traffic leaves it.
+#[derive(clap::Args, Debug, Clone, PartialEq, Eq)]
+pub struct ZenohArgs {
+    /// Zenoh mode [default: peer, or the --config file's].
+    #[arg(long, value_enum)]
+    pub mode: Option<Mode>,
+    /// Endpoint to connect to, e.g. `tcp/10.0.0.5:7447` (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub connect: Vec<String>,
+    /// Endpoint to listen on, e.g. `tcp/0.0.0.0:7447` (repeatable).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Vec<String>,
+    /// A Zenoh JSON5 configuration file (TLS, user/password, access control, ...); the other
+    /// flags are applied on top of it.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Switch multicast scouting off: peers then meet only through --connect/--listen.
+    #[arg(long)]
+    pub no_multicast_scouting: bool,
+    /// Zenoh lease announced by this process, milliseconds.
+    #[arg(long, value_name = "MS", default_value_t = DEFAULT_LEASE_MS)]
+    pub lease_ms: u64,
+}
+
+impl Default for ZenohArgs {
+    fn default() -> Self {
+        ZenohArgs {
+            mode: None,
+            connect: Vec::new(),
+            listen: Vec::new(),
+            config: None,
+            no_multicast_scouting: false,
+            lease_ms: DEFAULT_LEASE_MS,
+        }
+    }
+}
+
+/// A Zenoh configuration that could not be built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ZenohConfigError {
+    /// The `--config` file could not be read or parsed.
+    #[error("cannot load the Zenoh configuration {}: {cause}", path.display())]
+    File {
+        /// The file.
+        path: PathBuf,
+        /// Zenoh's error.
+        cause: String,
+    },
+    /// Zenoh refused a value (an endpoint that does not parse, for instance).
+    #[error("Zenoh refused `{key}` = {value}: {cause}")]
+    Value {
+        /// The configuration key.
+        key: &'static str,
+        /// The value, as JSON.
+        value: String,
+        /// Zenoh's error.
+        cause: String,
+    },
+}
+
+fn set(config: &mut Config, key: &'static str, value: Value) -> Result<(), ZenohConfigError> {
+    let value = value.to_string();
+    config
+        .insert_json5(key, &value)
+        .map_err(|err| ZenohConfigError::Value {
+            key,
+            value,
+            cause: err.to_string(),
+        })
+}
+
+/// Peer mode, multicast scouting on `lo` only, listening on `tcp/127.0.0.1:0`.
+fn local_default() -> Result<Config, ZenohConfigError> {
+    let mut config = Config::default();
+    set(&mut config, "mode", json!("peer"))?;
+    set(&mut config, "scouting/multicast/enabled", json!(true))?;
+    set(&mut config, "scouting/multicast/interface", json!("lo"))?;
+    set(&mut config, "listen/endpoints", json!(["tcp/127.0.0.1:0"]))?;
+    Ok(config)
+}
+
+impl TryFrom<&ZenohArgs> for Config {
+    type Error = ZenohConfigError;
+
+    fn try_from(args: &ZenohArgs) -> Result<Config, ZenohConfigError> {
+        let mut config = match &args.config {
+            Some(path) => Config::from_file(path).map_err(|err| ZenohConfigError::File {
+                path: path.clone(),
+                cause: err.to_string(),
+            })?,
+            None => local_default()?,
+        };
+        if let Some(mode) = args.mode {
+            set(&mut config, "mode", json!(mode.as_str()))?;
+        }
+        if !args.connect.is_empty() {
+            set(&mut config, "connect/endpoints", json!(args.connect))?;
+        }
+        if !args.listen.is_empty() {
+            set(&mut config, "listen/endpoints", json!(args.listen))?;
+        }
+        if args.no_multicast_scouting {
+            set(&mut config, "scouting/multicast/enabled", json!(false))?;
+        }
+        set(&mut config, "transport/link/tx/lease", json!(args.lease_ms))?;
+        Ok(config)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn get(config: &Config, key: &str) -> String {
+        config.get_json(key).unwrap()
+    }
+
+    #[test]
+    fn the_default_stays_on_this_machine() {
+        let config = Config::try_from(&ZenohArgs::default()).unwrap();
+        assert_eq!(get(&config, "mode"), "\"peer\"");
+        assert_eq!(get(&config, "scouting/multicast/interface"), "\"lo\"");
+        assert_eq!(get(&config, "listen/endpoints"), "[\"tcp/127.0.0.1:0\"]");
+        assert_eq!(get(&config, "transport/link/tx/lease"), "1000");
+    }
+
+    #[test]
+    fn flags_win_over_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("zenoh.json5");
+        std::fs::write(
+            &path,
+            r#"{ mode: "client", connect: { endpoints: ["tcp/10.0.0.1:7447"] } }"#,
+        )
+        .unwrap();
+        let args = ZenohArgs {
+            config: Some(path),
+            mode: Some(Mode::Router),
+            listen: vec!["tcp/127.0.0.1:7450".into()],
+            no_multicast_scouting: true,
+            ..ZenohArgs::default()
+        };
+        let config = Config::try_from(&args).unwrap();
+        assert_eq!(get(&config, "mode"), "\"router\"");
+        assert_eq!(get(&config, "connect/endpoints"), "[\"tcp/10.0.0.1:7447\"]");
+        assert_eq!(get(&config, "listen/endpoints"), "[\"tcp/127.0.0.1:7450\"]");
+        assert_eq!(get(&config, "scouting/multicast/enabled"), "false");
+    }
+
+    #[test]
+    fn errors_name_the_file_or_the_value() {
+        let missing = ZenohArgs {
+            config: Some("/nonexistent/zenoh.json5".into()),
+            ..ZenohArgs::default()
+        };
+        let err = Config::try_from(&missing).unwrap_err();
+        assert!(err.to_string().contains("/nonexistent/zenoh.json5"), "{err}");
+        let bad = ZenohArgs {
+            connect: vec!["not an endpoint".into()],
+            ..ZenohArgs::default()
+        };
+        let err = Config::try_from(&bad).unwrap_err();
+        assert!(err.to_string().contains("connect/endpoints"), "{err}");
+    }
+}

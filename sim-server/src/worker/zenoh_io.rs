@@ -1,0 +1,302 @@
+//! The worker's only contact with Zenoh: its declarations, the callbacks and tasks that feed
+//! the [`Service`], and [`run`], which ties them to the shutdown signal.
+//!
+//! Declared by a running worker (keys from `lookout_proto::keyexpr`):
+//! - liveliness token `worker_token(ns, id)`;
+//! - queryables `worker_info(ns, id)` (answered on a tokio task) and `worker_control(ns, id)`
+//!   (each request on a blocking thread: opens build envs, renders paint frames);
+//! - a callback subscriber on `step_actions_all(ns, id)`: the step runs in the callback and
+//!   the reply is published from it (see the module docs of `worker` for why);
+//! - a liveliness subscriber with history on `learner_tokens(ns)`;
+//! - one publisher per session on `step_results(..)`; refusals go to `step_errors(..)`.
+
+use std::future::Future;
+use std::sync::Arc;
+use std::time::Duration;
+
+use lookout_proto::{encode, keyexpr, Goodbye};
+use tokio::sync::{broadcast, mpsc};
+use tracing::{info, warn};
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::pubsub::{Publisher, Subscriber};
+use zenoh::qos::CongestionControl;
+use zenoh::query::{Query, Queryable};
+use zenoh::sample::{Sample, SampleKind};
+use zenoh::{Session, Wait};
+
+use super::error::WorkerError;
+use super::service::{Service, Transport};
+use super::settings::Settings;
+use super::shutdown::Shutdown;
+
+/// How often throughput is sampled and token-less learners are reaped.
+const HOUSEKEEPING_PERIOD: Duration = Duration::from_secs(1);
+
+/// Publishes a worker's step replies and errors on its Zenoh session.
+pub(crate) struct ZenohTransport {
+    session: Session,
+    namespace: String,
+    worker_id: String,
+}
+
+impl Transport for ZenohTransport {
+    type Outbox = Publisher<'static>;
+
+    fn outbox(&self, learner_id: &str, session_id: u64) -> Result<Publisher<'static>, String> {
+        let key = keyexpr::step_results(&self.namespace, &self.worker_id, learner_id, session_id);
+        self.session
+            .declare_publisher(key)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(|err| err.to_string())
+    }
+
+    fn publish_reply(&self, outbox: &Publisher<'static>, bytes: &[u8]) {
+        if let Err(err) = outbox.put(bytes).wait() {
+            warn!(key = %outbox.key_expr(), cause = %err, "step reply not published");
+        }
+    }
+
+    fn publish_error(&self, learner_id: &str, session_id: u64, bytes: &[u8]) {
+        let key = keyexpr::step_errors(&self.namespace, &self.worker_id, learner_id, session_id);
+        if let Err(err) = self.session.put(&key, bytes).wait() {
+            warn!(%key, cause = %err, "step error not published");
+        }
+    }
+}
+
+type Worker = Service<ZenohTransport>;
+
+fn declare_error<'a>(what: &'static str, key: &'a str) -> impl FnOnce(zenoh::Error) -> WorkerError + 'a {
+    move |err| WorkerError::Declare {
+        what,
+        key: key.to_owned(),
+        cause: err.to_string(),
+    }
+}
+
+/// Serves env slots on `session` until `shutdown` resolves (with the reason, e.g.
+/// `"SIGTERM"`), then publishes a `Goodbye`, withdraws the liveliness token, frees every
+/// session and closes the Zenoh session.
+pub async fn run(
+    session: Session,
+    settings: Settings,
+    shutdown: impl Future<Output = &'static str>,
+) -> Result<(), WorkerError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(settings.threads.max(1))
+        .thread_name(|i| format!("lookout-step-{i}"))
+        .build()
+        .map_err(|err| WorkerError::Pool(err.to_string()))?;
+    let (ns, id) = (settings.namespace.clone(), settings.worker_id.clone());
+    let transport = ZenohTransport {
+        session: session.clone(),
+        namespace: ns.clone(),
+        worker_id: id.clone(),
+    };
+    let worker = Arc::new(Service::new(settings, transport, Arc::new(pool)));
+    // Tasks hold a `Shutdown` and a clone of `done`; `run` drops `notify` to stop them and
+    // waits until every `done` clone is gone.
+    let (notify, _) = broadcast::channel::<()>(1);
+    let (done, mut all_done) = mpsc::channel::<()>(1);
+    let steps = declare_steps(&session, &worker).await?;
+    let control_key = keyexpr::worker_control(&ns, &id);
+    let control = session
+        .declare_queryable(&control_key)
+        .await
+        .map_err(declare_error("control queryable", &control_key))?;
+    let info_key = keyexpr::worker_info(&ns, &id);
+    let info_queryable = session
+        .declare_queryable(&info_key)
+        .await
+        .map_err(declare_error("info queryable", &info_key))?;
+    let learners_key = keyexpr::learner_tokens(&ns);
+    let learners = session
+        .liveliness()
+        .declare_subscriber(&learners_key)
+        .history(true)
+        .await
+        .map_err(declare_error("learner liveliness subscriber", &learners_key))?;
+    let listener = || Shutdown::new(notify.subscribe());
+    tokio::spawn(serve_control(
+        control,
+        Arc::clone(&worker),
+        listener(),
+        done.clone(),
+    ));
+    tokio::spawn(serve_info(
+        info_queryable,
+        Arc::clone(&worker),
+        listener(),
+        done.clone(),
+    ));
+    tokio::spawn(watch_learners(
+        learners,
+        Arc::clone(&worker),
+        listener(),
+        done.clone(),
+    ));
+    tokio::spawn(housekeeping(Arc::clone(&worker), listener(), done.clone()));
+    let token_key = keyexpr::worker_token(&ns, &id);
+    let token = session
+        .liveliness()
+        .declare_token(&token_key)
+        .await
+        .map_err(declare_error("liveliness token", &token_key))?;
+    info!(worker = %id, namespace = %ns, capacity = worker.table.capacity(), threads = worker.settings.threads, "worker ready");
+    let reason = shutdown.await;
+    info!(reason, "shutting down");
+    say_goodbye(&session, &worker, reason).await;
+    drop((notify, done));
+    let _ = all_done.recv().await;
+    finish(session, token, steps, &worker).await;
+    Ok(())
+}
+
+async fn declare_steps(session: &Session, worker: &Arc<Worker>) -> Result<Subscriber<()>, WorkerError> {
+    let key = keyexpr::step_actions_all(&worker.settings.namespace, &worker.settings.worker_id);
+    let service = Arc::clone(worker);
+    if std::env::var_os("LOOKOUT_STEP_THREAD").is_some() {
+        let (tx, rx) = std::sync::mpsc::channel::<Sample>();
+        let stepper = Arc::clone(worker);
+        std::thread::spawn(move || {
+            let pool = Arc::clone(stepper.pool_for_bench());
+            pool.install(move || {
+                while let Ok(sample) = rx.recv() {
+                    stepper.step(sample.key_expr().as_str(), &sample.payload().to_bytes());
+                }
+            })
+        });
+        return session
+            .declare_subscriber(&key)
+            .callback(move |sample: Sample| {
+                let _ = tx.send(sample);
+            })
+            .await
+            .map_err(declare_error("step subscriber", &key));
+    }
+    session
+        .declare_subscriber(&key)
+        .callback(move |sample: Sample| {
+            service.step(sample.key_expr().as_str(), &sample.payload().to_bytes());
+        })
+        .await
+        .map_err(declare_error("step subscriber", &key))
+}
+
+async fn say_goodbye(session: &Session, worker: &Worker, reason: &str) {
+    let key = keyexpr::worker_goodbye(&worker.settings.namespace, &worker.settings.worker_id);
+    let goodbye = Goodbye {
+        worker_id: worker.settings.worker_id.clone(),
+        reason: reason.to_owned(),
+    };
+    let put = session
+        .put(&key, encode(&goodbye))
+        .congestion_control(CongestionControl::Block);
+    if let Err(err) = put.await {
+        warn!(%key, cause = %err, "goodbye not published");
+    }
+}
+
+/// Stops the data plane, withdraws the token, frees the sessions and closes Zenoh, in that
+/// order (learners see the goodbye first, then the token disappear).
+async fn finish(session: Session, token: LivelinessToken, steps: Subscriber<()>, worker: &Worker) {
+    if let Err(err) = steps.undeclare().await {
+        warn!(cause = %err, "step subscriber not undeclared");
+    }
+    if let Err(err) = token.undeclare().await {
+        warn!(cause = %err, "liveliness token not undeclared");
+    }
+    let freed = worker.table.clear();
+    info!(sessions = freed, "sessions freed");
+    if let Err(err) = session.close().await {
+        warn!(cause = %err, "zenoh session did not close cleanly");
+    }
+}
+
+async fn serve_control(
+    queryable: Queryable<FifoChannelHandler<Query>>,
+    worker: Arc<Worker>,
+    mut shutdown: Shutdown,
+    done: mpsc::Sender<()>,
+) {
+    loop {
+        let query = tokio::select! {
+            query = queryable.recv_async() => match query {
+                Ok(query) => query,
+                Err(_) => break,
+            },
+            () = shutdown.recv() => break,
+        };
+        let (worker, done) = (Arc::clone(&worker), done.clone());
+        tokio::task::spawn_blocking(move || {
+            let payload = query.payload().map(|p| p.to_bytes()).unwrap_or_default();
+            let reply = encode(&worker.control(&payload));
+            if let Err(err) = query.reply(query.key_expr().clone(), reply).wait() {
+                warn!(cause = %err, "control reply not sent");
+            }
+            drop(done);
+        });
+    }
+}
+
+async fn serve_info(
+    queryable: Queryable<FifoChannelHandler<Query>>,
+    worker: Arc<Worker>,
+    mut shutdown: Shutdown,
+    _done: mpsc::Sender<()>,
+) {
+    loop {
+        let query = tokio::select! {
+            query = queryable.recv_async() => match query {
+                Ok(query) => query,
+                Err(_) => break,
+            },
+            () = shutdown.recv() => break,
+        };
+        let reply = encode(&worker.info());
+        if let Err(err) = query.reply(query.key_expr().clone(), reply).await {
+            warn!(cause = %err, "info reply not sent");
+        }
+    }
+}
+
+async fn watch_learners(
+    subscriber: Subscriber<FifoChannelHandler<Sample>>,
+    worker: Arc<Worker>,
+    mut shutdown: Shutdown,
+    _done: mpsc::Sender<()>,
+) {
+    loop {
+        let sample = tokio::select! {
+            sample = subscriber.recv_async() => match sample {
+                Ok(sample) => sample,
+                Err(_) => break,
+            },
+            () = shutdown.recv() => break,
+        };
+        let key = sample.key_expr().as_str();
+        let Some(learner) = keyexpr::parse_learner_token(&worker.settings.namespace, key) else {
+            warn!(%key, "liveliness token that names no learner, ignored");
+            continue;
+        };
+        match sample.kind() {
+            SampleKind::Put => worker.learner_alive(learner),
+            SampleKind::Delete => worker.learner_gone(learner),
+        }
+    }
+}
+
+async fn housekeeping(worker: Arc<Worker>, mut shutdown: Shutdown, _done: mpsc::Sender<()>) {
+    let mut ticks = tokio::time::interval(HOUSEKEEPING_PERIOD);
+    loop {
+        tokio::select! {
+            _ = ticks.tick() => {
+                worker.stats.tick();
+                worker.reap_tokenless();
+            }
+            () = shutdown.recv() => break,
+        }
+    }
+}
