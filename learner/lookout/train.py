@@ -63,6 +63,8 @@ class TrainArgs:
     """Show a progress bar with steps/s."""
     step_timeout_s: float = 5.0
     """A worker that does not answer a step within this is dropped."""
+    discover_timeout_s: float = 3.0
+    """How long to look for workers in the namespace before starting local ones, s."""
 
 
 class TimingCallback(BaseCallback):
@@ -162,7 +164,7 @@ def write_record(run_dir: Path, args: TrainArgs, venv, timing: TimingCallback | 
     record = {
         "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
         "ppo": ppo_preset(args.preset).record(),
-        "env_spec": venv.env_spec_record(),
+        "env_spec": asdict(venv.spec),
         "versions": versions(),
         "timing": timing.summary() if timing else None,
         **extra,
@@ -187,6 +189,7 @@ def train(args: TrainArgs) -> Path:
         step_timeout_s=args.step_timeout_s,
         env_overrides=args.env_overrides,
         profile=args.profile,
+        discover_timeout_s=args.discover_timeout_s,
     )
     try:
         model = build_model(args, venv, run_dir)
