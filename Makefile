@@ -1,18 +1,30 @@
 # lookout: one entry point for a fresh machine.
-#   make demo   builds everything and runs the main job
-#   make test   builds everything and runs every test
+#   make demo   sets everything up and runs the main job
+#   make test   sets everything up and runs every test
 CARGO ?= cargo
+PYTHON ?= python3
 OUT ?= out
+VENV := .venv
+PY := $(VENV)/bin/python
 WORKER := target/release/lookout-worker
+STAMP := $(VENV)/.installed
 
-.PHONY: all build demo test bench clean
+.PHONY: all build venv demo test test-rust test-python bench clean
 
-all: build
+all: build venv
 
 build:
 	$(CARGO) build --release --workspace --locked
 
-demo: build
+# The Python learner in a virtual environment, reinstalled when its dependencies change.
+venv: $(STAMP)
+$(STAMP): learner/pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e 'learner[report,export,test]'
+	touch $(STAMP)
+
+demo: build venv
 	@mkdir -p $(OUT)
 	@echo ">> [demo] baselines on 10 seeded games, default profile (thesis)"
 	$(WORKER) baselines --env position_base --episodes 10 --seed 0 --png $(OUT)/demo.png
@@ -22,8 +34,13 @@ demo: build
 	$(WORKER) bench --env pattern_base --envs 64 --seconds 3
 	$(WORKER) bench --env pattern_base_maps --envs 64 --seconds 3
 
-test:
+test: build venv test-rust test-python
+
+test-rust:
 	$(CARGO) test --workspace --locked
+
+test-python: build venv
+	$(PY) -m pytest learner/tests -q
 
 bench: build
 	$(WORKER) bench --env pattern_base --envs 256 --seconds 5 --threads 1 --json
@@ -32,4 +49,4 @@ bench: build
 
 clean:
 	$(CARGO) clean
-	rm -rf $(OUT)
+	rm -rf $(OUT) $(VENV)
