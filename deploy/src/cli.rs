@@ -33,6 +33,19 @@ pub struct Args {
     pub log_level: String,
 }
 
+impl Args {
+    /// The tracing filter: a bare level applies to lookout's crates, everything else logs
+    /// warnings; a filter with `=` or `,` is taken as it is.
+    pub fn log_directives(&self) -> String {
+        let level = self.log_level.trim();
+        if level.contains(['=', ',']) {
+            level.to_owned()
+        } else {
+            format!("warn,lookout_deploy={level},lookout_sim={level}")
+        }
+    }
+}
+
 /// The subcommands.
 #[derive(Subcommand, Debug)]
 pub enum Command {
@@ -173,6 +186,11 @@ mod tests {
         assert_eq!(
             (eval.episodes, eval.seed, eval.model.profile),
             (10, 0, Some(Profile::Reference))
+        );
+        let quiet = Args::try_parse_from(["lookout-deploy", "--log-level", "debug", "eval", "--model", "p"]);
+        assert_eq!(
+            quiet.unwrap().log_directives(),
+            "warn,lookout_deploy=debug,lookout_sim=debug"
         );
     }
 

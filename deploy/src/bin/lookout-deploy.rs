@@ -11,7 +11,7 @@ use tracing_subscriber::EnvFilter;
 
 fn main() -> Result<()> {
     let args = Args::parse();
-    let filter = EnvFilter::try_new(&args.log_level)
+    let filter = EnvFilter::try_new(args.log_directives())
         .with_context(|| format!("bad --log-level {:?}", args.log_level))?;
     tracing_subscriber::fmt()
         .with_env_filter(filter)

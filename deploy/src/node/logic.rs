@@ -3,13 +3,14 @@
 //!
 //! Each valid [`RobotState`] replaces the latest snapshot. On a [`tick`](HeadNode::tick) with a
 //! snapshot newer than the last goal, the node builds the observation with the sim's
-//! [`HeadBridge`], runs the policy and returns an [`GoalStatus::Active`] goal (radians, inside
+//! [`HeadBridge`], runs the policy and returns a [`GoalStatus::Active`] goal (radians, inside
 //! the joint range). With no valid state for longer than the staleness limit it returns a hold
 //! goal instead, every tick: the last measured neck position (clamped into the joint range) with
 //! [`GoalStatus::HoldStaleInput`], logging one warning when the hold starts. The bridge is reset
 //! on the hold, so the policy restarts its histories (and phase) when states return, as at
 //! the start of an episode. A non-finite policy output gives a
-//! [`GoalStatus::HoldBadOutput`] hold. Before any valid state the node returns nothing.
+//! [`GoalStatus::HoldBadOutput`] hold. Before any valid state the node returns nothing (and
+//! warns once when none came within the staleness limit).
 
 use std::time::{Duration, Instant};
 
@@ -54,6 +55,9 @@ pub struct HeadNode {
     maps: Vec<u8>,
     stale_after: Duration,
     latest: Option<Latest>,
+    /// The first tick, and whether the missing first state was reported.
+    first_tick: Option<Instant>,
+    missing_reported: bool,
     holding: bool,
     stats: NodeStats,
 }
@@ -69,6 +73,8 @@ impl HeadNode {
             bridge,
             stale_after,
             latest: None,
+            first_tick: None,
+            missing_reported: false,
             holding: false,
             stats: NodeStats::default(),
         }
@@ -106,7 +112,17 @@ impl HeadNode {
 
     /// The goal to publish at `now` (`wall_s`: UNIX time for its stamp), if any.
     pub fn tick(&mut self, now: Instant, wall_s: f64) -> Option<NeckGoal> {
-        let latest = self.latest.as_mut()?;
+        let first_tick = *self.first_tick.get_or_insert(now);
+        let Some(latest) = self.latest.as_mut() else {
+            if !self.missing_reported && now.saturating_duration_since(first_tick) > self.stale_after {
+                warn!(
+                    limit_s = self.stale_after.as_secs_f64(),
+                    "no valid robot state yet: the head is not driven"
+                );
+                self.missing_reported = true;
+            }
+            return None;
+        };
         let (snapshot, stamp_s, fresh) = (latest.snapshot, latest.stamp_s, !latest.used);
         latest.used = true;
         let age = now.saturating_duration_since(latest.received);
