@@ -1,6 +1,7 @@
 """The ``lookout`` command line.
 
 - ``lookout train``: PPO on the workers (starts local ones when none answer).
+- ``lookout export RUN --out policy.onnx``: the deterministic policy and value head as ONNX.
 - ``lookout workers start --count N``: worker daemons for this host, in the foreground.
 - ``lookout workers list``: who answers in a namespace.
 - ``lookout version``: package and protocol versions.
@@ -131,6 +132,20 @@ def train_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_parser(sub) -> None:
+    p = sub.add_parser("export", help="export a trained policy to ONNX (checked against torch)")
+    p.add_argument("run", type=Path, help="run folder (its model.zip) or a checkpoint .zip")
+    p.add_argument("--out", type=Path, default=Path("policy.onnx"))
+    p.add_argument("--samples", type=int, default=256, help="random observations of the parity check")
+    p.add_argument("--atol", type=float, default=1e-5, help="largest accepted |onnx - torch|")
+
+
+def export_command(args: argparse.Namespace) -> int:
+    from lookout.export import ExportArgs, run_export
+
+    return run_export(ExportArgs(run=args.run, out=args.out, samples=args.samples, atol=args.atol))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lookout`` console script."""
     parser = argparse.ArgumentParser(prog="lookout", description="lookout learner tools")
@@ -147,6 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     starting.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", help="Zenoh endpoint to listen on (repeatable; with --count 1)")
     _zenoh_args(starting)
     _train_parser(sub)
+    _export_parser(sub)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.command == "version":
@@ -154,6 +170,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.command == "train":
         return train_command(args)
+    if args.command == "export":
+        return export_command(args)
     if args.action == "start":
         return workers_start(args)
     return workers_list(args)
