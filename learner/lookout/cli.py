@@ -2,6 +2,7 @@
 
 - ``lookout train``: PPO on the workers (starts local ones when none answer).
 - ``lookout export RUN --out policy.onnx``: the deterministic policy and value head as ONNX.
+- ``lookout bench``: env-steps/s and step latency against SB3's vector envs, PPO time split.
 - ``lookout workers start --count N``: worker daemons for this host, in the foreground.
 - ``lookout workers list``: who answers in a namespace.
 - ``lookout version``: package and protocol versions.
@@ -146,6 +147,46 @@ def export_command(args: argparse.Namespace) -> int:
     return run_export(ExportArgs(run=args.run, out=args.out, samples=args.samples, atol=args.atol))
 
 
+def _bench_parser(sub) -> None:
+    from lookout.bench import BenchArgs
+
+    p = sub.add_parser("bench", help="benchmark ZenohVecEnv against SB3 vector envs; PPO time split")
+    d = BenchArgs()
+    p.add_argument("--envs", default=",".join(map(str, d.envs)), help="comma-separated env counts, e.g. 8,64")
+    p.add_argument("--seconds", type=float, default=d.seconds, help="measured time per cell, s")
+    p.add_argument("--warmup-s", type=float, default=d.warmup_s, help="untimed stepping before each cell, s")
+    p.add_argument("--out", type=Path, default=d.out, help="folder for bench.json and bench.md")
+    p.add_argument("--ppo-iterations", type=int, default=d.ppo_iterations, help="thesis-preset PPO iterations to time (0: skip)")
+    p.add_argument("--env", default=d.env, help="simulation preset")
+    p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default=d.device, help="torch device of the PPO split")
+    p.add_argument("--no-rust-sim", action="store_true", help="skip the raw simulation cells (lookout-worker bench)")
+    _zenoh_args(p)
+
+
+def bench_command(args: argparse.Namespace) -> int:
+    from lookout.bench import BenchArgs, markdown, run_bench
+
+    result = run_bench(
+        BenchArgs(
+            envs=[int(n) for n in args.envs.split(",") if n.strip()],
+            seconds=args.seconds,
+            warmup_s=args.warmup_s,
+            out=args.out,
+            ppo_iterations=args.ppo_iterations,
+            env=args.env,
+            seed=args.seed,
+            namespace=args.namespace,
+            connect=args.connect,
+            zenoh_config=args.config,
+            device=args.device,
+            rust_sim=not args.no_rust_sim,
+        )
+    )
+    print(markdown(result), end="")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lookout`` console script."""
     parser = argparse.ArgumentParser(prog="lookout", description="lookout learner tools")
@@ -163,6 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     _zenoh_args(starting)
     _train_parser(sub)
     _export_parser(sub)
+    _bench_parser(sub)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.command == "version":
@@ -172,6 +214,8 @@ def main(argv: list[str] | None = None) -> int:
         return train_command(args)
     if args.command == "export":
         return export_command(args)
+    if args.command == "bench":
+        return bench_command(args)
     if args.action == "start":
         return workers_start(args)
     return workers_list(args)

@@ -16,11 +16,11 @@
 //! - [`camera`]: the kinematic chain, projection, visibility, field-of-view footprint, look-at.
 //! - [`world_model`], [`action`], [`observation`], [`maps`], [`reward`], [`metrics`]: the
 //!   pieces of one step.
-//! - [`env`]: one environment; [`vec_env`]: N of them on all cores with auto-reset.
+//! - [`env`](mod@env): one environment; [`vec_env`]: N of them on all cores with auto-reset.
 //! - [`head`]: the same observation and action mapping outside an env, from robot-state
 //!   snapshots (the deployed head-behaviour node).
 //! - [`baselines`]: entropy sampling, the static scan pattern, random.
-//! - [`render`]: top-down pictures; [`bench`], [`evaluate`], [`baseline_report`]: tools.
+//! - [`render`]: top-down pictures; [`bench`](mod@bench), [`evaluate`], [`baseline_report`]: tools.
 //! - [`worker`]: the `lookout-worker` daemon serving env slots over Zenoh; [`client`]: the
 //!   Rust learner-side client and the load generator; [`cli`]: the binary's command line.
 //!

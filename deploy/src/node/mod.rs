@@ -5,7 +5,7 @@
 //! (`lookout/<ns>/robot/<rid>/neck_goal`). A timer ticks at `rate_hz`; each tick runs the
 //! policy once on the latest state if a new one arrived since the last goal (with
 //! `on_update`, the policy runs as each state arrives instead, and the ticks only watch for
-//! staleness). What a tick decides is [`HeadNode`]'s job ([`logic`](self::logic) docs): policy
+//! staleness). What a tick decides is [`HeadNode`]'s job (see the private `logic` module): policy
 //! goals, or holds after `stale_after` without a valid state. A state that does not decode or
 //! does not validate is counted, logged (the first and then every 100th) and ignored.
 

@@ -1,5 +1,5 @@
 //! The command line of `lookout-worker`, so the binary stays a few lines: clap definitions,
-//! their conversion to validated [`Settings`](crate::worker::Settings) and `zenoh::Config`, and
+//! their conversion to validated [`crate::worker::Settings`] and `zenoh::Config`, and
 //! the tool subcommands.
 //!
 //! `lookout-worker [FLAGS]` serves env slots (the daemon); `lookout-worker bench`,
@@ -58,7 +58,7 @@ pub struct ServeArgs {
     /// Namespace of every key: workers and learners meet only within one.
     #[arg(long, default_value = keyexpr::DEFAULT_NAMESPACE)]
     pub namespace: String,
-    /// Worker id [default: <hostname>-<pid>].
+    /// Worker id [default: HOSTNAME-PID].
     #[arg(long)]
     pub id: Option<String>,
     /// Env slots offered [default: 64 per thread].

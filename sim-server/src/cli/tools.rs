@@ -155,7 +155,7 @@ pub struct LoadgenArgs {
     /// Namespace of the workers.
     #[arg(long, default_value = keyexpr::DEFAULT_NAMESPACE)]
     pub namespace: String,
-    /// Learner id [default: loadgen-<pid>].
+    /// Learner id [default: loadgen-PID].
     #[arg(long)]
     pub learner_id: Option<String>,
     /// Print JSON.

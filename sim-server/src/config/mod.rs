@@ -3,8 +3,8 @@
 //! [`EnvConfig`] gathers the sub-configurations (action, observation, reward, camera, joints,
 //! world model, noise, motion). Defaults follow the thesis; [`Profile::Reference`] switches the
 //! parameters where the author's reference code differs (SPEC section 11). Named presets for the
-//! thesis configurations live in [`presets`](self::presets), overrides from TOML/YAML files in
-//! [`overrides`](self::overrides).
+//! thesis configurations ([`EnvConfig::preset`], [`preset_names`]) and overrides from TOML/YAML
+//! files ([`ConfigFile`]) live in the private submodules `presets` and `overrides`.
 
 mod overrides;
 mod presets;

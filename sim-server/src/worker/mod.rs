@@ -15,17 +15,25 @@
 //!
 //! # Threading
 //! Steps run inside the Zenoh subscriber callback: the callback decodes the request, locks the
-//! session, steps its `VecEnv` on the worker's rayon pool (`--threads`), encodes the reply
-//! into the session's reused buffer and publishes it with `.wait()`. Sessions step in parallel
-//! when their requests arrive on different links (a mutex per session, none across them).
-//! This was measured against a dedicated stepping thread fed by a channel; see the crate
-//! README's worker section for the numbers. Control requests run on tokio's blocking
-//! threads, info queries and liveliness events on tokio tasks.
+//! session, steps its `VecEnv`, encodes the reply into the session's reused buffer and
+//! publishes it with `.wait()`. Sessions step in parallel when their requests arrive on
+//! different links (a mutex per session, none across them). Sessions of fewer than
+//! [`Settings::parallel_min_envs`] envs (default 128) step serially on the callback thread;
+//! larger ones fan out over the worker's rayon pool (`--threads`).
+//!
+//! Why (release build, loopback, `lookout-worker loadgen`, the 2-core development VM): a
+//! dedicated stepping thread fed by a channel was within noise of the callback (best p50 at
+//! 8 envs 57 vs 51 us, 64 envs 594k vs 608k env steps/s) and costs a thread hand-off, so the
+//! callback stays. Waking pool threads is what hurts: 64 envs of `pattern_base` step in 27 us
+//! on the callback thread and in 47-71 us through the 2-thread pool, 8 envs in 4 us against
+//! 50-60 us. Control requests run on tokio's blocking threads (opens build envs, renders paint
+//! frames), info queries and liveliness events on tokio tasks.
 //!
 //! # Layout
 //! - [`run`] (`zenoh_io`): the Zenoh declarations, callbacks and tasks; the only file here
 //!   that imports `zenoh`.
-//! - `service`: request handling independent of Zenoh, behind a small `Transport` trait.
+//! - `service`, `steps`: request handling independent of Zenoh, behind a small `Transport`
+//!   trait (control plane and liveliness; data plane).
 //! - `table`: who owns which session, free slots, learner liveliness.
 //! - `session`, `attrs`, `spec`: one session's envs, attributes, renders and spaces.
 //! - [`Settings`] (`settings`), [`RequestError`]/[`StepRejection`]/[`WorkerError`] (`error`),
@@ -35,7 +43,7 @@
 //! ```no_run
 //! use lookout_sim::worker::{self, Settings};
 //!
-//! # async fn serve() -> Result<(), Box<dyn std::error::Error>> {
+//! # async fn serve() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
 //! let session = zenoh::open(zenoh::Config::default()).await?;
 //! let settings = Settings::new("default", "worker-a")?;
 //! worker::run(session, settings, worker::shutdown_signal()).await?;
@@ -53,6 +61,7 @@ mod settings;
 mod shutdown;
 mod spec;
 mod stats;
+mod steps;
 mod table;
 mod zenoh_io;
 

@@ -1,19 +1,18 @@
 //! The worker's request handling, independent of Zenoh: control requests in, replies out;
-//! step payloads in, step replies (or errors) out through a [`Transport`]; learner liveliness
-//! in, sessions freed. `zenoh_io` implements the transport and feeds this from its callbacks.
+//! learner liveliness in, sessions freed; step payloads in, step replies (or errors) out
+//! through a [`Transport`] (the data plane is in `steps`). `zenoh_io` implements the
+//! transport and feeds this from its callbacks.
 
 use std::sync::Arc;
 use std::time::Duration;
 
-use lookout_proto::keyexpr::parse_session_key;
 use lookout_proto::{
-    decode, encode, AttrReply, ControlReply, ControlRequest, OpenReply, OpenRequest, StepError, WorkerInfo,
-    PROTOCOL_VERSION,
+    decode, AttrReply, ControlReply, ControlRequest, OpenReply, OpenRequest, WorkerInfo, PROTOCOL_VERSION,
 };
 use rayon::ThreadPool;
 use tracing::{info, warn};
 
-use super::error::{RequestError, StepRejection};
+use super::error::RequestError;
 use super::session::{resolve_config, Session};
 use super::settings::Settings;
 use super::stats::{RateLimit, Stats};
@@ -22,18 +21,6 @@ use crate::config::preset_names;
 
 /// At most one log line per this interval about refused requests of each plane.
 const LOG_INTERVAL: Duration = Duration::from_secs(1);
-
-/// Offset of `seq` in an encoded `StepRequest` (header 7 + `session_id` 8).
-const SEQ_OFFSET: usize = 15;
-
-/// The `seq` a step payload claims, read without decoding (0 when it is too short), so the
-/// `StepError` for a request that does not decode still names the learner's seq.
-fn peek_seq(payload: &[u8]) -> u64 {
-    payload
-        .get(SEQ_OFFSET..SEQ_OFFSET + 8)
-        .and_then(|b| b.try_into().ok())
-        .map_or(0, u64::from_le_bytes)
-}
 
 /// How the service sends messages; implemented over Zenoh by `zenoh_io`.
 pub(crate) trait Transport: Send + Sync + 'static {
@@ -58,7 +45,7 @@ pub(crate) struct Service<T: Transport> {
     pub(crate) stats: Stats,
     pool: Arc<ThreadPool>,
     host: String,
-    drop_log: RateLimit,
+    pub(super) drop_log: RateLimit,
     refusal_log: RateLimit,
 }
 
@@ -75,10 +62,6 @@ impl<T: Transport> Service<T> {
             transport,
             pool,
         }
-    }
-
-    pub(crate) fn pool_for_bench(&self) -> &Arc<ThreadPool> {
-        &self.pool
     }
 
     /// What the info queryable replies.
@@ -170,57 +153,6 @@ impl<T: Transport> Service<T> {
         }))
     }
 
-    /// Steps the session a step payload arrived for (by its key) and publishes the reply, or
-    /// counts, logs and (when the key names a session) publishes the refusal.
-    pub(crate) fn step(&self, key: &str, payload: &[u8]) {
-        let Some(parts) = parse_session_key(key) else {
-            self.drop_message(
-                None,
-                &format!("step request on a key that names no session: {key}"),
-            );
-            return;
-        };
-        let (learner_id, session_id) = (parts.learner_id, parts.session_id);
-        let Some(entry) = self.table.get(learner_id, session_id) else {
-            let err = StepRejection::UnknownSession {
-                learner_id: learner_id.to_owned(),
-                session_id,
-            };
-            return self.reject(learner_id, session_id, peek_seq(payload), &err);
-        };
-        let mut session = lock(&entry.session);
-        match session.step(session_id, payload) {
-            Ok(reply) => {
-                self.transport.publish_reply(&entry.outbox, reply);
-                self.stats.add_env_steps(session.envs().num_envs() as u64);
-            }
-            Err(err) => {
-                drop(session);
-                self.reject(learner_id, session_id, peek_seq(payload), &err);
-            }
-        }
-    }
-
-    fn reject(&self, learner_id: &str, session_id: u64, seq: u64, err: &StepRejection) {
-        let message = StepError {
-            session_id,
-            seq,
-            code: err.code(),
-            message: err.to_string(),
-        };
-        self.transport
-            .publish_error(learner_id, session_id, &encode(&message));
-        self.drop_message(Some((learner_id, session_id)), &message.message);
-    }
-
-    fn drop_message(&self, session: Option<(&str, u64)>, cause: &str) {
-        self.stats.add_dropped();
-        if let Some(held_back) = self.drop_log.permit() {
-            let (learner, session) = session.unwrap_or(("-", 0));
-            warn!(learner, session, held_back, cause, "step request dropped");
-        }
-    }
-
     /// A learner's liveliness token appeared.
     pub(crate) fn learner_alive(&self, learner_id: &str) {
         self.table.learner_alive(learner_id);
@@ -243,20 +175,18 @@ impl<T: Transport> Service<T> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use std::sync::Mutex;
 
-    use lookout_proto::{
-        keyexpr, CloseRequest, ErrorCode, ResetRequest, StepReply, StepRequest, PROTOCOL_VERSION,
-    };
+    use lookout_proto::{encode, keyexpr, CloseRequest, ErrorCode, PROTOCOL_VERSION};
 
     use super::*;
     use crate::worker::session::tests::open_request;
 
     /// Records what the service publishes: (key or outbox id, bytes).
     #[derive(Default)]
-    struct Recorder {
-        sent: Mutex<Vec<(String, Vec<u8>)>>,
+    pub(crate) struct Recorder {
+        pub(crate) sent: Mutex<Vec<(String, Vec<u8>)>>,
     }
 
     impl Transport for Recorder {
@@ -276,7 +206,7 @@ mod tests {
         }
     }
 
-    fn service(capacity: u32) -> Service<Recorder> {
+    pub(crate) fn service(capacity: u32) -> Service<Recorder> {
         let mut settings = Settings::new("ns", "w").unwrap();
         settings.capacity = capacity;
         settings.learner_grace = Duration::ZERO;
@@ -284,7 +214,7 @@ mod tests {
         Service::new(settings, Recorder::default(), pool)
     }
 
-    fn control(s: &Service<Recorder>, request: ControlRequest) -> ControlReply {
+    pub(crate) fn control(s: &Service<Recorder>, request: ControlRequest) -> ControlReply {
         s.control(&encode(&request))
     }
 
@@ -295,7 +225,7 @@ mod tests {
         }
     }
 
-    fn open(s: &Service<Recorder>, learner: &str, session_id: u64, envs: u32) -> ControlReply {
+    pub(crate) fn open(s: &Service<Recorder>, learner: &str, session_id: u64, envs: u32) -> ControlReply {
         let mut request = open_request(session_id, envs, "");
         request.learner_id = learner.into();
         control(s, ControlRequest::Open(request))
@@ -362,52 +292,6 @@ mod tests {
             error_code(control(&s, ControlRequest::Open(request))),
             ErrorCode::BadRequest
         );
-    }
-
-    #[test]
-    fn steps_are_published_and_refusals_counted() {
-        let s = service(8);
-        open(&s, "a", 3, 2);
-        let reset = control(
-            &s,
-            ControlRequest::Reset(ResetRequest {
-                learner_id: "a".into(),
-                session_id: 3,
-                reseed: None,
-                options_json: String::new(),
-            }),
-        );
-        assert!(matches!(reset, ControlReply::Reset(batch) if batch.num_envs == 2));
-        let step = |seq| {
-            encode(&StepRequest {
-                session_id: 3,
-                seq,
-                actions: vec![0.0; 8],
-            })
-        };
-        s.step(&keyexpr::step_actions("ns", "w", "a", 3), &step(1));
-        s.step(&keyexpr::step_actions("ns", "w", "a", 3), &step(1));
-        s.step(&keyexpr::step_actions("ns", "w", "b", 3), &step(2));
-        s.step("lookout/ns/not/a/step/key", &step(2));
-        let sent = lock(&s.transport.sent).clone();
-        assert_eq!(
-            sent.len(),
-            3,
-            "one reply, two errors; nothing for a key without a session"
-        );
-        let reply: StepReply = decode(&sent[0].1).unwrap();
-        assert_eq!((reply.seq, reply.rewards.len()), (1, 2));
-        let stale: StepError = decode(&sent[1].1).unwrap();
-        assert!(stale.message.contains("duplicate"), "{}", stale.message);
-        let unknown: StepError = decode(&sent[2].1).unwrap();
-        assert_eq!(
-            (unknown.code, sent[2].0.as_str()),
-            (
-                ErrorCode::UnknownSession,
-                "lookout/ns/worker/w/session/b/3/errors"
-            )
-        );
-        assert_eq!((s.info().env_steps_total, s.info().dropped_messages), (2, 3));
     }
 
     #[test]

@@ -264,3 +264,36 @@ impl<O> Drop for Reservation<'_, O> {
         SessionTable::forget_if_empty(&mut inner, &self.learner_id);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::worker::session::tests::session;
+
+    #[test]
+    fn reservations_count_slots_and_give_them_back_unless_committed() {
+        let table: SessionTable<()> = SessionTable::new("w", 8);
+        let pending = table.reserve("l", 1, 6).unwrap();
+        assert_eq!(table.usage(), (2, 0));
+        assert!(matches!(
+            table.reserve("l", 1, 1),
+            Err(RequestError::DuplicateSession { .. })
+        ));
+        assert!(matches!(
+            table.reserve("m", 1, 3),
+            Err(RequestError::CapacityExhausted {
+                requested: 3,
+                free: 2,
+                ..
+            })
+        ));
+        drop(pending);
+        assert_eq!(table.usage(), (8, 0), "a failed open gives its slots back");
+        table.reserve("l", 1, 2).unwrap().commit(session(2, ""), ());
+        assert_eq!(table.usage(), (6, 1));
+        assert!(table.get("l", 1).is_some() && table.get("m", 1).is_none());
+        assert_eq!(table.learner_gone("l"), 1);
+        assert_eq!(table.usage(), (8, 0));
+        assert!(table.close("l", 1).is_err());
+    }
+}

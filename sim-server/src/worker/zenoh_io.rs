@@ -79,72 +79,35 @@ fn declare_error<'a>(what: &'static str, key: &'a str) -> impl FnOnce(zenoh::Err
 /// Serves env slots on `session` until `shutdown` resolves (with the reason, e.g.
 /// `"SIGTERM"`), then publishes a `Goodbye`, withdraws the liveliness token, frees every
 /// session and closes the Zenoh session.
+///
+/// Start-up order: the step subscriber, the queryables and the learner watch first, the
+/// liveliness token last, so a learner that sees the token finds a worker ready to serve.
 pub async fn run(
     session: Session,
     settings: Settings,
     shutdown: impl Future<Output = &'static str>,
 ) -> Result<(), WorkerError> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(settings.threads.max(1))
-        .thread_name(|i| format!("lookout-step-{i}"))
-        .build()
-        .map_err(|err| WorkerError::Pool(err.to_string()))?;
-    let (ns, id) = (settings.namespace.clone(), settings.worker_id.clone());
-    let transport = ZenohTransport {
-        session: session.clone(),
-        namespace: ns.clone(),
-        worker_id: id.clone(),
-    };
-    let worker = Arc::new(Service::new(settings, transport, Arc::new(pool)));
-    // Tasks hold a `Shutdown` and a clone of `done`; `run` drops `notify` to stop them and
-    // waits until every `done` clone is gone.
+    let worker = Arc::new(service(&session, settings)?);
+    // Every task holds a `Shutdown` listening on `notify` and a clone of `done`: dropping
+    // `notify` stops them, and `all_done` yields `None` once the last `done` clone is gone.
     let (notify, _) = broadcast::channel::<()>(1);
     let (done, mut all_done) = mpsc::channel::<()>(1);
     let steps = declare_steps(&session, &worker).await?;
-    let control_key = keyexpr::worker_control(&ns, &id);
-    let control = session
-        .declare_queryable(&control_key)
-        .await
-        .map_err(declare_error("control queryable", &control_key))?;
-    let info_key = keyexpr::worker_info(&ns, &id);
-    let info_queryable = session
-        .declare_queryable(&info_key)
-        .await
-        .map_err(declare_error("info queryable", &info_key))?;
-    let learners_key = keyexpr::learner_tokens(&ns);
-    let learners = session
-        .liveliness()
-        .declare_subscriber(&learners_key)
-        .history(true)
-        .await
-        .map_err(declare_error("learner liveliness subscriber", &learners_key))?;
-    let listener = || Shutdown::new(notify.subscribe());
-    tokio::spawn(serve_control(
-        control,
-        Arc::clone(&worker),
-        listener(),
-        done.clone(),
-    ));
-    tokio::spawn(serve_info(
-        info_queryable,
-        Arc::clone(&worker),
-        listener(),
-        done.clone(),
-    ));
-    tokio::spawn(watch_learners(
-        learners,
-        Arc::clone(&worker),
-        listener(),
-        done.clone(),
-    ));
-    tokio::spawn(housekeeping(Arc::clone(&worker), listener(), done.clone()));
-    let token_key = keyexpr::worker_token(&ns, &id);
+    spawn_tasks(&session, &worker, &notify, &done).await?;
+    let (ns, id) = (&worker.settings.namespace, &worker.settings.worker_id);
+    let token_key = keyexpr::worker_token(ns, id);
     let token = session
         .liveliness()
         .declare_token(&token_key)
         .await
         .map_err(declare_error("liveliness token", &token_key))?;
-    info!(worker = %id, namespace = %ns, capacity = worker.table.capacity(), threads = worker.settings.threads, "worker ready");
+    info!(
+        worker = %id,
+        namespace = %ns,
+        capacity = worker.table.capacity(),
+        threads = worker.settings.threads,
+        "worker ready"
+    );
     let reason = shutdown.await;
     info!(reason, "shutting down");
     say_goodbye(&session, &worker, reason).await;
@@ -154,28 +117,68 @@ pub async fn run(
     Ok(())
 }
 
+/// The service with its stepping pool and its Zenoh transport.
+fn service(session: &Session, settings: Settings) -> Result<Worker, WorkerError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(settings.threads.max(1))
+        .thread_name(|i| format!("lookout-step-{i}"))
+        .build()
+        .map_err(|err| WorkerError::Pool(err.to_string()))?;
+    let transport = ZenohTransport {
+        session: session.clone(),
+        namespace: settings.namespace.clone(),
+        worker_id: settings.worker_id.clone(),
+    };
+    Ok(Service::new(settings, transport, Arc::new(pool)))
+}
+
+/// Declares the control and info queryables and the learner liveliness subscriber, and spawns
+/// the task serving each, plus the housekeeping task.
+async fn spawn_tasks(
+    session: &Session,
+    worker: &Arc<Worker>,
+    notify: &broadcast::Sender<()>,
+    done: &mpsc::Sender<()>,
+) -> Result<(), WorkerError> {
+    let (ns, id) = (&worker.settings.namespace, &worker.settings.worker_id);
+    let control_key = keyexpr::worker_control(ns, id);
+    let control = session
+        .declare_queryable(&control_key)
+        .await
+        .map_err(declare_error("control queryable", &control_key))?;
+    let info_key = keyexpr::worker_info(ns, id);
+    let info = session
+        .declare_queryable(&info_key)
+        .await
+        .map_err(declare_error("info queryable", &info_key))?;
+    let learners_key = keyexpr::learner_tokens(ns);
+    let learners = session
+        .liveliness()
+        .declare_subscriber(&learners_key)
+        .history(true)
+        .await
+        .map_err(declare_error("learner liveliness subscriber", &learners_key))?;
+    let task = || {
+        (
+            Arc::clone(worker),
+            Shutdown::new(notify.subscribe()),
+            done.clone(),
+        )
+    };
+    let (w, listener, d) = task();
+    tokio::spawn(serve_control(control, w, listener, d));
+    let (w, listener, d) = task();
+    tokio::spawn(serve_info(info, w, listener, d));
+    let (w, listener, d) = task();
+    tokio::spawn(watch_learners(learners, w, listener, d));
+    let (w, listener, d) = task();
+    tokio::spawn(housekeeping(w, listener, d));
+    Ok(())
+}
+
 async fn declare_steps(session: &Session, worker: &Arc<Worker>) -> Result<Subscriber<()>, WorkerError> {
     let key = keyexpr::step_actions_all(&worker.settings.namespace, &worker.settings.worker_id);
     let service = Arc::clone(worker);
-    if std::env::var_os("LOOKOUT_STEP_THREAD").is_some() {
-        let (tx, rx) = std::sync::mpsc::channel::<Sample>();
-        let stepper = Arc::clone(worker);
-        std::thread::spawn(move || {
-            let pool = Arc::clone(stepper.pool_for_bench());
-            pool.install(move || {
-                while let Ok(sample) = rx.recv() {
-                    stepper.step(sample.key_expr().as_str(), &sample.payload().to_bytes());
-                }
-            })
-        });
-        return session
-            .declare_subscriber(&key)
-            .callback(move |sample: Sample| {
-                let _ = tx.send(sample);
-            })
-            .await
-            .map_err(declare_error("step subscriber", &key));
-    }
     session
         .declare_subscriber(&key)
         .callback(move |sample: Sample| {
