@@ -1,4 +1,5 @@
-# lookout: one entry point for a fresh machine.
+# lookout: one entry point for a fresh machine. Rust tests run in the release profile so
+# they reuse the release build instead of compiling every dependency a second time.
 #   make demo   sets everything up and runs the main job
 #   make test   sets everything up and runs every test
 CARGO ?= cargo
@@ -37,7 +38,7 @@ demo: build venv
 test: build venv test-rust test-python
 
 test-rust:
-	$(CARGO) test --workspace --locked
+	$(CARGO) test --workspace --release --locked
 
 test-python: build venv
 	$(PY) -m pytest learner/tests -q
