@@ -53,22 +53,25 @@ pub fn spec_record(preset: &str, with_config: bool) -> Value {
     })
 }
 
-/// The Python that runs the exporter: `$LOOKOUT_PYTHON`, else the repository's `.venv`, else
-/// `/work/main/.venv`; `None` when none has torch, stable-baselines3, onnx and onnxruntime.
+/// The Python that runs the exporter: `$LOOKOUT_PYTHON`, else the repository's `.venv`;
+/// `None` when neither has torch, stable-baselines3, onnx and onnxruntime. Under CI (`CI` set),
+/// where `make test` creates the venv first, a missing one is a failure, not a skip.
 pub fn python() -> Option<PathBuf> {
     let candidates = std::env::var_os("LOOKOUT_PYTHON")
         .map(PathBuf::from)
         .into_iter()
-        .chain([
-            manifest_dir().join("../.venv/bin/python"),
-            PathBuf::from("/work/main/.venv/bin/python"),
-        ]);
-    candidates.into_iter().find(|python| {
+        .chain([manifest_dir().join("../.venv/bin/python")]);
+    let found = candidates.into_iter().find(|python| {
         Command::new(python)
             .args(["-c", "import torch, stable_baselines3, onnx, onnxruntime"])
             .output()
             .is_ok_and(|out| out.status.success())
-    })
+    });
+    assert!(
+        found.is_some() || std::env::var_os("CI").is_none(),
+        "CI is set but no Python with torch, stable-baselines3, onnx and onnxruntime was found: run `make venv`"
+    );
+    found
 }
 
 /// Runs `make_models.py` with `specs` into `out` (the learner package from this checkout).
