@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use lookout_sim::env::{ObservationOut, SoccerEnv};
 use lookout_sim::error::SimError;
-use lookout_sim::evaluate::EvaluationSummary;
+use lookout_sim::evaluate::{markdown_table, EvaluationSummary};
 use lookout_sim::metrics::EpisodeSummary;
 use lookout_sim::vec_env::load_game_logs;
 use rayon::prelude::*;
@@ -47,21 +47,7 @@ impl EvalReport {
 
     /// A one-row table with the columns of `lookout-worker baselines`.
     pub fn table(&self) -> String {
-        let s = &self.summary;
-        format!(
-            "| policy | profile | episodes | ball confidence | robot confidence | ball visible | visible robots |\n\
-             |---|---|---|---|---|---|---|\n\
-             | {} | {} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.2} |\n",
-            self.model,
-            self.profile,
-            s.episodes,
-            s.ball_confidence.mean,
-            s.ball_confidence.std,
-            s.robot_confidence.mean,
-            s.robot_confidence.std,
-            s.ball_visible_fraction.mean,
-            s.visible_robots.mean
-        )
+        markdown_table("policy", [(self.model.as_str(), self.profile, &self.summary)])
     }
 }
 

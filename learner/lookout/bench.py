@@ -268,24 +268,24 @@ def targets(cells: list[dict], ppo: dict | None) -> list[dict]:
     cell = {(c["backend"], c["envs"]): c for c in cells}
     out = []
 
-    def add(target: str, measured: float | None, met: bool | None) -> None:
-        out.append({"target": target, "measured": measured, "met": met})
+    def add(target: str, measured: float, met: bool, shown: str) -> None:
+        out.append({"target": target, "measured": measured, "met": met, "shown": shown})
 
     if (ZENOH, 64) in cell:
         v = cell[(ZENOH, 64)]["env_steps_per_s"]
-        add("64 envs: >= 300,000 env-steps/s", v, v >= 300_000)
+        add("64 envs: >= 300,000 env-steps/s", v, v >= 300_000, f"{v:,.0f}")
     if (ZENOH, 8) in cell:
         v = cell[(ZENOH, 8)]["step_p50_us"]
-        add("8 envs: p50 step() <= 250 us", v, v <= 250)
+        add("8 envs: p50 step() <= 250 us", v, v <= 250, f"{v:.1f} us")
     if (ZENOH, 64) in cell and (SUBPROC, 64) in cell:
         v = cell[(ZENOH, 64)]["env_steps_per_s"] / cell[(SUBPROC, 64)]["env_steps_per_s"]
-        add("64 envs: >= 10x SubprocVecEnv env-steps/s", v, v >= 10)
+        add("64 envs: >= 10x SubprocVecEnv env-steps/s", v, v >= 10, f"{v:.1f}x")
     if (ZENOH, 8) in cell and (SUBPROC, 8) in cell:
         v = cell[(ZENOH, 8)]["env_steps_per_s"] / cell[(SUBPROC, 8)]["env_steps_per_s"]
-        add("8 envs: faster than SubprocVecEnv", v, v > 1)
+        add("8 envs: faster than SubprocVecEnv", v, v > 1, f"{v:.1f}x")
     if ppo is not None:
         v = ppo["rollout_fraction"]
-        add("thesis PPO: rollout <= 10% of wall time", v, v <= 0.10)
+        add("thesis PPO: rollout <= 10% of wall time", v, v <= 0.10, f"{100 * v:.1f}%")
     return out
 
 
@@ -324,19 +324,23 @@ def markdown(result: dict) -> str:
     if result["targets"]:
         lines += ["", "| target (issue 4) | measured | met |", "|---|---:|---|"]
         for t in result["targets"]:
-            v = t["measured"]
-            shown = f"{v:,.0f}" if v >= 1000 else f"{v:.2f}"
-            lines.append(f"| {t['target']} | {shown} | {'yes' if t['met'] else 'no'} |")
+            lines.append(f"| {t['target']} | {t['shown']} | {'yes' if t['met'] else 'no'} |")
     return "\n".join(lines) + "\n"
 
 
 def run_bench(args: BenchArgs) -> dict:
     """Runs every cell and the PPO split, writes ``bench.json`` and ``bench.md`` to
     ``args.out``; returns the result (what ``bench.json`` holds)."""
-    from lookout.local_workers import LocalWorkers, find_worker_binary
+    from lookout.local_workers import LocalWorkers, WorkerBinaryNotFound, find_worker_binary
     from lookout.vec_env import ZenohVecEnv
 
-    binary = find_worker_binary()
+    try:  # with remote workers, a missing local binary only costs the raw sim cells
+        binary: Path | None = find_worker_binary(build=not args.connect)
+    except WorkerBinaryNotFound as err:
+        if not args.connect:
+            raise
+        log.warning(">> [bench] %s; skipping the raw sim cells", err)
+        binary = None
     started = time.strftime("%Y-%m-%d %H:%M:%S")
     workers = None
     if args.connect:
@@ -364,7 +368,7 @@ def run_bench(args: BenchArgs) -> dict:
                     venv.close()
                 c = cells[-1]
                 log.info(">> [bench] %-13s %4d envs: %10.0f env-steps/s, p50 %.1f us, p99 %.1f us", backend, n, c["env_steps_per_s"], c["step_p50_us"], c["step_p99_us"])
-            if args.rust_sim:
+            if args.rust_sim and binary is not None:
                 cells.append(rust_sim_cell(binary, args.env, n, args.seconds))
                 log.info(">> [bench] %-13s %4d envs: %10.0f env-steps/s", RUST_SIM, n, cells[-1]["env_steps_per_s"])
         ppo = None

@@ -10,7 +10,7 @@ use crate::baselines::{evaluate_baseline, run_episode, BaselineKind};
 use crate::config::{EnvConfig, Profile};
 use crate::env::SoccerEnv;
 use crate::error::SimError;
-use crate::evaluate::EvaluationSummary;
+use crate::evaluate::{markdown_table, EvaluationSummary};
 use crate::render::{RenderError, Renderer};
 use crate::rng::episode_rng;
 
@@ -49,23 +49,10 @@ pub fn evaluate_all(
 
 /// A readable table of results.
 pub fn table(results: &[BaselineResult]) -> String {
-    let mut out = String::from("| baseline | profile | episodes | ball confidence | robot confidence | ball visible | visible robots |\n|---|---|---|---|---|---|---|\n");
-    for r in results {
-        let s = &r.summary;
-        out += &format!(
-            "| {} | {} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.2} |\n",
-            r.baseline,
-            r.profile,
-            s.episodes,
-            s.ball_confidence.mean,
-            s.ball_confidence.std,
-            s.robot_confidence.mean,
-            s.robot_confidence.std,
-            s.ball_visible_fraction.mean,
-            s.visible_robots.mean
-        );
-    }
-    out
+    markdown_table(
+        "baseline",
+        results.iter().map(|r| (r.baseline, r.profile, &r.summary)),
+    )
 }
 
 /// Renders game 0 of `preset` under `kind` at step `at_step` to a PNG.

@@ -57,6 +57,31 @@ impl EvaluationSummary {
     }
 }
 
+/// A markdown table of evaluation results, one row per `(label, profile, summary)`;
+/// `label_header` names the first column (e.g. `baseline` or `policy`).
+pub fn markdown_table<'a>(
+    label_header: &str,
+    rows: impl IntoIterator<Item = (&'a str, &'a str, &'a EvaluationSummary)>,
+) -> String {
+    let mut out = format!(
+        "| {label_header} | profile | episodes | ball confidence | robot confidence | ball visible | visible robots |\n\
+         |---|---|---|---|---|---|---|\n"
+    );
+    for (label, profile, s) in rows {
+        out += &format!(
+            "| {label} | {profile} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.2} |\n",
+            s.episodes,
+            s.ball_confidence.mean,
+            s.ball_confidence.std,
+            s.robot_confidence.mean,
+            s.robot_confidence.std,
+            s.ball_visible_fraction.mean,
+            s.visible_robots.mean
+        );
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -71,5 +96,8 @@ mod tests {
         assert_eq!(s.episodes, 2);
         assert!((s.ball_confidence.mean - 0.3).abs() < 1e-12);
         assert!((s.ball_confidence.std - 0.1).abs() < 1e-12);
+        let table = markdown_table("policy", [("p", "default", &s)]);
+        assert!(table.starts_with("| policy | profile |"));
+        assert!(table.contains("| p | default | 2 | 0.300 ± 0.100 |"), "{table}");
     }
 }
