@@ -218,6 +218,17 @@ async fn finish(session: Session, token: LivelinessToken, steps: Subscriber<()>,
     }
 }
 
+/// The next item `recv` yields, or `None` once the channel closed or shutdown was signalled.
+async fn next_or_shutdown<T, E>(
+    recv: impl Future<Output = Result<T, E>>,
+    shutdown: &mut Shutdown,
+) -> Option<T> {
+    tokio::select! {
+        item = recv => item.ok(),
+        () = shutdown.recv() => None,
+    }
+}
+
 async fn serve_control(
     queryable: Queryable<FifoChannelHandler<Query>>,
     worker: Arc<Worker>,
@@ -225,12 +236,8 @@ async fn serve_control(
     done: mpsc::Sender<()>,
 ) {
     loop {
-        let query = tokio::select! {
-            query = queryable.recv_async() => match query {
-                Ok(query) => query,
-                Err(_) => break,
-            },
-            () = shutdown.recv() => break,
+        let Some(query) = next_or_shutdown(queryable.recv_async(), &mut shutdown).await else {
+            break;
         };
         let (worker, done) = (Arc::clone(&worker), done.clone());
         tokio::task::spawn_blocking(move || {
@@ -251,12 +258,8 @@ async fn serve_info(
     _done: mpsc::Sender<()>,
 ) {
     loop {
-        let query = tokio::select! {
-            query = queryable.recv_async() => match query {
-                Ok(query) => query,
-                Err(_) => break,
-            },
-            () = shutdown.recv() => break,
+        let Some(query) = next_or_shutdown(queryable.recv_async(), &mut shutdown).await else {
+            break;
         };
         let reply = encode(&worker.info());
         if let Err(err) = query.reply(query.key_expr().clone(), reply).await {
@@ -272,12 +275,8 @@ async fn watch_learners(
     _done: mpsc::Sender<()>,
 ) {
     loop {
-        let sample = tokio::select! {
-            sample = subscriber.recv_async() => match sample {
-                Ok(sample) => sample,
-                Err(_) => break,
-            },
-            () = shutdown.recv() => break,
+        let Some(sample) = next_or_shutdown(subscriber.recv_async(), &mut shutdown).await else {
+            break;
         };
         let key = sample.key_expr().as_str();
         let Some(learner) = keyexpr::parse_learner_token(&worker.settings.namespace, key) else {
