@@ -6,11 +6,14 @@
 - ``lookout workers start --count N``: worker daemons for this host, in the foreground.
 - ``lookout workers list``: who answers in a namespace.
 - ``lookout version``: package and protocol versions.
+
+Commands in :data:`COMMAND_MODULES` live in their own modules.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import logging
 import sys
 import time
@@ -20,7 +23,12 @@ from lookout import __version__, keyexpr
 from lookout.codec import PROTOCOL_VERSION
 
 
-def _zenoh_args(parser: argparse.ArgumentParser) -> None:
+#: Subcommands that live in their own module: each has ``add_parser(subparsers)`` (cheap
+#: imports only) and ``run(args) -> int`` (the exit code).
+COMMAND_MODULES: dict[str, str] = {}
+
+
+def zenoh_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--namespace", default=keyexpr.DEFAULT_NAMESPACE, help="key namespace lookout/<ns>/")
     parser.add_argument("--connect", action="append", default=[], metavar="ENDPOINT", help="Zenoh endpoint to connect to, e.g. tcp/10.0.0.2:7447 (repeatable)")
     parser.add_argument("--config", default=None, help="Zenoh config file (JSON5)")
@@ -100,7 +108,7 @@ def _train_parser(sub) -> None:
     p.add_argument("--checkpoint-every", type=float, default=d.checkpoint_every, help="env steps between checkpoints")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--step-timeout-s", type=float, default=d.step_timeout_s)
-    _zenoh_args(p)
+    zenoh_args(p)
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -161,7 +169,7 @@ def _bench_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=d.seed)
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default=d.device, help="torch device of the PPO split")
     p.add_argument("--no-rust-sim", action="store_true", help="skip the raw simulation cells (lookout-worker bench)")
-    _zenoh_args(p)
+    zenoh_args(p)
 
 
 def bench_command(args: argparse.Namespace) -> int:
@@ -194,22 +202,27 @@ def main(argv: list[str] | None = None) -> int:
     sub.add_parser("version", help="print the package and protocol versions")
     workers = sub.add_parser("workers", help="lookout-worker daemons").add_subparsers(dest="action", required=True)
     listing = workers.add_parser("list", help="list the workers answering in a namespace")
-    _zenoh_args(listing)
+    zenoh_args(listing)
     listing.add_argument("--wait-s", type=float, default=3.0, help="how long to look for workers, s")
     starting = workers.add_parser("start", help="run worker daemons for this host until Ctrl-C")
     starting.add_argument("--count", type=int, default=1, help="number of daemons")
     starting.add_argument("--capacity", type=int, default=None, help="env slots per daemon")
     starting.add_argument("--threads", type=int, default=None, help="stepping threads per daemon")
     starting.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", help="Zenoh endpoint to listen on (repeatable; with --count 1)")
-    _zenoh_args(starting)
+    zenoh_args(starting)
     _train_parser(sub)
     _export_parser(sub)
     _bench_parser(sub)
+    commands = {name: importlib.import_module(module) for name, module in COMMAND_MODULES.items()}
+    for command in commands.values():
+        command.add_parser(sub)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     if args.command == "version":
         print(f"lookout {__version__} (protocol v{PROTOCOL_VERSION})")
         return 0
+    if args.command in commands:
+        return commands[args.command].run(args)
     if args.command == "train":
         return train_command(args)
     if args.command == "export":

@@ -108,7 +108,7 @@ class NoWorkersFound(LookoutError):
         extra = f"; {detail}" if detail else ""
         super().__init__(
             f"no lookout workers found in namespace {namespace!r} within {timeout_s:g} s{extra} "
-            f"(start one with `lookout-worker serve --namespace {namespace}`, or pass "
+            f"(start one with `lookout-worker --namespace {namespace}` or `lookout workers start --namespace {namespace}`, or pass "
             "connect=['tcp/<host>:<port>'] / --connect to reach workers on other hosts)"
         )
 
