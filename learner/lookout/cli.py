@@ -3,6 +3,7 @@
 - ``lookout train``: PPO on the workers (starts local ones when none answer).
 - ``lookout export RUN --out policy.onnx``: the deterministic policy and value head as ONNX.
 - ``lookout bench``: env-steps/s and step latency against SB3's vector envs, PPO time split.
+- ``lookout report RUNS/EVALS... --out DIR``: markdown report folder with the thesis' figures.
 - ``lookout workers start --count N``: worker daemons for this host, in the foreground.
 - ``lookout workers list``: who answers in a namespace.
 - ``lookout version``: package and protocol versions.
@@ -25,7 +26,9 @@ from lookout.codec import PROTOCOL_VERSION
 
 #: Subcommands that live in their own module: each has ``add_parser(subparsers)`` (cheap
 #: imports only) and ``run(args) -> int`` (the exit code).
-COMMAND_MODULES: dict[str, str] = {}
+COMMAND_MODULES: dict[str, str] = {
+    "report": "lookout.report",
+}
 
 
 def zenoh_args(parser: argparse.ArgumentParser) -> None:

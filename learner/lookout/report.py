@@ -1,0 +1,247 @@
+"""``lookout report <inputs...> --out DIR``: a self-contained report folder of runs and evals.
+
+Inputs are run folders, eval JSON files, or folders holding either (see
+:mod:`lookout.report_inputs`). The folder gets ``report.md`` (relative links only), the
+aggregated numbers in ``report.json``, and the figures:
+
+- ``baseline_comparison.png``: the best configuration against the baselines (thesis figure 5.1);
+- ``classwise_confidence.png``: ball and robot confidence per configuration, error bars over
+  training seeds (figure 5.2);
+- ``learning_curves.png``: ``rollout/ep_rew_mean`` per configuration, min-max band over seeds;
+- ``coverage.png``: steps each field cell was in view, per configuration and baseline (figure 5.5);
+- ``episode_strip.png`` and ``episode.gif``: one episode of a policy, top-down (figure 5.4);
+  needs a worker (one is started in a fresh namespace); ``--no-episode`` leaves it out.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+import zipfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from lookout import cli
+
+if TYPE_CHECKING:
+    from lookout.figures import CoveragePanel, Curve
+    from lookout.report_data import Configuration
+    from lookout.report_inputs import Inputs
+
+FIGURE_FILES = {
+    "baseline_comparison": "baseline_comparison.png",
+    "classwise_confidence": "classwise_confidence.png",
+    "learning_curves": "learning_curves.png",
+    "coverage": "coverage.png",
+    "episode_strip": "episode_strip.png",
+    "episode_gif": "episode.gif",
+}
+REPORT_FORMAT = "lookout.report/1"
+
+
+def progress(message: str) -> None:
+    print(f">> [report] {message}", file=sys.stderr, flush=True)
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("report", help="write a report folder (markdown, PNGs, GIF) of runs and evals")
+    p.add_argument("inputs", nargs="+", type=Path, help="run folders, eval JSON files, or folders holding either")
+    p.add_argument("--out", type=Path, default=Path("report"), help="report folder (created)")
+    p.add_argument("--seed", type=int, default=None, help="use the evals of this eval seed (default: each run's newest); also the episode's env seed (default 0)")
+    p.add_argument("--profile", choices=["default", "reference"], default=None, help="use the evals of this simulation profile")
+    p.add_argument("--no-episode", action="store_true", help="leave out the episode frames and GIF (needs no worker)")
+    p.add_argument("--episode-run", type=Path, default=None, help="run whose policy plays the episode (default: the best configuration's first run)")
+    p.add_argument("--episode-s", type=float, default=21.0, help="game time of the episode, s")
+    p.add_argument("--strip-frames", type=int, default=6, help="frames in the episode strip")
+    p.add_argument("--gif-every", type=int, default=2, help="env steps between GIF frames")
+    cli.zenoh_args(p)
+    p.set_defaults(namespace=None)
+
+
+@dataclass
+class Report:
+    """What ``report.md`` and ``report.json`` are written from."""
+
+    out: Path
+    inputs: Inputs
+    configs: list[Configuration]
+    best: Configuration | None
+    figures: dict[str, str] = field(default_factory=dict)
+    curves: list[Curve] = field(default_factory=list)
+    coverage: list[CoveragePanel] = field(default_factory=list)
+    episode: dict | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+def run(args: argparse.Namespace) -> int:
+    from lookout.report_data import configurations
+    from lookout.report_inputs import collect
+
+    progress(f"reading {len(args.inputs)} input(s)")
+    inputs = collect(args.inputs, args.seed, args.profile)
+    for skipped in inputs.skipped:
+        progress(f"skipped {skipped.input}: {skipped.reason}")
+    if not inputs.runs and not inputs.baselines:
+        progress("error: no run with an eval and no baseline eval among the inputs; nothing to report")
+        return 1
+    configs = configurations(inputs.runs)
+    best = max(configs, key=lambda c: c.score) if configs else None
+    progress(f"{len(inputs.runs)} run(s) in {len(configs)} configuration(s), {len(inputs.baselines)} baseline eval(s)")
+    args.out.mkdir(parents=True, exist_ok=True)
+    report = Report(args.out, inputs, configs, best)
+    draw_bar_charts(report)
+    draw_learning_curves(report)
+    draw_coverage(report)
+    if not args.no_episode:
+        draw_episode(report, args)
+    from lookout.report_markdown import markdown
+
+    (args.out / "report.json").write_text(json.dumps(report_json(report, args), indent=2, default=str))
+    (args.out / "report.md").write_text(markdown(report))
+    progress(f"wrote {args.out / 'report.md'}")
+    print(args.out / "report.md")
+    return 0
+
+
+def figure(report: Report, name: str) -> Path:
+    progress(f"drawing {FIGURE_FILES[name]}")
+    report.figures[name] = FIGURE_FILES[name]
+    return report.out / FIGURE_FILES[name]
+
+
+def draw_bar_charts(report: Report) -> None:
+    """Figures 5.1 and 5.2."""
+    from lookout import figures
+    from lookout.report_data import baseline_comparison, classwise
+
+    bars = baseline_comparison(report.best, report.inputs.baselines)
+    figures.class_bar_chart(bars, figure(report, "baseline_comparison"), "Best learned configuration vs baselines", "std over evaluation games")
+    if report.configs:
+        path = figure(report, "classwise_confidence")
+        figures.class_bar_chart(classwise(report.configs), path, "Class-wise confidence per configuration", "std over training seeds")
+    else:
+        report.notes.append("no class-wise confidence figure: no learned run with an eval among the inputs")
+
+
+def draw_learning_curves(report: Report) -> None:
+    from lookout import figures
+    from lookout.report_data import combine_curves, read_learning_curve
+
+    for config in report.configs:
+        seeds = []
+        for run in config.runs:
+            curve = read_learning_curve(run.path) if run.record else None
+            if curve is None:
+                report.notes.append(f"no learning curve of {run.name}: no rollout/ep_rew_mean in {run.path / 'tb'}")
+            else:
+                seeds.append(curve)
+        combined = combine_curves(config.label, seeds) if seeds else None
+        if seeds and combined is None:
+            report.notes.append(f"no learning curve of {config.label}: its seeds' timesteps do not overlap")
+        if combined is not None:
+            report.curves.append(combined)
+    if report.curves:
+        figures.learning_curves(report.curves, figure(report, "learning_curves"))
+
+
+def draw_coverage(report: Report) -> None:
+    """Figure 5.5: configurations (seeds summed), then baselines."""
+    from lookout import figures
+    from lookout.report_data import baseline_label, summed_coverage
+
+    groups = [(c.label, [run.eval for run in c.runs]) for c in report.configs]
+    groups += [(baseline_label(e, report.inputs.baselines), [e]) for e in report.inputs.baselines]
+    panels = [summed_coverage(label, evals, report.notes) for label, evals in groups]
+    report.coverage = [panel for panel in panels if panel is not None]
+    if report.coverage:
+        figures.coverage_heatmaps(report.coverage, figure(report, "coverage"))
+
+
+def draw_episode(report: Report, args: argparse.Namespace) -> None:
+    """Figure 5.4 and the GIF; a failure leaves them out with a note, never the report."""
+    from lookout import figures
+    from lookout.episode_frames import EpisodeSettings, evenly_spaced, record_episode
+    from lookout.errors import LookoutError
+    from lookout.local_workers import WorkerBinaryNotFound
+    from lookout.report_inputs import read_run_record
+
+    candidates = [args.episode_run] if args.episode_run else [run.path for run in (report.best.runs if report.best else []) if run.record]
+    run_dir = next((path for path in candidates if (path / "model.zip").is_file()), None)
+    if run_dir is None:
+        report.notes.append("no episode: " + (f"{args.episode_run} has no model.zip" if args.episode_run else "no run of the best configuration has a model.zip"))
+        return
+    settings = EpisodeSettings(
+        seed=args.seed if args.seed is not None else 0,
+        duration_s=args.episode_s,
+        frame_every_steps=max(1, args.gif_every),
+        namespace=args.namespace,
+        connect=args.connect,
+        zenoh_config=args.config,
+    )
+    try:
+        record = read_run_record(run_dir)
+        progress(f"playing {run_dir.name} for {settings.duration_s:.1f} s of game time (env seed {settings.seed})")
+        episode = record_episode(run_dir, record["args"], settings)
+    except (LookoutError, WorkerBinaryNotFound, OSError, ValueError, zipfile.BadZipFile) as err:
+        report.notes.append(f"no episode of {run_dir}: {err}")
+        progress(f"episode left out: {err}")
+        return
+    picked = evenly_spaced(args.strip_frames, len(episode.frames))
+    title = f"{run_dir.name}: {record['args']['env']}, env seed {settings.seed}, deterministic policy"
+    figures.episode_strip([episode.frames[i] for i in picked], [episode.times_s[i] for i in picked], figure(report, "episode_strip"), title)
+    figures.episode_gif(episode.frames, settings.frame_every_steps * episode.dt_s, figure(report, "episode_gif"))
+    report.episode = {
+        "run": run_dir.name,
+        "preset": record["args"]["env"],
+        "env_seed": settings.seed,
+        "dt_s": episode.dt_s,
+        "steps": episode.steps,
+        "duration_s": episode.steps * episode.dt_s,
+        "gif_frames": len(episode.frames),
+        "gif_every_steps": settings.frame_every_steps,
+        "strip_times_s": [episode.times_s[i] for i in picked],
+    }
+
+
+def report_json(report: Report, args: argparse.Namespace) -> dict:
+    """The aggregated numbers of every section."""
+    from lookout.report_data import METRICS, baseline_comparison, baseline_label, eval_row, run_row
+
+    return {
+        "format": REPORT_FORMAT,
+        "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "inputs": [str(path) for path in args.inputs],
+        "eval_filter": {"seed": args.seed, "profile": args.profile},
+        "best_configuration": report.best.label if report.best else None,
+        "configurations": [
+            {
+                "label": c.label,
+                "preset": c.preset,
+                "ppo_preset": c.ppo_preset,
+                "profile": c.profile,
+                "runs": [run.name for run in c.runs],
+                "seeds": [run.seed for run in c.runs],
+                "over_seeds": {metric: c.over_seeds(metric) for metric in METRICS},
+                "over_games": {metric: c.over_games(metric) for metric in ("ball_confidence", "robot_confidence")},
+            }
+            for c in report.configs
+        ],
+        "baseline_comparison": [asdict(bars) for bars in baseline_comparison(report.best, report.inputs.baselines)],
+        "runs": [run_row(run) | {"eval": eval_row(run.name, run.eval)} for run in report.inputs.runs],
+        "baselines": [eval_row(baseline_label(e, report.inputs.baselines), e) for e in report.inputs.baselines],
+        "learning_curves": [
+            {"label": c.label, "seeds": c.seeds, "last_timesteps": float(c.timesteps[-1]), "last_mean": float(c.mean[-1]), "last_min": float(c.low[-1]), "last_max": float(c.high[-1])}
+            for c in report.curves
+        ],
+        "coverage": [
+            {"label": p.label, "cells_per_m": p.cells_per_m, "steps_observed_total": float(p.counts.sum()), "cells_seen_fraction": float((p.counts > 0).mean())}
+            for p in report.coverage
+        ],
+        "episode": report.episode,
+        "figures": report.figures,
+        "notes": report.notes,
+        "skipped": [asdict(s) for s in report.inputs.skipped],
+    }

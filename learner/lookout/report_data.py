@@ -1,0 +1,179 @@
+"""The numbers of ``lookout report``: runs grouped into configurations, statistics over training
+seeds and over evaluation games, learning curves from tensorboard, summed coverage counts, and
+the rows of the run and eval tables.
+
+A configuration is the runs that share simulation preset, PPO preset and profile; its label is
+the preset, plus the PPO preset and profile where the runs in the report differ in them.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lookout.figures import ClassBars, CoveragePanel, Curve
+from lookout.report_inputs import Eval, Run
+
+#: Summary metrics of an eval file, each ``{"mean", "std"}``.
+METRICS = ("ball_confidence", "robot_confidence", "ball_visible_fraction", "visible_robots", "field_coverage")
+#: The per-game field of each class confidence.
+GAME_CONFIDENCE = {"ball_confidence": "mean_ball_confidence", "robot_confidence": "mean_robot_confidence"}
+LEARNING_CURVE_TAG = "rollout/ep_rew_mean"
+
+
+def mean_std(values: list[float]) -> dict:
+    """``{"mean", "std", "n"}``; std is the sample std (n - 1), 0 for a single value."""
+    array = np.asarray(values, dtype=float)
+    std = float(array.std(ddof=1)) if array.size > 1 else 0.0
+    return {"mean": float(array.mean()), "std": std, "n": int(array.size)}
+
+
+@dataclass
+class Configuration:
+    """The runs of one configuration, one eval each."""
+
+    label: str
+    preset: str
+    ppo_preset: str
+    profile: str
+    runs: list[Run]
+
+    def over_seeds(self, metric: str) -> dict:
+        """Mean and std over the runs of each run's eval mean (figure 5.2)."""
+        return mean_std([run.eval.data["summary"][metric]["mean"] for run in self.runs])
+
+    def over_games(self, metric: str) -> dict:
+        """Mean and std over every evaluation game of every run (figure 5.1)."""
+        return games_mean_std([run.eval for run in self.runs], metric)
+
+    @property
+    def score(self) -> float:
+        """Mean of ball and robot confidence over seeds: what "best" means here."""
+        return (self.over_seeds("ball_confidence")["mean"] + self.over_seeds("robot_confidence")["mean"]) / 2
+
+
+def games_mean_std(evals: list[Eval], metric: str) -> dict:
+    """Mean and std over the games of ``evals`` of one class confidence."""
+    return mean_std([game[GAME_CONFIDENCE[metric]] for e in evals for game in e.data["games"]])
+
+
+def configurations(runs: list[Run]) -> list[Configuration]:
+    """Runs grouped by (preset, PPO preset, profile), in order of first appearance."""
+    keys = [(run.preset, run.ppo_preset, run.profile) for run in runs]
+    varying = [i for i in (1, 2) if len({key[i] for key in keys}) > 1]
+    groups: dict[tuple, list[Run]] = {}
+    for key, run in zip(keys, runs):
+        groups.setdefault(key, []).append(run)
+    result = []
+    for key, members in groups.items():
+        label = key[0] + (f" ({', '.join(key[i] for i in varying)})" if varying else "")
+        result.append(Configuration(label, *key, sorted(members, key=lambda r: (r.seed is None, r.seed, r.name))))
+    return result
+
+
+def baseline_label(e: Eval, baselines: list[Eval]) -> str:
+    """The baseline's name, with its preset when the report holds it on several presets."""
+    name = e.policy["name"]
+    presets = {b.data["preset"] for b in baselines if b.policy["name"] == name}
+    return f"{name} ({e.data['preset']})" if len(presets) > 1 else name
+
+
+def baseline_comparison(best: Configuration | None, baselines: list[Eval]) -> list[ClassBars]:
+    """Figure 5.1: the best configuration, then each baseline, std over evaluation games."""
+    bars = []
+    if best is not None:
+        bars.append(class_bars(f"learned: {best.label}", best.over_games("ball_confidence"), best.over_games("robot_confidence")))
+    for e in baselines:
+        bars.append(class_bars(baseline_label(e, baselines), games_mean_std([e], "ball_confidence"), games_mean_std([e], "robot_confidence")))
+    return bars
+
+
+def class_bars(label: str, ball: dict, robot: dict) -> ClassBars:
+    return ClassBars(label, ball["mean"], ball["std"], robot["mean"], robot["std"])
+
+
+def classwise(configs: list[Configuration]) -> list[ClassBars]:
+    """Figure 5.2: each configuration, mean and std over training seeds."""
+    return [class_bars(c.label, c.over_seeds("ball_confidence"), c.over_seeds("robot_confidence")) for c in configs]
+
+
+def read_learning_curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """``rollout/ep_rew_mean`` over timesteps from the run's tensorboard events, or None."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    logging.getLogger("tensorboard").setLevel(logging.ERROR)
+    points: dict[int, float] = {}
+    for events in sorted((run_dir / "tb").glob("*/events.out.tfevents.*")):
+        accumulator = EventAccumulator(str(events), size_guidance={"scalars": 0})
+        accumulator.Reload()
+        if LEARNING_CURVE_TAG in accumulator.Tags().get("scalars", []):
+            points.update({event.step: event.value for event in accumulator.Scalars(LEARNING_CURVE_TAG)})
+    if not points:
+        return None
+    timesteps = np.array(sorted(points), dtype=float)
+    return timesteps, np.array([points[int(t)] for t in timesteps])
+
+
+def combine_curves(label: str, curves: list[tuple[np.ndarray, np.ndarray]]) -> Curve | None:
+    """Seeds interpolated onto their common timesteps: mean, min and max; None without overlap."""
+    start = max(timesteps[0] for timesteps, _ in curves)
+    end = min(timesteps[-1] for timesteps, _ in curves)
+    grid = np.unique(np.concatenate([t[(t >= start) & (t <= end)] for t, _ in curves]))
+    if grid.size == 0:
+        return None
+    values = np.stack([np.interp(grid, timesteps, rewards) for timesteps, rewards in curves])
+    return Curve(label, grid, values.mean(axis=0), values.min(axis=0), values.max(axis=0), len(curves))
+
+
+def summed_coverage(label: str, evals: list[Eval], notes: list[str]) -> CoveragePanel | None:
+    """The evals' coverage counts summed; an eval on another grid is left out with a note."""
+    total, cells_per_m = None, None
+    for e in evals:
+        coverage = e.data["coverage"]
+        counts = np.asarray(coverage["counts"], dtype=float)
+        if counts.shape != (coverage["rows"], coverage["cols"]):
+            notes.append(f"coverage of {e.path} left out: counts are {counts.shape}, rows x cols say {coverage['rows']} x {coverage['cols']}")
+        elif total is None:
+            total, cells_per_m = counts, float(coverage["cells_per_m"])
+        elif counts.shape != total.shape or float(coverage["cells_per_m"]) != cells_per_m:
+            notes.append(f"coverage of {e.path} left out of {label}: its grid differs from the other evals'")
+        else:
+            total = total + counts
+    return None if total is None else CoveragePanel(label, total, cells_per_m)
+
+
+def run_row(run: Run) -> dict:
+    """The run table's numbers of one run (from ``run.json``)."""
+    record = run.record
+    timing = record.get("timing") or {}
+    return {
+        "run": run.name,
+        "preset": run.preset,
+        "ppo_preset": run.ppo_preset,
+        "seed": run.seed,
+        "status": record.get("status"),
+        "steps": record.get("num_timesteps", record.get("args", {}).get("steps")),
+        "wall_s": record.get("wall_s"),
+        "rollout_s": timing.get("rollout_s"),
+        "update_s": timing.get("update_s"),
+        "rollout_fraction": timing.get("rollout_fraction"),
+        "env_steps_per_s": record.get("env_steps_per_s"),
+    }
+
+
+def eval_row(label: str, e: Eval) -> dict:
+    """The eval table's numbers of one eval file."""
+    summary = e.data["summary"]
+    return {
+        "policy": label,
+        "kind": e.policy.get("kind"),
+        "preset": e.data["preset"],
+        "profile": e.data.get("profile"),
+        "eval_seed": e.data.get("seed"),
+        "episodes": e.data.get("episodes", len(e.data["games"])),
+        "file": str(e.path),
+        **{metric: {"mean": summary[metric]["mean"], "std": summary[metric]["std"]} for metric in METRICS},
+    }

@@ -1,0 +1,261 @@
+"""The inputs of ``lookout report``: run folders and eval JSON files, sorted out by content.
+
+A positional input is a run folder (it holds ``run.json``, made by ``lookout train``), an eval
+file (JSON with ``"format": "lookout.eval/1"``, made by ``lookout eval``), or a folder holding
+either at any depth (``runs/``, ``out/eval/``). Each learned run gets one eval: among its
+``<run>/eval/*.json`` and the given eval files that name it, the one matching the requested
+eval seed and profile, the newest (by modification time) when several match. Model evals whose
+run is not among the inputs are looked up through their ``policy.run`` path; baseline evals
+stand on their own.
+
+Nothing here raises on one bad input: each is recorded as :class:`Skipped` with the reason.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+EVAL_FORMAT = "lookout.eval/1"
+RUN_RECORD = "run.json"
+#: Baselines in the thesis' order (figure 5.1); others follow by name.
+BASELINE_ORDER = ("entropy", "static-pattern", "random")
+
+
+@dataclass
+class Eval:
+    """One ``lookout eval`` result file."""
+
+    path: Path
+    data: dict
+    mtime_s: float
+
+    @property
+    def policy(self) -> dict:
+        return self.data["policy"]
+
+    @property
+    def is_baseline(self) -> bool:
+        return self.policy.get("kind") == "baseline"
+
+    def matches(self, seed: int | None, profile: str | None) -> bool:
+        """Whether this eval used ``seed`` and ``profile`` (None: any)."""
+        return (seed is None or self.data.get("seed") == seed) and (profile is None or self.data.get("profile") == profile)
+
+
+@dataclass
+class Run:
+    """One ``lookout train`` run folder and the eval chosen for it (None for a model eval
+    whose run folder was not found: then ``record`` is empty)."""
+
+    path: Path
+    record: dict
+    eval: Eval | None = None
+
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+    @property
+    def preset(self) -> str:
+        return self.record.get("args", {}).get("env") or self.eval.data["preset"]
+
+    @property
+    def ppo_preset(self) -> str:
+        return self.record.get("args", {}).get("preset") or self.record.get("ppo", {}).get("name") or "?"
+
+    @property
+    def seed(self) -> int | None:
+        return self.record.get("args", {}).get("seed")
+
+    @property
+    def profile(self) -> str:
+        return self.record.get("args", {}).get("profile") or self.eval.data.get("profile", "default")
+
+
+@dataclass
+class Skipped:
+    """An input left out of the report, and why."""
+
+    input: str
+    reason: str
+
+
+@dataclass
+class Inputs:
+    """Everything the report is made of."""
+
+    runs: list[Run] = field(default_factory=list)
+    baselines: list[Eval] = field(default_factory=list)
+    skipped: list[Skipped] = field(default_factory=list)
+
+
+def read_eval(path: Path) -> Eval:
+    """Reads an eval file; ``ValueError`` naming the problem if it is not one."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"not readable as JSON ({err})") from err
+    found = data.get("format") if isinstance(data, dict) else None
+    if found != EVAL_FORMAT:
+        raise ValueError(f"not a lookout eval file: its format is {found!r}, expected {EVAL_FORMAT!r} (made by `lookout eval`)")
+    missing = [key for key in ("policy", "preset", "summary", "games", "coverage") if key not in data]
+    if missing:
+        raise ValueError(f"eval file without {', '.join(missing)}")
+    return Eval(path, data, path.stat().st_mtime)
+
+
+def read_run_record(run_dir: Path) -> dict:
+    """A run folder's ``run.json``; ``ValueError`` naming the problem if unreadable."""
+    try:
+        record = json.loads((run_dir / RUN_RECORD).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{RUN_RECORD} is not readable ({err})") from err
+    if not isinstance(record, dict) or "args" not in record:
+        raise ValueError(f"{RUN_RECORD} has no 'args': not written by `lookout train`")
+    return record
+
+
+def collect(paths: list[Path], seed: int | None = None, profile: str | None = None) -> Inputs:
+    """Sorts ``paths`` into runs (each with its chosen eval) and baseline evals."""
+    inputs = Inputs()
+    run_dirs: dict[Path, None] = {}
+    eval_files: dict[Path, bool] = {}  # path -> given explicitly (not found by a folder scan)
+    for path in paths:
+        if not path.exists():
+            inputs.skipped.append(Skipped(str(path), "does not exist"))
+        elif path.is_file():
+            eval_files[path.resolve()] = True
+        elif (path / RUN_RECORD).is_file():
+            run_dirs[path.resolve()] = None
+        else:
+            found_runs, found_evals = scan_folder(path)
+            if not found_runs and not found_evals:
+                inputs.skipped.append(Skipped(str(path), f"holds no run folder ({RUN_RECORD}) and no JSON file"))
+            run_dirs.update(dict.fromkeys(found_runs))
+            for found in found_evals:
+                eval_files.setdefault(found, False)
+    evals = read_evals(eval_files, inputs.skipped)
+    inputs.baselines = sorted((e for e in evals if e.is_baseline), key=baseline_sort_key)
+    inputs.runs = attach_evals(list(run_dirs), [e for e in evals if not e.is_baseline], seed, profile, inputs.skipped)
+    return inputs
+
+
+def baseline_sort_key(e: Eval) -> tuple:
+    name = e.policy.get("name", "")
+    return (BASELINE_ORDER.index(name) if name in BASELINE_ORDER else len(BASELINE_ORDER), name, e.data["preset"])
+
+
+def scan_folder(folder: Path) -> tuple[list[Path], list[Path]]:
+    """Run folders and JSON files under ``folder``; a run folder is not descended into."""
+    runs, jsons = [], []
+    for child in sorted(folder.iterdir()):
+        if child.is_dir() and (child / RUN_RECORD).is_file():
+            runs.append(child.resolve())
+        elif child.is_dir():
+            sub_runs, sub_jsons = scan_folder(child)
+            runs += sub_runs
+            jsons += sub_jsons
+        elif child.suffix == ".json":
+            jsons.append(child.resolve())
+    return runs, jsons
+
+
+def read_evals(files: dict[Path, bool], skipped: list[Skipped]) -> list[Eval]:
+    """The eval files among ``files``; the others are recorded as skipped."""
+    evals = []
+    for path, explicit in files.items():
+        try:
+            evals.append(read_eval(path))
+        except ValueError as err:
+            skipped.append(Skipped(str(path), str(err) if explicit else f"found in a folder, {err}"))
+    return evals
+
+
+def attach_evals(run_dirs: list[Path], model_evals: list[Eval], seed: int | None, profile: str | None, skipped: list[Skipped]) -> list[Run]:
+    """One :class:`Run` per run folder with an eval: the given ones, those the model evals
+    point at, and one per policy whose run folder is not found."""
+    given_names = {run_dir.name for run_dir in run_dirs}
+    located_dirs: list[Path] = []
+    orphans: dict[str, list[Eval]] = {}
+    for e in model_evals:
+        if run_name_of(e) in given_names:
+            continue
+        located = locate_run(e)
+        if located is None:
+            orphans.setdefault(run_name_of(e), []).append(e)
+        elif located not in located_dirs:
+            located_dirs.append(located)
+    runs = [make_run(run_dir, model_evals, seed, profile, skipped) for run_dir in run_dirs + located_dirs]
+    return [run for run in runs if run is not None] + orphan_runs(orphans, seed, profile, skipped)
+
+
+def run_name_of(e: Eval) -> str:
+    """The run folder name a model eval belongs to."""
+    run = e.policy.get("run")
+    return Path(run).name if run else e.policy.get("name", e.path.stem)
+
+
+def locate_run(e: Eval) -> Path | None:
+    """The run folder of a model eval: its ``policy.run`` as given (relative to the working
+    directory) or relative to a folder above the eval file."""
+    run = e.policy.get("run")
+    if not run:
+        return None
+    for base in [Path.cwd(), *e.path.parents]:
+        candidate = base / run
+        if (candidate / RUN_RECORD).is_file():
+            return candidate.resolve()
+    return None
+
+
+def make_run(run_dir: Path, model_evals: list[Eval], seed: int | None, profile: str | None, skipped: list[Skipped]) -> Run | None:
+    """The run with its chosen eval, or None (recorded as skipped)."""
+    try:
+        record = read_run_record(run_dir)
+    except ValueError as err:
+        skipped.append(Skipped(str(run_dir), str(err)))
+        return None
+    own = []
+    for path in sorted((run_dir / "eval").glob("*.json")):
+        try:
+            own.append(read_eval(path))
+        except ValueError as err:
+            skipped.append(Skipped(str(path), str(err)))
+    candidates = [e for e in own if not e.is_baseline] + [e for e in model_evals if run_name_of(e) == run_dir.name]
+    if not candidates:
+        skipped.append(Skipped(str(run_dir), f"run without an eval: make one with `lookout eval --model {run_dir}`"))
+        return None
+    chosen = choose_eval(candidates, seed, profile)
+    if chosen is None:
+        skipped.append(Skipped(str(run_dir), f"no eval with {wanted(seed, profile)}: make one with `lookout eval --model {run_dir}{eval_flags(seed, profile)}`"))
+        return None
+    return Run(run_dir, record, chosen)
+
+
+def orphan_runs(by_name: dict[str, list[Eval]], seed: int | None, profile: str | None, skipped: list[Skipped]) -> list[Run]:
+    """Model evals whose run folder is not at hand: one run per policy, without a run record."""
+    runs = []
+    for name, candidates in by_name.items():
+        chosen = choose_eval(candidates, seed, profile)
+        if chosen is None:
+            skipped.append(Skipped(str(candidates[0].path), f"no eval of {name} with {wanted(seed, profile)}"))
+        else:
+            runs.append(Run(Path(chosen.policy.get("run") or name), {}, chosen))
+    return runs
+
+
+def choose_eval(candidates: list[Eval], seed: int | None, profile: str | None) -> Eval | None:
+    """The newest candidate matching ``seed`` and ``profile``."""
+    matching = [e for e in candidates if e.matches(seed, profile)]
+    return max(matching, key=lambda e: e.mtime_s) if matching else None
+
+
+def wanted(seed: int | None, profile: str | None) -> str:
+    parts = ([f"seed {seed}"] if seed is not None else []) + ([f"profile {profile}"] if profile is not None else [])
+    return " and ".join(parts)
+
+
+def eval_flags(seed: int | None, profile: str | None) -> str:
+    return (f" --seed {seed}" if seed is not None else "") + (f" --profile {profile}" if profile is not None else "")

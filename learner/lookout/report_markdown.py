@@ -1,0 +1,136 @@
+"""``report.md`` of ``lookout report``: one section per figure, then the run and eval tables,
+notes and skipped inputs. Figures are linked by relative paths, so the folder can be moved."""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING
+
+from lookout.report_data import eval_row, run_row
+
+if TYPE_CHECKING:
+    from lookout.report import Report
+
+
+def markdown(report: Report) -> str:
+    sections = [
+        header(report),
+        figure_section(report, "baseline_comparison", "Baseline comparison (thesis figure 5.1)", baseline_caption(report)),
+        figure_section(
+            report,
+            "classwise_confidence",
+            "Class-wise confidence per configuration (thesis figure 5.2)",
+            "Bars: mean over training seeds of each run's mean evaluation confidence, ball orange, robots "
+            "blue; error bars: sample std over the seeds (0 with one seed).",
+        ),
+        figure_section(
+            report,
+            "learning_curves",
+            "Learning curves",
+            "`rollout/ep_rew_mean` (mean episode return of the last 100 training episodes) over env steps; "
+            "line: mean over seeds, band: min to max over seeds.",
+        ),
+        figure_section(
+            report,
+            "coverage",
+            "Field coverage (thesis figure 5.5)",
+            "Steps in which each field cell was inside the camera's field of view, summed over evaluation "
+            "games and seeds; field frame with the origin at a corner, x right, y up.",
+        ),
+        episode_section(report),
+        runs_section(report),
+        evals_section(report),
+        list_section("Notes", report.notes),
+        list_section("Skipped inputs", [f"`{s.input}`: {s.reason}" for s in report.inputs.skipped]),
+    ]
+    return "\n\n".join(section for section in sections if section) + "\n"
+
+
+def header(report: Report) -> str:
+    lines = [
+        "# lookout report",
+        "",
+        f"{len(report.inputs.runs)} run(s) in {len(report.configs)} configuration(s) and "
+        f"{len(report.inputs.baselines)} baseline evaluation(s); written {time.strftime('%Y-%m-%d %H:%M', time.gmtime())} UTC "
+        "by `lookout report` (numbers in `report.json`).",
+    ]
+    if report.best is not None:
+        ball = report.best.over_seeds("ball_confidence")["mean"]
+        robot = report.best.over_seeds("robot_confidence")["mean"]
+        lines += ["", f"Best configuration (highest mean of ball and robot confidence): **{report.best.label}** (ball {ball:.3f}, robots {robot:.3f})."]
+    return "\n".join(lines)
+
+
+def baseline_caption(report: Report) -> str:
+    learned = f"the best learned configuration ({report.best.label}, all its seeds' games pooled) and " if report.best else ""
+    return (
+        f"Mean world-model confidence of the ball (orange) and the robots (blue) for {learned}each baseline; "
+        "error bars: sample std over evaluation games of each game's mean confidence."
+    )
+
+
+def figure_section(report: Report, name: str, title: str, caption: str) -> str:
+    if name not in report.figures:
+        return f"## {title}\n\nNot drawn: no data for it among the inputs (see Notes)."
+    return f"## {title}\n\n![{title}]({report.figures[name]})\n\n{caption}"
+
+
+def episode_section(report: Report) -> str:
+    title = "An episode, top-down (thesis figure 5.4)"
+    episode = report.episode
+    if episode is None:
+        return f"## {title}\n\nNot recorded (`--no-episode`, or see Notes)."
+    return (
+        f"## {title}\n\n![Episode frames]({report.figures['episode_strip']})\n\n"
+        f"![Animated episode]({report.figures['episode_gif']})\n\n"
+        f"Run `{episode['run']}` ({episode['preset']}), deterministic policy, env seed {episode['env_seed']}: "
+        f"{episode['duration_s']:.1f} s of game time ({episode['steps']} steps of {episode['dt_s']} s) from a reset. "
+        f"The strip shows {len(episode['strip_times_s'])} evenly spaced frames; the GIF plays in game time, "
+        f"one frame every {episode['gif_every_steps']} step(s)."
+    )
+
+
+def runs_section(report: Report) -> str:
+    if not report.inputs.runs:
+        return ""
+    header_cells = ["run", "preset", "PPO preset", "seed", "steps", "wall time (s)", "rollout / update (s)", "rollout share", "env-steps/s"]
+    rows = []
+    for run in report.inputs.runs:
+        r = run_row(run)
+        split = f"{number(r['rollout_s'], 0)} / {number(r['update_s'], 0)}"
+        share = "-" if r["rollout_fraction"] is None else f"{100 * r['rollout_fraction']:.0f} %"
+        rows.append([r["run"], r["preset"], r["ppo_preset"], number(r["seed"]), number(r["steps"]), number(r["wall_s"], 0), split, share, number(r["env_steps_per_s"], 0)])
+    return "## Runs\n\n" + table(header_cells, rows)
+
+
+def evals_section(report: Report) -> str:
+    from lookout.report_data import baseline_label
+
+    rows = [eval_row(run.name, run.eval) for run in report.inputs.runs]
+    rows += [eval_row(baseline_label(e, report.inputs.baselines), e) for e in report.inputs.baselines]
+    header_cells = ["policy", "preset", "eval seed", "episodes", "ball confidence", "robot confidence", "ball visible", "visible robots", "field coverage"]
+    cells = [
+        [r["policy"], r["preset"], number(r["eval_seed"]), number(r["episodes"])]
+        + [f"{r[m]['mean']:.3f} ± {r[m]['std']:.3f}" for m in ("ball_confidence", "robot_confidence", "ball_visible_fraction", "visible_robots", "field_coverage")]
+        for r in rows
+    ]
+    return "## Evaluations\n\nMean ± std as `lookout eval` reports them.\n\n" + table(header_cells, cells)
+
+
+def list_section(title: str, items: list[str]) -> str:
+    return f"## {title}\n\n" + "\n".join(f"- {item}" for item in items) if items else ""
+
+
+def table(header_cells: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header_cells) + " |", "|" + "---|" * len(header_cells)]
+    lines += ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def number(value, decimals: int | None = None) -> str:
+    """``-`` for missing, thousands separated, ``decimals`` places for floats."""
+    if value is None:
+        return "-"
+    if decimals is None and isinstance(value, int):
+        return f"{value:,}"
+    return f"{float(value):,.{decimals or 0}f}"

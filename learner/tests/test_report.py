@@ -1,0 +1,232 @@
+"""``lookout report``: every figure from synthetic eval files and tensorboard events, the numbers
+behind them, the links of ``report.md``, eval selection, bad inputs named and skipped, and (with
+a real worker) the episode frames and GIF of a tiny trained run."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from lookout import cli, figures
+from lookout.report_data import combine_curves, configurations, read_learning_curve, summed_coverage
+from lookout.report_inputs import collect
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+ROWS, COLS, CELLS_PER_M = 24, 36, 4
+
+
+# --------------------------------------------------------------------------- fixture builders
+def coverage_counts(hot_cells: list[tuple[int, int]], steps: int = 10) -> list[list[int]]:
+    counts = np.zeros((ROWS, COLS), int)
+    for row, col in hot_cells:
+        counts[row, col] = steps
+    return counts.tolist()
+
+
+def eval_data(name: str, preset: str, *, kind: str = "model", ball: float = 0.7, robot: float = 0.6, seed: int = 0, profile: str = "default", run: str | None = None, hot_cells=((0, 0),)) -> dict:
+    """An eval file in the ``lookout.eval/1`` shape; three games at ball/robot -+ 0.05."""
+    games = [
+        {
+            "game": g, "episode_return": 100.0 + g, "length": 4000,
+            "mean_ball_confidence": ball + offset, "std_ball_confidence": 0.2,
+            "mean_robot_confidence": robot + offset, "std_robot_confidence": 0.1,
+            "ball_visible_fraction": 0.3, "mean_visible_robots": 0.9, "field_coverage": 0.8,
+        }
+        for g, offset in enumerate((-0.05, 0.0, 0.05))
+    ]
+    policy = {"kind": kind, "name": name}
+    if kind == "model":
+        policy |= {"path": f"{run or 'runs/' + name}/model.zip", "run": run or f"runs/{name}"}
+    spread = {"mean": 0.5, "std": 0.1}
+    return {
+        "format": "lookout.eval/1", "policy": policy, "preset": preset, "profile": profile, "seed": seed,
+        "episodes": len(games), "game_logs": [],
+        "summary": {
+            "ball_confidence": {"mean": ball, "std": 0.05}, "robot_confidence": {"mean": robot, "std": 0.05},
+            "ball_visible_fraction": spread, "visible_robots": spread, "field_coverage": spread,
+            "episode_return": {"mean": 101.0, "std": 1.0},
+        },
+        "games": games,
+        "coverage": {"cells_per_m": CELLS_PER_M, "rows": ROWS, "cols": COLS, "counts": coverage_counts(list(hot_cells))},
+        "wall_s": 1.0,
+    }
+
+
+def write_json(path: Path, data: dict, mtime_s: float | None = None) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data))
+    if mtime_s is not None:
+        os.utime(path, (mtime_s, mtime_s))
+    return path
+
+
+def write_tb_curve(run_dir: Path, points: list[tuple[int, float]]) -> None:
+    from torch.utils.tensorboard import SummaryWriter
+
+    writer = SummaryWriter(log_dir=str(run_dir / "tb" / "ppo_1"))
+    for step, value in points:
+        writer.add_scalar("rollout/ep_rew_mean", value, step)
+    writer.close()
+
+
+def write_run(runs_dir: Path, preset: str, seed: int, *, ball: float = 0.7, robot: float = 0.6, curve_offset: float = 0.0, evaluate: bool = True) -> Path:
+    """A run folder like ``lookout train`` makes (no model), with tb events and one eval."""
+    name = f"{preset}__fast__{seed}"
+    run_dir = runs_dir / name
+    record = {
+        "args": {"env": preset, "steps": 3000, "seed": seed, "preset": "fast", "profile": "default", "env_overrides": None},
+        "ppo": {"name": "fast"},
+        "timing": {"rollout_s": 6.0, "update_s": 4.0, "rollout_fraction": 0.6},
+        "status": "done", "wall_s": 10.0, "num_timesteps": 3000, "env_steps_per_s": 300.0,
+    }
+    write_json(run_dir / "run.json", record)
+    write_tb_curve(run_dir, [(1000, 10.0 + curve_offset), (2000, 20.0 + curve_offset), (3000, 30.0 + curve_offset)])
+    if evaluate:
+        write_json(run_dir / "eval" / "default_seed0.json", eval_data(name, preset, ball=ball, robot=robot, run=f"runs/{name}"))
+    return run_dir
+
+
+def write_baselines(folder: Path) -> list[Path]:
+    return [
+        write_json(folder / f"{name}.json", eval_data(name, "position_base", kind="baseline", ball=ball, robot=0.5, hot_cells=((23, 35),)))
+        for name, ball in (("entropy", 0.3), ("static-pattern", 0.5), ("random", 0.2))
+    ]
+
+
+def report(*argv: str | Path) -> int:
+    return cli.main(["report", *map(str, argv)])
+
+
+def assert_png(path: Path) -> None:
+    assert path.read_bytes()[:8] == PNG_MAGIC, f"{path} is not a PNG"
+    with Image.open(path) as image:
+        image.verify()
+
+
+def linked_files(markdown: str) -> list[str]:
+    return re.findall(r"!\[[^\]]*\]\(([^)]+)\)", markdown)
+
+
+# --------------------------------------------------------------------------- the report folder
+def test_report_draws_every_figure_and_links_it(tmp_path, capsys):
+    runs = tmp_path / "runs"
+    write_run(runs, "pattern_base", 0, ball=0.6, robot=0.5)
+    write_run(runs, "pattern_base", 1, ball=0.8, robot=0.7, curve_offset=4.0)
+    write_run(runs, "position_base", 0, ball=0.4, robot=0.4)
+    write_baselines(tmp_path / "eval")
+    out = tmp_path / "report"
+
+    assert report(runs, tmp_path / "eval", "--out", out, "--no-episode") == 0
+
+    assert ">> [report]" in capsys.readouterr().err
+    text = (out / "report.md").read_text()
+    links = linked_files(text)
+    assert sorted(links) == sorted(["baseline_comparison.png", "classwise_confidence.png", "learning_curves.png", "coverage.png"])
+    for link in links:
+        assert_png(out / link)
+    numbers = json.loads((out / "report.json").read_text())
+    assert numbers["best_configuration"] == "pattern_base"
+    pattern = next(c for c in numbers["configurations"] if c["label"] == "pattern_base")
+    assert pattern["seeds"] == [0, 1]
+    assert pattern["over_seeds"]["ball_confidence"]["mean"] == pytest.approx(0.7)
+    assert pattern["over_seeds"]["ball_confidence"]["std"] == pytest.approx(np.std([0.6, 0.8], ddof=1))
+    assert [bars["label"] for bars in numbers["baseline_comparison"]] == ["learned: pattern_base", "entropy", "static-pattern", "random"]
+    assert numbers["baseline_comparison"][1]["ball_std"] == pytest.approx(0.05)
+    assert [p["label"] for p in numbers["coverage"]] == ["pattern_base", "position_base", "entropy", "static-pattern", "random"]
+    assert numbers["coverage"][0]["steps_observed_total"] == 20
+    assert "| pattern_base__fast__1 | pattern_base | fast | 1 | 3,000 | 10 | 6 / 4 | 60 % | 300 |" in text
+
+
+def test_baselines_alone_give_the_comparison_and_coverage(tmp_path):
+    out = tmp_path / "report"
+    assert report(*write_baselines(tmp_path), "--out", out, "--no-episode") == 0
+    text = (out / "report.md").read_text()
+    assert sorted(linked_files(text)) == ["baseline_comparison.png", "coverage.png"]
+    assert "no learned run with an eval" in text
+
+
+def test_learning_curve_is_the_mean_over_seeds_with_a_min_max_band(tmp_path):
+    first = write_run(tmp_path, "pattern_base", 0)
+    second = write_run(tmp_path, "pattern_base", 1, curve_offset=4.0)
+    curves = [read_learning_curve(first), read_learning_curve(second)]
+    assert curves[0][0].tolist() == [1000, 2000, 3000]
+    curve = combine_curves("pattern_base", curves)
+    assert curve.timesteps.tolist() == [1000, 2000, 3000]
+    assert curve.mean.tolist() == pytest.approx([12.0, 22.0, 32.0])
+    assert curve.low.tolist() == pytest.approx([10.0, 20.0, 30.0])
+    assert curve.high.tolist() == pytest.approx([14.0, 24.0, 34.0])
+
+
+def test_coverage_sums_the_seeds_of_a_configuration(tmp_path):
+    write_run(tmp_path, "pattern_base", 0)
+    write_run(tmp_path, "pattern_base", 1)
+    (config,) = configurations(collect([tmp_path]).runs)
+    panel = summed_coverage(config.label, [run.eval for run in config.runs], [])
+    assert panel.counts.shape == (ROWS, COLS) and panel.counts[0, 0] == 20 and panel.counts.sum() == 20
+
+
+def test_episode_strip_and_gif_from_frames(tmp_path):
+    frames = [np.full((30, 45, 3), 40 * i, np.uint8) for i in range(5)]
+    assert_png(figures.episode_strip(frames[:3], [0.0, 1.0, 2.0], tmp_path / "strip.png", "test"))
+    gif = figures.episode_gif(frames, 0.2, tmp_path / "episode.gif")
+    with Image.open(gif) as image:
+        assert image.format == "GIF" and image.n_frames == len(frames)
+
+
+# --------------------------------------------------------------------------- inputs
+def test_bad_inputs_are_named_and_skipped(tmp_path, capsys):
+    good = write_run(tmp_path / "runs", "pattern_base", 0)
+    unevaluated = write_run(tmp_path / "runs", "position_base", 0, evaluate=False)
+    other_format = write_json(tmp_path / "bench.json", {"format": "lookout.bench/1"})
+    missing = tmp_path / "no_such_run"
+    out = tmp_path / "report"
+
+    assert report(good, unevaluated, other_format, missing, "--out", out, "--no-episode") == 0
+
+    err = capsys.readouterr().err
+    assert f"skipped {missing}: does not exist" in err
+    assert f"`lookout eval --model {unevaluated}`" in err
+    assert "not a lookout eval file: its format is 'lookout.bench/1'" in err
+    text = (out / "report.md").read_text()
+    assert "## Skipped inputs" in text and str(missing) in text and "pattern_base__fast__0" in text
+
+
+def test_nothing_to_report_is_an_error(tmp_path, capsys):
+    assert report(tmp_path / "missing", "--out", tmp_path / "report", "--no-episode") == 1
+    assert "nothing to report" in capsys.readouterr().err
+    assert not (tmp_path / "report").exists()
+
+
+def test_each_run_uses_the_matching_eval_else_the_newest(tmp_path):
+    run_dir = write_run(tmp_path, "pattern_base", 0, evaluate=False)
+    name, now_s = run_dir.name, time.time()
+    write_json(run_dir / "eval" / "old.json", eval_data(name, "pattern_base", ball=0.1), now_s - 100)
+    write_json(run_dir / "eval" / "new.json", eval_data(name, "pattern_base", ball=0.2), now_s - 50)
+    write_json(run_dir / "eval" / "reference.json", eval_data(name, "pattern_base", ball=0.3, seed=1, profile="reference"), now_s - 200)
+
+    assert collect([run_dir]).runs[0].eval.path.name == "new.json"
+    assert collect([run_dir], seed=1).runs[0].eval.path.name == "reference.json"
+    assert collect([run_dir], profile="default", seed=0).runs[0].eval.path.name == "new.json"
+    unmatched = collect([run_dir], seed=5)
+    assert not unmatched.runs and "lookout eval --model" in unmatched.skipped[0].reason
+
+
+def test_an_eval_file_finds_its_run_folder(tmp_path, monkeypatch):
+    run_dir = write_run(tmp_path / "runs", "pattern_base", 0, evaluate=False)
+    eval_file = write_json(tmp_path / "out" / "eval" / "pattern.json", eval_data(run_dir.name, "pattern_base", run=f"runs/{run_dir.name}"))
+    monkeypatch.chdir(tmp_path / "out")
+    (run,) = collect([eval_file]).runs
+    assert run.path == run_dir.resolve() and run.record["args"]["seed"] == 0 and run.eval.path == eval_file.resolve()
+
+
+def test_a_model_eval_without_its_run_still_counts(tmp_path):
+    eval_file = write_json(tmp_path / "pattern.json", eval_data("gone__fast__0", "pattern_base", run="runs/gone__fast__0"))
+    (run,) = collect([eval_file]).runs
+    assert run.name == "gone__fast__0" and run.record == {} and run.preset == "pattern_base"
