@@ -230,3 +230,32 @@ def test_a_model_eval_without_its_run_still_counts(tmp_path):
     eval_file = write_json(tmp_path / "pattern.json", eval_data("gone__fast__0", "pattern_base", run="runs/gone__fast__0"))
     (run,) = collect([eval_file]).runs
     assert run.name == "gone__fast__0" and run.record == {} and run.preset == "pattern_base"
+
+
+# --------------------------------------------------------------------------- with a real worker
+@pytest.mark.worker
+def test_report_plays_an_episode_of_a_tiny_trained_run(worker, tmp_path):
+    from lookout.train import TrainArgs, train
+
+    w = worker(capacity=8)
+    run_dir = train(
+        TrainArgs(
+            env="pattern_base", steps=4096, envs=8, preset="fast", namespace=worker.namespace, connect=[w.endpoint],
+            local_workers=0, runs_dir=tmp_path / "runs", run_name="tiny", progress=False, env_overrides="episode_steps = 100",
+        )
+    )
+    write_json(run_dir / "eval" / "default_seed0.json", eval_data("tiny", "pattern_base", run=str(run_dir)))
+    out = tmp_path / "report"
+
+    assert report(run_dir, "--out", out, "--episode-s", "3", "--namespace", worker.namespace, "--connect", w.endpoint) == 0
+
+    text = (out / "report.md").read_text()
+    links = linked_files(text)
+    assert sorted(links) == sorted(["baseline_comparison.png", "classwise_confidence.png", "learning_curves.png", "coverage.png", "episode_strip.png", "episode.gif"])
+    for link in [link for link in links if link.endswith(".png")]:
+        assert_png(out / link)
+    episode = json.loads((out / "report.json").read_text())["episode"]
+    assert episode["steps"] == 30 and episode["dt_s"] == pytest.approx(0.1)
+    assert episode["strip_times_s"] == pytest.approx([0.0, 0.6, 1.2, 1.8, 2.4, 3.0])
+    with Image.open(out / "episode.gif") as gif:
+        assert gif.n_frames == episode["gif_frames"] == 16
