@@ -208,7 +208,8 @@ def draw_episode(report: Report, args: argparse.Namespace) -> None:
 
 def report_json(report: Report, args: argparse.Namespace) -> dict:
     """The aggregated numbers of every section."""
-    from lookout.report_data import METRICS, baseline_comparison, baseline_label, eval_row, run_row
+    from lookout.report_data import baseline_comparison, baseline_label, eval_row, run_row
+    from lookout.report_inputs import METRICS
 
     return {
         "format": REPORT_FORMAT,

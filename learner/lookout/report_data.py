@@ -15,12 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from lookout.figures import ClassBars, CoveragePanel, Curve
-from lookout.report_inputs import Eval, Run
+from lookout.report_inputs import GAME_CONFIDENCE, METRICS, Eval, Run
 
-#: Summary metrics of an eval file, each ``{"mean", "std"}``.
-METRICS = ("ball_confidence", "robot_confidence", "ball_visible_fraction", "visible_robots", "field_coverage")
-#: The per-game field of each class confidence.
-GAME_CONFIDENCE = {"ball_confidence": "mean_ball_confidence", "robot_confidence": "mean_robot_confidence"}
 LEARNING_CURVE_TAG = "rollout/ep_rew_mean"
 
 

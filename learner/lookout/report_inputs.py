@@ -19,6 +19,10 @@ from pathlib import Path
 
 EVAL_FORMAT = "lookout.eval/1"
 RUN_RECORD = "run.json"
+#: Summary metrics of an eval file, each ``{"mean", "std"}``.
+METRICS = ("ball_confidence", "robot_confidence", "ball_visible_fraction", "visible_robots", "field_coverage")
+#: The per-game field of each class confidence.
+GAME_CONFIDENCE = {"ball_confidence": "mean_ball_confidence", "robot_confidence": "mean_robot_confidence"}
 #: Baselines in the thesis' order (figure 5.1); others follow by name.
 BASELINE_ORDER = ("entropy", "static-pattern", "random")
 
@@ -100,10 +104,23 @@ def read_eval(path: Path) -> Eval:
     found = data.get("format") if isinstance(data, dict) else None
     if found != EVAL_FORMAT:
         raise ValueError(f"not a lookout eval file: its format is {found!r}, expected {EVAL_FORMAT!r} (made by `lookout eval`)")
+    problems = shape_problems(data)
+    if problems:
+        raise ValueError(f"eval file of the wrong shape: {'; '.join(problems)}")
+    return Eval(path, data, path.stat().st_mtime)
+
+
+def shape_problems(data: dict) -> list[str]:
+    """What the report needs of an eval file and ``data`` lacks."""
     missing = [key for key in ("policy", "preset", "summary", "games", "coverage") if key not in data]
     if missing:
-        raise ValueError(f"eval file without {', '.join(missing)}")
-    return Eval(path, data, path.stat().st_mtime)
+        return [f"no {key}" for key in missing]
+    problems = [] if {"kind", "name"} <= set(data["policy"]) else ["policy without kind and name"]
+    problems += [f"summary.{metric} is not {{mean, std}}" for metric in METRICS if not {"mean", "std"} <= set(data["summary"].get(metric) or {})]
+    problems += [f"a game without {key}" for key in GAME_CONFIDENCE.values() if not all(key in game for game in data["games"])]
+    problems += [] if data["games"] else ["no games"]
+    problems += [f"coverage without {key}" for key in ("cells_per_m", "rows", "cols", "counts") if key not in data["coverage"]]
+    return problems
 
 
 def read_run_record(run_dir: Path) -> dict:

@@ -7,6 +7,7 @@ import time
 from typing import TYPE_CHECKING
 
 from lookout.report_data import eval_row, run_row
+from lookout.report_inputs import METRICS
 
 if TYPE_CHECKING:
     from lookout.report import Report
@@ -111,7 +112,7 @@ def evals_section(report: Report) -> str:
     header_cells = ["policy", "preset", "eval seed", "episodes", "ball confidence", "robot confidence", "ball visible", "visible robots", "field coverage"]
     cells = [
         [r["policy"], r["preset"], number(r["eval_seed"]), number(r["episodes"])]
-        + [f"{r[m]['mean']:.3f} ± {r[m]['std']:.3f}" for m in ("ball_confidence", "robot_confidence", "ball_visible_fraction", "visible_robots", "field_coverage")]
+        + [f"{r[metric]['mean']:.3f} ± {r[metric]['std']:.3f}" for metric in METRICS]
         for r in rows
     ]
     return "## Evaluations\n\nMean ± std as `lookout eval` reports them.\n\n" + table(header_cells, cells)

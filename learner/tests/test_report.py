@@ -198,6 +198,16 @@ def test_bad_inputs_are_named_and_skipped(tmp_path, capsys):
     assert "## Skipped inputs" in text and str(missing) in text and "pattern_base__fast__0" in text
 
 
+def test_an_eval_file_of_the_wrong_shape_is_named(tmp_path):
+    data = eval_data("entropy", "position_base", kind="baseline")
+    del data["summary"]["robot_confidence"]
+    data["games"][1].pop("mean_ball_confidence")
+    inputs = collect([write_json(tmp_path / "entropy.json", data)])
+    assert not inputs.baselines
+    reason = inputs.skipped[0].reason
+    assert "summary.robot_confidence is not {mean, std}" in reason and "a game without mean_ball_confidence" in reason
+
+
 def test_nothing_to_report_is_an_error(tmp_path, capsys):
     assert report(tmp_path / "missing", "--out", tmp_path / "report", "--no-episode") == 1
     assert "nothing to report" in capsys.readouterr().err
