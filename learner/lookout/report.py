@@ -77,8 +77,10 @@ class Report:
 
 
 def run(args: argparse.Namespace) -> int:
+    from lookout.figures import FigureDependencyMissing
     from lookout.report_data import configurations
     from lookout.report_inputs import collect
+    from lookout.report_markdown import markdown
 
     progress(f"reading {len(args.inputs)} input(s)")
     inputs = collect(args.inputs, args.seed, args.profile)
@@ -92,18 +94,30 @@ def run(args: argparse.Namespace) -> int:
     progress(f"{len(inputs.runs)} run(s) in {len(configs)} configuration(s), {len(inputs.baselines)} baseline eval(s)")
     args.out.mkdir(parents=True, exist_ok=True)
     report = Report(args.out, inputs, configs, best)
-    draw_bar_charts(report)
-    draw_learning_curves(report)
-    draw_coverage(report)
-    if not args.no_episode:
-        draw_episode(report, args)
-    from lookout.report_markdown import markdown
-
+    try:
+        draw_bar_charts(report)
+        draw_learning_curves(report)
+        draw_coverage(report)
+        if not args.no_episode:
+            draw_episode(report, args)
+    except FigureDependencyMissing as err:
+        progress(f"error: {err}")
+        return 1
+    remove_stale_figures(report)
+    for note in report.notes:
+        progress(f"note: {note}")
     (args.out / "report.json").write_text(json.dumps(report_json(report, args), indent=2, default=str))
     (args.out / "report.md").write_text(markdown(report))
     progress(f"wrote {args.out / 'report.md'}")
     print(args.out / "report.md")
     return 0
+
+
+def remove_stale_figures(report: Report) -> None:
+    """Deletes figures an earlier report left in the folder that this one did not draw."""
+    for name, filename in FIGURE_FILES.items():
+        if name not in report.figures:
+            (report.out / filename).unlink(missing_ok=True)
 
 
 def figure(report: Report, name: str) -> Path:

@@ -146,10 +146,12 @@ def test_report_draws_every_figure_and_links_it(tmp_path, capsys):
 
 def test_baselines_alone_give_the_comparison_and_coverage(tmp_path):
     out = tmp_path / "report"
+    write_json(out / "learning_curves.png", {"left": "by an earlier report"})
     assert report(*write_baselines(tmp_path), "--out", out, "--no-episode") == 0
     text = (out / "report.md").read_text()
     assert sorted(linked_files(text)) == ["baseline_comparison.png", "coverage.png"]
     assert "no learned run with an eval" in text
+    assert sorted(path.name for path in out.iterdir()) == ["baseline_comparison.png", "coverage.png", "report.json", "report.md"]
 
 
 def test_learning_curve_is_the_mean_over_seeds_with_a_min_max_band(tmp_path):
