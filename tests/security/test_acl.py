@@ -1,0 +1,64 @@
+"""Access control by namespace (``docs/zenoh/worker-acl.json5``): alice, allowed only
+``lookout/team-a/**``, cannot see, step or close a ``team-b`` session on the worker, and bob's
+learner in ``team-b`` steps on unaffected. The same forged step sent with bob's login does
+reach the worker, so what keeps alice out is the access control."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+import zenoh
+
+from lookout import codec, keyexpr
+from lookout import messages as m
+from lookout.errors import StepRefused
+
+BOB = 'usrpwd: { user: "bob", password: "change-me-bob" },'
+ALICE = 'usrpwd: { user: "alice", password: "change-me-alice" },'
+LEARNER = "bob-learner"
+#: Fleet numbers a learner's sessions from 1: bob's only session.
+SESSION = 1
+
+
+def dropped_messages(env) -> int:
+    (info,) = [i for i in env.transport.worker_infos(2.0) if isinstance(i, m.WorkerInfo)]
+    return info.dropped_messages
+
+
+def test_a_user_cannot_touch_another_namespaces_sessions(lab_worker, learner_config, open_env, step_zeros):
+    env = open_env(learner_config("learner-usrpwd.json5", lab_worker), "team-b", learner_id=LEARNER)
+    step_zeros(env, 3)
+    dropped = dropped_messages(env)
+    actions_key = keyexpr.step_actions("team-b", lab_worker.worker_id, LEARNER, SESSION)
+    stale_step = codec.encode_step_request(SESSION, 1, np.zeros(env.num_envs * env.action_space.shape[0], np.float32))
+    close = codec.encode_control_request(m.CloseRequest(LEARNER, SESSION))
+    mark = lab_worker.log_mark()
+
+    alice = zenoh.open(zenoh.Config.from_file(str(learner_config("learner-usrpwd.json5", lab_worker, {BOB: ALICE}))))
+    try:
+        assert list(alice.liveliness().get(keyexpr.worker_tokens("team-b"), timeout=1.0)) == []
+        assert list(alice.get(keyexpr.worker_infos("team-b"), timeout=1.0)) == []
+        alice.put(actions_key, stale_step)
+        control = keyexpr.worker_control("team-b", lab_worker.worker_id)
+        assert [r.ok for r in alice.get(control, payload=close, timeout=1.0)] == []
+    finally:
+        alice.close()
+    line = lab_worker.wait_for_log(f"is unauthorized to Put (ingress) on {actions_key}", since=mark)
+    assert "Username(alice)" in line, line
+
+    step_zeros(env, 3)
+    assert dropped_messages(env) == dropped, "alice's step reached the worker"
+
+    bob = zenoh.open(zenoh.Config.from_file(str(learner_config("learner-usrpwd.json5", lab_worker))))
+    try:
+        bob.put(actions_key, stale_step)
+        deadline = time.monotonic() + 5.0
+        while dropped_messages(env) == dropped and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        bob.close()
+    assert dropped_messages(env) == dropped + 1, "the forged step did not reach the worker even with bob's login"
+    with pytest.raises(StepRefused, match="seq 1 is not above"):
+        env.step(np.zeros((env.num_envs, *env.action_space.shape), np.float32))
