@@ -41,7 +41,7 @@ test-rust:
 	$(CARGO) test --workspace --release --locked
 
 test-python: build venv
-	$(PY) -m pytest learner/tests -q
+	$(PY) -m pytest learner/tests tests -q
 
 bench: build
 	$(WORKER) bench --env pattern_base --envs 256 --seconds 5 --threads 1 --json
