@@ -91,7 +91,7 @@ def class_bar_chart(groups: list[ClassBars], path: Path, title: str, error_bars:
     ax.set_ylim(0.0, max(1.0, *tops) * 1.02)
     ax.set_ylabel("mean world-model confidence")
     ax.set_title(f"{title}\n(error bars: {error_bars})", fontsize=10)
-    ax.legend(loc="upper right")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
     ax.grid(axis="y", alpha=0.3)
     return save(fig, path)
 

@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from lookout import cli
+from lookout import cli, keyexpr
 
 if TYPE_CHECKING:
     from lookout.figures import CoveragePanel, Curve
@@ -52,7 +52,12 @@ def add_parser(subparsers) -> None:
     p.add_argument("--out", type=Path, default=Path("report"), help="report folder (created)")
     p.add_argument("--seed", type=int, default=None, help="use the evals of this eval seed (default: each run's newest); also the episode's env seed (default 0)")
     p.add_argument("--profile", choices=["default", "reference"], default=None, help="use the evals of this simulation profile")
-    p.add_argument("--no-episode", action="store_true", help="leave out the episode frames and GIF (needs no worker)")
+    p.add_argument(
+        "--no-episode",
+        action="store_true",
+        help="leave out the episode frames and GIF (needs no worker); else the episode runs on a local worker "
+        "started in a fresh namespace, unless --namespace/--connect/--config name workers",
+    )
     p.add_argument("--episode-run", type=Path, default=None, help="run whose policy plays the episode (default: the best configuration's first run)")
     p.add_argument("--episode-s", type=float, default=21.0, help="game time of the episode, s")
     p.add_argument("--strip-frames", type=int, default=6, help="frames in the episode strip")
@@ -191,7 +196,7 @@ def draw_episode(report: Report, args: argparse.Namespace) -> None:
         seed=args.seed if args.seed is not None else 0,
         duration_s=args.episode_s,
         frame_every_steps=max(1, args.gif_every),
-        namespace=args.namespace,
+        namespace=args.namespace or (keyexpr.DEFAULT_NAMESPACE if args.connect or args.config else None),
         connect=args.connect,
         zenoh_config=args.config,
     )
