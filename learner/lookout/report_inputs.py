@@ -50,12 +50,12 @@ class Eval:
 
 @dataclass
 class Run:
-    """One ``lookout train`` run folder and the eval chosen for it (None for a model eval
-    whose run folder was not found: then ``record`` is empty)."""
+    """One learned policy: its ``lookout train`` run folder, the folder's ``run.json`` (empty
+    when only the policy's eval file is at hand), and the eval chosen for it."""
 
     path: Path
     record: dict
-    eval: Eval | None = None
+    eval: Eval
 
     @property
     def name(self) -> str:
