@@ -6,6 +6,13 @@ message per session per step, stays in :mod:`lookout.vec_env`). It keeps the inv
 VecEnv relies on: every global env index 0..N-1 is hosted by exactly one open session; all
 sessions have the same spaces; a worker that was lost, said goodbye, or did not answer in time
 is never placed on again (unless it comes back with a new liveliness token, for the first two).
+
+A worker that declares a token (joins, or comes back after a cut) sets :attr:`Fleet.joined`;
+:mod:`lookout.rebalance` then moves envs to it at an episode boundary, through
+:meth:`Fleet.open_on` and :meth:`Fleet.close_sessions`. Sessions dropped because their worker
+was lost are remembered, and closed on that worker when it comes back (it may still hold them,
+which would hide its capacity). User attributes (``set_attr``) are recorded per env and set
+again on every session opened later, so a reopened or moved env keeps them.
 """
 
 from __future__ import annotations
@@ -42,6 +49,8 @@ log = logging.getLogger("lookout.fleet")
 POLL_S = 0.25
 #: How often a capacity wait repeats its message, seconds.
 WAIT_LOG_EVERY_S = 5.0
+#: How long closing a returning worker's stale sessions may take, seconds.
+CLOSE_TIMEOUT_S = 1.0
 
 #: Writes a session's first observations (flat vec, flat maps) into the learner's buffers.
 ObsWriter = Callable[[Session, np.ndarray, np.ndarray], None]
@@ -74,6 +83,11 @@ class Fleet:
         self._excluded: dict[str, str] = {}  # worker id -> why it is not used again
         self._session_ids = itertools.count(1)
         self._events_seen = -1
+        #: Workers that declared a liveliness token since :mod:`lookout.rebalance` last looked.
+        self.joined: set[str] = set()
+        self._stale: dict[str, list[int]] = {}  # worker id -> ids of sessions dropped on loss
+        #: ``set_attr`` values, attribute name -> global env index -> JSON value.
+        self.user_attrs: dict[str, dict[int, str]] = {}
 
     # ----------------------------------------------------------------- events
     def has_events(self) -> bool:
@@ -84,6 +98,10 @@ class Fleet:
         """Takes liveliness/goodbye losses and step errors from the transport; a step error
         for one of our sessions raises :class:`StepRefused`."""
         self._events_seen = self.transport.events
+        joined = self.transport.take_joined()
+        self.joined |= joined
+        for wid in joined & self._stale.keys():
+            self._close_stale(wid)
         for wid, why in self.transport.take_lost().items():
             if any(s.worker_id == wid for s in self.sessions):
                 self.lost_workers[wid] = why
@@ -102,12 +120,27 @@ class Fleet:
             log.warning(">> [learner] not using worker %s again in this run: %s", wid, why)
             self._excluded[wid] = why
 
+    def _close_stale(self, wid: str) -> None:
+        """Closes, best effort, the sessions we dropped when worker ``wid`` was lost."""
+        lid = self.transport.learner_id
+        requests = [(wid, m.CloseRequest(lid, sid)) for sid in self._stale.pop(wid)]
+        for (_, req), res in zip(requests, self.transport.control_many(requests, CLOSE_TIMEOUT_S), strict=True):
+            if isinstance(res, m.Closed):
+                log.info(">> [learner] worker %s is back; closed session %d it still held", wid, req.session_id)
+
     # ----------------------------------------------------------------- opening
+    def _open_request(self, indices: list[int], first_episodes: np.ndarray | None) -> m.OpenRequest:
+        s_ = self.settings
+        firsts = [] if first_episodes is None else [int(first_episodes[i]) for i in indices]
+        return m.OpenRequest(
+            self.transport.learner_id, next(self._session_ids), s_.env_name, s_.overrides_toml,
+            s_.profile, self.run_seed, indices, firsts,
+        )
+
     def open(self, indices: np.ndarray, first_episodes: np.ndarray | None, find_timeout_s: float) -> list[Session]:
         """Opens sessions hosting the global env ``indices`` on the workers with free slots,
         waiting (bounded) for capacity. ``first_episodes[i]`` (indexed by global env index)
         is the episode env ``i`` starts at; ``None`` starts every stream at episode 0."""
-        s_ = self.settings
         opened: list[Session] = []
         remaining = [int(i) for i in indices]
         t0 = time.monotonic()
@@ -115,12 +148,7 @@ class Fleet:
             workers = self.find_workers(len(remaining), find_timeout_s, t0)
             requests = []
             for wid, idx in place(remaining, [WorkerSlots(w.worker_id, w.free_slots) for w in workers]):
-                firsts = [] if first_episodes is None else [int(first_episodes[i]) for i in idx]
-                req = m.OpenRequest(
-                    self.transport.learner_id, next(self._session_ids), s_.env_name, s_.overrides_toml,
-                    s_.profile, self.run_seed, idx, firsts,
-                )
-                requests.append((wid, req))
+                requests.append((wid, self._open_request(idx, first_episodes)))
             remaining = []
             for (wid, req), res in zip(requests, self.control(requests), strict=True):
                 if isinstance(res, m.Opened):
@@ -133,7 +161,60 @@ class Fleet:
                     remaining += req.env_indices
                 else:
                     raise reply_error(wid, "Open", res)
+        self.restore_attrs(opened)
         return opened
+
+    def open_on(self, plan: list[tuple[str, list[int]]], first_episodes: np.ndarray) -> list[Session | None]:
+        """Opens one session per ``(worker_id, env indices)`` on exactly that worker, env ``i``
+        at episode ``first_episodes[i]``; ``None`` where the worker is full or does not answer
+        (nothing is placed elsewhere: the caller keeps the envs where they are)."""
+        requests = [(wid, self._open_request(idx, first_episodes)) for wid, idx in plan]
+        out: list[Session | None] = []
+        for (wid, req), res in zip(requests, self.control(requests), strict=True):
+            if isinstance(res, m.Opened):
+                out.append(self._add_session(wid, req, res.spec))
+                continue
+            if isinstance(res, WorkerTimeout):
+                self.exclude(wid, "it did not answer an Open request")
+            elif not (isinstance(res, m.ErrorReply) and res.code == m.ErrorCode.CapacityExhausted):
+                raise reply_error(wid, "Open", res)
+            log.info(">> [learner] worker %s cannot take envs %s now: %s", wid, req.env_indices, res)
+            out.append(None)
+        self.restore_attrs([s for s in out if s is not None])
+        return out
+
+    def close_sessions(self, sessions: list[Session]) -> None:
+        """Closes ``sessions`` on their workers (best effort) and forgets them."""
+        lid = self.transport.learner_id
+        requests = [(s.worker_id, m.CloseRequest(lid, s.session_id)) for s in sessions]
+        for (wid, req), res in zip(requests, self.control(requests), strict=True):
+            if not isinstance(res, m.Closed):
+                log.warning(">> [learner] closing session %d on worker %s failed: %s", req.session_id, wid, res)
+        for s in sessions:
+            self.sessions.remove(s)
+            s.close()
+
+    # ----------------------------------------------------------------- user attributes
+    def record_attr(self, name: str, indices: list[int], value_json: str) -> None:
+        """Remembers ``set_attr(name, value)`` on the global envs ``indices``."""
+        values = self.user_attrs.setdefault(name, {})
+        for i in indices:
+            values[i] = value_json
+
+    def restore_attrs(self, sessions: list[Session]) -> None:
+        """Sets the recorded user attributes of their envs on newly opened ``sessions``."""
+        lid = self.transport.learner_id
+        requests = []
+        for s in sessions:
+            for name, values in self.user_attrs.items():
+                by_value: dict[str, list[int]] = {}
+                for slot, i in enumerate(s.env_indices.tolist()):
+                    if i in values:
+                        by_value.setdefault(values[i], []).append(slot)
+                requests += [(s.worker_id, m.SetAttrRequest(lid, s.session_id, name, v, slots)) for v, slots in by_value.items()]
+        for (wid, req), res in zip(requests, self.control(requests) if requests else [], strict=True):
+            if not isinstance(res, m.AttrSet):
+                raise reply_error(wid, f"SetAttr {req.name!r}", res)
 
     def reopen(self, dead: list[tuple[Session, str]], target: np.ndarray) -> list[Session]:
         """Drops the sessions of lost workers and reopens their envs elsewhere, env ``i`` at
@@ -145,6 +226,7 @@ class Fleet:
                 s.worker_id, why, s.env_indices.tolist(),
             )
             self.drop(s)
+            self._stale.setdefault(s.worker_id, []).append(s.session_id)
         return self.open(indices, target, self.settings.capacity_wait_s)
 
     def reset(
@@ -152,8 +234,17 @@ class Fleet:
     ) -> None:
         """Resets ``sessions``, handing each one's first observations to ``write``; a session
         whose worker is gone or does not answer is reopened elsewhere at ``target``."""
+        failed = self.reset_in_place(sessions, reseed, options_json, write)
+        if failed:
+            self.reset(self.reopen(failed, target), None, options_json, target, write)
+
+    def reset_in_place(
+        self, sessions: list[Session], reseed: int | None, options_json: str, write: ObsWriter
+    ) -> list[tuple[Session, str]]:
+        """Resets ``sessions`` as :meth:`reset` does, but returns those whose worker did not
+        answer (excluded from then on) instead of reopening them."""
         if not sessions:
-            return
+            return []
         lid = self.transport.learner_id
         requests = [(s.worker_id, m.ResetRequest(lid, s.session_id, reseed, options_json)) for s in sessions]
         failed: list[tuple[Session, str]] = []
@@ -168,8 +259,17 @@ class Fleet:
                 failed.append((s, "it did not answer a Reset request"))
             else:
                 raise reply_error(s.worker_id, "Reset", res)
-        if failed:
-            self.reset(self.reopen(failed, target), None, options_json, target, write)
+        return failed
+
+    def usable(self, answers: list[Any]) -> list[m.WorkerInfo]:
+        """The worker info ``answers`` of our protocol version offering the preset, without
+        the workers that are lost, departed or excluded."""
+        gone = self.transport.departed() | self._excluded.keys() | self.lost_workers.keys()
+        return [
+            w for w in answers
+            if isinstance(w, m.WorkerInfo) and w.protocol_version == codec.PROTOCOL_VERSION
+            and w.worker_id not in gone and self.settings.env_name in w.presets
+        ]
 
     def find_workers(self, needed: int, no_worker_timeout_s: float, t0: float) -> list[m.WorkerInfo]:
         """Workers offering the preset with at least ``needed`` free slots in total; polls
@@ -189,8 +289,7 @@ class Fleet:
             if infos and not any(s_.env_name in w.presets for w in infos):
                 offered = ", ".join(sorted({p for w in infos for p in w.presets}))
                 raise LookoutError(f"no worker in namespace {namespace!r} offers preset {s_.env_name!r}; offered: {offered}")
-            gone = self.transport.departed() | self._excluded.keys() | self.lost_workers.keys()
-            usable = [w for w in infos if w.worker_id not in gone and s_.env_name in w.presets]
+            usable = self.usable(infos)
             free = sum(w.free_slots for w in usable)
             waited = time.monotonic() - t0
             if usable and free >= needed:

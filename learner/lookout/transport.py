@@ -5,7 +5,8 @@ One :class:`Transport` per ``ZenohVecEnv`` owns one Zenoh session and, on it:
 - the learner's liveliness token ``lookout/<ns>/learner/<lid>`` (a worker frees every session
   of a learner whose token disappears);
 - a liveliness subscriber on the worker tokens (``history=True``) and a goodbye subscriber:
-  a token's ``DELETE`` or a ``Goodbye`` marks the worker lost;
+  a token's ``DELETE`` or a ``Goodbye`` marks the worker lost, a ``PUT`` marks it joined (the
+  learner then looks for a rebalance, see :mod:`lookout.rebalance`);
 - the step results subscriber (default FIFO handler; blocking ``recv()`` is the fastest
   receive path measured, see ``reference/zenoh-notes.md``) and a step-error subscriber;
 - a watchdog thread that enforces the step deadline without per-step cost: ``recv()`` has no
@@ -120,6 +121,7 @@ class Transport:
         self._lost: dict[str, str] = {}  # worker id -> why, since the last take_lost()
         self._alive: set[str] = set()
         self._departed: set[str] = set()  # said goodbye or lost their token, not back since
+        self._joined: set[str] = set()  # declared a token since the last take_joined()
         self._step_errors: deque[tuple[str, m.StepError]] = deque()
         #: Bumped by every callback event (worker lost/joined, step error): the hot loop
         #: compares one int instead of taking the lock.
@@ -166,6 +168,7 @@ class Transport:
                 self._alive.add(wid)
                 self._departed.discard(wid)
                 self._lost.pop(wid, None)
+                self._joined.add(wid)
         self._event()
 
     def _on_goodbye(self, sample: zenoh.Sample) -> None:
@@ -203,6 +206,12 @@ class Transport:
         with self._lock:
             lost, self._lost = self._lost, {}
         return lost
+
+    def take_joined(self) -> set[str]:
+        """Workers that declared a liveliness token (joined or came back) since the last call."""
+        with self._lock:
+            joined, self._joined = self._joined, set()
+        return joined
 
     def alive(self) -> set[str]:
         """Worker ids whose liveliness token is present."""

@@ -47,6 +47,12 @@ a truncated step with its last observation as ``terminal_observation`` and
 ``infos[i]["lookout.worker_lost"] = True``; its slot is reopened on the remaining workers
 (waiting up to ``capacity_wait_s`` for capacity) and continues with its next episode.
 
+## Rebalancing
+A worker that joins mid-run, or comes back after a cut, gets envs at their next episode
+boundary when the placement is uneven by at least ``rebalance_min_envs`` envs; the move is
+invisible to SB3 (the same observations, checked bit for bit) and keeps one data-plane message
+per worker per step. See :mod:`lookout.rebalance`.
+
 ## Arguments
 | argument             | meaning                                                              | default          |
 |----------------------|----------------------------------------------------------------------|------------------|
@@ -64,6 +70,8 @@ a truncated step with its last observation as ``terminal_observation`` and
 | `capacity_wait_s`    | how long to wait for enough free slots, s                             | 60.0             |
 | `control_timeout_s`  | timeout of one control request (open, reset, attributes, render), s   | 10.0             |
 | `render_px_per_m`    | scale of `render()` images, pixels per meter of field                 | 40               |
+| `rebalance`          | move envs to joining workers at episode boundaries                    | True             |
+| `rebalance_min_envs` | move only when at least this many envs are above their fair share    | None: max(1, N // 8) |
 
 ## Version History
 * v0: protocol version 1.
@@ -93,6 +101,7 @@ from lookout import messages as m
 from lookout.errors import DecodeError, LookoutError, Malformed
 from lookout.fleet import Fleet, FleetSettings, reply_error
 from lookout.overrides import overrides_toml
+from lookout.rebalance import Rebalancer
 from lookout.session import Session
 from lookout.transport import Transport, make_config
 
@@ -136,12 +145,15 @@ class ZenohVecEnv(VecEnv):
         control_timeout_s: float = 10.0,
         render_px_per_m: int = 40,
         learner_id: str | None = None,
+        rebalance: bool = True,
+        rebalance_min_envs: int | None = None,
     ) -> None:
         # Everything close() looks at exists before anything can fail.
         self._closed = False
         self.waiting = False
         self.transport: Transport | None = None
         self._fleet: Fleet | None = None
+        self._rebalancer: Rebalancer | None = None
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, not {num_envs}")
         self.env_name = env
@@ -176,6 +188,9 @@ class ZenohVecEnv(VecEnv):
             self.transport = Transport(self.namespace, self.learner_id, config)
             self._fleet = Fleet(self.transport, settings, run_seed)
             self._fleet.open(np.arange(num_envs), None, settings.discover_timeout_s)
+            if rebalance:
+                min_envs = max(1, num_envs // 8) if rebalance_min_envs is None else rebalance_min_envs
+                self._rebalancer = Rebalancer(self._fleet, min_envs, self._new_obs, self._writer)
         except BaseException:
             self.close()
             raise
@@ -210,6 +225,8 @@ class ZenohVecEnv(VecEnv):
         self.reset_infos = [{} for _ in range(self._n)]
         self._reset_seeds()
         self._reset_options()
+        if self._rebalancer is not None:
+            self._rebalancer.after_step(np.ones(self._n, bool), self._ep_num, obs, options_json)
         self._last_obs = obs
         self._ready = True
         return obs
@@ -270,6 +287,8 @@ class ZenohVecEnv(VecEnv):
             terminated[lost] = False
         dones = terminated | truncated
         self._ep_num[dones] += 1
+        if self._rebalancer is not None and dones.any():
+            self._rebalancer.after_step(dones, self._ep_num, obs, self._last_options_json)
         self._last_obs = obs
         return obs, rewards, dones, infos
 
@@ -324,7 +343,8 @@ class ZenohVecEnv(VecEnv):
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         fleet = self._open_fleet()
         value_json = json.dumps(value, default=_json_default)
-        groups = fleet.group(self._indices(indices))
+        targets = self._indices(indices)
+        groups = fleet.group(targets)
         lid = self.learner_id
         requests = [
             (s.worker_id, m.SetAttrRequest(lid, s.session_id, attr_name, value_json, slots)) for s, slots, _ in groups
@@ -332,6 +352,7 @@ class ZenohVecEnv(VecEnv):
         for (s, _, _), res in zip(groups, fleet.control(requests), strict=True):
             if not isinstance(res, m.AttrSet):
                 raise _attr_error(s, f"SetAttr {attr_name!r}", res)
+        fleet.record_attr(attr_name, targets, value_json)
 
     def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
         """The Rust envs have no Python methods; the gymnasium ones that map onto the protocol
@@ -370,6 +391,11 @@ class ZenohVecEnv(VecEnv):
         """The run seed the envs' streams derive from now."""
         assert self._fleet is not None
         return self._fleet.run_seed
+
+    @property
+    def moved_envs(self) -> int:
+        """Envs moved to another worker by rebalancing so far."""
+        return 0 if self._rebalancer is None else self._rebalancer.moved_envs
 
     def placement(self) -> list[tuple[str, list[int]]]:
         """``(worker_id, global env indices)`` of every open session."""

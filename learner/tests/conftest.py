@@ -112,7 +112,10 @@ def skip_reason() -> str | None:
 class WorkerProcess:
     """A ``lookout-worker`` daemon child process listening on ``endpoint``."""
 
-    def __init__(self, binary: Path, namespace: str, endpoint: str, worker_id: str, capacity: int, threads: int | None) -> None:
+    def __init__(
+        self, binary: Path, namespace: str, endpoint: str, worker_id: str, capacity: int, threads: int | None,
+        connect: list[str] | None = None,
+    ) -> None:
         self.namespace, self.endpoint, self.worker_id = namespace, endpoint, worker_id
         args = [
             str(binary), "--namespace", namespace, "--id", worker_id, "--capacity", str(capacity),
@@ -120,6 +123,8 @@ class WorkerProcess:
         ]
         if threads is not None:
             args += ["--threads", str(threads)]
+        for peer in connect or []:
+            args += ["--connect", peer]
         self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
     def kill(self, signal_number: int = 9) -> None:
@@ -143,7 +148,9 @@ def worker() -> Iterator[Callable[..., WorkerProcess]]:
     scouting off (``--no-multicast-scouting``), in one unique namespace; stopped at teardown.
 
     ``start(capacity=16)`` returns a :class:`WorkerProcess` once its info queryable answers;
-    ``start.namespace`` and ``start.endpoints`` are what a learner passes.
+    ``start.namespace`` and ``start.endpoints`` are what a learner passes. ``connect=[...]``
+    makes the worker connect to those endpoints too (a learner that listens, for a worker that
+    joins mid-run).
     """
     reason = skip_reason()
     if reason:
@@ -154,9 +161,9 @@ def worker() -> Iterator[Callable[..., WorkerProcess]]:
     procs: list[WorkerProcess] = []
     counter = itertools.count()
 
-    def start(capacity: int = 16, threads: int | None = None) -> WorkerProcess:
+    def start(capacity: int = 16, threads: int | None = None, connect: list[str] | None = None) -> WorkerProcess:
         endpoint = f"tcp/127.0.0.1:{free_port()}"
-        proc = WorkerProcess(binary, namespace, endpoint, f"w{next(counter)}", capacity, threads)
+        proc = WorkerProcess(binary, namespace, endpoint, f"w{next(counter)}", capacity, threads, connect)
         procs.append(proc)
         start.endpoints.append(endpoint)
         _wait_listening(endpoint, proc)

@@ -101,8 +101,10 @@ class FakeWorker:
         protocol_version: int = codec.PROTOCOL_VERSION,
         presets: tuple[str, ...] = ("pattern_base",),
         connect: list[str] | None = None,
+        obs_skew: float = 0.0,
     ) -> None:
         self.ns, self.wid = namespace, worker_id
+        self.obs_skew = obs_skew  # added to every observation: a worker of another sim build
         self.capacity, self.map_shape, self.episode_steps = capacity, map_shape, episode_steps
         self.protocol_version, self.presets = protocol_version, list(presets)
         self.hang = False  # stop answering step requests (a hung worker)
@@ -156,6 +158,7 @@ class FakeWorker:
 
     def _obs(self, s: FakeSession) -> tuple[np.ndarray, np.ndarray]:
         vec = np.concatenate([toy_obs(s.run_seed, i, e, t, self.episode_steps) for i, e, t in zip(s.env_indices, s.episode, s.step)])
+        vec += np.float32(self.obs_skew)
         if self.map_shape is None:
             return vec, np.zeros(0, np.uint8)
         maps = np.concatenate([toy_map(i, e, t, self.map_shape).ravel() for i, e, t in zip(s.env_indices, s.episode, s.step)])

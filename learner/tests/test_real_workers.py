@@ -1,6 +1,7 @@
 """``ZenohVecEnv`` against real ``lookout-worker`` daemons: determinism across worker counts,
-SIGKILL of a worker during PPO, reopened envs continuing their episode numbering. Skipped
-until a built ``lookout-worker`` has its daemon mode."""
+SIGKILL of a worker during PPO, reopened envs continuing their episode numbering, envs moving
+to a worker that joins mid-run without changing the trajectories. Skipped until a built
+``lookout-worker`` has its daemon mode."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 
 from lookout import ZenohVecEnv
 
-from conftest import loopback_config
+from conftest import free_port, loopback_config
 
 pytestmark = pytest.mark.worker
 
@@ -21,10 +22,13 @@ def make(start, num_envs: int, **kwargs) -> ZenohVecEnv:
     return ZenohVecEnv(num_envs, namespace=start.namespace, zenoh_config=loopback_config(start.endpoints), **kwargs)
 
 
-def rollout(env: ZenohVecEnv, steps: int) -> list[np.ndarray]:
+def rollout(env: ZenohVecEnv, steps: int, before_step=lambda t: None) -> list[np.ndarray]:
+    """Reset, ``steps`` seeded random steps and the terminal observations; ``before_step(t)``
+    runs before step ``t + 1``."""
     rng = np.random.default_rng(7)
     out = [env.reset()]
-    for _ in range(steps):
+    for t in range(steps):
+        before_step(t)
         obs, rewards, dones, infos = env.step(rng.uniform(-1, 1, (env.num_envs, *env.action_space.shape)))
         terminal = [info["terminal_observation"] for info in infos if "terminal_observation" in info]
         out += [obs, rewards, dones, *terminal]
@@ -101,3 +105,37 @@ def test_ppo_finishes_when_a_worker_is_killed_during_learn(worker) -> None:
         assert len(model.ep_info_buffer) > 0
     finally:
         env.close()
+
+
+def test_a_worker_joining_mid_run_gets_envs_at_the_boundary_and_nothing_changes(worker) -> None:
+    import time
+
+    first = worker(capacity=8)
+    env = make(worker, 8, seed=11, rebalance=False)
+    expected = rollout(env, 45)
+    env.close()
+    learner_endpoint = f"tcp/127.0.0.1:{free_port()}"
+    config = loopback_config(worker.endpoints)
+    config["listen"] = {"endpoints": [learner_endpoint]}
+    env = ZenohVecEnv(8, namespace=worker.namespace, zenoh_config=config, seed=11, env_overrides=SHORT)
+    seen: list[list] = []
+
+    def join(t: int) -> None:
+        if t == 5:
+            joiner = worker(capacity=8, connect=[learner_endpoint])
+            deadline = time.monotonic() + 10
+            while joiner.worker_id not in env.transport.alive():
+                assert time.monotonic() < deadline, "the learner never saw the joining worker"
+                time.sleep(0.02)
+        seen.append(sorted(env.placement()))
+
+    try:
+        got = rollout(env, 45, join)
+        assert seen[19] == [(first.worker_id, list(range(8)))]  # after step 19
+        assert seen[20] == [(first.worker_id, [0, 1, 2, 3]), ("w1", [4, 5, 6, 7])]  # after the boundary
+        assert env.moved_envs == 4
+    finally:
+        env.close()
+    assert len(got) == len(expected)
+    for a, b in zip(expected, got, strict=True):
+        np.testing.assert_array_equal(a, b)

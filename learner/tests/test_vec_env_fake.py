@@ -111,10 +111,12 @@ def test_seed_is_consumed_at_the_next_reset(fake_workers) -> None:
         env.close()
 
 
-def trajectory(env: ZenohVecEnv, steps: int) -> list[np.ndarray]:
+def trajectory(env: ZenohVecEnv, steps: int, before_step=lambda t: None) -> list[np.ndarray]:
+    """Reset and ``steps`` seeded random steps; ``before_step(t)`` runs before step ``t + 1``."""
     out = [env.reset()]
     rng = np.random.default_rng(0)
-    for _ in range(steps):
+    for t in range(steps):
+        before_step(t)
         obs, rewards, dones, _ = env.step(rng.uniform(-1, 1, (env.num_envs, 2)).astype(np.float32))
         out += [obs, rewards, dones]
     return out
@@ -335,3 +337,112 @@ def test_reset_cancels_a_pending_step(fake_workers) -> None:
         np.testing.assert_array_equal(obs[0], toy_obs(3, 0, 1, 1))
     finally:
         env.close()
+
+
+# --------------------------------------------------------------------------- rebalancing
+def listening_env(fakes, num_envs: int, **kwargs) -> tuple[ZenohVecEnv, str]:
+    """A VecEnv whose learner also listens, so that workers started later can connect to it."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    config = loopback_config(fakes.endpoints)
+    config["listen"] = {"endpoints": [endpoint]}
+    env = ZenohVecEnv(num_envs, namespace=fakes.namespace, zenoh_config=config, seed=3, capacity_wait_s=5.0, **kwargs)
+    return env, endpoint
+
+
+def wait_alive(env: ZenohVecEnv, worker_id: str, timeout_s: float = 5.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while worker_id not in env.transport.alive():
+        assert time.monotonic() < deadline, f"the learner did not see worker {worker_id} within {timeout_s} s"
+        time.sleep(0.02)
+
+
+def test_a_joining_worker_gets_envs_at_the_next_episode_boundary(fake_workers) -> None:
+    a = fake_workers(worker_id="a", capacity=8)
+    reference = make_env(fake_workers, 4, rebalance=False)
+    expected = trajectory(reference, 12)
+    reference.close()
+    env, endpoint = listening_env(fake_workers, 4)
+    joined: list = []
+    seen: list[list] = []
+
+    def join_then_watch(t: int) -> None:
+        if t == 1:
+            env.set_attr("difficulty", 2, indices=[3])
+        if t == 2:
+            joined.append(fake_workers(worker_id="b", capacity=8, connect=[endpoint]))
+            wait_alive(env, "b")
+        seen.append(sorted(env.placement()))
+
+    try:
+        got = trajectory(env, 12, join_then_watch)
+        assert seen[4] == [("a", [0, 1, 2, 3])]  # after step 4: mid-episode, nothing moved
+        assert seen[5] == [("a", [0, 1]), ("b", [2, 3])]  # after step 5, the episode boundary
+        assert env.moved_envs == 2
+        assert len(a.sessions) == 1 and len(joined[0].sessions) == 1  # one message per worker
+        assert env.get_attr("difficulty", indices=[3]) == [2]  # user attributes move with the env
+    finally:
+        env.close()
+    assert len(got) == len(expected)
+    for x, y in zip(expected, got, strict=True):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_a_worker_whose_first_observations_differ_gets_nothing(fake_workers, caplog) -> None:
+    fake_workers(worker_id="a", capacity=8)
+    env, endpoint = listening_env(fake_workers, 4)
+    caplog.set_level(logging.ERROR, "lookout")
+    other: list = []
+
+    def join(t: int) -> None:
+        if t == 1:
+            other.append(fake_workers(worker_id="b", capacity=8, connect=[endpoint], obs_skew=0.25))
+            wait_alive(env, "b")
+
+    try:
+        got = trajectory(env, 12, join)
+        assert env.placement() == [("a", [0, 1, 2, 3])] and env.moved_envs == 0
+        assert other[0].sessions == {}  # the trial session was closed again
+        assert "not moving envs to worker b" in caplog.text
+    finally:
+        env.close()
+    obs_after_boundary = got[1 + 3 * 4]  # [reset obs, then (obs, rewards, dones) per step]: step 5
+    for i in range(4):
+        np.testing.assert_array_equal(obs_after_boundary[i], toy_obs(3, i, 1, 0))
+
+
+def lost_and_back(fakes, rebalance: bool) -> tuple[list[np.ndarray], list[list], dict]:
+    """8 envs on a (4 slots) and b (8 slots); a is lost before step 3 and back before step 5."""
+    fakes.endpoints.clear()
+    workers = {"a": fakes(worker_id="a", capacity=4), "b": fakes(worker_id="b", capacity=8)}
+    env, endpoint = listening_env(fakes, 8, rebalance=rebalance, step_timeout_s=2.0)
+    seen: list[list] = []
+
+    def cut_and_restore(t: int) -> None:
+        if t == 2:
+            workers["a"].close()
+            time.sleep(0.2)
+        if t == 4:
+            workers["a"] = fakes(worker_id="a", capacity=4, connect=[endpoint])
+            wait_alive(env, "a")
+        seen.append(sorted(env.placement()))
+
+    try:
+        got = trajectory(env, 14, cut_and_restore)
+        sessions = {wid: len(w.sessions) for wid, w in workers.items()}
+    finally:
+        env.close()
+        for w in workers.values():
+            w.close()
+    return got, seen, sessions
+
+
+def test_a_returning_worker_gets_its_envs_back_and_trajectories_do_not_change(fake_workers) -> None:
+    expected, _, _ = lost_and_back(fake_workers, rebalance=False)
+    got, seen, sessions = lost_and_back(fake_workers, rebalance=True)
+    on_a = dict(seen[0])["a"]
+    assert seen[3] == sorted([("b", [i for i in range(8) if i not in on_a]), ("b", on_a)])  # reopened on b
+    assert seen[7] == seen[3]  # b's own session ended at step 5, but it is bigger than a's share
+    assert seen[8] == sorted([("a", on_a), ("b", [i for i in range(8) if i not in on_a])])  # the reopened one moved
+    assert sessions == {"a": 1, "b": 1}
+    for x, y in zip(expected, got, strict=True):
+        np.testing.assert_array_equal(x, y)
