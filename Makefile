@@ -9,8 +9,10 @@ VENV := .venv
 PY := $(VENV)/bin/python
 WORKER := target/release/lookout-worker
 STAMP := $(VENV)/.installed
+# zenohd for the network namespace tests (tests/netns), built once: about 10 minutes.
+ZENOHD := .tools/bin/zenohd
 
-.PHONY: all build venv demo test test-rust test-python bench clean
+.PHONY: all build venv zenohd demo test test-rust test-python bench clean
 
 all: build venv
 
@@ -24,6 +26,10 @@ $(STAMP): learner/pyproject.toml
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e 'learner[report,export,test]'
 	touch $(STAMP)
+
+zenohd: $(ZENOHD)
+$(ZENOHD):
+	$(CARGO) install zenohd --version =1.10.2 --locked --root .tools
 
 demo: build venv
 	@mkdir -p $(OUT)
@@ -40,7 +46,7 @@ test: build venv test-rust test-python
 test-rust:
 	$(CARGO) test --workspace --release --locked
 
-test-python: build venv
+test-python: build venv zenohd
 	$(PY) -m pytest learner/tests tests -q
 
 bench: build
