@@ -36,6 +36,8 @@ LISTEN_PLACEHOLDER = "tls/0.0.0.0:7447"
 CONNECT_PLACEHOLDER = "tls/192.0.2.10:7447"
 #: How long a worker may take to log "worker ready", seconds.
 READY_TIMEOUT_S = 20.0
+#: How long a learner that is expected to find nothing looks for workers, seconds.
+NO_WORKER_TIMEOUT_S = 1.0
 #: Zenoh's own logs the workers here write: refused logins (debug) and access-control
 #: decisions (trace), on top of lookout's info lines.
 LOG_FILTER = (
@@ -201,12 +203,14 @@ def learner_config(tmp_path: Path, etc: Path) -> Callable[..., Path]:
 
 @pytest.fixture
 def open_env() -> Iterator[Callable[..., ZenohVecEnv]]:
-    """``make(config, namespace, **kwargs)``: a 2-env ``ZenohVecEnv`` over the Zenoh config
-    file ``config`` (failures are quick: 1 s to find a worker); closed at teardown."""
+    """``make(config, namespace, finds_nothing=False, **kwargs)``: a 2-env ``ZenohVecEnv``
+    over the Zenoh config file ``config``, looking for workers only briefly when the test
+    expects to find none; closed at teardown."""
     envs: list[ZenohVecEnv] = []
 
-    def make(config: Path, namespace: str, **kwargs) -> ZenohVecEnv:
-        kwargs.setdefault("discover_timeout_s", 1.0)
+    def make(config: Path, namespace: str, finds_nothing: bool = False, **kwargs) -> ZenohVecEnv:
+        if finds_nothing:
+            kwargs["discover_timeout_s"] = NO_WORKER_TIMEOUT_S
         env = ZenohVecEnv(2, namespace=namespace, zenoh_config=config, **kwargs)
         envs.append(env)
         return env

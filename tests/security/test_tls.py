@@ -51,7 +51,7 @@ def test_a_learner_without_tls_or_the_ca_gets_no_link(
     else:
         # A peer opens its session and keeps retrying in the background: no worker shows up.
         with pytest.raises(NoWorkersFound, match=tls_worker.namespace):
-            open_env(config, tls_worker.namespace)
+            open_env(config, tls_worker.namespace, finds_nothing=True)
     line = tls_worker.wait_for_log(worker_says, since=mark)
     assert "WARN" in line and "zenoh_link_tls" in line, line
 
@@ -70,4 +70,4 @@ def test_a_learner_of_another_namespace_sees_no_worker(tls_worker, learner_confi
     """Without access control a namespace is a naming convention: a learner that connects
     fine but asks for another namespace finds nothing (test_acl.py enforces it)."""
     with pytest.raises(NoWorkersFound, match="team-b"):
-        open_env(learner_config("learner-tls.json5", tls_worker), "team-b")
+        open_env(learner_config("learner-tls.json5", tls_worker), "team-b", finds_nothing=True)

@@ -42,5 +42,5 @@ def test_a_peer_with_a_wrong_password_finds_no_worker(lab_worker, learner_config
     config = learner_config("learner-usrpwd.json5", lab_worker, {BOB: wrong, 'mode: "client"': 'mode: "peer"'})
     mark = lab_worker.log_mark()
     with pytest.raises(NoWorkersFound, match="team-b"):
-        open_env(config, "team-b")
+        open_env(config, "team-b", finds_nothing=True)
     lab_worker.wait_for_log("Invalid password.", since=mark)
