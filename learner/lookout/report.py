@@ -50,7 +50,7 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser("report", help="write a report folder (markdown, PNGs, GIF) of runs and evals")
     p.add_argument("inputs", nargs="+", type=Path, help="run folders, eval JSON files, or folders holding either")
     p.add_argument("--out", type=Path, default=Path("report"), help="report folder (created)")
-    p.add_argument("--seed", type=int, default=None, help="use the evals of this eval seed (default: each run's newest); also the episode's env seed (default 0)")
+    p.add_argument("--seed", type=int, default=None, help="use the evals of this eval seed (default: each run's newest); also the episode's env seed (default: its run's eval seed)")
     p.add_argument("--profile", choices=["default", "reference"], default=None, help="use the evals of this simulation profile")
     p.add_argument(
         "--no-episode",
@@ -193,7 +193,7 @@ def draw_episode(report: Report, args: argparse.Namespace) -> None:
         report.notes.append("no episode: " + (f"{args.episode_run} has no model.zip" if args.episode_run else "no run of the best configuration has a model.zip"))
         return
     settings = EpisodeSettings(
-        seed=args.seed if args.seed is not None else 0,
+        seed=episode_seed(report, run_dir, args.seed),
         duration_s=args.episode_s,
         frame_every_steps=max(1, args.gif_every),
         namespace=args.namespace or (keyexpr.DEFAULT_NAMESPACE if args.connect or args.config else None),
@@ -223,6 +223,14 @@ def draw_episode(report: Report, args: argparse.Namespace) -> None:
         "gif_every_steps": settings.frame_every_steps,
         "strip_times_s": [episode.times_s[i] for i in picked],
     }
+
+
+def episode_seed(report: Report, run_dir: Path, requested: int | None) -> int:
+    """``requested``, else the seed of the run's eval (a held-out game), else 0."""
+    if requested is not None:
+        return requested
+    evals = [run.eval for run in report.inputs.runs if run.path.resolve() == run_dir.resolve()]
+    return evals[0].data.get("seed", 0) if evals else 0
 
 
 def report_json(report: Report, args: argparse.Namespace) -> dict:

@@ -21,10 +21,9 @@ LEARNING_CURVE_TAG = "rollout/ep_rew_mean"
 
 
 def mean_std(values: list[float]) -> dict:
-    """``{"mean", "std", "n"}``; std is the sample std (n - 1), 0 for a single value."""
+    """``{"mean", "std", "n"}``; std is the population std, as ``lookout eval`` reports it."""
     array = np.asarray(values, dtype=float)
-    std = float(array.std(ddof=1)) if array.size > 1 else 0.0
-    return {"mean": float(array.mean()), "std": std, "n": int(array.size)}
+    return {"mean": float(array.mean()), "std": float(array.std()), "n": int(array.size)}
 
 
 @dataclass

@@ -22,7 +22,7 @@ def markdown(report: Report) -> str:
             "classwise_confidence",
             "Class-wise confidence per configuration (thesis figure 5.2)",
             "Bars: mean over training seeds of each run's mean evaluation confidence, ball orange, robots "
-            "blue; error bars: sample std over the seeds (0 with one seed).",
+            "blue; error bars: std over the seeds (0 with one seed).",
         ),
         figure_section(
             report,
@@ -66,7 +66,7 @@ def baseline_caption(report: Report) -> str:
     learned = f"the best learned configuration ({report.best.label}, all its seeds' games pooled) and " if report.best else ""
     return (
         f"Mean world-model confidence of the ball (orange) and the robots (blue) for {learned}each baseline; "
-        "error bars: sample std over evaluation games of each game's mean confidence."
+        "error bars: std over evaluation games of each game's mean confidence."
     )
 
 

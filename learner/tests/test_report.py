@@ -136,9 +136,9 @@ def test_report_draws_every_figure_and_links_it(tmp_path, capsys):
     pattern = next(c for c in numbers["configurations"] if c["label"] == "pattern_base")
     assert pattern["seeds"] == [0, 1]
     assert pattern["over_seeds"]["ball_confidence"]["mean"] == pytest.approx(0.7)
-    assert pattern["over_seeds"]["ball_confidence"]["std"] == pytest.approx(np.std([0.6, 0.8], ddof=1))
+    assert pattern["over_seeds"]["ball_confidence"]["std"] == pytest.approx(0.1)
     assert [bars["label"] for bars in numbers["baseline_comparison"]] == ["learned: pattern_base", "entropy", "static-pattern", "random"]
-    assert numbers["baseline_comparison"][1]["ball_std"] == pytest.approx(0.05)
+    assert numbers["baseline_comparison"][1]["ball_std"] == pytest.approx(np.std([-0.05, 0.0, 0.05]))
     assert [p["label"] for p in numbers["coverage"]] == ["pattern_base", "position_base", "entropy", "static-pattern", "random"]
     assert numbers["coverage"][0]["steps_observed_total"] == 20
     assert "| pattern_base__fast__1 | pattern_base | fast | 1 | 3,000 | 10 | 6 / 4 | 60 % | 300 |" in text
@@ -256,7 +256,7 @@ def test_report_plays_an_episode_of_a_tiny_trained_run(worker, tmp_path):
             local_workers=0, runs_dir=tmp_path / "runs", run_name="tiny", progress=False, env_overrides="episode_steps = 100",
         )
     )
-    write_json(run_dir / "eval" / "default_seed0.json", eval_data("tiny", "pattern_base", run=str(run_dir)))
+    write_json(run_dir / "eval" / "default_seed0.json", eval_data("tiny", "pattern_base", run=str(run_dir), seed=7))
     out = tmp_path / "report"
 
     assert report(run_dir, "--out", out, "--episode-s", "3", "--namespace", worker.namespace, "--connect", w.endpoint) == 0
@@ -267,7 +267,7 @@ def test_report_plays_an_episode_of_a_tiny_trained_run(worker, tmp_path):
     for link in [link for link in links if link.endswith(".png")]:
         assert_png(out / link)
     episode = json.loads((out / "report.json").read_text())["episode"]
-    assert episode["steps"] == 30 and episode["dt_s"] == pytest.approx(0.1)
+    assert episode["steps"] == 30 and episode["dt_s"] == pytest.approx(0.1) and episode["env_seed"] == 7
     assert episode["strip_times_s"] == pytest.approx([0.0, 0.6, 1.2, 1.8, 2.4, 3.0])
     with Image.open(out / "episode.gif") as gif:
         assert gif.n_frames == episode["gif_frames"] == 16
