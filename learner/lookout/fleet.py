@@ -86,6 +86,8 @@ class Fleet:
         #: Workers that declared a liveliness token since :mod:`lookout.rebalance` last looked.
         self.joined: set[str] = set()
         self._stale: dict[str, list[int]] = {}  # worker id -> ids of sessions dropped on loss
+        #: Workers back with sessions of ours they may still hold: :meth:`close_stale` them.
+        self.returned: set[str] = set()
         #: ``set_attr`` values, attribute name -> global env index -> JSON value.
         self.user_attrs: dict[str, dict[int, str]] = {}
 
@@ -100,8 +102,7 @@ class Fleet:
         self._events_seen = self.transport.events
         joined = self.transport.take_joined()
         self.joined |= joined
-        for wid in joined & self._stale.keys():
-            self._close_stale(wid)
+        self.returned |= joined & self._stale.keys()
         for wid, why in self.transport.take_lost().items():
             if any(s.worker_id == wid for s in self.sessions):
                 self.lost_workers[wid] = why
@@ -120,11 +121,13 @@ class Fleet:
             log.warning(">> [learner] not using worker %s again in this run: %s", wid, why)
             self._excluded[wid] = why
 
-    def _close_stale(self, wid: str) -> None:
-        """Closes, best effort, the sessions we dropped when worker ``wid`` was lost."""
+    def close_stale(self) -> None:
+        """Closes, best effort, the sessions we dropped when the :attr:`returned` workers were
+        lost (called between steps, never while a step's deadline runs)."""
         lid = self.transport.learner_id
-        requests = [(wid, m.CloseRequest(lid, sid)) for sid in self._stale.pop(wid)]
-        for (_, req), res in zip(requests, self.transport.control_many(requests, CLOSE_TIMEOUT_S), strict=True):
+        requests = [(wid, m.CloseRequest(lid, sid)) for wid in self.returned for sid in self._stale.pop(wid, [])]
+        self.returned.clear()
+        for (wid, req), res in zip(requests, self.transport.control_many(requests, CLOSE_TIMEOUT_S), strict=True):
             if isinstance(res, m.Closed):
                 log.info(">> [learner] worker %s is back; closed session %d it still held", wid, req.session_id)
 

@@ -287,6 +287,8 @@ class ZenohVecEnv(VecEnv):
             terminated[lost] = False
         dones = terminated | truncated
         self._ep_num[dones] += 1
+        if self._fleet is not None and self._fleet.returned:
+            self._fleet.close_stale()
         if self._rebalancer is not None and dones.any():
             self._rebalancer.after_step(dones, self._ep_num, obs, self._last_options_json)
         self._last_obs = obs

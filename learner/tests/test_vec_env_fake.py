@@ -18,7 +18,7 @@ from lookout import (
     StepRefused,
     ZenohVecEnv,
 )
-from lookout import codec
+from lookout import codec, keyexpr
 
 from conftest import free_port, loopback_config, unique_namespace
 from toy_env import EPISODE_STEPS, toy_map, toy_obs
@@ -446,3 +446,25 @@ def test_a_returning_worker_gets_its_envs_back_and_trajectories_do_not_change(fa
     assert sessions == {"a": 1, "b": 1}
     for x, y in zip(expected, got, strict=True):
         np.testing.assert_array_equal(x, y)
+
+
+def test_a_returning_worker_that_kept_our_session_has_it_closed(fake_workers, caplog) -> None:
+    a = fake_workers(worker_id="a", capacity=4)
+    fake_workers(worker_id="b", capacity=8)
+    env = make_env(fake_workers, 8)
+    caplog.set_level(logging.INFO, "lookout")
+    try:
+        env.reset()
+        env.step(zeros(8))
+        a.token.undeclare()  # a cut: the token goes, the worker keeps its session
+        time.sleep(0.2)
+        _, _, dones, infos = env.step(zeros(8))
+        assert any(info.get("lookout.worker_lost") for info in infos)
+        assert len(a.sessions) == 1
+        a.token = a.session.liveliness().declare_token(keyexpr.worker_token(a.ns, a.wid))
+        wait_alive(env, "a")
+        env.step(zeros(8))
+        assert "worker a is back; closed session" in caplog.text
+        assert a.sessions == {}
+    finally:
+        env.close()
