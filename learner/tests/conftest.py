@@ -2,10 +2,11 @@
 
 Test files, by group:
 - ``test_codec.py``: the wire codec against ``proto/golden/`` and on bad input.
-- ``test_keyexpr.py``, ``test_placement.py``, ``test_infos.py``, ``test_overrides.py``: the
-  pure pieces of ``ZenohVecEnv`` (no network).
+- ``test_keyexpr.py``, ``test_placement.py``, ``test_rebalance.py``, ``test_infos.py``,
+  ``test_overrides.py``: the pure pieces of ``ZenohVecEnv`` (no network).
 - ``test_vec_env_fake.py``: ``ZenohVecEnv`` over real Zenoh against in-process Python fake
-  workers (``fake_worker.py``): placement, auto-reset, seeding, worker loss, timeouts, errors.
+  workers (``fake_worker.py``): placement, auto-reset, seeding, worker loss, timeouts, errors,
+  rebalancing onto joining and returning workers.
 - ``test_vec_env_contract.py``: the SB3 VecEnv contract, parametrised over a DummyVecEnv of
   the toy env, ZenohVecEnv over fake workers, and ZenohVecEnv over real ``lookout-worker``
   processes (the ``worker`` fixture; skipped when the binary or its daemon mode is missing).
