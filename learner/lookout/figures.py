@@ -120,7 +120,7 @@ def coverage_heatmaps(panels: list[CoveragePanel], path: Path) -> Path:
     for ax, panel in zip(axes.flat, panels):
         length_m = panel.counts.shape[1] / panel.cells_per_m
         width_m = panel.counts.shape[0] / panel.cells_per_m
-        image = ax.imshow(panel.counts, origin="lower", extent=(0.0, length_m, 0.0, width_m), cmap="inferno", interpolation="nearest", aspect="equal")
+        image = ax.imshow(panel.counts, origin="lower", extent=(0.0, length_m, 0.0, width_m), cmap="inferno", vmin=0.0, interpolation="nearest", aspect="equal")
         draw_field_lines(ax, length_m, width_m)
         ax.set_title(panel.label, fontsize=10)
         ax.set_xlabel("x (m)")

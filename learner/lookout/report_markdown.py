@@ -100,7 +100,7 @@ def runs_section(report: Report) -> str:
         r = run_row(run)
         split = f"{number(r['rollout_s'], 0)} / {number(r['update_s'], 0)}"
         share = "-" if r["rollout_fraction"] is None else f"{100 * r['rollout_fraction']:.0f} %"
-        rows.append([r["run"], r["preset"], r["ppo_preset"], number(r["seed"]), number(r["steps"]), number(r["wall_s"], 0), split, share, number(r["env_steps_per_s"], 0)])
+        rows.append([r["run"], r["preset"], r["ppo_preset"], plain(r["seed"]), number(r["steps"]), number(r["wall_s"], 0), split, share, number(r["env_steps_per_s"], 0)])
     return "## Runs\n\n" + table(header_cells, rows)
 
 
@@ -111,7 +111,7 @@ def evals_section(report: Report) -> str:
     rows += [eval_row(baseline_label(e, report.inputs.baselines), e) for e in report.inputs.baselines]
     header_cells = ["policy", "preset", "eval seed", "episodes", "ball confidence", "robot confidence", "ball visible", "visible robots", "field coverage"]
     cells = [
-        [r["policy"], r["preset"], number(r["eval_seed"]), number(r["episodes"])]
+        [r["policy"], r["preset"], plain(r["eval_seed"]), number(r["episodes"])]
         + [f"{r[metric]['mean']:.3f} ± {r[metric]['std']:.3f}" for metric in METRICS]
         for r in rows
     ]
@@ -126,6 +126,11 @@ def table(header_cells: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header_cells) + " |", "|" + "---|" * len(header_cells)]
     lines += ["| " + " | ".join(str(cell) for cell in row) + " |" for row in rows]
     return "\n".join(lines)
+
+
+def plain(value) -> str:
+    """``-`` for missing, else the value as it is (seeds, which no separator should split)."""
+    return "-" if value is None else str(value)
 
 
 def number(value, decimals: int | None = None) -> str:
