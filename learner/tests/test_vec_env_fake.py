@@ -410,18 +410,21 @@ def test_a_worker_whose_first_observations_differ_gets_nothing(fake_workers, cap
         np.testing.assert_array_equal(obs_after_boundary[i], toy_obs(3, i, 1, 0))
 
 
-def lost_and_back(fakes, rebalance: bool) -> tuple[list[np.ndarray], list[list], dict]:
-    """8 envs on a (4 slots) and b (8 slots); a is lost before step 3 and back before step 5."""
+def lost_and_back(
+    fakes, rebalance: bool, lost_before: int = 3, back_before: int | None = 5
+) -> tuple[list[np.ndarray], list[list], dict]:
+    """8 envs on a (4 slots) and b (8 slots); a is lost before step ``lost_before`` and back
+    before step ``back_before`` (None: never)."""
     fakes.endpoints.clear()
     workers = {"a": fakes(worker_id="a", capacity=4), "b": fakes(worker_id="b", capacity=8)}
     env, endpoint = listening_env(fakes, 8, rebalance=rebalance, step_timeout_s=2.0)
     seen: list[list] = []
 
     def cut_and_restore(t: int) -> None:
-        if t == 2:
+        if t == lost_before - 1:
             workers["a"].close()
             time.sleep(0.2)
-        if t == 4:
+        if back_before is not None and t == back_before - 1:
             workers["a"] = fakes(worker_id="a", capacity=4, connect=[endpoint])
             wait_alive(env, "a")
         seen.append(sorted(env.placement()))
@@ -468,3 +471,14 @@ def test_a_returning_worker_that_kept_our_session_has_it_closed(fake_workers, ca
         assert a.sessions == {}
     finally:
         env.close()
+
+
+def test_sessions_that_end_together_on_one_worker_are_merged(fake_workers) -> None:
+    # a is lost just before step 5, the episode boundary: its envs reopen on b in the step
+    # where b's own envs end, so both of b's sessions are at a boundary and become one.
+    expected, _, _ = lost_and_back(fake_workers, rebalance=False, lost_before=5, back_before=None)
+    got, seen, sessions = lost_and_back(fake_workers, rebalance=True, lost_before=5, back_before=None)
+    assert seen[5] == [("b", list(range(8)))]
+    assert sessions["b"] == 1  # one message per step again
+    for x, y in zip(expected, got, strict=True):
+        np.testing.assert_array_equal(x, y)
