@@ -1,5 +1,5 @@
-"""The namespace fixtures themselves: leftovers of a killed run are removed, and a cut link
-really cuts (so the multi-host tests test what they claim)."""
+"""The namespace fixtures themselves: the skip reasons, leftovers of a killed run are removed,
+and a cut link really cuts (so the multi-host tests test what they claim)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,15 @@ import subprocess
 import sys
 import time
 
-from .conftest import HOST_ADDRS, ROUTER_ADDR, PREFIX, clean_stale, ip, our_namespaces, pid_alive
+from . import conftest
+from .conftest import HOST_ADDRS, PREFIX, ROUTER_ADDR, clean_stale, ip, our_namespaces, pid_alive
+
+
+def test_the_skip_reason_names_what_is_missing(monkeypatch) -> None:
+    monkeypatch.setattr(conftest.os, "geteuid", lambda: 1000)
+    assert "need root" in conftest.netns_skip_reason()
+    monkeypatch.setattr(conftest.shutil, "which", lambda name: None)
+    assert "no `ip` command" in conftest.netns_skip_reason()
 
 
 def dead_pid() -> int:
