@@ -250,6 +250,7 @@ def report_json(report: Report, args: argparse.Namespace) -> dict:
                 "preset": c.preset,
                 "ppo_preset": c.ppo_preset,
                 "profile": c.profile,
+                "net_arch": c.net_arch,
                 "runs": [run.name for run in c.runs],
                 "seeds": [run.seed for run in c.runs],
                 "over_seeds": {metric: c.over_seeds(metric) for metric in METRICS},

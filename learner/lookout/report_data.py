@@ -34,6 +34,7 @@ class Configuration:
     preset: str
     ppo_preset: str
     profile: str
+    net_arch: str
     runs: list[Run]
 
     def over_seeds(self, metric: str) -> dict:
@@ -56,15 +57,17 @@ def games_mean_std(evals: list[Eval], metric: str) -> dict:
 
 
 def configurations(runs: list[Run]) -> list[Configuration]:
-    """Runs grouped by (preset, PPO preset, profile), in order of first appearance."""
-    keys = [(run.preset, run.ppo_preset, run.profile) for run in runs]
-    varying = [i for i in (1, 2) if len({key[i] for key in keys}) > 1]
+    """Runs grouped by (preset, PPO preset, profile, network), in order of first appearance;
+    labelled by the preset and whichever of the others differ between the groups."""
+    keys = [(run.preset, run.ppo_preset, run.profile, run.net_arch) for run in runs]
+    varying = [i for i in (1, 2, 3) if len({key[i] for key in keys}) > 1]
     groups: dict[tuple, list[Run]] = {}
     for key, run in zip(keys, runs):
         groups.setdefault(key, []).append(run)
     result = []
     for key, members in groups.items():
-        label = key[0] + (f" ({', '.join(key[i] for i in varying)})" if varying else "")
+        parts = [f"net {key[i]}" if i == 3 else key[i] for i in varying]
+        label = key[0] + (f" ({', '.join(parts)})" if parts else "")
         result.append(Configuration(label, *key, sorted(members, key=lambda r: (r.seed is None, r.seed, r.name))))
     return result
 

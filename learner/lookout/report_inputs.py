@@ -77,6 +77,12 @@ class Run:
     def profile(self) -> str:
         return self.record.get("args", {}).get("profile") or self.eval.data.get("profile", "default")
 
+    @property
+    def net_arch(self) -> str:
+        """Hidden layer sizes of the policy, e.g. ``64-64`` (``?`` without a run record)."""
+        sizes = self.record.get("ppo", {}).get("net_arch")
+        return "-".join(str(size) for size in sizes) if sizes else "?"
+
 
 @dataclass
 class Skipped:

@@ -15,6 +15,7 @@ import pytest
 from PIL import Image
 
 from lookout import cli, figures
+from lookout.report import FIGURE_FILES
 from lookout.report_data import combine_curves, configurations, read_learning_curve, summed_coverage
 from lookout.report_inputs import collect
 
@@ -76,13 +77,13 @@ def write_tb_curve(run_dir: Path, points: list[tuple[int, float]]) -> None:
     writer.close()
 
 
-def write_run(runs_dir: Path, preset: str, seed: int, *, ball: float = 0.7, robot: float = 0.6, curve_offset: float = 0.0, evaluate: bool = True) -> Path:
+def write_run(runs_dir: Path, preset: str, seed: int, *, ball: float = 0.7, robot: float = 0.6, curve_offset: float = 0.0, evaluate: bool = True, net_arch=(64, 64)) -> Path:
     """A run folder like ``lookout train`` makes (no model), with tb events and one eval."""
-    name = f"{preset}__fast__{seed}"
+    name = f"{preset}__fast__{seed}" + ("" if net_arch == (64, 64) else f"__net{net_arch[0]}")
     run_dir = runs_dir / name
     record = {
         "args": {"env": preset, "steps": 3000, "seed": seed, "preset": "fast", "profile": "default", "env_overrides": None},
-        "ppo": {"name": "fast"},
+        "ppo": {"name": "fast", "net_arch": list(net_arch)},
         "timing": {"rollout_s": 6.0, "update_s": 4.0, "rollout_fraction": 0.6},
         "status": "done", "wall_s": 10.0, "num_timesteps": 3000, "env_steps_per_s": 300.0,
     }
@@ -95,7 +96,7 @@ def write_run(runs_dir: Path, preset: str, seed: int, *, ball: float = 0.7, robo
 
 def write_baselines(folder: Path) -> list[Path]:
     return [
-        write_json(folder / f"{name}.json", eval_data(name, "position_base", kind="baseline", ball=ball, robot=0.5, hot_cells=((23, 35),)))
+        write_json(folder / f"{name}.json", eval_data(name, "position_base", kind="baseline", ball=ball, robot=0.5, seed=1_000_000, hot_cells=((23, 35),)))
         for name, ball in (("entropy", 0.3), ("static-pattern", 0.5), ("random", 0.2))
     ]
 
@@ -142,6 +143,7 @@ def test_report_draws_every_figure_and_links_it(tmp_path, capsys):
     assert [p["label"] for p in numbers["coverage"]] == ["pattern_base", "position_base", "entropy", "static-pattern", "random"]
     assert numbers["coverage"][0]["steps_observed_total"] == 20
     assert "| pattern_base__fast__1 | pattern_base | fast | 1 | 3,000 | 10 | 6 / 4 | 60 % | 300 |" in text
+    assert "| entropy | position_base | 1000000 | 3 | 0.300 ± 0.050 |" in text
 
 
 def test_baselines_alone_give_the_comparison_and_coverage(tmp_path):
@@ -152,6 +154,14 @@ def test_baselines_alone_give_the_comparison_and_coverage(tmp_path):
     assert sorted(linked_files(text)) == ["baseline_comparison.png", "coverage.png"]
     assert "no learned run with an eval" in text
     assert sorted(path.name for path in out.iterdir()) == ["baseline_comparison.png", "coverage.png", "report.json", "report.md"]
+
+
+def test_runs_that_differ_in_network_size_are_two_configurations(tmp_path):
+    write_run(tmp_path, "pattern_base", 0)
+    write_run(tmp_path, "pattern_base", 1)
+    write_run(tmp_path, "pattern_base", 0, net_arch=(255, 255))
+    configs = configurations(collect([tmp_path]).runs)
+    assert [(c.label, len(c.runs)) for c in configs] == [("pattern_base (net 64-64)", 2), ("pattern_base (net 255-255)", 1)]
 
 
 def test_learning_curve_is_the_mean_over_seeds_with_a_min_max_band(tmp_path):
@@ -246,27 +256,34 @@ def test_a_model_eval_without_its_run_still_counts(tmp_path):
 
 # --------------------------------------------------------------------------- with a real worker
 @pytest.mark.worker
-def test_report_plays_an_episode_of_a_tiny_trained_run(worker, tmp_path):
+def test_report_of_a_tiny_trained_and_evaluated_run_has_every_figure(worker, tmp_path):
+    pytest.importorskip("lookout.evaluate", reason="`lookout eval` (lookout/evaluate.py) is not on this branch yet")
     from lookout.train import TrainArgs, train
 
     w = worker(capacity=8)
+    zenoh = ["--namespace", worker.namespace, "--connect", w.endpoint]
     run_dir = train(
         TrainArgs(
             env="pattern_base", steps=4096, envs=8, preset="fast", namespace=worker.namespace, connect=[w.endpoint],
             local_workers=0, runs_dir=tmp_path / "runs", run_name="tiny", progress=False, env_overrides="episode_steps = 100",
         )
     )
-    write_json(run_dir / "eval" / "default_seed0.json", eval_data("tiny", "pattern_base", run=str(run_dir), seed=7))
+    assert cli.main(["eval", "--model", str(run_dir), "--episodes", "2", "--seed", "7", *zenoh]) == 0
+    baselines = [flag for name in ("entropy", "static-pattern", "random") for flag in ("--baseline", name)]
+    assert cli.main(["eval", *baselines, "--episodes", "2", "--seed", "7", "--out", str(tmp_path / "eval"), *zenoh]) == 0
     out = tmp_path / "report"
 
-    assert report(run_dir, "--out", out, "--episode-s", "3", "--namespace", worker.namespace, "--connect", w.endpoint) == 0
+    assert report(run_dir, tmp_path / "eval", "--out", out, "--episode-s", "3", *zenoh) == 0
 
-    text = (out / "report.md").read_text()
-    links = linked_files(text)
-    assert sorted(links) == sorted(["baseline_comparison.png", "classwise_confidence.png", "learning_curves.png", "coverage.png", "episode_strip.png", "episode.gif"])
+    links = linked_files((out / "report.md").read_text())
+    assert sorted(links) == sorted(FIGURE_FILES.values())
     for link in [link for link in links if link.endswith(".png")]:
         assert_png(out / link)
-    episode = json.loads((out / "report.json").read_text())["episode"]
+    numbers = json.loads((out / "report.json").read_text())
+    assert [b["label"] for b in numbers["baseline_comparison"]] == ["learned: pattern_base", "entropy", "static-pattern", "random"]
+    assert numbers["runs"][0]["eval"]["eval_seed"] == 7 and numbers["runs"][0]["eval"]["episodes"] == 2
+    assert all(panel["steps_observed_total"] > 0 for panel in numbers["coverage"])
+    episode = numbers["episode"]
     assert episode["steps"] == 30 and episode["dt_s"] == pytest.approx(0.1) and episode["env_seed"] == 7
     assert episode["strip_times_s"] == pytest.approx([0.0, 0.6, 1.2, 1.8, 2.4, 3.0])
     with Image.open(out / "episode.gif") as gif:
