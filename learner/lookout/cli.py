@@ -2,6 +2,8 @@
 
 - ``lookout train``: PPO on the workers (starts local ones when none answer).
 - ``lookout export RUN --out policy.onnx``: the deterministic policy and value head as ONNX.
+- ``lookout eval --model RUN | --baseline NAME``: the thesis metrics on seeded games.
+- ``lookout experiment GRID.toml``: configurations x seeds, trained and evaluated, resumable.
 - ``lookout bench``: env-steps/s and step latency against SB3's vector envs, PPO time split.
 - ``lookout report RUNS/EVALS... --out DIR``: markdown report folder with the thesis' figures.
 - ``lookout workers start --count N``: worker daemons for this host, in the foreground.
@@ -27,6 +29,8 @@ from lookout.codec import PROTOCOL_VERSION
 #: Subcommands that live in their own module: each has ``add_parser(subparsers)`` (cheap
 #: imports only) and ``run(args) -> int`` (the exit code).
 COMMAND_MODULES: dict[str, str] = {
+    "eval": "lookout.evaluate",
+    "experiment": "lookout.experiment",
     "report": "lookout.report",
 }
 

@@ -285,6 +285,10 @@ def encode_control_request(req: m.ControlRequest) -> bytes:
     elif isinstance(req, m.RenderRequest):
         w.u32(5).string(req.learner_id).u64(req.session_id).array(req.slots, "<u4")
         w.u32(req.px_per_m)
+    elif isinstance(req, m.EvaluateRequest):
+        w.u32(6).string(req.learner_id).u64(req.session_id).string(req.preset)
+        w.string(req.config_overrides).string(req.profile).u64(req.run_seed)
+        w.array(req.games, "<u8").string(req.policy)
     else:
         raise TypeError(f"not a control request: {req!r}")
     return w.bytes()
@@ -369,11 +373,21 @@ def decode_worker_info(buf: bytes) -> m.WorkerInfo:
     return info
 
 
+# A GameResult: game u64, return f64, length u32, six f64 metrics, coverage count u64 + data.
+_GAME_RESULT_MIN_BYTES = 8 + 8 + 4 + 6 * 8 + 8
+
+
+def _game_result(r: Reader) -> m.GameResult:
+    game, episode_return, length = r.u64(), r.f64(), r.u32()
+    metrics = [r.f64() for _ in range(6)]
+    return m.GameResult(game, episode_return, length, *metrics, coverage_counts=r.bytes_array("<u4"))
+
+
 def decode_control_reply(buf: bytes) -> m.ControlReply:
     """Decodes a ``ControlReply`` (kind 3) into one of its variant classes."""
     check_header(buf, Kind.ControlReply)
     r = Reader(buf)
-    variant = r.variant(7, "ControlReply")
+    variant = r.variant(8, "ControlReply")
     reply: m.ControlReply
     if variant == 0:
         reply = m.Opened(session_id=r.u64(), spec=_env_spec(r))
@@ -387,8 +401,10 @@ def decode_control_reply(buf: bytes) -> m.ControlReply:
         reply = m.AttrSet()
     elif variant == 5:
         reply = m.Rendered(r.u32(), r.u32(), r.bytes_array(_U8_DT))
-    else:
+    elif variant == 6:
         reply = m.ErrorReply(code=r.error_code(), message=r.string())
+    else:
+        reply = m.Evaluated(r.u32(), r.u32(), [_game_result(r) for _ in range(r.count(_GAME_RESULT_MIN_BYTES))])
     r.finish()
     return reply
 
@@ -454,7 +470,7 @@ def decode_control_request(buf: bytes) -> m.ControlRequest:
     """Decodes a ``ControlRequest`` (kind 2): what a worker does; used by tests and fakes."""
     check_header(buf, Kind.ControlRequest)
     r = Reader(buf)
-    variant = r.variant(6, "ControlRequest")
+    variant = r.variant(7, "ControlRequest")
     lid, sid = r.string(), r.u64()
     req: m.ControlRequest
     if variant == 0:
@@ -467,8 +483,10 @@ def decode_control_request(buf: bytes) -> m.ControlRequest:
         req = m.GetAttrRequest(lid, sid, r.string(), r.u32_list())
     elif variant == 4:
         req = m.SetAttrRequest(lid, sid, r.string(), r.string(), r.u32_list())
-    else:
+    elif variant == 5:
         req = m.RenderRequest(lid, sid, r.u32_list(), r.u32())
+    else:
+        req = m.EvaluateRequest(lid, sid, r.string(), r.string(), r.string(), r.u64(), r.u64_list(), r.string())
     r.finish()
     return req
 

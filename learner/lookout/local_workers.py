@@ -167,3 +167,30 @@ def open_vec_env(num_envs: int, *, local_workers: int = 1, zenoh_config=None, co
         workers.stop()
         raise
     return venv, workers
+
+
+def workers_or_local(namespace: str, connect: list[str], zenoh_config: str | None, count: int, wait_s: float = 3.0):
+    """Makes sure workers answer in ``namespace``: when none does within ``wait_s`` (and no
+    ``connect`` endpoints are given, and ``count`` > 0), starts ``count`` local ones for a whole
+    command (a grid, several evaluations). Returns ``(LocalWorkers or None, endpoints to
+    connect to)``; the caller stops the workers."""
+    from lookout.transport import Transport, make_config
+    from lookout.vec_env import default_learner_id
+
+    if connect or count <= 0:
+        return None, connect
+    transport = Transport(namespace, default_learner_id(), make_config(zenoh_config, None))
+    try:
+        deadline = time.monotonic() + wait_s
+        found = bool(transport.worker_tokens(0.5))
+        while not found and time.monotonic() < deadline:
+            time.sleep(0.1)
+            found = bool(transport.worker_tokens(0.5))
+    finally:
+        transport.close()
+    if found:
+        return None, connect
+    log.warning(">> [workers] no lookout workers answer in namespace %r; starting %d local worker(s)", namespace, count)
+    workers = LocalWorkers(count=count, namespace=namespace).start()
+    return workers, workers.endpoints
+

@@ -176,8 +176,23 @@ class RenderRequest:
     px_per_m: int
 
 
+@dataclass
+class EvaluateRequest:
+    """``ControlRequest::Evaluate`` (variant 6): play games ``games`` (env indices; game j is
+    episode 0 of env j of a run seeded ``run_seed``) with the worker's scripted ``policy``."""
+
+    learner_id: str
+    session_id: int
+    preset: str
+    config_overrides: str
+    profile: str
+    run_seed: int
+    games: list[int]
+    policy: str
+
+
 ControlRequest = (
-    OpenRequest | ResetRequest | CloseRequest | GetAttrRequest | SetAttrRequest | RenderRequest
+    OpenRequest | ResetRequest | CloseRequest | GetAttrRequest | SetAttrRequest | RenderRequest | EvaluateRequest
 )
 
 # --------------------------------------------------------------------------- control replies
@@ -239,7 +254,33 @@ class ErrorReply:
     message: str
 
 
-ControlReply = Opened | ObservationBatch | Closed | Attr | AttrSet | Rendered | ErrorReply
+@dataclass
+class GameResult:
+    """One evaluated game of :class:`Evaluated`: the thesis metrics of the episode and its
+    field coverage counts (``rows x cols`` row-major, row = y; empty when not counted)."""
+
+    game: int
+    episode_return: float
+    length: int
+    mean_ball_confidence: float
+    std_ball_confidence: float
+    mean_robot_confidence: float
+    std_robot_confidence: float
+    ball_visible_fraction: float
+    mean_visible_robots: float
+    coverage_counts: np.ndarray = field(repr=False, compare=False)  # uint32
+
+
+@dataclass
+class Evaluated:
+    """``ControlReply::Evaluated`` (variant 7): one result per requested game, in order."""
+
+    coverage_rows: int
+    coverage_cols: int
+    games: list[GameResult]
+
+
+ControlReply = Opened | ObservationBatch | Closed | Attr | AttrSet | Rendered | ErrorReply | Evaluated
 
 # --------------------------------------------------------------------------- data plane
 

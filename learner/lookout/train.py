@@ -12,12 +12,13 @@ import json
 import logging
 import platform
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
 from lookout.local_workers import open_vec_env
+from lookout.ppo_presets import PpoPreset
 from lookout.ppo_presets import preset as ppo_preset
 
 log = logging.getLogger(__name__)
@@ -37,6 +38,8 @@ class TrainArgs:
     """Run seed: PPO's and the simulation's."""
     preset: str = "thesis"
     """PPO preset: ``thesis`` (table 5.3) or ``fast`` (wall time on a small CPU)."""
+    net_arch: list[int] | None = None
+    """Hidden layer sizes of the policy and of the value MLP (default: the preset's 64-64)."""
     profile: str = "default"
     """Simulation profile: ``default`` (thesis) or ``reference`` (the author's code)."""
     env_overrides: str | None = None
@@ -111,6 +114,12 @@ class TimingCallback(BaseCallback):
         }
 
 
+def resolved_ppo(args: TrainArgs) -> PpoPreset:
+    """The PPO preset with the run's own network size."""
+    ppo = ppo_preset(args.preset)
+    return replace(ppo, net_arch=tuple(args.net_arch)) if args.net_arch else ppo
+
+
 def run_name(args: TrainArgs) -> str:
     """``<env>__<preset>__<seed>__<timestamp>`` unless given."""
     return args.run_name or f"{args.env}__{args.preset}__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}"
@@ -155,7 +164,7 @@ def build_model(args: TrainArgs, venv, run_dir: Path):
         device=args.device,
         tensorboard_log=str(run_dir / "tb"),
         verbose=0,
-        **ppo_preset(args.preset).ppo_kwargs(),
+        **resolved_ppo(args).ppo_kwargs(),
     )
 
 
@@ -163,7 +172,7 @@ def write_record(run_dir: Path, args: TrainArgs, venv, timing: TimingCallback | 
     """``run.json``: arguments, PPO preset, env spec, versions, timings."""
     record = {
         "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
-        "ppo": ppo_preset(args.preset).record(),
+        "ppo": resolved_ppo(args).record(),
         "env_spec": asdict(venv.spec),
         "versions": versions(),
         "timing": timing.summary() if timing else None,
@@ -174,8 +183,7 @@ def write_record(run_dir: Path, args: TrainArgs, venv, timing: TimingCallback | 
 
 def train(args: TrainArgs) -> Path:
     """Trains and returns the run folder."""
-    ppo = ppo_preset(args.preset)
-    num_envs = args.envs or ppo.num_envs
+    num_envs = args.envs or ppo_preset(args.preset).num_envs
     run_dir = args.runs_dir / run_name(args)
     (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
     venv, workers = open_vec_env(

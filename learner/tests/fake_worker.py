@@ -51,8 +51,14 @@ def encode_control_reply(r: m.ControlReply) -> bytes:
         w.u32(4)
     elif isinstance(r, m.Rendered):
         w.u32(5).u32(r.width_px).u32(r.height_px).array(r.frames, "u1")
-    else:
+    elif isinstance(r, m.ErrorReply):
         w.u32(6).u32(int(r.code)).string(r.message)
+    else:
+        w.u32(7).u32(r.coverage_rows).u32(r.coverage_cols).u64(len(r.games))
+        for g in r.games:
+            w.u64(g.game).f64(g.episode_return).u32(g.length).f64(g.mean_ball_confidence)
+            w.f64(g.std_ball_confidence).f64(g.mean_robot_confidence).f64(g.std_robot_confidence)
+            w.f64(g.ball_visible_fraction).f64(g.mean_visible_robots).array(g.coverage_counts, "<u4")
     return w.bytes()
 
 

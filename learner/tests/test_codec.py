@@ -54,6 +54,9 @@ REQUESTS = {
     "control_request_get_attr": m.GetAttrRequest(LEARNER, SESSION, "render_mode", [0, 2]),
     "control_request_set_attr": m.SetAttrRequest(LEARNER, SESSION, "difficulty", "0.5", []),
     "control_request_render": m.RenderRequest(LEARNER, SESSION, [1], 20),
+    "control_request_evaluate": m.EvaluateRequest(
+        LEARNER, SESSION, "position_base", "metrics.coverage_cells_per_m = 1\n", "default", 3, [0, 5], "entropy"
+    ),
 }
 
 
@@ -141,6 +144,13 @@ def test_control_reply_rendered() -> None:
     assert images.shape == (1, 2, 4, 3)
     np.testing.assert_array_equal(images.ravel(), 10 * np.arange(24, dtype=np.uint8))
     assert encode_control_reply(reply) == golden("control_reply_rendered")
+
+
+def test_control_reply_evaluated() -> None:
+    reply = codec.decode_control_reply(golden("control_reply_evaluated"))
+    assert reply == m.Evaluated(1, 2, [m.GameResult(5, 12.5, 400, 0.75, 0.125, 0.5, 0.25, 0.375, 1.5, np.zeros(0))])
+    assert reply.games[0].coverage_counts.tolist() == [7, 0]
+    assert encode_control_reply(reply) == golden("control_reply_evaluated")
 
 
 def test_step_reply() -> None:

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::text;
 
 /// A control-plane request. Wire: `u32` variant index (Open 0, Reset 1, Close 2, GetAttr 3,
-/// SetAttr 4, Render 5), then the request struct.
+/// SetAttr 4, Render 5, Evaluate 6), then the request struct.
 ///
 /// A session on a worker is owned by (`learner_id`, `session_id`): every request names both,
 /// and a worker answers a request for a session another learner opened, or one that is not
@@ -26,6 +26,9 @@ pub enum ControlRequest {
     SetAttr(SetAttrRequest),
     /// Render some envs; answered by `ControlReply::Rendered`.
     Render(RenderRequest),
+    /// Play seeded games with a scripted head policy on the worker; answered by
+    /// `ControlReply::Evaluated`.
+    Evaluate(EvaluateRequest),
 }
 
 impl ControlRequest {
@@ -38,6 +41,7 @@ impl ControlRequest {
             ControlRequest::GetAttr(r) => &r.learner_id,
             ControlRequest::SetAttr(r) => &r.learner_id,
             ControlRequest::Render(r) => &r.learner_id,
+            ControlRequest::Evaluate(r) => &r.learner_id,
         }
     }
 
@@ -50,6 +54,7 @@ impl ControlRequest {
             ControlRequest::GetAttr(r) => r.session_id,
             ControlRequest::SetAttr(r) => r.session_id,
             ControlRequest::Render(r) => r.session_id,
+            ControlRequest::Evaluate(r) => r.session_id,
         }
     }
 }
@@ -159,6 +164,36 @@ pub struct RenderRequest {
     pub px_per_m: u32,
 }
 
+/// Play games with one of the worker's scripted head policies (the thesis' baselines) and
+/// return their metrics. Game `j` is episode 0 of env index `j` of a run seeded `run_seed`: the
+/// same game a learner's env `j` plays first, so baselines and learned policies meet the same
+/// games. Opens no session and holds no slots once answered.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct EvaluateRequest {
+    /// The asking learner's id.
+    #[serde(deserialize_with = "text::string")]
+    pub learner_id: String,
+    /// A request id chosen by the learner (it names the request in the worker's log).
+    pub session_id: u64,
+    /// Preset name; the policies act through the `position` action space, so a position preset.
+    #[serde(deserialize_with = "text::string")]
+    pub preset: String,
+    /// TOML text merged over the preset's configuration; empty for none. Per-game field
+    /// coverage is counted when it sets `metrics.coverage_cells_per_m`.
+    #[serde(deserialize_with = "text::string")]
+    pub config_overrides: String,
+    /// Simulation profile: `"default"` or `"reference"`.
+    #[serde(deserialize_with = "text::string")]
+    pub profile: String,
+    /// The run seed of the games.
+    pub run_seed: u64,
+    /// The games to play, by env index.
+    pub games: Vec<u64>,
+    /// The scripted policy: `entropy`, `static-pattern` or `random`.
+    #[serde(deserialize_with = "text::string")]
+    pub policy: String,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -218,6 +253,16 @@ mod tests {
                 session_id: 1,
                 slots: vec![1],
                 px_per_m: 10,
+            }),
+            ControlRequest::Evaluate(EvaluateRequest {
+                learner_id: "l".into(),
+                session_id: 2,
+                preset: "position_base".into(),
+                config_overrides: String::new(),
+                profile: "default".into(),
+                run_seed: 0,
+                games: vec![0, 1],
+                policy: "entropy".into(),
             }),
         ];
         for request in requests {

@@ -90,15 +90,17 @@ mod text;
 pub use crate::{
     codec::{decode, encode, encode_into, peek_header, Message, MAX_MESSAGE_BYTES},
     control::{
-        CloseRequest, ControlRequest, GetAttrRequest, OpenRequest, RenderRequest, ResetRequest,
-        SetAttrRequest,
+        CloseRequest, ControlRequest, EvaluateRequest, GetAttrRequest, OpenRequest, RenderRequest,
+        ResetRequest, SetAttrRequest,
     },
     error::DecodeError,
     head::{BasePose, GoalStatus, NeckGoal, ObjectEstimate, RobotState},
     header::{Header, MessageKind, HEADER_LEN, MAGIC, PROTOCOL_VERSION},
     info::{Goodbye, WorkerInfo},
     keyexpr::{validate_segment, KeyError},
-    reply::{AttrReply, ControlReply, ErrorCode, ErrorReply, OpenReply, RenderReply},
+    reply::{
+        AttrReply, ControlReply, ErrorCode, ErrorReply, EvaluateReply, GameResult, OpenReply, RenderReply,
+    },
     spec::{EnvSpec, ObsPart, ObservationBatch},
     step::{EpisodeEnd, StepError, StepReply, StepRequest},
 };

@@ -10,7 +10,7 @@ use crate::spec::{EnvSpec, ObservationBatch};
 use crate::text;
 
 /// The answer to a control request. Wire: `u32` variant index (Opened 0, Reset 1, Closed 2,
-/// Attr 3, AttrSet 4, Rendered 5, Error 6), then the payload.
+/// Attr 3, AttrSet 4, Rendered 5, Error 6, Evaluated 7), then the payload.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum ControlReply {
     /// The session is open; here are its spaces.
@@ -27,6 +27,8 @@ pub enum ControlReply {
     Rendered(RenderReply),
     /// The request failed; nothing changed on the worker.
     Error(ErrorReply),
+    /// The metrics of the games an `EvaluateRequest` asked for.
+    Evaluated(EvaluateReply),
 }
 
 /// Payload of `ControlReply::Opened`.
@@ -56,6 +58,43 @@ pub struct RenderReply {
     /// `K x height_px x width_px x 3` bytes (RGB, row-major), K = the number of requested
     /// slots, in the request's order.
     pub frames: Vec<u8>,
+}
+
+/// Payload of `ControlReply::Evaluated`: one result per requested game, in request order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvaluateReply {
+    /// Rows (along y) of every game's coverage grid; 0 when coverage was not counted.
+    pub coverage_rows: u32,
+    /// Columns (along x) of every game's coverage grid; 0 when coverage was not counted.
+    pub coverage_cols: u32,
+    /// The games.
+    pub games: Vec<GameResult>,
+}
+
+/// The metrics of one evaluated game (one full episode).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GameResult {
+    /// The game (env index of episode 0).
+    pub game: u64,
+    /// Sum of rewards.
+    pub episode_return: f64,
+    /// Steps played.
+    pub length: u32,
+    /// Mean over steps of the ball confidence (the thesis metric).
+    pub mean_ball_confidence: f64,
+    /// Standard deviation over steps of the ball confidence.
+    pub std_ball_confidence: f64,
+    /// Mean over steps of the mean robot confidence (the thesis metric).
+    pub mean_robot_confidence: f64,
+    /// Standard deviation over steps of the mean robot confidence.
+    pub std_robot_confidence: f64,
+    /// Fraction of steps with the ball in view.
+    pub ball_visible_fraction: f64,
+    /// Mean number of observed robots in view per step.
+    pub mean_visible_robots: f64,
+    /// Steps each field cell spent in view, `coverage_rows x coverage_cols` row-major (row = y);
+    /// empty when coverage was not counted.
+    pub coverage_counts: Vec<u32>,
 }
 
 /// Payload of `ControlReply::Error`.

@@ -277,8 +277,8 @@ fn trailing_bytes_are_counted() {
 
 #[test]
 fn bad_enum_bool_and_utf8_are_malformed() {
-    // ControlRequest variant index 6 does not exist.
-    let bytes = [b"LKT\0\x01\x00\x02".as_slice(), &[6, 0, 0, 0]].concat();
+    // ControlRequest variant index 7 does not exist.
+    let bytes = [b"LKT\0\x01\x00\x02".as_slice(), &[7, 0, 0, 0]].concat();
     assert!(matches!(
         decode::<ControlRequest>(&bytes),
         Err(DecodeError::Malformed(_))

@@ -185,6 +185,19 @@ pub fn all() -> Vec<Sample> {
             }),
         ),
         sample(
+            "control_request_evaluate",
+            ControlRequest::Evaluate(EvaluateRequest {
+                learner_id: LEARNER.into(),
+                session_id: SESSION,
+                preset: "position_base".into(),
+                config_overrides: "metrics.coverage_cells_per_m = 1\n".into(),
+                profile: "default".into(),
+                run_seed: 3,
+                games: vec![0, 5],
+                policy: "entropy".into(),
+            }),
+        ),
+        sample(
             "control_reply_opened",
             ControlReply::Opened(OpenReply {
                 session_id: SESSION,
@@ -221,6 +234,25 @@ pub fn all() -> Vec<Sample> {
             ControlReply::Error(ErrorReply {
                 code: ErrorCode::CapacityExhausted,
                 message: "worker w-0 has 0 free slots, 3 requested".into(),
+            }),
+        ),
+        sample(
+            "control_reply_evaluated",
+            ControlReply::Evaluated(EvaluateReply {
+                coverage_rows: 1,
+                coverage_cols: 2,
+                games: vec![GameResult {
+                    game: 5,
+                    episode_return: 12.5,
+                    length: 400,
+                    mean_ball_confidence: 0.75,
+                    std_ball_confidence: 0.125,
+                    mean_robot_confidence: 0.5,
+                    std_robot_confidence: 0.25,
+                    ball_visible_fraction: 0.375,
+                    mean_visible_robots: 1.5,
+                    coverage_counts: vec![7, 0],
+                }],
             }),
         ),
         sample(

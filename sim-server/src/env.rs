@@ -42,6 +42,7 @@ use nalgebra::Vector2;
 use crate::action::{joint_target, unit_action, JointTarget, Neck};
 use crate::camera::{BasePose, Camera, CameraPose};
 use crate::config::{ActionKind, EnvConfig, EpisodeEnd, FirstObservation};
+use crate::coverage::{CoverageCounts, EpisodeCoverage};
 use crate::field::{clip_to_field, NUM_OBSERVED_ROBOTS, NUM_ROBOTS};
 use crate::maps::FeatureMaps;
 use crate::metrics::{EpisodeAccumulator, EpisodeSummary};
@@ -109,6 +110,8 @@ pub struct SoccerEnv {
     layout: ObservationLayout,
     /// View history and map channels; present when the observation or the reward needs them.
     maps: Option<FeatureMaps>,
+    /// Field coverage counts; present when `metrics.coverage_cells_per_m` is set.
+    coverage: Option<EpisodeCoverage>,
     orientation_sigma_rad: f64,
     decay_per_step: f64,
     run_seed: u64,
@@ -132,6 +135,8 @@ impl SoccerEnv {
         let layout = ObservationLayout::new(&cfg.observation);
         let needs_maps = cfg.observation.maps.enabled || cfg.reward.uses_coverage();
         let maps = needs_maps.then(|| FeatureMaps::new(&cfg.observation.maps));
+        let coverage_cells_per_m = cfg.metrics.coverage_cells_per_m;
+        let coverage = (coverage_cells_per_m > 0).then(|| EpisodeCoverage::new(coverage_cells_per_m));
         let episode = Self::draw_episode(&cfg, &logs, &camera, episode_rng(run_seed, env_index, 0))?;
         Ok(SoccerEnv {
             orientation_sigma_rad: cfg.robot_orientation_sigma_rad(),
@@ -141,6 +146,7 @@ impl SoccerEnv {
             camera,
             layout,
             maps,
+            coverage,
             run_seed,
             env_index,
             episode_index: u64::MAX,
@@ -229,6 +235,10 @@ impl SoccerEnv {
 
     /// Starts the next episode (episode index + 1) and writes its first observation.
     pub fn reset(&mut self, out: ObservationOut) -> Result<(), GameLogError> {
+        let played = (self.episode.k > 0).then(|| self.episode_index());
+        if let Some(coverage) = &mut self.coverage {
+            coverage.start_episode(played);
+        }
         self.episode_index = self.episode_index.wrapping_add(1);
         let rng = episode_rng(self.run_seed, self.env_index, self.episode_index);
         self.episode = Self::draw_episode(&self.cfg, &self.logs, &self.camera, rng)?;
@@ -257,6 +267,7 @@ impl SoccerEnv {
             camera,
             layout,
             maps,
+            coverage,
             episode: ep,
             orientation_sigma_rad,
             decay_per_step,
@@ -281,6 +292,9 @@ impl SoccerEnv {
         }
         ep.observe(camera, *decay_per_step);
         let view_mean_std = update_view_history(maps.as_mut(), &ep.camera_pose, cfg.reward.uses_coverage());
+        if let Some(coverage) = coverage {
+            coverage.current.add_view(&ep.camera_pose.fov_polygon());
+        }
         ep.previous_action = [unit_action(action[0]), unit_action(action[1])];
         write_observation(cfg, layout, maps.as_ref(), ep, out);
         ep.previous_neck_n = ep.neck.normalised();
@@ -310,6 +324,22 @@ impl SoccerEnv {
     /// The metrics of the current episode so far (the finished one right after a done step).
     pub fn episode_summary(&self) -> EpisodeSummary {
         self.episode.metrics.summary()
+    }
+
+    /// The current episode's field coverage counts (`None` unless
+    /// `metrics.coverage_cells_per_m` is set).
+    pub fn coverage(&self) -> Option<&CoverageCounts> {
+        self.coverage.as_ref().map(|c| &c.current)
+    }
+
+    /// The episode index and field coverage counts of the last episode played to a reset:
+    /// right after an auto-reset, the episode that just ended. `None` before that or without
+    /// `metrics.coverage_cells_per_m`.
+    pub fn finished_coverage(&self) -> Option<(u64, &CoverageCounts)> {
+        self.coverage
+            .as_ref()
+            .and_then(|c| c.finished.as_ref())
+            .map(|(episode, counts)| (*episode, counts))
     }
 
     /// Read access to the state of the current step, for baselines, rendering and tests.

@@ -2,7 +2,20 @@
 
 use serde::Serialize;
 
+use crate::coverage::CoverageCounts;
 use crate::metrics::EpisodeSummary;
+
+/// One evaluated game: the env index it is episode 0 of, its metrics and (when counted) its
+/// field coverage.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EvaluatedGame {
+    /// The game's env index.
+    pub game: u64,
+    /// The episode's metrics.
+    pub summary: EpisodeSummary,
+    /// Steps each field cell spent in view; `None` unless `metrics.coverage_cells_per_m` is set.
+    pub coverage: Option<CoverageCounts>,
+}
 
 /// Mean and standard deviation over episodes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]

@@ -47,6 +47,7 @@ pub mod camera;
 pub mod cli;
 pub mod client;
 pub mod config;
+pub mod coverage;
 pub mod env;
 pub mod error;
 pub mod evaluate;

@@ -22,6 +22,7 @@ pub use static_pattern::{StaticPatternBaseline, KEYFRAMES};
 use crate::config::{ActionKind, EnvConfig};
 use crate::env::{EnvView, ObservationOut, SoccerEnv};
 use crate::error::SimError;
+use crate::evaluate::EvaluatedGame;
 use crate::metrics::EpisodeSummary;
 use crate::rng::{episode_rng, SimRng};
 use crate::vec_env::load_game_logs;
@@ -126,6 +127,23 @@ pub fn evaluate_baseline(
     seed: u64,
     episodes: u32,
 ) -> Result<Vec<EpisodeSummary>, SimError> {
+    let games: Vec<u64> = (0..u64::from(episodes)).collect();
+    Ok(evaluate_games(cfg, kind, seed, &games)?
+        .into_iter()
+        .map(|g| g.summary)
+        .collect())
+}
+
+/// Plays the given games (env indices; each game is episode 0 of its env index in a run seeded
+/// `seed`) with a baseline, in parallel on the current rayon pool; one result per game, in
+/// order, with the field coverage counts when the configuration sets
+/// `metrics.coverage_cells_per_m`.
+pub fn evaluate_games(
+    cfg: Arc<EnvConfig>,
+    kind: BaselineKind,
+    seed: u64,
+    games: &[u64],
+) -> Result<Vec<EvaluatedGame>, SimError> {
     if cfg.action.kind != ActionKind::Position {
         return Err(crate::config::ConfigError::InvalidValue {
             key: "action.kind".into(),
@@ -135,12 +153,17 @@ pub fn evaluate_baseline(
     }
     cfg.validate()?;
     let logs = load_game_logs(&cfg)?;
-    (0..u64::from(episodes))
-        .into_par_iter()
-        .map(|game| {
+    games
+        .par_iter()
+        .map(|&game| {
             let mut env = SoccerEnv::new(Arc::clone(&cfg), Arc::clone(&logs), seed, game)?;
             let mut policy = kind.policy(episode_rng(seed ^ POLICY_STREAM_SALT, game, 0));
-            Ok(run_episode(&mut env, policy.as_mut(), |_| {}))
+            let summary = run_episode(&mut env, policy.as_mut(), |_| {});
+            Ok(EvaluatedGame {
+                game,
+                summary,
+                coverage: env.coverage().cloned(),
+            })
         })
         .collect()
 }
@@ -185,6 +208,22 @@ mod tests {
         assert!(pattern.iter().all(|s| s.mean_robot_confidence > 0.0));
         assert!(mean_ball(&pattern) > 0.0);
         assert!(idle.mean_ball_confidence < 1.0);
+    }
+
+    #[test]
+    fn named_games_match_the_seeded_game_set_and_count_coverage() {
+        let mut cfg = (*short_position_config()).clone();
+        cfg.metrics.coverage_cells_per_m = 2;
+        let cfg = Arc::new(cfg);
+        let all = evaluate_baseline(Arc::clone(&cfg), BaselineKind::StaticPattern, 5, 3).unwrap();
+        let picked = evaluate_games(cfg, BaselineKind::StaticPattern, 5, &[2, 0]).unwrap();
+        assert_eq!((picked[0].game, picked[1].game), (2, 0));
+        assert_eq!((picked[0].summary, picked[1].summary), (all[2], all[0]));
+        let coverage = picked[0].coverage.as_ref().expect("coverage counted");
+        assert_eq!(coverage.counts().len(), 12 * 18);
+        let in_view: u32 = coverage.counts().iter().sum();
+        assert!(in_view > 600, "600 steps each see several cells: {in_view}");
+        assert!(coverage.covered_fraction() > 0.0 && coverage.covered_fraction() <= 1.0);
     }
 
     #[test]

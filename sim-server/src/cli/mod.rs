@@ -15,6 +15,8 @@ mod logging;
 mod tools;
 mod zenoh_args;
 
+use std::path::PathBuf;
+
 use clap::{Parser, Subcommand};
 use lookout_proto::{keyexpr, KeyError};
 
@@ -71,16 +73,47 @@ pub struct ServeArgs {
     /// waking the stepping threads (cheaper for small sessions).
     #[arg(long, default_value_t = worker::DEFAULT_PARALLEL_MIN_ENVS)]
     pub parallel_min_envs: usize,
+    /// A directory whose game logs learners may name in their configuration
+    /// (`motion.game_logs`, e.g. for `lookout eval --game-log`); repeatable. Without it the
+    /// worker loads no files a learner names.
+    #[arg(long, value_name = "DIR")]
+    pub game_log_dir: Vec<PathBuf>,
     /// Zenoh network.
     #[command(flatten)]
     pub zenoh: ZenohArgs,
 }
 
+/// Daemon flags that do not make valid settings.
+#[derive(Debug, thiserror::Error)]
+pub enum SettingsError {
+    /// A namespace or worker id that is not a valid key segment.
+    #[error(transparent)]
+    Key(#[from] KeyError),
+    /// A `--game-log-dir` that is not a readable directory.
+    #[error("--game-log-dir {}: {source}", path.display())]
+    GameLogDir {
+        /// The directory given.
+        path: PathBuf,
+        /// Why it cannot be used.
+        source: std::io::Error,
+    },
+}
+
 impl ServeArgs {
     /// The validated worker settings.
-    pub fn settings(&self) -> Result<Settings, KeyError> {
+    pub fn settings(&self) -> Result<Settings, SettingsError> {
         let id = self.id.clone().unwrap_or_else(worker::default_worker_id);
         let mut settings = Settings::new(&self.namespace, &id)?;
+        settings.game_log_dirs = self
+            .game_log_dir
+            .iter()
+            .map(|path| {
+                path.canonicalize().map_err(|source| SettingsError::GameLogDir {
+                    path: path.clone(),
+                    source,
+                })
+            })
+            .collect::<Result<_, _>>()?;
         settings.threads = self.threads.unwrap_or(settings.threads).max(1);
         settings.capacity = self
             .capacity

@@ -29,6 +29,7 @@ pub(crate) fn reply_name(reply: &ControlReply) -> &'static str {
         ControlReply::AttrSet => "AttrSet",
         ControlReply::Rendered(_) => "Rendered",
         ControlReply::Error(_) => "Error",
+        ControlReply::Evaluated(_) => "Evaluated",
     }
 }
 

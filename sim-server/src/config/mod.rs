@@ -367,6 +367,17 @@ pub struct EnvConfig {
     pub noise: NoiseConfig,
     /// Motion sources (generators or recorded games).
     pub motion: MotionConfig,
+    /// Evaluation metrics beyond the always-kept episode summary.
+    pub metrics: MetricsConfig,
+}
+
+/// Optional evaluation metrics; none changes what a policy sees or is rewarded for.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsConfig {
+    /// Resolution of the per-episode field coverage counts (steps each cell spent in view),
+    /// cells per metre; 0 (the default) counts nothing, which keeps training steps cheaper.
+    pub coverage_cells_per_m: u32,
 }
 
 impl Default for EnvConfig {
@@ -384,6 +395,7 @@ impl Default for EnvConfig {
             world_model: WorldModelConfig::default(),
             noise: NoiseConfig::default(),
             motion: MotionConfig::default(),
+            metrics: MetricsConfig::default(),
         }
     }
 }
@@ -411,6 +423,11 @@ impl EnvConfig {
             (0.0..=1.0).contains(&maps.view_decay),
             "observation.maps.view_decay",
             "must be in [0, 1]",
+        )?;
+        require(
+            self.metrics.coverage_cells_per_m <= 20,
+            "metrics.coverage_cells_per_m",
+            "must be in 0..=20 (0: off)",
         )?;
         let r = &self.reward;
         for (key, v) in [

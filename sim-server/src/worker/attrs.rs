@@ -2,8 +2,9 @@
 //!
 //! Built-in attributes are read-only: `preset`, `profile`, `config` (the resolved TOML),
 //! `spec` (the `EnvSpec` as JSON), `render_mode` (`"rgb_array"`), and per slot
-//! `episode_index` and `episode_summary` (the current episode's metrics so far, a JSON
-//! object). Any other name is a per-slot user attribute: `set_attr` stores a JSON value,
+//! `episode_index`, `episode_summary` (the current episode's metrics so far, a JSON
+//! object) and `coverage` (the field coverage counts of the last finished episode, when the
+//! configuration sets `metrics.coverage_cells_per_m`, else `null`). Any other name is a per-slot user attribute: `set_attr` stores a JSON value,
 //! `get_attr` returns it. The store is bounded so a learner cannot exhaust the worker's memory.
 
 use std::collections::HashMap;
@@ -59,7 +60,14 @@ impl UserAttributes {
 fn is_built_in(name: &str) -> bool {
     matches!(
         name,
-        "preset" | "profile" | "config" | "spec" | "render_mode" | "episode_index" | "episode_summary"
+        "preset"
+            | "profile"
+            | "config"
+            | "spec"
+            | "render_mode"
+            | "episode_index"
+            | "episode_summary"
+            | "coverage"
     )
 }
 
@@ -111,6 +119,18 @@ impl Session {
                     "mean_visible_robots": s.mean_visible_robots,
                 })
             }
+            "coverage" => env
+                .finished_coverage()
+                .map_or(serde_json::Value::Null, |(episode, c)| {
+                    let grid = c.grid();
+                    json!({
+                        "episode_index": episode,
+                        "cells_per_m": grid.cells_per_m,
+                        "rows": grid.rows,
+                        "cols": grid.cols,
+                        "counts": c.counts(),
+                    })
+                }),
             _ => {
                 return self.attrs.slots[slot].get(name).cloned().ok_or_else(|| {
                     RequestError::UnknownAttribute {
@@ -210,6 +230,33 @@ mod tests {
         assert_eq!(spec["action_dim"], 4);
         let err = s.set_attr("preset", "1", &[]).unwrap_err();
         assert!(err.to_string().contains("read-only"), "{err}");
+    }
+
+    #[test]
+    fn coverage_is_the_last_finished_episode() {
+        let mut s = session(1, "episode_steps = 3\n[metrics]\ncoverage_cells_per_m = 1\n");
+        s.reset(None, "").unwrap();
+        assert_eq!(s.get_attr("coverage", &[]).unwrap(), ["null"]);
+        for seq in 1..=4 {
+            let request = lookout_proto::StepRequest {
+                session_id: 1,
+                seq,
+                actions: vec![0.0; 4],
+            };
+            s.step(1, &lookout_proto::encode(&request)).unwrap();
+        }
+        let coverage: serde_json::Value =
+            serde_json::from_str(&s.get_attr("coverage", &[0]).unwrap()[0]).unwrap();
+        assert_eq!(
+            (coverage["episode_index"].as_u64(), coverage["rows"].as_u64()),
+            (Some(0), Some(6))
+        );
+        let counts = coverage["counts"].as_array().unwrap();
+        assert_eq!(counts.len(), 54);
+        assert!(
+            counts.iter().all(|c| c.as_u64().unwrap() <= 3),
+            "3 steps at most per cell"
+        );
     }
 
     #[test]

@@ -9,7 +9,7 @@ use crate::error::SimError;
 
 /// The attributes every session has and nobody can set, in the order error messages list them.
 pub(crate) const BUILT_IN_ATTRIBUTES: &str =
-    "preset, profile, config, spec, render_mode, episode_index, episode_summary";
+    "preset, profile, config, spec, render_mode, episode_index, episode_summary, coverage";
 
 /// A refused control request; nothing changed on the worker.
 #[derive(Debug, thiserror::Error)]
@@ -140,6 +140,19 @@ pub enum RequestError {
         /// The limit.
         max: usize,
     },
+    /// An evaluation names a scripted policy the worker does not have.
+    #[error("{0}")]
+    UnknownPolicy(String),
+    /// An evaluation of no games, or of more than one request may hold.
+    #[error(
+        "an evaluate request plays 1 to {max} games, got {games}; split the games over several requests"
+    )]
+    GameCount {
+        /// Games asked for.
+        games: usize,
+        /// The most one request plays.
+        max: usize,
+    },
     /// The simulation failed while serving the request.
     #[error("simulation error: {0}")]
     Sim(#[from] SimError),
@@ -160,6 +173,7 @@ impl RequestError {
             RequestError::ReadOnlyAttribute(_) | RequestError::UnknownAttribute { .. } => {
                 ErrorCode::UnknownAttribute
             }
+            RequestError::Sim(SimError::Config(_)) => ErrorCode::InvalidConfig,
             RequestError::Sim(_) | RequestError::Transport(_) => ErrorCode::Internal,
             _ => ErrorCode::BadRequest,
         }

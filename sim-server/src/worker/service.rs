@@ -4,10 +4,11 @@
 //! transport and feeds this from its callbacks.
 
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use lookout_proto::{
-    decode, AttrReply, ControlReply, ControlRequest, OpenReply, OpenRequest, WorkerInfo, PROTOCOL_VERSION,
+    decode, AttrReply, ControlReply, ControlRequest, EvaluateReply, EvaluateRequest, GameResult, OpenReply,
+    OpenRequest, WorkerInfo, PROTOCOL_VERSION,
 };
 use rayon::ThreadPool;
 use tracing::{info, warn};
@@ -17,10 +18,16 @@ use super::session::{resolve_config, Session};
 use super::settings::Settings;
 use super::stats::{RateLimit, Stats};
 use super::table::{lock, SessionTable};
+use crate::baselines::{evaluate_games, BaselineKind};
 use crate::config::preset_names;
+use crate::evaluate::EvaluatedGame;
 
 /// At most one log line per this interval about refused requests of each plane.
 const LOG_INTERVAL: Duration = Duration::from_secs(1);
+
+/// Most games one evaluate request plays: 64 games of coverage counts at the finest grid
+/// (20 cells per metre, 86 KiB each) stay well inside one message.
+const MAX_EVALUATE_GAMES: usize = 64;
 
 /// How the service sends messages; implemented over Zenoh by `zenoh_io`.
 pub(crate) trait Transport: Send + Sync + 'static {
@@ -124,11 +131,39 @@ impl<T: Transport> Service<T> {
             ControlRequest::Render(r) => {
                 on_session(&|s| Ok(ControlReply::Rendered(s.render(&r.slots, r.px_per_m)?)))
             }
+            ControlRequest::Evaluate(r) => self.evaluate(r),
         }
     }
 
+    /// Plays the requested games with a baseline on the stepping pool.
+    fn evaluate(&self, request: &EvaluateRequest) -> Result<ControlReply, RequestError> {
+        let games = request.games.len();
+        if !(1..=MAX_EVALUATE_GAMES).contains(&games) {
+            return Err(RequestError::GameCount {
+                games,
+                max: MAX_EVALUATE_GAMES,
+            });
+        }
+        let (cfg, _) = resolve_config(request, &self.settings.game_log_dirs)?;
+        let kind: BaselineKind = request.policy.parse().map_err(RequestError::UnknownPolicy)?;
+        let started = Instant::now();
+        let games = self
+            .pool
+            .install(|| evaluate_games(Arc::new(cfg), kind, request.run_seed, &request.games))?;
+        info!(
+            learner = %request.learner_id,
+            request = request.session_id,
+            policy = kind.name(),
+            games = games.len(),
+            preset = %request.preset,
+            wall_s = started.elapsed().as_secs_f64(),
+            "baseline games played"
+        );
+        Ok(ControlReply::Evaluated(evaluate_reply(&games)))
+    }
+
     fn open(&self, request: &OpenRequest) -> Result<ControlReply, RequestError> {
-        let (cfg, profile) = resolve_config(request)?;
+        let (cfg, profile) = resolve_config(request, &self.settings.game_log_dirs)?;
         let envs = request.env_indices.len();
         let reservation = self
             .table
@@ -171,6 +206,33 @@ impl<T: Transport> Service<T> {
         for (learner, sessions) in self.table.reap_tokenless(self.settings.learner_grace) {
             warn!(%learner, sessions, "learner never declared a liveliness token, its sessions freed");
         }
+    }
+}
+
+/// The wire form of evaluated games.
+fn evaluate_reply(games: &[EvaluatedGame]) -> EvaluateReply {
+    let grid = games.iter().find_map(|g| g.coverage.as_ref()).map(|c| c.grid());
+    EvaluateReply {
+        coverage_rows: grid.map_or(0, |g| g.rows as u32),
+        coverage_cols: grid.map_or(0, |g| g.cols as u32),
+        games: games
+            .iter()
+            .map(|g| {
+                let s = &g.summary;
+                GameResult {
+                    game: g.game,
+                    episode_return: s.episode_return,
+                    length: s.length,
+                    mean_ball_confidence: s.mean_ball_confidence,
+                    std_ball_confidence: s.std_ball_confidence,
+                    mean_robot_confidence: s.mean_robot_confidence,
+                    std_robot_confidence: s.std_robot_confidence,
+                    ball_visible_fraction: s.ball_visible_fraction,
+                    mean_visible_robots: s.mean_visible_robots,
+                    coverage_counts: g.coverage.as_ref().map_or_else(Vec::new, |c| c.counts().to_vec()),
+                }
+            })
+            .collect(),
     }
 }
 
@@ -309,6 +371,49 @@ pub(crate) mod tests {
             (s.info().free_slots, s.info().sessions),
             (6, 1),
             "grace 0: freed at once"
+        );
+    }
+
+    fn evaluate_request(preset: &str, policy: &str, games: Vec<u64>) -> ControlRequest {
+        ControlRequest::Evaluate(EvaluateRequest {
+            learner_id: "a".into(),
+            session_id: 3,
+            preset: preset.into(),
+            config_overrides: "episode_steps = 50\n[metrics]\ncoverage_cells_per_m = 1\n".into(),
+            profile: "default".into(),
+            run_seed: 4,
+            games,
+            policy: policy.into(),
+        })
+    }
+
+    #[test]
+    fn baseline_games_are_played_on_request_and_refused_clearly() {
+        let s = service(8);
+        let ControlReply::Evaluated(reply) =
+            control(&s, evaluate_request("position_base", "entropy", vec![1, 0]))
+        else {
+            panic!("expected Evaluated")
+        };
+        assert_eq!((reply.coverage_rows, reply.coverage_cols), (6, 9));
+        assert_eq!(reply.games.iter().map(|g| g.game).collect::<Vec<_>>(), [1, 0]);
+        assert!(reply
+            .games
+            .iter()
+            .all(|g| g.length == 50 && g.coverage_counts.len() == 54));
+        assert_eq!(s.info().free_slots, 8, "an evaluation holds no slots");
+        let ControlReply::Error(unknown) = control(&s, evaluate_request("position_base", "greedy", vec![0]))
+        else {
+            panic!()
+        };
+        assert!(unknown.message.contains("static-pattern"), "{}", unknown.message);
+        assert_eq!(
+            error_code(control(&s, evaluate_request("pattern_base", "random", vec![0]))),
+            ErrorCode::InvalidConfig
+        );
+        assert_eq!(
+            error_code(control(&s, evaluate_request("position_base", "random", vec![]))),
+            ErrorCode::BadRequest
         );
     }
 }

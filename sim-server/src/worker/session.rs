@@ -2,11 +2,13 @@
 //! [`VecEnv`] from an `OpenRequest`, resets it, and turns each `StepRequest` payload into an
 //! encoded `StepReply` without allocating on the way (the reply and its buffer are reused).
 
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
 use lookout_proto::{
-    decode, encode_into, EnvSpec, EpisodeEnd, ObservationBatch, OpenRequest, StepReply, StepRequest,
+    decode, encode_into, EnvSpec, EpisodeEnd, EvaluateRequest, ObservationBatch, OpenRequest, StepReply,
+    StepRequest,
 };
 use rayon::ThreadPool;
 
@@ -14,27 +16,90 @@ use super::attrs::UserAttributes;
 use super::error::{RequestError, StepRejection};
 use super::spec::{env_spec, episode_end};
 use crate::config::{ConfigError, ConfigFile, ConfigFormat, EnvConfig, Profile};
+use crate::motion::GameLog;
 use crate::render::Renderer;
 use crate::vec_env::VecEnv;
 
-/// The resolved configuration and profile an `OpenRequest` asks for. Game logs are refused:
-/// they are paths on the worker's machine, and a learner could name any file (`/dev/zero`).
-pub(crate) fn resolve_config(request: &OpenRequest) -> Result<(EnvConfig, Profile), RequestError> {
-    let profile: Profile = match request.profile.as_str() {
+/// What a configuration is made of in an `OpenRequest` or an `EvaluateRequest`.
+pub(crate) struct ConfigRequest<'a> {
+    pub(crate) preset: &'a str,
+    pub(crate) overrides: &'a str,
+    pub(crate) profile: &'a str,
+}
+
+impl<'a> From<&'a OpenRequest> for ConfigRequest<'a> {
+    fn from(r: &'a OpenRequest) -> Self {
+        ConfigRequest {
+            preset: &r.preset,
+            overrides: &r.config_overrides,
+            profile: &r.profile,
+        }
+    }
+}
+
+impl<'a> From<&'a EvaluateRequest> for ConfigRequest<'a> {
+    fn from(r: &'a EvaluateRequest) -> Self {
+        ConfigRequest {
+            preset: &r.preset,
+            overrides: &r.config_overrides,
+            profile: &r.profile,
+        }
+    }
+}
+
+/// The resolved configuration and profile a request asks for. Game logs are paths on the
+/// worker's machine, so a learner may only name files inside the `game_log_dirs` the worker
+/// was started with (`--game-log-dir`); otherwise it could make the worker open any file.
+pub(crate) fn resolve_config<'a>(
+    request: impl Into<ConfigRequest<'a>>,
+    game_log_dirs: &[PathBuf],
+) -> Result<(EnvConfig, Profile), RequestError> {
+    let request = request.into();
+    let profile: Profile = match request.profile {
         "" => Profile::default(),
         name => name.parse()?,
     };
-    let file = ConfigFile::parse(&request.config_overrides, ConfigFormat::Toml, "config_overrides")?;
-    let cfg = file.resolve(Some(&request.preset), Some(profile))?;
-    if !cfg.motion.game_logs.is_empty() {
-        return Err(RequestError::InvalidConfig(ConfigError::InvalidValue {
-            key: "motion.game_logs".into(),
-            problem: "a worker does not load game logs named by a learner (they are paths on the worker's \
-                      machine); use the procedural motion of the presets"
-                .into(),
-        }));
+    let file = ConfigFile::parse(request.overrides, ConfigFormat::Toml, "config_overrides")?;
+    let cfg = file.resolve(Some(request.preset), Some(profile))?;
+    for log in &cfg.motion.game_logs {
+        check_game_log(log, game_log_dirs)?;
     }
     Ok((cfg, profile))
+}
+
+/// Accepts a game log (a base path: `<base>.x3d` + `<base>.json`) only inside an allowed
+/// directory, after resolving `..` and symbolic links.
+fn check_game_log(base: &Path, game_log_dirs: &[PathBuf]) -> Result<(), RequestError> {
+    let refuse = |problem: String| {
+        RequestError::InvalidConfig(ConfigError::InvalidValue {
+            key: "motion.game_logs".into(),
+            problem,
+        })
+    };
+    if game_log_dirs.is_empty() {
+        return Err(refuse(
+            "this worker loads no game logs named by a learner (they are paths on the worker's \
+             machine); start it with `--game-log-dir DIR` to allow the logs in DIR"
+                .into(),
+        ));
+    }
+    for file in GameLog::files(base) {
+        let resolved = file
+            .canonicalize()
+            .map_err(|err| refuse(format!("game log {}: {err}", file.display())))?;
+        if !game_log_dirs.iter().any(|dir| resolved.starts_with(dir)) {
+            return Err(refuse(format!(
+                "game log {} is outside the directories this worker allows (--game-log-dir {})",
+                file.display(),
+                game_log_dirs
+                    .iter()
+                    .map(|d| d.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// An open session.
@@ -251,7 +316,7 @@ pub(crate) mod tests {
 
     pub(crate) fn session(envs: u32, overrides: &str) -> Session {
         let request = open_request(1, envs, overrides);
-        let (cfg, profile) = resolve_config(&request).unwrap();
+        let (cfg, profile) = resolve_config(&request, &[]).unwrap();
         Session::new(&request, cfg, profile, &pool(), 0).unwrap()
     }
 
@@ -268,7 +333,7 @@ pub(crate) mod tests {
         let mut s = session(2, "episode_steps = 3\n");
         let first = s.reset(None, "{}").unwrap();
         let cfg = Arc::new(
-            resolve_config(&open_request(1, 2, "episode_steps = 3\n"))
+            resolve_config(&open_request(1, 2, "episode_steps = 3\n"), &[])
                 .unwrap()
                 .0,
         );
@@ -315,7 +380,7 @@ pub(crate) mod tests {
     fn first_reset_starts_the_requested_episodes() {
         let mut request = open_request(1, 2, "");
         request.first_episodes = vec![3, 0];
-        let (cfg, profile) = resolve_config(&request).unwrap();
+        let (cfg, profile) = resolve_config(&request, &[]).unwrap();
         let mut s = Session::new(&request, cfg, profile, &pool(), 0).unwrap();
         s.reset(None, "").unwrap();
         assert_eq!(s.envs().env(0).episode_index(), 3);
@@ -324,7 +389,7 @@ pub(crate) mod tests {
         s.reset(Some(9), "").unwrap();
         assert_eq!(s.envs().env(0).episode_index(), 0);
         request.first_episodes = vec![1];
-        let (cfg, profile) = resolve_config(&request).unwrap();
+        let (cfg, profile) = resolve_config(&request, &[]).unwrap();
         assert!(matches!(
             Session::new(&request, cfg, profile, &pool(), 0),
             Err(RequestError::FirstEpisodes { got: 1, envs: 2 })
@@ -334,21 +399,49 @@ pub(crate) mod tests {
     #[test]
     fn configuration_errors_name_the_problem() {
         let mut request = open_request(1, 1, "[reward]\nball_visble = 1.0\n");
-        let err = resolve_config(&request).unwrap_err();
+        let err = resolve_config(&request, &[]).unwrap_err();
         assert_eq!(err.code(), ErrorCode::InvalidConfig);
         assert!(err.to_string().contains("reward.ball_visble"), "{err}");
         request.config_overrides.clear();
         request.preset = "nope".into();
         assert_eq!(
-            resolve_config(&request).unwrap_err().code(),
+            resolve_config(&request, &[]).unwrap_err().code(),
             ErrorCode::UnknownPreset
         );
         request.preset = "pattern_base".into();
         request.profile = "weird".into();
         assert_eq!(
-            resolve_config(&request).unwrap_err().code(),
+            resolve_config(&request, &[]).unwrap_err().code(),
             ErrorCode::InvalidConfig
         );
+    }
+
+    #[test]
+    fn game_logs_load_only_from_allowed_directories() {
+        let dir = std::env::temp_dir().join(format!("lookout-logs-{}", std::process::id()));
+        let allowed = dir.join("allowed");
+        std::fs::create_dir_all(&allowed).unwrap();
+        for file in [
+            allowed.join("game.json"),
+            allowed.join("game.x3d"),
+            dir.join("secret.json"),
+            dir.join("secret.x3d"),
+        ] {
+            std::fs::write(file, "{}").unwrap();
+        }
+        let allowed_dirs = [allowed.canonicalize().unwrap()];
+        let names = |base: &Path| format!("[motion]\ngame_logs = [{:?}]\n", base.display().to_string());
+        let inside = open_request(1, 1, &names(&allowed.join("game")));
+        let escaping = open_request(1, 1, &names(&allowed.join("../secret")));
+        let refused = resolve_config(&inside, &[]).unwrap_err().to_string();
+        assert!(refused.contains("--game-log-dir"), "{refused}");
+        let (cfg, _) = resolve_config(&inside, &allowed_dirs).unwrap();
+        assert_eq!(cfg.motion.game_logs, [allowed.join("game")]);
+        let outside = resolve_config(&escaping, &allowed_dirs).unwrap_err().to_string();
+        assert!(outside.contains("outside the directories"), "{outside}");
+        let missing = resolve_config(&open_request(1, 1, &names(&allowed.join("nope"))), &allowed_dirs);
+        assert!(missing.unwrap_err().to_string().contains("nope.x3d"));
+        std::fs::remove_dir_all(dir).unwrap();
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! What a worker is told at start: namespace, id, capacity, threads, grace periods. Validated
 //! once here, so the rest of the worker can build keys without checking again.
 
+use std::path::PathBuf;
 use std::time::Duration;
 
 use lookout_proto::{validate_segment, KeyError};
@@ -32,6 +33,9 @@ pub struct Settings {
     pub parallel_min_envs: usize,
     /// Sessions of a learner that never declared a liveliness token are freed after this.
     pub learner_grace: Duration,
+    /// Directories (canonical paths) whose game logs a learner may name in its configuration;
+    /// empty: none.
+    pub game_log_dirs: Vec<PathBuf>,
 }
 
 impl Settings {
@@ -48,6 +52,7 @@ impl Settings {
             threads,
             parallel_min_envs: DEFAULT_PARALLEL_MIN_ENVS,
             learner_grace: DEFAULT_LEARNER_GRACE,
+            game_log_dirs: Vec::new(),
         })
     }
 }

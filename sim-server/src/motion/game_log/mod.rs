@@ -49,6 +49,12 @@ pub struct GameLog {
 }
 
 impl GameLog {
+    /// The two files of the log at `base` (a base path, or either file): `[x3d, json]`.
+    pub fn files(base: &Path) -> [PathBuf; 2] {
+        let path = strip_log_extension(base);
+        [with_suffix(&path, ".x3d"), with_suffix(&path, ".json")]
+    }
+
     /// Loads `<base>.x3d` and `<base>.json` for a time step of `dt_s` seconds. `base` may also
     /// name either file.
     ///
@@ -60,7 +66,7 @@ impl GameLog {
             "time step must be positive, got {dt_s}"
         );
         let path = strip_log_extension(base);
-        let (x3d_path, json_path) = (with_suffix(&path, ".x3d"), with_suffix(&path, ".json"));
+        let [x3d_path, json_path] = Self::files(base);
         let (robot_names, objects) = parse_scene(&x3d_path, &read(&x3d_path)?)?;
         let samples = record_samples(&json_path, &read(&json_path)?, objects)?;
         let mut samples = samples.into_iter().map(on_field_unwrapped);

@@ -1,0 +1,494 @@
+"""``lookout eval``: the thesis' evaluation of trained policies and of the baselines.
+
+Every policy meets the same fixed set of seeded games: game ``j`` is episode 0 of env index
+``j`` in a run seeded ``seed`` (the default seed, :data:`DEFAULT_EVAL_SEED`, is far from the
+small training seeds, so the games are held out from training). A trained policy plays them
+deterministically (the action mean) through one ``ZenohVecEnv`` of ``episodes`` envs; a
+baseline plays them in Rust on the workers (``ControlRequest::Evaluate``), its games split
+over the workers. Each game reports the thesis metric (mean ball and mean robot confidence
+over its steps) and its spread, the fraction of steps with the ball in view, the mean number
+of robots in view, its return, and the field coverage: the steps every field cell spent in the
+camera's view (the heatmap of thesis figure 5.5; :data:`COVERAGE_CELLS_PER_M` cells per
+metre) and ``field_coverage``, the mean fraction of the field's cells in view per step.
+
+The result is one JSON document per policy (format :data:`EVAL_FORMAT`, written to
+``<run>/eval/`` for a model, ``out/eval/`` for a baseline, or ``--out``) and a markdown table.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+import tomllib
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lookout.messages import METRIC_FIELDS
+
+log = logging.getLogger(__name__)
+
+EVAL_FORMAT = "lookout.eval/1"
+#: Seed of the evaluation games unless one is given: training runs use small seeds (0, 1, 2).
+DEFAULT_EVAL_SEED = 1_000_000
+#: Resolution of the coverage counts, cells per metre (a 24 x 36 grid on the 6 m x 9 m field).
+COVERAGE_CELLS_PER_M = 4
+BASELINES = ("entropy", "static-pattern", "random")
+#: Baselines act through the Position action space; they play this preset unless told.
+BASELINE_PRESET = "position_base"
+#: Most games one evaluate request asks a worker for (the worker's own limit is 64).
+GAMES_PER_REQUEST = 16
+#: How long one worker may take for one evaluate request, s.
+EVALUATE_TIMEOUT_S = 300.0
+
+
+class EvaluationError(RuntimeError):
+    """An evaluation that cannot give trustworthy numbers; the message says why."""
+
+
+@dataclass
+class EvalArgs:
+    """Arguments of ``lookout eval`` for one policy: ``model`` (a run folder or a ``.zip``) or
+    ``baseline`` (one of :data:`BASELINES`)."""
+
+    model: Path | None = None
+    baseline: str | None = None
+    env: str | None = None
+    """Preset; default: the run's (model) or :data:`BASELINE_PRESET` (baseline)."""
+    episodes: int = 10
+    seed: int = DEFAULT_EVAL_SEED
+    profile: str = "default"
+    game_logs: list[Path] = field(default_factory=list)
+    """Recorded games (base paths of ``<name>.x3d`` + ``<name>.json``) instead of generators."""
+    out: Path | None = None
+    """Where the JSON goes (default: ``<run>/eval/<name>.json`` or ``out/eval/<name>.json``)."""
+    namespace: str = "default"
+    connect: list[str] = field(default_factory=list)
+    zenoh_config: str | None = None
+    local_workers: int = 1
+    """Local workers to start when none answers (0: never); always private with game logs."""
+    device: str = "cpu"
+    discover_timeout_s: float = 3.0
+
+
+# ----------------------------------------------------------------------------- results
+def summarise(games: list[dict]) -> dict:
+    """Mean and (population) std over games of each reported metric."""
+
+    def mean_std(key: str) -> dict:
+        values = np.array([g[key] for g in games], dtype=np.float64)
+        return {"mean": float(values.mean()), "std": float(values.std())}
+
+    return {
+        "ball_confidence": mean_std("mean_ball_confidence"),
+        "robot_confidence": mean_std("mean_robot_confidence"),
+        "ball_visible_fraction": mean_std("ball_visible_fraction"),
+        "visible_robots": mean_std("mean_visible_robots"),
+        "field_coverage": mean_std("field_coverage"),
+        "episode_return": mean_std("episode_return"),
+    }
+
+
+def game_record(game: int, episode_return: float, length: int, metrics: dict, counts: np.ndarray) -> dict:
+    """One game's entry of the result: its metrics and covered fraction."""
+    record = {"game": game, "episode_return": float(episode_return), "length": int(length)}
+    record.update({k: float(metrics[k]) for k in METRIC_FIELDS})
+    record["field_coverage"] = float(counts.sum() / (counts.size * max(1, length)))
+    return record
+
+
+def result_document(args: EvalArgs, policy: dict, preset: str, games: list[dict], coverage: np.ndarray, wall_s: float) -> dict:
+    """The JSON document of one evaluated policy (format :data:`EVAL_FORMAT`)."""
+    from lookout import __version__
+
+    games = sorted(games, key=lambda g: g["game"])
+    return {
+        "format": EVAL_FORMAT,
+        "policy": policy,
+        "preset": preset,
+        "profile": args.profile,
+        "seed": args.seed,
+        "episodes": len(games),
+        "game_logs": [str(p) for p in args.game_logs],
+        "summary": summarise(games),
+        "games": games,
+        "coverage": {
+            "cells_per_m": COVERAGE_CELLS_PER_M,
+            "rows": int(coverage.shape[0]),
+            "cols": int(coverage.shape[1]),
+            "counts": coverage.astype(int).tolist(),
+        },
+        "wall_s": wall_s,
+        "lookout_version": __version__,
+    }
+
+
+def markdown_table(results: list[dict]) -> str:
+    """One row per result: the thesis metrics as mean ± std over games."""
+    lines = [
+        "| policy | preset | profile | games | ball confidence | robot confidence | ball visible | visible robots | field coverage |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        s = r["summary"]
+        pm = lambda k: f"{s[k]['mean']:.3f} ± {s[k]['std']:.3f}"  # noqa: E731
+        lines.append(
+            f"| {r['policy']['name']} | {r['preset']} | {r['profile']} | {r['episodes']} | {pm('ball_confidence')} | "
+            f"{pm('robot_confidence')} | {s['ball_visible_fraction']['mean']:.3f} | "
+            f"{s['visible_robots']['mean']:.2f} | {s['field_coverage']['mean']:.3f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def default_out(args: EvalArgs, result: dict) -> Path:
+    """``<run>/eval/<preset>__<profile>__seed<S>.json`` for a model run, else
+    ``out/eval/<policy>__<preset>__<profile>__seed<S>.json``."""
+    logs = "__logs" if args.game_logs else ""
+    stem = f"{result['preset']}__{result['profile']}__seed{result['seed']}{logs}.json"
+    run = result["policy"].get("run")
+    if run:
+        return Path(run) / "eval" / stem
+    return Path("out") / "eval" / f"{result['policy']['name']}__{stem}"
+
+
+# ----------------------------------------------------------------------------- configuration
+def env_overrides(base: str | None, game_logs: list[Path]) -> dict:
+    """The run's own overrides (TOML or YAML text) plus coverage counting and game logs."""
+    table: dict[str, Any] = {}
+    if base:
+        try:
+            table = tomllib.loads(base)
+        except tomllib.TOMLDecodeError:
+            import yaml
+
+            table = yaml.safe_load(base) or {}
+    table.setdefault("metrics", {})["coverage_cells_per_m"] = COVERAGE_CELLS_PER_M
+    if game_logs:
+        table.setdefault("motion", {})["game_logs"] = [str(p.resolve()) for p in game_logs]
+    return table
+
+
+def game_log_dirs(game_logs: list[Path]) -> list[str]:
+    """Worker flags allowing the directories of the given game logs."""
+    dirs = sorted({str(p.resolve().parent) for p in game_logs})
+    return [flag for d in dirs for flag in ("--game-log-dir", d)]
+
+
+def game_log_files(path: Path) -> list[Path]:
+    """The ``.x3d`` and ``.json`` of the game log at ``path`` (a base path or either file)."""
+    base = path.with_suffix("") if path.suffix in (".x3d", ".json") else path
+    return [Path(f"{base}{suffix}") for suffix in (".x3d", ".json")]
+
+
+def check_game_logs(game_logs: list[Path]) -> None:
+    """Every game log has its ``.x3d`` and ``.json`` next to each other."""
+    for path in game_logs:
+        missing = [str(f) for f in game_log_files(path) if not f.is_file()]
+        if missing:
+            raise EvaluationError(f"game log {path}: missing {', '.join(missing)} (give the base path of <name>.x3d + <name>.json)")
+
+
+def load_run(model: Path) -> tuple[Path, Path | None, dict]:
+    """``(model zip, run folder or None, run.json args)`` for a run folder or a model file."""
+    if model.is_dir():
+        zip_path, run_dir = model / "model.zip", model
+    else:
+        zip_path, run_dir = model, model.parent if (model.parent / "run.json").is_file() else None
+    if not zip_path.is_file():
+        raise EvaluationError(f"no trained model at {zip_path} (train one with `lookout train`, or give a model .zip)")
+    record = json.loads((run_dir / "run.json").read_text()) if run_dir else {}
+    return zip_path, run_dir, record.get("args", {})
+
+
+# ----------------------------------------------------------------------------- models
+def evaluate_model(args: EvalArgs) -> dict:
+    """Plays the games with the run's policy (deterministic) and returns the result."""
+    from stable_baselines3 import PPO
+
+    from lookout.local_workers import LocalWorkers, open_vec_env
+    from lookout.vec_env import ZenohVecEnv
+
+    zip_path, run_dir, run_args = load_run(args.model)
+    preset = args.env or run_args.get("env")
+    if not preset:
+        raise EvaluationError(f"{zip_path} has no run.json next to it naming its preset: pass --env")
+    overrides = env_overrides(run_args.get("env_overrides"), args.game_logs)
+    kwargs = dict(env=preset, seed=args.seed, namespace=args.namespace, env_overrides=overrides, profile=args.profile)
+    log.info(">> [eval] %s: %d games of %s (%s profile, seed %d)", zip_path, args.episodes, preset, args.profile, args.seed)
+    started = time.perf_counter()
+    if args.game_logs and not args.connect:
+        workers = LocalWorkers(count=1, namespace=f"eval-{uuid.uuid4().hex[:8]}", extra_args=game_log_dirs(args.game_logs)).start()
+        kwargs["namespace"] = workers.namespace
+        venv = ZenohVecEnv(args.episodes, connect=workers.endpoints, multicast=False, **kwargs)
+    else:
+        venv, workers = open_vec_env(
+            args.episodes, local_workers=args.local_workers, zenoh_config=args.zenoh_config,
+            connect=args.connect or None, discover_timeout_s=args.discover_timeout_s, **kwargs,
+        )
+    try:
+        model = PPO.load(zip_path, device=args.device)
+        games, coverage = play_first_episodes(venv, model)
+    finally:
+        venv.close()
+        if workers is not None:
+            workers.stop()
+    policy = {"kind": "model", "name": run_dir.name if run_dir else zip_path.stem, "path": str(zip_path), "run": str(run_dir) if run_dir else None}
+    return result_document(args, policy, preset, games, coverage, time.perf_counter() - started)
+
+
+def play_first_episodes(venv, model) -> tuple[list[dict], np.ndarray]:
+    """Steps every env until its first episode has ended; the games and summed coverage."""
+    from lookout.infos import EPISODE, METRICS, WORKER_LOST
+
+    n = venv.num_envs
+    games: dict[int, dict] = {}
+    coverage: np.ndarray | None = None
+    obs = venv.reset()
+    while len(games) < n:
+        actions, _ = model.predict(obs, deterministic=True)
+        obs, _, dones, infos = venv.step(actions)
+        ended = [i for i in np.flatnonzero(dones).tolist() if i not in games]
+        lost = [i for i in ended if infos[i].get(WORKER_LOST)]
+        if lost:
+            raise EvaluationError(f"a worker was lost during the evaluation: games {lost} were cut short; evaluate again")
+        for i, counts in zip(ended, finished_coverage(venv, ended), strict=True):
+            episode = infos[i][EPISODE]
+            games[i] = game_record(i, episode["r"], episode["l"], infos[i][METRICS], counts)
+            coverage = counts if coverage is None else coverage + counts
+    return list(games.values()), coverage
+
+
+def finished_coverage(venv, indices: list[int]) -> list[np.ndarray]:
+    """The coverage counts of the episode 0 each env just finished, as ``rows x cols`` arrays."""
+    if not indices:
+        return []
+    out = []
+    for i, value in zip(indices, venv.get_attr("coverage", indices=indices), strict=True):
+        if not value or value["episode_index"] != 0:
+            raise EvaluationError(f"env {i} reports no coverage counts for its first episode: {value!r}")
+        out.append(np.asarray(value["counts"], dtype=np.int64).reshape(value["rows"], value["cols"]))
+    return out
+
+
+# ----------------------------------------------------------------------------- baselines
+def evaluate_baseline(args: EvalArgs) -> dict:
+    """Plays the games with a baseline on the workers of the namespace (or local ones)."""
+    from lookout.local_workers import LocalWorkers
+
+    if args.baseline not in BASELINES:
+        raise EvaluationError(f"unknown baseline {args.baseline!r}; available: {', '.join(BASELINES)}")
+    preset = args.env or BASELINE_PRESET
+    overrides = env_overrides(None, args.game_logs)
+    log.info(">> [eval] baseline %s: %d games of %s (%s profile, seed %d)", args.baseline, args.episodes, preset, args.profile, args.seed)
+    started = time.perf_counter()
+    workers = None
+    connect, namespace = args.connect, args.namespace
+    if args.game_logs and not args.connect:
+        workers = LocalWorkers(count=1, namespace=f"eval-{uuid.uuid4().hex[:8]}", extra_args=game_log_dirs(args.game_logs)).start()
+        connect, namespace = workers.endpoints, workers.namespace
+    try:
+        games, coverage = BaselineGames(args, preset, overrides, namespace, connect, workers is None).play()
+    finally:
+        if workers is not None:
+            workers.stop()
+    return result_document(args, {"kind": "baseline", "name": args.baseline}, preset, games, coverage, time.perf_counter() - started)
+
+
+class BaselineGames:
+    """The games of one baseline evaluation, spread over the workers by their cores, in
+    requests of at most :data:`GAMES_PER_REQUEST` games; a request whose worker fails is
+    retried on another."""
+
+    def __init__(self, args: EvalArgs, preset: str, overrides: dict, namespace: str, connect: list[str], may_start_workers: bool) -> None:
+        from lookout.overrides import to_toml
+
+        self.args, self.preset, self.overrides_toml = args, preset, to_toml(overrides)
+        self.namespace, self.connect, self.may_start_workers = namespace, connect, may_start_workers
+
+    def play(self) -> tuple[list[dict], np.ndarray]:
+        from lookout.local_workers import LocalWorkers
+
+        transport = self._transport(self.namespace, self.connect, self.args.zenoh_config)
+        local = None
+        try:
+            workers = self._workers(transport)
+            if not workers and self.may_start_workers and self.args.local_workers > 0:
+                transport.close()
+                local = LocalWorkers(count=1, namespace=f"eval-{uuid.uuid4().hex[:8]}").start()
+                log.warning(">> [eval] no workers answer in namespace %r; started a local one", self.namespace)
+                transport = self._transport(local.namespace, local.endpoints, None)
+                workers = self._workers(transport)
+            if not workers:
+                from lookout.errors import NoWorkersFound
+
+                raise NoWorkersFound(self.namespace, self.args.discover_timeout_s)
+            return self._play_on(transport, workers)
+        finally:
+            transport.close()
+            if local is not None:
+                local.stop()
+
+    @staticmethod
+    def _transport(namespace: str, connect: list[str], zenoh_config: str | None):
+        from lookout.transport import Transport, make_config
+        from lookout.vec_env import default_learner_id
+
+        return Transport(namespace, default_learner_id(), make_config(zenoh_config, connect or None))
+
+    def _workers(self, transport) -> list:
+        """Workers of our protocol version offering the preset, polled for a few seconds."""
+        from lookout import codec
+        from lookout import messages as m
+
+        deadline = time.monotonic() + self.args.discover_timeout_s
+        while True:
+            infos = [a for a in transport.worker_infos(1.0) if isinstance(a, m.WorkerInfo)]
+            usable = [w for w in infos if w.protocol_version == codec.PROTOCOL_VERSION and self.preset in w.presets]
+            if usable or time.monotonic() >= deadline:
+                return usable
+            time.sleep(0.1)
+
+    def _play_on(self, transport, workers: list) -> tuple[list[dict], np.ndarray]:
+        from lookout import messages as m
+
+        games = list(range(self.args.episodes))
+        chunks = [games[k : k + GAMES_PER_REQUEST] for k in range(0, len(games), GAMES_PER_REQUEST)]
+        weights = [max(1, w.cores) for w in workers]
+        results: list[m.GameResult] = []
+        alive = [w.worker_id for w in workers]
+        attempt = 0
+        while chunks:
+            if not alive:
+                raise EvaluationError(f"every worker failed the evaluation requests; {sum(map(len, chunks))} games unplayed")
+            plan = [(assign_worker(k, alive, weights), chunk) for k, chunk in enumerate(chunks)]
+            requests = [(wid, self._request(chunk, attempt * 1000 + k)) for k, (wid, chunk) in enumerate(plan)]
+            replies = transport.control_many(requests, EVALUATE_TIMEOUT_S)
+            failed = []
+            for (wid, chunk), reply in zip(plan, replies, strict=True):
+                if isinstance(reply, m.Evaluated):
+                    results.extend(self._checked(reply, chunk, wid))
+                elif isinstance(reply, m.ErrorReply):
+                    raise EvaluationError(f"worker {wid} refused the evaluation ({reply.code.name}): {reply.message}")
+                else:
+                    log.warning(">> [eval] worker %s failed %d games (%s); retrying them elsewhere", wid, len(chunk), reply)
+                    alive = [a for a in alive if a != wid]
+                    failed.append(chunk)
+            chunks, attempt = failed, attempt + 1
+        return self._records(results)
+
+    def _request(self, games: list[int], request_id: int):
+        from lookout import messages as m
+
+        lid = "eval-" + uuid.uuid4().hex[:8]
+        return m.EvaluateRequest(lid, request_id, self.preset, self.overrides_toml, self.args.profile, self.args.seed, games, self.args.baseline)
+
+    @staticmethod
+    def _checked(reply, chunk: list[int], wid: str) -> list:
+        if [g.game for g in reply.games] != chunk:
+            raise EvaluationError(f"worker {wid} answered games {[g.game for g in reply.games]} for {chunk}")
+        for g in reply.games:
+            g.coverage_counts = g.coverage_counts.reshape(reply.coverage_rows, reply.coverage_cols)
+        return reply.games
+
+    @staticmethod
+    def _records(results: list) -> tuple[list[dict], np.ndarray]:
+        records = [
+            game_record(g.game, g.episode_return, g.length, {k: getattr(g, k) for k in METRIC_FIELDS}, g.coverage_counts)
+            for g in results
+        ]
+        coverage = np.sum([g.coverage_counts.astype(np.int64) for g in results], axis=0)
+        return records, coverage
+
+
+def assign_worker(chunk_index: int, workers: list[str], weights: list[int]) -> str:
+    """The worker of the ``chunk_index``-th request: round robin over a list in which each
+    worker appears once per core (so a 16-core worker gets 8 times the requests of a 2-core
+    one)."""
+    slots = [wid for wid, w in zip(workers, weights, strict=False) for _ in range(w)]
+    return slots[chunk_index % len(slots)]
+
+
+# ----------------------------------------------------------------------------- entry points
+def evaluate(args: EvalArgs) -> dict:
+    """Evaluates one policy (``args.model`` or ``args.baseline``) and returns its result."""
+    if (args.model is None) == (args.baseline is None):
+        raise EvaluationError("give exactly one of a model (run folder or .zip) and a baseline")
+    if args.episodes < 1:
+        raise EvaluationError(f"--episodes must be at least 1, got {args.episodes}")
+    check_game_logs(args.game_logs)
+    result = evaluate_model(args) if args.model is not None else evaluate_baseline(args)
+    if not all(math.isfinite(g["mean_ball_confidence"]) for g in result["games"]):
+        raise EvaluationError("the evaluation produced non-finite confidences")
+    return result
+
+
+def write_result(result: dict, path: Path) -> Path:
+    """Writes one result document; returns its path."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=1))
+    return path
+
+
+def add_parser(sub) -> None:
+    """``lookout eval`` on the command line."""
+    from lookout.cli import zenoh_args
+
+    p = sub.add_parser("eval", help="evaluate trained policies and baselines on seeded games (the thesis metric)")
+    p.add_argument("--model", type=Path, action="append", default=[], help="run folder or model .zip (repeatable)")
+    p.add_argument("--baseline", action="append", default=[], choices=BASELINES, help="baseline (repeatable)")
+    p.add_argument("--env", default=None, help=f"preset (default: the run's; {BASELINE_PRESET} for baselines)")
+    p.add_argument("--episodes", type=int, default=10, help="number of games")
+    p.add_argument("--seed", type=int, default=DEFAULT_EVAL_SEED, help="seed of the games (held out from training)")
+    p.add_argument("--profile", choices=["default", "reference"], default="default")
+    p.add_argument("--game-log", type=Path, action="append", default=[], help="recorded game (base path of .x3d + .json; repeatable)")
+    p.add_argument("--out", type=Path, default=None, help="JSON file (one policy) or folder (several) for the results")
+    p.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
+    p.add_argument("--local-workers", type=int, default=1, help="local workers to start when none answer (0: never)")
+    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="cpu")
+    zenoh_args(p)
+
+
+def run(args) -> int:
+    """Runs ``lookout eval``: every model and baseline given, one table at the end."""
+    policies = [("model", m) for m in args.model] + [("baseline", b) for b in args.baseline]
+    if not policies:
+        raise SystemExit("lookout eval: give --model RUN and/or --baseline NAME")
+    from lookout.local_workers import workers_or_local
+
+    local = 0 if args.game_log else args.local_workers
+    workers, connect = workers_or_local(args.namespace, args.connect, args.config, local)
+    try:
+        return evaluate_all(args, policies, args.namespace, connect)
+    finally:
+        if workers is not None:
+            workers.stop()
+
+
+def evaluate_all(args, policies: list[tuple[str, Any]], namespace: str, connect: list[str]) -> int:
+    """Evaluates each policy, writes its JSON, prints one table (or the JSON list)."""
+    results = []
+    for kind, value in policies:
+        eval_args = EvalArgs(
+            model=value if kind == "model" else None, baseline=value if kind == "baseline" else None,
+            env=args.env, episodes=args.episodes, seed=args.seed, profile=args.profile, game_logs=args.game_log,
+            namespace=namespace, connect=connect, zenoh_config=args.config,
+            local_workers=args.local_workers, device=args.device,
+        )
+        try:
+            result = evaluate(eval_args)
+        except EvaluationError as err:
+            log.error(">> [eval] %s", err)
+            return 2
+        if args.out is None:
+            out = default_out(eval_args, result)
+        else:
+            out = args.out if len(policies) == 1 and args.out.suffix == ".json" else args.out / default_out(eval_args, result).name
+        log.info(">> [eval] %s -> %s (%.1f s)", result["policy"]["name"], write_result(result, out), result["wall_s"])
+        results.append(result)
+    print(json.dumps(results, indent=1) if args.json else markdown_table(results), end="" if not args.json else "\n")
+    return 0

@@ -1,0 +1,262 @@
+"""``lookout experiment GRID.toml``: a grid of configurations x seeds, trained and evaluated
+cell by cell on the workers of the namespace, resumable.
+
+A grid file (examples ship in ``grids/``: the thesis grid, the CNN study, the network-size
+study, and the results of ``docs/results.md``)::
+
+    name = "thesis"            # the grid's folder under --out (default runs/grids)
+    ppo = "thesis"             # PPO preset of every cell (a config may override it)
+    steps = 5_000_000          # env steps per cell
+    seeds = [0, 1, 2]
+    profile = "default"
+    eval_episodes = 10         # games of the evaluation after training (0: none)
+    eval_seed = 1000000
+
+    [[config]]
+    name = "position_demo"     # the cell's folder is <name>__seed<seed>
+    env = "position_demo"      # simulation preset
+    net_arch = [255, 255]      # optional: hidden layers of both MLPs
+    env_overrides = "episode_steps = 100"   # optional TOML over the preset
+    ppo = "fast"               # optional
+
+Each cell is a run folder ``<out>/<grid>/<config>__seed<seed>/`` as ``lookout train`` writes
+it, plus its evaluation in ``eval/``. Resuming: a cell whose ``run.json`` says ``done`` is not
+trained again; a cell cut short continues from its newest checkpoint to the cell's step
+budget; a trained cell without its evaluation is evaluated. So a killed grid run loses at most
+the steps since the last checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import re
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+log = logging.getLogger(__name__)
+
+GRID_KEYS = {"name", "ppo", "steps", "seeds", "profile", "eval_episodes", "eval_seed", "config", "envs", "checkpoint_every"}
+CONFIG_KEYS = {"name", "env", "net_arch", "env_overrides", "ppo", "steps"}
+CHECKPOINT_STEPS = re.compile(r"ppo_(\d+)_steps\.zip$")
+
+
+class GridError(ValueError):
+    """A grid file that cannot be run; the message names the file and the key."""
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One configuration with one seed."""
+
+    config: str
+    env: str
+    seed: int
+    ppo: str
+    steps: int
+    net_arch: list[int] | None = None
+    env_overrides: str | None = None
+
+    @property
+    def name(self) -> str:
+        return f"{self.config}__seed{self.seed}"
+
+
+@dataclass
+class Grid:
+    """A parsed grid file."""
+
+    name: str
+    cells: list[Cell]
+    profile: str = "default"
+    eval_episodes: int = 10
+    eval_seed: int = 1_000_000
+    envs: int | None = None
+    checkpoint_every: int = 250_000
+
+
+def load_grid(path: Path) -> Grid:
+    """Parses and checks a grid file; errors name the file and the offending key."""
+    from lookout.evaluate import DEFAULT_EVAL_SEED
+    from lookout.ppo_presets import PRESETS
+
+    try:
+        table = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise GridError(f"no grid file {path}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise GridError(f"{path} is not valid TOML: {err}") from None
+    unknown = set(table) - GRID_KEYS
+    if unknown:
+        raise GridError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}; grid keys are {', '.join(sorted(GRID_KEYS))}")
+    configs = table.get("config") or []
+    if not configs:
+        raise GridError(f"{path}: no [[config]] tables")
+    seeds = table.get("seeds", [0])
+    if not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
+        raise GridError(f"{path}: seeds must be a list of non-negative integers, got {seeds!r}")
+    cells = []
+    for k, cfg in enumerate(configs):
+        where = f"{path}: config #{k + 1}"
+        unknown = set(cfg) - CONFIG_KEYS
+        if unknown:
+            raise GridError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}; config keys are {', '.join(sorted(CONFIG_KEYS))}")
+        if "env" not in cfg:
+            raise GridError(f"{where}: needs env = \"<preset>\"")
+        ppo = cfg.get("ppo", table.get("ppo", "thesis"))
+        if ppo not in PRESETS:
+            raise GridError(f"{where}: unknown ppo preset {ppo!r}; available: {', '.join(PRESETS)}")
+        name = cfg.get("name", cfg["env"])
+        if not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
+            raise GridError(f"{where}: name {name!r} must be letters, digits, '_', '-' or '.'")
+        steps = int(cfg.get("steps", table.get("steps", 5_000_000)))
+        for seed in seeds:
+            cells.append(Cell(name, cfg["env"], seed, ppo, steps, cfg.get("net_arch"), cfg.get("env_overrides")))
+    names = [c.name for c in cells]
+    if len(set(names)) != len(names):
+        raise GridError(f"{path}: two configs share a name; give each a distinct name")
+    return Grid(
+        name=table.get("name", path.stem), cells=cells, profile=table.get("profile", "default"),
+        eval_episodes=int(table.get("eval_episodes", 10)), eval_seed=int(table.get("eval_seed", DEFAULT_EVAL_SEED)),
+        envs=table.get("envs"), checkpoint_every=int(table.get("checkpoint_every", 250_000)),
+    )
+
+
+# ----------------------------------------------------------------------------- cell state
+def run_status(run_dir: Path) -> str | None:
+    """``done``, ``running`` (or cut short) or None (never started)."""
+    record = run_dir / "run.json"
+    if not record.is_file():
+        return None
+    try:
+        return json.loads(record.read_text()).get("status")
+    except json.JSONDecodeError:
+        return "running"
+
+
+def newest_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
+    """The checkpoint with the most steps and its step count."""
+    found = []
+    for path in (run_dir / "checkpoints").glob("ppo_*_steps.zip"):
+        match = CHECKPOINT_STEPS.search(path.name)
+        if match:
+            found.append((int(match.group(1)), path))
+    if not found:
+        return None
+    steps, path = max(found)
+    return path, steps
+
+
+def eval_path(run_dir: Path, grid: Grid, env: str) -> Path:
+    return run_dir / "eval" / f"{env}__{grid.profile}__seed{grid.eval_seed}.json"
+
+
+# ----------------------------------------------------------------------------- running
+@dataclass
+class ExperimentArgs:
+    """Arguments of ``lookout experiment``."""
+
+    grid: Path
+    out: Path = Path("runs/grids")
+    namespace: str = "default"
+    connect: list[str] = field(default_factory=list)
+    zenoh_config: str | None = None
+    local_workers: int = 1
+    device: str = "auto"
+    progress: bool = True
+    only: list[str] = field(default_factory=list)
+    """Run only the cells whose name contains one of these strings."""
+
+
+def train_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
+    """Trains a cell to its step budget, continuing from its newest checkpoint if any."""
+    from lookout.train import TrainArgs, train
+
+    resume, steps = None, cell.steps
+    checkpoint = newest_checkpoint(run_dir)
+    if checkpoint is not None:
+        resume, done = checkpoint
+        steps = max(0, cell.steps - done)
+        log.info(">> [experiment] %s: continuing from %s (%d of %d steps)", cell.name, resume.name, done, cell.steps)
+    train(TrainArgs(
+        env=cell.env, steps=steps, envs=grid.envs, seed=cell.seed, preset=cell.ppo, net_arch=cell.net_arch,
+        profile=grid.profile, env_overrides=cell.env_overrides, namespace=args.namespace, connect=args.connect,
+        zenoh_config=args.zenoh_config, local_workers=args.local_workers, device=args.device,
+        runs_dir=run_dir.parent, run_name=run_dir.name, resume=resume, checkpoint_every=grid.checkpoint_every,
+        progress=args.progress,
+    ))
+
+
+def evaluate_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
+    from lookout.evaluate import EvalArgs, evaluate, write_result
+
+    result = evaluate(EvalArgs(
+        model=run_dir, episodes=grid.eval_episodes, seed=grid.eval_seed, profile=grid.profile,
+        namespace=args.namespace, connect=args.connect, zenoh_config=args.zenoh_config,
+        local_workers=args.local_workers,
+    ))
+    write_result(result, eval_path(run_dir, grid, cell.env))
+
+
+def run_grid(args: ExperimentArgs) -> Path:
+    """Runs every unfinished cell of the grid; returns the grid's folder."""
+    grid = load_grid(args.grid)
+    grid_dir = args.out / grid.name
+    grid_dir.mkdir(parents=True, exist_ok=True)
+    (grid_dir / "grid.toml").write_text(args.grid.read_text())
+    cells = [c for c in grid.cells if not args.only or any(s in c.name for s in args.only)]
+    started = time.perf_counter()
+    for k, cell in enumerate(cells, 1):
+        run_dir = grid_dir / cell.name
+        status = run_status(run_dir)
+        prefix = f">> [experiment] {grid.name} cell {k}/{len(cells)} {cell.name}"
+        if status == "done":
+            log.info("%s: trained", prefix)
+        else:
+            log.info("%s: training %s (%s preset, %d steps)%s", prefix, cell.env, cell.ppo, cell.steps, " again" if status else "")
+            train_cell(cell, grid, run_dir, args)
+        if grid.eval_episodes > 0 and not eval_path(run_dir, grid, cell.env).is_file():
+            log.info("%s: evaluating on %d games", prefix, grid.eval_episodes)
+            evaluate_cell(cell, grid, run_dir, args)
+    log.info(">> [experiment] %s: %d cells done in %.0f s -> %s", grid.name, len(cells), time.perf_counter() - started, grid_dir)
+    return grid_dir
+
+
+def add_parser(sub) -> None:
+    """``lookout experiment`` on the command line."""
+    from lookout.cli import zenoh_args
+
+    p = sub.add_parser("experiment", help="train and evaluate a grid of configurations x seeds (resumable)")
+    p.add_argument("grid", type=Path, help="grid file (TOML), e.g. grids/thesis.toml")
+    p.add_argument("--out", type=Path, default=Path("runs/grids"), help="folder of the grids' run folders")
+    p.add_argument("--only", action="append", default=[], help="run only cells whose name contains this (repeatable)")
+    p.add_argument("--local-workers", type=int, default=1, help="local workers to start when none answer (0: never)")
+    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    zenoh_args(p)
+
+
+def run(args: Any) -> int:
+    """Runs ``lookout experiment`` on the namespace's workers, or on local ones started once
+    for the whole grid when none answers."""
+    from lookout.local_workers import workers_or_local
+
+    try:
+        load_grid(args.grid)
+    except GridError as err:
+        log.error(">> [experiment] %s", err)
+        return 2
+    workers, connect = workers_or_local(args.namespace, args.connect, args.config, args.local_workers)
+    try:
+        grid_dir = run_grid(ExperimentArgs(
+            grid=args.grid, out=args.out, namespace=args.namespace, connect=connect, zenoh_config=args.config,
+            local_workers=args.local_workers, device=args.device, progress=not args.no_progress, only=args.only,
+        ))
+    finally:
+        if workers is not None:
+            workers.stop()
+    print(grid_dir)
+    return 0

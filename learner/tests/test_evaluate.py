@@ -1,0 +1,129 @@
+"""``lookout eval`` against real workers: the same seed gives the same numbers, however many
+workers play the games; models and baselines meet the same games; recorded games are loaded
+only from directories the worker allows; bad input gets a named error."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from stable_baselines3 import PPO
+
+from lookout import cli
+from lookout.evaluate import COVERAGE_CELLS_PER_M, EVAL_FORMAT, EvalArgs, EvaluationError, evaluate, markdown_table
+from lookout.vec_env import ZenohVecEnv
+
+pytestmark = pytest.mark.worker
+
+SHORT = "episode_steps = 120\n"
+
+
+def baseline_args(worker, endpoints, name="entropy", **kw) -> EvalArgs:
+    return EvalArgs(baseline=name, episodes=4, seed=7, namespace=worker.namespace, connect=endpoints, local_workers=0, **kw)
+
+
+def without_wall_time(result: dict) -> dict:
+    return {k: v for k, v in result.items() if k != "wall_s"}
+
+
+def test_baseline_results_repeat_and_do_not_depend_on_the_worker_count(worker):
+    first = worker(capacity=4)
+    one = evaluate(baseline_args(worker, [first.endpoint]))
+    again = evaluate(baseline_args(worker, [first.endpoint]))
+    second = worker(capacity=4)
+    spread = evaluate(baseline_args(worker, worker.endpoints))
+    assert without_wall_time(one) == without_wall_time(again)
+    assert one["games"] == spread["games"] and one["coverage"] == spread["coverage"]
+    assert second.endpoint in worker.endpoints
+    other_seed = evaluate(EvalArgs(**{**baseline_args(worker, [first.endpoint]).__dict__, "seed": 8}))
+    assert other_seed["games"] != one["games"]
+
+
+def test_a_result_holds_the_thesis_metrics_and_the_coverage_heatmap(worker):
+    w = worker(capacity=4)
+    result = evaluate(baseline_args(worker, [w.endpoint], name="static-pattern"))
+    assert result["format"] == EVAL_FORMAT and result["policy"] == {"kind": "baseline", "name": "static-pattern"}
+    assert (result["preset"], result["episodes"], [g["game"] for g in result["games"]]) == ("position_base", 4, [0, 1, 2, 3])
+    assert all(g["length"] == 4000 for g in result["games"])
+    for key in ("ball_confidence", "robot_confidence", "ball_visible_fraction", "visible_robots", "field_coverage"):
+        values = [g[{"ball_confidence": "mean_ball_confidence", "robot_confidence": "mean_robot_confidence", "visible_robots": "mean_visible_robots"}.get(key, key)] for g in result["games"]]
+        assert math.isclose(result["summary"][key]["mean"], float(np.mean(values)), rel_tol=1e-12)
+    counts = np.array(result["coverage"]["counts"])
+    assert counts.shape == (6 * COVERAGE_CELLS_PER_M, 9 * COVERAGE_CELLS_PER_M)
+    per_game_in_view = sum(g["field_coverage"] * counts.size * g["length"] for g in result["games"])
+    assert math.isclose(counts.sum(), per_game_in_view, rel_tol=1e-9)
+    assert 0 < counts.max() <= 4 * 4000
+    assert "| static-pattern | position_base | default | 4 |" in markdown_table([result])
+
+
+def test_baselines_refuse_presets_of_other_action_spaces(worker):
+    w = worker(capacity=4)
+    with pytest.raises(EvaluationError, match="action.kind"):
+        evaluate(baseline_args(worker, [w.endpoint], env="pattern_base"))
+
+
+def trained_run(tmp_path, worker, endpoint) -> "Path":  # noqa: F821
+    """A run folder with an (untrained) PPO model of a short-episode position preset."""
+    run = tmp_path / "position_base__fast__0"
+    run.mkdir()
+    venv = ZenohVecEnv(2, "position_base", seed=0, namespace=worker.namespace, connect=[endpoint], multicast=False, env_overrides=SHORT)
+    try:
+        PPO("MlpPolicy", venv, seed=0, n_steps=64, batch_size=64).save(run / "model.zip")
+    finally:
+        venv.close()
+    (run / "run.json").write_text(json.dumps({"args": {"env": "position_base", "env_overrides": SHORT, "seed": 0}}))
+    return run
+
+
+def test_a_model_plays_the_games_deterministically_and_writes_its_result(worker, tmp_path, capsys):
+    w = worker(capacity=8)
+    run = trained_run(tmp_path, worker, w.endpoint)
+    argv = ["eval", "--model", str(run), "--episodes", "3", "--seed", "5", "--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]
+    assert cli.main(argv) == 0
+    assert "| position_base__fast__0 | position_base | default | 3 |" in capsys.readouterr().out
+    written = run / "eval" / "position_base__default__seed5.json"
+    first = json.loads(written.read_text())
+    assert cli.main(argv) == 0
+    second = json.loads(written.read_text())
+    assert without_wall_time(first) == without_wall_time(second)
+    assert first["policy"]["kind"] == "model" and first["policy"]["run"] == str(run)
+    assert [g["length"] for g in first["games"]] == [120, 120, 120], "the run's own overrides apply"
+    assert sum(map(sum, first["coverage"]["counts"])) > 0
+
+
+def write_game_log(directory, name: str = "game", duration_s: int = 420) -> "Path":  # noqa: F821
+    """A Webots web log (``.x3d`` + ``.json``): a ball and four robots moving slowly over the
+    field for ``duration_s`` seconds, one frame per second (field centre at the origin)."""
+    robots = "".join(f'<Transform id="n{20 + i}" name="player {i}"/>' for i in range(4))
+    x3d = f'<?xml version="1.0"?>\n<X3D><Scene><Transform id="n10" name="robocup soccer ball"/>{robots}</Scene></X3D>'
+    frames = []
+    for t in range(duration_s + 1):
+        poses = [{"id": 10, "translation": f"{3 * math.sin(t / 30):.3f} {2 * math.cos(t / 40):.3f} 0.07"}]
+        for i in range(4):
+            x, y = -3.5 + 2.2 * i + 0.5 * math.sin(t / 20 + i), 2.5 * math.sin(t / 50 + i)
+            poses.append({"id": 20 + i, "translation": f"{x:.3f} {y:.3f} 0.4", "rotation": f"0 0 1 {t / 25 + i:.3f}"})
+        frames.append({"time": 1000 * t, "poses": poses})
+    (directory / f"{name}.x3d").write_text(x3d)
+    (directory / f"{name}.json").write_text(json.dumps({"basicTimeStep": 8, "frames": frames}))
+    return directory / name
+
+
+def test_recorded_games_load_only_where_the_worker_allows(worker, tmp_path):
+    log = write_game_log(tmp_path)
+    result = evaluate(EvalArgs(baseline="static-pattern", episodes=2, seed=1, game_logs=[log], local_workers=1))
+    assert result["game_logs"] == [str(log)] and [g["length"] for g in result["games"]] == [4000, 4000]
+    generated = evaluate(EvalArgs(baseline="static-pattern", episodes=2, seed=1, namespace=worker.namespace, connect=[worker().endpoint], local_workers=0))
+    assert result["games"] != generated["games"], "the recorded game, not the generators, was played"
+    with pytest.raises(EvaluationError, match="--game-log-dir"):
+        evaluate(EvalArgs(baseline="static-pattern", episodes=1, game_logs=[log], namespace=worker.namespace, connect=worker.endpoints, local_workers=0))
+
+
+def test_bad_input_is_named(tmp_path):
+    with pytest.raises(EvaluationError, match="no trained model"):
+        evaluate(EvalArgs(model=tmp_path / "nope", local_workers=0))
+    with pytest.raises(EvaluationError, match="exactly one"):
+        evaluate(EvalArgs())
+    with pytest.raises(EvaluationError, match="missing"):
+        evaluate(EvalArgs(baseline="random", game_logs=[tmp_path / "game"], local_workers=0))
