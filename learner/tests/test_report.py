@@ -257,7 +257,6 @@ def test_a_model_eval_without_its_run_still_counts(tmp_path):
 # --------------------------------------------------------------------------- with a real worker
 @pytest.mark.worker
 def test_report_of_a_tiny_trained_and_evaluated_run_has_every_figure(worker, tmp_path):
-    pytest.importorskip("lookout.evaluate", reason="`lookout eval` (lookout/evaluate.py) is not on this branch yet")
     from lookout.train import TrainArgs, train
 
     w = worker(capacity=8)
