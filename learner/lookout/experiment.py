@@ -1,8 +1,8 @@
 """``lookout experiment GRID.toml``: a grid of configurations x seeds, trained and evaluated
 cell by cell on the workers of the namespace, resumable.
 
-A grid file (examples ship in ``grids/``: the thesis grid, the CNN study, the network-size
-study, and the results of ``docs/results.md``)::
+A grid file (four ship in ``lookout/grids/`` and run by name, ``lookout experiment thesis``:
+the thesis grid, the CNN study, the network-size study, and the runs of ``docs/results.md``)::
 
     name = "thesis"            # the grid's folder under --out (default runs/grids)
     ppo = "thesis"             # PPO preset of every cell (a config may override it)
@@ -76,6 +76,21 @@ class Grid:
     eval_seed: int = 1_000_000
     envs: int | None = None
     checkpoint_every: int = 250_000
+
+
+#: The grid files that ship with the package (``lookout experiment thesis``).
+SHIPPED_GRIDS = Path(__file__).with_name("grids")
+
+
+def grid_file(name_or_path: Path) -> Path:
+    """A grid file by path, or by the name of a shipped grid (``thesis``, ``cnn``, ...)."""
+    if name_or_path.exists() or name_or_path.suffix:
+        return name_or_path
+    shipped = SHIPPED_GRIDS / f"{name_or_path}.toml"
+    if shipped.is_file():
+        return shipped
+    names = ", ".join(sorted(p.stem for p in SHIPPED_GRIDS.glob("*.toml")))
+    raise GridError(f"no grid file {name_or_path} and no shipped grid of that name (shipped: {names})")
 
 
 def load_grid(path: Path) -> Grid:
@@ -203,10 +218,11 @@ def evaluate_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -
 
 def run_grid(args: ExperimentArgs) -> Path:
     """Runs every unfinished cell of the grid; returns the grid's folder."""
-    grid = load_grid(args.grid)
+    path = grid_file(args.grid)
+    grid = load_grid(path)
     grid_dir = args.out / grid.name
     grid_dir.mkdir(parents=True, exist_ok=True)
-    (grid_dir / "grid.toml").write_text(args.grid.read_text())
+    (grid_dir / "grid.toml").write_text(path.read_text())
     cells = [c for c in grid.cells if not args.only or any(s in c.name for s in args.only)]
     started = time.perf_counter()
     for k, cell in enumerate(cells, 1):
@@ -230,7 +246,7 @@ def add_parser(sub) -> None:
     from lookout.cli import zenoh_args
 
     p = sub.add_parser("experiment", help="train and evaluate a grid of configurations x seeds (resumable)")
-    p.add_argument("grid", type=Path, help="grid file (TOML), e.g. grids/thesis.toml")
+    p.add_argument("grid", type=Path, help="grid file (TOML) or a shipped grid: thesis, cnn, network, results")
     p.add_argument("--out", type=Path, default=Path("runs/grids"), help="folder of the grids' run folders")
     p.add_argument("--only", action="append", default=[], help="run only cells whose name contains this (repeatable)")
     p.add_argument("--local-workers", type=int, default=1, help="local workers to start when none answer (0: never)")
@@ -245,7 +261,7 @@ def run(args: Any) -> int:
     from lookout.local_workers import workers_or_local
 
     try:
-        load_grid(args.grid)
+        load_grid(grid_file(args.grid))
     except GridError as err:
         log.error(">> [experiment] %s", err)
         return 2

@@ -1,0 +1,114 @@
+"""``lookout experiment``: grid files are checked with named errors, every cell is trained and
+evaluated into its own run folder, and a grid run killed mid-cell resumes: finished cells are
+kept, the cut cell continues from its newest checkpoint."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from lookout.experiment import SHIPPED_GRIDS, ExperimentArgs, GridError, load_grid, newest_checkpoint, run_grid
+
+GRID = """
+name = "tiny"
+ppo = "fast"
+envs = 8
+seeds = [3]
+eval_episodes = 2
+checkpoint_every = 4096
+
+[[config]]
+name = "quick"
+env = "position_base"
+steps = 4096
+env_overrides = "episode_steps = 100"
+
+[[config]]
+name = "long"
+env = "pattern_base"
+steps = 40960
+env_overrides = "episode_steps = 100"
+"""
+
+
+def write_grid(tmp_path: Path, text: str = GRID) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text(text)
+    return path
+
+
+def test_shipped_grids_hold_the_thesis_studies():
+    thesis = load_grid(SHIPPED_GRIDS / "thesis.toml")
+    assert len(thesis.cells) == 24 and {c.seed for c in thesis.cells} == {0, 1, 2}
+    assert {c.ppo for c in thesis.cells} == {"thesis"} and {c.steps for c in thesis.cells} == {5_000_000}
+    network = load_grid(SHIPPED_GRIDS / "network.toml")
+    assert {tuple(c.net_arch or (64, 64)) for c in network.cells} == {(64, 64), (255, 255)}
+    cnn = load_grid(SHIPPED_GRIDS / "cnn.toml")
+    assert {c.steps for c in cnn.cells} == {10_000_000} and any(c.env.endswith("_maps") for c in cnn.cells)
+    assert load_grid(SHIPPED_GRIDS / "results.toml").cells[0].ppo == "fast"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("steps = 1\n", "no [[config]]"),
+        ("stpes = 1\n[[config]]\nenv = 'pattern_base'\n", "unknown key(s) stpes"),
+        ("[[config]]\nenvv = 'pattern_base'\n", "config #1: unknown key(s) envv"),
+        ("ppo = 'quick'\n[[config]]\nenv = 'pattern_base'\n", "unknown ppo preset 'quick'"),
+        ("[[config]]\nenv = 'a'\n[[config]]\nenv = 'a'\n", "share a name"),
+        ("seeds = []\n[[config]]\nenv = 'a'\n", "seeds must be"),
+        ("[[config]\n", "not valid TOML"),
+    ],
+)
+def test_bad_grid_files_name_the_problem(tmp_path, text, message):
+    with pytest.raises(GridError, match=message.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
+        load_grid(write_grid(tmp_path, text))
+
+
+def cell_state(grid_dir: Path, cell: str) -> tuple[str | None, float | None]:
+    record = grid_dir / cell / "run.json"
+    model = grid_dir / cell / "model.zip"
+    status = json.loads(record.read_text()).get("status") if record.is_file() else None
+    return status, model.stat().st_mtime_ns if model.is_file() else None
+
+
+@pytest.mark.worker
+def test_a_killed_grid_run_resumes_where_it_stopped(worker, tmp_path):
+    w = worker(capacity=16)
+    grid, out = write_grid(tmp_path), tmp_path / "grids"
+    argv = [
+        sys.executable, "-m", "lookout.cli", "experiment", str(grid), "--out", str(out), "--namespace", worker.namespace,
+        "--connect", w.endpoint, "--local-workers", "0", "--no-progress", "--device", "cpu",
+    ]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    long_dir = out / "tiny" / "long__seed3"
+    try:
+        deadline = time.monotonic() + 240
+        while newest_checkpoint(long_dir) is None:
+            assert proc.poll() is None, f"grid run exited early with {proc.returncode}"
+            assert time.monotonic() < deadline, "no checkpoint of the second cell within 240 s"
+            time.sleep(0.2)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    quick_before = cell_state(out / "tiny", "quick__seed3")
+    assert quick_before[0] == "done" and (out / "tiny" / "quick__seed3" / "eval").is_dir()
+    assert cell_state(out / "tiny", "long__seed3")[0] == "running"
+    _, checkpoint_steps = newest_checkpoint(long_dir)
+
+    run_grid(ExperimentArgs(grid=grid, out=out, namespace=worker.namespace, connect=[w.endpoint], local_workers=0, progress=False, device="cpu"))
+
+    assert cell_state(out / "tiny", "quick__seed3") == quick_before, "a finished cell is not trained again"
+    record = json.loads((long_dir / "run.json").read_text())
+    assert record["status"] == "done" and record["args"]["resume"].endswith(f"ppo_{checkpoint_steps}_steps.zip")
+    assert record["num_timesteps"] >= 40960
+    for cell in ("quick__seed3", "long__seed3"):
+        evals = list((out / "tiny" / cell / "eval").glob("*.json"))
+        assert len(evals) == 1 and json.loads(evals[0].read_text())["episodes"] == 2
