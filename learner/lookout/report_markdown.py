@@ -100,7 +100,8 @@ def runs_section(report: Report) -> str:
         r = run_row(run)
         split = f"{number(r['rollout_s'], 0)} / {number(r['update_s'], 0)}"
         share = "-" if r["rollout_fraction"] is None else f"{100 * r['rollout_fraction']:.0f} %"
-        rows.append([r["run"], r["preset"], r["ppo_preset"], plain(r["seed"]), number(r["steps"]), number(r["wall_s"], 0), split, share, number(r["env_steps_per_s"], 0)])
+        name = r["run"] if r["status"] in ("done", None) else f"{r['run']} ({r['status']})"
+        rows.append([name, r["preset"], r["ppo_preset"], plain(r["seed"]), number(r["steps"]), number(r["wall_s"], 0), split, share, number(r["env_steps_per_s"], 0)])
     return "## Runs\n\n" + table(header_cells, rows)
 
 

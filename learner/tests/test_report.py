@@ -77,7 +77,7 @@ def write_tb_curve(run_dir: Path, points: list[tuple[int, float]]) -> None:
     writer.close()
 
 
-def write_run(runs_dir: Path, preset: str, seed: int, *, ball: float = 0.7, robot: float = 0.6, curve_offset: float = 0.0, evaluate: bool = True, net_arch=(64, 64)) -> Path:
+def write_run(runs_dir: Path, preset: str, seed: int, *, ball: float = 0.7, robot: float = 0.6, curve_offset: float = 0.0, evaluate: bool = True, net_arch=(64, 64), status: str = "done") -> Path:
     """A run folder like ``lookout train`` makes (no model), with tb events and one eval."""
     name = f"{preset}__fast__{seed}" + ("" if net_arch == (64, 64) else f"__net{net_arch[0]}")
     run_dir = runs_dir / name
@@ -85,7 +85,7 @@ def write_run(runs_dir: Path, preset: str, seed: int, *, ball: float = 0.7, robo
         "args": {"env": preset, "steps": 3000, "seed": seed, "preset": "fast", "profile": "default", "env_overrides": None},
         "ppo": {"name": "fast", "net_arch": list(net_arch)},
         "timing": {"rollout_s": 6.0, "update_s": 4.0, "rollout_fraction": 0.6},
-        "status": "done", "wall_s": 10.0, "num_timesteps": 3000, "env_steps_per_s": 300.0,
+        "status": status, "wall_s": 10.0, "num_timesteps": 3000, "env_steps_per_s": 300.0,
     }
     write_json(run_dir / "run.json", record)
     write_tb_curve(run_dir, [(1000, 10.0 + curve_offset), (2000, 20.0 + curve_offset), (3000, 30.0 + curve_offset)])
@@ -120,7 +120,7 @@ def test_report_draws_every_figure_and_links_it(tmp_path, capsys):
     runs = tmp_path / "runs"
     write_run(runs, "pattern_base", 0, ball=0.6, robot=0.5)
     write_run(runs, "pattern_base", 1, ball=0.8, robot=0.7, curve_offset=4.0)
-    write_run(runs, "position_base", 0, ball=0.4, robot=0.4)
+    write_run(runs, "position_base", 0, ball=0.4, robot=0.4, status="running")
     write_baselines(tmp_path / "eval")
     out = tmp_path / "report"
 
@@ -144,6 +144,7 @@ def test_report_draws_every_figure_and_links_it(tmp_path, capsys):
     assert numbers["coverage"][0]["steps_observed_total"] == 20
     assert "| pattern_base__fast__1 | pattern_base | fast | 1 | 3,000 | 10 | 6 / 4 | 60 % | 300 |" in text
     assert "| entropy | position_base | 1000000 | 3 | 0.300 ± 0.050 |" in text
+    assert "| position_base__fast__0 (running) | position_base |" in text
 
 
 def test_baselines_alone_give_the_comparison_and_coverage(tmp_path):
