@@ -7,15 +7,16 @@ import subprocess
 import sys
 import time
 
-from . import conftest
+from lookout import netns
+
 from .conftest import HOST_ADDRS, PREFIX, ROUTER_ADDR, clean_stale, ip, our_namespaces, pid_alive
 
 
 def test_the_skip_reason_names_what_is_missing(monkeypatch) -> None:
-    monkeypatch.setattr(conftest.os, "geteuid", lambda: 1000)
-    assert "need root" in conftest.netns_skip_reason()
-    monkeypatch.setattr(conftest.shutil, "which", lambda name: None)
-    assert "no `ip` command" in conftest.netns_skip_reason()
+    monkeypatch.setattr(netns.os, "geteuid", lambda: 1000)
+    assert "need root" in netns.netns_skip_reason()
+    monkeypatch.setattr(netns.shutil, "which", lambda name: None)
+    assert "no `ip` command" in netns.netns_skip_reason()
 
 
 def dead_pid() -> int:
