@@ -2,28 +2,37 @@
 
 One command, one process, so every number comes from the same host state:
 
-1. **Transport cells** — for each env count, random actions (pre-generated, cycled, so action
-   generation is not timed) through
-   - ``ZenohVecEnv`` on ``pattern_base`` (local workers started here unless ``connect`` is given),
+1. **Sweep** — for each env count per worker in ``envs`` (default 1, 8, 64, 256), random
+   actions (pre-generated, cycled) through
+   - ``ZenohVecEnv`` on ``pattern_base`` over 1, 2, ... local workers on loopback (``workers``;
+     ``n x workers`` envs, ``n`` per worker), or over the workers at ``connect``,
+   - ``ZenohVecEnv netns``: the same, with the learner and each worker in its own Linux network
+     namespace, linked by veth pairs through a bridge (:mod:`lookout.netns`: the real IP stack
+     instead of loopback); the learner runs as ``ip netns exec <ns> python -m
+     lookout.bench_cell`` and prints its cells as JSON. Skipped, with the reason, where
+     namespaces cannot be created (not root, no ``ip``),
    - SB3 ``SubprocVecEnv`` and ``DummyVecEnv`` over :class:`NullEnv`, a pure-Python env with the
-     same spaces that does no work (the pure transport comparison),
+     same spaces that does no work (the pure transport comparison; ``n`` envs, no workers),
    - the raw Rust simulation (``lookout-worker bench``: stepping only, no transport, no Python).
 
-   Each cell warms up, then times every ``step()`` call with ``time.perf_counter_ns`` for
-   ``seconds``: env-steps/s as Python sees it (vector steps x envs / wall time of the loop) and the
-   p50/p99 of the call.
+   Each cell warms up, then times every ``step()`` call (:func:`lookout.bench_cell.measure`):
+   env-steps/s as Python sees it and the p50/p99 of the call.
 2. **PPO time split** — ``ppo_iterations`` iterations of PPO with the ``thesis`` preset on
-   ``ZenohVecEnv``: rollout seconds, update seconds (``lookout.train.TimingCallback``), the
-   rollout fraction, and how much of the rollout is spent inside ``venv.step``.
-3. **Report** — ``<out>/bench.json`` (every cell, ratios, targets, machine facts, versions) and
-   ``<out>/bench.md`` (a markdown table).
+   ``ZenohVecEnv`` (one local worker): rollout seconds, update seconds
+   (``lookout.train.TimingCallback``), the rollout fraction, and how much of the rollout is
+   spent inside ``venv.step``.
+3. **Report** (:mod:`lookout.bench_report`) — ``<out>/bench.json`` (every cell, skip reasons,
+   ratios, issue 4's targets, machine facts, versions), ``<out>/bench.md`` (markdown tables)
+   and ``<out>/bench.png`` (env-steps/s and p50 latency against envs per worker).
 
-The host may be shared and noisy: the JSON records the load average around each cell; compare
-cells of one run with each other rather than across runs.
+The host may be shared and noisy: every cell records the load average before and after it;
+compare cells of one run with each other rather than across runs.
 
 ``SubprocVecEnv`` uses the ``fork`` start method: its children then share the parent's imported
 modules (SB3 imports torch, ~0.5 GB per child with ``forkserver``/``spawn`` at 64 envs), and the
 start method does not change the per-step transport (pickled messages over one pipe per env).
+The baselines run before any Zenoh session is opened in this process, so no child is forked
+from a process with Zenoh's threads running.
 """
 
 from __future__ import annotations
@@ -33,6 +42,8 @@ import logging
 import os
 import platform
 import subprocess
+import sys
+import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -43,28 +54,31 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecEnvWrapper
 
+from lookout.bench_cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS, load1, measure, zenoh_sweep
+from lookout.bench_report import markdown, plot, ratios, targets
+
 log = logging.getLogger(__name__)
 
-ZENOH = "ZenohVecEnv"
-SUBPROC = "SubprocVecEnv"
-DUMMY = "DummyVecEnv"
-RUST_SIM = "raw Rust sim"
-#: Distinct random action vectors cycled through in a transport cell.
-ACTION_CYCLE = 256
+#: Port the workers listen on in their namespaces (each host has its own address).
+NETNS_WORKER_PORT = 7460
+PPO_SPLIT = "PPO split"
 
 
 @dataclass
 class BenchArgs:
     """Arguments of ``lookout bench``."""
 
-    envs: list[int] = field(default_factory=lambda: [8, 64])
-    """Env counts to measure each backend at."""
+    envs: list[int] = field(default_factory=lambda: [1, 8, 64, 256])
+    """Env counts per worker to measure each method at (the baselines: env counts)."""
+    workers: list[int] = field(default_factory=lambda: [1, 2])
+    """Worker counts of the ``ZenohVecEnv`` columns (local workers; the namespaces have 2
+    worker hosts)."""
     seconds: float = 5.0
-    """Measured time per transport cell, s."""
+    """Measured time per cell, s."""
     warmup_s: float = 1.0
-    """Untimed stepping before each transport cell, s."""
+    """Untimed stepping before each cell, s."""
     out: Path = Path("docs/bench")
-    """Folder that receives ``bench.json`` and ``bench.md``."""
+    """Folder that receives ``bench.json``, ``bench.md`` and ``bench.png``."""
     ppo_iterations: int = 1
     """PPO iterations of the ``thesis`` preset to time (0: skip the PPO split)."""
     env: str = "pattern_base"
@@ -74,13 +88,15 @@ class BenchArgs:
     namespace: str = "default"
     """Zenoh namespace of the workers."""
     connect: list[str] = field(default_factory=list)
-    """Zenoh endpoints of running workers; empty: start one local worker here."""
+    """Zenoh endpoints of running workers; empty: start local workers here."""
     zenoh_config: str | None = None
     """A Zenoh JSON5 config file for the learner (with ``connect``)."""
     device: str = "cpu"
     """Torch device of the PPO split."""
     rust_sim: bool = True
     """Also run ``lookout-worker bench`` (the simulation alone) at each env count."""
+    netns: bool = True
+    """Also measure ``ZenohVecEnv`` across network namespaces (needs root and ``ip``)."""
 
 
 class NullEnv(gym.Env):
@@ -128,58 +144,9 @@ class StepTimer(VecEnvWrapper):
         return result
 
 
-def load1() -> float:
-    """The 1-minute load average."""
-    return os.getloadavg()[0]
-
-
-def measure(backend: str, venv: VecEnv, seconds: float, warmup_s: float, seed: int) -> dict:
-    """Steps ``venv`` with cycled random actions for ``warmup_s`` untimed, then ``seconds``
-    timed; returns the cell: env-steps/s and p50/p99 of ``step()`` in microseconds."""
-    rng = np.random.default_rng(seed)
-    space = venv.action_space
-    actions = rng.uniform(space.low, space.high, (ACTION_CYCLE, venv.num_envs, *space.shape)).astype(space.dtype)
-    load_before = load1()
-    venv.reset()
-    step, perf = venv.step, time.perf_counter_ns
-    warm_end = perf() + int(warmup_s * 1e9)
-    i = 0
-    while perf() < warm_end or i < 10:
-        step(actions[i % ACTION_CYCLE])
-        i += 1
-    worker_us: list[int] | None = [] if backend == ZENOH else None
-    durations: list[int] = []
-    start = perf()
-    end = start + int(seconds * 1e9)
-    t1 = start
-    while t1 < end:
-        t0 = perf()
-        step(actions[i % ACTION_CYCLE])
-        t1 = perf()
-        durations.append(t1 - t0)
-        if worker_us is not None:
-            worker_us.append(venv.last_step_time_us)
-        i += 1
-    wall_s = (t1 - start) / 1e9
-    p50, p99 = np.percentile(np.asarray(durations, np.float64) / 1000.0, [50, 99])
-    cell = {
-        "backend": backend,
-        "envs": venv.num_envs,
-        "vector_steps": len(durations),
-        "seconds": wall_s,
-        "env_steps_per_s": len(durations) * venv.num_envs / wall_s,
-        "step_p50_us": float(p50),
-        "step_p99_us": float(p99),
-        "load1_before": load_before,
-        "load1_after": load1(),
-    }
-    if worker_us is not None:
-        cell["worker_step_p50_us"] = float(np.median(worker_us))
-    return cell
-
-
 def rust_sim_cell(binary: Path, env: str, envs: int, seconds: float) -> dict:
     """``lookout-worker bench``: the simulation stepping alone, for scale."""
+    load_before = load1()
     out = subprocess.run(
         [str(binary), "bench", "--env", env, "--envs", str(envs), "--seconds", str(seconds), "--json", "--log-level", "warn"],
         capture_output=True, text=True, check=True, timeout=seconds + 60,
@@ -187,6 +154,8 @@ def rust_sim_cell(binary: Path, env: str, envs: int, seconds: float) -> dict:
     raw = json.loads(out.stdout)
     return {
         "backend": RUST_SIM,
+        "workers": None,
+        "envs_per_worker": envs,
         "envs": envs,
         "vector_steps": raw["vector_steps"],
         "seconds": raw["seconds"],
@@ -194,6 +163,8 @@ def rust_sim_cell(binary: Path, env: str, envs: int, seconds: float) -> dict:
         "step_p50_us": None,
         "step_p99_us": None,
         "threads": raw["threads"],
+        "load1_before": load_before,
+        "load1_after": load1(),
     }
 
 
@@ -253,143 +224,174 @@ def machine_facts(binary: Path | None) -> dict:
     return facts
 
 
-def ratios(cells: list[dict], envs: list[int]) -> list[dict]:
-    """ZenohVecEnv env-steps/s over each Python baseline's, per env count."""
-    rate = {(c["backend"], c["envs"]): c["env_steps_per_s"] for c in cells}
-    return [
-        {"ratio": f"{ZENOH} / {base}", "envs": n, "env_steps_per_s_ratio": rate[(ZENOH, n)] / rate[(base, n)]}
-        for n in envs
-        for base in (SUBPROC, DUMMY)
-    ]
-
-
-def targets(cells: list[dict], ppo: dict | None) -> list[dict]:
-    """Issue 4's targets, with the measured values (reported, not asserted)."""
-    cell = {(c["backend"], c["envs"]): c for c in cells}
-    out = []
-
-    def add(target: str, measured: float, met: bool, shown: str) -> None:
-        out.append({"target": target, "measured": measured, "met": met, "shown": shown})
-
-    if (ZENOH, 64) in cell:
-        v = cell[(ZENOH, 64)]["env_steps_per_s"]
-        add("64 envs: >= 300,000 env-steps/s", v, v >= 300_000, f"{v:,.0f}")
-    if (ZENOH, 8) in cell:
-        v = cell[(ZENOH, 8)]["step_p50_us"]
-        add("8 envs: p50 step() <= 250 us", v, v <= 250, f"{v:.1f} us")
-    if (ZENOH, 64) in cell and (SUBPROC, 64) in cell:
-        v = cell[(ZENOH, 64)]["env_steps_per_s"] / cell[(SUBPROC, 64)]["env_steps_per_s"]
-        add("64 envs: >= 10x SubprocVecEnv env-steps/s", v, v >= 10, f"{v:.1f}x")
-    if (ZENOH, 8) in cell and (SUBPROC, 8) in cell:
-        v = cell[(ZENOH, 8)]["env_steps_per_s"] / cell[(SUBPROC, 8)]["env_steps_per_s"]
-        add("8 envs: faster than SubprocVecEnv", v, v > 1, f"{v:.1f}x")
-    if ppo is not None:
-        v = ppo["rollout_fraction"]
-        add("thesis PPO: rollout <= 10% of wall time", v, v <= 0.10, f"{100 * v:.1f}%")
-    return out
-
-
-def markdown(result: dict) -> str:
-    """The report as markdown: the transport table with ratio rows, the PPO split, targets."""
-    facts = result["machine"]
-    lines = [
-        f"# lookout bench ({result['started']})",
-        "",
-        f"{facts['cpu_model']}, {facts['usable_cores']} cores, {facts['memory_gib']} GiB; "
-        f"load {facts['load_avg_start'][0]:.2f} at start; {result['args']['seconds']:g} s per cell "
-        f"after {result['args']['warmup_s']:g} s warm-up; workers: {result['workers']}.",
-        "",
-        "| backend | envs | env-steps/s | p50 us | p99 us |",
-        "|---|---:|---:|---:|---:|",
-    ]
-
-    def us(v: float | None) -> str:
-        return "-" if v is None else f"{v:.1f}"
-
-    for c in result["cells"]:
-        lines.append(f"| {c['backend']} | {c['envs']} | {c['env_steps_per_s']:,.0f} | {us(c['step_p50_us'])} | {us(c['step_p99_us'])} |")
-    for r in result["ratios"]:
-        lines.append(f"| ratio {r['ratio']} | {r['envs']} | {r['env_steps_per_s_ratio']:.2f}x | - | - |")
-    ppo = result["ppo"]
-    if ppo is not None:
-        lines += [
-            "",
-            f"PPO `thesis` on {ZENOH} ({ppo['iterations']} iteration(s), {ppo['env_steps']:,} env steps, {ppo['wall_s']:.1f} s):",
-            "",
-            "| rollout s | update s | rollout fraction | env step s (of rollout) | rollout env-steps/s |",
-            "|---:|---:|---:|---:|---:|",
-            f"| {ppo['rollout_s']:.2f} | {ppo['update_s']:.2f} | {100 * ppo['rollout_fraction']:.1f}% "
-            f"| {ppo['env_step_s']:.2f} ({100 * ppo['env_step_fraction_of_rollout']:.0f}%) | {ppo['rollout_env_steps_per_s']:,.0f} |",
+def baseline_cells(args: BenchArgs) -> list[dict]:
+    """``SubprocVecEnv`` and ``DummyVecEnv`` over :class:`NullEnv` at each env count."""
+    cells = []
+    for n in args.envs:
+        makers = [
+            (SUBPROC, lambda n=n: SubprocVecEnv([NullEnv] * n, start_method="fork")),
+            (DUMMY, lambda n=n: DummyVecEnv([NullEnv] * n)),
         ]
-    if result["targets"]:
-        lines += ["", "| target (issue 4) | measured | met |", "|---|---:|---|"]
-        for t in result["targets"]:
-            lines.append(f"| {t['target']} | {t['shown']} | {'yes' if t['met'] else 'no'} |")
-    return "\n".join(lines) + "\n"
+        for backend, make in makers:
+            venv = make()
+            try:
+                cells.append(measure(backend, venv, args.seconds, args.warmup_s, args.seed))
+            finally:
+                venv.close()
+            log_cell(cells[-1])
+    return cells
+
+
+def log_cell(c: dict) -> None:
+    workers = "" if c["workers"] is None else f" x{c['workers']}"
+    latency = "" if c["step_p50_us"] is None else f", p50 {c['step_p50_us']:.1f} us, p99 {c['step_p99_us']:.1f} us"
+    log.info(">> [bench] %-20s %4d envs/worker: %10.0f env-steps/s%s", c["backend"] + workers, c["envs_per_worker"], c["env_steps_per_s"], latency)
+
+
+def loopback_cells(args: BenchArgs, binary: Path | None) -> tuple[list[dict], str]:
+    """``ZenohVecEnv`` over the ``connect`` workers, or over 1, 2, ... fresh local workers
+    (``args.workers``) with a slot for every env; returns the cells and where they ran."""
+    sweep = {"env": args.env, "seconds": args.seconds, "warmup_s": args.warmup_s, "seed": args.seed}
+    if args.connect:
+        cells = zenoh_sweep(
+            ZENOH, namespace=args.namespace, connect=args.connect, workers=None, envs_per_worker=args.envs,
+            zenoh_config=args.zenoh_config, multicast=None, **sweep,
+        )
+        for c in cells:
+            log_cell(c)
+        return cells, ", ".join(args.connect)
+    from lookout.local_workers import LocalWorkers
+
+    cells = []
+    for w in args.workers:
+        with LocalWorkers(count=w, namespace=args.namespace, capacity=max(args.envs), binary=binary) as workers:
+            for c in zenoh_sweep(ZENOH, namespace=args.namespace, connect=workers.endpoints, workers=w, envs_per_worker=args.envs, **sweep):
+                cells.append(c)
+                log_cell(c)
+    return cells, f"local workers on loopback, {max(args.envs)} slots each"
+
+
+def netns_cells(args: BenchArgs, binary: Path | None) -> tuple[list[dict], list[dict]]:
+    """``ZenohVecEnv netns``: for each worker count, workers in the worker hosts of a
+    :class:`lookout.netns.Topology` (listening on their own addresses, peer mode) and the
+    learner in the learner host; returns the cells and the skip reasons."""
+    from lookout import netns
+
+    if not args.netns:
+        reason = "--no-netns"
+    elif binary is None:
+        reason = "no local lookout-worker binary to start in the namespaces"
+    else:
+        reason = netns.netns_skip_reason()
+    if reason is not None:
+        return [], [{"backend": ZENOH_NETNS, "reason": reason}]
+    netns.clean_stale()
+    cells: list[dict] = []
+    skipped = [
+        {"backend": f"{ZENOH_NETNS} x{w}", "reason": f"the namespace topology has {len(netns.WORKER_HOSTS)} worker hosts"}
+        for w in args.workers if w > len(netns.WORKER_HOSTS)
+    ]
+    with tempfile.TemporaryDirectory(prefix="lookout-bench-netns-") as logs:
+        topo = netns.Topology(Path(logs))
+        try:
+            try:
+                topo.create()
+            except RuntimeError as err:
+                return [], [{"backend": ZENOH_NETNS, "reason": f"namespaces could not be created: {err}"}]
+            for w in (w for w in args.workers if w <= len(netns.WORKER_HOSTS)):
+                cells += netns_sweep(args, binary, topo, netns.WORKER_HOSTS[:w])
+        finally:
+            topo.close()
+    return cells, skipped
+
+
+def netns_sweep(args: BenchArgs, binary: Path, topo, hosts: tuple[str, ...]) -> list[dict]:
+    """One worker in each of ``hosts``, the learner's :mod:`lookout.bench_cell` in ``ln``."""
+    from lookout.netns import HOST_ADDRS
+
+    port = NETNS_WORKER_PORT + len(hosts)
+    endpoints = [f"tcp/{HOST_ADDRS[h]}:{port}" for h in hosts]
+    procs = []
+    for h, endpoint in zip(hosts, endpoints):
+        worker_args = [
+            str(binary), "--listen", endpoint, "--no-multicast-scouting", "--namespace", args.namespace,
+            "--id", f"bench-{h}", "--capacity", str(max(args.envs)), "--log-level", "warn",
+        ]
+        procs.append(topo.start(h, f"worker-{h}-of-{len(hosts)}", worker_args))
+    for h, proc in zip(hosts, procs):
+        topo.wait_listening(h, HOST_ADDRS[h], port, proc)
+    learner = [
+        sys.executable, "-m", "lookout.bench_cell", "--backend", ZENOH_NETNS, "--namespace", args.namespace,
+        *[flag for e in endpoints for flag in ("--connect", e)], "--workers", str(len(hosts)),
+        "--envs-per-worker", ",".join(map(str, args.envs)), "--env", args.env, "--seconds", str(args.seconds),
+        "--warmup-s", str(args.warmup_s), "--seed", str(args.seed),
+    ]
+    timeout_s = 60 + len(args.envs) * (args.seconds + args.warmup_s + 30)
+    done = subprocess.run(["ip", "netns", "exec", topo.ns["ln"], *learner], capture_output=True, text=True, timeout=timeout_s)
+    if done.returncode != 0:
+        raise RuntimeError(f"the learner in namespace {topo.ns['ln']} failed:\n{done.stderr[-3000:]}\n{topo.tails()}")
+    for proc in procs:
+        proc.terminate()
+        proc.wait(timeout=10)
+    cells = json.loads(done.stdout)
+    for c in cells:
+        log_cell(c)
+    return cells
 
 
 def run_bench(args: BenchArgs) -> dict:
-    """Runs every cell and the PPO split, writes ``bench.json`` and ``bench.md`` to
-    ``args.out``; returns the result (what ``bench.json`` holds)."""
+    """Runs every column and the PPO split, writes ``bench.json``, ``bench.md`` and
+    ``bench.png`` to ``args.out``; returns the result (what ``bench.json`` holds)."""
     from lookout.local_workers import LocalWorkers, WorkerBinaryNotFound, find_worker_binary
-    from lookout.vec_env import ZenohVecEnv
 
-    try:  # with remote workers, a missing local binary only costs the raw sim cells
+    try:  # with remote workers, a missing local binary only costs the raw sim and netns cells
         binary: Path | None = find_worker_binary(build=not args.connect)
     except WorkerBinaryNotFound as err:
         if not args.connect:
             raise
-        log.warning(">> [bench] %s; skipping the raw sim cells", err)
+        log.warning(">> [bench] %s; skipping the raw sim and namespace cells", err)
         binary = None
     started = time.strftime("%Y-%m-%d %H:%M:%S")
-    workers = None
-    if args.connect:
-        zenoh_kwargs = {"namespace": args.namespace, "connect": args.connect, "zenoh_config": args.zenoh_config}
-        where = ", ".join(args.connect)
+    facts = machine_facts(binary)
+    cells = baseline_cells(args)
+    skipped: list[dict] = []
+    if not args.rust_sim:
+        skipped.append({"backend": RUST_SIM, "reason": "--no-rust-sim"})
+    elif binary is None:
+        skipped.append({"backend": RUST_SIM, "reason": "no local lookout-worker binary"})
     else:
-        capacity = max([*args.envs, 8])
-        workers = LocalWorkers(count=1, namespace=args.namespace, capacity=capacity, binary=binary).start()
-        zenoh_kwargs = {"namespace": args.namespace, "connect": workers.endpoints, "multicast": False}
-        where = f"1 local worker ({workers.endpoints[0]}, capacity {capacity})"
-    try:
-        facts = machine_facts(binary)
-        cells: list[dict] = []
         for n in args.envs:
-            makers = [
-                (SUBPROC, lambda n=n: SubprocVecEnv([NullEnv] * n, start_method="fork")),
-                (DUMMY, lambda n=n: DummyVecEnv([NullEnv] * n)),
-                (ZENOH, lambda n=n: ZenohVecEnv(n, args.env, seed=args.seed, **zenoh_kwargs)),
-            ]
-            for backend, make in makers:
-                venv = make()
-                try:
-                    cells.append(measure(backend, venv, args.seconds, args.warmup_s, args.seed))
-                finally:
-                    venv.close()
-                c = cells[-1]
-                log.info(">> [bench] %-13s %4d envs: %10.0f env-steps/s, p50 %.1f us, p99 %.1f us", backend, n, c["env_steps_per_s"], c["step_p50_us"], c["step_p99_us"])
-            if args.rust_sim and binary is not None:
-                cells.append(rust_sim_cell(binary, args.env, n, args.seconds))
-                log.info(">> [bench] %-13s %4d envs: %10.0f env-steps/s", RUST_SIM, n, cells[-1]["env_steps_per_s"])
-        ppo = None
-        if args.ppo_iterations > 0:
-            log.info(">> [bench] PPO thesis preset, %d iteration(s) ...", args.ppo_iterations)
-            ppo = ppo_split(args, zenoh_kwargs)
-    finally:
-        if workers is not None:
-            workers.stop()
+            cells.append(rust_sim_cell(binary, args.env, n, args.seconds))
+            log_cell(cells[-1])
+    zenoh_cells, where = loopback_cells(args, binary)
+    cells += zenoh_cells
+    more, netns_skipped = netns_cells(args, binary)
+    cells += more
+    skipped += netns_skipped
+    ppo = None
+    if args.ppo_iterations <= 0:
+        skipped.append({"backend": PPO_SPLIT, "reason": "--ppo-iterations 0"})
+    elif args.connect:
+        log.info(">> [bench] PPO thesis preset, %d iteration(s) ...", args.ppo_iterations)
+        ppo = ppo_split(args, {"namespace": args.namespace, "connect": args.connect, "zenoh_config": args.zenoh_config})
+    else:
+        log.info(">> [bench] PPO thesis preset, %d iteration(s) on one local worker ...", args.ppo_iterations)
+        with LocalWorkers(count=1, namespace=args.namespace, binary=binary) as workers:
+            ppo = ppo_split(args, {"namespace": args.namespace, "connect": workers.endpoints, "multicast": False})
+    facts["load_avg_end"] = list(os.getloadavg())
     result = {
         "started": started,
         "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
         "workers": where,
         "machine": facts,
         "cells": cells,
-        "ratios": ratios(cells, args.envs),
+        "skipped": skipped,
+        "ratios": ratios(cells),
         "ppo": ppo,
         "targets": targets(cells, ppo),
     }
-    result["machine"]["load_avg_end"] = list(os.getloadavg())
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "bench.json").write_text(json.dumps(result, indent=2))
     (args.out / "bench.md").write_text(markdown(result))
+    plot(result, args.out / "bench.png")
     return result

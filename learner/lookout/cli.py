@@ -165,26 +165,33 @@ def export_command(args: argparse.Namespace) -> int:
 def _bench_parser(sub) -> None:
     from lookout.bench import BenchArgs
 
-    p = sub.add_parser("bench", help="benchmark ZenohVecEnv against SB3 vector envs; PPO time split")
+    p = sub.add_parser("bench", help="benchmark ZenohVecEnv against SB3 vector envs and the raw sim; PPO time split")
     d = BenchArgs()
-    p.add_argument("--envs", default=",".join(map(str, d.envs)), help="comma-separated env counts, e.g. 8,64")
+    p.add_argument("--envs", default=",".join(map(str, d.envs)), help="comma-separated env counts per worker, e.g. 1,8,64,256")
+    p.add_argument("--workers", default=",".join(map(str, d.workers)), help="comma-separated local worker counts, e.g. 1,2")
     p.add_argument("--seconds", type=float, default=d.seconds, help="measured time per cell, s")
     p.add_argument("--warmup-s", type=float, default=d.warmup_s, help="untimed stepping before each cell, s")
-    p.add_argument("--out", type=Path, default=d.out, help="folder for bench.json and bench.md")
+    p.add_argument("--out", type=Path, default=d.out, help="folder for bench.json, bench.md and bench.png")
     p.add_argument("--ppo-iterations", type=int, default=d.ppo_iterations, help="thesis-preset PPO iterations to time (0: skip)")
     p.add_argument("--env", default=d.env, help="simulation preset")
     p.add_argument("--seed", type=int, default=d.seed)
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default=d.device, help="torch device of the PPO split")
     p.add_argument("--no-rust-sim", action="store_true", help="skip the raw simulation cells (lookout-worker bench)")
+    p.add_argument("--no-netns", action="store_true", help="skip the cells across network namespaces")
     zenoh_args(p)
 
 
 def bench_command(args: argparse.Namespace) -> int:
-    from lookout.bench import BenchArgs, markdown, run_bench
+    from lookout.bench import BenchArgs, run_bench
+    from lookout.bench_report import markdown
+
+    def counts(text: str) -> list[int]:
+        return [int(n) for n in text.split(",") if n.strip()]
 
     result = run_bench(
         BenchArgs(
-            envs=[int(n) for n in args.envs.split(",") if n.strip()],
+            envs=counts(args.envs),
+            workers=counts(args.workers),
             seconds=args.seconds,
             warmup_s=args.warmup_s,
             out=args.out,
@@ -196,6 +203,7 @@ def bench_command(args: argparse.Namespace) -> int:
             zenoh_config=args.config,
             device=args.device,
             rust_sim=not args.no_rust_sim,
+            netns=not args.no_netns,
         )
     )
     print(markdown(result), end="")

@@ -1,7 +1,8 @@
-"""``lookout bench``: a tiny run against a real worker writes a complete JSON and markdown report.
+"""``lookout bench``: tiny runs against real workers write a complete JSON, markdown and PNG report.
 
 Only structure and sanity are checked (positive rates, p50 <= p99, ratios consistent with the
-cells), never the performance targets: the host is shared and timings are noisy.
+cells, every column measured or skipped with a reason), never the performance targets: the host
+is shared and timings are noisy. The targets' thresholds are checked on made-up cells.
 """
 
 from __future__ import annotations
@@ -13,11 +14,15 @@ import pytest
 from stable_baselines3.common.env_checker import check_env
 
 from lookout import ppo_presets
-from lookout.bench import DUMMY, RUST_SIM, SUBPROC, ZENOH, NullEnv
+from lookout.bench import NullEnv
+from lookout.bench_cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS
+from lookout.bench_report import METHODS, targets
 from lookout.cli import main
 from lookout.ppo_presets import PpoPreset
 
 pytestmark = pytest.mark.worker
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def test_null_env_has_pattern_base_spaces_and_truncates_at_4000_steps():
@@ -29,57 +34,94 @@ def test_null_env_has_pattern_base_spaces_and_truncates_at_4000_steps():
     assert not any(truncated[:-1]) and truncated[-1]
 
 
-def test_tiny_bench_writes_json_and_markdown(worker, tmp_path, capsys):
-    worker(capacity=8)
+def cell(backend: str, workers: int | None, n: int, rate: float, p50_us: float) -> dict:
+    return {"backend": backend, "workers": workers, "envs_per_worker": n, "envs": n, "env_steps_per_s": rate, "step_p50_us": p50_us}
+
+
+def test_targets_compare_one_loopback_worker_with_the_thresholds_and_name_what_is_missing():
+    cells = [
+        cell(ZENOH, 1, 64, 310_000, 200.0), cell(SUBPROC, None, 64, 40_000, 1500.0),
+        cell(ZENOH, 1, 8, 40_000, 260.0), cell(SUBPROC, None, 8, 50_000, 150.0),
+        cell(ZENOH, 2, 8, 90_000, 100.0),  # two workers never count for issue 4's targets
+    ]
+    got = {t["target"]: t for t in targets(cells, None)}
+    assert [t["met"] for t in got.values()] == [True, False, False, False, None]
+    assert got["64 envs: >= 10x SubprocVecEnv env-steps/s"]["measured"] == pytest.approx(7.75)
+    assert got["thesis PPO: rollout <= 10% of wall time"]["shown"] == "not measured in this run"
+    assert targets(cells, {"rollout_fraction": 0.08})[-1]["met"] is True
+
+
+def test_tiny_sweep_writes_every_column_or_why_not_and_a_png(worker, tmp_path, capsys):
+    """Local workers (1 and 2), the namespaces (measured as root, else skipped with the reason),
+    both SB3 baselines and the raw sim at 1 and 8 envs per worker."""
     out = tmp_path / "bench"
-    argv = ["bench", "--envs", "2", "--seconds", "0.3", "--warmup-s", "0.1", "--ppo-iterations", "0", "--out", str(out)]
-    argv += ["--namespace", worker.namespace, "--connect", worker.endpoints[0]]
-    assert main(argv) == 0
+    argv = ["bench", "--envs", "1,8", "--workers", "1,2", "--seconds", "0.2", "--warmup-s", "0.05", "--ppo-iterations", "0"]
+    assert main(argv + ["--out", str(out), "--namespace", worker.namespace]) == 0
 
     result = json.loads((out / "bench.json").read_text())
-    assert {"started", "args", "workers", "machine", "cells", "ratios", "ppo", "targets"} <= result.keys()
-    machine = result["machine"]
-    assert machine["cores"] >= 1 and machine["cpu_model"] and "lookout_worker" in machine["versions"]
-    assert result["ppo"] is None
+    assert {"started", "args", "workers", "machine", "cells", "skipped", "ratios", "ppo", "targets"} <= result.keys()
+    assert result["machine"]["cores"] >= 1 and "lookout_worker" in result["machine"]["versions"]
+    skipped = {s["backend"]: s["reason"] for s in result["skipped"]}
+    assert result["ppo"] is None and skipped.pop("PPO split") == "--ppo-iterations 0"
 
-    cells = {c["backend"]: c for c in result["cells"]}
-    assert set(cells) == {ZENOH, SUBPROC, DUMMY, RUST_SIM}
-    for backend, c in cells.items():
-        assert c["envs"] == 2 and c["vector_steps"] > 0 and c["env_steps_per_s"] > 0, backend
+    cells = {(c["backend"], c["workers"], c["envs_per_worker"]): c for c in result["cells"]}
+    expected = {(b, None, n) for b in (DUMMY, SUBPROC, RUST_SIM) for n in (1, 8)}
+    expected |= {(b, w, n) for b in (ZENOH, ZENOH_NETNS) for w in (1, 2) for n in (1, 8)}
+    for key in expected:
+        if key[0] in skipped:
+            assert key not in cells and skipped[key[0]], key
+        else:
+            assert key in cells, f"{key} neither measured nor skipped"
+    assert set(skipped) <= {ZENOH_NETNS}, skipped
+    for (backend, workers, n), c in cells.items():
+        assert c["envs"] == n * (workers or 1) and c["vector_steps"] > 0 and c["env_steps_per_s"] > 0
         if backend != RUST_SIM:
             assert 0 < c["step_p50_us"] <= c["step_p99_us"], backend
-    assert cells[ZENOH]["worker_step_p50_us"] >= 0
+        if backend in (ZENOH, ZENOH_NETNS):
+            assert c["placement"] == [n] * workers and c["worker_step_p50_us"] >= 0, c
 
-    ratios = {r["ratio"]: r for r in result["ratios"]}
-    assert set(ratios) == {f"{ZENOH} / {SUBPROC}", f"{ZENOH} / {DUMMY}"}
-    expected = cells[ZENOH]["env_steps_per_s"] / cells[SUBPROC]["env_steps_per_s"]
-    assert ratios[f"{ZENOH} / {SUBPROC}"]["env_steps_per_s_ratio"] == pytest.approx(expected)
-    assert result["targets"] == []  # issue 4's targets are about 8 and 64 envs and PPO
+    ratios = {(r["ratio"], r["envs_per_worker"]): r["env_steps_per_s_ratio"] for r in result["ratios"]}
+    rate = cells[(ZENOH, 1, 8)]["env_steps_per_s"] / cells[(SUBPROC, None, 8)]["env_steps_per_s"]
+    assert ratios[(f"{ZENOH} x1 / {SUBPROC}", 8)] == pytest.approx(rate)
+    assert ratios[(f"{ZENOH} x2 / {ZENOH} x1", 1)] > 0
+    shown = {t["target"]: t for t in result["targets"]}
+    assert len(shown) == 5 and shown["1 worker, 8 envs: p50 step() <= 250 us"]["measured"] > 0
+    assert shown["1 worker, 64 envs: >= 300,000 env-steps/s"]["met"] is None
 
     md = (out / "bench.md").read_text()
-    assert "| backend | envs | env-steps/s | p50 us | p99 us |" in md
-    for backend in (ZENOH, SUBPROC, DUMMY, RUST_SIM):
-        assert f"| {backend} | 2 |" in md
-    assert f"| ratio {ZENOH} / {SUBPROC} | 2 |" in md
+    assert "| method | workers | envs/worker | envs | env-steps/s | p50 us | p99 us | worker p50 us | load |" in md
+    assert f"| {ZENOH} | 2 | 8 | 16 |" in md and f"| {SUBPROC} | - | 8 | 8 |" in md
+    assert "| target (issue 4) | measured | met |" in md and "- PPO split: --ppo-iterations 0" in md
+    assert all(f"| {m} |" in md or f"- {m}: " in md for m in METHODS)
     assert md in capsys.readouterr().out
 
+    png = (out / "bench.png").read_bytes()
+    assert png.startswith(PNG_MAGIC)
+    import matplotlib.image
 
-def test_ppo_split_and_targets_at_8_envs(worker, tmp_path, monkeypatch):
-    """The PPO split on a shrunken ``thesis`` preset (one iteration of 8 x 64 steps, 1 epoch)."""
+    image = matplotlib.image.imread(out / "bench.png")
+    assert image.shape[0] > 100 and image.shape[1] > 100 and image.std() > 0  # decodes, not blank
+
+
+def test_connected_workers_and_the_ppo_split(worker, tmp_path, monkeypatch):
+    """``--connect`` measures the given worker; the PPO split runs on a shrunken ``thesis``
+    preset (one iteration of 8 x 64 steps, 1 epoch)."""
     monkeypatch.setitem(ppo_presets.PRESETS, "thesis", PpoPreset(name="thesis", num_envs=8, n_steps=64, batch_size=64, n_epochs=1))
     worker(capacity=8)
     out = tmp_path / "bench"
-    argv = ["bench", "--envs", "8", "--seconds", "0.2", "--warmup-s", "0.05", "--ppo-iterations", "1", "--no-rust-sim", "--out", str(out)]
-    assert main(argv + ["--namespace", worker.namespace, "--connect", worker.endpoints[0]]) == 0
+    argv = ["bench", "--envs", "8", "--seconds", "0.2", "--warmup-s", "0.05", "--ppo-iterations", "1", "--no-rust-sim", "--no-netns"]
+    assert main(argv + ["--out", str(out), "--namespace", worker.namespace, "--connect", worker.endpoints[0]]) == 0
 
     result = json.loads((out / "bench.json").read_text())
-    assert {c["backend"] for c in result["cells"]} == {ZENOH, SUBPROC, DUMMY}
+    assert {(c["backend"], c["workers"]) for c in result["cells"]} == {(ZENOH, 1), (SUBPROC, None), (DUMMY, None)}
+    assert {s["backend"]: s["reason"] for s in result["skipped"]} == {RUST_SIM: "--no-rust-sim", ZENOH_NETNS: "--no-netns"}
+    assert result["workers"] == worker.endpoints[0]
     ppo = result["ppo"]
     assert ppo["iterations"] == 1 and ppo["env_steps"] == 8 * 64
     assert ppo["rollout_s"] > 0 and ppo["update_s"] > 0 and 0 < ppo["rollout_fraction"] < 1
     assert 0 < ppo["env_step_s"] <= ppo["rollout_s"]
-    targets = {t["target"]: t for t in result["targets"]}
-    assert len(targets) == 3  # p50 at 8 envs, faster than SubprocVecEnv at 8, rollout fraction
-    assert all(t["measured"] > 0 and isinstance(t["met"], bool) for t in targets.values())
+    measured = [t for t in result["targets"] if t["measured"] is not None]
+    assert len(measured) == 3  # p50 at 8 envs, faster than SubprocVecEnv at 8, rollout fraction
+    assert all(t["measured"] > 0 and isinstance(t["met"], bool) for t in measured)
     md = (out / "bench.md").read_text()
-    assert "| rollout s | update s | rollout fraction |" in md and "| target (issue 4) | measured | met |" in md
+    assert "| rollout s | update s | rollout fraction |" in md
