@@ -49,7 +49,9 @@ test-rust:
 test-python: build venv zenohd
 	$(PY) -m pytest learner/tests tests -q
 
-bench: build
+# The sweep of docs/performance.md (table, JSON, plot) into $(OUT)/bench/, then the sim alone.
+bench: build venv
+	$(VENV)/bin/lookout bench --seconds 2 --out $(OUT)/bench
 	$(WORKER) bench --env pattern_base --envs 256 --seconds 5 --threads 1 --json
 	$(WORKER) bench --env pattern_base_maps --envs 256 --seconds 5 --threads 1 --json
 	$(CARGO) bench -p lookout-sim
