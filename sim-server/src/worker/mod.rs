@@ -9,8 +9,9 @@
 //! A session is owned by (`learner_id`, `session_id`): every control request carries both, and
 //! so does every step key (`.../session/<lid>/<sid>/actions`). Another learner's session, or a
 //! closed one, is `UnknownSession`. When a learner's liveliness token disappears, all its
-//! sessions are freed at once; a learner that never declared a token loses its sessions after
-//! [`Settings::learner_grace`]. Step requests carry a `seq` that must rise: a duplicate or late
+//! sessions are freed once it has stayed away for [`Settings::learner_return_grace`] (a token
+//! that returns sooner keeps them); a learner that never declared a token loses its sessions
+//! after [`Settings::learner_grace`]. Step requests carry a `seq` that must rise: a duplicate or late
 //! request is refused (`StepError`) and counted in `dropped_messages`, never stepped.
 //!
 //! # Threading
@@ -69,7 +70,7 @@ pub use self::{
     error::{RequestError, StepRejection, WorkerError},
     settings::{
         cores, default_capacity, default_worker_id, host_name, Settings, DEFAULT_LEARNER_GRACE,
-        DEFAULT_PARALLEL_MIN_ENVS, SLOTS_PER_CORE,
+        DEFAULT_LEARNER_RETURN_GRACE, DEFAULT_PARALLEL_MIN_ENVS, SLOTS_PER_CORE,
     },
     shutdown::shutdown_signal,
     zenoh_io::run,

@@ -193,16 +193,22 @@ impl<T: Transport> Service<T> {
         self.table.learner_alive(learner_id);
     }
 
-    /// A learner's liveliness token disappeared: frees its sessions.
+    /// A learner's liveliness token disappeared: its sessions go unless it returns within
+    /// [`Settings::learner_return_grace`].
     pub(crate) fn learner_gone(&self, learner_id: &str) {
-        let freed = self.table.learner_gone(learner_id);
-        if freed > 0 {
-            info!(learner = %learner_id, sessions = freed, "learner gone, its sessions freed");
+        let held = self.table.learner_gone(learner_id);
+        if held > 0 {
+            let grace_s = self.settings.learner_return_grace.as_secs_f64();
+            info!(learner = %learner_id, sessions = held, grace_s, "learner token gone, its sessions are freed unless it returns");
         }
     }
 
-    /// Frees the sessions of learners that never showed a token within the grace period.
-    pub(crate) fn reap_tokenless(&self) {
+    /// Frees the sessions of learners whose token stayed away for the return grace, and of
+    /// learners that never showed a token within the no-token grace.
+    pub(crate) fn reap_learners(&self) {
+        for (learner, sessions) in self.table.reap_gone(self.settings.learner_return_grace) {
+            info!(%learner, sessions, "learner gone, its sessions freed");
+        }
         for (learner, sessions) in self.table.reap_tokenless(self.settings.learner_grace) {
             warn!(%learner, sessions, "learner never declared a liveliness token, its sessions freed");
         }
@@ -272,6 +278,7 @@ pub(crate) mod tests {
         let mut settings = Settings::new("ns", "w").unwrap();
         settings.capacity = capacity;
         settings.learner_grace = Duration::ZERO;
+        settings.learner_return_grace = Duration::ZERO;
         let pool = Arc::new(rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap());
         Service::new(settings, Recorder::default(), pool)
     }
@@ -357,20 +364,29 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn learners_without_a_token_lose_their_sessions() {
+    fn learners_whose_token_stays_away_lose_their_sessions() {
         let s = service(8);
         open(&s, "gone", 1, 2);
         open(&s, "alive", 1, 2);
-        s.learner_alive("alive");
-        s.learner_alive("gone");
+        open(&s, "back", 1, 2);
+        for learner in ["alive", "gone", "back"] {
+            s.learner_alive(learner);
+        }
         s.learner_gone("gone");
-        assert_eq!(s.info().free_slots, 6);
+        s.learner_gone("back");
+        s.learner_alive("back");
+        assert_eq!(
+            s.info().free_slots,
+            2,
+            "freed only once the return grace has passed"
+        );
         open(&s, "silent", 1, 2);
-        s.reap_tokenless();
+        std::thread::sleep(Duration::from_millis(1));
+        s.reap_learners();
         assert_eq!(
             (s.info().free_slots, s.info().sessions),
-            (6, 1),
-            "grace 0: freed at once"
+            (4, 2),
+            "grace 0: `gone` and `silent` freed at the next reap, `back` returned in time"
         );
     }
 

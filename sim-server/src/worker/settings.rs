@@ -18,6 +18,12 @@ pub const DEFAULT_PARALLEL_MIN_ENVS: usize = 128;
 /// How long a learner may hold sessions without a liveliness token before they are freed.
 pub const DEFAULT_LEARNER_GRACE: Duration = Duration::from_secs(10);
 
+/// How long a worker keeps the sessions of a learner whose liveliness token disappeared: long
+/// enough for a Zenoh session that missed its lease on a starved host to reconnect (measured:
+/// a training learner niced on an overloaded 2-core host lost its token mid-run), short
+/// enough that a killed learner's slots are free again within a few seconds.
+pub const DEFAULT_LEARNER_RETURN_GRACE: Duration = Duration::from_secs(2);
+
 /// A worker's validated settings.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Settings {
@@ -33,6 +39,9 @@ pub struct Settings {
     pub parallel_min_envs: usize,
     /// Sessions of a learner that never declared a liveliness token are freed after this.
     pub learner_grace: Duration,
+    /// Sessions of a learner whose token disappeared are freed after this, unless the token
+    /// returns first (a Zenoh session that missed its lease under load and reconnected).
+    pub learner_return_grace: Duration,
     /// Directories (canonical paths) whose game logs a learner may name in its configuration;
     /// empty: none.
     pub game_log_dirs: Vec<PathBuf>,
@@ -52,6 +61,7 @@ impl Settings {
             threads,
             parallel_min_envs: DEFAULT_PARALLEL_MIN_ENVS,
             learner_grace: DEFAULT_LEARNER_GRACE,
+            learner_return_grace: DEFAULT_LEARNER_RETURN_GRACE,
             game_log_dirs: Vec::new(),
         })
     }

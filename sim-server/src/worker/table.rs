@@ -52,6 +52,9 @@ struct Inner<O> {
     learners: HashMap<String, Learner<O>>,
     /// Learners whose liveliness token is present.
     alive: HashSet<String>,
+    /// Learners whose token disappeared, and when: their sessions are freed once the return
+    /// grace has passed without the token coming back.
+    gone: HashMap<String, Instant>,
 }
 
 /// Every session of the worker, by (learner id, session id).
@@ -71,6 +74,7 @@ impl<O> SessionTable<O> {
                 used: 0,
                 learners: HashMap::new(),
                 alive: HashSet::new(),
+                gone: HashMap::new(),
             }),
         }
     }
@@ -153,16 +157,45 @@ impl<O> SessionTable<O> {
         Ok(entry)
     }
 
-    /// Records that `learner_id`'s liveliness token is present.
+    /// Records that `learner_id`'s liveliness token is present (again: a learner whose token
+    /// came back within the return grace keeps its sessions).
     pub(crate) fn learner_alive(&self, learner_id: &str) {
-        lock(&self.inner).alive.insert(learner_id.to_owned());
+        let mut inner = lock(&self.inner);
+        inner.gone.remove(learner_id);
+        inner.alive.insert(learner_id.to_owned());
     }
 
-    /// The learner's token disappeared: frees all its sessions; returns how many.
+    /// The learner's token disappeared; returns how many sessions it holds. They are freed by
+    /// [`SessionTable::reap_gone`] unless the token returns first (a Zenoh session that
+    /// dropped under load and reconnected declares the token again).
     pub(crate) fn learner_gone(&self, learner_id: &str) -> usize {
         let mut inner = lock(&self.inner);
         inner.alive.remove(learner_id);
-        Self::free_learner(&mut inner, learner_id)
+        let held = inner.learners.get(learner_id).map_or(0, |l| l.sessions.len());
+        if held > 0 {
+            inner.gone.insert(learner_id.to_owned(), Instant::now());
+        }
+        held
+    }
+
+    /// Frees the sessions of every learner whose token has been gone for longer than
+    /// `grace`; returns (learner, sessions freed) pairs.
+    pub(crate) fn reap_gone(&self, grace: Duration) -> Vec<(String, usize)> {
+        let mut inner = lock(&self.inner);
+        let overdue: Vec<String> = inner
+            .gone
+            .iter()
+            .filter(|(_, since)| since.elapsed() > grace)
+            .map(|(id, _)| id.clone())
+            .collect();
+        overdue
+            .into_iter()
+            .map(|id| {
+                inner.gone.remove(&id);
+                let freed = Self::free_learner(&mut inner, &id);
+                (id, freed)
+            })
+            .collect()
     }
 
     /// Frees the sessions of every learner that has held sessions for longer than `grace`
@@ -293,6 +326,10 @@ mod tests {
         assert_eq!(table.usage(), (6, 1));
         assert!(table.get("l", 1).is_some() && table.get("m", 1).is_none());
         assert_eq!(table.learner_gone("l"), 1);
+        assert_eq!(table.usage(), (6, 1), "kept through the return grace");
+        assert_eq!(table.reap_gone(Duration::from_secs(60)), vec![]);
+        std::thread::sleep(Duration::from_millis(1));
+        assert_eq!(table.reap_gone(Duration::ZERO), vec![("l".to_owned(), 1)]);
         assert_eq!(table.usage(), (8, 0));
         assert!(table.close("l", 1).is_err());
     }

@@ -296,7 +296,7 @@ async fn housekeeping(worker: Arc<Worker>, mut shutdown: Shutdown, _done: mpsc::
         tokio::select! {
             _ = ticks.tick() => {
                 worker.stats.tick();
-                worker.reap_tokenless();
+                worker.reap_learners();
             }
             () = shutdown.recv() => break,
         }
