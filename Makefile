@@ -31,15 +31,23 @@ zenohd: $(ZENOHD)
 $(ZENOHD):
 	$(CARGO) install zenohd --version =1.10.2 --locked --root .tools
 
+# The main job on one machine: train pattern_base with the fast PPO preset (about 11 minutes
+# on 2 idle cores; DEMO_STEPS to change), evaluate it and the three baselines on the same 10
+# held-out games, and write the report (figures 5.1, 5.2, 5.4, 5.5, learning curve, GIF).
+# Every command starts a local worker when none answers in the namespace.
+DEMO_STEPS ?= 24000000
+LOOKOUT := $(VENV)/bin/lookout
+DEMO_RUN := $(OUT)/runs/pattern_base__fast__demo
+
 demo: build venv
 	@mkdir -p $(OUT)
-	@echo ">> [demo] baselines on 10 seeded games, default profile (thesis)"
-	$(WORKER) baselines --env position_base --episodes 10 --seed 0 --png $(OUT)/demo.png
-	@echo ">> [demo] the same games, reference profile (the author's code)"
-	$(WORKER) baselines --env position_base --episodes 10 --seed 0 --profile reference
-	@echo ">> [demo] simulation speed"
-	$(WORKER) bench --env pattern_base --envs 64 --seconds 3
-	$(WORKER) bench --env pattern_base_maps --envs 64 --seconds 3
+	@echo ">> [demo] 1/3 train pattern_base, fast preset, $(DEMO_STEPS) steps"
+	$(LOOKOUT) train --env pattern_base --preset fast --steps $(DEMO_STEPS) --seed 0 --namespace demo --runs-dir $(OUT)/runs --run-name $(notdir $(DEMO_RUN))
+	@echo ">> [demo] 2/3 evaluate the policy and the baselines on 10 held-out games"
+	$(LOOKOUT) eval --model $(DEMO_RUN) --baseline entropy --baseline static-pattern --baseline random --episodes 10 --namespace demo --out $(OUT)/eval
+	@echo ">> [demo] 3/3 report"
+	$(LOOKOUT) report $(DEMO_RUN) $(OUT)/eval --out $(OUT)/report
+	@echo ">> [demo] done: $(OUT)/report/report.md"
 
 test: build venv test-rust test-python
 

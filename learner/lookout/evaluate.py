@@ -11,8 +11,8 @@ of robots in view, its return, and the field coverage: the steps every field cel
 camera's view (the heatmap of thesis figure 5.5; :data:`COVERAGE_CELLS_PER_M` cells per
 metre) and ``field_coverage``, the mean fraction of the field's cells in view per step.
 
-The result is one JSON document per policy (format :data:`EVAL_FORMAT`, written to
-``<run>/eval/`` for a model, ``out/eval/`` for a baseline, or ``--out``) and a markdown table.
+The result is one JSON document per policy (format :data:`EVAL_FORMAT`; see
+:func:`result_path` for where it goes) and a markdown table.
 """
 
 from __future__ import annotations
@@ -145,15 +145,20 @@ def markdown_table(results: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def default_out(args: EvalArgs, result: dict) -> Path:
-    """``<run>/eval/<preset>__<profile>__seed<S>.json`` for a model run, else
-    ``out/eval/<policy>__<preset>__<profile>__seed<S>.json``."""
-    logs = "__logs" if args.game_logs else ""
-    stem = f"{result['preset']}__{result['profile']}__seed{result['seed']}{logs}.json"
+def result_name(result: dict) -> str:
+    """``<policy>__<preset>__<profile>__seed<S>[__logs].json``: one file per evaluation."""
+    logs = "__logs" if result["game_logs"] else ""
+    return f"{result['policy']['name']}__{result['preset']}__{result['profile']}__seed{result['seed']}{logs}.json"
+
+
+def result_path(result: dict, out: Path | None) -> Path:
+    """Where a result goes: a model of a run folder into ``<run>/eval/``; anything else into
+    ``out`` (a folder, default ``out/eval``); ``out`` ending in ``.json`` is the file itself."""
+    if out is not None and out.suffix == ".json":
+        return out
     run = result["policy"].get("run")
-    if run:
-        return Path(run) / "eval" / stem
-    return Path("out") / "eval" / f"{result['policy']['name']}__{stem}"
+    folder = Path(run) / "eval" if run else (out or Path("out") / "eval")
+    return folder / result_name(result)
 
 
 # ----------------------------------------------------------------------------- configuration
@@ -446,7 +451,7 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=DEFAULT_EVAL_SEED, help="seed of the games (held out from training)")
     p.add_argument("--profile", choices=["default", "reference"], default="default")
     p.add_argument("--game-log", type=Path, action="append", default=[], help="recorded game (base path of .x3d + .json; repeatable)")
-    p.add_argument("--out", type=Path, default=None, help="JSON file (one policy) or folder (several) for the results")
+    p.add_argument("--out", type=Path, default=None, help="results folder (default out/eval; a run's model always writes into <run>/eval/) or, for one policy, a .json file")
     p.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
     p.add_argument("--local-workers", type=int, default=1, help="local workers to start when none answer (0: never)")
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="cpu")
@@ -484,10 +489,10 @@ def evaluate_all(args, policies: list[tuple[str, Any]], namespace: str, connect:
         except EvaluationError as err:
             log.error(">> [eval] %s", err)
             return 2
-        if args.out is None:
-            out = default_out(eval_args, result)
-        else:
-            out = args.out if len(policies) == 1 and args.out.suffix == ".json" else args.out / default_out(eval_args, result).name
+        if args.out is not None and args.out.suffix == ".json" and len(policies) > 1:
+            log.error(">> [eval] --out %s names one file, but %d policies were given: give a folder", args.out, len(policies))
+            return 2
+        out = result_path(result, args.out)
         log.info(">> [eval] %s -> %s (%.1f s)", result["policy"]["name"], write_result(result, out), result["wall_s"])
         results.append(result)
     print(json.dumps(results, indent=1) if args.json else markdown_table(results), end="" if not args.json else "\n")

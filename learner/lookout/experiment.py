@@ -165,8 +165,16 @@ def newest_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
     return path, steps
 
 
-def eval_path(run_dir: Path, grid: Grid, env: str) -> Path:
-    return run_dir / "eval" / f"{env}__{grid.profile}__seed{grid.eval_seed}.json"
+def evaluated(run_dir: Path, grid: Grid) -> bool:
+    """Whether the run has an evaluation of the grid's profile and eval seed."""
+    for path in (run_dir / "eval").glob("*.json"):
+        try:
+            result = json.loads(path.read_text())
+        except json.JSONDecodeError:
+            continue
+        if (result.get("profile"), result.get("seed"), result.get("game_logs")) == (grid.profile, grid.eval_seed, []):
+            return True
+    return False
 
 
 # ----------------------------------------------------------------------------- running
@@ -205,15 +213,15 @@ def train_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> N
     ))
 
 
-def evaluate_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
-    from lookout.evaluate import EvalArgs, evaluate, write_result
+def evaluate_cell(grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
+    from lookout.evaluate import EvalArgs, evaluate, result_path, write_result
 
     result = evaluate(EvalArgs(
         model=run_dir, episodes=grid.eval_episodes, seed=grid.eval_seed, profile=grid.profile,
         namespace=args.namespace, connect=args.connect, zenoh_config=args.zenoh_config,
         local_workers=args.local_workers,
     ))
-    write_result(result, eval_path(run_dir, grid, cell.env))
+    write_result(result, result_path(result, None))
 
 
 def run_grid(args: ExperimentArgs) -> Path:
@@ -234,9 +242,9 @@ def run_grid(args: ExperimentArgs) -> Path:
         else:
             log.info("%s: training %s (%s preset, %d steps)%s", prefix, cell.env, cell.ppo, cell.steps, " again" if status else "")
             train_cell(cell, grid, run_dir, args)
-        if grid.eval_episodes > 0 and not eval_path(run_dir, grid, cell.env).is_file():
+        if grid.eval_episodes > 0 and not evaluated(run_dir, grid):
             log.info("%s: evaluating on %d games", prefix, grid.eval_episodes)
-            evaluate_cell(cell, grid, run_dir, args)
+            evaluate_cell(grid, run_dir, args)
     log.info(">> [experiment] %s: %d cells done in %.0f s -> %s", grid.name, len(cells), time.perf_counter() - started, grid_dir)
     return grid_dir
 

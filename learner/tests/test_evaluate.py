@@ -83,7 +83,7 @@ def test_a_model_plays_the_games_deterministically_and_writes_its_result(worker,
     argv = ["eval", "--model", str(run), "--episodes", "3", "--seed", "5", "--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]
     assert cli.main(argv) == 0
     assert "| position_base__fast__0 | position_base | default | 3 |" in capsys.readouterr().out
-    written = run / "eval" / "position_base__default__seed5.json"
+    written = run / "eval" / "position_base__fast__0__position_base__default__seed5.json"
     first = json.loads(written.read_text())
     assert cli.main(argv) == 0
     second = json.loads(written.read_text())
