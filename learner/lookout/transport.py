@@ -41,6 +41,11 @@ log = logging.getLogger("lookout.transport")
 
 #: How often the watchdog checks the armed deadline, seconds.
 WATCHDOG_PERIOD_S = 0.05
+#: How long :meth:`Transport.close` waits for the Zenoh session to close, seconds. Closing
+#: waits for Zenoh's pending link set-ups, and one to a peer that accepts TCP but does not
+#: answer (a SIGSTOPped worker after its lease ran out) lasts Zenoh's ``open_timeout``
+#: (10 s), after which ``close()`` raises ``close operation timed out``.
+SESSION_CLOSE_TIMEOUT_S = 2.0
 
 # A Zenoh session left open with Python callbacks declared hangs the interpreter at exit:
 # zenoh-python runs callbacks on non-daemon threads, which `threading._shutdown` joins before
@@ -317,7 +322,9 @@ class Transport:
         return results
 
     def close(self) -> None:
-        """Stops the watchdog, undeclares everything and closes the session. Idempotent."""
+        """Stops the watchdog, undeclares everything and closes the session, waiting at most
+        :data:`SESSION_CLOSE_TIMEOUT_S` for Zenoh; never raises for a peer that hangs.
+        Idempotent."""
         if self._closed:
             return
         self._closed = True
@@ -330,7 +337,21 @@ class Transport:
                 entity.undeclare()
             except Exception as err:  # noqa: BLE001 - closing must not fail half way
                 log.debug("undeclare failed while closing: %s", err)
-        self.session.close()
+        closer = threading.Thread(target=self._close_session, name="lookout-zenoh-close", daemon=True)
+        closer.start()
+        closer.join(SESSION_CLOSE_TIMEOUT_S)
+        if closer.is_alive():
+            log.warning(
+                ">> [learner] the Zenoh session did not close within %g s (a peer that accepts "
+                "connections but does not answer, e.g. a stopped worker); it finishes in the background",
+                SESSION_CLOSE_TIMEOUT_S,
+            )
+
+    def _close_session(self) -> None:
+        try:
+            self.session.close()
+        except zenoh.ZError as err:
+            log.warning(">> [learner] the Zenoh session did not close cleanly: %s", err)
 
 
 def with_peer(err: DecodeError, peer: str) -> DecodeError:
