@@ -131,6 +131,14 @@ class Fleet:
             if isinstance(res, m.Closed):
                 log.info(">> [learner] worker %s is back; closed session %d it still held", wid, req.session_id)
 
+    def close_stale_of_alive(self) -> None:
+        """:meth:`close_stale` for every worker whose token is back now (restarted, or over a
+        hang or cut it survived), not only those :meth:`poll_events` saw return: a worker that
+        kept our dropped sessions has no slots for their envs until they are closed."""
+        self.returned |= (self.transport.alive() & self._stale.keys()) - self._excluded.keys()
+        if self.returned:
+            self.close_stale()
+
     # ----------------------------------------------------------------- opening
     def _open_request(self, indices: list[int], first_episodes: np.ndarray | None) -> m.OpenRequest:
         s_ = self.settings
@@ -281,6 +289,7 @@ class Fleet:
         namespace = self.transport.namespace
         last_log = 0.0
         while True:
+            self.close_stale_of_alive()
             answers = self.transport.worker_infos(min(2.0, s_.control_timeout_s))
             ours = codec.PROTOCOL_VERSION
             infos = [a for a in answers if isinstance(a, m.WorkerInfo) and a.protocol_version == ours]

@@ -170,9 +170,10 @@ class Transport:
                 self._departed.add(wid)
                 self._lost[wid] = "its liveliness token disappeared"
             else:
+                # A loss stays reported until take_lost(): a worker whose token is back before
+                # the learner looked (restarted under the same id) no longer has our sessions.
                 self._alive.add(wid)
                 self._departed.discard(wid)
-                self._lost.pop(wid, None)
                 self._joined.add(wid)
         self._event()
 

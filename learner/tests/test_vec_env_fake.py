@@ -473,6 +473,35 @@ def test_a_returning_worker_that_kept_our_session_has_it_closed(fake_workers, ca
         env.close()
 
 
+def test_a_token_that_went_and_came_back_between_steps_is_still_a_loss(fake_workers, caplog) -> None:
+    # A worker restarted under the same id looks like this: its token goes and comes back
+    # before the learner looks. The sessions it held are then dropped (a new instance has
+    # none), and closed on it in case it is the old instance after all.
+    a = fake_workers(worker_id="a", capacity=4)
+    fake_workers(worker_id="b", capacity=8)
+    env = make_env(fake_workers, 8)
+    caplog.set_level(logging.INFO, "lookout")
+    try:
+        env.reset()
+        env.step(zeros(8))
+        on_a = dict(env.placement())["a"]
+        kept = set(a.sessions)
+        events = env.transport.events
+        a.token.undeclare()
+        a.token = a.session.liveliness().declare_token(keyexpr.worker_token(a.ns, a.wid))
+        deadline = time.monotonic() + 5.0
+        while env.transport.events < events + 2:
+            assert time.monotonic() < deadline, "the learner did not see the token go and come back"
+            time.sleep(0.02)
+        _, _, dones, infos = env.step(zeros(8))
+        assert [i for i, info in enumerate(infos) if info.get("lookout.worker_lost")] == on_a
+        assert dones.sum() == len(on_a)
+        assert "worker a is back; closed session" in caplog.text
+        assert not kept & set(a.sessions)
+    finally:
+        env.close()
+
+
 def test_sessions_that_end_together_on_one_worker_are_merged(fake_workers) -> None:
     # a is lost just before step 5, the episode boundary: its envs reopen on b in the step
     # where b's own envs end, so both of b's sessions are at a boundary and become one.
