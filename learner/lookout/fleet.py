@@ -90,6 +90,8 @@ class Fleet:
         self.returned: set[str] = set()
         #: ``set_attr`` values, attribute name -> global env index -> JSON value.
         self.user_attrs: dict[str, dict[int, str]] = {}
+        #: Step errors for our sessions that named a ``seq`` we were not waiting for, ignored.
+        self.foreign_step_errors = 0
 
     # ----------------------------------------------------------------- events
     def has_events(self) -> bool:
@@ -98,7 +100,9 @@ class Fleet:
 
     def poll_events(self) -> None:
         """Takes liveliness/goodbye losses and step errors from the transport; a step error
-        for one of our sessions raises :class:`StepRefused`."""
+        for the last step request of one of our sessions raises :class:`StepRefused`. One
+        naming another ``seq`` refused a message that was not ours (garbage, or another
+        program publishing on our session's key): counted in :attr:`foreign_step_errors`."""
         self._events_seen = self.transport.events
         joined = self.transport.take_joined()
         self.joined |= joined
@@ -107,8 +111,13 @@ class Fleet:
             if any(s.worker_id == wid for s in self.sessions):
                 self.lost_workers[wid] = why
         for wid, err in self.transport.take_step_errors():
-            if any(s.session_id == err.session_id and s.worker_id == wid for s in self.sessions):
+            ours = [s for s in self.sessions if s.session_id == err.session_id and s.worker_id == wid]
+            if ours and ours[0].seq == err.seq:
                 raise StepRefused(wid, err.code.name, err.message)
+            if ours:
+                self.foreign_step_errors += 1
+                log.debug("ignoring a step error for seq %d of session %d (ours is at %d): %s",
+                          err.seq, err.session_id, ours[0].seq, err.message)
 
     def dead_sessions(self) -> list[tuple[Session, str]]:
         """Sessions on lost workers, with why."""

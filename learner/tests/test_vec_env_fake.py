@@ -19,8 +19,10 @@ from lookout import (
     ZenohVecEnv,
 )
 from lookout import codec, keyexpr
+from lookout import messages as m
 
 from conftest import free_port, loopback_config, unique_namespace
+from fake_worker import encode_step_error
 from toy_env import EPISODE_STEPS, toy_map, toy_obs
 
 def make_env(fakes, num_envs: int, **kwargs) -> ZenohVecEnv:
@@ -269,6 +271,24 @@ def test_a_refused_step_raises_at_once(fake_workers) -> None:
         with pytest.raises(StepRefused, match="BadRequest: expected 4 actions, got 3"):
             env.step(zeros(2))
         assert time.monotonic() - t0 < 3
+    finally:
+        env.close()
+
+
+def test_a_step_error_about_another_step_is_ignored(fake_workers) -> None:
+    a = fake_workers(capacity=4)
+    env = make_env(fake_workers, 2)
+    try:
+        env.reset()
+        env.step(zeros(2))
+        session = env._fleet.sessions[0]
+        forged = m.StepError(session.session_id, session.seq + 100, m.ErrorCode.BadRequest, "not about our step")
+        a.session.put(keyexpr.step_errors(a.ns, a.wid, env.learner_id, session.session_id), encode_step_error(forged))
+        deadline = time.monotonic() + 5.0
+        while env._fleet.foreign_step_errors == 0:
+            assert time.monotonic() < deadline, "the learner never took the step error"
+            env.step(zeros(2))
+        env.step(zeros(2))
     finally:
         env.close()
 
