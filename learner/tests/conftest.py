@@ -7,6 +7,8 @@ Test files, by group:
 - ``test_vec_env_fake.py``: ``ZenohVecEnv`` over real Zenoh against in-process Python fake
   workers (``fake_worker.py``): placement, auto-reset, seeding, worker loss, timeouts, errors,
   rebalancing onto joining and returning workers.
+- ``test_status.py``: ``lookout status`` and ``lookout workers list`` against real and fake
+  workers and live ``ZenohVecEnv`` learners (rows, other protocol versions, JSON, ``--watch``).
 - ``test_vec_env_contract.py``: the SB3 VecEnv contract, parametrised over a DummyVecEnv of
   the toy env, ZenohVecEnv over fake workers, and ZenohVecEnv over real ``lookout-worker``
   processes (the ``worker`` fixture; skipped when the binary or its daemon mode is missing).
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -115,12 +118,13 @@ class WorkerProcess:
 
     def __init__(
         self, binary: Path, namespace: str, endpoint: str, worker_id: str, capacity: int, threads: int | None,
-        connect: list[str] | None = None,
+        connect: list[str] | None = None, lease_ms: int = 1000,
     ) -> None:
         self.namespace, self.endpoint, self.worker_id = namespace, endpoint, worker_id
+        self.capacity = capacity
         args = [
             str(binary), "--namespace", namespace, "--id", worker_id, "--capacity", str(capacity),
-            "--listen", endpoint, "--no-multicast-scouting", "--lease-ms", "1000",
+            "--listen", endpoint, "--no-multicast-scouting", "--lease-ms", str(lease_ms),
         ]
         if threads is not None:
             args += ["--threads", str(threads)]
@@ -134,7 +138,10 @@ class WorkerProcess:
             self.proc.wait(timeout=10)
 
     def stop(self) -> None:
+        """SIGTERM, then SIGKILL after 10 s; a stopped (SIGSTOP) worker is continued first so
+        that it hears the SIGTERM."""
         if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGCONT)
             self.proc.terminate()
             try:
                 self.proc.wait(timeout=10)
@@ -151,7 +158,10 @@ def worker() -> Iterator[Callable[..., WorkerProcess]]:
     ``start(capacity=16)`` returns a :class:`WorkerProcess` once its info queryable answers;
     ``start.namespace`` and ``start.endpoints`` are what a learner passes. ``connect=[...]``
     makes the worker connect to those endpoints too (a learner that listens, for a worker that
-    joins mid-run).
+    joins mid-run). ``lease_ms`` is the Zenoh lease the worker announces (how long a hung
+    worker goes unnoticed by its peers); ``worker_id`` and ``endpoint`` start a worker under
+    an id and on an endpoint used before (a restarted worker; the endpoint is not listed
+    twice).
     """
     reason = skip_reason()
     if reason:
@@ -162,11 +172,16 @@ def worker() -> Iterator[Callable[..., WorkerProcess]]:
     procs: list[WorkerProcess] = []
     counter = itertools.count()
 
-    def start(capacity: int = 16, threads: int | None = None, connect: list[str] | None = None) -> WorkerProcess:
-        endpoint = f"tcp/127.0.0.1:{free_port()}"
-        proc = WorkerProcess(binary, namespace, endpoint, f"w{next(counter)}", capacity, threads, connect)
+    def start(
+        capacity: int = 16, threads: int | None = None, connect: list[str] | None = None, lease_ms: int = 1000,
+        worker_id: str | None = None, endpoint: str | None = None,
+    ) -> WorkerProcess:
+        endpoint = endpoint or f"tcp/127.0.0.1:{free_port()}"
+        worker_id = worker_id or f"w{next(counter)}"
+        proc = WorkerProcess(binary, namespace, endpoint, worker_id, capacity, threads, connect, lease_ms)
         procs.append(proc)
-        start.endpoints.append(endpoint)
+        if endpoint not in start.endpoints:
+            start.endpoints.append(endpoint)
         _wait_listening(endpoint, proc)
         return proc
 
