@@ -237,7 +237,7 @@ def train(open_env, burst_for=None):
     return ledger, weights, dropped, started[0][0] if started else None
 
 
-def test_a_burst_of_malformed_messages_changes_nothing(worker, open_env, info_probe, learner_log, fault_table) -> None:
+def test_a_burst_of_malformed_messages_changes_nothing(worker, open_env, info_probe, learner_log, caplog, fault_table) -> None:
     ids = [worker(capacity=8).worker_id, worker(capacity=8).worker_id]
     clean, clean_weights, clean_dropped, _ = train(open_env)
     before = {wid: info_probe()[wid].dropped_messages for wid in ids}
@@ -253,8 +253,10 @@ def test_a_burst_of_malformed_messages_changes_nothing(worker, open_env, info_pr
     assert all(bool((a == b).all()) for a, b in zip(clean_weights, dirty_weights, strict=True))
     assert clean_dropped == (0, 0)
     assert dirty_dropped == (burst.result_puts, burst.foreign_step_errors)
-    goodbye_warning = learner_log("ignoring a malformed goodbye")
+    learner_log("ignoring a malformed goodbye")
     learner_log("ignoring a malformed step error")
+    malformed_events = 2 * LEARNER_EVENT_GARBAGE * len(burst.sessions)
+    assert sum("ignoring a malformed" in r.getMessage() for r in caplog.records) >= malformed_events
     counted: dict[str, int] = {}
 
     def all_counted() -> bool:
@@ -273,7 +275,8 @@ def test_a_burst_of_malformed_messages_changes_nothing(worker, open_env, info_pr
         f"{INFO_GARBAGE * len(ids)} info queries, {learner_puts} results / step errors / goodbyes to the "
         "learner, a ghost worker token",
         "no change to the run: the same episode returns and policy weights as the run without the burst; "
-        f"warnings like `{goodbye_warning.getMessage()[:60]}...`",
+        "one warning `ignoring a malformed goodbye on <key>: ...` / `ignoring a malformed step error from "
+        f"worker <id>: ...` per malformed goodbye or step error ({malformed_events} sent)",
         None,
         dirty.lost_env_steps,
         f"sent while the learner took vector steps {BURST_START // NUM_ENVS}..{burst.finished_at_step} "
