@@ -36,7 +36,7 @@ NUM_ENVS = 8
 N_STEPS = 64
 TOTAL_STEPS = NUM_ENVS * N_STEPS * 2
 #: The burst starts after this many env steps; training waits for its end after ``BURST_END``.
-BURST_START, BURST_END = NUM_ENVS * 8, NUM_ENVS * 126
+BURST_START, BURST_END = NUM_ENVS * 8, NUM_ENVS * 120
 #: Longest the burst may take, seconds (training waits for it at ``BURST_END``).
 BURST_TIMEOUT_S = 60.0
 #: A ``seq`` no run reaches: refusals naming it cannot be about the step in flight.
