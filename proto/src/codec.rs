@@ -28,8 +28,9 @@ mod sealed {
 /// Implemented by [`WorkerInfo`](crate::WorkerInfo), [`ControlRequest`](crate::ControlRequest),
 /// [`ControlReply`](crate::ControlReply), [`StepRequest`](crate::StepRequest),
 /// [`StepReply`](crate::StepReply), [`StepError`](crate::StepError),
-/// [`Goodbye`](crate::Goodbye), [`RobotState`](crate::RobotState) and
-/// [`NeckGoal`](crate::NeckGoal); sealed, because the set is the protocol.
+/// [`Goodbye`](crate::Goodbye), [`RobotState`](crate::RobotState),
+/// [`NeckGoal`](crate::NeckGoal) and [`LearnerInfo`](crate::LearnerInfo); sealed, because the
+/// set is the protocol.
 pub trait Message: Serialize + DeserializeOwned + sealed::Sealed {
     /// The kind byte this message carries in its header.
     const KIND: MessageKind;
@@ -52,7 +53,8 @@ messages!(
     StepError,
     Goodbye,
     RobotState,
-    NeckGoal
+    NeckGoal,
+    LearnerInfo
 );
 
 /// Encodes `message` (header + body) into a new buffer. On the hot path prefer

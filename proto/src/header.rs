@@ -37,11 +37,13 @@ pub enum MessageKind {
     RobotState = 8,
     /// [`NeckGoal`](crate::NeckGoal), the output of the head-behaviour node.
     NeckGoal = 9,
+    /// [`LearnerInfo`](crate::LearnerInfo), the reply of a learner's info queryable.
+    LearnerInfo = 10,
 }
 
 impl MessageKind {
     /// Every kind, in byte order.
-    pub const ALL: [MessageKind; 9] = [
+    pub const ALL: [MessageKind; 10] = [
         MessageKind::WorkerInfo,
         MessageKind::ControlRequest,
         MessageKind::ControlReply,
@@ -51,6 +53,7 @@ impl MessageKind {
         MessageKind::Goodbye,
         MessageKind::RobotState,
         MessageKind::NeckGoal,
+        MessageKind::LearnerInfo,
     ];
 
     /// The kind with wire byte `byte`, or `None` for a byte no message uses.
@@ -75,6 +78,7 @@ impl MessageKind {
             MessageKind::Goodbye => "Goodbye",
             MessageKind::RobotState => "RobotState",
             MessageKind::NeckGoal => "NeckGoal",
+            MessageKind::LearnerInfo => "LearnerInfo",
         }
     }
 }
@@ -156,7 +160,7 @@ mod tests {
             assert_eq!(MessageKind::from_u8(kind.as_u8()), Some(kind));
         }
         assert_eq!(MessageKind::from_u8(0), None);
-        assert_eq!(MessageKind::from_u8(10), None);
+        assert_eq!(MessageKind::from_u8(11), None);
     }
 
     #[test]
@@ -174,8 +178,8 @@ mod tests {
             Err(DecodeError::VersionMismatch { ours: 1, theirs: 2 })
         );
         assert_eq!(
-            Header::parse(b"LKT\0\x01\x00\x0a"),
-            Err(DecodeError::UnknownKind(10))
+            Header::parse(b"LKT\0\x01\x00\x0b"),
+            Err(DecodeError::UnknownKind(11))
         );
     }
 }

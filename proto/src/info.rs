@@ -1,4 +1,5 @@
-//! Worker presence: the info queryable's reply and the shutdown notice.
+//! Presence: what a worker and a learner say about themselves (their info queryables' replies)
+//! and a worker's shutdown notice.
 
 use serde::{Deserialize, Serialize};
 
@@ -42,6 +43,58 @@ pub struct WorkerInfo {
     pub uptime_s: f64,
 }
 
+/// What a learner says about itself: the reply of its info queryable
+/// ([`keyexpr::learner_info`](crate::keyexpr::learner_info)), which `lookout status` shows.
+/// Nothing depends on it for correctness; a learner of an older release has no such queryable.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LearnerInfo {
+    /// The learner's id, the `<lid>` of its keys (a valid key segment).
+    #[serde(deserialize_with = "text::string")]
+    pub learner_id: String,
+    /// The learner's package version, e.g. `"0.1.0"`.
+    #[serde(deserialize_with = "text::string")]
+    pub version: String,
+    /// The [`PROTOCOL_VERSION`](crate::PROTOCOL_VERSION) the learner speaks.
+    pub protocol_version: u16,
+    /// Host name of the machine the learner runs on.
+    #[serde(deserialize_with = "text::string")]
+    pub host: String,
+    /// Operating-system process id of the learner.
+    pub pid: u32,
+    /// The preset its envs run, as in [`OpenRequest::preset`](crate::OpenRequest::preset).
+    #[serde(deserialize_with = "text::string")]
+    pub preset: String,
+    /// Envs in the learner's vector.
+    pub num_envs: u32,
+    /// Its open sessions, one entry per session (a worker may host several).
+    pub sessions: Vec<LearnerSession>,
+    /// Env steps taken since the learner started (one vector step of N envs counts N).
+    pub env_steps_total: u64,
+    /// Recent throughput, env steps per second (over the last few seconds).
+    pub env_steps_per_s: f64,
+    /// Step replies counted and dropped (malformed, late, duplicate) since the learner started.
+    pub dropped_messages: u64,
+    /// Times a worker hosting sessions of the learner was lost (a worker lost twice counts
+    /// twice).
+    pub lost_workers: u64,
+    /// Envs moved to another worker by rebalancing since the learner started.
+    pub moved_envs: u64,
+    /// Seconds since the learner started.
+    pub uptime_s: f64,
+}
+
+/// One open session of a learner, as its [`LearnerInfo`] lists it.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LearnerSession {
+    /// The worker hosting the session.
+    #[serde(deserialize_with = "text::string")]
+    pub worker_id: String,
+    /// The session's id, as in the session's keys.
+    pub session_id: u64,
+    /// Env slots the session holds on that worker.
+    pub envs: u32,
+}
+
 /// A worker shutting down (SIGTERM/SIGINT), published on
 /// [`keyexpr::worker_goodbye`](crate::keyexpr::worker_goodbye) before its liveliness token is
 /// withdrawn, so learners reopen its sessions elsewhere without waiting for a timeout.
@@ -78,6 +131,31 @@ mod tests {
             uptime_s: 1.0,
         };
         assert_eq!(decode::<WorkerInfo>(&encode(&info)), Ok(info));
+    }
+
+    #[test]
+    fn learner_info_round_trips() {
+        let info = LearnerInfo {
+            learner_id: "l".into(),
+            version: "0.1.0".into(),
+            protocol_version: 1,
+            host: "h".into(),
+            pid: 7,
+            preset: "fast".into(),
+            num_envs: 3,
+            sessions: vec![LearnerSession {
+                worker_id: "w".into(),
+                session_id: 1,
+                envs: 3,
+            }],
+            env_steps_total: 30,
+            env_steps_per_s: 1.5,
+            dropped_messages: 0,
+            lost_workers: 1,
+            moved_envs: 2,
+            uptime_s: 4.0,
+        };
+        assert_eq!(decode::<LearnerInfo>(&encode(&info)), Ok(info));
     }
 
     #[test]

@@ -20,6 +20,8 @@
 //! | [`learner_step_errors`]  | `lookout/<ns>/worker/*/session/<lid>/*/errors`          |
 //! | [`learner_token`]        | `lookout/<ns>/learner/<lid>` (liveliness)               |
 //! | [`learner_tokens`]       | `lookout/<ns>/learner/*`                                |
+//! | [`learner_info`]         | `lookout/<ns>/learner/<lid>/info` (queryable)           |
+//! | [`learner_infos`]        | `lookout/<ns>/learner/*/info`                           |
 //! | [`robot_state`]          | `lookout/<ns>/robot/<rid>/state` (pub/sub)              |
 //! | [`neck_goal`]            | `lookout/<ns>/robot/<rid>/neck_goal` (pub/sub)          |
 //!
@@ -189,6 +191,17 @@ pub fn learner_tokens(ns: &str) -> String {
     key(ns, &["learner", "*"])
 }
 
+/// `lookout/<ns>/learner/<lid>/info`: a learner's info queryable
+/// (replies [`LearnerInfo`](crate::LearnerInfo)).
+pub fn learner_info(ns: &str, learner_id: &str) -> String {
+    key(ns, &["learner", learner_id, "info"])
+}
+
+/// `lookout/<ns>/learner/*/info`: every learner's info queryable.
+pub fn learner_infos(ns: &str) -> String {
+    key(ns, &["learner", "*", "info"])
+}
+
 /// `lookout/<ns>/robot/<rid>/state`: where a robot publishes its
 /// [`RobotState`](crate::RobotState) for the head-behaviour node; `<rid>` is the robot's id.
 pub fn robot_state(ns: &str, robot_id: &str) -> String {
@@ -331,6 +344,8 @@ mod tests {
             ),
             (learner_token("ns", "l1"), "lookout/ns/learner/l1"),
             (learner_tokens("ns"), "lookout/ns/learner/*"),
+            (learner_info("ns", "l1"), "lookout/ns/learner/l1/info"),
+            (learner_infos("ns"), "lookout/ns/learner/*/info"),
             (robot_state("ns", "r1"), "lookout/ns/robot/r1/state"),
             (neck_goal("ns", "r1"), "lookout/ns/robot/r1/neck_goal"),
         ];

@@ -9,7 +9,8 @@
 //! - `codec`: [`encode`], [`encode_into`], [`decode`], [`peek_header`], the [`Message`] trait
 //!   and [`MAX_MESSAGE_BYTES`].
 //! - `error`: [`DecodeError`], what can go wrong reading bytes from the network.
-//! - `info`: worker presence messages, [`WorkerInfo`] and [`Goodbye`].
+//! - `info`: presence messages, [`WorkerInfo`], [`LearnerInfo`] (with [`LearnerSession`]) and
+//!   [`Goodbye`].
 //! - `control`: control-plane requests, [`ControlRequest`] and its request structs.
 //! - `reply`: control-plane replies, [`ControlReply`], [`ErrorReply`] and [`ErrorCode`].
 //! - `spec`: [`EnvSpec`] (spaces of a session) and [`ObservationBatch`].
@@ -39,12 +40,12 @@
 //! |--------|------|--------------------|-----------------------------------------------|
 //! | 0      | 4    | magic              | `4C 4B 54 00` (`b"LKT\0"`, [`MAGIC`])          |
 //! | 4      | 2    | `protocol_version` | `u16` little-endian, [`PROTOCOL_VERSION`] = 1 |
-//! | 6      | 1    | `kind`             | `u8`, [`MessageKind`] (1 ..= 9, table below)  |
+//! | 6      | 1    | `kind`             | `u8`, [`MessageKind`] (1 ..= 10, table below) |
 //! | 7      | ...  | body               | the message, encoded as described next        |
 //!
 //! Kinds: 1 [`WorkerInfo`], 2 [`ControlRequest`], 3 [`ControlReply`], 4 [`StepRequest`],
-//! 5 [`StepReply`], 6 [`StepError`], 7 [`Goodbye`], 8 [`RobotState`], 9 [`NeckGoal`]; 0 is
-//! never used.
+//! 5 [`StepReply`], 6 [`StepError`], 7 [`Goodbye`], 8 [`RobotState`], 9 [`NeckGoal`],
+//! 10 [`LearnerInfo`]; 0 is never used.
 //!
 //! The body is bincode 2 (serde) with fixed-width little-endian integers and no padding:
 //! the fields of a struct in declaration order, each encoded as
@@ -96,7 +97,7 @@ pub use crate::{
     error::DecodeError,
     head::{BasePose, GoalStatus, NeckGoal, ObjectEstimate, RobotState},
     header::{Header, MessageKind, HEADER_LEN, MAGIC, PROTOCOL_VERSION},
-    info::{Goodbye, WorkerInfo},
+    info::{Goodbye, LearnerInfo, LearnerSession, WorkerInfo},
     keyexpr::{validate_segment, KeyError},
     reply::{
         AttrReply, ControlReply, ErrorCode, ErrorReply, EvaluateReply, GameResult, OpenReply, RenderReply,

@@ -43,6 +43,7 @@ pub fn reencode_as(kind: MessageKind, bytes: &[u8]) -> Result<Vec<u8>, DecodeErr
         MessageKind::Goodbye => re::<Goodbye>(bytes),
         MessageKind::RobotState => re::<RobotState>(bytes),
         MessageKind::NeckGoal => re::<NeckGoal>(bytes),
+        MessageKind::LearnerInfo => re::<LearnerInfo>(bytes),
     }
 }
 
@@ -316,6 +317,36 @@ pub fn all() -> Vec<Sample> {
                 pan_rad: 0.5,
                 tilt_rad: -0.25,
                 status: GoalStatus::Active,
+            },
+        ),
+        sample(
+            "learner_info",
+            LearnerInfo {
+                learner_id: LEARNER.into(),
+                version: "0.1.0".into(),
+                protocol_version: 1,
+                host: "gpu-box".into(),
+                pid: 4242,
+                preset: "pattern_base".into(),
+                num_envs: 12,
+                sessions: vec![
+                    LearnerSession {
+                        worker_id: "w-0".into(),
+                        session_id: SESSION,
+                        envs: 8,
+                    },
+                    LearnerSession {
+                        worker_id: "w-1".into(),
+                        session_id: 43,
+                        envs: 4,
+                    },
+                ],
+                env_steps_total: 987_654,
+                env_steps_per_s: 2048.75,
+                dropped_messages: 2,
+                lost_workers: 1,
+                moved_envs: 3,
+                uptime_s: 60.5,
             },
         ),
     ]

@@ -4,8 +4,8 @@
 
 use libfuzzer_sys::fuzz_target;
 use lookout_proto::{
-    decode, encode, peek_header, ControlReply, ControlRequest, Goodbye, Message, StepError,
-    StepReply, StepRequest, WorkerInfo,
+    decode, encode, peek_header, ControlReply, ControlRequest, Goodbye, LearnerInfo, Message,
+    StepError, StepReply, StepRequest, WorkerInfo,
 };
 
 fn check<M: Message>(data: &[u8]) {
@@ -23,4 +23,5 @@ fuzz_target!(|data: &[u8]| {
     check::<StepReply>(data);
     check::<StepError>(data);
     check::<Goodbye>(data);
+    check::<LearnerInfo>(data);
 });
