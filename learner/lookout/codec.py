@@ -5,8 +5,9 @@ Layout of every message: ``b"LKT\\0"``, ``u16`` protocol version, ``u8`` kind, t
 In the body a ``String`` is a ``u64`` length + UTF-8, a ``Vec<T>`` a ``u64`` count + elements,
 an ``Option<T>`` a ``u8`` tag + value, an enum a ``u32`` variant index + payload.
 
-The learner *encodes* what it sends (control requests, :class:`StepRequestEncoder`) and
-*decodes* what it receives (worker info, control replies, step replies and errors, goodbyes).
+The learner *encodes* what it sends (control requests, :class:`StepRequestEncoder`, its own
+``LearnerInfo``) and *decodes* what it receives (worker info, control replies, step replies and
+errors, goodbyes, other learners' info for ``lookout status``).
 The hot path is numpy-only: :func:`decode_step_reply` walks the eight arrays of a
 ``StepReply`` with ``numpy.frombuffer`` at computed offsets (no Python object per env), and
 :class:`StepRequestEncoder` writes actions into one preallocated ``bytearray``. Control messages
@@ -60,6 +61,8 @@ class Kind(enum.IntEnum):
     #: sends or receives them, but knows their kind bytes.
     RobotState = 8
     NeckGoal = 9
+    #: A learner's description of itself (``proto/src/info.rs``), for ``lookout status``.
+    LearnerInfo = 10
 
 
 _HEADER = struct.Struct("<4sHB")
@@ -294,6 +297,16 @@ def encode_control_request(req: m.ControlRequest) -> bytes:
     return w.bytes()
 
 
+def encode_learner_info(info: m.LearnerInfo) -> bytes:
+    """Encodes a ``LearnerInfo`` (kind 10), the reply of this learner's info queryable."""
+    w = Writer(Kind.LearnerInfo).string(info.learner_id).string(info.version).u16(info.protocol_version)
+    w.string(info.host).u32(info.pid).string(info.preset).u32(info.num_envs).u64(len(info.sessions))
+    for s in info.sessions:
+        w.string(s.worker_id).u64(s.session_id).u32(s.envs)
+    w.u64(info.env_steps_total).f64(info.env_steps_per_s).u64(info.dropped_messages)
+    return w.u64(info.lost_workers).u64(info.moved_envs).f64(info.uptime_s).bytes()
+
+
 # Offsets of a StepRequest: session_id 7, seq 15, actions count 23, data 31.
 _STEP_REQUEST_PREFIX = struct.Struct("<4sHBQQQ")
 STEP_REQUEST_ACTIONS_AT = 31
@@ -367,6 +380,37 @@ def decode_worker_info(buf: bytes) -> m.WorkerInfo:
         env_steps_total=r.u64(),
         env_steps_per_s=r.f64(),
         dropped_messages=r.u64(),
+        uptime_s=r.f64(),
+    )
+    r.finish()
+    return info
+
+
+# A LearnerSession: worker_id (u64 length + bytes), session_id u64, envs u32.
+_LEARNER_SESSION_MIN_BYTES = 8 + 8 + 4
+
+
+def decode_learner_info(buf: bytes) -> m.LearnerInfo:
+    """Decodes a ``LearnerInfo`` (kind 10): what ``lookout status`` shows of a learner."""
+    check_header(buf, Kind.LearnerInfo)
+    r = Reader(buf)
+    learner_id, version, protocol_version, host = r.string(), r.string(), r.u16(), r.string()
+    pid, preset, num_envs = r.u32(), r.string(), r.u32()
+    sessions = [m.LearnerSession(r.string(), r.u64(), r.u32()) for _ in range(r.count(_LEARNER_SESSION_MIN_BYTES))]
+    info = m.LearnerInfo(
+        learner_id=learner_id,
+        version=version,
+        protocol_version=protocol_version,
+        host=host,
+        pid=pid,
+        preset=preset,
+        num_envs=num_envs,
+        sessions=sessions,
+        env_steps_total=r.u64(),
+        env_steps_per_s=r.f64(),
+        dropped_messages=r.u64(),
+        lost_workers=r.u64(),
+        moved_envs=r.u64(),
         uptime_s=r.f64(),
     )
     r.finish()

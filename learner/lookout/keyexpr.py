@@ -113,6 +113,16 @@ def learner_tokens(ns: str) -> str:
     return _key(ns, "learner", "*")
 
 
+def learner_info(ns: str, learner_id: str) -> str:
+    """``lookout/<ns>/learner/<lid>/info``: a learner's info queryable (``lookout status``)."""
+    return _key(ns, "learner", learner_id, "info")
+
+
+def learner_infos(ns: str) -> str:
+    """``lookout/<ns>/learner/*/info``: every learner's info queryable."""
+    return _key(ns, "learner", "*", "info")
+
+
 def robot_state(ns: str, robot_id: str) -> str:
     """``lookout/<ns>/robot/<rid>/state``: a robot's world-model state (the deploy node reads it)."""
     return _key(ns, "robot", robot_id, "state")

@@ -69,6 +69,35 @@ class WorkerInfo:
 
 
 @dataclass
+class LearnerSession:
+    """One open session of a learner, as its :class:`LearnerInfo` lists it."""
+
+    worker_id: str
+    session_id: int
+    envs: int
+
+
+@dataclass
+class LearnerInfo:
+    """A learner's description of itself (reply of its info queryable, for ``lookout status``)."""
+
+    learner_id: str
+    version: str
+    protocol_version: int
+    host: str
+    pid: int
+    preset: str
+    num_envs: int
+    sessions: list[LearnerSession]
+    env_steps_total: int
+    env_steps_per_s: float
+    dropped_messages: int
+    lost_workers: int
+    moved_envs: int
+    uptime_s: float
+
+
+@dataclass
 class Goodbye:
     """A worker shutting down."""
 

@@ -91,6 +91,16 @@ def test_step_request_encoder_reuses_its_buffer_and_casts() -> None:
     assert bytes(enc.encode(7, big[1:4, ::2])) == golden("step_request")
 
 
+def test_learner_info() -> None:
+    info = m.LearnerInfo(
+        LEARNER, "0.1.0", 1, "gpu-box", 4242, "pattern_base", 12,
+        [m.LearnerSession("w-0", SESSION, 8), m.LearnerSession("w-1", 43, 4)],
+        987654, 2048.75, 2, 1, 3, 60.5,
+    )
+    assert codec.encode_learner_info(info) == golden("learner_info")
+    assert codec.decode_learner_info(golden("learner_info")) == info
+
+
 # --------------------------------------------------------------------------- worker-sent
 def test_worker_info() -> None:
     info = codec.decode_worker_info(golden("worker_info"))
@@ -189,6 +199,7 @@ def test_episode_dtype_matches_the_rust_docs() -> None:
 # --------------------------------------------------------------------------- bad input
 DECODERS = {
     "worker_info": codec.decode_worker_info,
+    "learner_info": codec.decode_learner_info,
     "control_reply_opened": codec.decode_control_reply,
     "control_reply_reset": codec.decode_control_reply,
     "control_reply_attr": codec.decode_control_reply,
@@ -228,10 +239,10 @@ def test_another_protocol_version_names_both_versions() -> None:
 def test_wrong_and_unknown_kinds_are_named() -> None:
     with pytest.raises(errors.WrongKind, match=r"expected StepReply \(kind 5\), found Goodbye \(kind 7\)"):
         codec.decode_step_reply(golden("goodbye"))
-    for bad in (0, 10, 255):
+    for bad in (0, 11, 255):
         data = bytearray(golden("goodbye"))
         data[6] = bad
-        with pytest.raises(errors.UnknownKind, match=f"byte {bad} \\(this peer knows kinds 1 to 9\\)"):
+        with pytest.raises(errors.UnknownKind, match=f"byte {bad} \\(this peer knows kinds 1 to 10\\)"):
             codec.decode_goodbye(bytes(data))
 
 
