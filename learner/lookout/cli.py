@@ -8,6 +8,7 @@
 - ``lookout report RUNS/EVALS... --out DIR``: markdown report folder with the thesis' figures.
 - ``lookout workers start --count N``: worker daemons for this host, in the foreground.
 - ``lookout workers list``: who answers in a namespace.
+- ``lookout status [--watch]``: every worker and learner of a namespace, live.
 - ``lookout version``: package and protocol versions.
 
 Commands in :data:`COMMAND_MODULES` live in their own modules.
@@ -32,6 +33,7 @@ COMMAND_MODULES: dict[str, str] = {
     "eval": "lookout.evaluate",
     "experiment": "lookout.experiment",
     "report": "lookout.report",
+    "status": "lookout.status",
 }
 
 
@@ -42,34 +44,10 @@ def zenoh_args(parser: argparse.ArgumentParser) -> None:
 
 
 def workers_list(args: argparse.Namespace) -> int:
-    """Prints every worker that answers in the namespace."""
-    from lookout.errors import DecodeError
-    from lookout.transport import Transport, make_config
-    from lookout.vec_env import default_learner_id
+    """Prints every worker that answers in the namespace: the workers table of ``lookout status``."""
+    from lookout.status import list_workers
 
-    transport = Transport(args.namespace, default_learner_id(), make_config(args.config, args.connect))
-    try:
-        answers = []
-        for _ in range(max(1, int(args.wait_s / 0.25))):
-            answers = transport.worker_infos(2.0)
-            if answers:
-                break
-            time.sleep(0.25)
-    finally:
-        transport.close()
-    if not answers:
-        print(f">> [lookout] no workers answer in namespace {args.namespace!r}", file=sys.stderr)
-        return 1
-    print(f"{'worker':24} {'host':16} {'version':8} {'proto':5} {'cores':5} {'free/cap':9} {'sessions':8} {'env-steps/s':>12}")
-    for a in answers:
-        if isinstance(a, DecodeError):
-            print(f"{'?':24} {str(a)}")
-            continue
-        print(
-            f"{a.worker_id:24} {a.host:16} {a.version:8} {a.protocol_version:<5} {a.cores:<5} "
-            f"{f'{a.free_slots}/{a.capacity}':9} {a.sessions:<8} {a.env_steps_per_s:>12.0f}"
-        )
-    return 0
+    return list_workers(args)
 
 
 def workers_start(args: argparse.Namespace) -> int:

@@ -80,6 +80,8 @@ class Fleet:
         self.spec: m.EnvSpec | None = None
         #: Workers with open sessions that were lost, with why (until the sessions are dropped).
         self.lost_workers: dict[str, str] = {}
+        #: Times a worker hosting sessions of ours was lost (``LearnerInfo.lost_workers``).
+        self.worker_losses = 0
         self._excluded: dict[str, str] = {}  # worker id -> why it is not used again
         self._session_ids = itertools.count(1)
         self._events_seen = -1
@@ -239,6 +241,7 @@ class Fleet:
     def reopen(self, dead: list[tuple[Session, str]], target: np.ndarray) -> list[Session]:
         """Drops the sessions of lost workers and reopens their envs elsewhere, env ``i`` at
         episode ``target[i]`` (the new sessions still need a reset)."""
+        self.worker_losses += len({s.worker_id for s, _ in dead})
         indices = np.sort(np.concatenate([s.env_indices for s, _ in dead]))
         for s, why in dead:
             log.warning(

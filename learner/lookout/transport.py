@@ -3,7 +3,10 @@
 One :class:`Transport` per ``ZenohVecEnv`` owns one Zenoh session and, on it:
 
 - the learner's liveliness token ``lookout/<ns>/learner/<lid>`` (a worker frees every session
-  of a learner whose token disappears);
+  of a learner whose token disappears), unless it only looks (``announce=False``: ``lookout
+  status`` and ``lookout workers list`` hold no sessions);
+- the learner's info queryable ``lookout/<ns>/learner/<lid>/info``, when given an ``info``
+  function: it answers a ``LearnerInfo`` for ``lookout status``;
 - a liveliness subscriber on the worker tokens (``history=True``) and a goodbye subscriber:
   a token's ``DELETE`` or a ``Goodbye`` marks the worker lost, a ``PUT`` marks it joined (the
   learner then looks for a rebalance, see :mod:`lookout.rebalance`);
@@ -12,7 +15,7 @@ One :class:`Transport` per ``ZenohVecEnv`` owns one Zenoh session and, on it:
 - a watchdog thread that enforces the step deadline without per-step cost: ``recv()`` has no
   timeout, so when the armed deadline passes, or a worker is lost or refuses a step while the
   learner waits, an empty sample is put on the learner's own results key, which wakes the
-  blocked ``recv()``.
+  blocked ``recv()``. It also samples the learner's :class:`lookout.meter.StepMeter`.
 
 Control requests are ``session.get`` queries with a timeout; both reply arms are handled.
 """
@@ -27,7 +30,7 @@ import threading
 import time
 import weakref
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +39,7 @@ import zenoh
 from lookout import codec, keyexpr
 from lookout import messages as m
 from lookout.errors import DecodeError, ProtocolVersionMismatch, WorkerErrorReply, WorkerTimeout
+from lookout.meter import StepMeter
 
 log = logging.getLogger("lookout.transport")
 
@@ -119,7 +123,16 @@ def make_config(
 class Transport:
     """One Zenoh session of a learner and everything it declares (see the module docs)."""
 
-    def __init__(self, namespace: str, learner_id: str, config: zenoh.Config) -> None:
+    def __init__(
+        self,
+        namespace: str,
+        learner_id: str,
+        config: zenoh.Config,
+        *,
+        info: Callable[[], m.LearnerInfo] | None = None,
+        meter: StepMeter | None = None,
+        announce: bool = True,
+    ) -> None:
         self.namespace = keyexpr.validate_segment(namespace)
         self.learner_id = keyexpr.validate_segment(learner_id)
         self._lock = threading.Lock()
@@ -134,12 +147,16 @@ class Transport:
         self._deadline: float | None = None
         self._woken = False
         self._closed = False
+        self._info, self._meter = info, meter
         ns, lid = self.namespace, self.learner_id
         self._wake_key = keyexpr.step_results(ns, "_wake", lid, 0)
         self.session = zenoh.open(config)
         try:
             live = self.session.liveliness()
-            self._token = live.declare_token(keyexpr.learner_token(ns, lid))
+            self._token = live.declare_token(keyexpr.learner_token(ns, lid)) if announce else None
+            self._info_queryable = (
+                self.session.declare_queryable(keyexpr.learner_info(ns, lid), self._on_info) if info else None
+            )
             self._results = self.session.declare_subscriber(keyexpr.learner_step_results(ns, lid))
             self._errors = self.session.declare_subscriber(
                 keyexpr.learner_step_errors(ns, lid), self._on_step_error
@@ -199,8 +216,20 @@ class Transport:
         self._step_errors.append((wid, err))
         self._event()
 
+    def _on_info(self, query: zenoh.Query) -> None:
+        assert self._info is not None
+        try:
+            payload = codec.encode_learner_info(self._info())
+        except Exception as err:  # noqa: BLE001 - a status query must never break the learner
+            log.warning("could not describe this learner for an info query: %s", err)
+            query.reply_err(f"learner {self.learner_id} could not describe itself: {err}")
+            return
+        query.reply(keyexpr.learner_info(self.namespace, self.learner_id), payload)
+
     def _watch(self) -> None:
         while not self._stop.wait(WATCHDOG_PERIOD_S):
+            if self._meter is not None:
+                self._meter.sample(time.monotonic())
             deadline = self._deadline
             if deadline is not None and not self._woken and time.monotonic() >= deadline:
                 self._woken = True
@@ -271,11 +300,14 @@ class Transport:
                     found.add(wid)
         return found
 
-    def worker_infos(self, timeout_s: float) -> list[m.WorkerInfo | DecodeError]:
-        """Every worker's ``WorkerInfo`` (or why its reply did not decode), one query."""
+    def worker_infos(self, timeout_s: float, worker_id: str | None = None) -> list[m.WorkerInfo | DecodeError]:
+        """Every worker's ``WorkerInfo`` (or why its reply did not decode), one query, or only
+        ``worker_id``'s (workers answer on the key queried, so only then is an undecodable
+        reply known to be that worker's)."""
         out: list[m.WorkerInfo | DecodeError] = []
+        ns = self.namespace
         replies = self.session.get(
-            keyexpr.worker_infos(self.namespace),
+            keyexpr.worker_info(ns, worker_id) if worker_id else keyexpr.worker_infos(ns),
             timeout=timeout_s,
             consolidation=zenoh.ConsolidationMode.NONE,
         )
@@ -285,6 +317,36 @@ class Transport:
                 continue
             try:
                 out.append(codec.decode_worker_info(reply.ok.payload.to_bytes()))
+            except DecodeError as err:
+                out.append(with_peer(err, str(reply.ok.key_expr)))
+        return out
+
+    def learner_tokens(self, timeout_s: float) -> set[str]:
+        """Learner ids with a liveliness token, by a liveliness query."""
+        found = set()
+        for reply in self.session.liveliness().get(keyexpr.learner_tokens(self.namespace), timeout=timeout_s):
+            if reply.ok is not None:
+                lid = keyexpr.parse_learner_token(self.namespace, str(reply.ok.key_expr))
+                if lid is not None:
+                    found.add(lid)
+        return found
+
+    def learner_infos(self, timeout_s: float, learner_id: str | None = None) -> list[m.LearnerInfo | DecodeError]:
+        """Every learner's ``LearnerInfo`` (or why its reply did not decode), one query, or
+        only ``learner_id``'s; learners of releases without the info queryable do not answer."""
+        out: list[m.LearnerInfo | DecodeError] = []
+        ns = self.namespace
+        replies = self.session.get(
+            keyexpr.learner_info(ns, learner_id) if learner_id else keyexpr.learner_infos(ns),
+            timeout=timeout_s,
+            consolidation=zenoh.ConsolidationMode.NONE,
+        )
+        for reply in replies:
+            if reply.ok is None:
+                log.warning("a learner info query failed: %s", _err_text(reply))
+                continue
+            try:
+                out.append(codec.decode_learner_info(reply.ok.payload.to_bytes()))
             except DecodeError as err:
                 out.append(with_peer(err, str(reply.ok.key_expr)))
         return out
@@ -333,7 +395,8 @@ class Transport:
         self._deadline = None
         self._stop.set()
         self._watchdog.join(timeout=1.0)
-        for entity in (self._goodbyes, self._tokens, self._errors, self._results, self._token):
+        entities = (self._goodbyes, self._tokens, self._errors, self._results, self._info_queryable, self._token)
+        for entity in (e for e in entities if e is not None):
             try:
                 entity.undeclare()
             except Exception as err:  # noqa: BLE001 - closing must not fail half way

@@ -95,11 +95,12 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-from lookout import codec, keyexpr
+from lookout import __version__, codec, keyexpr
 from lookout import infos as info_dicts
 from lookout import messages as m
 from lookout.errors import DecodeError, LookoutError, Malformed
 from lookout.fleet import Fleet, FleetSettings, reply_error
+from lookout.meter import StepMeter
 from lookout.overrides import overrides_toml
 from lookout.rebalance import Rebalancer
 from lookout.session import Session
@@ -183,9 +184,11 @@ class ZenohVecEnv(VecEnv):
         #: Worker-side stepping time of the last step, microseconds (the slowest session).
         self.last_step_time_us = 0
         self._t0 = time.monotonic()
+        #: Env steps taken and their recent rate, as the learner's info queryable reports them.
+        self.meter = StepMeter(self._t0)
         try:
             config = make_config(zenoh_config, connect, multicast=multicast)
-            self.transport = Transport(self.namespace, self.learner_id, config)
+            self.transport = Transport(self.namespace, self.learner_id, config, info=self.learner_info, meter=self.meter)
             self._fleet = Fleet(self.transport, settings, run_seed)
             self._fleet.open(np.arange(num_envs), None, settings.discover_timeout_s)
             if rebalance:
@@ -277,6 +280,7 @@ class ZenohVecEnv(VecEnv):
                 info_dicts.fill_episode_ends(infos, r, s.env_indices, spec, elapsed)
             slowest = max(slowest, r.step_time_us)
         self.last_step_time_us = slowest
+        self.meter.env_steps_total += n
         if dead:
             fleet = self._open_fleet()
             lost = np.sort(np.concatenate([s.env_indices for s, _ in dead]))
@@ -398,6 +402,18 @@ class ZenohVecEnv(VecEnv):
     def moved_envs(self) -> int:
         """Envs moved to another worker by rebalancing so far."""
         return 0 if self._rebalancer is None else self._rebalancer.moved_envs
+
+    def learner_info(self) -> m.LearnerInfo:
+        """What this learner's info queryable answers (``lookout status`` shows it). Called on
+        a Zenoh thread at any time, also while the envs are still being placed."""
+        fleet, now = self._fleet, time.monotonic()
+        sessions = [] if fleet is None else list(fleet.sessions)
+        return m.LearnerInfo(
+            self.learner_id, __version__, codec.PROTOCOL_VERSION, socket.gethostname(), os.getpid(),
+            self.env_name, self._n, [m.LearnerSession(s.worker_id, s.session_id, s.k) for s in sessions],
+            self.meter.env_steps_total, self.meter.env_steps_per_s(now), self.dropped_messages,
+            0 if fleet is None else fleet.worker_losses, self.moved_envs, now - self._t0,
+        )
 
     def placement(self) -> list[tuple[str, list[int]]]:
         """``(worker_id, global env indices)`` of every open session."""
