@@ -31,8 +31,9 @@ compare cells of one run with each other rather than across runs.
 ``SubprocVecEnv`` uses the ``fork`` start method: its children then share the parent's imported
 modules (SB3 imports torch, ~0.5 GB per child with ``forkserver``/``spawn`` at 64 envs), and the
 start method does not change the per-step transport (pickled messages over one pipe per env).
-The baselines run before any Zenoh session is opened in this process, so no child is forked
-from a process with Zenoh's threads running.
+The ``SubprocVecEnv`` cells run last: at 256 envs its children push the 1-minute load average
+(recorded before each cell) far up for minutes, which would make the later cells look measured
+on a busier host than they were.
 """
 
 from __future__ import annotations
@@ -225,15 +226,15 @@ def machine_facts(binary: Path | None) -> dict:
 
 
 def baseline_cells(args: BenchArgs) -> list[dict]:
-    """``SubprocVecEnv`` and ``DummyVecEnv`` over :class:`NullEnv` at each env count."""
+    """``DummyVecEnv``, then ``SubprocVecEnv``, over :class:`NullEnv` at each env count."""
+    makers = [
+        (DUMMY, lambda n: DummyVecEnv([NullEnv] * n)),
+        (SUBPROC, lambda n: SubprocVecEnv([NullEnv] * n, start_method="fork")),
+    ]
     cells = []
-    for n in args.envs:
-        makers = [
-            (SUBPROC, lambda n=n: SubprocVecEnv([NullEnv] * n, start_method="fork")),
-            (DUMMY, lambda n=n: DummyVecEnv([NullEnv] * n)),
-        ]
-        for backend, make in makers:
-            venv = make()
+    for backend, make in makers:
+        for n in args.envs:
+            venv = make(n)
             try:
                 cells.append(measure(backend, venv, args.seconds, args.warmup_s, args.seed))
             finally:
@@ -353,8 +354,9 @@ def run_bench(args: BenchArgs) -> dict:
         binary = None
     started = time.strftime("%Y-%m-%d %H:%M:%S")
     facts = machine_facts(binary)
-    cells = baseline_cells(args)
-    skipped: list[dict] = []
+    cells, where = loopback_cells(args, binary)
+    more, skipped = netns_cells(args, binary)
+    cells += more
     if not args.rust_sim:
         skipped.append({"backend": RUST_SIM, "reason": "--no-rust-sim"})
     elif binary is None:
@@ -363,11 +365,7 @@ def run_bench(args: BenchArgs) -> dict:
         for n in args.envs:
             cells.append(rust_sim_cell(binary, args.env, n, args.seconds))
             log_cell(cells[-1])
-    zenoh_cells, where = loopback_cells(args, binary)
-    cells += zenoh_cells
-    more, netns_skipped = netns_cells(args, binary)
-    cells += more
-    skipped += netns_skipped
+    cells += baseline_cells(args)
     ppo = None
     if args.ppo_iterations <= 0:
         skipped.append({"backend": PPO_SPLIT, "reason": "--ppo-iterations 0"})

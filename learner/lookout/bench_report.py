@@ -89,7 +89,8 @@ def markdown(result: dict) -> str:
         "",
         f"{facts['cpu_model']}, {facts['usable_cores']} cores, {facts['memory_gib']} GiB; load average "
         f"{facts['load_avg_start'][0]:.2f} at start, {facts['load_avg_end'][0]:.2f} at end; "
-        f"{a['seconds']:g} s per cell after {a['warmup_s']:g} s warm-up; workers: {result['workers']}.",
+        f"{a['seconds']:g} s per cell after {a['warmup_s']:g} s warm-up; workers: {result['workers']}. "
+        "load: the 1-minute load average before the cell (the bench's own processes included).",
         "",
         "| method | workers | envs/worker | envs | env-steps/s | p50 us | p99 us | worker p50 us | load |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
