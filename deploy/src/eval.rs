@@ -5,9 +5,10 @@
 
 use std::sync::Arc;
 
+use lookout_sim::coverage::EVALUATION_CELLS_PER_M;
 use lookout_sim::env::{ObservationOut, SoccerEnv};
 use lookout_sim::error::SimError;
-use lookout_sim::evaluate::{markdown_table, EvaluationSummary};
+use lookout_sim::evaluate::{markdown_table, EvaluatedGame, EvaluationSummary};
 use lookout_sim::metrics::EpisodeSummary;
 use lookout_sim::vec_env::load_game_logs;
 use rayon::prelude::*;
@@ -34,14 +35,14 @@ pub struct EvalReport {
 }
 
 impl EvalReport {
-    /// The report of `episodes` played by the model at `model` (a path, for the record).
-    pub fn new(model: &str, spec: &EnvSpecLike, seed: u64, episodes: &[EpisodeSummary]) -> Self {
+    /// The report of `games` played by the model at `model` (a path, for the record).
+    pub fn new(model: &str, spec: &EnvSpecLike, seed: u64, games: &[EvaluatedGame]) -> Self {
         EvalReport {
             model: model.to_owned(),
             preset: spec.preset().to_owned(),
             profile: spec.profile().name(),
             seed,
-            summary: EvaluationSummary::of(episodes),
+            summary: EvaluationSummary::of_games(games),
         }
     }
 
@@ -51,22 +52,33 @@ impl EvalReport {
     }
 }
 
-/// Plays `episodes` seeded games of `spec`'s configuration with `policy`; one summary per
-/// game, in game order.
+/// Plays `episodes` seeded games of `spec`'s configuration with `policy`; one result per
+/// game, in game order, with its field coverage counted at
+/// [`EVALUATION_CELLS_PER_M`] (as `lookout eval` counts it) unless the configuration sets
+/// another resolution.
 pub fn evaluate(
     policy: &SharedPolicy,
     spec: &EnvSpecLike,
     seed: u64,
     episodes: u32,
-) -> Result<Vec<EpisodeSummary>, DeployError> {
-    let cfg = spec.config();
-    let logs = load_game_logs(cfg)?;
+) -> Result<Vec<EvaluatedGame>, DeployError> {
+    let mut cfg = (**spec.config()).clone();
+    if cfg.metrics.coverage_cells_per_m == 0 {
+        cfg.metrics.coverage_cells_per_m = EVALUATION_CELLS_PER_M;
+    }
+    let cfg = Arc::new(cfg);
+    let logs = load_game_logs(&cfg)?;
     (0..u64::from(episodes))
         .into_par_iter()
         .map(|game| {
             let mut env =
-                SoccerEnv::new(Arc::clone(cfg), Arc::clone(&logs), seed, game).map_err(SimError::from)?;
-            play_episode(&mut env, &mut policy.instance()?)
+                SoccerEnv::new(Arc::clone(&cfg), Arc::clone(&logs), seed, game).map_err(SimError::from)?;
+            let summary = play_episode(&mut env, &mut policy.instance()?)?;
+            Ok(EvaluatedGame {
+                game,
+                summary,
+                coverage: env.coverage().cloned(),
+            })
         })
         .collect()
 }

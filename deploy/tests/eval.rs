@@ -67,12 +67,19 @@ fn deploy_eval_equals_an_evaluation_through_vec_env() {
     let policy = SharedPolicy::load(&model, &spec).unwrap();
     let expected = through_vec_env(&policy);
     assert!(expected.iter().all(|e| e.length == spec.config().episode_steps));
+    let mut summary = report["summary"].clone();
+    let coverage = summary["field_coverage"]["mean"]
+        .as_f64()
+        .expect("field coverage counted");
+    assert!(coverage > 0.0 && coverage < 1.0, "{coverage}");
+    summary["field_coverage"] = Value::Null;
     assert_eq!(
-        report["summary"],
+        summary,
         serde_json::to_value(EvaluationSummary::of(&expected)).unwrap()
     );
+    let games = evaluate(&policy, &spec, SEED, GAMES as u32).unwrap();
     assert_eq!(
-        evaluate(&policy, &spec, SEED, GAMES as u32).unwrap(),
+        games.iter().map(|g| g.summary).collect::<Vec<_>>(),
         expected,
         "the library path too"
     );

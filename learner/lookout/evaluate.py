@@ -36,7 +36,8 @@ log = logging.getLogger(__name__)
 EVAL_FORMAT = "lookout.eval/1"
 #: Seed of the evaluation games unless one is given: training runs use small seeds (0, 1, 2).
 DEFAULT_EVAL_SEED = 1_000_000
-#: Resolution of the coverage counts, cells per metre (a 24 x 36 grid on the 6 m x 9 m field).
+#: Resolution of the coverage counts, cells per metre (a 24 x 36 grid on the 6 m x 9 m field);
+#: the same as the Rust ``coverage::EVALUATION_CELLS_PER_M`` that ``lookout-deploy eval`` uses.
 COVERAGE_CELLS_PER_M = 4
 BASELINES = ("entropy", "static-pattern", "random")
 #: Baselines act through the Position action space; they play this preset unless told.
@@ -94,11 +95,12 @@ def summarise(games: list[dict]) -> dict:
     }
 
 
-def game_record(game: int, episode_return: float, length: int, metrics: dict, counts: np.ndarray) -> dict:
-    """One game's entry of the result: its metrics and covered fraction."""
+def game_record(game: int, episode_return: float, length: int, metrics: dict, field_coverage: float) -> dict:
+    """One game's entry of the result: its metrics, and its field coverage as the simulation
+    computes it (``CoverageCounts::field_coverage``)."""
     record = {"game": game, "episode_return": float(episode_return), "length": int(length)}
     record.update({k: float(metrics[k]) for k in METRIC_FIELDS})
-    record["field_coverage"] = float(counts.sum() / (counts.size * max(1, length)))
+    record["field_coverage"] = float(field_coverage)
     return record
 
 
@@ -261,22 +263,24 @@ def play_first_episodes(venv, model) -> tuple[list[dict], np.ndarray]:
         lost = [i for i in ended if infos[i].get(WORKER_LOST)]
         if lost:
             raise EvaluationError(f"a worker was lost during the evaluation: games {lost} were cut short; evaluate again")
-        for i, counts in zip(ended, finished_coverage(venv, ended), strict=True):
+        for i, (counts, field_coverage) in zip(ended, finished_coverage(venv, ended), strict=True):
             episode = infos[i][EPISODE]
-            games[i] = game_record(i, episode["r"], episode["l"], infos[i][METRICS], counts)
+            games[i] = game_record(i, episode["r"], episode["l"], infos[i][METRICS], field_coverage)
             coverage = counts if coverage is None else coverage + counts
     return list(games.values()), coverage
 
 
-def finished_coverage(venv, indices: list[int]) -> list[np.ndarray]:
-    """The coverage counts of the episode 0 each env just finished, as ``rows x cols`` arrays."""
+def finished_coverage(venv, indices: list[int]) -> list[tuple[np.ndarray, float]]:
+    """The coverage of the episode 0 each env just finished: ``(rows x cols counts, field
+    coverage)``."""
     if not indices:
         return []
     out = []
     for i, value in zip(indices, venv.get_attr("coverage", indices=indices), strict=True):
         if not value or value["episode_index"] != 0:
             raise EvaluationError(f"env {i} reports no coverage counts for its first episode: {value!r}")
-        out.append(np.asarray(value["counts"], dtype=np.int64).reshape(value["rows"], value["cols"]))
+        counts = np.asarray(value["counts"], dtype=np.int64).reshape(value["rows"], value["cols"])
+        out.append((counts, value["field_coverage"]))
     return out
 
 
@@ -403,7 +407,7 @@ class BaselineGames:
     @staticmethod
     def _records(results: list) -> tuple[list[dict], np.ndarray]:
         records = [
-            game_record(g.game, g.episode_return, g.length, {k: getattr(g, k) for k in METRIC_FIELDS}, g.coverage_counts)
+            game_record(g.game, g.episode_return, g.length, {k: getattr(g, k) for k in METRIC_FIELDS}, g.field_coverage)
             for g in results
         ]
         coverage = np.sum([g.coverage_counts.astype(np.int64) for g in results], axis=0)

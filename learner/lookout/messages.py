@@ -285,8 +285,9 @@ class ErrorReply:
 
 @dataclass
 class GameResult:
-    """One evaluated game of :class:`Evaluated`: the thesis metrics of the episode and its
-    field coverage counts (``rows x cols`` row-major, row = y; empty when not counted)."""
+    """One evaluated game of :class:`Evaluated`: the thesis metrics of the episode, its field
+    coverage (mean fraction of the field in view per step) and coverage counts (``rows x cols``
+    row-major, row = y; empty when not counted)."""
 
     game: int
     episode_return: float
@@ -297,6 +298,7 @@ class GameResult:
     std_robot_confidence: float
     ball_visible_fraction: float
     mean_visible_robots: float
+    field_coverage: float
     coverage_counts: np.ndarray = field(repr=False, compare=False)  # uint32
 
 

@@ -58,7 +58,8 @@ def encode_control_reply(r: m.ControlReply) -> bytes:
         for g in r.games:
             w.u64(g.game).f64(g.episode_return).u32(g.length).f64(g.mean_ball_confidence)
             w.f64(g.std_ball_confidence).f64(g.mean_robot_confidence).f64(g.std_robot_confidence)
-            w.f64(g.ball_visible_fraction).f64(g.mean_visible_robots).array(g.coverage_counts, "<u4")
+            w.f64(g.ball_visible_fraction).f64(g.mean_visible_robots).f64(g.field_coverage)
+            w.array(g.coverage_counts, "<u4")
     return w.bytes()
 
 

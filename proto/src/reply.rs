@@ -92,6 +92,9 @@ pub struct GameResult {
     pub ball_visible_fraction: f64,
     /// Mean number of observed robots in view per step.
     pub mean_visible_robots: f64,
+    /// Mean over steps of the fraction of the field's cells in view; 0 when coverage was not
+    /// counted.
+    pub field_coverage: f64,
     /// Steps each field cell spent in view, `coverage_rows x coverage_cols` row-major (row = y);
     /// empty when coverage was not counted.
     pub coverage_counts: Vec<u32>,

@@ -252,6 +252,7 @@ pub fn all() -> Vec<Sample> {
                     std_robot_confidence: 0.25,
                     ball_visible_fraction: 0.375,
                     mean_visible_robots: 1.5,
+                    field_coverage: 0.0625,
                     coverage_counts: vec![7, 0],
                 }],
             }),

@@ -6,12 +6,18 @@ use nalgebra::Vector2;
 
 use crate::maps::Grid;
 
+/// The resolution evaluations count coverage at, cells per metre (a 24 x 36 grid); `lookout
+/// eval` asks the workers for the same (`lookout.evaluate.COVERAGE_CELLS_PER_M`).
+pub const EVALUATION_CELLS_PER_M: u32 = 4;
+
 /// Steps in view per field cell over one episode. Counting allocates nothing.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CoverageCounts {
     grid: Grid,
     /// Row-major (row = y), one count per cell of `grid`.
     counts: Vec<u32>,
+    /// Steps counted.
+    steps: u32,
 }
 
 impl CoverageCounts {
@@ -21,6 +27,7 @@ impl CoverageCounts {
         CoverageCounts {
             grid,
             counts: vec![0; grid.len()],
+            steps: 0,
         }
     }
 
@@ -36,6 +43,7 @@ impl CoverageCounts {
 
     /// Counts one step whose field of view is `fov_polygon_m` (field frame, metres).
     pub fn add_view(&mut self, fov_polygon_m: &[Vector2<f64>; 4]) {
+        self.steps += 1;
         let (cols, counts) = (self.grid.cols, &mut self.counts);
         self.grid.for_each_span(fov_polygon_m, |row, c0, c1| {
             counts[row * cols + c0..=row * cols + c1]
@@ -47,12 +55,14 @@ impl CoverageCounts {
     /// Zeroes every count (episode start).
     pub fn clear(&mut self) {
         self.counts.fill(0);
+        self.steps = 0;
     }
 
-    /// Fraction of the field's cells that were in view at least once, in [0, 1].
-    pub fn covered_fraction(&self) -> f64 {
-        let seen = self.counts.iter().filter(|&&c| c > 0).count();
-        seen as f64 / self.counts.len() as f64
+    /// The field coverage metric: the mean over steps of the fraction of the field's cells in
+    /// view, in [0, 1] (0 before the first step).
+    pub fn field_coverage(&self) -> f64 {
+        let in_view: u64 = self.counts.iter().map(|&c| u64::from(c)).sum();
+        in_view as f64 / (self.counts.len() as f64 * f64::from(self.steps.max(1)))
     }
 }
 
@@ -111,7 +121,7 @@ mod tests {
         assert_eq!(at(2, 2), 1);
         assert_eq!(at(5, 8), 0);
         assert_eq!(coverage.counts().iter().sum::<u32>(), 8);
-        assert!((coverage.covered_fraction() - 7.0 / 54.0).abs() < 1e-12);
+        assert!((coverage.field_coverage() - 8.0 / (54.0 * 2.0)).abs() < 1e-12);
     }
 
     #[test]
@@ -119,7 +129,7 @@ mod tests {
         let mut coverage = CoverageCounts::new(2);
         coverage.add_view(&square(-50.0, -50.0, 100.0));
         assert!(coverage.counts().iter().all(|&c| c == 1));
-        assert_eq!(coverage.covered_fraction(), 1.0);
+        assert_eq!(coverage.field_coverage(), 1.0);
     }
 
     #[test]

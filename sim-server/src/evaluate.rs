@@ -53,6 +53,9 @@ pub struct EvaluationSummary {
     pub visible_robots: MeanStd,
     /// Episode return.
     pub episode_return: MeanStd,
+    /// Mean fraction of the field in view per step ([`CoverageCounts::field_coverage`]), when
+    /// every game counted coverage.
+    pub field_coverage: Option<MeanStd>,
 }
 
 impl EvaluationSummary {
@@ -66,6 +69,20 @@ impl EvaluationSummary {
             ball_visible_fraction: field(|e| e.ball_visible_fraction),
             visible_robots: field(|e| e.mean_visible_robots),
             episode_return: field(|e| e.episode_return),
+            field_coverage: None,
+        }
+    }
+
+    /// Aggregates evaluated games, with their field coverage when all of them counted it.
+    pub fn of_games(games: &[EvaluatedGame]) -> Self {
+        let summaries: Vec<EpisodeSummary> = games.iter().map(|g| g.summary).collect();
+        let coverage: Option<Vec<f64>> = games
+            .iter()
+            .map(|g| g.coverage.as_ref().map(CoverageCounts::field_coverage))
+            .collect();
+        EvaluationSummary {
+            field_coverage: coverage.map(|c| MeanStd::of(c.into_iter())),
+            ..Self::of(&summaries)
         }
     }
 }
@@ -77,12 +94,15 @@ pub fn markdown_table<'a>(
     rows: impl IntoIterator<Item = (&'a str, &'a str, &'a EvaluationSummary)>,
 ) -> String {
     let mut out = format!(
-        "| {label_header} | profile | episodes | ball confidence | robot confidence | ball visible | visible robots |\n\
-         |---|---|---|---|---|---|---|\n"
+        "| {label_header} | profile | episodes | ball confidence | robot confidence | ball visible | visible robots | field coverage |\n\
+         |---|---|---|---|---|---|---|---|\n"
     );
     for (label, profile, s) in rows {
+        let coverage = s
+            .field_coverage
+            .map_or("–".to_owned(), |c| format!("{:.3}", c.mean));
         out += &format!(
-            "| {label} | {profile} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.2} |\n",
+            "| {label} | {profile} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.2} | {coverage} |\n",
             s.episodes,
             s.ball_confidence.mean,
             s.ball_confidence.std,
@@ -112,5 +132,9 @@ mod tests {
         let table = markdown_table("policy", [("p", "default", &s)]);
         assert!(table.starts_with("| policy | profile |"));
         assert!(table.contains("| p | default | 2 | 0.300 ± 0.100 |"), "{table}");
+        assert!(
+            table.trim_end().ends_with("| – |"),
+            "no coverage counted: {table}"
+        );
     }
 }

@@ -61,7 +61,7 @@ def test_deploy_eval_equals_lookout_eval_for_the_same_seed(worker, tmp_path):
     assert rust["episodes"] == GAMES == python["episodes"]
     differences = {
         (key, stat): abs(rust[key][stat] - python["summary"][key][stat])
-        for key in ("ball_confidence", "robot_confidence", "ball_visible_fraction", "visible_robots", "episode_return")
+        for key in ("ball_confidence", "robot_confidence", "ball_visible_fraction", "visible_robots", "field_coverage", "episode_return")
         for stat in ("mean", "std")
     }
     print("largest |deploy - python| per metric:", max(differences.values()))

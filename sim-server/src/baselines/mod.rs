@@ -223,7 +223,7 @@ mod tests {
         assert_eq!(coverage.counts().len(), 12 * 18);
         let in_view: u32 = coverage.counts().iter().sum();
         assert!(in_view > 600, "600 steps each see several cells: {in_view}");
-        assert!(coverage.covered_fraction() > 0.0 && coverage.covered_fraction() <= 1.0);
+        assert!(coverage.field_coverage() > 0.0 && coverage.field_coverage() < 1.0);
     }
 
     #[test]

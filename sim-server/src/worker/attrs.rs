@@ -128,6 +128,7 @@ impl Session {
                         "cells_per_m": grid.cells_per_m,
                         "rows": grid.rows,
                         "cols": grid.cols,
+                        "field_coverage": c.field_coverage(),
                         "counts": c.counts(),
                     })
                 }),

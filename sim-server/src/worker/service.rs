@@ -20,6 +20,7 @@ use super::stats::{RateLimit, Stats};
 use super::table::{lock, SessionTable};
 use crate::baselines::{evaluate_games, BaselineKind};
 use crate::config::preset_names;
+use crate::coverage::CoverageCounts;
 use crate::evaluate::EvaluatedGame;
 
 /// At most one log line per this interval about refused requests of each plane.
@@ -235,6 +236,7 @@ fn evaluate_reply(games: &[EvaluatedGame]) -> EvaluateReply {
                     std_robot_confidence: s.std_robot_confidence,
                     ball_visible_fraction: s.ball_visible_fraction,
                     mean_visible_robots: s.mean_visible_robots,
+                    field_coverage: g.coverage.as_ref().map_or(0.0, CoverageCounts::field_coverage),
                     coverage_counts: g.coverage.as_ref().map_or_else(Vec::new, |c| c.counts().to_vec()),
                 }
             })
