@@ -9,8 +9,6 @@ Test files, by group:
   rebalancing onto joining and returning workers.
 - ``test_status.py``: ``lookout status`` and ``lookout workers list`` against real and fake
   workers and live ``ZenohVecEnv`` learners (rows, other protocol versions, JSON, ``--watch``).
-- ``test_status.py``: ``lookout status`` and ``lookout workers list`` against real and fake
-  workers and live ``ZenohVecEnv`` learners (rows, other protocol versions, JSON, ``--watch``).
 - ``test_vec_env_contract.py``: the SB3 VecEnv contract, parametrised over a DummyVecEnv of
   the toy env, ZenohVecEnv over fake workers, and ZenohVecEnv over real ``lookout-worker``
   processes (the ``worker`` fixture; skipped when the binary or its daemon mode is missing).
@@ -19,13 +17,11 @@ Test files, by group:
 from __future__ import annotations
 
 import itertools
-import os
 import signal
 import socket
 import subprocess
 import sys
 import time
-import uuid
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -34,26 +30,19 @@ import pytest
 TESTS_DIR = Path(__file__).resolve().parent
 sys.path.insert(0, str(TESTS_DIR))  # toy_env, fake_worker
 
-REPO_ROOT = TESTS_DIR.parents[1]
-#: ``$LOOKOUT_GOLDEN_DIR`` checks against freshly blessed files before they land in proto/.
-GOLDEN_DIR = Path(os.environ.get("LOOKOUT_GOLDEN_DIR", REPO_ROOT / "proto" / "golden"))
-WORKER_ENV_VAR = "LOOKOUT_WORKER"
+from lookout_test_support import (  # noqa: E402  (after the sys.path entry above)
+    GOLDEN_DIR,
+    REPO_ROOT,
+    WORKER_ENV_VAR,
+    free_port,
+    has_daemon_mode,
+    loopback_config,
+    skip_reason,
+    unique_namespace,
+    worker_binary,
+)
 
-
-def free_port() -> int:
-    """A TCP port that was free a moment ago on 127.0.0.1."""
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
-def unique_namespace(prefix: str = "t") -> str:
-    return f"{prefix}-{uuid.uuid4().hex[:10]}"
-
-
-def loopback_config(endpoints: list[str]) -> dict:
-    """The learner's Zenoh config for tests: peer, no multicast, connect to ``endpoints``."""
-    return {"mode": "peer", "scouting": {"multicast": {"enabled": False}}, "connect": {"endpoints": endpoints}}
+__all__ = ["GOLDEN_DIR", "REPO_ROOT", "WORKER_ENV_VAR", "free_port", "has_daemon_mode", "loopback_config", "skip_reason", "unique_namespace", "worker_binary"]
 
 
 # --------------------------------------------------------------------------- fake workers
@@ -85,36 +74,6 @@ def fake_workers() -> Iterator[Callable[..., object]]:
 
 
 # --------------------------------------------------------------------------- real workers
-def worker_binary() -> Path | None:
-    """``$LOOKOUT_WORKER``, else ``target/release/lookout-worker``, else the debug build."""
-    explicit = os.environ.get(WORKER_ENV_VAR)
-    if explicit:
-        return Path(explicit)
-    for profile in ("release", "debug"):
-        path = REPO_ROOT / "target" / profile / "lookout-worker"
-        if path.is_file() and os.access(path, os.X_OK):
-            return path
-    return None
-
-
-def has_daemon_mode(binary: Path) -> bool:
-    """Whether ``lookout-worker --help`` shows the daemon's ``--namespace`` flag."""
-    try:
-        out = subprocess.run([str(binary), "--help"], capture_output=True, text=True, timeout=20)
-    except (OSError, subprocess.TimeoutExpired):
-        return False
-    return out.returncode == 0 and "--namespace" in out.stdout
-
-
-def skip_reason() -> str | None:
-    binary = worker_binary()
-    if binary is None:
-        return "no lookout-worker binary: run `cargo build --release -p lookout-sim` (or set $LOOKOUT_WORKER)"
-    if not has_daemon_mode(binary):
-        return f"{binary} has no daemon mode yet (`lookout-worker --help` lists no --namespace)"
-    return None
-
-
 class WorkerProcess:
     """A ``lookout-worker`` daemon child process listening on ``endpoint``."""
 

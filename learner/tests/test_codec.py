@@ -11,7 +11,7 @@ import pytest
 from lookout import codec, errors
 from lookout import messages as m
 
-from conftest import GOLDEN_DIR, REPO_ROOT
+from lookout_test_support import GOLDEN_DIR, REPO_ROOT
 from fake_worker import encode_control_reply, encode_goodbye, encode_step_error, encode_step_reply, encode_worker_info
 
 LEARNER = "learner-1"
@@ -158,7 +158,7 @@ def test_control_reply_rendered() -> None:
 
 def test_control_reply_evaluated() -> None:
     reply = codec.decode_control_reply(golden("control_reply_evaluated"))
-    assert reply == m.Evaluated(1, 2, [m.GameResult(5, 12.5, 400, 0.75, 0.125, 0.5, 0.25, 0.375, 1.5, np.zeros(0))])
+    assert reply == m.Evaluated(1, 2, [m.GameResult(5, 12.5, 400, 0.75, 0.125, 0.5, 0.25, 0.375, 1.5, 0.0625, np.zeros(0))])
     assert reply.games[0].coverage_counts.tolist() == [7, 0]
     assert encode_control_reply(reply) == golden("control_reply_evaluated")
 

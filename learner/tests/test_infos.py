@@ -7,7 +7,7 @@ import numpy as np
 from lookout import codec, infos
 from lookout import messages as m
 
-from conftest import GOLDEN_DIR
+from lookout_test_support import GOLDEN_DIR
 from test_codec import SPEC, ramp
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from lookout import keyexpr
 
-from conftest import REPO_ROOT
+from lookout_test_support import REPO_ROOT
 
 PLACEHOLDERS = {"<ns>": "ns", "<wid>": "w1", "<lid>": "l1", "<sid>": "42", "<rid>": "r7"}
 

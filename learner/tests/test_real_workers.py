@@ -10,7 +10,7 @@ import pytest
 
 from lookout import ZenohVecEnv
 
-from conftest import free_port, loopback_config
+from lookout_test_support import free_port, loopback_config
 
 pytestmark = pytest.mark.worker
 

@@ -16,7 +16,7 @@ from lookout import ZenohVecEnv, cli, codec, keyexpr, status
 from lookout import messages as m
 from lookout.meter import RATE_WINDOW_S, SAMPLE_PERIOD_S, StepMeter
 
-from conftest import free_port, loopback_config, unique_namespace
+from lookout_test_support import free_port, loopback_config, unique_namespace
 
 WORKER_KEYS = {
     "worker_id", "version", "protocol_version", "host", "cores", "capacity", "free_slots", "presets", "sessions",

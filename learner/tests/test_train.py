@@ -62,7 +62,7 @@ def test_train_writes_the_run_folder_and_resumes(worker, tmp_path):
 
 
 def test_train_starts_a_local_worker_when_none_answers(tmp_path):
-    from conftest import skip_reason, unique_namespace
+    from lookout_test_support import skip_reason, unique_namespace
 
     if skip_reason():
         pytest.skip(skip_reason())

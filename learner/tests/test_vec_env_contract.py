@@ -15,7 +15,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 from lookout import ZenohVecEnv
 
-from conftest import loopback_config
+from lookout_test_support import loopback_config
 from toy_env import ToyEnv
 
 EPISODE_STEPS = 5
