@@ -51,6 +51,10 @@ POLL_S = 0.25
 WAIT_LOG_EVERY_S = 5.0
 #: How long closing a returning worker's stale sessions may take, seconds.
 CLOSE_TIMEOUT_S = 1.0
+#: A worker that missed a step or control deadline is not placed on for this long. It may be
+#: hung (then each retry costs one timeout, at most once per period) or only starved on an
+#: overloaded host (then the run gets it back instead of dying when it was the only worker).
+EXCLUSION_S = 30.0
 
 #: Writes a session's first observations (flat vec, flat maps) into the learner's buffers.
 ObsWriter = Callable[[Session, np.ndarray, np.ndarray], None]
@@ -82,7 +86,7 @@ class Fleet:
         self.lost_workers: dict[str, str] = {}
         #: Times a worker hosting sessions of ours was lost (``LearnerInfo.lost_workers``).
         self.worker_losses = 0
-        self._excluded: dict[str, str] = {}  # worker id -> why it is not used again
+        self._excluded: dict[str, float] = {}  # worker id -> monotonic time its exclusion ends
         self._session_ids = itertools.count(1)
         self._events_seen = -1
         #: Workers that declared a liveliness token since :mod:`lookout.rebalance` last looked.
@@ -127,10 +131,18 @@ class Fleet:
         return [(s, self.lost_workers[s.worker_id]) for s in self.sessions if s.worker_id in self.lost_workers]
 
     def exclude(self, wid: str, why: str) -> None:
-        """Never place on worker ``wid`` again in this run."""
-        if wid not in self._excluded:
-            log.warning(">> [learner] not using worker %s again in this run: %s", wid, why)
-            self._excluded[wid] = why
+        """Do not place on worker ``wid`` for :data:`EXCLUSION_S`."""
+        if wid not in self.excluded():
+            log.warning(">> [learner] not using worker %s for %g s: %s", wid, EXCLUSION_S, why)
+            self._excluded[wid] = time.monotonic() + EXCLUSION_S
+
+    def excluded(self) -> set[str]:
+        """The workers excluded right now; expired exclusions are dropped (and logged)."""
+        now = time.monotonic()
+        for wid in [w for w, until in self._excluded.items() if until <= now]:
+            del self._excluded[wid]
+            log.warning(">> [learner] worker %s may be used again (excluded for %g s)", wid, EXCLUSION_S)
+        return set(self._excluded)
 
     def close_stale(self) -> None:
         """Closes, best effort, the sessions we dropped when the :attr:`returned` workers were
@@ -146,7 +158,7 @@ class Fleet:
         """:meth:`close_stale` for every worker whose token is back now (restarted, or over a
         hang or cut it survived), not only those :meth:`poll_events` saw return: a worker that
         kept our dropped sessions has no slots for their envs until they are closed."""
-        self.returned |= (self.transport.alive() & self._stale.keys()) - self._excluded.keys()
+        self.returned |= (self.transport.alive() & self._stale.keys()) - self.excluded()
         if self.returned:
             self.close_stale()
 
@@ -287,7 +299,7 @@ class Fleet:
     def usable(self, answers: list[Any]) -> list[m.WorkerInfo]:
         """The worker info ``answers`` of our protocol version offering the preset, without
         the workers that are lost, departed or excluded."""
-        gone = self.transport.departed() | self._excluded.keys() | self.lost_workers.keys()
+        gone = self.transport.departed() | self.excluded() | self.lost_workers.keys()
         return [
             w for w in answers
             if isinstance(w, m.WorkerInfo) and w.protocol_version == codec.PROTOCOL_VERSION

@@ -21,7 +21,7 @@ from lookout import (
 from lookout import codec, keyexpr
 from lookout import messages as m
 
-from conftest import free_port, loopback_config, unique_namespace
+from lookout_test_support import free_port, loopback_config, unique_namespace
 from fake_worker import encode_step_error
 from toy_env import EPISODE_STEPS, toy_map, toy_obs
 
@@ -217,6 +217,27 @@ def test_a_lost_worker_costs_a_truncated_step_not_the_run(fake_workers, how: str
         for _ in range(EPISODE_STEPS):
             obs, _, dones, infos = env.step(zeros(8))
         assert dones[on_a].all() and not dones[hosted["b"]].any()  # reopened envs started later
+    finally:
+        env.close()
+
+
+def test_a_starved_only_worker_is_used_again_after_its_exclusion(fake_workers, monkeypatch) -> None:
+    """A worker that missed the step deadline only because its host was starved comes back:
+    the run waits out the exclusion instead of dying with no worker left."""
+    monkeypatch.setattr("lookout.fleet.EXCLUSION_S", 0.5)
+    a = fake_workers(worker_id="a", capacity=8)
+    env = make_env(fake_workers, 4, step_timeout_s=0.3, capacity_wait_s=10.0)
+    try:
+        env.reset()
+        env.step(zeros(4))
+        a.hang = True
+        threading.Timer(0.4, lambda: setattr(a, "hang", False)).start()
+        _, _, dones, infos = env.step(zeros(4))
+        assert dones.all() and all(info["lookout.worker_lost"] for info in infos)
+        assert [w for w, _ in env.placement()] == ["a"], "reopened on the same worker"
+        for _ in range(3):
+            _, _, dones, infos = env.step(zeros(4))
+            assert not dones.any()
     finally:
         env.close()
 

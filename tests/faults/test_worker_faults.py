@@ -174,13 +174,13 @@ def test_sigstop_noticed_by_the_step_timeout(worker, open_env, learner_log, faul
     longest_s = run(env, ledger, RUN_STEPS, stop_then_continue)
 
     lost = learner_log(f"worker {victim.worker_id} lost")
-    excluded = learner_log(f"not using worker {victim.worker_id} again")
+    excluded = learner_log(f"not using worker {victim.worker_id} for")
     detection_s = lost.created - marks["stop"]
     assert f"no step reply within {step_timeout_s:g} s" in lost.getMessage()
     assert ledger.lost_env_steps == 4
     compared = reference.same_returns_as(ledger)
     assert compared >= 2 * NUM_ENVS
-    assert list(hosted(env)) == ["w0"], "a worker that timed out is not used again"
+    assert list(hosted(env)) == ["w0"], "a worker that timed out gets no envs during its exclusion"
     assert env.dropped_messages <= 1
     assert step_timeout_s <= detection_s < step_timeout_s + 1.0
     held = info_probe()[victim.worker_id]
