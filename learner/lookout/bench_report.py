@@ -163,7 +163,7 @@ def plot(result: dict, path: Path) -> None:
         ax.set_xlabel("envs per worker (baselines: envs)")
         ax.set_ylabel(ylabel)
         ax.grid(True, which="both", alpha=0.3)
-    rate_ax.legend(fontsize=8)
+    lat_ax.legend(*rate_ax.get_legend_handles_labels(), fontsize=8, loc="upper left")
     load = result["machine"]["load_avg_start"][0]
     fig.suptitle(f"lookout bench {result['started']} (load average {load:.2f} at start)")
     fig.tight_layout()
