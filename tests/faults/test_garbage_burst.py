@@ -23,8 +23,9 @@ import numpy as np
 import pytest
 import zenoh
 
-from fault_support import loopback_config, wait_for
-from fault_ledger import LedgerCallback, StepLedger
+from .fault_support import wait_for
+from lookout_test_support import loopback_config
+from .fault_ledger import LedgerCallback, StepLedger
 from lookout import codec, keyexpr
 from lookout import messages as m
 from lookout.transport import make_config

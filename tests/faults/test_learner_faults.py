@@ -16,7 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from fault_support import loopback_config, wait_for
+from .fault_support import wait_for
+from lookout_test_support import loopback_config
 from lookout.transport import DEFAULT_LEASE_MS
 
 pytestmark = pytest.mark.worker

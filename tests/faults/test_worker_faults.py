@@ -19,8 +19,8 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from fault_support import wait_for
-from fault_ledger import LedgerCallback, StepLedger, pattern_actions
+from .fault_support import wait_for
+from .fault_ledger import LedgerCallback, StepLedger, pattern_actions
 from lookout import ZenohVecEnv
 from lookout.transport import SESSION_CLOSE_TIMEOUT_S
 

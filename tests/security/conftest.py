@@ -13,7 +13,6 @@ Test files:
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 import os
 import shutil
@@ -26,6 +25,7 @@ import numpy as np
 import pytest
 
 from lookout.vec_env import ZenohVecEnv
+from lookout_test_support import free_port, skip_reason, worker_binary
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DOCS_ZENOH = REPO_ROOT / "docs" / "zenoh"
@@ -46,19 +46,6 @@ LOG_FILTER = (
 )
 
 
-def _learner_test_helpers():
-    """``learner/tests/conftest.py`` as a module of its own name (both files are ``conftest``),
-    so the worker-binary rule and the small helpers are shared, not copied."""
-    path = REPO_ROOT / "learner" / "tests" / "conftest.py"
-    spec = importlib.util.spec_from_file_location("lookout_learner_test_helpers", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-helpers = _learner_test_helpers()
-free_port = helpers.free_port
 
 
 def _openssl(*args: str, cwd: Path) -> None:
@@ -158,10 +145,10 @@ class SecureWorker:
 def start_worker(tmp_path_factory: pytest.TempPathFactory, etc: Path) -> Iterator[Callable[..., SecureWorker]]:
     """``start(template, namespace)`` starts a worker with ``docs/zenoh/<template>`` filled in
     on a free port and returns it once it logged ``worker ready``; all stop at teardown."""
-    reason = helpers.skip_reason()
+    reason = skip_reason()
     if reason:
         pytest.skip(reason)
-    binary = helpers.worker_binary()
+    binary = worker_binary()
     assert binary is not None
     run_dir = tmp_path_factory.mktemp("workers")
     started: list[SecureWorker] = []

@@ -8,12 +8,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pytest
 import zenoh
 
 from lookout import codec, keyexpr
 from lookout import messages as m
-from lookout.errors import StepRefused
 
 BOB = 'usrpwd: { user: "bob", password: "change-me-bob" },'
 ALICE = 'usrpwd: { user: "alice", password: "change-me-alice" },'
@@ -60,5 +58,7 @@ def test_a_user_cannot_touch_another_namespaces_sessions(lab_worker, learner_con
     finally:
         bob.close()
     assert dropped_messages(env) == dropped + 1, "the forged step did not reach the worker even with bob's login"
-    with pytest.raises(StepRefused, match="seq 1 is not above"):
-        env.step(np.zeros((env.num_envs, *env.action_space.shape), np.float32))
+    # The worker answers the forged stale step with a step error that names a seq not in flight:
+    # the learner counts it and goes on (only an error about its own step in flight stops it).
+    step_zeros(env, 2)
+    assert env._fleet.foreign_step_errors >= 1
