@@ -54,10 +54,10 @@ test: build venv test-rust test-python
 test-rust:
 	$(CARGO) test --workspace --release --locked
 
-# --rootdir . : pytest would take learner/ (its pyproject holds the settings) as the root and
-# then scope the conftest fixtures of the folders under tests/ globally, so they would collide.
+# The settings live in learner/pyproject.toml; --rootdir . because pytest would take learner/ as
+# the root and then scope the conftest fixtures of the folders under tests/ globally (collisions).
 test-python: build venv zenohd
-	$(PY) -m pytest --rootdir . learner/tests tests -q
+	$(PY) -m pytest -c learner/pyproject.toml --rootdir . learner/tests tests -q
 
 # The sweep of docs/performance.md (table, JSON, plot) into $(OUT)/bench/, then the sim alone.
 bench: build venv
