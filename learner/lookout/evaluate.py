@@ -225,7 +225,10 @@ def evaluate_model(args: EvalArgs) -> dict:
     if not preset:
         raise EvaluationError(f"{zip_path} has no run.json next to it naming its preset: pass --env")
     overrides = env_overrides(run_args.get("env_overrides"), args.game_logs)
-    kwargs = dict(env=preset, seed=args.seed, namespace=args.namespace, env_overrides=overrides, profile=args.profile)
+    # No rebalancing: a moved env would report the coverage of its new session, not its game's.
+    kwargs = dict(
+        env=preset, seed=args.seed, namespace=args.namespace, env_overrides=overrides, profile=args.profile, rebalance=False,
+    )
     log.info(">> [eval] %s: %d games of %s (%s profile, seed %d)", zip_path, args.episodes, preset, args.profile, args.seed)
     started = time.perf_counter()
     if args.game_logs and not args.connect:
