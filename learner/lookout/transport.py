@@ -32,7 +32,7 @@ import weakref
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import zenoh
 
@@ -42,6 +42,9 @@ from lookout.errors import DecodeError, ProtocolVersionMismatch, WorkerErrorRepl
 from lookout.meter import StepMeter
 
 log = logging.getLogger("lookout.transport")
+
+#: A decoded info message (``WorkerInfo`` or ``LearnerInfo``).
+T = TypeVar("T")
 
 #: How often the watchdog checks the armed deadline, seconds.
 WATCHDOG_PERIOD_S = 0.05
@@ -292,61 +295,47 @@ class Transport:
     # ----------------------------------------------------------------- discovery and control
     def worker_tokens(self, timeout_s: float) -> set[str]:
         """Worker ids with a liveliness token, by a liveliness query."""
-        found = set()
-        for reply in self.session.liveliness().get(keyexpr.worker_tokens(self.namespace), timeout=timeout_s):
-            if reply.ok is not None:
-                wid = keyexpr.parse_worker_token(self.namespace, str(reply.ok.key_expr))
-                if wid is not None:
-                    found.add(wid)
-        return found
+        return self._query_tokens(keyexpr.worker_tokens(self.namespace), keyexpr.parse_worker_token, timeout_s)
 
     def worker_infos(self, timeout_s: float, worker_id: str | None = None) -> list[m.WorkerInfo | DecodeError]:
         """Every worker's ``WorkerInfo`` (or why its reply did not decode), one query, or only
         ``worker_id``'s (workers answer on the key queried, so only then is an undecodable
         reply known to be that worker's)."""
-        out: list[m.WorkerInfo | DecodeError] = []
         ns = self.namespace
-        replies = self.session.get(
-            keyexpr.worker_info(ns, worker_id) if worker_id else keyexpr.worker_infos(ns),
-            timeout=timeout_s,
-            consolidation=zenoh.ConsolidationMode.NONE,
-        )
-        for reply in replies:
-            if reply.ok is None:
-                log.warning("a worker info query failed: %s", _err_text(reply))
-                continue
-            try:
-                out.append(codec.decode_worker_info(reply.ok.payload.to_bytes()))
-            except DecodeError as err:
-                out.append(with_peer(err, str(reply.ok.key_expr)))
-        return out
+        key = keyexpr.worker_info(ns, worker_id) if worker_id else keyexpr.worker_infos(ns)
+        return self._query_infos(key, codec.decode_worker_info, "worker", timeout_s)
 
     def learner_tokens(self, timeout_s: float) -> set[str]:
         """Learner ids with a liveliness token, by a liveliness query."""
-        found = set()
-        for reply in self.session.liveliness().get(keyexpr.learner_tokens(self.namespace), timeout=timeout_s):
-            if reply.ok is not None:
-                lid = keyexpr.parse_learner_token(self.namespace, str(reply.ok.key_expr))
-                if lid is not None:
-                    found.add(lid)
-        return found
+        return self._query_tokens(keyexpr.learner_tokens(self.namespace), keyexpr.parse_learner_token, timeout_s)
 
     def learner_infos(self, timeout_s: float, learner_id: str | None = None) -> list[m.LearnerInfo | DecodeError]:
         """Every learner's ``LearnerInfo`` (or why its reply did not decode), one query, or
         only ``learner_id``'s; learners of releases without the info queryable do not answer."""
-        out: list[m.LearnerInfo | DecodeError] = []
         ns = self.namespace
-        replies = self.session.get(
-            keyexpr.learner_info(ns, learner_id) if learner_id else keyexpr.learner_infos(ns),
-            timeout=timeout_s,
-            consolidation=zenoh.ConsolidationMode.NONE,
-        )
+        key = keyexpr.learner_info(ns, learner_id) if learner_id else keyexpr.learner_infos(ns)
+        return self._query_infos(key, codec.decode_learner_info, "learner", timeout_s)
+
+    def _query_tokens(self, key: str, parse: Callable[[str, str], str | None], timeout_s: float) -> set[str]:
+        """The ids ``parse`` finds in the liveliness tokens under ``key``."""
+        found = set()
+        for reply in self.session.liveliness().get(key, timeout=timeout_s):
+            if reply.ok is not None:
+                peer_id = parse(self.namespace, str(reply.ok.key_expr))
+                if peer_id is not None:
+                    found.add(peer_id)
+        return found
+
+    def _query_infos(self, key: str, decode: Callable[[bytes], T], what: str, timeout_s: float) -> list[T | DecodeError]:
+        """The decoded replies of an info query on ``key`` (or why each did not decode)."""
+        out: list[T | DecodeError] = []
+        replies = self.session.get(key, timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE)
         for reply in replies:
             if reply.ok is None:
-                log.warning("a learner info query failed: %s", _err_text(reply))
+                log.warning("a %s info query failed: %s", what, _err_text(reply))
                 continue
             try:
-                out.append(codec.decode_learner_info(reply.ok.payload.to_bytes()))
+                out.append(decode(reply.ok.payload.to_bytes()))
             except DecodeError as err:
                 out.append(with_peer(err, str(reply.ok.key_expr)))
         return out
