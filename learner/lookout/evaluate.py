@@ -212,12 +212,25 @@ def load_run(model: Path) -> tuple[Path, Path | None, dict]:
     return zip_path, run_dir, record.get("args", {})
 
 
+# ----------------------------------------------------------------------------- workers
+def evaluation_workers(args: EvalArgs):
+    """The workers one evaluation plays on: ``(local workers to stop or None, namespace,
+    endpoints)``. With game logs (and no ``--connect``) a private local worker allowed to read
+    their directories; else the namespace's workers, or local ones when none answers."""
+    from lookout.local_workers import LocalWorkers, workers_or_local
+
+    if args.game_logs and not args.connect:
+        workers = LocalWorkers(count=1, namespace=f"eval-{uuid.uuid4().hex[:8]}", extra_args=game_log_dirs(args.game_logs)).start()
+        return workers, workers.namespace, workers.endpoints
+    workers, connect = workers_or_local(args.namespace, args.connect, args.zenoh_config, args.local_workers, args.discover_timeout_s)
+    return workers, args.namespace, connect
+
+
 # ----------------------------------------------------------------------------- models
 def evaluate_model(args: EvalArgs) -> dict:
     """Plays the games with the run's policy (deterministic) and returns the result."""
     from stable_baselines3 import PPO
 
-    from lookout.local_workers import LocalWorkers, open_vec_env
     from lookout.vec_env import ZenohVecEnv
 
     zip_path, run_dir, run_args = load_run(args.model)
@@ -231,20 +244,15 @@ def evaluate_model(args: EvalArgs) -> dict:
     )
     log.info(">> [eval] %s: %d games of %s (%s profile, seed %d)", zip_path, args.episodes, preset, args.profile, args.seed)
     started = time.perf_counter()
-    if args.game_logs and not args.connect:
-        workers = LocalWorkers(count=1, namespace=f"eval-{uuid.uuid4().hex[:8]}", extra_args=game_log_dirs(args.game_logs)).start()
-        kwargs["namespace"] = workers.namespace
-        venv = ZenohVecEnv(args.episodes, connect=workers.endpoints, multicast=False, **kwargs)
-    else:
-        venv, workers = open_vec_env(
-            args.episodes, local_workers=args.local_workers, zenoh_config=args.zenoh_config,
-            connect=args.connect or None, discover_timeout_s=args.discover_timeout_s, **kwargs,
-        )
+    workers, namespace, connect = evaluation_workers(args)
+    kwargs.update(namespace=namespace, connect=connect or None, multicast=False if workers else None)
     try:
-        model = PPO.load(zip_path, device=args.device)
-        games, coverage = play_first_episodes(venv, model)
+        venv = ZenohVecEnv(args.episodes, zenoh_config=args.zenoh_config, discover_timeout_s=args.discover_timeout_s, **kwargs)
+        try:
+            games, coverage = play_first_episodes(venv, PPO.load(zip_path, device=args.device))
+        finally:
+            venv.close()
     finally:
-        venv.close()
         if workers is not None:
             workers.stop()
     policy = {"kind": "model", "name": run_dir.name if run_dir else zip_path.stem, "path": str(zip_path), "run": str(run_dir) if run_dir else None}
@@ -290,21 +298,15 @@ def finished_coverage(venv, indices: list[int]) -> list[tuple[np.ndarray, float]
 # ----------------------------------------------------------------------------- baselines
 def evaluate_baseline(args: EvalArgs) -> dict:
     """Plays the games with a baseline on the workers of the namespace (or local ones)."""
-    from lookout.local_workers import LocalWorkers
-
     if args.baseline not in BASELINES:
         raise EvaluationError(f"unknown baseline {args.baseline!r}; available: {', '.join(BASELINES)}")
     preset = args.env or BASELINE_PRESET
     overrides = env_overrides(None, args.game_logs)
     log.info(">> [eval] baseline %s: %d games of %s (%s profile, seed %d)", args.baseline, args.episodes, preset, args.profile, args.seed)
     started = time.perf_counter()
-    workers = None
-    connect, namespace = args.connect, args.namespace
-    if args.game_logs and not args.connect:
-        workers = LocalWorkers(count=1, namespace=f"eval-{uuid.uuid4().hex[:8]}", extra_args=game_log_dirs(args.game_logs)).start()
-        connect, namespace = workers.endpoints, workers.namespace
+    workers, namespace, connect = evaluation_workers(args)
     try:
-        games, coverage = BaselineGames(args, preset, overrides, namespace, connect, workers is None).play()
+        games, coverage = BaselineGames(args, preset, overrides, namespace, connect).play()
     finally:
         if workers is not None:
             workers.stop()
@@ -316,41 +318,25 @@ class BaselineGames:
     requests of at most :data:`GAMES_PER_REQUEST` games; a request whose worker fails is
     retried on another."""
 
-    def __init__(self, args: EvalArgs, preset: str, overrides: dict, namespace: str, connect: list[str], may_start_workers: bool) -> None:
+    def __init__(self, args: EvalArgs, preset: str, overrides: dict, namespace: str, connect: list[str]) -> None:
         from lookout.overrides import to_toml
 
         self.args, self.preset, self.overrides_toml = args, preset, to_toml(overrides)
-        self.namespace, self.connect, self.may_start_workers = namespace, connect, may_start_workers
+        self.namespace, self.connect = namespace, connect
 
     def play(self) -> tuple[list[dict], np.ndarray]:
-        from lookout.local_workers import LocalWorkers
+        from lookout.errors import NoWorkersFound
+        from lookout.transport import Transport, make_config
+        from lookout.vec_env import default_learner_id
 
-        transport = self._transport(self.namespace, self.connect, self.args.zenoh_config)
-        local = None
+        transport = Transport(self.namespace, default_learner_id(), make_config(self.args.zenoh_config, self.connect or None))
         try:
             workers = self._workers(transport)
-            if not workers and self.may_start_workers and self.args.local_workers > 0:
-                transport.close()
-                local = LocalWorkers(count=1, namespace=f"eval-{uuid.uuid4().hex[:8]}").start()
-                log.warning(">> [eval] no workers answer in namespace %r; started a local one", self.namespace)
-                transport = self._transport(local.namespace, local.endpoints, None)
-                workers = self._workers(transport)
             if not workers:
-                from lookout.errors import NoWorkersFound
-
                 raise NoWorkersFound(self.namespace, self.args.discover_timeout_s)
             return self._play_on(transport, workers)
         finally:
             transport.close()
-            if local is not None:
-                local.stop()
-
-    @staticmethod
-    def _transport(namespace: str, connect: list[str], zenoh_config: str | None):
-        from lookout.transport import Transport, make_config
-        from lookout.vec_env import default_learner_id
-
-        return Transport(namespace, default_learner_id(), make_config(zenoh_config, connect or None))
 
     def _workers(self, transport) -> list:
         """Workers of our protocol version offering the preset, polled for a few seconds."""
