@@ -4,13 +4,13 @@ workers reached over Zenoh.
 # Layout
 - :mod:`lookout.vec_env`: :class:`ZenohVecEnv`, the SB3 ``VecEnv`` (spaces from the workers,
   auto-reset infos, placement, fault tolerance).
-- :mod:`lookout.codec` / :mod:`lookout.messages`: the wire format of ``proto/`` in Python.
+- :mod:`lookout.wire.codec` / :mod:`lookout.wire.messages`: the wire format of ``proto/`` in Python.
 - :mod:`lookout.fleet`: the learner's sessions across workers (discovery, placement with a
   bounded capacity wait, reset, reopening after a worker is lost).
 - :mod:`lookout.transport`: the one module that talks Zenoh (session, liveliness, queries).
 - :mod:`lookout.session`, :mod:`lookout.placement`, :mod:`lookout.infos`,
-  :mod:`lookout.overrides`, :mod:`lookout.keyexpr`: the smaller pieces.
-- :mod:`lookout.errors`: every exception, each naming what to do.
+  :mod:`lookout.overrides`, :mod:`lookout.wire.keyexpr`: the smaller pieces.
+- :mod:`lookout.wire.errors`: every exception, each naming what to do.
 - :mod:`lookout.cli`: the ``lookout`` command.
 
 # Example
@@ -23,15 +23,15 @@ PPO("MlpPolicy", env).learn(10_000)
 env.close()
 ```
 
-``ZenohVecEnv`` is imported lazily, so ``import lookout.codec`` does not pull in torch.
+``ZenohVecEnv`` is imported lazily, so ``import lookout.wire.codec`` does not pull in torch.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from lookout.codec import PROTOCOL_VERSION
-from lookout.errors import (
+from lookout.wire.codec import PROTOCOL_VERSION
+from lookout.wire.errors import (
     CapacityShort,
     DecodeError,
     LookoutError,

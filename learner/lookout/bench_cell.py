@@ -86,7 +86,7 @@ def measure(backend: str, venv, seconds: float, warmup_s: float, seed: int) -> d
 def wait_for_workers(namespace: str, connect: list[str], count: int | None, zenoh_config, multicast: bool | None) -> int:
     """Waits until ``count`` workers answer the info query (``None``: at least one, then
     counts who answers); returns how many answered."""
-    from lookout import messages as m
+    from lookout.wire import messages as m
     from lookout.transport import Transport, make_config
 
     probe = Transport(namespace, f"bench-probe-{os.getpid()}", make_config(zenoh_config, connect, multicast=multicast))

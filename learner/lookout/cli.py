@@ -23,8 +23,9 @@ import sys
 import time
 from pathlib import Path
 
-from lookout import __version__, keyexpr
-from lookout.codec import PROTOCOL_VERSION
+from lookout import __version__
+from lookout.wire import keyexpr
+from lookout.wire.codec import PROTOCOL_VERSION
 
 
 #: Subcommands that live in their own module: each has ``add_parser(subparsers)`` (cheap

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from lookout.messages import METRIC_FIELDS
+from lookout.wire.messages import METRIC_FIELDS
 
 log = logging.getLogger(__name__)
 
@@ -325,7 +325,7 @@ class BaselineGames:
         self.namespace, self.connect = namespace, connect
 
     def play(self) -> tuple[list[dict], np.ndarray]:
-        from lookout.errors import NoWorkersFound
+        from lookout.wire.errors import NoWorkersFound
         from lookout.transport import Transport, make_config
         from lookout.vec_env import default_learner_id
 
@@ -340,8 +340,8 @@ class BaselineGames:
 
     def _workers(self, transport) -> list:
         """Workers of our protocol version offering the preset, polled for a few seconds."""
-        from lookout import codec
-        from lookout import messages as m
+        from lookout.wire import codec
+        from lookout.wire import messages as m
 
         deadline = time.monotonic() + self.args.discover_timeout_s
         while True:
@@ -352,7 +352,7 @@ class BaselineGames:
             time.sleep(0.1)
 
     def _play_on(self, transport, workers: list) -> tuple[list[dict], np.ndarray]:
-        from lookout import messages as m
+        from lookout.wire import messages as m
 
         games = list(range(self.args.episodes))
         chunks = [games[k : k + GAMES_PER_REQUEST] for k in range(0, len(games), GAMES_PER_REQUEST)]
@@ -380,7 +380,7 @@ class BaselineGames:
         return self._records(results)
 
     def _request(self, games: list[int], request_id: int):
-        from lookout import messages as m
+        from lookout.wire import messages as m
 
         lid = "eval-" + uuid.uuid4().hex[:8]
         return m.EvaluateRequest(lid, request_id, self.preset, self.overrides_toml, self.args.profile, self.args.seed, games, self.args.baseline)

@@ -59,7 +59,7 @@ from typing import Any
 
 import numpy as np
 
-from lookout.errors import LookoutError
+from lookout.wire.errors import LookoutError
 
 log = logging.getLogger("lookout.export")
 
@@ -233,7 +233,7 @@ def _metadata(model, spec: Mapping, input_names: list[str], checkpoint: Path, re
     import torch
 
     from lookout import __version__
-    from lookout.codec import PROTOCOL_VERSION
+    from lookout.wire.codec import PROTOCOL_VERSION
 
     space = model.action_space
     meta = {

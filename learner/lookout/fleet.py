@@ -27,9 +27,9 @@ from typing import Any
 
 import numpy as np
 
-from lookout import codec
-from lookout import messages as m
-from lookout.errors import (
+from lookout.wire import codec
+from lookout.wire import messages as m
+from lookout.wire.errors import (
     CapacityShort,
     LookoutError,
     Malformed,

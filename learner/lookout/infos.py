@@ -9,7 +9,7 @@ already reset it, so the step's observation is the new episode's first):
 - ``info["episode"] = {"r": return, "l": length, "t": seconds since the VecEnv started}``,
   what SB3's ``Monitor`` writes, so ``ep_rew_mean`` / ``ep_len_mean`` are logged without one;
 - ``info["lookout.metrics"]``: the episode's confidence metrics, a dict of floats keyed by
-  :data:`lookout.messages.METRIC_FIELDS` (``mean_ball_confidence``, ``std_ball_confidence``,
+  :data:`lookout.wire.messages.METRIC_FIELDS` (``mean_ball_confidence``, ``std_ball_confidence``,
   ``mean_robot_confidence``, ``std_robot_confidence``, ``ball_visible_fraction``,
   ``mean_visible_robots``).
 
@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from lookout.messages import METRIC_FIELDS, EnvSpec, StepReply
+from lookout.wire.messages import METRIC_FIELDS, EnvSpec, StepReply
 
 TERMINAL_OBSERVATION = "terminal_observation"
 TIME_LIMIT_TRUNCATED = "TimeLimit.truncated"

@@ -150,7 +150,7 @@ def open_vec_env(num_envs: int, *, local_workers: int = 1, zenoh_config=None, co
     ``local_workers`` > 0), on that many local workers started here. Returns
     ``(venv, workers)``: ``workers`` is the :class:`LocalWorkers` to stop after ``venv.close()``,
     or None."""
-    from lookout.errors import NoWorkersFound
+    from lookout.wire.errors import NoWorkersFound
     from lookout.vec_env import ZenohVecEnv
 
     try:

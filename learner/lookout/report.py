@@ -24,7 +24,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from lookout import cli, keyexpr
+from lookout import cli
+from lookout.wire import keyexpr
 
 if TYPE_CHECKING:
     from lookout.figures import CoveragePanel, Curve
@@ -183,7 +184,7 @@ def draw_episode(report: Report, args: argparse.Namespace) -> None:
     """Figure 5.4 and the GIF; a failure leaves them out with a note, never the report."""
     from lookout import figures
     from lookout.episode_frames import EpisodeSettings, evenly_spaced, record_episode
-    from lookout.errors import LookoutError
+    from lookout.wire.errors import LookoutError
     from lookout.local_workers import WorkerBinaryNotFound
     from lookout.report_inputs import read_run_record
 

@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lookout.codec import StepRequestEncoder
-from lookout.messages import EnvSpec
+from lookout.wire.codec import StepRequestEncoder
+from lookout.wire.messages import EnvSpec
 
 if TYPE_CHECKING:
     from lookout.transport import Transport

@@ -31,9 +31,9 @@ from dataclasses import dataclass
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from lookout import messages as m
-from lookout.codec import PROTOCOL_VERSION
-from lookout.errors import DecodeError, ProtocolVersionMismatch
+from lookout.wire import messages as m
+from lookout.wire.codec import PROTOCOL_VERSION
+from lookout.wire.errors import DecodeError, ProtocolVersionMismatch
 
 if TYPE_CHECKING:
     from lookout.transport import Transport

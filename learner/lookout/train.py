@@ -134,7 +134,7 @@ def versions() -> dict:
     import zenoh
 
     from lookout import __version__
-    from lookout.codec import PROTOCOL_VERSION
+    from lookout.wire.codec import PROTOCOL_VERSION
 
     return {
         "lookout": __version__,

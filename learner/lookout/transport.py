@@ -36,9 +36,9 @@ from typing import Any, TypeVar
 
 import zenoh
 
-from lookout import codec, keyexpr
-from lookout import messages as m
-from lookout.errors import DecodeError, ProtocolVersionMismatch, WorkerErrorReply, WorkerTimeout
+from lookout.wire import codec, keyexpr
+from lookout.wire import messages as m
+from lookout.wire.errors import DecodeError, ProtocolVersionMismatch, WorkerErrorReply, WorkerTimeout
 from lookout.meter import StepMeter
 
 log = logging.getLogger("lookout.transport")

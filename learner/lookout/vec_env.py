@@ -95,10 +95,11 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-from lookout import __version__, codec, keyexpr
+from lookout import __version__
+from lookout.wire import codec, keyexpr
 from lookout import infos as info_dicts
-from lookout import messages as m
-from lookout.errors import DecodeError, LookoutError, Malformed
+from lookout.wire import messages as m
+from lookout.wire.errors import DecodeError, LookoutError, Malformed
 from lookout.fleet import Fleet, FleetSettings, reply_error
 from lookout.meter import StepMeter
 from lookout.overrides import overrides_toml

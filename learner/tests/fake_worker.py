@@ -14,10 +14,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import zenoh
 
-from lookout import codec, keyexpr
-from lookout import messages as m
-from lookout.codec import Kind, Writer
-from lookout.errors import DecodeError
+from lookout.wire import codec, keyexpr
+from lookout.wire import messages as m
+from lookout.wire.codec import Kind, Writer
+from lookout.wire.errors import DecodeError
 
 from toy_env import ACTION_DIM, EPISODE_STEPS, OBS_DIM, toy_map, toy_obs, toy_reward
 

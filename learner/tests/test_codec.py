@@ -8,8 +8,8 @@ import re
 import numpy as np
 import pytest
 
-from lookout import codec, errors
-from lookout import messages as m
+from lookout.wire import codec, errors
+from lookout.wire import messages as m
 
 from lookout_test_support import GOLDEN_DIR, REPO_ROOT
 from fake_worker import encode_control_reply, encode_goodbye, encode_step_error, encode_step_reply, encode_worker_info

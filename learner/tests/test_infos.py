@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from lookout import codec, infos
-from lookout import messages as m
+from lookout.wire import codec
+from lookout import infos
+from lookout.wire import messages as m
 
 from lookout_test_support import GOLDEN_DIR
 from test_codec import SPEC, ramp

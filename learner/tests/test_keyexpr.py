@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from lookout import keyexpr
+from lookout.wire import keyexpr
 
 from lookout_test_support import REPO_ROOT
 

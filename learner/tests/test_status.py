@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 import zenoh
 
-from lookout import ZenohVecEnv, cli, codec, keyexpr, status
-from lookout import messages as m
+from lookout import ZenohVecEnv, cli, status
+from lookout.wire import codec, keyexpr
+from lookout.wire import messages as m
 from lookout.meter import RATE_WINDOW_S, SAMPLE_PERIOD_S, StepMeter
 
 from lookout_test_support import free_port, loopback_config, unique_namespace

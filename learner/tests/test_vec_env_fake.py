@@ -18,8 +18,8 @@ from lookout import (
     StepRefused,
     ZenohVecEnv,
 )
-from lookout import codec, keyexpr
-from lookout import messages as m
+from lookout.wire import codec, keyexpr
+from lookout.wire import messages as m
 
 from lookout_test_support import free_port, loopback_config, unique_namespace
 from fake_worker import encode_step_error

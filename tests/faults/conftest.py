@@ -34,7 +34,7 @@ from .fault_support import ENV_OVERRIDES
 from lookout_test_support import loopback_config
 from .fault_table import TABLE_ENV_VAR, FaultTable, markdown
 from lookout import ZenohVecEnv
-from lookout.messages import WorkerInfo
+from lookout.wire.messages import WorkerInfo
 from lookout.transport import Transport, make_config
 
 _TABLE = FaultTable()

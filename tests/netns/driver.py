@@ -20,7 +20,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 
 from lookout import ZenohVecEnv
-from lookout import messages as m
+from lookout.wire import messages as m
 from lookout.transport import Transport, make_config
 
 PROGRESS_EVERY_S = 0.25

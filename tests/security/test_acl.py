@@ -10,8 +10,8 @@ import time
 import numpy as np
 import zenoh
 
-from lookout import codec, keyexpr
-from lookout import messages as m
+from lookout.wire import codec, keyexpr
+from lookout.wire import messages as m
 
 BOB = 'usrpwd: { user: "bob", password: "change-me-bob" },'
 ALICE = 'usrpwd: { user: "alice", password: "change-me-alice" },'

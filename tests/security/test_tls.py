@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from lookout.errors import NoWorkersFound
+from lookout.wire.errors import NoWorkersFound
 
 CA_LINE = 'root_ca_certificate: "/etc/lookout/tls/ca.pem",'
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import pytest
 import zenoh
 
-from lookout.errors import NoWorkersFound
+from lookout.wire.errors import NoWorkersFound
 
 BOB = 'usrpwd: { user: "bob", password: "change-me-bob" },'
 

@@ -5,7 +5,7 @@ Plain dataclasses, one per Rust struct, with the same field names and order; enu
 variant (``ControlRequest::Open`` is :class:`OpenRequest`, ``ControlReply::Opened`` is
 :class:`Opened`, ...). The big arrays of the hot-path messages are numpy arrays that view the
 received payload (``numpy.frombuffer``): read-only, flat, in the wire's row-major order.
-:mod:`lookout.codec` encodes and decodes them.
+:mod:`lookout.wire.codec` encodes and decodes them.
 """
 
 from __future__ import annotations
@@ -319,7 +319,7 @@ ControlReply = Opened | ObservationBatch | Closed | Attr | AttrSet | Rendered | 
 @dataclass
 class StepRequest:
     """The actions of one vector step of a session (decoded form; the learner encodes with
-    :class:`lookout.codec.StepRequestEncoder`)."""
+    :class:`lookout.wire.codec.StepRequestEncoder`)."""
 
     session_id: int
     seq: int

@@ -13,7 +13,7 @@ The hot path is numpy-only: :func:`decode_step_reply` walks the eight arrays of 
 :class:`StepRequestEncoder` writes actions into one preallocated ``bytearray``. Control messages
 are rare and go through the small :class:`Reader` / :class:`Writer`.
 
-Decoding is total: any byte string gives a message or a :class:`lookout.errors.DecodeError`
+Decoding is total: any byte string gives a message or a :class:`lookout.wire.errors.DecodeError`
 subclass (checked in the Rust order: size, magic, length, version, kind), never a hang or a
 crash, and a hostile length prefix is refused before anything of that size is touched.
 """
@@ -27,8 +27,8 @@ from typing import TypeVar
 
 import numpy as np
 
-from lookout import messages as m
-from lookout.errors import (
+from lookout.wire import messages as m
+from lookout.wire.errors import (
     BadMagic,
     Malformed,
     ProtocolVersionMismatch,
