@@ -2,14 +2,14 @@
 workers reached over Zenoh.
 
 # Layout
-- :mod:`lookout.vec_env`: :class:`ZenohVecEnv`, the SB3 ``VecEnv`` (spaces from the workers,
+- :mod:`lookout.client.vec_env`: :class:`ZenohVecEnv`, the SB3 ``VecEnv`` (spaces from the workers,
   auto-reset infos, placement, fault tolerance).
 - :mod:`lookout.wire.codec` / :mod:`lookout.wire.messages`: the wire format of ``proto/`` in Python.
-- :mod:`lookout.fleet`: the learner's sessions across workers (discovery, placement with a
+- :mod:`lookout.client.fleet`: the learner's sessions across workers (discovery, placement with a
   bounded capacity wait, reset, reopening after a worker is lost).
-- :mod:`lookout.transport`: the one module that talks Zenoh (session, liveliness, queries).
-- :mod:`lookout.session`, :mod:`lookout.placement`, :mod:`lookout.infos`,
-  :mod:`lookout.overrides`, :mod:`lookout.wire.keyexpr`: the smaller pieces.
+- :mod:`lookout.client.transport`: the one module that talks Zenoh (session, liveliness, queries).
+- :mod:`lookout.client.session`, :mod:`lookout.client.placement`, :mod:`lookout.client.infos`,
+  :mod:`lookout.client.overrides`, :mod:`lookout.wire.keyexpr`: the smaller pieces.
 - :mod:`lookout.wire.errors`: every exception, each naming what to do.
 - :mod:`lookout.cli`: the ``lookout`` command.
 
@@ -43,7 +43,7 @@ from lookout.wire.errors import (
 )
 
 if TYPE_CHECKING:
-    from lookout.vec_env import ZenohVecEnv, spaces_from_spec
+    from lookout.client.vec_env import ZenohVecEnv, spaces_from_spec
 
 __version__ = "0.1.0"
 
@@ -64,7 +64,7 @@ __all__ = [
 
 def __getattr__(name: str) -> Any:
     if name in ("ZenohVecEnv", "spaces_from_spec"):
-        from lookout import vec_env
+        from lookout.client import vec_env
 
         return getattr(vec_env, name)
     raise AttributeError(f"module 'lookout' has no attribute {name!r}")

@@ -175,7 +175,7 @@ def ppo_split(args: BenchArgs, zenoh_kwargs: dict) -> dict:
 
     from lookout.ppo_presets import preset
     from lookout.train import TimingCallback
-    from lookout.vec_env import ZenohVecEnv
+    from lookout.client.vec_env import ZenohVecEnv
 
     ppo = preset("thesis")
     venv = StepTimer(ZenohVecEnv(ppo.num_envs, args.env, seed=args.seed, **zenoh_kwargs))
@@ -261,7 +261,7 @@ def loopback_cells(args: BenchArgs, binary: Path | None) -> tuple[list[dict], st
         for c in cells:
             log_cell(c)
         return cells, ", ".join(args.connect)
-    from lookout.local_workers import LocalWorkers
+    from lookout.client.local_workers import LocalWorkers
 
     cells = []
     for w in args.workers:
@@ -343,7 +343,7 @@ def netns_sweep(args: BenchArgs, binary: Path, topo, hosts: tuple[str, ...]) -> 
 def run_bench(args: BenchArgs) -> dict:
     """Runs every column and the PPO split, writes ``bench.json``, ``bench.md`` and
     ``bench.png`` to ``args.out``; returns the result (what ``bench.json`` holds)."""
-    from lookout.local_workers import LocalWorkers, WorkerBinaryNotFound, find_worker_binary
+    from lookout.client.local_workers import LocalWorkers, WorkerBinaryNotFound, find_worker_binary
 
     try:  # with remote workers, a missing local binary only costs the raw sim and netns cells
         binary: Path | None = find_worker_binary(build=not args.connect)

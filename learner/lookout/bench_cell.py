@@ -87,7 +87,7 @@ def wait_for_workers(namespace: str, connect: list[str], count: int | None, zeno
     """Waits until ``count`` workers answer the info query (``None``: at least one, then
     counts who answers); returns how many answered."""
     from lookout.wire import messages as m
-    from lookout.transport import Transport, make_config
+    from lookout.client.transport import Transport, make_config
 
     probe = Transport(namespace, f"bench-probe-{os.getpid()}", make_config(zenoh_config, connect, multicast=multicast))
     try:
@@ -120,7 +120,7 @@ def zenoh_sweep(
     """One cell per entry of ``envs_per_worker``: a ``ZenohVecEnv`` of ``n x workers`` envs on
     the workers at ``connect`` (``workers=None``: on however many answer). Each cell records
     the worker count and how many envs each worker hosted (``placement``)."""
-    from lookout.vec_env import ZenohVecEnv
+    from lookout.client.vec_env import ZenohVecEnv
 
     found = wait_for_workers(namespace, connect, workers, zenoh_config, multicast)
     cells = []

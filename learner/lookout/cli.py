@@ -55,7 +55,7 @@ def workers_start(args: argparse.Namespace) -> int:
     """Runs ``--count`` worker daemons until Ctrl-C or SIGTERM."""
     import signal
 
-    from lookout.local_workers import LocalWorkers
+    from lookout.client.local_workers import LocalWorkers
 
     extra = [flag for endpoint in args.listen for flag in ("--listen", endpoint)]
     extra += [flag for endpoint in args.connect for flag in ("--connect", endpoint)]

@@ -49,8 +49,8 @@ class EpisodeFrames:
 def episode_env(run_args: dict, settings: EpisodeSettings) -> Iterator:
     """A one-env ``ZenohVecEnv`` configured like the run; closed (and its local worker
     stopped) on exit."""
-    from lookout.local_workers import LocalWorkers, open_vec_env
-    from lookout.vec_env import ZenohVecEnv
+    from lookout.client.local_workers import LocalWorkers, open_vec_env
+    from lookout.client.vec_env import ZenohVecEnv
 
     env_kwargs = {
         "env": run_args["env"],

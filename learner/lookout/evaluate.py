@@ -217,7 +217,7 @@ def evaluation_workers(args: EvalArgs):
     """The workers one evaluation plays on: ``(local workers to stop or None, namespace,
     endpoints)``. With game logs (and no ``--connect``) a private local worker allowed to read
     their directories; else the namespace's workers, or local ones when none answers."""
-    from lookout.local_workers import LocalWorkers, workers_or_local
+    from lookout.client.local_workers import LocalWorkers, workers_or_local
 
     if args.game_logs and not args.connect:
         workers = LocalWorkers(count=1, namespace=f"eval-{uuid.uuid4().hex[:8]}", extra_args=game_log_dirs(args.game_logs)).start()
@@ -231,7 +231,7 @@ def evaluate_model(args: EvalArgs) -> dict:
     """Plays the games with the run's policy (deterministic) and returns the result."""
     from stable_baselines3 import PPO
 
-    from lookout.vec_env import ZenohVecEnv
+    from lookout.client.vec_env import ZenohVecEnv
 
     zip_path, run_dir, run_args = load_run(args.model)
     preset = args.env or run_args.get("env")
@@ -261,7 +261,7 @@ def evaluate_model(args: EvalArgs) -> dict:
 
 def play_first_episodes(venv, model) -> tuple[list[dict], np.ndarray]:
     """Steps every env until its first episode has ended; the games and summed coverage."""
-    from lookout.infos import EPISODE, METRICS, WORKER_LOST
+    from lookout.client.infos import EPISODE, METRICS, WORKER_LOST
 
     n = venv.num_envs
     games: dict[int, dict] = {}
@@ -319,15 +319,15 @@ class BaselineGames:
     retried on another."""
 
     def __init__(self, args: EvalArgs, preset: str, overrides: dict, namespace: str, connect: list[str]) -> None:
-        from lookout.overrides import to_toml
+        from lookout.client.overrides import to_toml
 
         self.args, self.preset, self.overrides_toml = args, preset, to_toml(overrides)
         self.namespace, self.connect = namespace, connect
 
     def play(self) -> tuple[list[dict], np.ndarray]:
         from lookout.wire.errors import NoWorkersFound
-        from lookout.transport import Transport, make_config
-        from lookout.vec_env import default_learner_id
+        from lookout.client.transport import Transport, make_config
+        from lookout.client.vec_env import default_learner_id
 
         transport = Transport(self.namespace, default_learner_id(), make_config(self.args.zenoh_config, self.connect or None))
         try:
@@ -456,7 +456,7 @@ def run(args) -> int:
     policies = [("model", m) for m in args.model] + [("baseline", b) for b in args.baseline]
     if not policies:
         raise SystemExit("lookout eval: give --model RUN and/or --baseline NAME")
-    from lookout.local_workers import workers_or_local
+    from lookout.client.local_workers import workers_or_local
 
     local = 0 if args.game_log else args.local_workers
     workers, connect = workers_or_local(args.namespace, args.connect, args.config, local)

@@ -266,7 +266,7 @@ def add_parser(sub) -> None:
 def run(args: Any) -> int:
     """Runs ``lookout experiment`` on the namespace's workers, or on local ones started once
     for the whole grid when none answers."""
-    from lookout.local_workers import workers_or_local
+    from lookout.client.local_workers import workers_or_local
 
     try:
         load_grid(grid_file(args.grid))

@@ -185,7 +185,7 @@ def draw_episode(report: Report, args: argparse.Namespace) -> None:
     from lookout import figures
     from lookout.episode_frames import EpisodeSettings, evenly_spaced, record_episode
     from lookout.wire.errors import LookoutError
-    from lookout.local_workers import WorkerBinaryNotFound
+    from lookout.client.local_workers import WorkerBinaryNotFound
     from lookout.report_inputs import read_run_record
 
     candidates = [args.episode_run] if args.episode_run else [run.path for run in (report.best.runs if report.best else []) if run.record]

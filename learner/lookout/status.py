@@ -8,7 +8,7 @@ namespace for an operator.
   token is present but whose info query goes unanswered is listed as such.
 - **Learners**, from the info queryables of their ``ZenohVecEnv`` (``LearnerInfo``): host, pid,
   version, preset, envs and the workers they run on, env-steps/s over the last few seconds
-  (:mod:`lookout.meter`), env steps taken, dropped step replies, workers lost, envs moved by
+  (:mod:`lookout.client.meter`), env steps taken, dropped step replies, workers lost, envs moved by
   rebalancing, uptime. A learner with a liveliness token but no info reply (a release before
   the info queryable, or a hung process) is listed as such.
 
@@ -36,7 +36,7 @@ from lookout.wire.codec import PROTOCOL_VERSION
 from lookout.wire.errors import DecodeError, ProtocolVersionMismatch
 
 if TYPE_CHECKING:
-    from lookout.transport import Transport
+    from lookout.client.transport import Transport
 
 #: How often ``--watch`` refreshes when given no SECONDS.
 DEFAULT_WATCH_S = 2.0
@@ -323,7 +323,7 @@ class Output:
 
 def open_transport(args: argparse.Namespace) -> Transport:
     """A transport that looks at ``args.namespace`` without announcing itself as a learner."""
-    from lookout.transport import Transport, make_config
+    from lookout.client.transport import Transport, make_config
 
     looker_id = f"status-{os.getpid()}-{secrets.token_hex(4)}"
     return Transport(args.namespace, looker_id, make_config(args.config, args.connect), announce=False)

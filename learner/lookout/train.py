@@ -17,7 +17,7 @@ from pathlib import Path
 
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
-from lookout.local_workers import open_vec_env
+from lookout.client.local_workers import open_vec_env
 from lookout.ppo_presets import PpoPreset
 from lookout.ppo_presets import preset as ppo_preset
 

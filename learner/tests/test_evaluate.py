@@ -13,7 +13,7 @@ from stable_baselines3 import PPO
 
 from lookout import cli
 from lookout.evaluate import COVERAGE_CELLS_PER_M, EVAL_FORMAT, EvalArgs, EvaluationError, evaluate, markdown_table
-from lookout.vec_env import ZenohVecEnv
+from lookout.client.vec_env import ZenohVecEnv
 
 pytestmark = pytest.mark.worker
 

@@ -7,8 +7,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from lookout.gym_env import LookoutEnv, register_envs
-from lookout.presets import PRESETS, gym_id
+from lookout.client.gym_env import LookoutEnv, register_envs
+from lookout.client.sim_presets import PRESETS, gym_id
 
 pytestmark = pytest.mark.worker
 
@@ -26,7 +26,7 @@ def test_preset_ids_are_registered_for_every_preset():
 
 
 def test_python_preset_list_matches_the_worker(env_kwargs):
-    from lookout.transport import Transport, make_config
+    from lookout.client.transport import Transport, make_config
 
     config = make_config(None, env_kwargs["connect"], multicast=False)
     transport = Transport(env_kwargs["namespace"], "preset-check", config)

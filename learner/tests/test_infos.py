@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from lookout.wire import codec
-from lookout import infos
+from lookout.client import infos
 from lookout.wire import messages as m
 
 from lookout_test_support import GOLDEN_DIR

@@ -7,7 +7,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from lookout.overrides import overrides_toml, to_toml
+from lookout.client.overrides import overrides_toml, to_toml
 
 
 def test_nested_dicts_round_trip_through_toml() -> None:

@@ -6,7 +6,7 @@ import itertools
 
 import pytest
 
-from lookout.placement import NotEnoughSlots, WorkerSlots, place, shares
+from lookout.client.placement import NotEnoughSlots, WorkerSlots, place, shares
 
 
 def slots(**free: int) -> list[WorkerSlots]:

@@ -1,11 +1,11 @@
-"""The pure rebalancing plan (:mod:`lookout.rebalance`): fair shares, the threshold, which
+"""The pure rebalancing plan (:mod:`lookout.client.rebalance`): fair shares, the threshold, which
 envs may leave a worker with one or with several sessions."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from lookout.rebalance import Move, excess, fair_shares, plan_moves, same_obs
+from lookout.client.rebalance import Move, excess, fair_shares, plan_moves, same_obs
 
 
 def test_fair_shares_follow_capacity_for_us() -> None:

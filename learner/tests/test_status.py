@@ -1,7 +1,7 @@
 """``lookout status`` (and ``lookout workers list``, which prints its workers table) against
 real ``lookout-worker`` daemons, fake workers and live ``ZenohVecEnv`` learners: what each row
 shows, a worker of another protocol version as a row of its own, learners without a readable
-info reply, the JSON shape, ``--watch``; and the learner's :class:`lookout.meter.StepMeter`."""
+info reply, the JSON shape, ``--watch``; and the learner's :class:`lookout.client.meter.StepMeter`."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import zenoh
 from lookout import ZenohVecEnv, cli, status
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
-from lookout.meter import RATE_WINDOW_S, SAMPLE_PERIOD_S, StepMeter
+from lookout.client.meter import RATE_WINDOW_S, SAMPLE_PERIOD_S, StepMeter
 
 from lookout_test_support import free_port, loopback_config, unique_namespace
 

@@ -11,7 +11,7 @@ from stable_baselines3 import PPO
 
 from lookout.ppo_presets import preset
 from lookout.train import TrainArgs, train
-from lookout.vec_env import ZenohVecEnv
+from lookout.client.vec_env import ZenohVecEnv
 
 pytestmark = pytest.mark.worker
 

@@ -224,7 +224,7 @@ def test_a_lost_worker_costs_a_truncated_step_not_the_run(fake_workers, how: str
 def test_a_starved_only_worker_is_used_again_after_its_exclusion(fake_workers, monkeypatch) -> None:
     """A worker that missed the step deadline only because its host was starved comes back:
     the run waits out the exclusion instead of dying with no worker left."""
-    monkeypatch.setattr("lookout.fleet.EXCLUSION_S", 0.5)
+    monkeypatch.setattr("lookout.client.fleet.EXCLUSION_S", 0.5)
     a = fake_workers(worker_id="a", capacity=8)
     env = make_env(fake_workers, 4, step_timeout_s=0.3, capacity_wait_s=10.0)
     try:

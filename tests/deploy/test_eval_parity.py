@@ -15,7 +15,7 @@ from stable_baselines3 import PPO
 
 from lookout.evaluate import EvalArgs, evaluate
 from lookout.export import export
-from lookout.vec_env import ZenohVecEnv
+from lookout.client.vec_env import ZenohVecEnv
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEPLOY = REPO_ROOT / "target" / "release" / "lookout-deploy"

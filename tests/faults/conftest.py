@@ -35,7 +35,7 @@ from lookout_test_support import loopback_config
 from .fault_table import TABLE_ENV_VAR, FaultTable, markdown
 from lookout import ZenohVecEnv
 from lookout.wire.messages import WorkerInfo
-from lookout.transport import Transport, make_config
+from lookout.client.transport import Transport, make_config
 
 _TABLE = FaultTable()
 

@@ -20,7 +20,7 @@ from collections.abc import Callable
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from lookout.infos import EPISODE, WORKER_LOST
+from lookout.client.infos import EPISODE, WORKER_LOST
 
 
 class StepLedger:

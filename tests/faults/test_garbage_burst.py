@@ -28,7 +28,7 @@ from lookout_test_support import loopback_config
 from .fault_ledger import LedgerCallback, StepLedger
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
-from lookout.transport import make_config
+from lookout.client.transport import make_config
 
 pytestmark = pytest.mark.worker
 

@@ -18,7 +18,7 @@ import pytest
 
 from .fault_support import wait_for
 from lookout_test_support import loopback_config
-from lookout.transport import DEFAULT_LEASE_MS
+from lookout.client.transport import DEFAULT_LEASE_MS
 
 pytestmark = pytest.mark.worker
 
@@ -28,7 +28,7 @@ NUM_ENVS = 8
 START_TIMEOUT_S = 60.0
 #: Vector steps the child takes before the signal.
 STEPS_BEFORE = 50
-#: The lease the learner announces (``lookout.transport.DEFAULT_LEASE_MS``), seconds.
+#: The lease the learner announces (``lookout.client.transport.DEFAULT_LEASE_MS``), seconds.
 LEARNER_LEASE_S = DEFAULT_LEASE_MS / 1000
 
 

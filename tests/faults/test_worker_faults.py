@@ -22,7 +22,7 @@ import pytest
 from .fault_support import wait_for
 from .fault_ledger import LedgerCallback, StepLedger, pattern_actions
 from lookout import ZenohVecEnv
-from lookout.transport import SESSION_CLOSE_TIMEOUT_S
+from lookout.client.transport import SESSION_CLOSE_TIMEOUT_S
 
 pytestmark = pytest.mark.worker
 

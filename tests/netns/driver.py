@@ -21,7 +21,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from lookout import ZenohVecEnv
 from lookout.wire import messages as m
-from lookout.transport import Transport, make_config
+from lookout.client.transport import Transport, make_config
 
 PROGRESS_EVERY_S = 0.25
 

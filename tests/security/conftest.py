@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lookout.vec_env import ZenohVecEnv
+from lookout.client.vec_env import ZenohVecEnv
 from lookout_test_support import free_port, skip_reason, worker_binary
 
 REPO_ROOT = Path(__file__).resolve().parents[2]

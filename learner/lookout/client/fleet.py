@@ -2,13 +2,13 @@
 opening, resetting, reopening after a worker is lost, and closing.
 
 :class:`Fleet` is the control-plane half of ``ZenohVecEnv`` (the data-plane half, one
-message per session per step, stays in :mod:`lookout.vec_env`). It keeps the invariants the
+message per session per step, stays in :mod:`lookout.client.vec_env`). It keeps the invariants the
 VecEnv relies on: every global env index 0..N-1 is hosted by exactly one open session; all
 sessions have the same spaces; a worker that was lost, said goodbye, or did not answer in time
 is never placed on again (unless it comes back with a new liveliness token, for the first two).
 
 A worker that declares a token (joins, or comes back after a cut) sets :attr:`Fleet.joined`;
-:mod:`lookout.rebalance` then moves envs to it at an episode boundary, through
+:mod:`lookout.client.rebalance` then moves envs to it at an episode boundary, through
 :meth:`Fleet.open_on` and :meth:`Fleet.close_sessions`. Sessions dropped because their worker
 was lost are remembered, and closed on that worker when it comes back (it may still hold them,
 which would hide its capacity). User attributes (``set_attr``) are recorded per env and set
@@ -39,9 +39,9 @@ from lookout.wire.errors import (
     WorkerErrorReply,
     WorkerTimeout,
 )
-from lookout.placement import WorkerSlots, place
-from lookout.session import Session
-from lookout.transport import Transport
+from lookout.client.placement import WorkerSlots, place
+from lookout.client.session import Session
+from lookout.client.transport import Transport
 
 log = logging.getLogger("lookout.fleet")
 
@@ -89,7 +89,7 @@ class Fleet:
         self._excluded: dict[str, float] = {}  # worker id -> monotonic time its exclusion ends
         self._session_ids = itertools.count(1)
         self._events_seen = -1
-        #: Workers that declared a liveliness token since :mod:`lookout.rebalance` last looked.
+        #: Workers that declared a liveliness token since :mod:`lookout.client.rebalance` last looked.
         self.joined: set[str] = set()
         self._stale: dict[str, list[int]] = {}  # worker id -> ids of sessions dropped on loss
         #: Workers back with sessions of ours they may still hold: :meth:`close_stale` them.

@@ -1,6 +1,6 @@
 """Rebalancing at episode boundaries: envs move to a worker that joined (or came back).
 
-Placement happens when sessions open (:mod:`lookout.placement`); without this module a worker
+Placement happens when sessions open (:mod:`lookout.client.placement`); without this module a worker
 that joins mid-run, or returns after a link cut whose envs were reopened elsewhere, would get
 nothing. :class:`Rebalancer` runs after every vector step in which some env's episode ended
 and, when a worker has joined since it last looked, asks the workers for their free slots and
@@ -55,9 +55,9 @@ from typing import Any
 
 import numpy as np
 
-from lookout.fleet import Fleet, ObsWriter
-from lookout.placement import WorkerSlots, shares
-from lookout.session import Session
+from lookout.client.fleet import Fleet, ObsWriter
+from lookout.client.placement import WorkerSlots, shares
+from lookout.client.session import Session
 
 log = logging.getLogger("lookout.rebalance")
 

@@ -41,7 +41,7 @@ Truncation after ``spec.episode_steps`` steps (4000 = 400 s by default); the ``r
 profile terminates instead. Auto-reset happens on the worker in the same step:
 ``infos[i]["terminal_observation"]`` holds the last observation, ``infos[i]["TimeLimit.truncated"]``
 is ``truncated and not terminated``, and ``infos[i]["episode"] = {"r", "l", "t"}`` plus
-``infos[i]["lookout.metrics"]`` (the confidence metrics; see :mod:`lookout.infos`). An env whose
+``infos[i]["lookout.metrics"]`` (the confidence metrics; see :mod:`lookout.client.infos`). An env whose
 worker is lost (liveliness token gone, goodbye, or no reply within ``step_timeout_s``) returns
 a truncated step with its last observation as ``terminal_observation`` and
 ``infos[i]["lookout.worker_lost"] = True``; its slot is reopened on the remaining workers
@@ -51,7 +51,7 @@ a truncated step with its last observation as ``terminal_observation`` and
 A worker that joins mid-run, or comes back after a cut, gets envs at their next episode
 boundary when the placement is uneven by at least ``rebalance_min_envs`` envs; the move is
 invisible to SB3 (the same observations, checked bit for bit) and keeps one data-plane message
-per worker per step. See :mod:`lookout.rebalance`.
+per worker per step. See :mod:`lookout.client.rebalance`.
 
 ## Arguments
 | argument             | meaning                                                              | default          |
@@ -97,15 +97,15 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 
 from lookout import __version__
 from lookout.wire import codec, keyexpr
-from lookout import infos as info_dicts
+from lookout.client import infos as info_dicts
 from lookout.wire import messages as m
 from lookout.wire.errors import DecodeError, LookoutError, Malformed
-from lookout.fleet import Fleet, FleetSettings, reply_error
-from lookout.meter import StepMeter
-from lookout.overrides import overrides_toml
-from lookout.rebalance import Rebalancer
-from lookout.session import Session
-from lookout.transport import Transport, make_config
+from lookout.client.fleet import Fleet, FleetSettings, reply_error
+from lookout.client.meter import StepMeter
+from lookout.client.overrides import overrides_toml
+from lookout.client.rebalance import Rebalancer
+from lookout.client.session import Session
+from lookout.client.transport import Transport, make_config
 
 log = logging.getLogger("lookout.vec_env")
 

@@ -151,7 +151,7 @@ def open_vec_env(num_envs: int, *, local_workers: int = 1, zenoh_config=None, co
     ``(venv, workers)``: ``workers`` is the :class:`LocalWorkers` to stop after ``venv.close()``,
     or None."""
     from lookout.wire.errors import NoWorkersFound
-    from lookout.vec_env import ZenohVecEnv
+    from lookout.client.vec_env import ZenohVecEnv
 
     try:
         return ZenohVecEnv(num_envs, zenoh_config=zenoh_config, connect=connect, **vec_env_kwargs), None
@@ -174,8 +174,8 @@ def workers_or_local(namespace: str, connect: list[str], zenoh_config: str | Non
     ``connect`` endpoints are given, and ``count`` > 0), starts ``count`` local ones for a whole
     command (a grid, several evaluations). Returns ``(LocalWorkers or None, endpoints to
     connect to)``; the caller stops the workers."""
-    from lookout.transport import Transport, make_config
-    from lookout.vec_env import default_learner_id
+    from lookout.client.transport import Transport, make_config
+    from lookout.client.vec_env import default_learner_id
 
     if connect or count <= 0:
         return None, connect

@@ -3,7 +3,7 @@
 ``gymnasium.make("lookout/PatternBase-v0")`` gives one environment of the ``pattern_base``
 preset, stepped by a ``lookout-worker`` (found in the namespace, or started locally when none
 answers), so rl-zoo3 and any other gymnasium tool can use the simulation. The spaces, the
-dynamics, the reward and the episode end are the worker's (see :mod:`lookout.vec_env`); this
+dynamics, the reward and the episode end are the worker's (see :mod:`lookout.client.vec_env`); this
 class only translates the VecEnv's auto-reset back into gymnasium's explicit ``reset``.
 
 Seeding: ``reset(seed=s)`` starts episode 0 of the run seeded ``s``; each ``reset()`` after it
@@ -17,8 +17,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from lookout.local_workers import open_vec_env
-from lookout.presets import PRESETS, gym_id
+from lookout.client.local_workers import open_vec_env
+from lookout.client.sim_presets import PRESETS, gym_id
 
 
 class LookoutEnv(gym.Env):
@@ -84,4 +84,4 @@ def register_envs() -> None:
     for preset in PRESETS:
         env_id = gym_id(preset)
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="lookout.gym_env:LookoutEnv", kwargs={"env": preset}, max_episode_steps=None)
+            gym.register(id=env_id, entry_point="lookout.client.gym_env:LookoutEnv", kwargs={"env": preset}, max_episode_steps=None)

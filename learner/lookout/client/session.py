@@ -14,7 +14,7 @@ from lookout.wire.codec import StepRequestEncoder
 from lookout.wire.messages import EnvSpec
 
 if TYPE_CHECKING:
-    from lookout.transport import Transport
+    from lookout.client.transport import Transport
 
 log = logging.getLogger("lookout.session")
 

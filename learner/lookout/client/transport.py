@@ -9,13 +9,13 @@ One :class:`Transport` per ``ZenohVecEnv`` owns one Zenoh session and, on it:
   function: it answers a ``LearnerInfo`` for ``lookout status``;
 - a liveliness subscriber on the worker tokens (``history=True``) and a goodbye subscriber:
   a token's ``DELETE`` or a ``Goodbye`` marks the worker lost, a ``PUT`` marks it joined (the
-  learner then looks for a rebalance, see :mod:`lookout.rebalance`);
+  learner then looks for a rebalance, see :mod:`lookout.client.rebalance`);
 - the step results subscriber (default FIFO handler; blocking ``recv()`` is the fastest
   receive path measured, see ``reference/zenoh-notes.md``) and a step-error subscriber;
 - a watchdog thread that enforces the step deadline without per-step cost: ``recv()`` has no
   timeout, so when the armed deadline passes, or a worker is lost or refuses a step while the
   learner waits, an empty sample is put on the learner's own results key, which wakes the
-  blocked ``recv()``. It also samples the learner's :class:`lookout.meter.StepMeter`.
+  blocked ``recv()``. It also samples the learner's :class:`lookout.client.meter.StepMeter`.
 
 Control requests are ``session.get`` queries with a timeout; both reply arms are handled.
 """
@@ -39,7 +39,7 @@ import zenoh
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
 from lookout.wire.errors import DecodeError, ProtocolVersionMismatch, WorkerErrorReply, WorkerTimeout
-from lookout.meter import StepMeter
+from lookout.client.meter import StepMeter
 
 log = logging.getLogger("lookout.transport")
 
