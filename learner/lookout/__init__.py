@@ -11,7 +11,7 @@ workers reached over Zenoh.
 - :mod:`lookout.client.session`, :mod:`lookout.client.placement`, :mod:`lookout.client.infos`,
   :mod:`lookout.client.overrides`, :mod:`lookout.wire.keyexpr`: the smaller pieces.
 - :mod:`lookout.wire.errors`: every exception, each naming what to do.
-- :mod:`lookout.cli`: the ``lookout`` command.
+- :mod:`lookout.commands.cli`: the ``lookout`` command.
 
 # Example
 ```python

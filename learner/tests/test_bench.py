@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from stable_baselines3.common.env_checker import check_env
 
-from lookout import ppo_presets
-from lookout.bench import NullEnv
-from lookout.bench_cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS
-from lookout.bench_report import METHODS, targets
-from lookout.cli import main
-from lookout.ppo_presets import PpoPreset
+from lookout.commands import ppo_presets
+from lookout.commands.bench.command import NullEnv
+from lookout.commands.bench.cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS
+from lookout.commands.bench.results import METHODS, targets
+from lookout.commands.cli import main
+from lookout.commands.ppo_presets import PpoPreset
 
 pytestmark = pytest.mark.worker
 

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from lookout.experiment import SHIPPED_GRIDS, ExperimentArgs, GridError, load_grid, newest_checkpoint, run_grid
+from lookout.commands.experiment import SHIPPED_GRIDS, ExperimentArgs, GridError, load_grid, newest_checkpoint, run_grid
 
 GRID = """
 name = "tiny"
@@ -84,7 +84,7 @@ def test_a_killed_grid_run_resumes_where_it_stopped(worker, tmp_path):
     w = worker(capacity=16)
     grid, out = write_grid(tmp_path), tmp_path / "grids"
     argv = [
-        sys.executable, "-m", "lookout.cli", "experiment", str(grid), "--out", str(out), "--namespace", worker.namespace,
+        sys.executable, "-m", "lookout.commands.cli", "experiment", str(grid), "--out", str(out), "--namespace", worker.namespace,
         "--connect", w.endpoint, "--local-workers", "0", "--no-progress", "--device", "cpu",
     ]
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)

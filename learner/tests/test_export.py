@@ -1,4 +1,4 @@
-"""``lookout.export``: parity with torch, the recorded metadata, Dict observations, refusals.
+"""``lookout.commands.export``: parity with torch, the recorded metadata, Dict observations, refusals.
 
 Checkpoints come from PPO models built on stand-in gymnasium envs with the spaces a worker's
 ``EnvSpec`` gives (no worker needed), saved with a ``run.json`` shaped as ``lookout train``
@@ -20,7 +20,7 @@ from gymnasium import spaces
 onnx = pytest.importorskip("onnx")
 PPO = pytest.importorskip("stable_baselines3").PPO
 
-from lookout.export import ExportArgs, ExportError, export, random_observations, run_export, torch_outputs  # noqa: E402
+from lookout.commands.export import ExportArgs, ExportError, export, random_observations, run_export, torch_outputs  # noqa: E402
 
 #: ``pattern_base``'s observation parts (``sim-server/src/observation.rs``).
 PATTERN_BASE_PARTS = [
@@ -139,7 +139,7 @@ def test_onnx_reference_checks_when_onnxruntime_is_missing(vec_run: Path, tmp_pa
 
 
 def test_a_parity_failure_is_loud_and_leaves_no_file(vec_run: Path, tmp_path: Path, monkeypatch) -> None:
-    import lookout.export as export_module
+    import lookout.commands.export as export_module
 
     def off_by_a_bit(model, obs):
         action, value = torch_outputs(model, obs)

@@ -14,10 +14,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from lookout import cli, figures
-from lookout.report import FIGURE_FILES
-from lookout.report_data import combine_curves, configurations, read_learning_curve, summed_coverage
-from lookout.report_inputs import collect
+from lookout.commands import cli
+from lookout.commands.report import figures
+from lookout.commands.report.command import FIGURE_FILES
+from lookout.commands.report.data import combine_curves, configurations, read_learning_curve, summed_coverage
+from lookout.commands.report.inputs import collect
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 ROWS, COLS, CELLS_PER_M = 24, 36, 4
@@ -258,7 +259,7 @@ def test_a_model_eval_without_its_run_still_counts(tmp_path):
 # --------------------------------------------------------------------------- with a real worker
 @pytest.mark.worker
 def test_report_of_a_tiny_trained_and_evaluated_run_has_every_figure(worker, tmp_path):
-    from lookout.train import TrainArgs, train
+    from lookout.commands.train import TrainArgs, train
 
     w = worker(capacity=8)
     zenoh = ["--namespace", worker.namespace, "--connect", w.endpoint]

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 import zenoh
 
-from lookout import ZenohVecEnv, cli, status
+from lookout import ZenohVecEnv
+from lookout.commands import cli, status
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
 from lookout.client.meter import RATE_WINDOW_S, SAMPLE_PERIOD_S, StepMeter

@@ -13,8 +13,8 @@ import pytest
 import torch
 from stable_baselines3 import PPO
 
-from lookout.evaluate import EvalArgs, evaluate
-from lookout.export import export
+from lookout.commands.evaluate import EvalArgs, evaluate
+from lookout.commands.export import export
 from lookout.client.vec_env import ZenohVecEnv
 
 REPO_ROOT = Path(__file__).resolve().parents[2]

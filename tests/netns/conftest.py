@@ -1,5 +1,5 @@
 """Multi-host fixtures: four Linux network namespaces on one machine, wired like a lab
-(the topology, its names and its helpers live in :mod:`lookout.netns`, which ``lookout bench``
+(the topology, its names and its helpers live in :mod:`lookout.commands.bench.netns`, which ``lookout bench``
 shares).
 
 The router host (``10.77.0.1``) runs ``zenohd`` or ``lookout-worker --mode router``; workers
@@ -25,7 +25,7 @@ from typing import Any
 
 import pytest
 
-from lookout.netns import (  # noqa: F401 - re-exported to the tests of this folder
+from lookout.commands.bench.netns import (  # noqa: F401 - re-exported to the tests of this folder
     HOST_ADDRS, PREFIX, ROUTER_ADDR, ROUTER_PORT, Topology, clean_stale, ip, netns_skip_reason, our_namespaces, pid_alive,
 )
 

@@ -7,7 +7,7 @@ import subprocess
 import sys
 import time
 
-from lookout import netns
+from lookout.commands.bench import netns
 
 from .conftest import HOST_ADDRS, PREFIX, ROUTER_ADDR, clean_stale, ip, our_namespaces, pid_alive
 

@@ -18,8 +18,8 @@ from pathlib import Path
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
 from lookout.client.local_workers import open_vec_env
-from lookout.ppo_presets import PpoPreset
-from lookout.ppo_presets import preset as ppo_preset
+from lookout.commands.ppo_presets import PpoPreset
+from lookout.commands.ppo_presets import preset as ppo_preset
 
 log = logging.getLogger(__name__)
 

@@ -1,7 +1,7 @@
 """``lookout report <inputs...> --out DIR``: a self-contained report folder of runs and evals.
 
 Inputs are run folders, eval JSON files, or folders holding either (see
-:mod:`lookout.report_inputs`). The folder gets ``report.md`` (relative links only), the
+:mod:`lookout.commands.report.inputs`). The folder gets ``report.md`` (relative links only), the
 aggregated numbers in ``report.json``, and the figures:
 
 - ``baseline_comparison.png``: the best configuration against the baselines (thesis figure 5.1);
@@ -24,13 +24,13 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from lookout import cli
+from lookout.commands import cli
 from lookout.wire import keyexpr
 
 if TYPE_CHECKING:
-    from lookout.figures import CoveragePanel, Curve
-    from lookout.report_data import Configuration
-    from lookout.report_inputs import Inputs
+    from lookout.commands.report.figures import CoveragePanel, Curve
+    from lookout.commands.report.data import Configuration
+    from lookout.commands.report.inputs import Inputs
 
 FIGURE_FILES = {
     "baseline_comparison": "baseline_comparison.png",
@@ -83,10 +83,10 @@ class Report:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lookout.figures import FigureDependencyMissing
-    from lookout.report_data import configurations
-    from lookout.report_inputs import collect
-    from lookout.report_markdown import markdown
+    from lookout.commands.report.figures import FigureDependencyMissing
+    from lookout.commands.report.data import configurations
+    from lookout.commands.report.inputs import collect
+    from lookout.commands.report.markdown import markdown
 
     progress(f"reading {len(args.inputs)} input(s)")
     inputs = collect(args.inputs, args.seed, args.profile)
@@ -134,8 +134,8 @@ def figure(report: Report, name: str) -> Path:
 
 def draw_bar_charts(report: Report) -> None:
     """Figures 5.1 and 5.2."""
-    from lookout import figures
-    from lookout.report_data import baseline_comparison, classwise
+    from lookout.commands.report import figures
+    from lookout.commands.report.data import baseline_comparison, classwise
 
     bars = baseline_comparison(report.best, report.inputs.baselines)
     figures.class_bar_chart(bars, figure(report, "baseline_comparison"), "Best learned configuration vs baselines", "std over evaluation games")
@@ -147,8 +147,8 @@ def draw_bar_charts(report: Report) -> None:
 
 
 def draw_learning_curves(report: Report) -> None:
-    from lookout import figures
-    from lookout.report_data import combine_curves, read_learning_curve
+    from lookout.commands.report import figures
+    from lookout.commands.report.data import combine_curves, read_learning_curve
 
     for config in report.configs:
         seeds = []
@@ -169,8 +169,8 @@ def draw_learning_curves(report: Report) -> None:
 
 def draw_coverage(report: Report) -> None:
     """Figure 5.5: configurations (seeds summed), then baselines."""
-    from lookout import figures
-    from lookout.report_data import baseline_label, summed_coverage
+    from lookout.commands.report import figures
+    from lookout.commands.report.data import baseline_label, summed_coverage
 
     groups = [(c.label, [run.eval for run in c.runs]) for c in report.configs]
     groups += [(baseline_label(e, report.inputs.baselines), [e]) for e in report.inputs.baselines]
@@ -182,11 +182,11 @@ def draw_coverage(report: Report) -> None:
 
 def draw_episode(report: Report, args: argparse.Namespace) -> None:
     """Figure 5.4 and the GIF; a failure leaves them out with a note, never the report."""
-    from lookout import figures
-    from lookout.episode_frames import EpisodeSettings, evenly_spaced, record_episode
+    from lookout.commands.report import figures
+    from lookout.commands.report.episode_frames import EpisodeSettings, evenly_spaced, record_episode
     from lookout.wire.errors import LookoutError
     from lookout.client.local_workers import WorkerBinaryNotFound
-    from lookout.report_inputs import read_run_record
+    from lookout.commands.report.inputs import read_run_record
 
     candidates = [args.episode_run] if args.episode_run else [run.path for run in (report.best.runs if report.best else []) if run.record]
     run_dir = next((path for path in candidates if (path / "model.zip").is_file()), None)
@@ -236,8 +236,8 @@ def episode_seed(report: Report, run_dir: Path, requested: int | None) -> int:
 
 def report_json(report: Report, args: argparse.Namespace) -> dict:
     """The aggregated numbers of every section."""
-    from lookout.report_data import baseline_comparison, baseline_label, eval_row, run_row
-    from lookout.report_inputs import METRICS
+    from lookout.commands.report.data import baseline_comparison, baseline_label, eval_row, run_row
+    from lookout.commands.report.inputs import METRICS
 
     return {
         "format": REPORT_FORMAT,

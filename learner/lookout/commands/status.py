@@ -345,7 +345,7 @@ def list_workers(args: argparse.Namespace) -> int:
 
 # --------------------------------------------------------------------------- the command
 def add_parser(subparsers: Any) -> None:
-    from lookout.cli import zenoh_args
+    from lookout.commands.cli import zenoh_args
 
     p = subparsers.add_parser("status", help="workers and learners of a namespace, live")
     zenoh_args(p)

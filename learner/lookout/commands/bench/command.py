@@ -7,21 +7,21 @@ One command, one process, so every number comes from the same host state:
    - ``ZenohVecEnv`` on ``pattern_base`` over 1, 2, ... local workers on loopback (``workers``;
      ``n x workers`` envs, ``n`` per worker), or over the workers at ``connect``,
    - ``ZenohVecEnv netns``: the same, with the learner and each worker in its own Linux network
-     namespace, linked by veth pairs through a bridge (:mod:`lookout.netns`: the real IP stack
+     namespace, linked by veth pairs through a bridge (:mod:`lookout.commands.bench.netns`: the real IP stack
      instead of loopback); the learner runs as ``ip netns exec <ns> python -m
-     lookout.bench_cell`` and prints its cells as JSON. Skipped, with the reason, where
+     lookout.commands.bench.cell`` and prints its cells as JSON. Skipped, with the reason, where
      namespaces cannot be created (not root, no ``ip``),
    - SB3 ``SubprocVecEnv`` and ``DummyVecEnv`` over :class:`NullEnv`, a pure-Python env with the
      same spaces that does no work (the pure transport comparison; ``n`` envs, no workers),
    - the raw Rust simulation (``lookout-worker bench``: stepping only, no transport, no Python).
 
-   Each cell warms up, then times every ``step()`` call (:func:`lookout.bench_cell.measure`):
+   Each cell warms up, then times every ``step()`` call (:func:`lookout.commands.bench.cell.measure`):
    env-steps/s as Python sees it and the p50/p99 of the call.
 2. **PPO time split** — ``ppo_iterations`` iterations of PPO with the ``thesis`` preset on
    ``ZenohVecEnv`` (one local worker): rollout seconds, update seconds
-   (``lookout.train.TimingCallback``), the rollout fraction, and how much of the rollout is
+   (``lookout.commands.train.TimingCallback``), the rollout fraction, and how much of the rollout is
    spent inside ``venv.step``.
-3. **Report** (:mod:`lookout.bench_report`) — ``<out>/bench.json`` (every cell, skip reasons,
+3. **Report** (:mod:`lookout.commands.bench.results`) — ``<out>/bench.json`` (every cell, skip reasons,
    ratios, issue 4's targets, machine facts, versions), ``<out>/bench.md`` (markdown tables)
    and ``<out>/bench.png`` (env-steps/s and p50 latency against envs per worker).
 
@@ -55,8 +55,8 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecEnvWrapper
 
-from lookout.bench_cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS, load1, measure, zenoh_sweep
-from lookout.bench_report import markdown, plot, ratios, targets
+from lookout.commands.bench.cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS, load1, measure, zenoh_sweep
+from lookout.commands.bench.results import markdown, plot, ratios, targets
 
 log = logging.getLogger(__name__)
 
@@ -173,8 +173,8 @@ def ppo_split(args: BenchArgs, zenoh_kwargs: dict) -> dict:
     """Times ``args.ppo_iterations`` iterations of the ``thesis`` preset on ``ZenohVecEnv``."""
     from stable_baselines3 import PPO
 
-    from lookout.ppo_presets import preset
-    from lookout.train import TimingCallback
+    from lookout.commands.ppo_presets import preset
+    from lookout.commands.train import TimingCallback
     from lookout.client.vec_env import ZenohVecEnv
 
     ppo = preset("thesis")
@@ -204,7 +204,7 @@ def ppo_split(args: BenchArgs, zenoh_kwargs: dict) -> dict:
 
 def machine_facts(binary: Path | None) -> dict:
     """Cores, CPU model, memory, OS, load and the versions of everything measured."""
-    from lookout.train import versions
+    from lookout.commands.train import versions
 
     model = "unknown"
     cpuinfo = Path("/proc/cpuinfo")
@@ -274,9 +274,9 @@ def loopback_cells(args: BenchArgs, binary: Path | None) -> tuple[list[dict], st
 
 def netns_cells(args: BenchArgs, binary: Path | None) -> tuple[list[dict], list[dict]]:
     """``ZenohVecEnv netns``: for each worker count, workers in the worker hosts of a
-    :class:`lookout.netns.Topology` (listening on their own addresses, peer mode) and the
+    :class:`lookout.commands.bench.netns.Topology` (listening on their own addresses, peer mode) and the
     learner in the learner host; returns the cells and the skip reasons."""
-    from lookout import netns
+    from lookout.commands.bench import netns
 
     if not args.netns:
         reason = "--no-netns"
@@ -307,8 +307,8 @@ def netns_cells(args: BenchArgs, binary: Path | None) -> tuple[list[dict], list[
 
 
 def netns_sweep(args: BenchArgs, binary: Path, topo, hosts: tuple[str, ...]) -> list[dict]:
-    """One worker in each of ``hosts``, the learner's :mod:`lookout.bench_cell` in ``ln``."""
-    from lookout.netns import HOST_ADDRS
+    """One worker in each of ``hosts``, the learner's :mod:`lookout.commands.bench.cell` in ``ln``."""
+    from lookout.commands.bench.netns import HOST_ADDRS
 
     port = NETNS_WORKER_PORT + len(hosts)
     endpoints = [f"tcp/{HOST_ADDRS[h]}:{port}" for h in hosts]
@@ -322,7 +322,7 @@ def netns_sweep(args: BenchArgs, binary: Path, topo, hosts: tuple[str, ...]) -> 
     for h, proc in zip(hosts, procs):
         topo.wait_listening(h, HOST_ADDRS[h], port, proc)
     learner = [
-        sys.executable, "-m", "lookout.bench_cell", "--backend", ZENOH_NETNS, "--namespace", args.namespace,
+        sys.executable, "-m", "lookout.commands.bench.cell", "--backend", ZENOH_NETNS, "--namespace", args.namespace,
         *[flag for e in endpoints for flag in ("--connect", e)], "--workers", str(len(hosts)),
         "--envs-per-worker", ",".join(map(str, args.envs)), "--env", args.env, "--seconds", str(args.seconds),
         "--warmup-s", str(args.warmup_s), "--seed", str(args.seed),

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lookout.bench_cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS
+from lookout.commands.bench.cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS
 
 #: Order of the methods in tables and legends.
 METHODS = (ZENOH, ZENOH_NETNS, DUMMY, SUBPROC, RUST_SIM)

@@ -6,11 +6,11 @@ from __future__ import annotations
 import time
 from typing import TYPE_CHECKING
 
-from lookout.report_data import eval_row, run_row
-from lookout.report_inputs import METRICS
+from lookout.commands.report.data import eval_row, run_row
+from lookout.commands.report.inputs import METRICS
 
 if TYPE_CHECKING:
-    from lookout.report import Report
+    from lookout.commands.report.command import Report
 
 
 def markdown(report: Report) -> str:
@@ -106,7 +106,7 @@ def runs_section(report: Report) -> str:
 
 
 def evals_section(report: Report) -> str:
-    from lookout.report_data import baseline_label
+    from lookout.commands.report.data import baseline_label
 
     rows = [eval_row(run.name, run.eval) for run in report.inputs.runs]
     rows += [eval_row(baseline_label(e, report.inputs.baselines), e) for e in report.inputs.baselines]

@@ -434,7 +434,7 @@ def write_result(result: dict, path: Path) -> Path:
 
 def add_parser(sub) -> None:
     """``lookout eval`` on the command line."""
-    from lookout.cli import zenoh_args
+    from lookout.commands.cli import zenoh_args
 
     p = sub.add_parser("eval", help="evaluate trained policies and baselines on seeded games (the thesis metric)")
     p.add_argument("--model", type=Path, action="append", default=[], help="run folder or model .zip (repeatable)")

@@ -1,7 +1,7 @@
 """The figures of ``lookout report``, drawn with matplotlib (Agg) and imageio.
 
 Each function takes plain numbers and writes one file; none reads run folders or eval files,
-so the figures depend only on what :mod:`lookout.report` aggregates. The thesis figures they
+so the figures depend only on what :mod:`lookout.commands.report.command` aggregates. The thesis figures they
 reproduce: 5.1 and 5.2 (:func:`class_bar_chart`), 5.4 (:func:`episode_strip`,
 :func:`episode_gif`) and 5.5 (:func:`coverage_heatmaps`); plus :func:`learning_curves`.
 Colours follow the thesis: ball orange, robot blue.

@@ -3,7 +3,7 @@
 - :func:`measure` times any SB3 ``VecEnv`` (the cell of every Python-side column).
 - :func:`zenoh_sweep` measures ``ZenohVecEnv`` over a given set of workers at several env counts
   per worker (waiting first until all of them answer, so placement spreads the envs evenly).
-- ``python -m lookout.bench_cell --connect ... --workers N --envs-per-worker 1,8`` runs
+- ``python -m lookout.commands.bench.cell --connect ... --workers N --envs-per-worker 1,8`` runs
   :func:`zenoh_sweep` and prints its cells as JSON on stdout: how ``lookout bench`` measures a
   learner that runs in another network namespace (``ip netns exec <ns> python -m ...``).
 """
@@ -140,8 +140,8 @@ def zenoh_sweep(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m lookout.bench_cell``: :func:`zenoh_sweep` with JSON on stdout."""
-    p = argparse.ArgumentParser(prog="python -m lookout.bench_cell", description=__doc__.splitlines()[0])
+    """``python -m lookout.commands.bench.cell``: :func:`zenoh_sweep` with JSON on stdout."""
+    p = argparse.ArgumentParser(prog="python -m lookout.commands.bench.cell", description=__doc__.splitlines()[0])
     p.add_argument("--backend", default=ZENOH, help="label of the cells")
     p.add_argument("--namespace", required=True)
     p.add_argument("--connect", action="append", required=True, metavar="ENDPOINT")

@@ -31,10 +31,10 @@ from lookout.wire.codec import PROTOCOL_VERSION
 #: Subcommands that live in their own module: each has ``add_parser(subparsers)`` (cheap
 #: imports only) and ``run(args) -> int`` (the exit code).
 COMMAND_MODULES: dict[str, str] = {
-    "eval": "lookout.evaluate",
-    "experiment": "lookout.experiment",
-    "report": "lookout.report",
-    "status": "lookout.status",
+    "eval": "lookout.commands.evaluate",
+    "experiment": "lookout.commands.experiment",
+    "report": "lookout.commands.report.command",
+    "status": "lookout.commands.status",
 }
 
 
@@ -46,7 +46,7 @@ def zenoh_args(parser: argparse.ArgumentParser) -> None:
 
 def workers_list(args: argparse.Namespace) -> int:
     """Prints every worker that answers in the namespace: the workers table of ``lookout status``."""
-    from lookout.status import list_workers
+    from lookout.commands.status import list_workers
 
     return list_workers(args)
 
@@ -75,7 +75,7 @@ def workers_start(args: argparse.Namespace) -> int:
 
 
 def _train_parser(sub) -> None:
-    from lookout.train import TrainArgs
+    from lookout.commands.train import TrainArgs
 
     p = sub.add_parser("train", help="train a head policy with PPO on the workers")
     d = TrainArgs()
@@ -98,7 +98,7 @@ def _train_parser(sub) -> None:
 
 
 def train_command(args: argparse.Namespace) -> int:
-    from lookout.train import TrainArgs, train
+    from lookout.commands.train import TrainArgs, train
 
     overrides = Path(args.env_overrides).read_text() if args.env_overrides else None
     run_dir = train(
@@ -136,13 +136,13 @@ def _export_parser(sub) -> None:
 
 
 def export_command(args: argparse.Namespace) -> int:
-    from lookout.export import ExportArgs, run_export
+    from lookout.commands.export import ExportArgs, run_export
 
     return run_export(ExportArgs(run=args.run, out=args.out, samples=args.samples, atol=args.atol))
 
 
 def _bench_parser(sub) -> None:
-    from lookout.bench import BenchArgs
+    from lookout.commands.bench.command import BenchArgs
 
     p = sub.add_parser("bench", help="benchmark ZenohVecEnv against SB3 vector envs and the raw sim; PPO time split")
     d = BenchArgs()
@@ -161,8 +161,8 @@ def _bench_parser(sub) -> None:
 
 
 def bench_command(args: argparse.Namespace) -> int:
-    from lookout.bench import BenchArgs, run_bench
-    from lookout.bench_report import markdown
+    from lookout.commands.bench.command import BenchArgs, run_bench
+    from lookout.commands.bench.results import markdown
 
     def counts(text: str) -> list[int]:
         return [int(n) for n in text.split(",") if n.strip()]

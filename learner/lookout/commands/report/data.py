@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lookout.figures import ClassBars, CoveragePanel, Curve
-from lookout.report_inputs import GAME_CONFIDENCE, METRICS, Eval, Run
+from lookout.commands.report.figures import ClassBars, CoveragePanel, Curve
+from lookout.commands.report.inputs import GAME_CONFIDENCE, METRICS, Eval, Run
 
 LEARNING_CURVE_TAG = "rollout/ep_rew_mean"
 

@@ -1,7 +1,7 @@
 """``lookout experiment GRID.toml``: a grid of configurations x seeds, trained and evaluated
 cell by cell on the workers of the namespace, resumable.
 
-A grid file (four ship in ``lookout/grids/`` and run by name, ``lookout experiment thesis``:
+A grid file (four ship in ``lookout/commands/grids/`` and run by name, ``lookout experiment thesis``:
 the thesis grid, the CNN study, the network-size study, and the runs of ``docs/results.md``)::
 
     name = "thesis"            # the grid's folder under --out (default runs/grids)
@@ -95,8 +95,8 @@ def grid_file(name_or_path: Path) -> Path:
 
 def load_grid(path: Path) -> Grid:
     """Parses and checks a grid file; errors name the file and the offending key."""
-    from lookout.evaluate import DEFAULT_EVAL_SEED
-    from lookout.ppo_presets import PRESETS
+    from lookout.commands.evaluate import DEFAULT_EVAL_SEED
+    from lookout.commands.ppo_presets import PRESETS
 
     try:
         table = tomllib.loads(path.read_text())
@@ -196,7 +196,7 @@ class ExperimentArgs:
 
 def train_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
     """Trains a cell to its step budget, continuing from its newest checkpoint if any."""
-    from lookout.train import TrainArgs, train
+    from lookout.commands.train import TrainArgs, train
 
     resume, steps = None, cell.steps
     checkpoint = newest_checkpoint(run_dir)
@@ -214,7 +214,7 @@ def train_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> N
 
 
 def evaluate_cell(grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
-    from lookout.evaluate import EvalArgs, evaluate, result_path, write_result
+    from lookout.commands.evaluate import EvalArgs, evaluate, result_path, write_result
 
     result = evaluate(EvalArgs(
         model=run_dir, episodes=grid.eval_episodes, seed=grid.eval_seed, profile=grid.profile,
@@ -251,7 +251,7 @@ def run_grid(args: ExperimentArgs) -> Path:
 
 def add_parser(sub) -> None:
     """``lookout experiment`` on the command line."""
-    from lookout.cli import zenoh_args
+    from lookout.commands.cli import zenoh_args
 
     p = sub.add_parser("experiment", help="train and evaluate a grid of configurations x seeds (resumable)")
     p.add_argument("grid", type=Path, help="grid file (TOML) or a shipped grid: thesis, cnn, network, results")
