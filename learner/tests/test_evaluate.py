@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from stable_baselines3 import PPO
 
+from lookout.client.vec_env import ZenohVecEnv
 from lookout.commands import cli
 from lookout.commands.evaluate import COVERAGE_CELLS_PER_M, EVAL_FORMAT, EvalArgs, EvaluationError, evaluate, markdown_table
-from lookout.client.vec_env import ZenohVecEnv
 
 pytestmark = pytest.mark.worker
 

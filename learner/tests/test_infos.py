@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from lookout.wire import codec
 from lookout.client import infos
+from lookout.wire import codec
 from lookout.wire import messages as m
 
 from lookout_test_support import GOLDEN_DIR

@@ -13,10 +13,10 @@ import pytest
 import zenoh
 
 from lookout import ZenohVecEnv
+from lookout.client.meter import RATE_WINDOW_S, SAMPLE_PERIOD_S, StepMeter
 from lookout.commands import cli, status
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
-from lookout.client.meter import RATE_WINDOW_S, SAMPLE_PERIOD_S, StepMeter
 
 from lookout_test_support import free_port, loopback_config, unique_namespace
 

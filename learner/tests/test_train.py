@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from stable_baselines3 import PPO
 
+from lookout.client.vec_env import ZenohVecEnv
 from lookout.commands.ppo_presets import preset
 from lookout.commands.train import TrainArgs, train
-from lookout.client.vec_env import ZenohVecEnv
 
 pytestmark = pytest.mark.worker
 

@@ -13,9 +13,9 @@ import pytest
 import torch
 from stable_baselines3 import PPO
 
+from lookout.client.vec_env import ZenohVecEnv
 from lookout.commands.evaluate import EvalArgs, evaluate
 from lookout.commands.export import export
-from lookout.client.vec_env import ZenohVecEnv
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEPLOY = REPO_ROOT / "target" / "release" / "lookout-deploy"

@@ -34,8 +34,8 @@ from .fault_support import ENV_OVERRIDES
 from lookout_test_support import loopback_config
 from .fault_table import TABLE_ENV_VAR, FaultTable, markdown
 from lookout import ZenohVecEnv
-from lookout.wire.messages import WorkerInfo
 from lookout.client.transport import Transport, make_config
+from lookout.wire.messages import WorkerInfo
 
 _TABLE = FaultTable()
 

@@ -26,9 +26,9 @@ import zenoh
 from .fault_support import wait_for
 from lookout_test_support import loopback_config
 from .fault_ledger import LedgerCallback, StepLedger
+from lookout.client.transport import make_config
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
-from lookout.client.transport import make_config
 
 pytestmark = pytest.mark.worker
 

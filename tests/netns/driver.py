@@ -20,8 +20,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 
 from lookout import ZenohVecEnv
-from lookout.wire import messages as m
 from lookout.client.transport import Transport, make_config
+from lookout.wire import messages as m
 
 PROGRESS_EVERY_S = 0.25
 

@@ -150,8 +150,8 @@ def open_vec_env(num_envs: int, *, local_workers: int = 1, zenoh_config=None, co
     ``local_workers`` > 0), on that many local workers started here. Returns
     ``(venv, workers)``: ``workers`` is the :class:`LocalWorkers` to stop after ``venv.close()``,
     or None."""
-    from lookout.wire.errors import NoWorkersFound
     from lookout.client.vec_env import ZenohVecEnv
+    from lookout.wire.errors import NoWorkersFound
 
     try:
         return ZenohVecEnv(num_envs, zenoh_config=zenoh_config, connect=connect, **vec_env_kwargs), None

@@ -36,10 +36,10 @@ from typing import Any, TypeVar
 
 import zenoh
 
+from lookout.client.meter import StepMeter
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
 from lookout.wire.errors import DecodeError, ProtocolVersionMismatch, WorkerErrorReply, WorkerTimeout
-from lookout.client.meter import StepMeter
 
 log = logging.getLogger("lookout.transport")
 

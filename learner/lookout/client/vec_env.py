@@ -96,16 +96,16 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from lookout import __version__
-from lookout.wire import codec, keyexpr
 from lookout.client import infos as info_dicts
-from lookout.wire import messages as m
-from lookout.wire.errors import DecodeError, LookoutError, Malformed
 from lookout.client.fleet import Fleet, FleetSettings, reply_error
 from lookout.client.meter import StepMeter
 from lookout.client.overrides import overrides_toml
 from lookout.client.rebalance import Rebalancer
 from lookout.client.session import Session
 from lookout.client.transport import Transport, make_config
+from lookout.wire import codec, keyexpr
+from lookout.wire import messages as m
+from lookout.wire.errors import DecodeError, LookoutError, Malformed
 
 log = logging.getLogger("lookout.vec_env")
 

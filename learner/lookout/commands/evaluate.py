@@ -325,9 +325,9 @@ class BaselineGames:
         self.namespace, self.connect = namespace, connect
 
     def play(self) -> tuple[list[dict], np.ndarray]:
-        from lookout.wire.errors import NoWorkersFound
         from lookout.client.transport import Transport, make_config
         from lookout.client.vec_env import default_learner_id
+        from lookout.wire.errors import NoWorkersFound
 
         transport = Transport(self.namespace, default_learner_id(), make_config(self.args.zenoh_config, self.connect or None))
         try:

@@ -86,8 +86,8 @@ def measure(backend: str, venv, seconds: float, warmup_s: float, seed: int) -> d
 def wait_for_workers(namespace: str, connect: list[str], count: int | None, zenoh_config, multicast: bool | None) -> int:
     """Waits until ``count`` workers answer the info query (``None``: at least one, then
     counts who answers); returns how many answered."""
-    from lookout.wire import messages as m
     from lookout.client.transport import Transport, make_config
+    from lookout.wire import messages as m
 
     probe = Transport(namespace, f"bench-probe-{os.getpid()}", make_config(zenoh_config, connect, multicast=multicast))
     try:

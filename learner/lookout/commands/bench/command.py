@@ -173,9 +173,9 @@ def ppo_split(args: BenchArgs, zenoh_kwargs: dict) -> dict:
     """Times ``args.ppo_iterations`` iterations of the ``thesis`` preset on ``ZenohVecEnv``."""
     from stable_baselines3 import PPO
 
+    from lookout.client.vec_env import ZenohVecEnv
     from lookout.commands.ppo_presets import preset
     from lookout.commands.train import TimingCallback
-    from lookout.client.vec_env import ZenohVecEnv
 
     ppo = preset("thesis")
     venv = StepTimer(ZenohVecEnv(ppo.num_envs, args.env, seed=args.seed, **zenoh_kwargs))

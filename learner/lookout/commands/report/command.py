@@ -28,8 +28,8 @@ from lookout.commands import cli
 from lookout.wire import keyexpr
 
 if TYPE_CHECKING:
-    from lookout.commands.report.figures import CoveragePanel, Curve
     from lookout.commands.report.data import Configuration
+    from lookout.commands.report.figures import CoveragePanel, Curve
     from lookout.commands.report.inputs import Inputs
 
 FIGURE_FILES = {
@@ -83,8 +83,8 @@ class Report:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lookout.commands.report.figures import FigureDependencyMissing
     from lookout.commands.report.data import configurations
+    from lookout.commands.report.figures import FigureDependencyMissing
     from lookout.commands.report.inputs import collect
     from lookout.commands.report.markdown import markdown
 
@@ -182,11 +182,11 @@ def draw_coverage(report: Report) -> None:
 
 def draw_episode(report: Report, args: argparse.Namespace) -> None:
     """Figure 5.4 and the GIF; a failure leaves them out with a note, never the report."""
+    from lookout.client.local_workers import WorkerBinaryNotFound
     from lookout.commands.report import figures
     from lookout.commands.report.episode_frames import EpisodeSettings, evenly_spaced, record_episode
-    from lookout.wire.errors import LookoutError
-    from lookout.client.local_workers import WorkerBinaryNotFound
     from lookout.commands.report.inputs import read_run_record
+    from lookout.wire.errors import LookoutError
 
     candidates = [args.episode_run] if args.episode_run else [run.path for run in (report.best.runs if report.best else []) if run.record]
     run_dir = next((path for path in candidates if (path / "model.zip").is_file()), None)
