@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from lookout.version import __version__
 from lookout.wire.codec import PROTOCOL_VERSION
 from lookout.wire.errors import (
     CapacityShort,
@@ -44,8 +45,6 @@ from lookout.wire.errors import (
 
 if TYPE_CHECKING:
     from lookout.client.vec_env import ZenohVecEnv, spaces_from_spec
-
-__version__ = "0.1.0"
 
 __all__ = [
     "PROTOCOL_VERSION",

@@ -95,7 +95,6 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-from lookout import __version__
 from lookout.client import infos as info_dicts
 from lookout.client.fleet import Fleet, FleetSettings, reply_error
 from lookout.client.meter import StepMeter
@@ -103,6 +102,7 @@ from lookout.client.overrides import overrides_toml
 from lookout.client.rebalance import Rebalancer
 from lookout.client.session import Session
 from lookout.client.transport import Transport, make_config
+from lookout.version import __version__
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
 from lookout.wire.errors import DecodeError, LookoutError, Malformed

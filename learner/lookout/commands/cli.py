@@ -23,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from lookout import __version__
+from lookout.version import __version__
 from lookout.wire import keyexpr
 from lookout.wire.codec import PROTOCOL_VERSION
 

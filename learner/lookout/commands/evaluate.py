@@ -106,7 +106,7 @@ def game_record(game: int, episode_return: float, length: int, metrics: dict, fi
 
 def result_document(args: EvalArgs, policy: dict, preset: str, games: list[dict], coverage: np.ndarray, wall_s: float) -> dict:
     """The JSON document of one evaluated policy (format :data:`EVAL_FORMAT`)."""
-    from lookout import __version__
+    from lookout.version import __version__
 
     games = sorted(games, key=lambda g: g["game"])
     return {

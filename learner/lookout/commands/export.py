@@ -232,7 +232,7 @@ def _metadata(model, spec: Mapping, input_names: list[str], checkpoint: Path, re
     import stable_baselines3
     import torch
 
-    from lookout import __version__
+    from lookout.version import __version__
     from lookout.wire.codec import PROTOCOL_VERSION
 
     space = model.action_space

@@ -133,7 +133,7 @@ def versions() -> dict:
     import torch
     import zenoh
 
-    from lookout import __version__
+    from lookout.version import __version__
     from lookout.wire.codec import PROTOCOL_VERSION
 
     return {
