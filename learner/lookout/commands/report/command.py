@@ -20,17 +20,12 @@ import json
 import sys
 import time
 import zipfile
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from lookout.commands import cli
+from lookout.commands.report.data import Report
 from lookout.wire import keyexpr
-
-if TYPE_CHECKING:
-    from lookout.commands.report.data import Configuration
-    from lookout.commands.report.figures import CoveragePanel, Curve
-    from lookout.commands.report.inputs import Inputs
 
 FIGURE_FILES = {
     "baseline_comparison": "baseline_comparison.png",
@@ -65,21 +60,6 @@ def add_parser(subparsers) -> None:
     p.add_argument("--gif-every", type=int, default=2, help="env steps between GIF frames")
     cli.zenoh_args(p)
     p.set_defaults(namespace=None)
-
-
-@dataclass
-class Report:
-    """What ``report.md`` and ``report.json`` are written from."""
-
-    out: Path
-    inputs: Inputs
-    configs: list[Configuration]
-    best: Configuration | None
-    figures: dict[str, str] = field(default_factory=dict)
-    curves: list[Curve] = field(default_factory=list)
-    coverage: list[CoveragePanel] = field(default_factory=list)
-    episode: dict | None = None
-    notes: list[str] = field(default_factory=list)
 
 
 def run(args: argparse.Namespace) -> int:

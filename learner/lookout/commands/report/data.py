@@ -1,6 +1,6 @@
 """The numbers of ``lookout report``: runs grouped into configurations, statistics over training
 seeds and over evaluation games, learning curves from tensorboard, summed coverage counts, and
-the rows of the run and eval tables.
+the rows of the run and eval tables; and :class:`Report`, all of it for one report folder.
 
 A configuration is the runs that share simulation preset, PPO preset and profile; its label is
 the preset, plus the PPO preset and profile where the runs in the report differ in them.
@@ -9,13 +9,13 @@ the preset, plus the PPO preset and profile where the runs in the report differ 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from lookout.commands.report.figures import ClassBars, CoveragePanel, Curve
-from lookout.commands.report.inputs import GAME_CONFIDENCE, METRICS, Eval, Run
+from lookout.commands.report.inputs import GAME_CONFIDENCE, METRICS, Eval, Inputs, Run
 
 LEARNING_CURVE_TAG = "rollout/ep_rew_mean"
 
@@ -49,6 +49,22 @@ class Configuration:
     def score(self) -> float:
         """Mean of ball and robot confidence over seeds: what "best" means here."""
         return (self.over_seeds("ball_confidence")["mean"] + self.over_seeds("robot_confidence")["mean"]) / 2
+
+
+@dataclass
+class Report:
+    """What ``report.md`` and ``report.json`` are written from: the inputs, their
+    configurations and the best one, and what drawing the figures found."""
+
+    out: Path
+    inputs: Inputs
+    configs: list[Configuration]
+    best: Configuration | None
+    figures: dict[str, str] = field(default_factory=dict)
+    curves: list[Curve] = field(default_factory=list)
+    coverage: list[CoveragePanel] = field(default_factory=list)
+    episode: dict | None = None
+    notes: list[str] = field(default_factory=list)
 
 
 def games_mean_std(evals: list[Eval], metric: str) -> dict:

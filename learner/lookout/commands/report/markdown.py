@@ -4,13 +4,9 @@ notes and skipped inputs. Figures are linked by relative paths, so the folder ca
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
 
-from lookout.commands.report.data import eval_row, run_row
+from lookout.commands.report.data import Report, baseline_label, eval_row, run_row
 from lookout.commands.report.inputs import METRICS
-
-if TYPE_CHECKING:
-    from lookout.commands.report.command import Report
 
 
 def markdown(report: Report) -> str:
@@ -106,8 +102,6 @@ def runs_section(report: Report) -> str:
 
 
 def evals_section(report: Report) -> str:
-    from lookout.commands.report.data import baseline_label
-
     rows = [eval_row(run.name, run.eval) for run in report.inputs.runs]
     rows += [eval_row(baseline_label(e, report.inputs.baselines), e) for e in report.inputs.baselines]
     header_cells = ["policy", "preset", "eval seed", "episodes", "ball confidence", "robot confidence", "ball visible", "visible robots", "field coverage"]
