@@ -1,9 +1,13 @@
 """The commands layer: what the ``lookout`` command line runs, on top of :mod:`lookout.client`.
 
-- :mod:`lookout.commands.cli`: the ``lookout`` entry point;
-- :mod:`lookout.commands.train` (with the PPO presets of :mod:`lookout.commands.ppo_presets`),
-  :mod:`lookout.commands.evaluate`, :mod:`lookout.commands.export`,
-  :mod:`lookout.commands.experiment` (grids in ``grids/``), :mod:`lookout.commands.status`;
+- :mod:`lookout.commands.cli`: the ``lookout`` entry point, put together from the commands;
+- :mod:`lookout.commands.options`: how a command declares its arguments (a dataclass whose
+  fields are its flags) and :class:`~lookout.commands.options.ZenohOptions`, the
+  ``--namespace``/``--connect``/``--config`` every command that reaches workers takes;
+- one module per command: :mod:`~lookout.commands.train` (with the PPO presets of
+  :mod:`~lookout.commands.ppo_presets`), :mod:`~lookout.commands.evaluate`,
+  :mod:`~lookout.commands.export`, :mod:`~lookout.commands.experiment` (its shipped grids in
+  ``grids/``), :mod:`~lookout.commands.status`, :mod:`~lookout.commands.workers`;
 - :mod:`lookout.commands.bench` and :mod:`lookout.commands.report`: the two commands made of
   several modules.
 """

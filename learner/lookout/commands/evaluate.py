@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from lookout.commands.options import Command, ZenohOptions, option
 from lookout.wire.messages import METRIC_FIELDS
 
 log = logging.getLogger(__name__)
@@ -53,8 +54,8 @@ class EvaluationError(RuntimeError):
 
 
 @dataclass
-class EvalArgs:
-    """Arguments of ``lookout eval`` for one policy: ``model`` (a run folder or a ``.zip``) or
+class EvalArgs(ZenohOptions):
+    """Arguments of one policy's evaluation: ``model`` (a run folder or a ``.zip``) or
     ``baseline`` (one of :data:`BASELINES`)."""
 
     model: Path | None = None
@@ -68,13 +69,31 @@ class EvalArgs:
     """Recorded games (base paths of ``<name>.x3d`` + ``<name>.json``) instead of generators."""
     out: Path | None = None
     """Where the JSON goes (default: ``<run>/eval/<name>.json`` or ``out/eval/<name>.json``)."""
-    namespace: str = "default"
-    connect: list[str] = field(default_factory=list)
-    zenoh_config: str | None = None
     local_workers: int = 1
     """Local workers to start when none answers (0: never); always private with game logs."""
     device: str = "cpu"
     discover_timeout_s: float = 3.0
+
+
+@dataclass
+class EvalCommandArgs(ZenohOptions):
+    """Arguments of ``lookout eval``: any number of models and baselines, each evaluated with
+    its :class:`EvalArgs`, one table at the end."""
+
+    model: list[Path] = option(factory=list, help="run folder or model .zip (repeatable)")
+    baseline: list[str] = option(factory=list, help="baseline (repeatable)", choices=BASELINES)
+    env: str | None = option(None, f"preset (default: the run's; {BASELINE_PRESET} for baselines)")
+    episodes: int = option(10, "number of games")
+    seed: int = option(DEFAULT_EVAL_SEED, "seed of the games (held out from training)")
+    profile: str = option("default", choices=["default", "reference"])
+    game_log: list[Path] = option(factory=list, help="recorded game (base path of .x3d + .json; repeatable)")
+    out: Path | None = option(
+        None,
+        "results folder (default out/eval; a run's model always writes into <run>/eval/) or, for one policy, a .json file",
+    )
+    json: bool = option(False, "print the results as JSON instead of a table")
+    local_workers: int = option(1, "local workers to start when none answer (0: never)")
+    device: str = option("cpu", choices=["auto", "cpu", "cuda"])
 
 
 # ----------------------------------------------------------------------------- results
@@ -432,26 +451,7 @@ def write_result(result: dict, path: Path) -> Path:
     return path
 
 
-def add_parser(sub) -> None:
-    """``lookout eval`` on the command line."""
-    from lookout.commands.cli import zenoh_args
-
-    p = sub.add_parser("eval", help="evaluate trained policies and baselines on seeded games (the thesis metric)")
-    p.add_argument("--model", type=Path, action="append", default=[], help="run folder or model .zip (repeatable)")
-    p.add_argument("--baseline", action="append", default=[], choices=BASELINES, help="baseline (repeatable)")
-    p.add_argument("--env", default=None, help=f"preset (default: the run's; {BASELINE_PRESET} for baselines)")
-    p.add_argument("--episodes", type=int, default=10, help="number of games")
-    p.add_argument("--seed", type=int, default=DEFAULT_EVAL_SEED, help="seed of the games (held out from training)")
-    p.add_argument("--profile", choices=["default", "reference"], default="default")
-    p.add_argument("--game-log", type=Path, action="append", default=[], help="recorded game (base path of .x3d + .json; repeatable)")
-    p.add_argument("--out", type=Path, default=None, help="results folder (default out/eval; a run's model always writes into <run>/eval/) or, for one policy, a .json file")
-    p.add_argument("--json", action="store_true", help="print the results as JSON instead of a table")
-    p.add_argument("--local-workers", type=int, default=1, help="local workers to start when none answer (0: never)")
-    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="cpu")
-    zenoh_args(p)
-
-
-def run(args) -> int:
+def run(args: EvalCommandArgs) -> int:
     """Runs ``lookout eval``: every model and baseline given, one table at the end."""
     policies = [("model", m) for m in args.model] + [("baseline", b) for b in args.baseline]
     if not policies:
@@ -459,7 +459,7 @@ def run(args) -> int:
     from lookout.client.local_workers import workers_or_local
 
     local = 0 if args.game_log else args.local_workers
-    workers, connect = workers_or_local(args.namespace, args.connect, args.config, local)
+    workers, connect = workers_or_local(args.namespace, args.connect, args.zenoh_config, local)
     try:
         return evaluate_all(args, policies, args.namespace, connect)
     finally:
@@ -467,14 +467,14 @@ def run(args) -> int:
             workers.stop()
 
 
-def evaluate_all(args, policies: list[tuple[str, Any]], namespace: str, connect: list[str]) -> int:
+def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespace: str, connect: list[str]) -> int:
     """Evaluates each policy, writes its JSON, prints one table (or the JSON list)."""
     results = []
     for kind, value in policies:
         eval_args = EvalArgs(
             model=value if kind == "model" else None, baseline=value if kind == "baseline" else None,
             env=args.env, episodes=args.episodes, seed=args.seed, profile=args.profile, game_logs=args.game_log,
-            namespace=namespace, connect=connect, zenoh_config=args.config,
+            namespace=namespace, connect=connect, zenoh_config=args.zenoh_config,
             local_workers=args.local_workers, device=args.device,
         )
         try:
@@ -490,3 +490,6 @@ def evaluate_all(args, policies: list[tuple[str, Any]], namespace: str, connect:
         results.append(result)
     print(json.dumps(results, indent=1) if args.json else markdown_table(results), end="" if not args.json else "\n")
     return 0
+
+
+COMMAND = Command("eval", "evaluate trained policies and baselines on seeded games (the thesis metric)", EvalCommandArgs, run)

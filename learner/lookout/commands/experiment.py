@@ -33,9 +33,10 @@ import logging
 import re
 import time
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+
+from lookout.commands.options import Command, ZenohOptions, option
 
 log = logging.getLogger(__name__)
 
@@ -179,19 +180,16 @@ def evaluated(run_dir: Path, grid: Grid) -> bool:
 
 # ----------------------------------------------------------------------------- running
 @dataclass
-class ExperimentArgs:
+class ExperimentArgs(ZenohOptions):
     """Arguments of ``lookout experiment``."""
 
-    grid: Path
-    out: Path = Path("runs/grids")
-    namespace: str = "default"
-    connect: list[str] = field(default_factory=list)
-    zenoh_config: str | None = None
-    local_workers: int = 1
-    device: str = "auto"
-    progress: bool = True
-    only: list[str] = field(default_factory=list)
+    grid: Path = option(help="grid file (TOML) or a shipped grid: thesis, cnn, network, results", positional=True)
+    out: Path = option(Path("runs/grids"), "folder of the grids' run folders")
+    only: list[str] = option(factory=list, help="run only cells whose name contains this (repeatable)")
     """Run only the cells whose name contains one of these strings."""
+    local_workers: int = option(1, "local workers to start when none answer (0: never)")
+    device: str = option("auto", choices=["auto", "cpu", "cuda"])
+    progress: bool = option(True, "no progress bars")
 
 
 def train_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
@@ -249,21 +247,7 @@ def run_grid(args: ExperimentArgs) -> Path:
     return grid_dir
 
 
-def add_parser(sub) -> None:
-    """``lookout experiment`` on the command line."""
-    from lookout.commands.cli import zenoh_args
-
-    p = sub.add_parser("experiment", help="train and evaluate a grid of configurations x seeds (resumable)")
-    p.add_argument("grid", type=Path, help="grid file (TOML) or a shipped grid: thesis, cnn, network, results")
-    p.add_argument("--out", type=Path, default=Path("runs/grids"), help="folder of the grids' run folders")
-    p.add_argument("--only", action="append", default=[], help="run only cells whose name contains this (repeatable)")
-    p.add_argument("--local-workers", type=int, default=1, help="local workers to start when none answer (0: never)")
-    p.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    zenoh_args(p)
-
-
-def run(args: Any) -> int:
+def run(args: ExperimentArgs) -> int:
     """Runs ``lookout experiment`` on the namespace's workers, or on local ones started once
     for the whole grid when none answers."""
     from lookout.client.local_workers import workers_or_local
@@ -273,14 +257,14 @@ def run(args: Any) -> int:
     except GridError as err:
         log.error(">> [experiment] %s", err)
         return 2
-    workers, connect = workers_or_local(args.namespace, args.connect, args.config, args.local_workers)
+    workers, connect = workers_or_local(args.namespace, args.connect, args.zenoh_config, args.local_workers)
     try:
-        grid_dir = run_grid(ExperimentArgs(
-            grid=args.grid, out=args.out, namespace=args.namespace, connect=connect, zenoh_config=args.config,
-            local_workers=args.local_workers, device=args.device, progress=not args.no_progress, only=args.only,
-        ))
+        grid_dir = run_grid(replace(args, connect=connect))
     finally:
         if workers is not None:
             workers.stop()
     print(grid_dir)
     return 0
+
+
+COMMAND = Command("experiment", "train and evaluate a grid of configurations x seeds (resumable)", ExperimentArgs, run)

@@ -59,6 +59,7 @@ from typing import Any
 
 import numpy as np
 
+from lookout.commands.options import Command, option
 from lookout.wire.errors import LookoutError
 
 log = logging.getLogger("lookout.export")
@@ -81,13 +82,13 @@ class ExportError(LookoutError):
 class ExportArgs:
     """Arguments of ``lookout export``."""
 
-    run: Path
+    run: Path = option(help="run folder (its model.zip) or a checkpoint .zip", positional=True)
     """A run folder (its ``model.zip`` and ``run.json``) or a checkpoint ``.zip``."""
-    out: Path = Path("policy.onnx")
+    out: Path = option(Path("policy.onnx"))
     """Where the ONNX file goes."""
-    samples: int = 256
+    samples: int = option(256, "random observations of the parity check")
     """Random observations of the parity check."""
-    atol: float = PARITY_ATOL
+    atol: float = option(PARITY_ATOL, "largest accepted |onnx - torch|")
     """Largest allowed |ONNX - torch| on any output."""
     seed: int = 0
     """Seed of the parity check's random observations."""
@@ -408,3 +409,6 @@ def run_export(args: ExportArgs) -> int:
         f"parity vs torch ({result.checker}): max |diff| {max(result.max_abs_diff.values()):.2g}"
     )
     return 0
+
+
+COMMAND = Command("export", "export a trained policy to ONNX (checked against torch)", ExportArgs, run_export)

@@ -14,13 +14,13 @@ namespace for an operator.
 
 Output is a rich table on a terminal and plain fixed-width text otherwise; ``--json`` prints
 the snapshot as one JSON object (one per line with ``--watch``). ``--watch`` refreshes every
-SECONDS (default 2) until Ctrl-C. ``lookout workers list`` prints the workers table of this
-module. Looking declares no learner token: workers never mistake the tool for a learner.
+SECONDS (default 2) until Ctrl-C. ``lookout workers list`` (:mod:`lookout.commands.workers`)
+prints the workers table of this module. Looking declares no learner token: workers never
+mistake the tool for a learner.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import os
@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
+from lookout.commands.options import Command, ZenohOptions, option
 from lookout.wire import messages as m
 from lookout.wire.codec import PROTOCOL_VERSION
 from lookout.wire.errors import DecodeError, ProtocolVersionMismatch
@@ -321,44 +322,28 @@ class Output:
             self._live.stop()
 
 
-def open_transport(args: argparse.Namespace) -> Transport:
+def open_transport(args: ZenohOptions) -> Transport:
     """A transport that looks at ``args.namespace`` without announcing itself as a learner."""
     from lookout.client.transport import Transport, make_config
 
     looker_id = f"status-{os.getpid()}-{secrets.token_hex(4)}"
-    return Transport(args.namespace, looker_id, make_config(args.config, args.connect), announce=False)
-
-
-def list_workers(args: argparse.Namespace) -> int:
-    """``lookout workers list``: the workers table once; 1 when no worker answers."""
-    transport = open_transport(args)
-    try:
-        snapshot = first_look(transport, DEFAULT_TIMEOUT_S, args.wait_s, learners=False)
-    finally:
-        transport.close()
-    if not snapshot.workers:
-        print(f">> [lookout] no workers answer in namespace {args.namespace!r}", file=sys.stderr)
-        return 1
-    Output(as_json_lines=False).show(snapshot, [workers_table(snapshot.workers)])
-    return 0
+    return Transport(args.namespace, looker_id, make_config(args.zenoh_config, args.connect), announce=False)
 
 
 # --------------------------------------------------------------------------- the command
-def add_parser(subparsers: Any) -> None:
-    from lookout.commands.cli import zenoh_args
+@dataclass
+class StatusArgs(ZenohOptions):
+    """Arguments of ``lookout status``."""
 
-    p = subparsers.add_parser("status", help="workers and learners of a namespace, live")
-    zenoh_args(p)
-    p.add_argument(
-        "--watch", nargs="?", type=float, const=DEFAULT_WATCH_S, default=None, metavar="SECONDS",
-        help=f"refresh every SECONDS (default {DEFAULT_WATCH_S:g}) until Ctrl-C",
+    watch: float | None = option(
+        None, f"refresh every SECONDS (default {DEFAULT_WATCH_S:g}) until Ctrl-C", nargs="?", const=DEFAULT_WATCH_S, metavar="SECONDS"
     )
-    p.add_argument("--json", action="store_true", help="print the snapshot as JSON (one line per refresh)")
-    p.add_argument("--timeout-s", type=float, default=DEFAULT_TIMEOUT_S, help="how long each info query waits for answers, s")
-    p.add_argument("--wait-s", type=float, default=3.0, help="how long the first look may take to find everything, s")
+    json: bool = option(False, "print the snapshot as JSON (one line per refresh)")
+    timeout_s: float = option(DEFAULT_TIMEOUT_S, "how long each info query waits for answers, s")
+    wait_s: float = option(3.0, "how long the first look may take to find everything, s")
 
 
-def run(args: argparse.Namespace) -> int:
+def run(args: StatusArgs) -> int:
     """Prints one snapshot (exit 1 when nothing answers), or refreshes until Ctrl-C."""
     transport = open_transport(args)
     out = Output(as_json_lines=args.json)
@@ -378,3 +363,6 @@ def run(args: argparse.Namespace) -> int:
     finally:
         out.close()
         transport.close()
+
+
+COMMAND = Command("status", "workers and learners of a namespace, live", StatusArgs, run)

@@ -12,12 +12,13 @@ import json
 import logging
 import platform
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
 from lookout.client.local_workers import open_vec_env
+from lookout.commands.options import Command, ZenohOptions, count, file_text, option
 from lookout.commands.ppo_presets import PpoPreset
 from lookout.commands.ppo_presets import preset as ppo_preset
 
@@ -25,46 +26,39 @@ log = logging.getLogger(__name__)
 
 
 @dataclass
-class TrainArgs:
+class TrainArgs(ZenohOptions):
     """Arguments of ``lookout train``."""
 
-    env: str = "pattern_base"
+    env: str = option("pattern_base", "simulation preset, e.g. pattern_base, position_demo")
     """Simulation preset, e.g. ``pattern_base`` or ``position_demo``."""
-    steps: int = 5_000_000
+    steps: int = option(5_000_000, "total env steps (5e6 works)", type=count)
     """Total env steps to train for."""
-    envs: int | None = None
-    """Number of envs (default: the PPO preset's)."""
-    seed: int = 0
+    envs: int | None = option(None, "number of envs (default: the PPO preset's)")
+    seed: int = option(0)
     """Run seed: PPO's and the simulation's."""
-    preset: str = "thesis"
+    preset: str = option("thesis", "PPO hyperparameters", choices=["thesis", "fast"])
     """PPO preset: ``thesis`` (table 5.3) or ``fast`` (wall time on a small CPU)."""
     net_arch: list[int] | None = None
     """Hidden layer sizes of the policy and of the value MLP (default: the preset's 64-64)."""
-    profile: str = "default"
+    profile: str = option("default", "simulation profile", choices=["default", "reference"])
     """Simulation profile: ``default`` (thesis) or ``reference`` (the author's code)."""
-    env_overrides: str | None = None
-    """TOML/YAML text or file of simulation parameter overrides."""
-    namespace: str = "default"
-    """Zenoh namespace of the workers."""
-    connect: list[str] = field(default_factory=list)
-    """Zenoh endpoints to connect to (a router or workers on other hosts)."""
-    zenoh_config: str | None = None
-    """A Zenoh JSON5 config file (TLS, user/password, ...)."""
-    local_workers: int = 1
+    env_overrides: str | None = option(None, "TOML/YAML file of simulation overrides", type=file_text)
+    """TOML/YAML text of simulation parameter overrides (on the command line: a file)."""
+    local_workers: int = option(1, "local workers to start when none answer (0: never)")
     """Local workers to start when none answers in the namespace (0: never start any)."""
-    device: str = "auto"
+    device: str = option("auto", choices=["auto", "cpu", "cuda"])
     """Torch device: ``auto``, ``cpu`` or ``cuda``."""
-    runs_dir: Path = Path("runs")
+    runs_dir: Path = option(Path("runs"))
     """Where run folders go."""
-    run_name: str | None = None
+    run_name: str | None = option(None)
     """Run folder name (default ``<env>__<preset>__<seed>__<timestamp>``)."""
-    resume: Path | None = None
+    resume: Path | None = option(None, "checkpoint .zip to continue from")
     """A checkpoint (``.zip``) to continue training from."""
-    checkpoint_every: int = 250_000
+    checkpoint_every: int = option(250_000, "env steps between checkpoints", type=count)
     """Save a checkpoint every this many env steps."""
-    progress: bool = True
+    progress: bool = option(True, "no progress bar")
     """Show a progress bar with steps/s."""
-    step_timeout_s: float = 5.0
+    step_timeout_s: float = option(5.0)
     """A worker that does not answer a step within this is dropped."""
     discover_timeout_s: float = 3.0
     """How long to look for workers in the namespace before starting local ones, s."""
@@ -232,3 +226,12 @@ def train(args: TrainArgs) -> Path:
         venv.close()
         if workers is not None:
             workers.stop()
+
+
+def run(args: TrainArgs) -> int:
+    """``lookout train``: trains and prints the run folder."""
+    print(train(args))
+    return 0
+
+
+COMMAND = Command("train", "train a head policy with PPO on the workers", TrainArgs, run)

@@ -46,7 +46,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +57,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 
 from lookout.commands.bench.cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS, load1, measure, zenoh_sweep
 from lookout.commands.bench.results import markdown, plot, ratios, targets
+from lookout.commands.options import Command, ZenohOptions, comma_counts, option
 
 log = logging.getLogger(__name__)
 
@@ -66,37 +67,30 @@ PPO_SPLIT = "PPO split"
 
 
 @dataclass
-class BenchArgs:
-    """Arguments of ``lookout bench``."""
+class BenchArgs(ZenohOptions):
+    """Arguments of ``lookout bench``; with ``connect``, the ``ZenohVecEnv`` cells run on the
+    workers there instead of on local ones (and ``zenoh_config`` is the learner's config)."""
 
-    envs: list[int] = field(default_factory=lambda: [1, 8, 64, 256])
+    envs: list[int] = option(
+        factory=lambda: [1, 8, 64, 256], help="comma-separated env counts per worker, e.g. 1,8,64,256", type=comma_counts
+    )
     """Env counts per worker to measure each method at (the baselines: env counts)."""
-    workers: list[int] = field(default_factory=lambda: [1, 2])
+    workers: list[int] = option(factory=lambda: [1, 2], help="comma-separated local worker counts, e.g. 1,2", type=comma_counts)
     """Worker counts of the ``ZenohVecEnv`` columns (local workers; the namespaces have 2
     worker hosts)."""
-    seconds: float = 5.0
-    """Measured time per cell, s."""
-    warmup_s: float = 1.0
-    """Untimed stepping before each cell, s."""
-    out: Path = Path("docs/bench")
-    """Folder that receives ``bench.json``, ``bench.md`` and ``bench.png``."""
-    ppo_iterations: int = 1
+    seconds: float = option(5.0, "measured time per cell, s")
+    warmup_s: float = option(1.0, "untimed stepping before each cell, s")
+    out: Path = option(Path("docs/bench"), "folder for bench.json, bench.md and bench.png")
+    ppo_iterations: int = option(1, "thesis-preset PPO iterations to time (0: skip)")
     """PPO iterations of the ``thesis`` preset to time (0: skip the PPO split)."""
-    env: str = "pattern_base"
+    env: str = option("pattern_base", "simulation preset")
     """Simulation preset of the ``ZenohVecEnv`` cells and the PPO split."""
-    seed: int = 0
+    seed: int = option(0)
     """Seed of the envs, the random actions and PPO."""
-    namespace: str = "default"
-    """Zenoh namespace of the workers."""
-    connect: list[str] = field(default_factory=list)
-    """Zenoh endpoints of running workers; empty: start local workers here."""
-    zenoh_config: str | None = None
-    """A Zenoh JSON5 config file for the learner (with ``connect``)."""
-    device: str = "cpu"
-    """Torch device of the PPO split."""
-    rust_sim: bool = True
+    device: str = option("cpu", "torch device of the PPO split", choices=["auto", "cpu", "cuda"])
+    rust_sim: bool = option(True, "skip the raw simulation cells (lookout-worker bench)")
     """Also run ``lookout-worker bench`` (the simulation alone) at each env count."""
-    netns: bool = True
+    netns: bool = option(True, "skip the cells across network namespaces")
     """Also measure ``ZenohVecEnv`` across network namespaces (needs root and ``ip``)."""
 
 
@@ -393,3 +387,12 @@ def run_bench(args: BenchArgs) -> dict:
     (args.out / "bench.md").write_text(markdown(result))
     plot(result, args.out / "bench.png")
     return result
+
+
+def run(args: BenchArgs) -> int:
+    """``lookout bench``: runs the benchmark and prints its markdown tables."""
+    print(markdown(run_bench(args)), end="")
+    return 0
+
+
+COMMAND = Command("bench", "benchmark ZenohVecEnv against SB3 vector envs and the raw sim; PPO time split", BenchArgs, run)

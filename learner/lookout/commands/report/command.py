@@ -15,17 +15,17 @@ aggregated numbers in ``report.json``, and the figures:
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
 import zipfile
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from lookout.commands import cli
+from lookout.commands.options import Command, ZenohOptions, option
 from lookout.commands.report.data import Report
 from lookout.wire import keyexpr
+
 
 FIGURE_FILES = {
     "baseline_comparison": "baseline_comparison.png",
@@ -42,27 +42,32 @@ def progress(message: str) -> None:
     print(f">> [report] {message}", file=sys.stderr, flush=True)
 
 
-def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("report", help="write a report folder (markdown, PNGs, GIF) of runs and evals")
-    p.add_argument("inputs", nargs="+", type=Path, help="run folders, eval JSON files, or folders holding either")
-    p.add_argument("--out", type=Path, default=Path("report"), help="report folder (created)")
-    p.add_argument("--seed", type=int, default=None, help="use the evals of this eval seed (default: each run's newest); also the episode's env seed (default: its run's eval seed)")
-    p.add_argument("--profile", choices=["default", "reference"], default=None, help="use the evals of this simulation profile")
-    p.add_argument(
-        "--no-episode",
-        action="store_true",
-        help="leave out the episode frames and GIF (needs no worker); else the episode runs on a local worker "
+@dataclass(kw_only=True)
+class ReportArgs(ZenohOptions):
+    """Arguments of ``lookout report``."""
+
+    inputs: list[Path] = option(help="run folders, eval JSON files, or folders holding either", positional=True, nargs="+")
+    out: Path = option(Path("report"), "report folder (created)")
+    seed: int | None = option(
+        None,
+        "use the evals of this eval seed (default: each run's newest); also the episode's env seed (default: its run's eval seed)",
+    )
+    profile: str | None = option(None, "use the evals of this simulation profile", choices=["default", "reference"])
+    episode: bool = option(
+        True,
+        "leave out the episode frames and GIF (needs no worker); else the episode runs on a local worker "
         "started in a fresh namespace, unless --namespace/--connect/--config name workers",
     )
-    p.add_argument("--episode-run", type=Path, default=None, help="run whose policy plays the episode (default: the best configuration's first run)")
-    p.add_argument("--episode-s", type=float, default=21.0, help="game time of the episode, s")
-    p.add_argument("--strip-frames", type=int, default=6, help="frames in the episode strip")
-    p.add_argument("--gif-every", type=int, default=2, help="env steps between GIF frames")
-    cli.zenoh_args(p)
-    p.set_defaults(namespace=None)
+    episode_run: Path | None = option(None, "run whose policy plays the episode (default: the best configuration's first run)")
+    episode_s: float = option(21.0, "game time of the episode, s")
+    strip_frames: int = option(6, "frames in the episode strip")
+    gif_every: int = option(2, "env steps between GIF frames")
+    namespace: str | None = option(None, "key namespace lookout/<ns>/")
+    """The episode's namespace; None: a local worker in a fresh one, unless ``connect`` or
+    ``zenoh_config`` name workers (then the default namespace)."""
 
 
-def run(args: argparse.Namespace) -> int:
+def run(args: ReportArgs) -> int:
     from lookout.commands.report.data import configurations
     from lookout.commands.report.figures import FigureDependencyMissing
     from lookout.commands.report.inputs import collect
@@ -84,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         draw_bar_charts(report)
         draw_learning_curves(report)
         draw_coverage(report)
-        if not args.no_episode:
+        if args.episode:
             draw_episode(report, args)
     except FigureDependencyMissing as err:
         progress(f"error: {err}")
@@ -160,7 +165,7 @@ def draw_coverage(report: Report) -> None:
         figures.coverage_heatmaps(report.coverage, figure(report, "coverage"))
 
 
-def draw_episode(report: Report, args: argparse.Namespace) -> None:
+def draw_episode(report: Report, args: ReportArgs) -> None:
     """Figure 5.4 and the GIF; a failure leaves them out with a note, never the report."""
     from lookout.client.local_workers import WorkerBinaryNotFound
     from lookout.commands.report import figures
@@ -177,9 +182,9 @@ def draw_episode(report: Report, args: argparse.Namespace) -> None:
         seed=episode_seed(report, run_dir, args.seed),
         duration_s=args.episode_s,
         frame_every_steps=max(1, args.gif_every),
-        namespace=args.namespace or (keyexpr.DEFAULT_NAMESPACE if args.connect or args.config else None),
+        namespace=args.namespace or (keyexpr.DEFAULT_NAMESPACE if args.connect or args.zenoh_config else None),
         connect=args.connect,
-        zenoh_config=args.config,
+        zenoh_config=args.zenoh_config,
     )
     try:
         record = read_run_record(run_dir)
@@ -214,7 +219,7 @@ def episode_seed(report: Report, run_dir: Path, requested: int | None) -> int:
     return evals[0].data.get("seed", 0) if evals else 0
 
 
-def report_json(report: Report, args: argparse.Namespace) -> dict:
+def report_json(report: Report, args: ReportArgs) -> dict:
     """The aggregated numbers of every section."""
     from lookout.commands.report.data import baseline_comparison, baseline_label, eval_row, run_row
     from lookout.commands.report.inputs import METRICS
@@ -255,3 +260,6 @@ def report_json(report: Report, args: argparse.Namespace) -> dict:
         "notes": report.notes,
         "skipped": [asdict(s) for s in report.inputs.skipped],
     }
+
+
+COMMAND = Command("report", "write a report folder (markdown, PNGs, GIF) of runs and evals", ReportArgs, run)

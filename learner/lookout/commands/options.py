@@ -1,0 +1,152 @@
+"""The options of the ``lookout`` commands, declared once: each command's arguments are the
+fields of its own dataclass, and its parser is built from them.
+
+- :func:`option` makes a dataclass field a command-line flag and says its help text (and,
+  where the rules below do not fit, its flag name or other ``argparse`` keywords:
+  ``choices``, ``metavar``, ``nargs``, ``const``, ``type``). Fields made without it are for
+  Python callers only.
+- :class:`ZenohOptions`: ``--namespace``, ``--connect`` and ``--config``, where the workers
+  are; the arguments of every command that reaches workers extend it.
+- :class:`Command`: a command's name, help, arguments dataclass and run function;
+  :func:`add_command` adds its parser, :func:`arguments` turns what the parser read back
+  into the dataclass.
+
+How a field becomes a flag: ``--<field-name>`` with ``-`` for ``_``; a ``bool`` defaulting to
+False is ``--<name>`` (``store_true``), one defaulting to True is ``--no-<name>``
+(``store_false``); ``list[T]`` is repeatable (``append`` of ``T``) unless the option gives its
+own ``type`` (which then reads the whole list from one argument); ``T | None`` reads a ``T``;
+``positional=True`` makes it a positional argument named after the field. The flags of
+:class:`ZenohOptions` come after a command's own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import types
+import typing
+from collections.abc import Callable
+from dataclasses import MISSING, dataclass
+from pathlib import Path
+from typing import Any
+
+from lookout.wire import keyexpr
+
+#: The ``dataclasses.field`` metadata key of an option.
+_OPTION = "lookout.option"
+
+
+def option(
+    default: Any = MISSING,
+    help: str | None = None,
+    *,
+    factory: Callable[[], Any] | None = None,
+    flag: str | None = None,
+    positional: bool = False,
+    **argparse_kwargs: Any,
+) -> Any:
+    """A dataclass field that is a command-line flag (see the module docs)."""
+    spec = {"help": help, "flag": flag, "positional": positional, "argparse": argparse_kwargs}
+    return dataclasses.field(default=default, default_factory=MISSING if factory is None else factory, metadata={_OPTION: spec})
+
+
+# --------------------------------------------------------------------------- converters
+def count(text: str) -> int:
+    """An integer written as a number of any form, ``5e6`` included."""
+    return int(float(text))
+
+
+def comma_counts(text: str) -> list[int]:
+    """``"1,8,64"`` -> ``[1, 8, 64]``."""
+    return [int(n) for n in text.split(",") if n.strip()]
+
+
+def file_text(path: str) -> str:
+    """The contents of the file at ``path``."""
+    return Path(path).read_text()
+
+
+# --------------------------------------------------------------------------- shared options
+@dataclass(kw_only=True)
+class ZenohOptions:
+    """Where a command finds its workers: the options every command that reaches them takes."""
+
+    namespace: str | None = option(keyexpr.DEFAULT_NAMESPACE, "key namespace lookout/<ns>/")
+    """Zenoh namespace of the workers (``None`` only where a command gives it a meaning)."""
+    connect: list[str] = option(
+        factory=list, help="Zenoh endpoint to connect to, e.g. tcp/10.0.0.2:7447 (repeatable)", metavar="ENDPOINT"
+    )
+    """Zenoh endpoints to connect to (a router or workers on other hosts)."""
+    zenoh_config: str | None = option(None, "Zenoh config file (JSON5)", flag="--config")
+    """A Zenoh JSON5 config file (TLS, user/password, ...)."""
+
+
+# --------------------------------------------------------------------------- parsers
+@dataclass(frozen=True)
+class Command:
+    """One ``lookout`` subcommand."""
+
+    name: str
+    help: str
+    #: Its arguments: a dataclass whose :func:`option` fields are its flags.
+    args: type
+    #: Runs it; returns the exit code.
+    run: Callable[[Any], int]
+
+
+def _options(cls: type) -> list[tuple[dataclasses.Field, dict[str, Any]]]:
+    """The option fields of ``cls``: its own first, then those of :class:`ZenohOptions`."""
+    shared = {f.name for f in dataclasses.fields(ZenohOptions)}
+    found = [(f, f.metadata[_OPTION]) for f in dataclasses.fields(cls) if _OPTION in f.metadata]
+    return sorted(found, key=lambda item: item[0].name in shared)
+
+
+def _value_type(hint: Any) -> tuple[Any, bool]:
+    """``(the type of one value, whether the field is a list)`` of a resolved type hint."""
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        hint = next(arg for arg in typing.get_args(hint) if arg is not type(None))
+    if typing.get_origin(hint) is list:
+        return typing.get_args(hint)[0], True
+    return hint, False
+
+
+def add_flags(parser: argparse.ArgumentParser, cls: type) -> None:
+    """Adds the flags of the option fields of dataclass ``cls`` to ``parser``."""
+    hints = typing.get_type_hints(cls)
+    for f, spec in _options(cls):
+        kwargs = dict(spec["argparse"])
+        if spec["help"] is not None:
+            kwargs["help"] = spec["help"]
+        value_type, is_list = _value_type(hints[f.name])
+        default = f.default_factory() if f.default_factory is not MISSING else f.default
+        if spec["positional"]:
+            kwargs.setdefault("type", value_type)
+            parser.add_argument(f.name, **kwargs)
+            continue
+        name = spec["flag"] or "--" + f.name.replace("_", "-")
+        if value_type is bool:
+            if default:
+                name = spec["flag"] or "--no-" + f.name.replace("_", "-")
+            kwargs["action"] = "store_false" if default else "store_true"
+        else:
+            if spec["flag"]:  # as argparse would name the value after the flag
+                kwargs.setdefault("metavar", spec["flag"].lstrip("-").replace("-", "_").upper())
+            if is_list and "type" not in kwargs:
+                kwargs.update(action="append", type=value_type if value_type is not str else None)
+            elif "type" not in kwargs and value_type is not str:
+                kwargs["type"] = value_type
+        parser.add_argument(name, dest=f.name, default=default, **kwargs)
+
+
+def add_command(subparsers: Any, command: Command) -> argparse.ArgumentParser:
+    """The parser of ``command`` in ``subparsers``, its flags from ``command.args``."""
+    parser = subparsers.add_parser(command.name, help=command.help)
+    add_flags(parser, command.args)
+    parser.set_defaults(lookout_command=command)
+    return parser
+
+
+def arguments(cls: type, parsed: argparse.Namespace) -> Any:
+    """The ``cls`` instance of what a parser built by :func:`add_flags` read; fields that are
+    not options keep their defaults."""
+    return cls(**{f.name: getattr(parsed, f.name) for f, _ in _options(cls)})
