@@ -1,17 +1,16 @@
 """lookout: train active-vision head policies with Stable-Baselines3 against Rust simulation
 workers reached over Zenoh.
 
-# Layout
-- :mod:`lookout.client.vec_env`: :class:`ZenohVecEnv`, the SB3 ``VecEnv`` (spaces from the workers,
-  auto-reset infos, placement, fault tolerance).
-- :mod:`lookout.wire.codec` / :mod:`lookout.wire.messages`: the wire format of ``proto/`` in Python.
-- :mod:`lookout.client.fleet`: the learner's sessions across workers (discovery, placement with a
-  bounded capacity wait, reset, reopening after a worker is lost).
-- :mod:`lookout.client.transport`: the one module that talks Zenoh (session, liveliness, queries).
-- :mod:`lookout.client.session`, :mod:`lookout.client.placement`, :mod:`lookout.client.infos`,
-  :mod:`lookout.client.overrides`, :mod:`lookout.wire.keyexpr`: the smaller pieces.
-- :mod:`lookout.wire.errors`: every exception, each naming what to do.
-- :mod:`lookout.commands.cli`: the ``lookout`` command.
+# Layout, in layers (each imports only from the ones above it)
+- :mod:`lookout.wire`: the wire format of ``proto/`` in Python (codec, messages, key
+  expressions) and every exception, each naming what to do. No I/O.
+- :mod:`lookout.client`: the learner's side of the workers: :class:`ZenohVecEnv`
+  (:mod:`lookout.client.vec_env`, the SB3 ``VecEnv``: spaces from the workers, auto-reset
+  infos, placement, fault tolerance), its sessions across workers (:mod:`lookout.client.fleet`),
+  the one module that talks Zenoh (:mod:`lookout.client.transport`), local worker daemons and
+  the gymnasium env.
+- :mod:`lookout.commands`: the ``lookout`` command line (:mod:`lookout.commands.cli`): train,
+  eval, export, experiment, report, bench, status, workers.
 
 # Example
 ```python
