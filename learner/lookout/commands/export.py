@@ -66,6 +66,8 @@ log = logging.getLogger("lookout.export")
 
 #: Version of the metadata table above; ``lookout-deploy`` refuses formats it does not know.
 EXPORT_FORMAT = "1"
+#: What the ``action`` output is (``lookout.action_output``): the mean, clipped to the action box.
+ACTION_OUTPUT = "clip(mean)"
 #: The ONNX opset of the exported graph.
 OPSET = 17
 #: Largest allowed difference between ONNX and torch outputs.
@@ -229,7 +231,9 @@ def _check_spaces(model, spec: Mapping, input_names: list[str]) -> None:
         raise ExportError("checkpoint and env spec disagree: " + "; ".join(problems))
 
 
-def _metadata(model, spec: Mapping, input_names: list[str], checkpoint: Path, record: Mapping | None) -> dict[str, str]:
+def onnx_metadata(model, spec: Mapping, input_names: list[str], checkpoint: Path, record: Mapping | None) -> dict[str, str]:
+    """The ``metadata_props`` of the module docs for ``model`` (its ``action_space`` and
+    ``num_timesteps``) exported from ``checkpoint`` with the env ``spec`` of :func:`env_spec_of`."""
     import stable_baselines3
     import torch
 
@@ -247,7 +251,7 @@ def _metadata(model, spec: Mapping, input_names: list[str], checkpoint: Path, re
         "lookout.action_dim": str(int(spec["action_dim"])),
         "lookout.action_low": repr(float(np.min(space.low))),
         "lookout.action_high": repr(float(np.max(space.high))),
-        "lookout.action_output": "clip(mean)",
+        "lookout.action_output": ACTION_OUTPUT,
         "lookout.inputs": json.dumps(input_names),
         "lookout.outputs": json.dumps(["action", "value"]),
         "lookout.protocol_version": str(PROTOCOL_VERSION),
@@ -381,7 +385,7 @@ def export(
             dynamic_axes={name: {0: "batch"} for name in [*input_names, "action", "value"]},
         )
     graph = onnx.load(str(out))
-    metadata = _metadata(model, spec, input_names, checkpoint, record)
+    metadata = onnx_metadata(model, spec, input_names, checkpoint, record)
     for key, value in metadata.items():
         graph.metadata_props.add(key=key, value=value)
     onnx.checker.check_model(graph)
