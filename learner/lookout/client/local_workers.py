@@ -60,7 +60,7 @@ def find_worker_binary(build: bool = True) -> Path:
     if build and root is not None and shutil.which("cargo"):
         log.info(">> [workers] building %s (cargo build --release) ...", WORKER_BINARY)
         subprocess.run(
-            ["cargo", "build", "--release", "-p", "lookout-sim", "--bin", WORKER_BINARY],
+            ["cargo", "build", "--release", "--bin", WORKER_BINARY],
             cwd=root,
             check=True,
         )
