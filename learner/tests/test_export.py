@@ -22,7 +22,7 @@ PPO = pytest.importorskip("stable_baselines3").PPO
 
 from lookout.commands.export import ExportArgs, ExportError, export, random_observations, run_export, torch_outputs  # noqa: E402
 
-#: ``pattern_base``'s observation parts (``sim-server/src/observation.rs``).
+#: ``pattern_base``'s observation parts (``sim-server/sim/src/observation.rs``).
 PATTERN_BASE_PARTS = [
     {"name": "base_position", "dims": 2},
     {"name": "base_heading", "dims": 2},

@@ -4,7 +4,7 @@
 integer add, nothing else). The transport's watchdog thread calls :meth:`StepMeter.sample`
 every few tens of milliseconds, off that path, and the learner's info queryable reports
 :meth:`StepMeter.env_steps_per_s`: the rate over the last :data:`RATE_WINDOW_S` (as a worker
-reports its own, ``sim-server/src/worker/stats.rs``, but over a longer window, because a
+reports its own, ``sim-server/worker/src/stats.rs``, but over a longer window, because a
 learner alternates rollouts with PPO updates that take no steps).
 """
 

@@ -1,8 +1,8 @@
 """The simulation preset names, for registering gymnasium ids before any worker is reached.
 
-The presets themselves are defined in the Rust sim (``sim-server/src/config/presets.rs``):
+The presets themselves are defined in the Rust sim (``sim-server/sim/src/config/presets.rs``):
 ``<action>_<observation>[_maps]``. Registration has to happen at import time, without a worker
-to ask, so the names are spelt out here once more; ``tests/test_gym_env.py`` checks them
+to ask, so the names are spelt out here once more; ``learner/tests/test_gym_env.py`` checks them
 against what a real worker announces, so the two cannot drift apart.
 """
 

@@ -6,18 +6,18 @@ The active-vision head-control problem of the thesis: four robots and a ball mov
 9 m x 6 m field; robot 0 carries a camera on a pan/tilt neck, and the policy moves the neck
 to keep a world model of the ball and the other robots confident. The simulation, the
 observation layout, its normalisation and the action mapping live in the Rust sim library
-(``sim-server/src/env.rs``) and nowhere else: this class builds its spaces from the
+(``sim-server/sim/src/env.rs``) and nowhere else: this class builds its spaces from the
 ``EnvSpec`` the worker sends.
 
 ## Action Space
 ``Box(action_low, action_high, (action_dim,), float32)`` from the spec: ``Box(-1, 1, (4,))``
 for the ``pattern_*`` presets, ``Box(-1, 1, (2,))`` for ``position_*``, ``velocity_*`` and
-``absolute_*``. Component x maps to a = (x + 1) / 2 on the worker (``sim-server/src/action.rs``).
+``absolute_*``. Component x maps to a = (x + 1) / 2 on the worker (``sim-server/sim/src/action.rs``).
 
 ## Observation Space
 ``Box(0, 1, (obs_dim,), float32)``, the concatenation of ``spec.obs_parts``; with a ``*_maps``
 preset a ``Dict({"vec": that Box, "map": Box(0, 255, (2, rows, cols), uint8)})``. For
-``pattern_base`` (18 floats; source of truth ``sim-server/src/observation.rs``):
+``pattern_base`` (18 floats; source of truth ``sim-server/sim/src/observation.rs``):
 
 | Idx   | Field                                   | Unit                       | Min | Max |
 |-------|-----------------------------------------|----------------------------|-----|-----|
@@ -28,7 +28,7 @@ preset a ``Dict({"vec": that Box, "map": Box(0, 255, (2, rows, cols), uint8)})``
 | 9-17  | 3 robot estimates x/9, y/6, confidence  | field fraction, -          | 0   | 1   |
 
 ## Rewards
-Computed by the worker (``sim-server/src/reward.rs``): visibility of the ball and the robots,
+Computed by the worker (``sim-server/sim/src/reward.rs``): visibility of the ball and the robots,
 plus the demonstration term in the ``*_demo`` presets.
 
 ## Starting State
