@@ -164,6 +164,10 @@ pub struct RenderRequest {
     pub px_per_m: u32,
 }
 
+/// Most games one [`EvaluateRequest`] plays: 64 games of coverage counts at the finest grid
+/// (20 cells per metre, 86 KiB each) stay well inside one message.
+pub const MAX_EVALUATE_GAMES: usize = 64;
+
 /// Play games with one of the worker's scripted head policies (the thesis' baselines) and
 /// return their metrics. Game `j` is episode 0 of env index `j` of a run seeded `run_seed`: the
 /// same game a learner's env `j` plays first, so baselines and learned policies meet the same

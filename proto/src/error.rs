@@ -33,7 +33,12 @@ pub enum DecodeError {
         theirs: u16,
     },
     /// The header's kind byte names no message of this protocol version.
-    #[error("unknown message kind byte {0} (this peer knows kinds 1 to 9)")]
+    #[error(
+        "unknown message kind byte {byte} (this peer knows kinds {first} to {last})",
+        byte = .0,
+        first = MessageKind::ALL[0].as_u8(),
+        last = MessageKind::ALL[MessageKind::ALL.len() - 1].as_u8()
+    )]
     UnknownKind(u8),
     /// The payload holds a different message than the one asked for.
     #[error("wrong message kind: expected {expected}, found {found} (is it on the right key?)")]

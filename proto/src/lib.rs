@@ -92,7 +92,7 @@ pub use crate::{
     codec::{decode, encode, encode_into, peek_header, Message, MAX_MESSAGE_BYTES},
     control::{
         CloseRequest, ControlRequest, EvaluateRequest, GetAttrRequest, OpenRequest, RenderRequest,
-        ResetRequest, SetAttrRequest,
+        ResetRequest, SetAttrRequest, MAX_EVALUATE_GAMES,
     },
     error::DecodeError,
     head::{BasePose, GoalStatus, NeckGoal, ObjectEstimate, RobotState},
@@ -103,5 +103,8 @@ pub use crate::{
         AttrReply, ControlReply, ErrorCode, ErrorReply, EvaluateReply, GameResult, OpenReply, RenderReply,
     },
     spec::{EnvSpec, ObsPart, ObservationBatch},
-    step::{EpisodeEnd, StepError, StepReply, StepRequest},
+    step::{
+        check_actions, peek_step_seq, ActionError, EpisodeEnd, EpisodeMetrics, StepError, StepReply, StepRequest,
+        STEP_SEQ_OFFSET,
+    },
 };

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::DecodeError;
 use crate::spec::{EnvSpec, ObservationBatch};
+use crate::step::EpisodeMetrics;
 use crate::text;
 
 /// The answer to a control request. Wire: `u32` variant index (Opened 0, Reset 1, Closed 2,
@@ -80,18 +81,8 @@ pub struct GameResult {
     pub episode_return: f64,
     /// Steps played.
     pub length: u32,
-    /// Mean over steps of the ball confidence (the thesis metric).
-    pub mean_ball_confidence: f64,
-    /// Standard deviation over steps of the ball confidence.
-    pub std_ball_confidence: f64,
-    /// Mean over steps of the mean robot confidence (the thesis metric).
-    pub mean_robot_confidence: f64,
-    /// Standard deviation over steps of the mean robot confidence.
-    pub std_robot_confidence: f64,
-    /// Fraction of steps with the ball in view.
-    pub ball_visible_fraction: f64,
-    /// Mean number of observed robots in view per step.
-    pub mean_visible_robots: f64,
+    /// The game's thesis metrics.
+    pub metrics: EpisodeMetrics,
     /// Mean over steps of the fraction of the field's cells in view; 0 when coverage was not
     /// counted.
     pub field_coverage: f64,

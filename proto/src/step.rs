@@ -76,6 +76,23 @@ pub struct EpisodeEnd {
     pub length: u32,
     /// Sum of the episode's rewards (undiscounted).
     pub episode_return: f64,
+    /// The episode's soccer metrics (all 0 for environments without them).
+    pub metrics: EpisodeMetrics,
+    /// True when the episode was cut short because its worker was lost (set by the learner
+    /// side when it synthesises the ending; a worker always sends false).
+    pub worker_lost: bool,
+}
+
+impl EpisodeEnd {
+    /// Encoded size of one `EpisodeEnd`, bytes: 2 x 4 + 7 x 8 + 1.
+    pub const WIRE_LEN: usize = 65;
+}
+
+/// The thesis' evaluation metrics of one episode, in [`EpisodeEnd`] and
+/// [`GameResult`](crate::GameResult) alike. On the wire these are six `f64` in order, inline
+/// in the message that holds them (a struct adds no bytes).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeMetrics {
     /// Mean over the episode's steps of the ball-belief confidence, in [0, 1].
     pub mean_ball_confidence: f64,
     /// Standard deviation of the same, in [0, 1].
@@ -88,14 +105,64 @@ pub struct EpisodeEnd {
     pub ball_visible_fraction: f64,
     /// Mean number of robots in view per step.
     pub mean_visible_robots: f64,
-    /// True when the episode was cut short because its worker was lost (set by the learner
-    /// side when it synthesises the ending; a worker always sends false).
-    pub worker_lost: bool,
 }
 
-impl EpisodeEnd {
-    /// Encoded size of one `EpisodeEnd`, bytes: 2 x 4 + 7 x 8 + 1.
-    pub const WIRE_LEN: usize = 65;
+/// Offset of `seq` in an encoded [`StepRequest`] (header 7 + `session_id` 8).
+pub const STEP_SEQ_OFFSET: usize = 15;
+
+/// The `seq` an encoded [`StepRequest`] claims, read without decoding it (0 when the payload
+/// is too short), so the refusal of a request that does not decode can still name its seq.
+pub fn peek_step_seq(payload: &[u8]) -> u64 {
+    payload
+        .get(STEP_SEQ_OFFSET..STEP_SEQ_OFFSET + 8)
+        .and_then(|b| b.try_into().ok())
+        .map_or(0, u64::from_le_bytes)
+}
+
+/// Why a batch of actions cannot be stepped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum ActionError {
+    /// Not `envs x dims` values.
+    #[error("expected {expected} actions ({envs} envs x {dims}), got {got}")]
+    Count {
+        /// `envs x dims`.
+        expected: usize,
+        /// Envs of the batch.
+        envs: usize,
+        /// Action values per env.
+        dims: usize,
+        /// Values that arrived.
+        got: usize,
+    },
+    /// A NaN or infinite value.
+    #[error("action {index} of env slot {slot} is not a finite number")]
+    NonFinite {
+        /// The env's slot.
+        slot: usize,
+        /// The component.
+        index: usize,
+    },
+}
+
+/// The rule of every action batch (a [`StepRequest`]'s `actions`, a vector env's step):
+/// `envs x dims` finite values, row-major.
+pub fn check_actions(actions: &[f32], envs: usize, dims: usize) -> Result<(), ActionError> {
+    let expected = envs * dims;
+    if actions.len() != expected {
+        return Err(ActionError::Count {
+            expected,
+            envs,
+            dims,
+            got: actions.len(),
+        });
+    }
+    match actions.iter().position(|a| !a.is_finite()) {
+        Some(i) => Err(ActionError::NonFinite {
+            slot: i / dims.max(1),
+            index: i % dims.max(1),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// A step request the worker refused (malformed actions, unknown session, wrong action count),
@@ -138,17 +205,43 @@ mod tests {
     }
 
     #[test]
+    fn an_action_batch_is_envs_times_dims_finite_values() {
+        assert_eq!(check_actions(&[0.0; 8], 2, 4), Ok(()));
+        let count = check_actions(&[0.0; 3], 2, 4).unwrap_err();
+        assert_eq!(count.to_string(), "expected 8 actions (2 envs x 4), got 3");
+        let mut nan = [0.0; 8];
+        nan[5] = f32::NAN;
+        assert_eq!(
+            check_actions(&nan, 2, 4),
+            Err(ActionError::NonFinite { slot: 1, index: 1 })
+        );
+    }
+
+    #[test]
+    fn the_seq_is_read_without_decoding() {
+        let bytes = encode(&StepRequest {
+            session_id: 3,
+            seq: 0x0102_0304_0506_0708,
+            actions: vec![1.0],
+        });
+        assert_eq!(peek_step_seq(&bytes), 0x0102_0304_0506_0708);
+        assert_eq!(peek_step_seq(&bytes[..STEP_SEQ_OFFSET + 7]), 0);
+    }
+
+    #[test]
     fn step_reply_arrays_follow_each_other_from_offset_31() {
         let end = EpisodeEnd {
             slot: 1,
             length: 2,
             episode_return: 0.5,
-            mean_ball_confidence: 0.0,
-            std_ball_confidence: 0.0,
-            mean_robot_confidence: 0.0,
-            std_robot_confidence: 0.0,
-            ball_visible_fraction: 0.0,
-            mean_visible_robots: 0.0,
+            metrics: EpisodeMetrics {
+                mean_ball_confidence: 0.0,
+                std_ball_confidence: 0.0,
+                mean_robot_confidence: 0.0,
+                std_robot_confidence: 0.0,
+                ball_visible_fraction: 0.0,
+                mean_visible_robots: 0.0,
+            },
             worker_lost: true,
         };
         let reply = StepReply {
