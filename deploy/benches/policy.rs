@@ -5,11 +5,11 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use lookout_deploy::policy::Policy;
 use lookout_deploy::spec::EnvSpecLike;
-use lookout_sim::camera::BasePose;
-use lookout_sim::config::Profile;
-use lookout_sim::env::ObservationOut;
-use lookout_sim::head::{HeadBridge, RobotSnapshot};
-use lookout_sim::world_model::WorldModel;
+use lookout_sim::BasePose;
+use lookout_sim::Profile;
+use lookout_sim::ObservationOut;
+use lookout_sim::{HeadBridge, RobotSnapshot};
+use lookout_sim::WorldModel;
 
 const MODEL: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),

@@ -12,8 +12,8 @@ use std::time::Duration;
 
 use clap::{Parser, Subcommand};
 use lookout_proto::keyexpr::DEFAULT_NAMESPACE;
-use lookout_sim::cli::ZenohArgs;
-use lookout_sim::config::Profile;
+use lookout_node::{LogArgs, ZenohArgs};
+use lookout_sim::Profile;
 
 use crate::error::DeployError;
 use crate::metadata::ModelSpec;
@@ -28,22 +28,9 @@ pub struct Args {
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
-    /// Log filter for tracing (a level such as `info`, or `warn,lookout_deploy=debug`).
-    #[arg(long, global = true, value_name = "FILTER", default_value = "info")]
-    pub log_level: String,
-}
-
-impl Args {
-    /// The tracing filter: a bare level applies to lookout's crates, everything else logs
-    /// warnings; a filter with `=` or `,` is taken as it is.
-    pub fn log_directives(&self) -> String {
-        let level = self.log_level.trim();
-        if level.contains(['=', ',']) {
-            level.to_owned()
-        } else {
-            format!("warn,lookout_deploy={level},lookout_sim={level}")
-        }
-    }
+    /// Logging.
+    #[command(flatten)]
+    pub log: LogArgs,
 }
 
 /// The subcommands.
@@ -189,8 +176,8 @@ mod tests {
         );
         let quiet = Args::try_parse_from(["lookout-deploy", "--log-level", "debug", "eval", "--model", "p"]);
         assert_eq!(
-            quiet.unwrap().log_directives(),
-            "warn,lookout_deploy=debug,lookout_sim=debug"
+            quiet.unwrap().log.directives(),
+            "warn,lookout=debug"
         );
     }
 

@@ -2,8 +2,8 @@
 
 use std::path::PathBuf;
 
-use lookout_sim::config::ConfigError;
-use lookout_sim::error::SimError;
+use lookout_sim::ConfigError;
+use lookout_sim::SimError;
 
 /// What went wrong in the deploy runtime. Every message names the file or the mismatch and
 /// says what to do.

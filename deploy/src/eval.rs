@@ -1,16 +1,16 @@
 //! Evaluation of an exported policy in the Rust simulation, on the games the baselines and
 //! `lookout eval` meet: game j is episode 0 of env index j in a run seeded `seed` (as
-//! [`lookout_sim::baselines::evaluate_baseline`] seeds them), played to its end. Games run in
+//! [`lookout_sim::evaluate_baseline`] seeds them), played to its end. Games run in
 //! parallel, each with its own [`Policy`] instance.
 
 use std::sync::Arc;
 
-use lookout_sim::coverage::EVALUATION_CELLS_PER_M;
-use lookout_sim::env::{ObservationOut, SoccerEnv};
-use lookout_sim::error::SimError;
-use lookout_sim::evaluate::{markdown_table, EvaluatedGame, EvaluationSummary};
-use lookout_sim::metrics::EpisodeSummary;
-use lookout_sim::vec_env::load_game_logs;
+use lookout_sim::EVALUATION_CELLS_PER_M;
+use lookout_sim::{ObservationOut, SoccerEnv};
+use lookout_sim::SimError;
+use lookout_sim::{markdown_table, EvaluatedGame, EvaluationSummary};
+use lookout_sim::EpisodeSummary;
+use lookout_sim::load_game_logs;
 use rayon::prelude::*;
 use serde::Serialize;
 

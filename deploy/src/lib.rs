@@ -6,7 +6,7 @@
 //! layout, action space, protocol version and (when recorded) the whole simulation
 //! configuration of the training run must match what the sim library builds for that preset,
 //! or loading fails with every difference named. Observations are built by the sim library
-//! itself ([`lookout_sim::env`] in evaluation, [`lookout_sim::head::HeadBridge`] on the robot),
+//! itself ([`lookout_sim::env`] in evaluation, [`lookout_sim::HeadBridge`] on the robot),
 //! so the deployed policy sees exactly what it was trained on.
 //!
 //! # Layout
@@ -21,7 +21,7 @@
 //! # Example
 //! ```
 //! use lookout_deploy::{EnvSpecLike, Policy};
-//! use lookout_sim::config::Profile;
+//! use lookout_sim::Profile;
 //!
 //! let model = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/position_history.onnx");
 //! let spec = EnvSpecLike::for_preset("position_history", Profile::Default)?;

@@ -1,11 +1,12 @@
 //! [`ModelSpec`]: what a `lookout export` file says about itself (its `metadata_props`, keys
-//! listed in `learner/lookout/export.py`), and how it differs from an [`EnvSpecLike`].
+//! listed in `learner/lookout/commands/export.py` and pinned for both languages by
+//! `proto/constants/shared.json`), and how it differs from an [`EnvSpecLike`].
 
 use std::collections::HashMap;
 use std::path::Path;
 
 use lookout_proto::PROTOCOL_VERSION;
-use lookout_sim::config::{ConfigFile, ConfigFormat};
+use lookout_sim::{ConfigFile, ConfigFormat};
 use serde::Deserialize;
 use serde_json::Value;
 use tract_onnx::pb::ModelProto;
@@ -276,7 +277,7 @@ fn diff_leaves(a: &Value, b: &Value, prefix: &str, out: &mut Vec<String>) {
 
 #[cfg(test)]
 mod tests {
-    use lookout_sim::config::Profile;
+    use lookout_sim::Profile;
 
     use super::*;
 
@@ -304,6 +305,39 @@ mod tests {
         .into_iter()
         .map(|(k, v)| (k.to_owned(), v))
         .collect()
+    }
+
+    /// `proto/constants/shared.json`, the table `lookout export`'s tests check too.
+    fn shared_metadata() -> Value {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../proto/constants/shared.json");
+        let table: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        table["onnx_metadata"].clone()
+    }
+
+    #[test]
+    fn the_keys_and_values_read_match_the_shared_table() {
+        let shared = shared_metadata();
+        assert_eq!(shared["export_format"], EXPORT_FORMAT);
+        assert_eq!(shared["action_output"], ACTION_OUTPUT);
+        let spec = EnvSpecLike::for_preset("position_history", Profile::Default).unwrap();
+        let all = props(&spec, "position_history");
+        let required: Vec<&str> = shared["required_keys"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|k| k.as_str().unwrap())
+            .collect();
+        let optional = shared["optional_keys"].as_array().unwrap();
+        assert_eq!(required.len() + optional.len(), all.len(), "every key read is in the table");
+        let only_required: HashMap<String, String> =
+            all.iter().filter(|(k, _)| required.contains(&k.as_str())).map(|(k, v)| (k.clone(), v.clone())).collect();
+        assert!(ModelSpec::from_metadata(&only_required).is_ok(), "the optional keys are optional");
+        for key in required {
+            let mut missing = only_required.clone();
+            missing.remove(key);
+            let err = ModelSpec::from_metadata(&missing).unwrap_err().to_string();
+            assert!(err.contains(key), "{key} is required: {err}");
+        }
     }
 
     #[test]

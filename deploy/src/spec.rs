@@ -4,10 +4,9 @@
 use std::path::Path;
 use std::sync::Arc;
 
-use lookout_sim::action::{ACTION_HIGH, ACTION_LOW};
-use lookout_sim::config::{ConfigError, ConfigFile, EnvConfig, Profile};
-use lookout_sim::maps::{Grid, MAP_CHANNELS};
-use lookout_sim::observation::ObservationLayout;
+use lookout_sim::{
+    map_shape, ConfigError, ConfigFile, EnvConfig, ObservationLayout, Profile, ACTION_HIGH, ACTION_LOW,
+};
 
 /// The observation and action spaces, and the full configuration, of a simulation preset.
 #[derive(Clone, Debug)]
@@ -44,11 +43,7 @@ impl EnvSpecLike {
     /// The spec of a resolved configuration, named `name` (its preset) under `profile`.
     pub fn from_config(name: &str, profile: Profile, config: EnvConfig) -> Result<Self, ConfigError> {
         config.validate()?;
-        let maps = &config.observation.maps;
-        let map_shape = maps.enabled.then(|| {
-            let grid = Grid::new(maps.cells_per_m);
-            [MAP_CHANNELS, grid.rows, grid.cols]
-        });
+        let map_shape = map_shape(&config.observation.maps);
         Ok(EnvSpecLike {
             preset: name.to_owned(),
             profile,

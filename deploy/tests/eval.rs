@@ -7,9 +7,9 @@ use std::sync::Arc;
 
 use lookout_deploy::eval::evaluate;
 use lookout_deploy::policy::SharedPolicy;
-use lookout_sim::evaluate::EvaluationSummary;
-use lookout_sim::metrics::EpisodeSummary;
-use lookout_sim::vec_env::VecEnv;
+use lookout_sim::EvaluationSummary;
+use lookout_sim::EpisodeSummary;
+use lookout_sim::VecEnv;
 use serde_json::Value;
 
 use crate::support;

@@ -8,11 +8,11 @@ use std::time::Duration;
 use lookout_deploy::node::{self, HeadNode, NodeSettings};
 use lookout_deploy::policy::Policy;
 use lookout_proto::{decode, encode, keyexpr, BasePose, GoalStatus, NeckGoal, ObjectEstimate, RobotState};
-use lookout_sim::camera::BasePose as SimPose;
-use lookout_sim::cli::ZenohArgs;
-use lookout_sim::env::ObservationOut;
-use lookout_sim::head::{HeadBridge, RobotSnapshot};
-use lookout_sim::world_model::{Estimate, WorldModel};
+use lookout_sim::BasePose as SimPose;
+use lookout_node::ZenohArgs;
+use lookout_sim::ObservationOut;
+use lookout_sim::{HeadBridge, RobotSnapshot};
+use lookout_sim::{Estimate, WorldModel};
 use nalgebra::Vector2;
 use tokio::time::timeout;
 

@@ -7,16 +7,10 @@ use clap::Parser;
 use lookout_deploy::cli::{Args, Command, EvalArgs, ServeArgs};
 use lookout_deploy::eval::{evaluate, EvalReport};
 use lookout_deploy::node::{self, HeadNode};
-use tracing_subscriber::EnvFilter;
 
 fn main() -> Result<()> {
     let args = Args::parse();
-    let filter = EnvFilter::try_new(args.log_directives())
-        .with_context(|| format!("bad --log-level {:?}", args.log_level))?;
-    tracing_subscriber::fmt()
-        .with_env_filter(filter)
-        .with_writer(std::io::stderr)
-        .init();
+    args.log.init()?;
     match &args.command {
         Command::Eval(eval) => run_eval(eval),
         Command::Serve(serve) => run_serve(serve),
@@ -51,7 +45,7 @@ async fn run_serve(args: &ServeArgs) -> Result<()> {
         .map_err(|err| anyhow!("{err}"))
         .context("cannot open the Zenoh session (check --mode, --connect, --listen and --config)")?;
     let shutdown = async {
-        let signal = lookout_sim::worker::shutdown_signal().await;
+        let signal = lookout_node::shutdown_signal().await;
         tracing::info!(signal, "shutting down");
     };
     node::serve(session, settings, node, shutdown).await?;

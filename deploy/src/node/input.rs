@@ -4,10 +4,10 @@
 //! clips its noisy positions.
 
 use lookout_proto::{ObjectEstimate, RobotState};
-use lookout_sim::camera::BasePose;
-use lookout_sim::field::{clip_to_field, NUM_OBSERVED_ROBOTS};
-use lookout_sim::head::RobotSnapshot;
-use lookout_sim::world_model::{Estimate, WorldModel};
+use lookout_sim::BasePose;
+use lookout_sim::{clip_to_field, NUM_OBSERVED_ROBOTS};
+use lookout_sim::RobotSnapshot;
+use lookout_sim::{Estimate, WorldModel};
 use nalgebra::Vector2;
 
 /// Why a robot state was refused.

@@ -15,8 +15,8 @@
 use std::time::{Duration, Instant};
 
 use lookout_proto::{GoalStatus, NeckGoal, RobotState};
-use lookout_sim::env::ObservationOut;
-use lookout_sim::head::{HeadBridge, RobotSnapshot};
+use lookout_sim::ObservationOut;
+use lookout_sim::{HeadBridge, RobotSnapshot};
 use tracing::{error, info, warn};
 
 use crate::node::input::{snapshot, InputError};
@@ -224,7 +224,7 @@ mod tests {
     const STALE: Duration = Duration::from_millis(300);
 
     fn spec() -> EnvSpecLike {
-        EnvSpecLike::for_preset("position_history", lookout_sim::config::Profile::Default).unwrap()
+        EnvSpecLike::for_preset("position_history", lookout_sim::Profile::Default).unwrap()
     }
 
     fn node() -> HeadNode {

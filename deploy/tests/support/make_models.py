@@ -29,7 +29,7 @@ import torch
 from gymnasium import spaces
 from stable_baselines3 import PPO
 
-from lookout.export import export, random_observations, torch_outputs
+from lookout.commands.export import export, random_observations, torch_outputs
 
 PARITY_SAMPLES = 32
 

@@ -7,7 +7,7 @@ use std::process::Command;
 use std::sync::OnceLock;
 
 use lookout_deploy::spec::EnvSpecLike;
-use lookout_sim::config::Profile;
+use lookout_sim::Profile;
 use serde_json::{json, Value};
 
 /// The crate's folder.

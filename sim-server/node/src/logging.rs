@@ -23,15 +23,19 @@ pub struct LogError {
 }
 
 impl LogArgs {
-    /// The tracing filter: a bare level applies to lookout, everything else logs warnings.
-    fn filter(&self) -> Result<EnvFilter, LogError> {
+    /// The tracing directives: a bare level applies to every lookout crate (targets starting
+    /// with `lookout`), everything else logs warnings; a filter with `=` or `,` is taken as is.
+    pub fn directives(&self) -> String {
         let level = self.log_level.trim();
-        let directives = if level.contains(['=', ',']) {
+        if level.contains(['=', ',']) {
             level.to_owned()
         } else {
-            format!("warn,lookout_sim={level},lookout_worker={level}")
-        };
-        EnvFilter::try_new(&directives).map_err(|err| LogError {
+            format!("warn,lookout={level}")
+        }
+    }
+
+    fn filter(&self) -> Result<EnvFilter, LogError> {
+        EnvFilter::try_new(self.directives()).map_err(|err| LogError {
             level: self.log_level.clone(),
             cause: err.to_string(),
         })

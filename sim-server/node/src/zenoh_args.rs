@@ -169,6 +169,25 @@ mod tests {
         assert_eq!(get(&config, "transport/link/tx/lease"), "1000");
     }
 
+    /// `proto/constants/shared.json`, the table the Python learner's tests check too.
+    fn shared_constants() -> Value {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../proto/constants/shared.json");
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn the_local_default_and_the_lease_match_the_shared_table() {
+        let shared = shared_constants();
+        let config = Config::try_from(&ZenohArgs::default()).unwrap();
+        let table = shared["zenoh_local_default"].as_object().unwrap();
+        assert_eq!(table.len(), 4, "every key of the local default is listed");
+        for (key, value) in table {
+            let got: Value = serde_json::from_str(&get(&config, key)).unwrap();
+            assert_eq!(&got, value, "{key}");
+        }
+        assert_eq!(shared["default_lease_ms"], json!(DEFAULT_LEASE_MS));
+    }
+
     #[test]
     fn flags_win_over_the_file() {
         let dir = tempfile::tempdir().unwrap();

@@ -2,7 +2,7 @@
 //! projected field of view, on the default (Wolfgang-OP URDF) chain with a swaying base.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use lookout_sim::camera::{BasePose, Camera, CameraConfig};
+use lookout_sim::{BasePose, Camera, CameraConfig};
 use nalgebra::Vector2;
 use std::hint::black_box;
 

@@ -5,10 +5,11 @@ use std::hint::black_box;
 use std::sync::Arc;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use lookout_sim::config::{EnvConfig, MapConfig, Profile};
-use lookout_sim::env::{ObservationOut, SoccerEnv};
-use lookout_sim::maps::FeatureMaps;
-use lookout_sim::vec_env::VecEnv;
+use lookout_sim::config::MapConfig;
+use lookout_sim::{EnvConfig, Profile};
+use lookout_sim::{ObservationOut, SoccerEnv};
+use lookout_sim::FeatureMaps;
+use lookout_sim::VecEnv;
 use nalgebra::Vector2;
 
 fn env_step(c: &mut Criterion, preset: &str) {

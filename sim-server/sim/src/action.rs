@@ -9,11 +9,115 @@ use std::f64::consts::TAU;
 
 use nalgebra::Vector2;
 
-use crate::camera::JointLimits;
-use crate::config::{
-    ActionConfig, ActionKind, JointConfig, JointMotion, OutOfRangeTarget, VelocityTiltInput,
-};
+use serde::{Deserialize, Serialize};
+
+use crate::camera::{JointLimits, LookAtMode};
 use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M};
+
+/// How the policy's action maps to neck joint targets (SPEC section 7).
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionKind {
+    /// Normalised joint positions, 2 dims.
+    Position,
+    /// Normalised joint velocities, 2 dims (at most 0.05 per step).
+    Velocity,
+    /// Amplitudes and offsets of a sine scan pattern, 4 dims.
+    Pattern,
+    /// A field point to look at, 2 dims.
+    Absolute,
+}
+
+impl ActionKind {
+    /// Number of action dimensions, each in [-1, 1].
+    pub fn dims(self) -> usize {
+        match self {
+            ActionKind::Pattern => 4,
+            _ => 2,
+        }
+    }
+}
+
+/// Which action component drives the tilt joint of the Velocity action.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum VelocityTiltInput {
+    /// Tilt follows a1 (the thesis).
+    Own,
+    /// Tilt follows a0 like the pan (the reference code's behaviour).
+    Pan,
+}
+
+/// Action space parameters.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActionConfig {
+    /// The action space. Default: `pattern`.
+    pub kind: ActionKind,
+    /// Velocity action: the input of the tilt joint. Default `own` (reference: `pan`).
+    pub velocity_tilt_input: VelocityTiltInput,
+    /// Absolute action: how an unreachable look-at target is handled. Default
+    /// `nearest_reachable` (reference: `reference_relative`).
+    pub look_at: LookAtMode,
+    /// Pattern action: period of the pan sine, seconds. Default 4.
+    pub pattern_pan_period_s: f64,
+    /// Pattern action: period of the tilt sine, seconds. Default 8 (half the pan frequency).
+    pub pattern_tilt_period_s: f64,
+}
+
+impl Default for ActionConfig {
+    fn default() -> Self {
+        ActionConfig {
+            kind: ActionKind::Pattern,
+            velocity_tilt_input: VelocityTiltInput::Own,
+            look_at: LookAtMode::NearestReachable,
+            pattern_pan_period_s: 4.0,
+            pattern_tilt_period_s: 8.0,
+        }
+    }
+}
+
+/// What happens to a joint target outside the joint range.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum OutOfRangeTarget {
+    /// Clipped to the range (the thesis).
+    Clip,
+    /// Ignored: the joint keeps its value on that axis (reference code).
+    Ignore,
+}
+
+/// How joints reach their targets.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum JointMotion {
+    /// At most `max_speed_rad_s` (the URDF limit).
+    SpeedLimited,
+    /// Instantly (reference code).
+    Instant,
+}
+
+/// Neck joint actuation.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct JointConfig {
+    /// Out-of-range targets. Default `clip` (reference: `ignore`).
+    pub out_of_range_target: OutOfRangeTarget,
+    /// Joint motion model. Default `speed_limited` (reference: `instant`).
+    pub motion: JointMotion,
+    /// Joint velocity limit, rad/s. Default 8.17 (Wolfgang-OP URDF).
+    pub max_speed_rad_s: f64,
+}
+
+impl Default for JointConfig {
+    fn default() -> Self {
+        JointConfig {
+            out_of_range_target: OutOfRangeTarget::Clip,
+            motion: JointMotion::SpeedLimited,
+            max_speed_rad_s: 8.17,
+        }
+    }
+}
 
 /// Lower bound of every policy output component: the action space is
 /// `Box(ACTION_LOW, ACTION_HIGH, (kind.dims(),))`.
@@ -116,12 +220,6 @@ impl Neck {
             pan_rad: 0.0,
             tilt_rad: 0.0,
         }
-    }
-
-    /// Back to the initial pose.
-    pub fn reset(&mut self) {
-        self.pan_rad = 0.0;
-        self.tilt_rad = 0.0;
     }
 
     /// Normalised (pan_n, tilt_n) in [0, 1] (clamped: the joints stay in range, but the

@@ -48,7 +48,6 @@ use crate::maps::FeatureMaps;
 use crate::metrics::{EpisodeAccumulator, EpisodeSummary};
 use crate::motion::{EpisodeMotion, GameLog, GameLogError, Pose2};
 use crate::observation::{ObservationInputs, ObservationLayout};
-use crate::render::{BallMark, Estimate as RenderEstimate, RobotMark, Scene, ViewHistory};
 use crate::reward::{reward, RewardInputs};
 use crate::rng::{episode_rng, normal, SimRng};
 use crate::world_model::WorldModel;
@@ -492,56 +491,5 @@ impl<'a> EnvView<'a> {
     /// The action space kind.
     pub fn action_kind(&self) -> ActionKind {
         self.env.cfg.action.kind
-    }
-
-    /// Calls `draw` with the top-down scene of this step (the view history overlaid when kept).
-    pub fn with_scene<R>(&self, caption: Option<&str>, draw: impl FnOnce(&Scene) -> R) -> R {
-        let ep = &self.env.episode;
-        let mark = |pose: &BasePose, visible: bool| RobotMark {
-            position_m: Vector2::new(pose.x_m, pose.y_m),
-            yaw_rad: pose.yaw_rad,
-            visible,
-        };
-        let robots: [RobotMark; NUM_OBSERVED_ROBOTS] =
-            std::array::from_fn(|slot| mark(&ep.robots[ep.slot_robot[slot]], ep.robot_visible[slot]));
-        let wm = &ep.world_model;
-        let estimate = |e: &crate::world_model::Estimate| RenderEstimate {
-            position_m: e.position_m,
-            confidence: e.confidence,
-        };
-        let estimates = [
-            estimate(&wm.ball),
-            estimate(&wm.robots[0]),
-            estimate(&wm.robots[1]),
-            estimate(&wm.robots[2]),
-        ];
-        let view_history = self.maps().map(|m| ViewHistory {
-            cells: m.view_history(),
-            rows: m.grid().rows,
-            cols: m.grid().cols,
-        });
-        draw(&Scene {
-            agent: mark(&ep.robots[0], true),
-            robots: &robots,
-            ball: BallMark {
-                position_m: ep.ball_m,
-                visible: ep.ball_visible,
-            },
-            fov_polygon_m: ep.camera_pose.fov_polygon(),
-            estimates: &estimates,
-            view_history,
-            caption,
-        })
-    }
-
-    /// A caption with the step and the world-model confidences.
-    pub fn caption(&self) -> String {
-        let wm = self.world_model();
-        format!(
-            "step {}  ball {:.2}  robots {:.2}",
-            self.step_index(),
-            wm.ball.confidence,
-            wm.mean_robot_confidence()
-        )
     }
 }

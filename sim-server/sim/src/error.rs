@@ -16,14 +16,9 @@ pub enum SimError {
     /// A vector env needs at least one env.
     #[error("a vector env needs at least one env")]
     NoEnvs,
-    /// The action batch has the wrong length.
-    #[error("expected {expected} action values (envs x action dims), got {got}")]
-    ActionCount {
-        /// num_envs x action_dim.
-        expected: usize,
-        /// What arrived.
-        got: usize,
-    },
+    /// The action batch breaks the rule of every batch ([`lookout_proto::check_actions`]).
+    #[error(transparent)]
+    Action(#[from] lookout_proto::ActionError),
     /// A picture could not be written.
     #[error("{0}")]
     Render(String),
@@ -34,13 +29,5 @@ pub enum SimError {
         expected: usize,
         /// What arrived.
         got: usize,
-    },
-    /// An action value is NaN or infinite.
-    #[error("action {index} of env {env} is not a finite number")]
-    NonFiniteAction {
-        /// Slot of the env.
-        env: usize,
-        /// Component index.
-        index: usize,
     },
 }

@@ -1,6 +1,7 @@
 //! The lookout soccer-world simulation: a faithful re-implementation of the thesis'
-//! lightweight 2-D RoboCup simulation in which a humanoid's head policy learns where to look,
-//! and the `lookout-worker` binary that serves it.
+//! lightweight 2-D RoboCup simulation in which a humanoid's head policy learns where to look.
+//! A library without networking: `lookout-worker` serves it over Zenoh ([`SoccerServer`]
+//! implements the worker's `lookout_env_api` traits), `lookout-deploy` runs policies on it.
 //!
 //! Four robots and a ball move on a 9 m x 6 m field, driven by procedural generators or by
 //! replayed Webots game logs. Robot 0 carries a Wolfgang-OP camera on a pan/tilt neck; the
@@ -8,27 +9,28 @@
 //! Everything the learner sees (observation layout and normalisation, action mapping, reward)
 //! is defined here, once.
 //!
-//! # Layout
-//! - [`config`]: every parameter with unit and default, thesis presets, the `reference`
-//!   profile, TOML/YAML overrides.
-//! - [`field`], [`rng`]: frame convention; deterministic random streams per (seed, env, episode).
-//! - [`motion`]: ball/robot/heading generators and the game-log player.
-//! - [`camera`]: the kinematic chain, projection, visibility, field-of-view footprint, look-at.
-//! - [`world_model`], [`action`], [`observation`], [`maps`], [`reward`], [`metrics`]: the
-//!   pieces of one step.
-//! - [`env`](mod@env): one environment; [`vec_env`]: N of them on all cores with auto-reset.
-//! - [`head`]: the same observation and action mapping outside an env, from robot-state
-//!   snapshots (the deployed head-behaviour node).
-//! - [`baselines`]: entropy sampling, the static scan pattern, random.
-//! - [`render`]: top-down pictures; [`bench`](mod@bench), [`evaluate`], [`baseline_report`]: tools.
-//! - [`worker`]: the `lookout-worker` daemon serving env slots over Zenoh; [`client`]: the
-//!   Rust learner-side client and the load generator; [`cli`]: the binary's command line.
+//! # What a user needs
+//! - [`SoccerEnv`], [`VecEnv`]: one environment; N of them on all cores with auto-reset.
+//! - [`config`]: every parameter with unit and default, [`EnvConfig::preset`], [`Profile`]s,
+//!   TOML/YAML overrides ([`ConfigFile`]).
+//! - [`BaselineKind`] and [`evaluate_games`]: entropy sampling, the static scan, random.
+//! - [`HeadBridge`]: the same observation and action mapping outside an env, from
+//!   [`RobotSnapshot`]s (the deployed head-behaviour node).
+//! - [`Renderer`] and the [`render`] scene types: top-down pictures.
+//! - [`EvaluationSummary`], [`EpisodeSummary`], [`CoverageCounts`]: the metrics, defined once.
+//! - [`SoccerServer`]: what a worker serves.
+//!
+//! # Inside (private modules)
+//! `field`, `rng` (frame convention, deterministic streams per (seed, env, episode)),
+//! `motion` (generators, game-log player), `camera` (kinematic chain, projection, visibility,
+//! footprint, look-at), `world_model`, `action`, `observation`, `maps`, `reward`, `metrics`,
+//! `coverage` (the pieces of one step), `env`, `vec_env`, `head`, `baselines`, `served`, and
+//! the tools `bench`, `baseline_report`, `evaluate`.
 //!
 //! # Example
 //! ```
 //! use std::sync::Arc;
-//! use lookout_sim::config::{EnvConfig, Profile};
-//! use lookout_sim::vec_env::VecEnv;
+//! use lookout_sim::{EnvConfig, Profile, VecEnv};
 //!
 //! let cfg = Arc::new(EnvConfig::preset("pattern_base", Profile::Default)?);
 //! let mut envs = VecEnv::new(cfg, 0, &[0, 1])?;
@@ -39,28 +41,50 @@
 //! ```
 #![deny(missing_docs)]
 
-pub mod action;
-pub mod baseline_report;
-pub mod baselines;
-pub mod bench;
-pub mod camera;
-pub mod cli;
-pub mod client;
+mod action;
+mod baseline_report;
+mod baselines;
+mod bench;
+mod camera;
 pub mod config;
-pub mod coverage;
-pub mod env;
-pub mod error;
-pub mod evaluate;
-pub mod field;
-pub mod head;
-pub mod maps;
-pub mod metrics;
-pub mod motion;
-pub mod observation;
+mod coverage;
+mod env;
+mod error;
+mod evaluate;
+mod field;
+mod head;
+mod maps;
+mod metrics;
+mod motion;
+mod observation;
 pub mod render;
-pub mod reward;
-pub mod rng;
+mod reward;
+mod rng;
+mod served;
 mod validate;
-pub mod vec_env;
-pub mod worker;
-pub mod world_model;
+mod vec_env;
+mod world_model;
+
+pub use crate::{
+    action::{ACTION_HIGH, ACTION_LOW},
+    baseline_report::{evaluate_all as evaluate_all_baselines, render_frame, table as baseline_table, BaselineResult},
+    baselines::{evaluate_baseline, evaluate_games, run_episode, BaselineKind, HeadPolicy},
+    bench::{run as bench, BenchOptions, BenchReport},
+    camera::{BasePose, Camera, CameraConfig, CameraPose},
+    config::{preset_names, ConfigError, ConfigFile, ConfigFormat, EnvConfig, Profile},
+    coverage::{CoverageCounts, EVALUATION_CELLS_PER_M},
+    env::{EnvView, ObservationOut, SoccerEnv, StepOutcome},
+    error::SimError,
+    evaluate::{markdown_table, EvaluatedGame, EvaluationSummary, MeanStd},
+    field::{clip_to_field, FIELD_LENGTH_M, FIELD_WIDTH_M, NUM_OBSERVED_ROBOTS, NUM_ROBOTS},
+    head::{HeadBridge, RobotSnapshot},
+    maps::{map_shape, FeatureMaps, Grid, MAP_CHANNELS},
+    metrics::EpisodeSummary,
+    motion::{GameLog, GameLogError},
+    observation::ObservationLayout,
+    render::{RenderError, Renderer},
+    rng::{episode_rng, uniform, SimRng},
+    served::SoccerServer,
+    vec_env::{load_game_logs, FinishedEpisode, VecEnv},
+    world_model::{Estimate, WorldModel},
+};

@@ -8,9 +8,36 @@
 
 use nalgebra::Vector2;
 
-use crate::config::MapConfig;
+use serde::{Deserialize, Serialize};
+
 use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M};
 use crate::world_model::Estimate;
+
+/// The optional two-channel feature maps (SPEC section 8).
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct MapConfig {
+    /// Whether the observation carries the maps (a dict observation). Default false.
+    pub enabled: bool,
+    /// Grid resolution, cells per metre. Default 10 (60 x 90 cells).
+    pub cells_per_m: u32,
+    /// Per-step multiplicative decay of the view history before truncation. Default 0.99.
+    pub view_decay: f64,
+    /// Whether channel 1 shows the world-model robot estimates (off in the thesis' CNN
+    /// presets: channel 1 stays zero). Default false.
+    pub robot_channel: bool,
+}
+
+impl Default for MapConfig {
+    fn default() -> Self {
+        MapConfig {
+            enabled: false,
+            cells_per_m: 10,
+            view_decay: 0.99,
+            robot_channel: false,
+        }
+    }
+}
 
 /// Number of map channels.
 pub const MAP_CHANNELS: usize = 2;
@@ -95,6 +122,14 @@ impl Grid {
             }
         }
     }
+}
+
+/// Shape of the map observation, `[channels, rows, cols]`, under `cfg`; `None` without maps.
+pub fn map_shape(cfg: &MapConfig) -> Option<[usize; 3]> {
+    cfg.enabled.then(|| {
+        let grid = Grid::new(cfg.cells_per_m);
+        [MAP_CHANNELS, grid.rows, grid.cols]
+    })
 }
 
 /// The view history and the robot-estimate channel of one env.

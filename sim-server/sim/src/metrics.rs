@@ -1,10 +1,22 @@
 //! Per-episode metrics: the thesis' evaluation numbers, accumulated step by step.
 
+use serde::{Deserialize, Serialize};
+
 use crate::field::NUM_OBSERVED_ROBOTS;
 use crate::world_model::WorldModel;
 
-/// What one finished episode achieved.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// Optional evaluation metrics; none changes what a policy sees or is rewarded for.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct MetricsConfig {
+    /// Resolution of the per-episode field coverage counts (steps each cell spent in view),
+    /// cells per metre; 0 (the default) counts nothing, which keeps training steps cheaper.
+    pub coverage_cells_per_m: u32,
+}
+
+/// What one finished episode achieved (its JSON form is the worker's `episode_summary`
+/// attribute).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct EpisodeSummary {
     /// Sum of rewards.
     pub episode_return: f64,

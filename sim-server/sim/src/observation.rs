@@ -16,10 +16,54 @@
 
 use std::f64::consts::TAU;
 
+use serde::{Deserialize, Serialize};
+
 use crate::camera::BasePose;
-use crate::config::{ActionHistoryEncoding, ObservationConfig};
 use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M, NUM_OBSERVED_ROBOTS};
+use crate::maps::MapConfig;
 use crate::world_model::{Estimate, WorldModel};
+
+/// How the action-history observation encodes the previous action.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionHistoryEncoding {
+    /// The action a in [0, 1] (the thesis).
+    Unit,
+    /// (a + 1) / 2 applied to the already mapped action, range [0.5, 1] (reference code).
+    ReferenceDoubleMapped,
+}
+
+/// Optional observation parts (SPEC section 8); base position, heading, neck joints and the
+/// world-model estimates are always present.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObservationConfig {
+    /// Neck joints of the previous step (History configurations). Default false.
+    pub neck_history: bool,
+    /// Phase of the demonstration sine (Demonstration configurations). Default false.
+    pub phase: bool,
+    /// The previous action (History configurations). Default false.
+    pub action_history: bool,
+    /// Encoding of the action history. Default `unit` (reference: `reference_double_mapped`).
+    pub action_history_encoding: ActionHistoryEncoding,
+    /// Period of the phase sine, seconds. Default 10 (in phase with the demonstration).
+    pub phase_period_s: f64,
+    /// The feature maps.
+    pub maps: MapConfig,
+}
+
+impl Default for ObservationConfig {
+    fn default() -> Self {
+        ObservationConfig {
+            neck_history: false,
+            phase: false,
+            action_history: false,
+            action_history_encoding: ActionHistoryEncoding::Unit,
+            phase_period_s: 10.0,
+            maps: MapConfig::default(),
+        }
+    }
+}
 
 /// One part of the observation vector.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

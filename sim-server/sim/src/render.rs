@@ -38,6 +38,7 @@
 mod brush;
 mod canvas;
 mod clip;
+mod env_scene;
 mod field_lines;
 mod font;
 mod scene;
@@ -90,6 +91,11 @@ impl Renderer {
         Self {
             canvas: Canvas::new(px_per_m),
         }
+    }
+
+    /// (width, height) of a frame at `px_per_m`, pixels, known before any is painted.
+    pub fn frame_size_px(px_per_m: u32) -> (u32, u32) {
+        canvas::image_size_px(px_per_m)
     }
 
     /// Image width, pixels.

@@ -7,9 +7,57 @@
 
 use std::f64::consts::TAU;
 
-use crate::config::RewardConfig;
+use serde::{Deserialize, Serialize};
+
 use crate::field::NUM_OBSERVED_ROBOTS;
 use crate::world_model::WorldModel;
+
+/// Reward weights (SPEC section 9). All dimensionless, per step.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardConfig {
+    /// Constant added every step. Default 0 (Demonstration configurations: 1).
+    pub base: f64,
+    /// Weight of [ball visible]. Default 1.
+    pub ball_visible: f64,
+    /// Weight of (visible robots / 3). Default 1.
+    pub robot_visible: f64,
+    /// Weight of the ball's world-model confidence. Default 0.
+    pub ball_confidence: f64,
+    /// Weight of the mean robot confidence. Default 0.
+    pub robot_confidence: f64,
+    /// Weight of mean(view history) / 255. Default 0.
+    pub coverage_mean: f64,
+    /// Weight of std(view history) / 255. Default 0.
+    pub coverage_std: f64,
+    /// Weight of (pan_n - demonstration)^2. Default 0 (Demonstration configurations: -1).
+    pub demonstration: f64,
+    /// Period of the pan demonstration sine, seconds. Default 10.
+    pub demonstration_period_s: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        RewardConfig {
+            base: 0.0,
+            ball_visible: 1.0,
+            robot_visible: 1.0,
+            ball_confidence: 0.0,
+            robot_confidence: 0.0,
+            coverage_mean: 0.0,
+            coverage_std: 0.0,
+            demonstration: 0.0,
+            demonstration_period_s: 10.0,
+        }
+    }
+}
+
+impl RewardConfig {
+    /// Whether the reward needs the view history (coverage terms).
+    pub fn uses_coverage(&self) -> bool {
+        self.coverage_mean != 0.0 || self.coverage_std != 0.0
+    }
+}
 
 /// What the reward is computed from.
 #[derive(Clone, Copy, Debug)]

@@ -243,20 +243,7 @@ impl VecEnv {
     }
 
     fn check_actions(&self, actions: &[f32]) -> Result<(), SimError> {
-        let expected = self.num_envs() * self.action_dim();
-        if actions.len() != expected {
-            return Err(SimError::ActionCount {
-                expected,
-                got: actions.len(),
-            });
-        }
-        match actions.iter().position(|x| !x.is_finite()) {
-            Some(i) => Err(SimError::NonFiniteAction {
-                env: i / self.action_dim(),
-                index: i % self.action_dim(),
-            }),
-            None => Ok(()),
-        }
+        Ok(lookout_proto::check_actions(actions, self.num_envs(), self.action_dim())?)
     }
 
     /// Serial pass after the parallel step: flags, rewards, finished episodes in slot order.
@@ -525,14 +512,15 @@ mod tests {
 
     #[test]
     fn bad_action_batches_are_refused() {
+        use lookout_proto::ActionError;
         let mut v = VecEnv::new(config("position_base", Profile::Default, 10), 0, &[0, 1]).unwrap();
         assert!(matches!(
             v.step(&[0.0; 3]),
-            Err(SimError::ActionCount { expected: 4, got: 3 })
+            Err(SimError::Action(ActionError::Count { expected: 4, got: 3, .. }))
         ));
         assert!(matches!(
             v.step(&[0.0, 0.0, f32::NAN, 0.0]),
-            Err(SimError::NonFiniteAction { env: 1, index: 0 })
+            Err(SimError::Action(ActionError::NonFinite { slot: 1, index: 0 }))
         ));
         assert!(v.step(&[0.0; 4]).is_ok(), "the env is still usable");
         assert!(matches!(

@@ -6,7 +6,25 @@
 
 use nalgebra::Vector2;
 
+use serde::{Deserialize, Serialize};
+
 use crate::field::NUM_OBSERVED_ROBOTS;
+
+/// The world model the agent keeps confident (SPEC section 5).
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldModelConfig {
+    /// Linear confidence decay, 1/s. Default 0.1 (10 s from 1 to 0).
+    pub confidence_decay_per_s: f64,
+}
+
+impl Default for WorldModelConfig {
+    fn default() -> Self {
+        WorldModelConfig {
+            confidence_decay_per_s: 0.1,
+        }
+    }
+}
 
 /// One object's estimate.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -12,8 +12,8 @@ use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
-use lookout_sim::config::{EnvConfig, Profile};
-use lookout_sim::vec_env::VecEnv;
+use lookout_sim::{EnvConfig, Profile};
+use lookout_sim::VecEnv;
 
 struct CountingAllocator;
 

@@ -1,31 +1,16 @@
-//! The command line of `lookout-worker`, so the binary stays a few lines: clap definitions,
-//! their conversion to validated [`crate::worker::Settings`] and `zenoh::Config`, and
-//! the tool subcommands.
+//! The command line of `lookout-worker`: the generic worker's daemon flags
+//! (`lookout_worker::cli::ServeArgs`) plus `--game-log-dir`, and the tool subcommands.
 //!
-//! `lookout-worker [FLAGS]` serves env slots (the daemon); `lookout-worker bench`,
+//! `lookout-worker [FLAGS]` serves soccer env slots (the daemon); `lookout-worker bench`,
 //! `baselines` and `loadgen` are tools.
-//!
-//! # Layout
-//! - [`Args`], [`Command`], [`ServeArgs`] (this file).
-//! - [`ZenohArgs`] (`zenoh_args`): the shared Zenoh flags and `TryFrom<&ZenohArgs> for Config`.
-//! - [`LogArgs`] (`logging`): `--log-level`, `--log-json`.
-//! - [`BenchArgs`], [`BaselinesArgs`], [`LoadgenArgs`] (`tools`): the tool subcommands.
-
-mod logging;
-mod tools;
-mod zenoh_args;
 
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
-use lookout_proto::{keyexpr, KeyError};
+use lookout_node::LogArgs;
+use lookout_worker::cli::{LoadgenArgs, ServeArgs};
 
-pub use self::{
-    logging::{LogArgs, LogError},
-    tools::{BaselinesArgs, BenchArgs, LoadgenArgs, ToolError},
-    zenoh_args::{Mode, ZenohArgs, ZenohConfigError, DEFAULT_LEASE_MS},
-};
-use crate::worker::{self, Settings};
+use crate::tools::{BaselinesArgs, BenchArgs};
 
 /// `lookout-worker`: serves lookout simulation env slots over Zenoh (no subcommand), or runs
 /// a tool.
@@ -34,7 +19,7 @@ use crate::worker::{self, Settings};
 pub struct Args {
     /// The daemon's flags (when no subcommand is given).
     #[command(flatten)]
-    pub serve: ServeArgs,
+    pub serve: SoccerServeArgs,
     /// Logging, for every command.
     #[command(flatten)]
     pub log: LogArgs,
@@ -54,72 +39,43 @@ pub enum Command {
     Loadgen(LoadgenArgs),
 }
 
-/// The daemon's flags.
+/// The daemon's flags: the generic worker's and the soccer world's.
 #[derive(clap::Args, Debug, Clone, PartialEq, Eq)]
-pub struct ServeArgs {
-    /// Namespace of every key: workers and learners meet only within one.
-    #[arg(long, default_value = keyexpr::DEFAULT_NAMESPACE)]
-    pub namespace: String,
-    /// Worker id [default: HOSTNAME-PID].
-    #[arg(long)]
-    pub id: Option<String>,
-    /// Env slots offered [default: 64 per thread].
-    #[arg(long)]
-    pub capacity: Option<u32>,
-    /// Threads stepping the envs [default: all cores].
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Sessions with fewer envs step on the thread that received the request instead of
-    /// waking the stepping threads (cheaper for small sessions).
-    #[arg(long, default_value_t = worker::DEFAULT_PARALLEL_MIN_ENVS)]
-    pub parallel_min_envs: usize,
+pub struct SoccerServeArgs {
+    /// The generic worker's flags.
+    #[command(flatten)]
+    pub worker: ServeArgs,
     /// A directory whose game logs learners may name in their configuration
     /// (`motion.game_logs`, e.g. for `lookout eval --game-log`); repeatable. Without it the
     /// worker loads no files a learner names.
     #[arg(long, value_name = "DIR")]
     pub game_log_dir: Vec<PathBuf>,
-    /// Zenoh network.
-    #[command(flatten)]
-    pub zenoh: ZenohArgs,
 }
 
-/// Daemon flags that do not make valid settings.
+/// A `--game-log-dir` that is not a readable directory.
 #[derive(Debug, thiserror::Error)]
-pub enum SettingsError {
-    /// A namespace or worker id that is not a valid key segment.
-    #[error(transparent)]
-    Key(#[from] KeyError),
-    /// A `--game-log-dir` that is not a readable directory.
-    #[error("--game-log-dir {}: {source}", path.display())]
-    GameLogDir {
-        /// The directory given.
-        path: PathBuf,
-        /// Why it cannot be used.
-        source: std::io::Error,
-    },
+#[error("--game-log-dir {}: {source}", path.display())]
+pub struct GameLogDirError {
+    /// The directory given.
+    path: PathBuf,
+    /// Why it cannot be used.
+    source: std::io::Error,
 }
 
-impl ServeArgs {
-    /// The validated worker settings.
-    pub fn settings(&self) -> Result<Settings, SettingsError> {
-        let id = self.id.clone().unwrap_or_else(worker::default_worker_id);
-        let mut settings = Settings::new(&self.namespace, &id)?;
-        settings.game_log_dirs = self
+impl SoccerServeArgs {
+    /// The soccer server these flags describe (game-log directories made canonical).
+    pub fn server(&self) -> Result<lookout_sim::SoccerServer, GameLogDirError> {
+        let dirs = self
             .game_log_dir
             .iter()
             .map(|path| {
-                path.canonicalize().map_err(|source| SettingsError::GameLogDir {
+                path.canonicalize().map_err(|source| GameLogDirError {
                     path: path.clone(),
                     source,
                 })
             })
             .collect::<Result<_, _>>()?;
-        settings.threads = self.threads.unwrap_or(settings.threads).max(1);
-        settings.capacity = self
-            .capacity
-            .unwrap_or_else(|| worker::default_capacity(settings.threads));
-        settings.parallel_min_envs = self.parallel_min_envs;
-        Ok(settings)
+        Ok(lookout_sim::SoccerServer::new(dirs))
     }
 }
 
@@ -131,9 +87,9 @@ mod tests {
     fn no_subcommand_is_the_daemon() {
         let args = Args::try_parse_from(["lookout-worker", "--namespace", "ns", "--threads", "3"]).unwrap();
         assert!(args.command.is_none());
-        let settings = args.serve.settings().unwrap();
+        let settings = args.serve.worker.settings().unwrap();
         assert_eq!((settings.namespace.as_str(), settings.threads), ("ns", 3));
-        assert_eq!(settings.capacity, 3 * worker::SLOTS_PER_CORE);
+        assert_eq!(settings.capacity, 3 * lookout_worker::SLOTS_PER_CORE);
     }
 
     #[test]
@@ -143,7 +99,9 @@ mod tests {
         assert!(matches!(args.command, Some(Command::Loadgen(_))));
         assert_eq!(args.log.log_level, "debug");
         let args = Args::try_parse_from(["lookout-worker", "--namespace", "a/b"]).unwrap();
-        assert!(args.serve.settings().unwrap_err().to_string().contains("a/b"));
+        assert!(args.serve.worker.settings().unwrap_err().to_string().contains("a/b"));
+        let args = Args::try_parse_from(["lookout-worker", "--game-log-dir", "/nonexistent/logs"]).unwrap();
+        assert!(args.serve.server().unwrap_err().to_string().contains("/nonexistent/logs"));
         assert!(
             Args::try_parse_from(["lookout-worker", "--version"]).is_err(),
             "prints the version"

@@ -1,17 +1,9 @@
-//! The tool subcommands of `lookout-worker`: `bench`, `baselines` and `loadgen`, each printing
-//! a human line (prefixed `>> [tool]`) or JSON to stdout.
+//! The soccer tools of `lookout-worker`: `bench` and `baselines`, each printing a human line
+//! (prefixed `>> [tool]`) or JSON to stdout. (`loadgen` is the generic worker's.)
 
 use std::path::PathBuf;
 
-use lookout_proto::keyexpr;
-
-use super::zenoh_args::{ZenohArgs, ZenohConfigError};
-use crate::baselines::BaselineKind;
-use crate::client::loadgen::{self, LoadgenOptions};
-use crate::client::{Client, ClientError};
-use crate::config::{ConfigError, Profile};
-use crate::error::SimError;
-use crate::{baseline_report, bench};
+use lookout_sim::{BaselineKind, ConfigError, Profile, SimError};
 
 /// A tool failed.
 #[derive(Debug, thiserror::Error)]
@@ -23,12 +15,6 @@ pub enum ToolError {
     /// A configuration value is wrong.
     #[error(transparent)]
     Config(#[from] ConfigError),
-    /// Talking to the workers failed.
-    #[error(transparent)]
-    Client(#[from] ClientError),
-    /// The Zenoh flags do not make a configuration.
-    #[error(transparent)]
-    Zenoh(#[from] ZenohConfigError),
     /// The report could not be written as JSON.
     #[error("cannot write the report as JSON: {0}")]
     Json(#[from] serde_json::Error),
@@ -44,14 +30,14 @@ pub struct BenchArgs {
     #[arg(long, default_value = "default")]
     pub profile: String,
     /// Envs stepped together.
-    #[arg(long, default_value_t = 64)]
-    pub envs: usize,
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    pub envs: u32,
     /// Measurement time, seconds.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = lookout_worker::cli::seconds)]
     pub seconds: f64,
     /// Worker threads [default: all cores].
-    #[arg(long)]
-    pub threads: Option<usize>,
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+    pub threads: Option<u16>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -60,12 +46,12 @@ pub struct BenchArgs {
 impl BenchArgs {
     /// Runs the benchmark and prints its report.
     pub fn run(&self) -> Result<(), ToolError> {
-        let report = bench::run(&bench::BenchOptions {
+        let report = lookout_sim::bench(&lookout_sim::BenchOptions {
             preset: self.env.clone(),
             profile: self.profile.parse()?,
-            envs: self.envs,
+            envs: self.envs as usize,
             seconds: self.seconds,
-            threads: self.threads.unwrap_or_else(crate::worker::cores),
+            threads: self.threads.map_or_else(lookout_worker::cores, usize::from),
         })?;
         if self.json {
             println!("{}", serde_json::to_string(&report)?);
@@ -95,7 +81,7 @@ pub struct BaselinesArgs {
     #[arg(long, default_value = "default")]
     pub profile: String,
     /// Games per baseline.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
     pub episodes: u32,
     /// Seed of the games.
     #[arg(long, default_value_t = 0)]
@@ -113,14 +99,14 @@ impl BaselinesArgs {
     pub fn run(&self) -> Result<(), ToolError> {
         let profile: Profile = self.profile.parse()?;
         let results =
-            baseline_report::evaluate_all(&self.env, profile, &BaselineKind::ALL, self.seed, self.episodes)?;
+            lookout_sim::evaluate_all_baselines(&self.env, profile, &BaselineKind::ALL, self.seed, self.episodes)?;
         if self.json {
             println!("{}", serde_json::to_string_pretty(&results)?);
         } else {
-            print!("{}", baseline_report::table(&results));
+            print!("{}", lookout_sim::baseline_table(&results));
         }
         if let Some(path) = &self.png {
-            baseline_report::render_frame(
+            lookout_sim::render_frame(
                 &self.env,
                 profile,
                 BaselineKind::StaticPattern,
@@ -129,76 +115,6 @@ impl BaselinesArgs {
                 path,
             )?;
             eprintln!(">> [baselines] wrote {}", path.display());
-        }
-        Ok(())
-    }
-}
-
-/// `loadgen`: steps envs on the workers of a namespace and reports speed and latency.
-#[derive(clap::Args, Debug, Clone)]
-pub struct LoadgenArgs {
-    /// Envs in total.
-    #[arg(long, default_value_t = 64)]
-    pub envs: usize,
-    /// Workers to split them over.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
-    pub workers: u16,
-    /// Measurement time, seconds.
-    #[arg(long, default_value_t = 5.0)]
-    pub seconds: f64,
-    /// Preset of every session.
-    #[arg(long, default_value = "pattern_base")]
-    pub env: String,
-    /// Profile of every session.
-    #[arg(long, default_value = "default")]
-    pub profile: String,
-    /// Namespace of the workers.
-    #[arg(long, default_value = keyexpr::DEFAULT_NAMESPACE)]
-    pub namespace: String,
-    /// Learner id [default: loadgen-PID].
-    #[arg(long)]
-    pub learner_id: Option<String>,
-    /// Print JSON.
-    #[arg(long)]
-    pub json: bool,
-    /// Zenoh network.
-    #[command(flatten)]
-    pub zenoh: ZenohArgs,
-}
-
-impl LoadgenArgs {
-    /// Generates the load and prints the report.
-    pub fn run(&self) -> Result<(), ToolError> {
-        let learner = self
-            .learner_id
-            .clone()
-            .unwrap_or_else(|| format!("loadgen-{}", std::process::id()));
-        let client = Client::connect(zenoh::Config::try_from(&self.zenoh)?, &self.namespace, &learner)?;
-        let report = loadgen::run(
-            &client,
-            &LoadgenOptions {
-                envs: self.envs.max(1),
-                workers: usize::from(self.workers),
-                seconds: self.seconds,
-                preset: self.env.clone(),
-                profile: self.profile.clone(),
-            },
-        )?;
-        if self.json {
-            println!("{}", serde_json::to_string(&report)?);
-        } else {
-            println!(
-                ">> [loadgen] {} envs of {} on {} worker(s): {:.0} vector steps/s, {:.0} env steps/s, \
-                 round trip p50 {:.0} us p99 {:.0} us, worker step {:.1} us",
-                report.envs,
-                report.preset,
-                report.workers.len(),
-                report.vector_steps_per_s,
-                report.env_steps_per_s,
-                report.rtt_p50_us,
-                report.rtt_p99_us,
-                report.mean_step_time_us
-            );
         }
         Ok(())
     }

@@ -1,27 +1,30 @@
 //! Attributes (SB3 `get_attr` / `set_attr`) and rendering of a session's envs.
 //!
-//! Built-in attributes are read-only: `preset`, `profile`, `config` (the resolved TOML),
-//! `spec` (the `EnvSpec` as JSON), `render_mode` (`"rgb_array"`), and per slot
-//! `episode_index`, `episode_summary` (the current episode's metrics so far, a JSON
-//! object) and `coverage` (the field coverage counts of the last finished episode, when the
-//! configuration sets `metrics.coverage_cells_per_m`, else `null`). Any other name is a per-slot user attribute: `set_attr` stores a JSON value,
-//! `get_attr` returns it. The store is bounded so a learner cannot exhaust the worker's memory.
+//! Built-in attributes are read-only: the worker's `preset`, `profile`, `config` (the
+//! resolved configuration), `spec` (the `EnvSpec` as JSON) and `render_mode` (`"rgb_array"`,
+//! or `null` for envs that do not render), then the environment's own
+//! ([`ServedEnvs::attribute_names`]; the soccer world's are `episode_index`,
+//! `episode_summary` and `coverage`). Any other name is a per-slot user attribute: `set_attr`
+//! stores a JSON value, `get_attr` returns it. The store is bounded so a learner cannot
+//! exhaust the worker's memory.
 
 use std::collections::HashMap;
 
+use lookout_env_api::ServedEnvs;
 use lookout_proto::{RenderReply, MAX_MESSAGE_BYTES};
 use serde_json::json;
 
-use super::error::RequestError;
-use super::session::Session;
-use crate::render::Renderer;
+use crate::error::RequestError;
+use crate::session::Session;
 
 /// Longest attribute name, bytes.
 const MAX_NAME_BYTES: usize = 256;
 /// Most bytes of user attribute names and values a session may hold (4 MiB).
 const MAX_STORE_BYTES: usize = 4 << 20;
-/// Largest render scale, pixels per metre (a 1040 x 740 frame).
+/// Largest render scale, pixels per metre (a 1040 x 740 frame of the soccer field).
 pub(crate) const MAX_PX_PER_M: u32 = 100;
+/// The worker's own built-in attributes.
+const WORKER_ATTRIBUTES: [&str; 5] = ["preset", "profile", "config", "spec", "render_mode"];
 
 /// The per-slot user attributes of a session.
 #[derive(Debug)]
@@ -56,22 +59,22 @@ impl UserAttributes {
     }
 }
 
-/// Whether `name` is a built-in (read-only) attribute.
-fn is_built_in(name: &str) -> bool {
-    matches!(
-        name,
-        "preset"
-            | "profile"
-            | "config"
-            | "spec"
-            | "render_mode"
-            | "episode_index"
-            | "episode_summary"
-            | "coverage"
-    )
+/// Every built-in attribute of `envs`, comma-separated, in order.
+fn built_ins(envs: &dyn ServedEnvs) -> String {
+    WORKER_ATTRIBUTES
+        .iter()
+        .chain(envs.attribute_names())
+        .copied()
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 impl Session {
+    /// Whether `name` is a built-in (read-only) attribute.
+    fn is_built_in(&self, name: &str) -> bool {
+        WORKER_ATTRIBUTES.contains(&name) || self.envs().attribute_names().contains(&name)
+    }
+
     /// The slots a request names (empty = all), each checked against the session's size.
     fn slots(&self, requested: &[u32]) -> Result<Vec<usize>, RequestError> {
         let num_envs = self.envs().num_envs();
@@ -98,61 +101,35 @@ impl Session {
     }
 
     fn attr_of(&self, name: &str, slot: usize) -> Result<String, RequestError> {
-        let env = self.envs().env(slot);
         let value = match name {
             "preset" => json!(self.spec().preset),
             "profile" => json!(self.spec().profile),
             "config" => json!(self.spec().config_toml),
             "spec" => json!(self.spec()),
-            "render_mode" => json!("rgb_array"),
-            "episode_index" => json!(env.episode_index()),
-            "episode_summary" => {
-                let s = env.episode_summary();
-                json!({
-                    "episode_return": s.episode_return,
-                    "length": s.length,
-                    "mean_ball_confidence": s.mean_ball_confidence,
-                    "std_ball_confidence": s.std_ball_confidence,
-                    "mean_robot_confidence": s.mean_robot_confidence,
-                    "std_robot_confidence": s.std_robot_confidence,
-                    "ball_visible_fraction": s.ball_visible_fraction,
-                    "mean_visible_robots": s.mean_visible_robots,
-                })
-            }
-            "coverage" => env
-                .finished_coverage()
-                .map_or(serde_json::Value::Null, |(episode, c)| {
-                    let grid = c.grid();
-                    json!({
-                        "episode_index": episode,
-                        "cells_per_m": grid.cells_per_m,
-                        "rows": grid.rows,
-                        "cols": grid.cols,
-                        "field_coverage": c.field_coverage(),
-                        "counts": c.counts(),
+            "render_mode" => json!(self.envs().frame_size_px(1).map(|_| "rgb_array")),
+            _ => match self.envs().attribute(name, slot) {
+                Some(value) => value,
+                None => {
+                    return self.attrs.slots[slot].get(name).cloned().ok_or_else(|| {
+                        RequestError::UnknownAttribute {
+                            name: name.to_owned(),
+                            slot: u32::try_from(slot).unwrap_or(u32::MAX),
+                            built_ins: built_ins(self.envs()),
+                        }
                     })
-                }),
-            _ => {
-                return self.attrs.slots[slot].get(name).cloned().ok_or_else(|| {
-                    RequestError::UnknownAttribute {
-                        name: name.to_owned(),
-                        slot: u32::try_from(slot).unwrap_or(u32::MAX),
-                    }
-                })
-            }
+                }
+            },
         };
         Ok(value.to_string())
     }
 
     /// Stores the JSON `value_json` as user attribute `name` of the requested slots.
-    pub(crate) fn set_attr(
-        &mut self,
-        name: &str,
-        value_json: &str,
-        slots: &[u32],
-    ) -> Result<(), RequestError> {
-        if is_built_in(name) {
-            return Err(RequestError::ReadOnlyAttribute(name.to_owned()));
+    pub(crate) fn set_attr(&mut self, name: &str, value_json: &str, slots: &[u32]) -> Result<(), RequestError> {
+        if self.is_built_in(name) {
+            return Err(RequestError::ReadOnlyAttribute {
+                name: name.to_owned(),
+                built_ins: built_ins(self.envs()),
+            });
         }
         if name.is_empty() || name.len() > MAX_NAME_BYTES {
             return Err(RequestError::AttributeLimit(format!(
@@ -160,11 +137,10 @@ impl Session {
                 name.len()
             )));
         }
-        let value: serde_json::Value =
-            serde_json::from_str(value_json).map_err(|e| RequestError::BadJson {
-                what: "value_json",
-                problem: e.to_string(),
-            })?;
+        let value: serde_json::Value = serde_json::from_str(value_json).map_err(|e| RequestError::BadJson {
+            what: "value_json",
+            problem: e.to_string(),
+        })?;
         let canonical = value.to_string();
         for slot in self.slots(slots)? {
             self.attrs.set(slot, name, &canonical)?;
@@ -172,7 +148,7 @@ impl Session {
         Ok(())
     }
 
-    /// Top-down RGB frames of the requested slots at `px_per_m`, concatenated.
+    /// RGB frames of the requested slots at `px_per_m`, concatenated.
     pub(crate) fn render(&mut self, slots: &[u32], px_per_m: u32) -> Result<RenderReply, RequestError> {
         if !(1..=MAX_PX_PER_M).contains(&px_per_m) {
             return Err(RequestError::PxPerM {
@@ -181,11 +157,9 @@ impl Session {
             });
         }
         let slots = self.slots(slots)?;
-        let mut renderer = match self.renderer.take() {
-            Some((px, renderer)) if px == px_per_m => renderer,
-            _ => Renderer::new(px_per_m),
+        let Some((width_px, height_px)) = self.envs().frame_size_px(px_per_m) else {
+            return Err(RequestError::NoFrames);
         };
-        let (width_px, height_px) = (renderer.width_px(), renderer.height_px());
         let frame_len = width_px as usize * height_px as usize * 3;
         let bytes = frame_len.saturating_mul(slots.len());
         if bytes > MAX_MESSAGE_BYTES - 1024 {
@@ -198,14 +172,10 @@ impl Session {
             });
         }
         let mut frames = Vec::with_capacity(bytes);
-        let mut frame = Vec::with_capacity(frame_len);
         for slot in slots {
-            let view = self.envs().env(slot).view();
-            let caption = view.caption();
-            view.with_scene(Some(&caption), |scene| renderer.rgb_frame(scene, &mut frame));
-            frames.extend_from_slice(&frame);
+            self.envs_mut().render(slot, px_per_m, &mut frames)?;
         }
-        self.renderer = Some((px_per_m, renderer));
+        debug_assert_eq!(frames.len(), bytes, "each frame is width x height x 3 bytes");
         Ok(RenderReply {
             width_px,
             height_px,
@@ -216,7 +186,7 @@ impl Session {
 
 #[cfg(test)]
 mod tests {
-    use super::super::session::tests::session;
+    use crate::session::tests::session;
     use super::*;
 
     #[test]

@@ -2,14 +2,8 @@
 //! `ControlReply::Error`) and [`StepRejection`] (data plane, published as a `StepError`).
 //! Each message names the offending value and says what to do instead.
 
-use lookout_proto::{DecodeError, ErrorCode, ErrorReply, KeyError};
-
-use crate::config::ConfigError;
-use crate::error::SimError;
-
-/// The attributes every session has and nobody can set, in the order error messages list them.
-pub(crate) const BUILT_IN_ATTRIBUTES: &str =
-    "preset, profile, config, spec, render_mode, episode_index, episode_summary, coverage";
+use lookout_env_api::EnvError;
+use lookout_proto::{ActionError, DecodeError, ErrorCode, ErrorReply, KeyError};
 
 /// A refused control request; nothing changed on the worker.
 #[derive(Debug, thiserror::Error)]
@@ -60,12 +54,6 @@ pub enum RequestError {
         /// Slots free right now.
         free: u32,
     },
-    /// The preset does not exist (the message lists the ones that do).
-    #[error("{0}")]
-    UnknownPreset(ConfigError),
-    /// The overrides or the profile do not give a valid configuration.
-    #[error("invalid configuration: {0}")]
-    InvalidConfig(ConfigError),
     /// An open request without envs.
     #[error("an open request needs at least one env index in env_indices")]
     NoEnvs,
@@ -86,13 +74,16 @@ pub enum RequestError {
         num_envs: usize,
     },
     /// `set_attr` on a built-in attribute.
-    #[error(
-        "attribute `{0}` is read-only (built-ins: {BUILT_IN_ATTRIBUTES}); set_attr takes any other name"
-    )]
-    ReadOnlyAttribute(String),
+    #[error("attribute `{name}` is read-only (built-ins: {built_ins}); set_attr takes any other name")]
+    ReadOnlyAttribute {
+        /// The attribute.
+        name: String,
+        /// The session's built-in attributes, comma-separated.
+        built_ins: String,
+    },
     /// `get_attr` of an attribute nobody set.
     #[error(
-        "slot {slot} has no attribute `{name}`: built-ins are {BUILT_IN_ATTRIBUTES}; any other name exists \
+        "slot {slot} has no attribute `{name}`: built-ins are {built_ins}; any other name exists \
          once set_attr has set it"
     )]
     UnknownAttribute {
@@ -100,6 +91,8 @@ pub enum RequestError {
         name: String,
         /// The slot that lacks it.
         slot: u32,
+        /// The session's built-in attributes, comma-separated.
+        built_ins: String,
     },
     /// An attribute value or reset options that are not JSON.
     #[error("{what} is not valid JSON: {problem}")]
@@ -123,6 +116,9 @@ pub enum RequestError {
         /// The largest allowed.
         max: u32,
     },
+    /// A render request for envs that do not render.
+    #[error("these envs do not render frames (their render_mode is null)")]
+    NoFrames,
     /// The frames would not fit in one message.
     #[error(
         "{frames} frames of {width_px} x {height_px} px are {bytes} bytes, over the {max} byte message \
@@ -140,9 +136,6 @@ pub enum RequestError {
         /// The limit.
         max: usize,
     },
-    /// An evaluation names a scripted policy the worker does not have.
-    #[error("{0}")]
-    UnknownPolicy(String),
     /// An evaluation of no games, or of more than one request may hold.
     #[error(
         "an evaluate request plays 1 to {max} games, got {games}; split the games over several requests"
@@ -153,9 +146,9 @@ pub enum RequestError {
         /// The most one request plays.
         max: usize,
     },
-    /// The simulation failed while serving the request.
-    #[error("simulation error: {0}")]
-    Sim(#[from] SimError),
+    /// The environment refused or failed (its message and code, unchanged).
+    #[error(transparent)]
+    Env(#[from] EnvError),
     /// Zenoh refused a declaration the request needs.
     #[error("worker transport error: {0}")]
     Transport(String),
@@ -168,13 +161,11 @@ impl RequestError {
             RequestError::Decode(err) => ErrorCode::from(err),
             RequestError::UnknownSession { .. } => ErrorCode::UnknownSession,
             RequestError::CapacityExhausted { .. } => ErrorCode::CapacityExhausted,
-            RequestError::UnknownPreset(_) => ErrorCode::UnknownPreset,
-            RequestError::InvalidConfig(_) => ErrorCode::InvalidConfig,
-            RequestError::ReadOnlyAttribute(_) | RequestError::UnknownAttribute { .. } => {
+            RequestError::ReadOnlyAttribute { .. } | RequestError::UnknownAttribute { .. } => {
                 ErrorCode::UnknownAttribute
             }
-            RequestError::Sim(SimError::Config(_)) => ErrorCode::InvalidConfig,
-            RequestError::Sim(_) | RequestError::Transport(_) => ErrorCode::Internal,
+            RequestError::Env(err) => err.code,
+            RequestError::Transport(_) => ErrorCode::Internal,
             _ => ErrorCode::BadRequest,
         }
     }
@@ -184,15 +175,6 @@ impl RequestError {
         ErrorReply {
             code: self.code(),
             message: self.to_string(),
-        }
-    }
-}
-
-impl From<ConfigError> for RequestError {
-    fn from(err: ConfigError) -> RequestError {
-        match err {
-            ConfigError::UnknownPreset { .. } => RequestError::UnknownPreset(err),
-            other => RequestError::InvalidConfig(other),
         }
     }
 }
@@ -232,29 +214,12 @@ pub enum StepRejection {
         /// The last seq stepped.
         last: u64,
     },
-    /// Wrong number of actions.
-    #[error("expected {expected} actions ({envs} envs x {dims}), got {got}")]
-    ActionCount {
-        /// envs x dims.
-        expected: usize,
-        /// Envs in the session.
-        envs: usize,
-        /// Action dims per env.
-        dims: usize,
-        /// Actions sent.
-        got: usize,
-    },
-    /// NaN or infinity among the actions.
-    #[error("action {index} of env slot {slot} is not a finite number; send values in [-1, 1]")]
-    NonFinite {
-        /// Env slot.
-        slot: usize,
-        /// Component.
-        index: usize,
-    },
-    /// The simulation failed.
-    #[error("simulation error: {0}")]
-    Sim(SimError),
+    /// The actions break the rule of every batch (count, finiteness).
+    #[error(transparent)]
+    Actions(#[from] ActionError),
+    /// The environment failed to step.
+    #[error(transparent)]
+    Env(EnvError),
 }
 
 impl StepRejection {
@@ -263,7 +228,7 @@ impl StepRejection {
         match self {
             StepRejection::Decode(err) => ErrorCode::from(err),
             StepRejection::UnknownSession { .. } => ErrorCode::UnknownSession,
-            StepRejection::Sim(_) => ErrorCode::Internal,
+            StepRejection::Env(err) => err.code,
             _ => ErrorCode::BadRequest,
         }
     }
@@ -306,10 +271,11 @@ mod tests {
         };
         assert_eq!(capacity.code(), ErrorCode::CapacityExhausted);
         assert!(capacity.to_string().contains("2 free slots, 4 requested"));
-        assert_eq!(
-            RequestError::ReadOnlyAttribute("preset".into()).code(),
-            ErrorCode::UnknownAttribute
-        );
+        let read_only = RequestError::ReadOnlyAttribute {
+            name: "preset".into(),
+            built_ins: "preset, spec".into(),
+        };
+        assert_eq!(read_only.code(), ErrorCode::UnknownAttribute);
         assert_eq!(
             RequestError::SlotOutOfRange { slot: 9, num_envs: 2 }.to_string(),
             "slot 9 is out of range: the session has 2 envs (slots 0 to 1)"
@@ -317,17 +283,10 @@ mod tests {
     }
 
     #[test]
-    fn config_errors_split_into_preset_and_config() {
-        let preset = ConfigError::UnknownPreset {
-            name: "x".into(),
-            available: "a".into(),
-        };
-        assert_eq!(RequestError::from(preset).code(), ErrorCode::UnknownPreset);
-        let key = ConfigError::UnknownKey {
-            key: "reward.x".into(),
-        };
-        let err = RequestError::from(key);
-        assert_eq!(err.code(), ErrorCode::InvalidConfig);
-        assert!(err.to_string().contains("reward.x"));
+    fn environment_errors_keep_their_code_and_message() {
+        let env = EnvError::new(ErrorCode::UnknownPreset, "unknown preset `x`");
+        let err = RequestError::from(env);
+        assert_eq!(err.code(), ErrorCode::UnknownPreset);
+        assert_eq!(err.to_reply().message, "unknown preset `x`");
     }
 }

@@ -1,4 +1,14 @@
-//! The `lookout-worker` daemon: hosts env slots for any number of learners over Zenoh.
+//! The lookout rollout worker: hosts env slots of any environment for any number of learners
+//! over Zenoh. What it serves comes in through the [`EnvServer`] and [`ServedEnvs`] traits of
+//! `lookout_env_api` (re-exported here); the worker knows nothing of soccer. The
+//! `lookout-worker` binary (crate `lookout-soccer-worker`) serves the soccer world,
+//! `lookout-cartpole-worker` a CartPole.
+//!
+//! # Serve your own environment
+//! Implement [`EnvServer`] and [`ServedEnvs`] for it, then call [`serve`] from `main`: you get
+//! discovery, sessions, learner liveliness, step sequencing, bounded attribute stores, the
+//! named errors, graceful shutdown and the Python learner's `ZenohVecEnv`. The
+//! `lookout-cartpole` crate is the template (about 200 lines).
 //!
 //! A learner finds workers by their liveliness tokens, asks each for its [`WorkerInfo`]
 //! (capacity, free slots, presets), opens sessions of K env slots on the control queryable,
@@ -36,35 +46,48 @@
 //! - `service`, `steps`: request handling independent of Zenoh, behind a small `Transport`
 //!   trait (control plane and liveliness; data plane).
 //! - `table`: who owns which session, free slots, learner liveliness.
-//! - `session`, `attrs`, `spec`: one session's envs, attributes, renders and spaces.
+//! - `session`, `attrs`: one session's envs, attributes and renders.
 //! - [`Settings`] (`settings`), [`RequestError`]/[`StepRejection`]/[`WorkerError`] (`error`),
-//!   `stats` (counters, log rate limit), [`shutdown_signal`] (`shutdown`).
+//!   `stats` (counters, log rate limit), `shutdown` (the tasks' shutdown listener).
+//! - [`cli`]: the daemon's flags and `loadgen`, shared by every worker binary;
+//!   [`client`]: the Rust learner-side client and the load generator.
 //!
 //! # Example
 //! ```no_run
-//! use lookout_sim::worker::{self, Settings};
+//! use std::sync::Arc;
+//! use clap::Parser;
 //!
-//! # async fn serve() -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
-//! let session = zenoh::open(zenoh::Config::default()).await?;
-//! let settings = Settings::new("default", "worker-a")?;
-//! worker::run(session, settings, worker::shutdown_signal()).await?;
-//! # Ok(())
-//! # }
+//! #[derive(Parser)]
+//! struct Args {
+//!     #[command(flatten)]
+//!     serve: lookout_worker::cli::ServeArgs,
+//! }
+//!
+//! # fn my_server() -> Arc<dyn lookout_worker::EnvServer> { unimplemented!() }
+//! fn main() -> Result<(), lookout_worker::ServeError> {
+//!     lookout_worker::serve(my_server(), &Args::parse().serve)
+//! }
 //! ```
 //!
 //! [`WorkerInfo`]: lookout_proto::WorkerInfo
+#![deny(missing_docs)]
 
 mod attrs;
+pub mod cli;
+pub mod client;
 mod error;
 mod service;
 mod session;
 mod settings;
 mod shutdown;
-mod spec;
 mod stats;
 mod steps;
 mod table;
 mod zenoh_io;
+
+use std::sync::Arc;
+
+pub use lookout_env_api::{EnvError, EnvServer, ResetStart, ServedEnvs, StepOutputs, StepThreads};
 
 pub use self::{
     error::{RequestError, StepRejection, WorkerError},
@@ -72,6 +95,43 @@ pub use self::{
         cores, default_capacity, default_worker_id, host_name, Settings, DEFAULT_LEARNER_GRACE,
         DEFAULT_LEARNER_RETURN_GRACE, DEFAULT_PARALLEL_MIN_ENVS, SLOTS_PER_CORE,
     },
-    shutdown::shutdown_signal,
     zenoh_io::run,
 };
+
+/// Why [`serve`] stopped with an error.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ServeError {
+    /// A namespace or worker id that is not a valid key segment.
+    #[error(transparent)]
+    Settings(#[from] lookout_proto::KeyError),
+    /// The Zenoh flags do not make a configuration.
+    #[error(transparent)]
+    Zenoh(#[from] lookout_node::ZenohConfigError),
+    /// The Zenoh session could not be opened.
+    #[error("cannot open the Zenoh session (check --mode, --connect, --listen and --config): {0}")]
+    Open(String),
+    /// The tokio runtime could not start.
+    #[error("cannot start the async runtime: {0}")]
+    Runtime(std::io::Error),
+    /// The worker could not start or serve.
+    #[error(transparent)]
+    Worker(#[from] WorkerError),
+}
+
+/// Runs a worker daemon serving `server`'s envs, configured by `args`, until SIGINT or SIGTERM
+/// (then it says goodbye to its learners and frees every session). Blocks; starts its own
+/// tokio runtime.
+pub fn serve(server: Arc<dyn EnvServer>, args: &cli::ServeArgs) -> Result<(), ServeError> {
+    let settings = args.settings()?;
+    let config = zenoh::Config::try_from(&args.zenoh)?;
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .map_err(ServeError::Runtime)?;
+    runtime.block_on(async move {
+        let session = zenoh::open(config).await.map_err(|err| ServeError::Open(err.to_string()))?;
+        run(session, settings, server, lookout_node::shutdown_signal()).await?;
+        Ok(())
+    })
+}

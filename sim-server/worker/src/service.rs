@@ -6,29 +6,21 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use lookout_env_api::{EnvServer, StepThreads};
 use lookout_proto::{
-    decode, AttrReply, ControlReply, ControlRequest, EvaluateReply, EvaluateRequest, GameResult, OpenReply,
-    OpenRequest, WorkerInfo, PROTOCOL_VERSION,
+    decode, AttrReply, ControlReply, ControlRequest, EvaluateRequest, OpenReply, OpenRequest, WorkerInfo,
+    MAX_EVALUATE_GAMES, PROTOCOL_VERSION,
 };
-use rayon::ThreadPool;
 use tracing::{info, warn};
 
-use super::error::RequestError;
-use super::session::{resolve_config, Session};
-use super::settings::Settings;
-use super::stats::{RateLimit, Stats};
-use super::table::{lock, SessionTable};
-use crate::baselines::{evaluate_games, BaselineKind};
-use crate::config::preset_names;
-use crate::coverage::CoverageCounts;
-use crate::evaluate::EvaluatedGame;
+use crate::error::RequestError;
+use crate::session::Session;
+use crate::settings::Settings;
+use crate::stats::{RateLimit, Stats};
+use crate::table::{lock, SessionTable};
 
 /// At most one log line per this interval about refused requests of each plane.
 const LOG_INTERVAL: Duration = Duration::from_secs(1);
-
-/// Most games one evaluate request plays: 64 games of coverage counts at the finest grid
-/// (20 cells per metre, 86 KiB each) stay well inside one message.
-const MAX_EVALUATE_GAMES: usize = 64;
 
 /// How the service sends messages; implemented over Zenoh by `zenoh_io`.
 pub(crate) trait Transport: Send + Sync + 'static {
@@ -51,25 +43,32 @@ pub(crate) struct Service<T: Transport> {
     pub(crate) transport: T,
     pub(crate) table: SessionTable<T::Outbox>,
     pub(crate) stats: Stats,
-    pool: Arc<ThreadPool>,
+    server: Arc<dyn EnvServer>,
+    threads: StepThreads,
     host: String,
     pub(super) drop_log: RateLimit,
     refusal_log: RateLimit,
 }
 
 impl<T: Transport> Service<T> {
-    /// A service with no sessions, stepping on `pool`.
-    pub(crate) fn new(settings: Settings, transport: T, pool: Arc<ThreadPool>) -> Self {
+    /// A service of `server`'s envs with no sessions, stepping on `threads`.
+    pub(crate) fn new(settings: Settings, transport: T, server: Arc<dyn EnvServer>, threads: StepThreads) -> Self {
         Service {
             table: SessionTable::new(&settings.worker_id, settings.capacity),
-            host: super::settings::host_name(),
+            host: crate::settings::host_name(),
             stats: Stats::new(),
             drop_log: RateLimit::new(LOG_INTERVAL),
             refusal_log: RateLimit::new(LOG_INTERVAL),
             settings,
             transport,
-            pool,
+            server,
+            threads,
         }
+    }
+
+    /// What the served environment is called (for the logs).
+    pub(crate) fn env_name(&self) -> String {
+        self.server.name()
     }
 
     /// What the info queryable replies.
@@ -83,7 +82,7 @@ impl<T: Transport> Service<T> {
             cores: u32::try_from(self.settings.threads).unwrap_or(u32::MAX),
             capacity: self.table.capacity(),
             free_slots,
-            presets: preset_names(),
+            presets: self.server.presets(),
             sessions,
             env_steps_total: self.stats.env_steps(),
             env_steps_per_s: self.stats.env_steps_per_s(),
@@ -136,7 +135,7 @@ impl<T: Transport> Service<T> {
         }
     }
 
-    /// Plays the requested games with a baseline on the stepping pool.
+    /// Plays the requested games with a scripted policy on the stepping pool.
     fn evaluate(&self, request: &EvaluateRequest) -> Result<ControlReply, RequestError> {
         let games = request.games.len();
         if !(1..=MAX_EVALUATE_GAMES).contains(&games) {
@@ -145,31 +144,26 @@ impl<T: Transport> Service<T> {
                 max: MAX_EVALUATE_GAMES,
             });
         }
-        let (cfg, _) = resolve_config(request, &self.settings.game_log_dirs)?;
-        let kind: BaselineKind = request.policy.parse().map_err(RequestError::UnknownPolicy)?;
         let started = Instant::now();
-        let games = self
-            .pool
-            .install(|| evaluate_games(Arc::new(cfg), kind, request.run_seed, &request.games))?;
+        let reply = self.server.evaluate(request, &self.threads.pool)?;
         info!(
             learner = %request.learner_id,
             request = request.session_id,
-            policy = kind.name(),
-            games = games.len(),
+            policy = %request.policy,
+            games,
             preset = %request.preset,
             wall_s = started.elapsed().as_secs_f64(),
-            "baseline games played"
+            "scripted games played"
         );
-        Ok(ControlReply::Evaluated(evaluate_reply(&games)))
+        Ok(ControlReply::Evaluated(reply))
     }
 
     fn open(&self, request: &OpenRequest) -> Result<ControlReply, RequestError> {
-        let (cfg, profile) = resolve_config(request, &self.settings.game_log_dirs)?;
         let envs = request.env_indices.len();
         let reservation = self
             .table
             .reserve(&request.learner_id, request.session_id, envs)?;
-        let session = Session::new(request, cfg, profile, &self.pool, self.settings.parallel_min_envs)?;
+        let session = Session::new(request, self.server.as_ref(), &self.threads)?;
         let outbox = self
             .transport
             .outbox(&request.learner_id, request.session_id)
@@ -216,34 +210,6 @@ impl<T: Transport> Service<T> {
     }
 }
 
-/// The wire form of evaluated games.
-fn evaluate_reply(games: &[EvaluatedGame]) -> EvaluateReply {
-    let grid = games.iter().find_map(|g| g.coverage.as_ref()).map(|c| c.grid());
-    EvaluateReply {
-        coverage_rows: grid.map_or(0, |g| g.rows as u32),
-        coverage_cols: grid.map_or(0, |g| g.cols as u32),
-        games: games
-            .iter()
-            .map(|g| {
-                let s = &g.summary;
-                GameResult {
-                    game: g.game,
-                    episode_return: s.episode_return,
-                    length: s.length,
-                    mean_ball_confidence: s.mean_ball_confidence,
-                    std_ball_confidence: s.std_ball_confidence,
-                    mean_robot_confidence: s.mean_robot_confidence,
-                    std_robot_confidence: s.std_robot_confidence,
-                    ball_visible_fraction: s.ball_visible_fraction,
-                    mean_visible_robots: s.mean_visible_robots,
-                    field_coverage: g.coverage.as_ref().map_or(0.0, CoverageCounts::field_coverage),
-                    coverage_counts: g.coverage.as_ref().map_or_else(Vec::new, |c| c.counts().to_vec()),
-                }
-            })
-            .collect(),
-    }
-}
-
 #[cfg(test)]
 pub(crate) mod tests {
     use std::sync::Mutex;
@@ -251,7 +217,7 @@ pub(crate) mod tests {
     use lookout_proto::{encode, keyexpr, CloseRequest, ErrorCode, PROTOCOL_VERSION};
 
     use super::*;
-    use crate::worker::session::tests::open_request;
+    use crate::session::tests::{open_request, threads};
 
     /// Records what the service publishes: (key or outbox id, bytes).
     #[derive(Default)]
@@ -281,8 +247,8 @@ pub(crate) mod tests {
         settings.capacity = capacity;
         settings.learner_grace = Duration::ZERO;
         settings.learner_return_grace = Duration::ZERO;
-        let pool = Arc::new(rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap());
-        Service::new(settings, Recorder::default(), pool)
+        let server = Arc::new(lookout_sim::SoccerServer::default());
+        Service::new(settings, Recorder::default(), server, threads())
     }
 
     pub(crate) fn control(s: &Service<Recorder>, request: ControlRequest) -> ControlReply {

@@ -1,7 +1,6 @@
 //! What a worker is told at start: namespace, id, capacity, threads, grace periods. Validated
 //! once here, so the rest of the worker can build keys without checking again.
 
-use std::path::PathBuf;
 use std::time::Duration;
 
 use lookout_proto::{validate_segment, KeyError};
@@ -12,7 +11,7 @@ use lookout_proto::{validate_segment, KeyError};
 pub const SLOTS_PER_CORE: u32 = 64;
 
 /// Sessions with fewer envs step on the thread that received the request, without waking the
-/// pool (see [`VecEnv::with_parallel_min_envs`](crate::vec_env::VecEnv::with_parallel_min_envs)).
+/// pool (the soccer world's `VecEnv::with_parallel_min_envs` measured why).
 pub const DEFAULT_PARALLEL_MIN_ENVS: usize = 128;
 
 /// How long a learner may hold sessions without a liveliness token before they are freed.
@@ -42,9 +41,6 @@ pub struct Settings {
     /// Sessions of a learner whose token disappeared are freed after this, unless the token
     /// returns first (a Zenoh session that missed its lease under load and reconnected).
     pub learner_return_grace: Duration,
-    /// Directories (canonical paths) whose game logs a learner may name in its configuration;
-    /// empty: none.
-    pub game_log_dirs: Vec<PathBuf>,
 }
 
 impl Settings {
@@ -62,7 +58,6 @@ impl Settings {
             parallel_min_envs: DEFAULT_PARALLEL_MIN_ENVS,
             learner_grace: DEFAULT_LEARNER_GRACE,
             learner_return_grace: DEFAULT_LEARNER_RETURN_GRACE,
-            game_log_dirs: Vec::new(),
         })
     }
 }

@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use super::table::lock;
+use crate::table::lock;
 
 /// Counters shared by every task and callback of a worker; all updates are lock-free except
 /// the once-per-tick throughput sample.

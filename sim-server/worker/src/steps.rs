@@ -3,24 +3,12 @@
 //! (rate-limited) and, when the key names a session, answered with a `StepError`.
 
 use lookout_proto::keyexpr::parse_session_key;
-use lookout_proto::{encode, StepError};
+use lookout_proto::{encode, peek_step_seq, StepError};
 use tracing::warn;
 
-use super::error::StepRejection;
-use super::service::{Service, Transport};
-use super::table::lock;
-
-/// Offset of `seq` in an encoded `StepRequest` (header 7 + `session_id` 8).
-const SEQ_OFFSET: usize = 15;
-
-/// The `seq` a step payload claims, read without decoding (0 when it is too short), so the
-/// `StepError` for a request that does not decode still names the learner's seq.
-fn peek_seq(payload: &[u8]) -> u64 {
-    payload
-        .get(SEQ_OFFSET..SEQ_OFFSET + 8)
-        .and_then(|b| b.try_into().ok())
-        .map_or(0, u64::from_le_bytes)
-}
+use crate::error::StepRejection;
+use crate::service::{Service, Transport};
+use crate::table::lock;
 
 impl<T: Transport> Service<T> {
     /// Steps the session a step payload arrived for (by its key) and publishes the reply, or
@@ -39,7 +27,7 @@ impl<T: Transport> Service<T> {
                 learner_id: learner_id.to_owned(),
                 session_id,
             };
-            return self.reject(learner_id, session_id, peek_seq(payload), &err);
+            return self.reject(learner_id, session_id, peek_step_seq(payload), &err);
         };
         let mut session = lock(&entry.session);
         match session.step(session_id, payload) {
@@ -49,7 +37,7 @@ impl<T: Transport> Service<T> {
             }
             Err(err) => {
                 drop(session);
-                self.reject(learner_id, session_id, peek_seq(payload), &err);
+                self.reject(learner_id, session_id, peek_step_seq(payload), &err);
             }
         }
     }
@@ -82,7 +70,7 @@ mod tests {
     };
 
     use super::*;
-    use crate::worker::service::tests::{control, open, service};
+    use crate::service::tests::{control, open, service};
 
     #[test]
     fn steps_are_published_and_refusals_counted() {

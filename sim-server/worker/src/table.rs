@@ -10,8 +10,8 @@ use std::collections::{HashMap, HashSet};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
-use super::error::RequestError;
-use super::session::Session;
+use crate::error::RequestError;
+use crate::session::Session;
 
 /// Locks `mutex`, recovering the data if a previous holder panicked.
 pub(crate) fn lock<T>(mutex: &Mutex<T>) -> MutexGuard<'_, T> {
@@ -301,7 +301,7 @@ impl<O> Drop for Reservation<'_, O> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::worker::session::tests::session;
+    use crate::session::tests::session;
 
     #[test]
     fn reservations_count_slots_and_give_them_back_unless_committed() {

@@ -14,6 +14,7 @@ use std::future::Future;
 use std::sync::Arc;
 use std::time::Duration;
 
+use lookout_env_api::{EnvServer, StepThreads};
 use lookout_proto::{encode, keyexpr, Goodbye};
 use tokio::sync::{broadcast, mpsc};
 use tracing::{info, warn};
@@ -25,10 +26,10 @@ use zenoh::query::{Query, Queryable};
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::{Session, Wait};
 
-use super::error::WorkerError;
-use super::service::{Service, Transport};
-use super::settings::Settings;
-use super::shutdown::Shutdown;
+use crate::error::WorkerError;
+use crate::service::{Service, Transport};
+use crate::settings::Settings;
+use crate::shutdown::Shutdown;
 
 /// How often throughput is sampled and token-less learners are reaped.
 const HOUSEKEEPING_PERIOD: Duration = Duration::from_secs(1);
@@ -76,7 +77,7 @@ fn declare_error<'a>(what: &'static str, key: &'a str) -> impl FnOnce(zenoh::Err
     }
 }
 
-/// Serves env slots on `session` until `shutdown` resolves (with the reason, e.g.
+/// Serves env slots of `server`'s environment on `session` until `shutdown` resolves (with the reason, e.g.
 /// `"SIGTERM"`), then publishes a `Goodbye`, withdraws the liveliness token, frees every
 /// session and closes the Zenoh session.
 ///
@@ -85,9 +86,10 @@ fn declare_error<'a>(what: &'static str, key: &'a str) -> impl FnOnce(zenoh::Err
 pub async fn run(
     session: Session,
     settings: Settings,
+    server: Arc<dyn EnvServer>,
     shutdown: impl Future<Output = &'static str>,
 ) -> Result<(), WorkerError> {
-    let worker = Arc::new(service(&session, settings)?);
+    let worker = Arc::new(service(&session, settings, server)?);
     // Every task holds a `Shutdown` listening on `notify` and a clone of `done`: dropping
     // `notify` stops them, and `all_done` yields `None` once the last `done` clone is gone.
     let (notify, _) = broadcast::channel::<()>(1);
@@ -106,6 +108,7 @@ pub async fn run(
         namespace = %ns,
         capacity = worker.table.capacity(),
         threads = worker.settings.threads,
+        env = %worker.env_name(),
         "worker ready"
     );
     let reason = shutdown.await;
@@ -118,7 +121,7 @@ pub async fn run(
 }
 
 /// The service with its stepping pool and its Zenoh transport.
-fn service(session: &Session, settings: Settings) -> Result<Worker, WorkerError> {
+fn service(session: &Session, settings: Settings, server: Arc<dyn EnvServer>) -> Result<Worker, WorkerError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads.max(1))
         .thread_name(|i| format!("lookout-step-{i}"))
@@ -129,7 +132,11 @@ fn service(session: &Session, settings: Settings) -> Result<Worker, WorkerError>
         namespace: settings.namespace.clone(),
         worker_id: settings.worker_id.clone(),
     };
-    Ok(Service::new(settings, transport, Arc::new(pool)))
+    let threads = StepThreads {
+        pool: Arc::new(pool),
+        parallel_min_envs: settings.parallel_min_envs,
+    };
+    Ok(Service::new(settings, transport, server, threads))
 }
 
 /// Declares the control and info queryables and the learner liveliness subscriber, and spawns

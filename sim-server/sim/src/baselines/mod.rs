@@ -17,7 +17,7 @@ use rayon::prelude::*;
 
 pub use entropy::EntropyBaseline;
 pub use random::RandomBaseline;
-pub use static_pattern::{StaticPatternBaseline, KEYFRAMES};
+pub use static_pattern::StaticPatternBaseline;
 
 use crate::config::{ActionKind, EnvConfig};
 use crate::env::{EnvView, ObservationOut, SoccerEnv};

@@ -1,7 +1,8 @@
 //! Every parameter of one simulated environment, with its unit and default.
 //!
 //! [`EnvConfig`] gathers the sub-configurations (action, observation, reward, camera, joints,
-//! world model, noise, motion). Defaults follow the thesis; [`Profile::Reference`] switches the
+//! world model, noise, motion, metrics); each is defined in the module it configures and
+//! re-exported here, so `config::RewardConfig` and `reward::RewardConfig` are one type. Defaults follow the thesis; [`Profile::Reference`] switches the
 //! parameters where the author's reference code differs (SPEC section 11). Named presets for the
 //! thesis configurations ([`EnvConfig::preset`], [`preset_names`]) and overrides from TOML/YAML
 //! files ([`ConfigFile`]) live in the private submodules `presets` and `overrides`.
@@ -11,10 +12,17 @@ mod presets;
 
 use serde::{Deserialize, Serialize};
 
-use crate::camera::{CameraConfig, LookAtMode};
+use crate::camera::CameraConfig;
 use crate::motion::MotionConfig;
 use crate::validate::{finite, non_negative, positive, require, Invalid};
 
+pub use crate::action::{ActionConfig, ActionKind, JointConfig, JointMotion, OutOfRangeTarget, VelocityTiltInput};
+pub use crate::camera::LookAtMode;
+pub use crate::maps::MapConfig;
+pub use crate::metrics::MetricsConfig;
+pub use crate::observation::{ActionHistoryEncoding, ObservationConfig};
+pub use crate::reward::RewardConfig;
+pub use crate::world_model::WorldModelConfig;
 pub use overrides::{ConfigFile, ConfigFormat};
 pub use presets::{preset_names, Profile};
 
@@ -55,242 +63,6 @@ pub enum ConfigError {
         /// The I/O or syntax error.
         problem: String,
     },
-}
-
-/// How the policy's action maps to neck joint targets (SPEC section 7).
-#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum ActionKind {
-    /// Normalised joint positions, 2 dims.
-    Position,
-    /// Normalised joint velocities, 2 dims (at most 0.05 per step).
-    Velocity,
-    /// Amplitudes and offsets of a sine scan pattern, 4 dims.
-    Pattern,
-    /// A field point to look at, 2 dims.
-    Absolute,
-}
-
-impl ActionKind {
-    /// Number of action dimensions, each in [-1, 1].
-    pub fn dims(self) -> usize {
-        match self {
-            ActionKind::Pattern => 4,
-            _ => 2,
-        }
-    }
-}
-
-/// Which action component drives the tilt joint of the Velocity action.
-#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum VelocityTiltInput {
-    /// Tilt follows a1 (the thesis).
-    Own,
-    /// Tilt follows a0 like the pan (the reference code's behaviour).
-    Pan,
-}
-
-/// Action space parameters.
-#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct ActionConfig {
-    /// The action space. Default: `pattern`.
-    pub kind: ActionKind,
-    /// Velocity action: the input of the tilt joint. Default `own` (reference: `pan`).
-    pub velocity_tilt_input: VelocityTiltInput,
-    /// Absolute action: how an unreachable look-at target is handled. Default
-    /// `nearest_reachable` (reference: `reference_relative`).
-    pub look_at: LookAtMode,
-    /// Pattern action: period of the pan sine, seconds. Default 4.
-    pub pattern_pan_period_s: f64,
-    /// Pattern action: period of the tilt sine, seconds. Default 8 (half the pan frequency).
-    pub pattern_tilt_period_s: f64,
-}
-
-impl Default for ActionConfig {
-    fn default() -> Self {
-        ActionConfig {
-            kind: ActionKind::Pattern,
-            velocity_tilt_input: VelocityTiltInput::Own,
-            look_at: LookAtMode::NearestReachable,
-            pattern_pan_period_s: 4.0,
-            pattern_tilt_period_s: 8.0,
-        }
-    }
-}
-
-/// How the action-history observation encodes the previous action.
-#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum ActionHistoryEncoding {
-    /// The action a in [0, 1] (the thesis).
-    Unit,
-    /// (a + 1) / 2 applied to the already mapped action, range [0.5, 1] (reference code).
-    ReferenceDoubleMapped,
-}
-
-/// The optional two-channel feature maps (SPEC section 8).
-#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct MapConfig {
-    /// Whether the observation carries the maps (a dict observation). Default false.
-    pub enabled: bool,
-    /// Grid resolution, cells per metre. Default 10 (60 x 90 cells).
-    pub cells_per_m: u32,
-    /// Per-step multiplicative decay of the view history before truncation. Default 0.99.
-    pub view_decay: f64,
-    /// Whether channel 1 shows the world-model robot estimates (off in the thesis' CNN
-    /// presets: channel 1 stays zero). Default false.
-    pub robot_channel: bool,
-}
-
-impl Default for MapConfig {
-    fn default() -> Self {
-        MapConfig {
-            enabled: false,
-            cells_per_m: 10,
-            view_decay: 0.99,
-            robot_channel: false,
-        }
-    }
-}
-
-/// Optional observation parts (SPEC section 8); base position, heading, neck joints and the
-/// world-model estimates are always present.
-#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct ObservationConfig {
-    /// Neck joints of the previous step (History configurations). Default false.
-    pub neck_history: bool,
-    /// Phase of the demonstration sine (Demonstration configurations). Default false.
-    pub phase: bool,
-    /// The previous action (History configurations). Default false.
-    pub action_history: bool,
-    /// Encoding of the action history. Default `unit` (reference: `reference_double_mapped`).
-    pub action_history_encoding: ActionHistoryEncoding,
-    /// Period of the phase sine, seconds. Default 10 (in phase with the demonstration).
-    pub phase_period_s: f64,
-    /// The feature maps.
-    pub maps: MapConfig,
-}
-
-impl Default for ObservationConfig {
-    fn default() -> Self {
-        ObservationConfig {
-            neck_history: false,
-            phase: false,
-            action_history: false,
-            action_history_encoding: ActionHistoryEncoding::Unit,
-            phase_period_s: 10.0,
-            maps: MapConfig::default(),
-        }
-    }
-}
-
-/// Reward weights (SPEC section 9). All dimensionless, per step.
-#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct RewardConfig {
-    /// Constant added every step. Default 0 (Demonstration configurations: 1).
-    pub base: f64,
-    /// Weight of [ball visible]. Default 1.
-    pub ball_visible: f64,
-    /// Weight of (visible robots / 3). Default 1.
-    pub robot_visible: f64,
-    /// Weight of the ball's world-model confidence. Default 0.
-    pub ball_confidence: f64,
-    /// Weight of the mean robot confidence. Default 0.
-    pub robot_confidence: f64,
-    /// Weight of mean(view history) / 255. Default 0.
-    pub coverage_mean: f64,
-    /// Weight of std(view history) / 255. Default 0.
-    pub coverage_std: f64,
-    /// Weight of (pan_n - demonstration)^2. Default 0 (Demonstration configurations: -1).
-    pub demonstration: f64,
-    /// Period of the pan demonstration sine, seconds. Default 10.
-    pub demonstration_period_s: f64,
-}
-
-impl Default for RewardConfig {
-    fn default() -> Self {
-        RewardConfig {
-            base: 0.0,
-            ball_visible: 1.0,
-            robot_visible: 1.0,
-            ball_confidence: 0.0,
-            robot_confidence: 0.0,
-            coverage_mean: 0.0,
-            coverage_std: 0.0,
-            demonstration: 0.0,
-            demonstration_period_s: 10.0,
-        }
-    }
-}
-
-impl RewardConfig {
-    /// Whether the reward needs the view history (coverage terms).
-    pub fn uses_coverage(&self) -> bool {
-        self.coverage_mean != 0.0 || self.coverage_std != 0.0
-    }
-}
-
-/// What happens to a joint target outside the joint range.
-#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum OutOfRangeTarget {
-    /// Clipped to the range (the thesis).
-    Clip,
-    /// Ignored: the joint keeps its value on that axis (reference code).
-    Ignore,
-}
-
-/// How joints reach their targets.
-#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum JointMotion {
-    /// At most `max_speed_rad_s` (the URDF limit).
-    SpeedLimited,
-    /// Instantly (reference code).
-    Instant,
-}
-
-/// Neck joint actuation.
-#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct JointConfig {
-    /// Out-of-range targets. Default `clip` (reference: `ignore`).
-    pub out_of_range_target: OutOfRangeTarget,
-    /// Joint motion model. Default `speed_limited` (reference: `instant`).
-    pub motion: JointMotion,
-    /// Joint velocity limit, rad/s. Default 8.17 (Wolfgang-OP URDF).
-    pub max_speed_rad_s: f64,
-}
-
-impl Default for JointConfig {
-    fn default() -> Self {
-        JointConfig {
-            out_of_range_target: OutOfRangeTarget::Clip,
-            motion: JointMotion::SpeedLimited,
-            max_speed_rad_s: 8.17,
-        }
-    }
-}
-
-/// The world model the agent keeps confident (SPEC section 5).
-#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct WorldModelConfig {
-    /// Linear confidence decay, 1/s. Default 0.1 (10 s from 1 to 0).
-    pub confidence_decay_per_s: f64,
-}
-
-impl Default for WorldModelConfig {
-    fn default() -> Self {
-        WorldModelConfig {
-            confidence_decay_per_s: 0.1,
-        }
-    }
 }
 
 /// Domain randomisation: Gaussian noise on every pose, every step (SPEC section 2).
@@ -369,15 +141,6 @@ pub struct EnvConfig {
     pub motion: MotionConfig,
     /// Evaluation metrics beyond the always-kept episode summary.
     pub metrics: MetricsConfig,
-}
-
-/// Optional evaluation metrics; none changes what a policy sees or is rewarded for.
-#[derive(Serialize, Deserialize, Clone, Debug, PartialEq, Default)]
-#[serde(deny_unknown_fields, default)]
-pub struct MetricsConfig {
-    /// Resolution of the per-episode field coverage counts (steps each cell spent in view),
-    /// cells per metre; 0 (the default) counts nothing, which keeps training steps cheaper.
-    pub coverage_cells_per_m: u32,
 }
 
 impl Default for EnvConfig {

@@ -50,13 +50,18 @@ pub(super) struct Canvas {
     clip_scratch_m: Vec<Vector2<f64>>,
 }
 
+/// (width, height) of the image at `px_per_m`: the field and a [`MARGIN_M`] border.
+pub(super) fn image_size_px(px_per_m: u32) -> (u32, u32) {
+    let size_px = |field_m: f64| ((field_m + 2.0 * MARGIN_M) * f64::from(px_per_m)).round() as u32;
+    (size_px(FIELD_LENGTH_M), size_px(FIELD_WIDTH_M))
+}
+
 impl Canvas {
     /// A canvas for the field plus its margin at `px_per_m` (> 0) pixels per metre.
     pub(super) fn new(px_per_m: u32) -> Self {
         let scale = f64::from(px_per_m);
-        let size_px = |field_m: f64| ((field_m + 2.0 * MARGIN_M) * scale).round() as u32;
-        let pixmap = Pixmap::new(size_px(FIELD_LENGTH_M), size_px(FIELD_WIDTH_M))
-            .expect("the image size fits in memory");
+        let (width_px, height_px) = image_size_px(px_per_m);
+        let pixmap = Pixmap::new(width_px, height_px).expect("the image size fits in memory");
         let (s, margin_px) = (scale as f32, (MARGIN_M * scale) as f32);
         let top_px = ((FIELD_WIDTH_M + MARGIN_M) * scale) as f32;
         let diamond = [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)];

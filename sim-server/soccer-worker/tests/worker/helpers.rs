@@ -9,8 +9,8 @@ use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
-use lookout_sim::cli::ZenohArgs;
-use lookout_sim::client::Client;
+use lookout_node::ZenohArgs;
+use lookout_worker::client::Client;
 
 /// How long a worker may take to start listening and show its token.
 pub const START_TIMEOUT: Duration = Duration::from_secs(20);

@@ -3,7 +3,7 @@
 use std::time::Duration;
 
 use lookout_proto::{ControlReply, ControlRequest, ErrorCode, ResetRequest};
-use lookout_sim::client::{ClientError, OpenParams};
+use lookout_worker::client::{ClientError, OpenParams};
 
 use crate::helpers::{actions, bits, Worker};
 

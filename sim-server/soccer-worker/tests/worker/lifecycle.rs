@@ -4,8 +4,8 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use lookout_proto::{decode, keyexpr, Goodbye};
-use lookout_sim::cli::ZenohArgs;
-use lookout_sim::client::Client;
+use lookout_node::ZenohArgs;
+use lookout_worker::client::Client;
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 

@@ -3,9 +3,9 @@
 use std::sync::Arc;
 
 use lookout_proto::ErrorCode;
-use lookout_sim::client::{ClientError, OpenParams};
-use lookout_sim::config::{ConfigFile, ConfigFormat, Profile};
-use lookout_sim::vec_env::VecEnv;
+use lookout_worker::client::{ClientError, OpenParams};
+use lookout_sim::{ConfigFile, ConfigFormat, Profile};
+use lookout_sim::VecEnv;
 
 use crate::helpers::{actions, bits, Worker};
 

@@ -10,8 +10,10 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
+use rand::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
 use super::{Client, ClientError, OpenParams, RemoteSession};
-use crate::rng::{episode_rng, uniform};
 
 /// Distinct random action batches cycled through.
 const ACTION_BATCHES: usize = 16;
@@ -121,10 +123,15 @@ fn split(envs: usize, workers: usize, i: usize) -> usize {
 }
 
 fn action_batches(session: &RemoteSession) -> Vec<Vec<f32>> {
-    let len = session.num_envs() * session.spec().action_dim as usize;
-    let mut rng = episode_rng(session.session_id(), 0, 0);
+    let spec = session.spec();
+    let len = session.num_envs() * spec.action_dim as usize;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(session.session_id());
     (0..ACTION_BATCHES)
-        .map(|_| (0..len).map(|_| uniform(&mut rng, -1.0, 1.0) as f32).collect())
+        .map(|_| {
+            (0..len)
+                .map(|_| rng.random_range(spec.action_low..=spec.action_high))
+                .collect()
+        })
         .collect()
 }
 

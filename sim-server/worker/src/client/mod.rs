@@ -14,7 +14,7 @@
 //!
 //! # Example
 //! ```no_run
-//! use lookout_sim::client::{Client, OpenParams};
+//! use lookout_worker::client::{Client, OpenParams};
 //!
 //! let client = Client::connect(zenoh::Config::default(), "default", "learner-1")?;
 //! let workers = client.wait_for_workers(1, std::time::Duration::from_secs(5))?;

@@ -1,0 +1,341 @@
+//! A CartPole served by the generic lookout worker: the template for serving your own Rust
+//! environment. Implement [`EnvServer`] (which presets exist, how a session's envs are built)
+//! and [`ServedEnvs`] (reset, step, outputs), then call `lookout_worker::serve` (see
+//! `main.rs`); the Python learner trains it with `ZenohVecEnv(preset="cartpole")`.
+//!
+//! The dynamics are the classic cart-pole of Barto, Sutton and Anderson (1983) as gymnasium's
+//! `CartPole-v1` integrates them (Euler, 0.02 s), with a continuous force: action
+//! `a in [-1, 1]` pushes the cart with `a x` [`FORCE_N`]. Reward 1 per step; the episode
+//! terminates when the pole leans more than 12 degrees or the cart leaves +-2.4 m, and is
+//! truncated after [`EPISODE_STEPS`] steps.
+//!
+//! lookout's protocol carries observations normalised to [0, 1] (the learner's observation
+//! space is `Box(0, 1)`), so each state variable is mapped linearly from its range
+//! ([`OBS_RANGES`]) and clipped. Env `i` of run `seed` starts episode `e` from a state drawn
+//! from its own stream keyed by (`seed`, `i`, `e`), so episodes do not depend on the worker.
+
+use lookout_env_api::{serde_json, EnvError, EnvServer, ResetStart, ServedEnvs, StepOutputs, StepThreads};
+use lookout_proto::{EnvSpec, EpisodeEnd, EpisodeMetrics, ErrorCode, ObsPart, OpenRequest};
+use rand::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// The one preset this server opens.
+pub const PRESET: &str = "cartpole";
+/// Control period, seconds.
+pub const DT_S: f64 = 0.02;
+/// Steps after which an episode is truncated.
+pub const EPISODE_STEPS: u32 = 500;
+/// Force of a full action, newtons.
+pub const FORCE_N: f64 = 10.0;
+/// The range of each state variable that maps to [0, 1]: cart position m, cart velocity m/s,
+/// pole angle rad, pole angular velocity rad/s.
+pub const OBS_RANGES: [(f64, f64); 4] = [(-4.8, 4.8), (-5.0, 5.0), (-0.42, 0.42), (-5.0, 5.0)];
+
+const GRAVITY_M_S2: f64 = 9.8;
+const CART_MASS_KG: f64 = 1.0;
+const POLE_MASS_KG: f64 = 0.1;
+const POLE_HALF_LENGTH_M: f64 = 0.5;
+const MAX_ANGLE_RAD: f64 = 12.0 * std::f64::consts::PI / 180.0;
+const MAX_POSITION_M: f64 = 2.4;
+const OBS_DIM: usize = 4;
+
+/// Opens CartPole sessions.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CartPoleServer;
+
+impl EnvServer for CartPoleServer {
+    fn presets(&self) -> Vec<String> {
+        vec![PRESET.to_owned()]
+    }
+
+    fn open(&self, request: &OpenRequest, _threads: &StepThreads) -> Result<Box<dyn ServedEnvs>, EnvError> {
+        if request.preset != PRESET {
+            return Err(EnvError::new(
+                ErrorCode::UnknownPreset,
+                format!("unknown preset `{}`; this worker serves `{PRESET}`", request.preset),
+            ));
+        }
+        if !request.config_overrides.trim().is_empty() || !matches!(request.profile.as_str(), "" | "default") {
+            return Err(EnvError::new(
+                ErrorCode::InvalidConfig,
+                "invalid configuration: cartpole takes no overrides and only the `default` profile",
+            ));
+        }
+        Ok(Box::new(CartPoleEnvs::new(request)))
+    }
+
+    fn name(&self) -> String {
+        PRESET.to_owned()
+    }
+}
+
+/// Cart position m, cart velocity m/s, pole angle rad (0 upright), angular velocity rad/s.
+type State = [f64; 4];
+
+/// One Euler step of the dynamics under `force_n`.
+fn dynamics(s: State, force_n: f64) -> State {
+    let [x, x_dot, theta, theta_dot] = s;
+    let (sin, cos) = theta.sin_cos();
+    let total_mass = CART_MASS_KG + POLE_MASS_KG;
+    let pole_moment = POLE_MASS_KG * POLE_HALF_LENGTH_M;
+    let temp = (force_n + pole_moment * theta_dot * theta_dot * sin) / total_mass;
+    let theta_acc = (GRAVITY_M_S2 * sin - cos * temp)
+        / (POLE_HALF_LENGTH_M * (4.0 / 3.0 - POLE_MASS_KG * cos * cos / total_mass));
+    let x_acc = temp - pole_moment * theta_acc * cos / total_mass;
+    [
+        x + DT_S * x_dot,
+        x_dot + DT_S * x_acc,
+        theta + DT_S * theta_dot,
+        theta_dot + DT_S * theta_acc,
+    ]
+}
+
+fn fallen(s: &State) -> bool {
+    s[0].abs() > MAX_POSITION_M || s[2].abs() > MAX_ANGLE_RAD
+}
+
+fn normalise(s: &State, out: &mut [f32]) {
+    for ((value, (low, high)), out) in s.iter().zip(OBS_RANGES).zip(out) {
+        *out = ((value - low) / (high - low)).clamp(0.0, 1.0) as f32;
+    }
+}
+
+/// The first state of episode `episode` of env `index` in run `seed`.
+fn initial_state(seed: u64, index: u64, episode: u64) -> State {
+    let key = seed
+        ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ episode.wrapping_mul(0xC2B2_AE3D_27D4_EB4F).rotate_left(17);
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(key);
+    std::array::from_fn(|_| rng.random_range(-0.05..0.05))
+}
+
+/// One session's CartPoles.
+struct CartPoleEnvs {
+    spec: EnvSpec,
+    seed: u64,
+    indices: Vec<u64>,
+    episodes: Vec<u64>,
+    states: Vec<State>,
+    steps: Vec<u32>,
+    returns: Vec<f64>,
+    obs: Vec<f32>,
+    rewards: Vec<f32>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    terminal_obs: Vec<f32>,
+    finished: Vec<EpisodeEnd>,
+}
+
+impl CartPoleEnvs {
+    fn new(request: &OpenRequest) -> CartPoleEnvs {
+        let n = request.env_indices.len();
+        CartPoleEnvs {
+            spec: spec(),
+            seed: request.run_seed,
+            indices: request.env_indices.iter().map(|&i| u64::from(i)).collect(),
+            episodes: vec![0; n],
+            states: vec![[0.0; 4]; n],
+            steps: vec![0; n],
+            returns: vec![0.0; n],
+            obs: vec![0.0; n * OBS_DIM],
+            rewards: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            terminal_obs: Vec::new(),
+            finished: Vec::new(),
+        }
+    }
+
+    /// Env `slot` starts its episode `episode`.
+    fn start(&mut self, slot: usize, episode: u64) {
+        self.episodes[slot] = episode;
+        self.states[slot] = initial_state(self.seed, self.indices[slot], episode);
+        self.steps[slot] = 0;
+        self.returns[slot] = 0.0;
+        normalise(&self.states[slot], &mut self.obs[slot * OBS_DIM..(slot + 1) * OBS_DIM]);
+    }
+}
+
+fn spec() -> EnvSpec {
+    let part = |name: &str| ObsPart {
+        name: name.to_owned(),
+        dims: 2,
+    };
+    EnvSpec {
+        preset: PRESET.to_owned(),
+        profile: "default".to_owned(),
+        obs_dim: OBS_DIM as u32,
+        obs_parts: vec![part("cart_position_velocity"), part("pole_angle_velocity")],
+        map_shape: None,
+        action_dim: 1,
+        action_low: -1.0,
+        action_high: 1.0,
+        episode_steps: EPISODE_STEPS,
+        dt_s: DT_S,
+        config_toml: format!("episode_steps = {EPISODE_STEPS}\nforce_n = {FORCE_N:?}\ndt_s = {DT_S:?}\n"),
+    }
+}
+
+impl ServedEnvs for CartPoleEnvs {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn num_envs(&self) -> usize {
+        self.states.len()
+    }
+
+    fn reset(&mut self, start: ResetStart<'_>) -> Result<(), EnvError> {
+        if let ResetStart::Reseed(seed) = start {
+            self.seed = seed;
+        }
+        for slot in 0..self.num_envs() {
+            let episode = match start {
+                ResetStart::Reseed(_) => 0,
+                ResetStart::Episodes(first) => first[slot],
+                ResetStart::Next => self.episodes[slot] + 1,
+            };
+            self.start(slot, episode);
+        }
+        self.rewards.fill(0.0);
+        self.terminated.fill(false);
+        self.truncated.fill(false);
+        self.terminal_obs.clear();
+        self.finished.clear();
+        Ok(())
+    }
+
+    fn step(&mut self, actions: &[f32]) -> Result<(), EnvError> {
+        self.terminal_obs.clear();
+        self.finished.clear();
+        for slot in 0..self.num_envs() {
+            let force_n = FORCE_N * f64::from(actions[slot].clamp(-1.0, 1.0));
+            self.states[slot] = dynamics(self.states[slot], force_n);
+            self.steps[slot] += 1;
+            self.returns[slot] += 1.0;
+            self.rewards[slot] = 1.0;
+            let row = slot * OBS_DIM..(slot + 1) * OBS_DIM;
+            normalise(&self.states[slot], &mut self.obs[row.clone()]);
+            self.terminated[slot] = fallen(&self.states[slot]);
+            self.truncated[slot] = !self.terminated[slot] && self.steps[slot] >= EPISODE_STEPS;
+            if self.terminated[slot] || self.truncated[slot] {
+                self.terminal_obs.extend_from_slice(&self.obs[row]);
+                self.finished.push(EpisodeEnd {
+                    slot: slot as u32,
+                    length: self.steps[slot],
+                    episode_return: self.returns[slot],
+                    metrics: EpisodeMetrics::default(),
+                    worker_lost: false,
+                });
+                self.start(slot, self.episodes[slot] + 1);
+            }
+        }
+        Ok(())
+    }
+
+    fn outputs(&self) -> StepOutputs<'_> {
+        StepOutputs {
+            obs: &self.obs,
+            maps: &[],
+            rewards: &self.rewards,
+            terminated: &self.terminated,
+            truncated: &self.truncated,
+            terminal_obs: &self.terminal_obs,
+            terminal_maps: &[],
+        }
+    }
+
+    fn finished_episodes(&self, out: &mut Vec<EpisodeEnd>) {
+        out.extend_from_slice(&self.finished);
+    }
+
+    fn attribute_names(&self) -> &'static [&'static str] {
+        &["episode_index"]
+    }
+
+    fn attribute(&self, name: &str, slot: usize) -> Option<serde_json::Value> {
+        (name == "episode_index").then(|| self.episodes[slot].into())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+
+    fn open(envs: u32, seed: u64) -> Box<dyn ServedEnvs> {
+        let request = OpenRequest {
+            learner_id: "l".into(),
+            session_id: 1,
+            preset: PRESET.into(),
+            config_overrides: String::new(),
+            profile: String::new(),
+            run_seed: seed,
+            env_indices: (0..envs).collect(),
+            first_episodes: vec![],
+        };
+        let threads = StepThreads {
+            pool: Arc::new(rayon_pool()),
+            parallel_min_envs: 0,
+        };
+        CartPoleServer.open(&request, &threads).unwrap()
+    }
+
+    fn rayon_pool() -> lookout_env_api::rayon::ThreadPool {
+        lookout_env_api::rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap()
+    }
+
+    #[test]
+    fn an_unpushed_pole_falls_and_the_env_resets_itself() {
+        let mut envs = open(1, 3);
+        envs.reset(ResetStart::Next).unwrap();
+        let mut ends = Vec::new();
+        for _ in 0..EPISODE_STEPS {
+            envs.step(&[0.0]).unwrap();
+            envs.finished_episodes(&mut ends);
+            if !ends.is_empty() {
+                break;
+            }
+        }
+        assert_eq!(ends.len(), 1, "a pole left alone falls within an episode");
+        assert!(envs.outputs().terminated[0] && ends[0].length < EPISODE_STEPS);
+        assert_eq!(ends[0].episode_return, f64::from(ends[0].length));
+        assert_eq!(envs.attribute("episode_index", 0), Some(2.into()), "reset at 1, then the next");
+    }
+
+    #[test]
+    fn episodes_depend_on_seed_index_and_episode_only() {
+        let mut a = open(3, 7);
+        let mut b = open(3, 7);
+        a.reset(ResetStart::Episodes(&[0, 5, 9])).unwrap();
+        b.reset(ResetStart::Episodes(&[0, 5, 9])).unwrap();
+        assert_eq!(a.outputs().obs, b.outputs().obs);
+        let first = a.outputs().obs.to_vec();
+        assert_ne!(first[..4], first[4..8], "envs differ");
+        a.reset(ResetStart::Reseed(8)).unwrap();
+        assert_ne!(a.outputs().obs, &first[..]);
+        assert!(a.outputs().obs.iter().all(|x| (0.0..=1.0).contains(x)));
+    }
+
+    #[test]
+    fn only_the_cartpole_preset_opens() {
+        let request = OpenRequest {
+            learner_id: "l".into(),
+            session_id: 1,
+            preset: "pattern_base".into(),
+            config_overrides: String::new(),
+            profile: String::new(),
+            run_seed: 0,
+            env_indices: vec![0],
+            first_episodes: vec![],
+        };
+        let threads = StepThreads {
+            pool: Arc::new(rayon_pool()),
+            parallel_min_envs: 0,
+        };
+        let err = CartPoleServer.open(&request, &threads).err().unwrap();
+        assert_eq!(err.code, ErrorCode::UnknownPreset);
+        assert!(err.message.contains("cartpole"), "{err}");
+    }
+}
