@@ -1,5 +1,6 @@
-# lookout: one entry point for a fresh machine. Rust tests run in the release profile so
-# they reuse the release build instead of compiling every dependency a second time.
+# lookout: one entry point for a fresh machine. The dependency tree is compiled once: `build`
+# compiles every target (binaries, tests, benches) in the release profile with the features
+# the tests need, so `cargo test --release` and the Python tests reuse that build.
 #   make demo   sets everything up and runs the main job
 #   make test   sets everything up and runs every test
 CARGO ?= cargo
@@ -9,7 +10,9 @@ VENV := .venv
 PY := $(VENV)/bin/python
 WORKER := target/release/lookout-worker
 STAMP := $(VENV)/.installed
-# zenohd for the network namespace tests (tests/netns), built once: about 10 minutes.
+# zenohd, optional: the network namespace tests (tests/netns) also run through it when it is
+# there. `make test` does not build it (about 10 minutes on 2 cores); tests/netns route
+# through `lookout-router`, the same Zenoh library built with the workspace.
 ZENOHD := .tools/bin/zenohd
 
 .PHONY: all build venv zenohd demo test test-rust test-python bench clean
@@ -17,7 +20,7 @@ ZENOHD := .tools/bin/zenohd
 all: build venv
 
 build:
-	$(CARGO) build --release --workspace --locked
+	$(CARGO) build --release --workspace --all-targets --locked
 
 # The Python learner in a virtual environment, reinstalled when its dependencies change.
 venv: $(STAMP)
@@ -56,7 +59,7 @@ test-rust:
 
 # The settings live in learner/pyproject.toml; --rootdir . because pytest would take learner/ as
 # the root and then scope the conftest fixtures of the folders under tests/ globally (collisions).
-test-python: build venv zenohd
+test-python: build venv
 	$(PY) -m pytest -c learner/pyproject.toml --rootdir . learner/tests tests -q
 
 # The sweep of docs/performance.md (table, JSON, plot) into $(OUT)/bench/, then the sim alone.

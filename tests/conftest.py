@@ -22,4 +22,9 @@ def _learner_fixtures():
     return module
 
 
-worker = _learner_fixtures().worker
+_fixtures = _learner_fixtures()
+worker = _fixtures.worker
+#: A worker daemon child process (any worker binary taking the daemon flags), and the wait
+#: until it listens: for the tests of other environments' workers.
+WorkerProcess = _fixtures.WorkerProcess
+wait_listening = _fixtures._wait_listening

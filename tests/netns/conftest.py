@@ -2,14 +2,17 @@
 (the topology, its names and its helpers live in :mod:`lookout.commands.bench.netns`, which ``lookout bench``
 shares).
 
-The router host (``10.77.0.1``) runs ``zenohd`` or ``lookout-worker --mode router``; workers
+The router host (``10.77.0.1``) runs a plain Zenoh router (``lookout-router``, the Zenoh
+1.10 library the workers use, built with them), ``lookout-worker --mode router``, or ``zenohd``
+when one is installed (``$ZENOHD`` or ``.tools/bin/zenohd``, ``make zenohd`` builds it; CI does
+not, to stay in its time budget); workers
 and the learner are Zenoh clients of the router on ``tcp/10.77.0.1:7447``. Everything a test
 starts is killed and every namespace deleted at teardown, whatever happened; a run that was
 killed is cleaned up by the next one.
 
 Tests skip (with the reason) only where namespaces cannot be created: not root, or no ``ip``.
-The ``zenohd`` binary is ``$ZENOHD`` or ``.tools/bin/zenohd`` (``make zenohd`` builds it once);
-the worker is ``$LOOKOUT_WORKER`` or ``target/release/lookout-worker``.
+The worker is ``$LOOKOUT_WORKER`` or ``target/release/lookout-worker``, the router
+``target/release/lookout-router``.
 """
 
 from __future__ import annotations
@@ -39,10 +42,16 @@ MEASUREMENTS: list[dict[str, Any]] = []
 
 
 # --------------------------------------------------------------------------- binaries
-def zenohd_binary() -> Path:
+def zenohd_binary() -> Path | None:
+    """``$ZENOHD`` or ``.tools/bin/zenohd`` when it is an executable, else ``None``."""
     path = Path(os.environ.get("ZENOHD", REPO_ROOT / ".tools" / "bin" / "zenohd"))
+    return path if path.is_file() and os.access(path, os.X_OK) else None
+
+
+def router_binary() -> Path:
+    path = REPO_ROOT / "target" / "release" / "lookout-router"
     if not (path.is_file() and os.access(path, os.X_OK)):
-        pytest.fail(f"no zenohd at {path}: run `make zenohd` (builds zenohd 1.10.2 into .tools/ once) or set $ZENOHD")
+        pytest.fail(f"no lookout-router at {path}: run `make build`")
     return path
 
 
@@ -74,17 +83,21 @@ def topology(netns_ready, tmp_path: Path) -> Iterator[Topology]:
     assert not [n for n in our_namespaces() if n.startswith(topo.tag)], "namespaces left behind"
 
 
-ROUTERS = ("zenohd", "lookout")
+#: The routers every multi-host test runs through: a plain Zenoh router, a worker in router
+#: mode, and ``zenohd`` where one is installed.
+ROUTERS = ("zenoh-router", "lookout", *(("zenohd",) if zenohd_binary() else ()))
 
 
 def start_router(topo: Topology, kind: str) -> None:
-    """``zenohd`` or a ``lookout-worker --mode router`` on the router host, lease LEASE_MS.
+    """A router of ``kind`` (one of :data:`ROUTERS`) on the router host, lease LEASE_MS.
 
-    The lookout router serves its own env slots in a namespace no learner uses, so it only
-    routes."""
+    The lookout worker as router serves its own env slots in a namespace no learner uses, so
+    it only routes."""
     listen = topo.router_endpoint
     if kind == "zenohd":
         args = [str(zenohd_binary()), "-l", listen, "--no-multicast-scouting", f"--cfg=transport/link/tx/lease:{LEASE_MS}"]
+    elif kind == "zenoh-router":
+        args = [str(router_binary()), "--listen", listen, "--no-multicast-scouting", "--lease-ms", str(LEASE_MS)]
     else:
         args = [
             str(worker_binary()), "--mode", "router", "--listen", listen, "--no-multicast-scouting",

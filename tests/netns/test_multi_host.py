@@ -1,5 +1,6 @@
 """The learner, two worker hosts and a router host in network namespaces (see ``conftest.py``),
-for each router: ``zenohd`` and ``lookout-worker --mode router``.
+for each router: a plain Zenoh router (``lookout-router``), ``lookout-worker --mode router``, and
+``zenohd`` where one is installed.
 
 - PPO trains across both worker hosts, each hosting one session of the learner.
 - A worker host's link goes down mid-training: its envs come back truncated with

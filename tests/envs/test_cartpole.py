@@ -1,0 +1,80 @@
+"""The worker serves environments other than soccer: the CartPole of ``sim-server/cartpole``
+(``lookout-cartpole-worker``, the generic worker machinery with a 250-line environment) is
+stepped by the unchanged ``ZenohVecEnv``, passes SB3's environment checks and trains with PPO.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from gymnasium import spaces
+from stable_baselines3 import PPO
+from stable_baselines3.common.env_checker import check_env
+
+from lookout import ZenohVecEnv
+from lookout.client.gym_env import LookoutEnv
+from lookout_test_support import REPO_ROOT, free_port, loopback_config, unique_namespace
+from tests.conftest import WorkerProcess, wait_listening
+
+CARTPOLE_WORKER = REPO_ROOT / "target" / "release" / "lookout-cartpole-worker"
+
+
+@pytest.fixture
+def cartpole() -> Iterator[dict]:
+    """A CartPole worker on loopback: the keywords a ``ZenohVecEnv`` needs to reach it."""
+    if not CARTPOLE_WORKER.is_file():
+        pytest.fail(f"no {CARTPOLE_WORKER}: run `make build`")
+    namespace, endpoint = unique_namespace("cartpole"), f"tcp/127.0.0.1:{free_port()}"
+    proc = WorkerProcess(CARTPOLE_WORKER, namespace, endpoint, "cartpole-0", 16, 1)
+    wait_listening(endpoint, proc)
+    yield {"namespace": namespace, "zenoh_config": loopback_config([endpoint])}
+    proc.stop()
+
+
+def test_the_vec_env_contract_holds_for_another_environment(cartpole: dict) -> None:
+    env = ZenohVecEnv(4, "cartpole", seed=3, **cartpole)
+    try:
+        assert env.observation_space == spaces.Box(0.0, 1.0, (4,), np.float32)
+        assert env.action_space == spaces.Box(-1.0, 1.0, (1,), np.float32)
+        obs = first = env.reset()
+        assert obs.shape == (4, 4) and np.all((obs >= 0) & (obs <= 1))
+        episodes = []
+        for _ in range(200):
+            obs, rewards, dones, infos = env.step(np.zeros((4, 1), np.float32))
+            assert np.all(rewards == 1.0)
+            for done, info in zip(dones, infos):
+                if done:
+                    assert info["terminal_observation"].shape == (4,)
+                    assert info["TimeLimit.truncated"] is False, "an unpushed pole falls: a termination"
+                    episodes.append(info["episode"]["l"])
+        assert len(episodes) >= 4 and all(length < 500 for length in episodes)
+        again = ZenohVecEnv(4, "cartpole", seed=3, **cartpole)
+        try:
+            np.testing.assert_array_equal(again.reset(), first, "the same seed gives the same episodes")
+        finally:
+            again.close()
+    finally:
+        env.close()
+
+
+def test_the_single_env_passes_sb3_check_env(cartpole: dict) -> None:
+    env = LookoutEnv("cartpole", local_workers=0, **cartpole)
+    try:
+        check_env(env, warn=True)
+    finally:
+        env.close()
+
+
+def test_ppo_learns_to_balance_the_pole(cartpole: dict) -> None:
+    env = ZenohVecEnv(8, "cartpole", seed=0, **cartpole)
+    try:
+        model = PPO("MlpPolicy", env, n_steps=256, batch_size=256, learning_rate=1e-3, seed=0, verbose=0)
+        model.learn(40_000)
+        lengths = [info["l"] for info in model.ep_info_buffer]
+    finally:
+        env.close()
+    # An unpushed or randomly pushed pole falls within about 20-40 steps; a policy that
+    # balances it lasts several times longer.
+    assert np.mean(lengths) > 150, f"mean episode length {np.mean(lengths):.0f} after 40k steps"
