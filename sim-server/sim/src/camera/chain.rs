@@ -3,14 +3,21 @@
 //! Both chains share one shape: field -> `base_footprint` (x, y, `R = Rz(yaw) Ry(pitch)
 //! Rx(roll)`) -> translation to the pan joint -> `Rz(pan)` -> translation to the tilt joint ->
 //! `Ry(tilt)` -> translation to the optical centre -> the fixed optical rotation (optical z =
-//! link x, optical x = -link y, optical y = -link z). They differ in the translations:
+//! link x, optical x = -link y, optical y = -link z). Every translation is given in a frame
+//! aligned with the torso at zero joints (x forward, y left, z up) that turns with the joints
+//! before it. They differ in the translations (SPEC section 4):
 //!
-//! - **Wolfgang-OP URDF**: HeadPan origin (-0.0095, 0, 0.2345) on the torso, HeadTilt origin
-//!   (0.036, 0.0235, -0.024) on the pan link, optical frame (0.0432, 0.08, -0.0235) on the tilt
-//!   link. The URDF's camera link (0.0437, 0.0795, -0.0235) and the optical frame coincide to
-//!   0.5 mm, so the optical offset is taken relative to the tilt link and the camera link adds
-//!   nothing. The torso sits `camera_height_m - 0.187` m above `base_footprint` (0.513 m by
-//!   default), so that the optical centre is `camera_height_m` above the ground at zero joints.
+//! - **Wolfgang-OP URDF**: the URDF's joint origins carry rotations (HeadPan rpy (-pi, 0, 0),
+//!   axis (0, 0, -1); HeadTilt rpy (-pi/2, 0, 0), axis (0, 0, 1); optical frame rpy (pi,
+//!   -pi/2, 0)), so their xyz values are composed through them: base_footprint -> pan joint
+//!   (-0.0095, 0, h + 0.2345), pan joint -> tilt joint (0.036, -0.0235, 0.024), tilt joint ->
+//!   optical centre (0.0432, 0.0235, 0.08). At zero joints the optical centre is (0.0697, 0,
+//!   h + 0.3385): no lateral offset. The torso height h is `camera_height_m - 0.3385`, so the
+//!   optical centre is `camera_height_m` above the ground at zero joints: h = 0.3615 m with the
+//!   default 0.70 m (the reference's camera height). URDF HeadTilt = -(tilt down). The URDF's
+//!   `camera` link (0.0437, 0.0795, -0.0235) lies 0.5 mm from the optical frame and adds
+//!   nothing. The test `urdf_composition_matches_the_chain` composes the URDF's own xyz/rpy/axis
+//!   values with 4x4 transforms and checks this chain against it.
 //! - **Point camera**: the pan joint at `camera_height_m` above `base_footprint`, no other
 //!   offsets, so pan and tilt turn about the optical centre.
 
@@ -18,13 +25,15 @@ use nalgebra::{Matrix3, Vector2, Vector3};
 
 use super::{Camera, CameraChain, Intrinsics};
 
-/// Wolfgang-OP URDF: HeadPan joint origin on the torso, metres.
+/// Wolfgang-OP: torso -> pan joint, torso frame, metres (URDF HeadPan xyz).
 const HEAD_PAN_ORIGIN_M: [f64; 3] = [-0.0095, 0.0, 0.2345];
-/// Wolfgang-OP URDF: HeadTilt joint origin on the pan link, metres.
-const HEAD_TILT_ORIGIN_M: [f64; 3] = [0.036, 0.0235, -0.024];
-/// Wolfgang-OP URDF: camera optical frame origin, taken on the tilt link, metres.
-const OPTICAL_ORIGIN_M: [f64; 3] = [0.0432, 0.08, -0.0235];
-/// Height of the optical centre above the torso at zero joints, metres (0.187).
+/// Wolfgang-OP: pan joint -> tilt joint in the torso-aligned frame turned by pan, metres (URDF
+/// HeadTilt xyz (0.036, 0.0235, -0.024) through the HeadPan rpy (-pi, 0, 0)).
+const HEAD_TILT_ORIGIN_M: [f64; 3] = [0.036, -0.0235, 0.024];
+/// Wolfgang-OP: tilt joint -> optical centre in the torso-aligned frame turned by pan and tilt,
+/// metres (URDF optical xyz (0.0432, 0.08, -0.0235) through both joint rpys, Rx(pi / 2)).
+const OPTICAL_ORIGIN_M: [f64; 3] = [0.0432, 0.0235, 0.08];
+/// Height of the optical centre above the torso at zero joints, metres (0.3385).
 pub(super) const URDF_HEAD_HEIGHT_M: f64 = HEAD_PAN_ORIGIN_M[2] + HEAD_TILT_ORIGIN_M[2] + OPTICAL_ORIGIN_M[2];
 
 /// The fixed translations of a chain, each in its parent frame, metres.
@@ -59,7 +68,7 @@ impl ChainOffsets {
     }
 
     /// Offset of the optical centre to the left of the pan axis (pan link y), metres; the
-    /// tilt joint does not change it.
+    /// tilt joint does not change it (0 on both chains: the URDF's -0.0235 and +0.0235 cancel).
     pub(super) fn lateral_offset_m(&self) -> f64 {
         self.pan_to_tilt_m.y + self.tilt_to_optical_m.y
     }
@@ -219,7 +228,7 @@ impl CameraPose {
 mod tests {
     use super::super::test_support::{base_at, camera, CHAINS};
     use super::*;
-    use nalgebra::Rotation3;
+    use nalgebra::{Matrix4, Rotation3, Unit};
     use std::f64::consts::FRAC_PI_2;
 
     fn swaying_bases() -> [BasePose; 3] {
@@ -258,7 +267,51 @@ mod tests {
             assert!((pose.optical_axis() - Vector3::x()).norm() < 1e-12);
         }
         let urdf = camera(CameraChain::WolfgangUrdf).chain;
-        assert!((urdf.base_to_pan_m.z - HEAD_PAN_ORIGIN_M[2] - 0.513).abs() < 1e-12);
+        assert!((urdf.base_to_pan_m.z - HEAD_PAN_ORIGIN_M[2] - 0.3615).abs() < 1e-12, "h = 0.3615 m");
+        assert!(urdf.lateral_offset_m().abs() < 1e-15, "no lateral offset");
+    }
+
+    /// A URDF origin (xyz, rpy with R = Rz(y) Ry(p) Rx(r)) as a 4x4 transform.
+    fn urdf_origin(xyz: [f64; 3], rpy: [f64; 3]) -> Matrix4<f64> {
+        let r = Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]);
+        let mut t = r.to_homogeneous();
+        t.fixed_view_mut::<3, 1>(0, 3).copy_from(&Vector3::from(xyz));
+        t
+    }
+
+    /// A revolute joint about `axis` (in the joint frame) by `angle_rad`, as a 4x4 transform.
+    fn urdf_joint(axis: [f64; 3], angle_rad: f64) -> Matrix4<f64> {
+        Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::from(axis)), angle_rad).to_homogeneous()
+    }
+
+    /// SPEC section 4: the Wolfgang-OP URDF's own joint origins and axes, composed generically
+    /// (field -> base_footprint -> torso at h = 0.3615 m -> HeadPan -> HeadTilt -> optical
+    /// frame), give the simulation's optical pose to 1e-9 at every (pan, tilt).
+    #[test]
+    fn urdf_composition_matches_the_chain() {
+        use std::f64::consts::PI;
+        let cam = camera(CameraChain::WolfgangUrdf);
+        for base in swaying_bases() {
+            let field_to_base = urdf_origin([base.x_m, base.y_m, 0.0], [base.roll_rad, base.pitch_rad, base.yaw_rad]);
+            let base_to_torso = urdf_origin([0.0, 0.0, 0.3615], [0.0, 0.0, 0.0]);
+            for (pan_deg, tilt_deg) in [(0.0, 0.0), (30.0, 10.0), (-90.0, 60.0), (90.0, 45.0), (-17.0, 3.0)] {
+                let (pan_rad, tilt_rad) = (f64::to_radians(pan_deg), f64::to_radians(tilt_deg));
+                let head_pan = urdf_origin([-0.0095, 0.0, 0.2345], [-PI, 0.0, 0.0]) * urdf_joint([0.0, 0.0, -1.0], pan_rad);
+                // URDF HeadTilt = -(tilt down).
+                let head_tilt =
+                    urdf_origin([0.036, 0.0235, -0.024], [-PI / 2.0, 0.0, 0.0]) * urdf_joint([0.0, 0.0, 1.0], -tilt_rad);
+                let optical = urdf_origin([0.0432, 0.08, -0.0235], [PI, -PI / 2.0, 0.0]);
+                let t = field_to_base * base_to_torso * head_pan * head_tilt * optical;
+                let pose = cam.pose(&base, pan_rad, tilt_rad);
+                let centre: Vector3<f64> = t.fixed_view::<3, 1>(0, 3).into();
+                let field_from_optical: Matrix3<f64> = t.fixed_view::<3, 3>(0, 0).into();
+                assert!((pose.optical_centre_m() - centre).norm() < 1e-9, "{pan_deg} {tilt_deg}: {centre}");
+                let rotation_error = (pose.optical_from_field - field_from_optical.transpose()).abs().max();
+                assert!(rotation_error < 1e-9, "{pan_deg} {tilt_deg}: {rotation_error}");
+            }
+        }
+        let at_zero = cam.pose(&BasePose::default(), 0.0, 0.0).optical_centre_m();
+        assert!((at_zero - Vector3::new(0.0697, 0.0, 0.70)).norm() < 1e-12, "{at_zero}");
     }
 
     #[test]

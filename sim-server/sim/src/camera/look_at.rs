@@ -6,7 +6,8 @@
 //! 1. The target is moved into the torso frame relative to the pan joint (the base's roll and
 //!    pitch are undone exactly).
 //! 2. Pan: the optical centre sits `d` to the left of the pan axis whatever the joints (pan
-//!    link y; 0.1035 m on the URDF, 0 on the point camera), and the line of sight runs along
+//!    link y; 0 on both chains, the URDF's composed offsets cancel, see `chain.rs`; the solve
+//!    keeps `d` general), and the line of sight runs along
 //!    the pan link's x-z plane. The target at range `rho` and bearing `phi` about the pan axis
 //!    lies in that plane, in front, for `pan = phi - asin(d / rho)`.
 //! 3. Tilt: in the pan link's x-z plane, relative to the tilt joint, the target at range `r`
