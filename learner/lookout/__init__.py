@@ -22,13 +22,21 @@ PPO("MlpPolicy", env).learn(10_000)
 env.close()
 ```
 
-``ZenohVecEnv`` is imported lazily, so ``import lookout.wire.codec`` does not pull in torch.
+``ZenohVecEnv`` is imported lazily, so ``import lookout`` (and ``import lookout.wire.codec``)
+does not pull in torch.
+
+# gymnasium ids
+``import lookout`` registers ``lookout/<Preset>-v0`` for every simulation preset (idempotent;
+gymnasium and numpy only), as ale_py and gymnasium_robotics do: ``gymnasium.make(
+"lookout:lookout/PatternBase-v0")`` and rl-zoo3's ``--gym-packages lookout`` work with no
+other call. :mod:`lookout.zoo` ships rl-zoo3 hyperparameter files for them.
 """
 
 from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
+from lookout.client.gym_env import register_envs
 from lookout.version import __version__
 from lookout.wire.codec import PROTOCOL_VERSION
 from lookout.wire.errors import (
@@ -41,6 +49,8 @@ from lookout.wire.errors import (
     WorkerErrorReply,
     WorkerTimeout,
 )
+
+register_envs()
 
 if TYPE_CHECKING:
     from lookout.client.vec_env import ZenohVecEnv, spaces_from_spec

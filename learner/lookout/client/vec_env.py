@@ -101,6 +101,7 @@ from lookout.client.meter import StepMeter
 from lookout.client.overrides import overrides_toml
 from lookout.client.rebalance import Rebalancer
 from lookout.client.session import Session
+from lookout.client.sim_presets import gym_id
 from lookout.client.transport import Transport, make_config
 from lookout.version import __version__
 from lookout.wire import codec, keyexpr
@@ -198,8 +199,10 @@ class ZenohVecEnv(VecEnv):
         except BaseException:
             self.close()
             raise
-        observation_space, action_space = spaces_from_spec(self.spec)
+        observation_space, action_space = spaces_from_spec(self.env_spec)
         super().__init__(num_envs, observation_space, action_space)
+        # Rendered frames (``VecVideoRecorder``) play at the control rate.
+        self.metadata["render_fps"] = max(1, round(1.0 / self.env_spec.dt_s))
 
     # ================================================================= the VecEnv contract
     def reset(self) -> VecEnvObs:
@@ -241,7 +244,7 @@ class ZenohVecEnv(VecEnv):
             raise RuntimeError("call reset() before step(): the envs have no episode yet")
         if self.waiting:
             raise RuntimeError("step_async() called twice without step_wait()")
-        action_dim = self.spec.action_dim
+        action_dim = self.env_spec.action_dim
         actions = np.asarray(actions)
         if actions.size != self._n * action_dim:
             raise ValueError(f"expected {self._n} x {action_dim} actions, got shape {actions.shape}")
@@ -262,7 +265,7 @@ class ZenohVecEnv(VecEnv):
             replies, dead = self._collect()
         finally:
             self.waiting = False
-        spec, n = self.spec, self._n
+        spec, n = self.env_spec, self._n
         obs = self._new_obs()
         write = self._writer(obs)
         rewards = np.zeros(n, np.float32)
@@ -388,10 +391,18 @@ class ZenohVecEnv(VecEnv):
 
     # ================================================================= public extras
     @property
-    def spec(self) -> m.EnvSpec:
-        """The ``EnvSpec`` the workers sent (spaces, episode length, resolved config TOML)."""
+    def env_spec(self) -> m.EnvSpec:
+        """The wire ``EnvSpec`` the workers sent (spaces, episode length, resolved config TOML)."""
         assert self._fleet is not None and self._fleet.spec is not None
         return self._fleet.spec
+
+    @property
+    def spec(self) -> gym.envs.registration.EnvSpec | None:
+        """The gymnasium ``EnvSpec`` of the preset, ``lookout/<Preset>-v0`` as ``import lookout``
+        registers it, in the meaning SB3 and gymnasium give ``spec`` (``VecMonitor`` reads its
+        ``id``); None for an env with no registered id (e.g. ``cartpole``). The workers' own
+        spec is :attr:`env_spec`."""
+        return gym.registry.get(gym_id(self.env_name))
 
     @property
     def run_seed(self) -> int:
@@ -466,7 +477,7 @@ class ZenohVecEnv(VecEnv):
         return replies, dead
 
     def _new_obs(self) -> VecEnvObs:
-        spec = self.spec
+        spec = self.env_spec
         vec = np.empty((self._n, spec.obs_dim), np.float32)
         if spec.map_shape is None:
             return vec

@@ -81,7 +81,7 @@ def record_episode(run_dir: Path, run_args: dict, settings: EpisodeSettings) -> 
 
     model = PPO.load(run_dir / "model.zip", device="cpu")
     with episode_env(run_args, settings) as venv:
-        dt_s = venv.spec.dt_s
+        dt_s = venv.env_spec.dt_s
         steps = max(1, round(settings.duration_s / dt_s))
         obs = venv.reset()
         frames, times_s = [venv.get_images()[0]], [0.0]
