@@ -16,10 +16,10 @@ ZENOH = {"--namespace", "--connect", "--config"}
 #: Every flag of every command (positionals by name).
 FLAGS = {
     ("train",): {
-        "--env", "--steps", "--envs", "--seed", "--preset", "--profile", "--env-overrides", "--local-workers", "--device",
+        "--env", "--steps", "--envs", "--seed", "--preset", "--algo", "--hyperparams", "--profile", "--env-overrides", "--local-workers", "--device",
         "--runs-dir", "--run-name", "--resume", "--checkpoint-every", "--no-progress", "--step-timeout-s", *ZENOH,
     },
-    ("export",): {"run", "--out", "--samples", "--atol"},
+    ("export",): {"run", "--out", "--samples", "--atol", "--value-rtol"},
     ("eval",): {
         "--model", "--baseline", "--env", "--episodes", "--seed", "--profile", "--game-log", "--out", "--json",
         "--local-workers", "--device", *ZENOH,

@@ -184,3 +184,53 @@ def test_cli_entry_point_reports_success_and_errors(vec_run: Path, tmp_path: Pat
     assert "wrote" in capsys.readouterr().out
     assert run_export(ExportArgs(run=tmp_path / "nowhere", out=tmp_path / "q.onnx")) == 1
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_large_values_export_with_the_defaults(tmp_path: Path) -> None:
+    """As after real training (returns in the thousands): float32 rounding of the value head
+    alone exceeds 1e-5 absolute, and the defaults still accept it (value relative to |value|)."""
+    run = make_run(tmp_path / "run", VEC, spec())
+    model = PPO.load(run / "model.zip", device="cpu")
+    with torch.no_grad():
+        model.policy.value_net.weight.mul_(4000.0)
+        model.policy.value_net.bias.fill_(3000.0)
+    model.save(run / "model.zip")
+    result = export(run, tmp_path / "policy.onnx")
+    obs = random_observations(VEC, 256, seed=0)
+    _, values = torch_outputs(model, obs)
+    assert np.min(np.abs(values)) > 1000.0, "the values are large"
+    assert result.max_abs_diff["action"] <= 1e-5
+    assert result.max_abs_diff["value_rel"] <= 1e-5
+    print(f"large values: max |diff| {result.max_abs_diff}")
+
+
+def _run_of(tmp_path: Path, algo_name: str, model) -> Path:
+    folder = tmp_path / algo_name
+    folder.mkdir()
+    model.save(folder / "model.zip")
+    record = {"args": {"env": "pattern_base", "profile": "default", "seed": 1, "algo": algo_name}, "env_spec": spec()}
+    (folder / "run.json").write_text(json.dumps(record))
+    return folder
+
+
+@pytest.mark.parametrize("algo_name", ["a2c", "sac", "td3", "tqc"])
+def test_every_feed_forward_algorithm_exports(algo_name: str, tmp_path: Path) -> None:
+    from lookout.commands.algos import algo
+
+    env = SpacesOnly(VEC, spaces.Box(-1.0, 1.0, (4,), np.float32))
+    kwargs = {"buffer_size": 100} if algo(algo_name).off_policy else {}
+    model = algo(algo_name).load_class()("MlpPolicy", env, seed=1, device="cpu", **kwargs)
+    result = export(_run_of(tmp_path, algo_name, model), tmp_path / f"{algo_name}.onnx", samples=64)
+    assert result.max_abs_diff["action"] <= 1e-5 and result.max_abs_diff["value_rel"] <= 1e-5
+    assert result.metadata["lookout.algo"] == algo_name
+    assert result.metadata["lookout.value_output"] == algo(algo_name).value_output
+
+
+def test_a_recurrent_policy_is_refused_naming_its_state(tmp_path: Path) -> None:
+    from sb3_contrib import RecurrentPPO
+
+    env = SpacesOnly(VEC, spaces.Box(-1.0, 1.0, (4,), np.float32))
+    run = _run_of(tmp_path, "ppo_lstm", RecurrentPPO("MlpLstmPolicy", env, n_steps=8, batch_size=8, device="cpu"))
+    with pytest.raises(ExportError, match="LSTM state .* lookout-deploy does not feed"):
+        export(run, tmp_path / "lstm.onnx")
+    assert not (tmp_path / "lstm.onnx").exists()

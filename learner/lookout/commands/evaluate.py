@@ -247,10 +247,10 @@ def evaluation_workers(args: EvalArgs):
 
 # ----------------------------------------------------------------------------- models
 def evaluate_model(args: EvalArgs) -> dict:
-    """Plays the games with the run's policy (deterministic) and returns the result."""
-    from stable_baselines3 import PPO
-
+    """Plays the games with the run's policy (deterministic, of the run's ``--algo``) and
+    returns the result."""
     from lookout.client.vec_env import ZenohVecEnv
+    from lookout.commands.algos import algo
 
     zip_path, run_dir, run_args = load_run(args.model)
     preset = args.env or run_args.get("env")
@@ -268,7 +268,8 @@ def evaluate_model(args: EvalArgs) -> dict:
     try:
         venv = ZenohVecEnv(args.episodes, zenoh_config=args.zenoh_config, discover_timeout_s=args.discover_timeout_s, **kwargs)
         try:
-            games, coverage = play_first_episodes(venv, PPO.load(zip_path, device=args.device))
+            model = algo(run_args.get("algo") or "ppo").load_class().load(zip_path, device=args.device)
+            games, coverage = play_first_episodes(venv, model)
         finally:
             venv.close()
     finally:
@@ -279,16 +280,19 @@ def evaluate_model(args: EvalArgs) -> dict:
 
 
 def play_first_episodes(venv, model) -> tuple[list[dict], np.ndarray]:
-    """Steps every env until its first episode has ended; the games and summed coverage."""
+    """Steps every env until its first episode has ended; the games and summed coverage.
+    A recurrent policy's state is carried between steps and reset at episode starts."""
     from lookout.client.infos import EPISODE, METRICS, WORKER_LOST
 
     n = venv.num_envs
     games: dict[int, dict] = {}
     coverage: np.ndarray | None = None
     obs = venv.reset()
+    state, starts = None, np.ones(n, bool)
     while len(games) < n:
-        actions, _ = model.predict(obs, deterministic=True)
+        actions, state = model.predict(obs, state=state, episode_start=starts, deterministic=True)
         obs, _, dones, infos = venv.step(actions)
+        starts = dones
         ended = [i for i in np.flatnonzero(dones).tolist() if i not in games]
         lost = [i for i in ended if infos[i].get(WORKER_LOST)]
         if lost:

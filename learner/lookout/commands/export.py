@@ -1,6 +1,11 @@
-"""``lookout export``: an SB3 PPO checkpoint as one ONNX file that ``lookout-deploy`` runs in Rust.
+"""``lookout export``: an SB3 checkpoint as one ONNX file that ``lookout-deploy`` runs in Rust.
 
-The exported graph is the deterministic policy and the value head:
+The exported graph is the deterministic policy and the value head, for the algorithm the run
+was trained with (``run.json``'s ``args.algo``, PPO when absent; see
+:mod:`lookout.commands.algos`): PPO, A2C, TRPO (the value is V(s)), SAC, TD3, TQC (the value is
+the critics' estimate of Q(s, pi(s))). RecurrentPPO is refused: its policy carries an LSTM state
+between steps, which the graph would take and return as extra inputs and outputs, and
+``lookout-deploy`` feeds observations only.
 
 | input | dtype | shape | when |
 |---|---|---|---|
@@ -10,11 +15,12 @@ The exported graph is the deterministic policy and the value head:
 | output | dtype | shape | value |
 |---|---|---|---|
 | ``action`` | float32 | ``(batch, action_dim)`` | ``clip(mean, action_low, action_high)`` |
-| ``value`` | float32 | ``(batch, 1)`` | the critic's state value |
+| ``value`` | float32 | ``(batch, 1)`` | the critic's value (``lookout.value_output``) |
 
 ``action`` is exactly what ``model.predict(obs, deterministic=True)`` returns: the Gaussian's
-mean, clipped to the action space as SB3 clips it before the env sees it (the clip is in the
-graph, so a runtime cannot forget it). Observation preprocessing (``map / 255``) is in the
+mean (SAC, TQC: its tanh, rescaled to the box; TD3: the actor's output), clipped to the action
+space as SB3 clips it before the env sees it (the clip is in the graph, so a runtime cannot
+forget it). Observation preprocessing (``map / 255``) is in the
 graph too. The batch dimension is dynamic; opset 17.
 
 The model's ``metadata_props`` record what the deploy runtime checks against the simulation's
@@ -29,6 +35,7 @@ preset before it runs the model (all values are strings):
 | ``lookout.map_shape`` | JSON ``[C, R, W]`` or ``null`` |
 | ``lookout.action_dim``, ``lookout.action_low``, ``lookout.action_high`` | the action ``Box`` |
 | ``lookout.action_output`` | ``"clip(mean)"``: ``action`` is the clipped mean |
+| ``lookout.algo``, ``lookout.value_output`` | the algorithm (rl-zoo3's name) and what ``value`` is (``"V(s)"``, ``"min Q(s, pi(s))"``, ...) |
 | ``lookout.inputs``, ``lookout.outputs`` | JSON lists of the graph's input and output names |
 | ``lookout.protocol_version`` | the wire protocol version of the learner that exported |
 | ``lookout.dt_s``, ``lookout.config_toml`` | control period and resolved simulation config, when the run recorded them |
@@ -42,8 +49,10 @@ back to ``args.profile`` and then ``"default"``) or from the ``env_spec`` argume
 
 Before :func:`export` returns it runs the file on random observations with onnxruntime (or,
 when that is not installed, ``onnx.reference``) and compares with ``model.predict(...,
-deterministic=True)`` and ``policy.predict_values``: a difference above ``atol`` (1e-5) is an
-:class:`ExportError`, and the file is removed.
+deterministic=True)`` and the critic: an action further than ``atol`` (1e-5) from torch's, or a
+value further than ``atol + value_rtol * |value|`` (``value_rtol`` 1e-5, about 80 float32 ulps:
+returns in the thousands differ by float32 rounding alone) is an :class:`ExportError`, and the
+file is removed.
 """
 
 from __future__ import annotations
@@ -59,6 +68,7 @@ from typing import Any
 
 import numpy as np
 
+from lookout.commands.algos import Algo, algo_of_record
 from lookout.commands.options import Command, option
 from lookout.wire.errors import LookoutError
 
@@ -70,8 +80,10 @@ EXPORT_FORMAT = "1"
 ACTION_OUTPUT = "clip(mean)"
 #: The ONNX opset of the exported graph.
 OPSET = 17
-#: Largest allowed difference between ONNX and torch outputs.
+#: Largest allowed |ONNX - torch| of an action (bounded by the box), and the value's floor.
 PARITY_ATOL = 1e-5
+#: Largest allowed |ONNX - torch| of a value relative to its magnitude (float32 rounding grows with it).
+PARITY_VALUE_RTOL = 1e-5
 #: The spec keys an export cannot do without.
 REQUIRED_SPEC_KEYS = ("preset", "obs_parts", "obs_dim", "action_dim")
 
@@ -90,8 +102,10 @@ class ExportArgs:
     """Where the ONNX file goes."""
     samples: int = option(256, "random observations of the parity check")
     """Random observations of the parity check."""
-    atol: float = option(PARITY_ATOL, "largest accepted |onnx - torch|")
-    """Largest allowed |ONNX - torch| on any output."""
+    atol: float = option(PARITY_ATOL, "largest accepted |onnx - torch| of an action (and the value's floor)")
+    """Largest allowed |ONNX - torch| of an action, and the absolute floor of the value's tolerance."""
+    value_rtol: float = option(PARITY_VALUE_RTOL, "largest accepted |onnx - torch| of a value, relative to |value|")
+    """Largest allowed |ONNX - torch| of a value relative to its magnitude (on top of ``atol``)."""
     seed: int = 0
     """Seed of the parity check's random observations."""
 
@@ -107,7 +121,8 @@ class ExportResult:
     checker: str
     """``"onnxruntime"`` or ``"onnx.reference"``."""
     max_abs_diff: dict[str, float] = field(default_factory=dict)
-    """Largest |ONNX - torch| per output over the parity observations."""
+    """Largest |ONNX - torch| per output over the parity observations (``value_rel``: of the
+    value relative to max(|value|, 1))."""
 
 
 # --------------------------------------------------------------------------- inputs
@@ -170,8 +185,57 @@ def _part(part: Any) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- the graph
-def _exportable_policy(policy, input_names: list[str]):
-    """A torch module ``(*inputs) -> (action, value)`` equal to SB3's deterministic predict."""
+def _exportable_policy(model, algorithm: Algo, input_names: list[str]):
+    """A torch module ``(*inputs) -> (action, value)`` equal to SB3's deterministic predict
+    and the algorithm's critic; raises for a recurrent policy, naming why."""
+    if algorithm.recurrent:
+        raise ExportError(
+            f"cannot export a {algorithm.cls} ({algorithm.name}) policy: it carries an LSTM state from step to step, "
+            "so the graph would need hidden- and cell-state inputs and outputs that lookout-deploy does not feed "
+            "(it runs observation -> action); evaluate it with `lookout eval`, or train a feed-forward algorithm"
+        )
+    if algorithm.off_policy:
+        return _off_policy_graph(model.policy, input_names)
+    return _actor_critic_graph(model.policy, input_names)
+
+
+def critic_value(policy, obs, scaled_action):
+    """An off-policy critic's value of ``scaled_action`` (in [-1, 1]): the minimum over SAC's and
+    TD3's Q-networks, the mean over TQC's quantiles of every critic."""
+    import torch
+
+    q = policy.critic(obs, scaled_action)
+    if isinstance(q, tuple):
+        return torch.min(torch.cat(q, dim=1), dim=1, keepdim=True).values
+    return q.mean(dim=(1, 2)).unsqueeze(1)
+
+
+def _off_policy_graph(policy, input_names: list[str]):
+    """SAC, TQC: tanh of the Gaussian's mean; TD3: the actor; rescaled to the box and clipped."""
+    import torch
+
+    class DeterministicActor(torch.nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.policy = policy
+            self.register_buffer("low", torch.as_tensor(policy.action_space.low, dtype=torch.float32))
+            self.register_buffer("high", torch.as_tensor(policy.action_space.high, dtype=torch.float32))
+
+        def forward(self, *inputs):
+            obs = inputs[0] if input_names == ["obs"] else dict(zip(input_names, inputs))
+            actor = self.policy.actor
+            if hasattr(actor, "get_action_dist_params"):
+                scaled = torch.tanh(actor.get_action_dist_params(obs)[0])
+            else:
+                scaled = actor(obs)
+            action = self.low + 0.5 * (scaled + 1.0) * (self.high - self.low)
+            return torch.max(torch.min(action, self.high), self.low), critic_value(self.policy, obs, scaled)
+
+    return DeterministicActor().eval()
+
+
+def _actor_critic_graph(policy, input_names: list[str]):
+    """PPO, A2C, TRPO: the Gaussian's mean, clipped, and the value head."""
     import torch
     from stable_baselines3.common.distributions import DiagGaussianDistribution, StateDependentNoiseDistribution
     from stable_baselines3.common.policies import BaseModel
@@ -241,6 +305,7 @@ def onnx_metadata(model, spec: Mapping, input_names: list[str], checkpoint: Path
     from lookout.wire.codec import PROTOCOL_VERSION
 
     space = model.action_space
+    algorithm = algo_of_record(record)
     meta = {
         "lookout.export_format": EXPORT_FORMAT,
         "lookout.preset": str(spec["preset"]),
@@ -252,6 +317,8 @@ def onnx_metadata(model, spec: Mapping, input_names: list[str], checkpoint: Path
         "lookout.action_low": repr(float(np.min(space.low))),
         "lookout.action_high": repr(float(np.max(space.high))),
         "lookout.action_output": ACTION_OUTPUT,
+        "lookout.algo": algorithm.name,
+        "lookout.value_output": algorithm.value_output,
         "lookout.inputs": json.dumps(input_names),
         "lookout.outputs": json.dumps(["action", "value"]),
         "lookout.protocol_version": str(PROTOCOL_VERSION),
@@ -310,17 +377,26 @@ def _runner(path: Path):
 
 
 def torch_outputs(model, obs) -> tuple[np.ndarray, np.ndarray]:
-    """SB3's own answers: ``predict(obs, deterministic=True)`` and ``predict_values``."""
+    """SB3's own answers: ``predict(obs, deterministic=True)`` and the critic's value
+    (``predict_values``, or :func:`critic_value` of the deterministic action)."""
     import torch
 
     action, _ = model.predict(obs, deterministic=True)
-    obs_tensor, _ = model.policy.obs_to_tensor(obs)
+    policy = model.policy
+    obs_tensor, _ = policy.obs_to_tensor(obs)
     with torch.no_grad():
-        value = model.policy.predict_values(obs_tensor).cpu().numpy()
-    return np.asarray(action, np.float32), value.astype(np.float32)
+        if hasattr(policy, "predict_values"):
+            value = policy.predict_values(obs_tensor)
+        else:
+            value = critic_value(policy, obs_tensor, policy._predict(obs_tensor, deterministic=True))
+    return np.asarray(action, np.float32), value.cpu().numpy().astype(np.float32)
 
 
-def _check_parity(path: Path, model, input_names: list[str], samples: int, seed: int, atol: float) -> tuple[str, dict]:
+def _check_parity(
+    path: Path, model, input_names: list[str], samples: int, seed: int, atol: float, value_rtol: float,
+) -> tuple[str, dict]:
+    """Actions within ``atol``; values within ``atol + value_rtol * |value|``; a batch of one as
+    the batch's first row. Raises naming the largest differences."""
     obs = random_observations(model.observation_space, samples, seed)
     feeds = {"obs": obs} if input_names == ["obs"] else dict(obs)
     name, run = _runner(path)
@@ -328,15 +404,27 @@ def _check_parity(path: Path, model, input_names: list[str], samples: int, seed:
     want_action, want_value = torch_outputs(model, obs)
     first = {k: v[:1] for k, v in feeds.items()}
     one_action, one_value = run(first)
+    value_diff = np.abs(onnx_value - want_value)
     diffs = {
         "action": float(np.max(np.abs(onnx_action - want_action))),
-        "value": float(np.max(np.abs(onnx_value - want_value))),
-        "batch1": float(max(np.max(np.abs(one_action - onnx_action[:1])), np.max(np.abs(one_value - onnx_value[:1])))),
+        "value": float(np.max(value_diff)),
+        "value_rel": float(np.max(value_diff / np.maximum(np.abs(want_value), 1.0))),
+        "batch1_action": float(np.max(np.abs(one_action - onnx_action[:1]))),
     }
-    if not all(np.isfinite(v) and v <= atol for v in diffs.values()):
+    problems = []
+    if not (np.isfinite(diffs["action"]) and diffs["action"] <= atol and diffs["batch1_action"] <= atol):
+        problems.append(f"actions differ by up to {max(diffs['action'], diffs['batch1_action']):.3g} (atol {atol:g})")
+    for what, got, want in (("values", onnx_value, want_value), ("batch-of-one values", one_value, onnx_value[:1])):
+        excess = np.abs(got - want) - (atol + value_rtol * np.abs(want))
+        if not np.all(np.isfinite(got)) or np.any(excess > 0):
+            worst = int(np.argmax(excess))
+            problems.append(
+                f"{what} differ by up to {float(np.abs(got - want).flat[worst]):.3g} at |value| {float(np.abs(want).flat[worst]):.3g} "
+                f"(tolerance atol {atol:g} + value_rtol {value_rtol:g} x |value|)"
+            )
+    if problems:
         raise ExportError(
-            f"the exported policy does not match torch ({name}, {samples} random observations): "
-            f"max |diff| {diffs} exceeds {atol}"
+            f"the exported policy does not match torch ({name}, {samples} random observations): " + "; ".join(problems)
         )
     return name, diffs
 
@@ -349,6 +437,7 @@ def export(
     env_spec: Mapping | None = None,
     samples: int = 256,
     atol: float = PARITY_ATOL,
+    value_rtol: float = PARITY_VALUE_RTOL,
     seed: int = 0,
 ) -> ExportResult:
     """Exports the checkpoint of a run folder (or a checkpoint ``.zip``) to ``out_path`` as ONNX,
@@ -360,14 +449,14 @@ def export(
     """
     import onnx
     import torch
-    from stable_baselines3 import PPO
 
     checkpoint, record = resolve_checkpoint(run_or_checkpoint)
     spec = env_spec_of(record, env_spec)
-    model = PPO.load(checkpoint, device="cpu")
+    algorithm = algo_of_record(record)
+    model = algorithm.load_class().load(checkpoint, device="cpu")
     input_names = _input_names(model.observation_space)
     _check_spaces(model, spec, input_names)
-    module = _exportable_policy(model.policy, input_names)
+    module = _exportable_policy(model, algorithm, input_names)
     example = random_observations(model.observation_space, 1, seed)
     args = (torch.as_tensor(example),) if input_names == ["obs"] else tuple(torch.as_tensor(example[k]) for k in input_names)
     out = Path(out_path)
@@ -391,18 +480,18 @@ def export(
     onnx.checker.check_model(graph)
     onnx.save(graph, str(out))
     try:
-        checker, diffs = _check_parity(out, model, input_names, samples, seed, atol)
+        checker, diffs = _check_parity(out, model, input_names, samples, seed, atol, value_rtol)
     except BaseException:
         out.unlink(missing_ok=True)
         raise
-    log.info(">> [export] %s -> %s (%s, max |diff| %.2g)", checkpoint, out, checker, max(diffs.values()))
+    log.info(">> [export] %s -> %s (%s, max |diff| action %.2g, value %.2g = %.2g relative)", checkpoint, out, checker, diffs["action"], diffs["value"], diffs["value_rel"])
     return ExportResult(path=out, metadata=metadata, checker=checker, max_abs_diff=diffs)
 
 
 def run_export(args: ExportArgs) -> int:
     """``lookout export RUN --out FILE``: exports, prints a summary, returns the exit code."""
     try:
-        result = export(args.run, args.out, samples=args.samples, atol=args.atol, seed=args.seed)
+        result = export(args.run, args.out, samples=args.samples, atol=args.atol, value_rtol=args.value_rtol, seed=args.seed)
     except ExportError as err:
         print(f">> [export] error: {err}", file=sys.stderr)
         return 1
@@ -410,7 +499,8 @@ def run_export(args: ExportArgs) -> int:
     print(
         f">> [export] wrote {result.path}: preset {meta['lookout.preset']} ({meta['lookout.profile']}), "
         f"{meta['lookout.obs_dim']} observation values -> {meta['lookout.action_dim']} actions; "
-        f"parity vs torch ({result.checker}): max |diff| {max(result.max_abs_diff.values()):.2g}"
+        f"{meta['lookout.algo']}; parity vs torch ({result.checker}): max |diff| action {result.max_abs_diff['action']:.2g}, "
+        f"value {result.max_abs_diff['value']:.2g} ({result.max_abs_diff['value_rel']:.2g} relative)"
     )
     return 0
 

@@ -1,9 +1,12 @@
-"""``lookout train``: PPO (Stable-Baselines3) on the Rust workers through one ``ZenohVecEnv``.
+"""``lookout train``: PPO (or another SB3 / sb3-contrib algorithm, ``--algo``) on the Rust
+workers through one ``ZenohVecEnv``.
 
-Reads top to bottom: resolve the PPO preset, find workers (or start local ones), build the
-model (or resume one), learn with checkpoints and a timing split, save the model and a run
-record. A run folder ``runs/<env>__<preset>__<seed>__<timestamp>/`` holds ``run.json`` (the
-full configuration and versions), ``tb/`` (tensorboard), ``checkpoints/`` and ``model.zip``.
+Reads top to bottom: resolve the hyperparameters (the PPO preset, or an rl-zoo3-format file:
+:mod:`lookout.commands.algos`), find workers (or start local ones), build the model (or resume
+one), learn with checkpoints and a timing split, save the model and a run record. A run folder
+``runs/<env>__<preset or algo>__<seed>__<timestamp>/`` holds ``run.json`` (the full
+configuration and versions), ``tb/`` (tensorboard), ``checkpoints/`` (``<algo>_<steps>_steps.zip``,
+and for off-policy algorithms the replay buffer beside each) and ``model.zip``.
 """
 
 from __future__ import annotations
@@ -11,6 +14,7 @@ from __future__ import annotations
 import json
 import logging
 import platform
+import sys
 import time
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -18,6 +22,8 @@ from pathlib import Path
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
 from lookout.client.local_workers import open_vec_env
+from lookout.client.sim_presets import gym_id
+from lookout.commands.algos import ALGOS, AlgoError, Hyperparams, algo, algo_of_record, hyperparams
 from lookout.commands.options import Command, ZenohOptions, count, file_text, option
 from lookout.commands.ppo_presets import PpoPreset
 from lookout.commands.ppo_presets import preset as ppo_preset
@@ -38,8 +44,12 @@ class TrainArgs(ZenohOptions):
     """Run seed: PPO's and the simulation's."""
     preset: str = option("thesis", "PPO hyperparameters", choices=["thesis", "fast"])
     """PPO preset: ``thesis`` (table 5.3) or ``fast`` (wall time on a small CPU)."""
+    algo: str = option("ppo", "learning algorithm (rl-zoo3's names; ppo_lstm is RecurrentPPO)", choices=list(ALGOS))
+    """Learning algorithm, one of :data:`lookout.commands.algos.ALGOS`."""
+    hyperparams: Path | None = option(None, "rl-zoo3-format YAML of hyperparameters (default: lookout/zoo/<algo>.yml; ppo: --preset)")
+    """rl-zoo3-format hyperparameter file (default: the shipped one; ``ppo`` without it: ``preset``)."""
     net_arch: list[int] | None = None
-    """Hidden layer sizes of the policy and of the value MLP (default: the preset's 64-64)."""
+    """Hidden layer sizes of the policy and of the value MLP (default: the preset's 64-64; PPO presets only)."""
     profile: str = option("default", "simulation profile", choices=["default", "reference"])
     """Simulation profile: ``default`` (thesis) or ``reference`` (the author's code)."""
     env_overrides: str | None = option(None, "TOML/YAML file of simulation overrides", type=file_text)
@@ -108,6 +118,20 @@ class TimingCallback(BaseCallback):
         }
 
 
+def uses_ppo_preset(args: TrainArgs) -> bool:
+    """PPO without a hyperparameter file trains with the PPO preset (``--preset``)."""
+    return args.algo == "ppo" and args.hyperparams is None
+
+
+def resolved_hyperparams(args: TrainArgs) -> Hyperparams | None:
+    """The rl-zoo3 entry of the run's algorithm and env, or None for a PPO preset run."""
+    if uses_ppo_preset(args):
+        return None
+    if args.net_arch:
+        raise AlgoError("--net-arch sizes the PPO presets; with --algo or --hyperparams set policy_kwargs in the file")
+    return hyperparams(args.algo, gym_id(args.env), args.hyperparams)
+
+
 def resolved_ppo(args: TrainArgs) -> PpoPreset:
     """The PPO preset with the run's own network size."""
     ppo = ppo_preset(args.preset)
@@ -115,8 +139,9 @@ def resolved_ppo(args: TrainArgs) -> PpoPreset:
 
 
 def run_name(args: TrainArgs) -> str:
-    """``<env>__<preset>__<seed>__<timestamp>`` unless given."""
-    return args.run_name or f"{args.env}__{args.preset}__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}"
+    """``<env>__<preset or algo>__<seed>__<timestamp>`` unless given."""
+    label = args.preset if uses_ppo_preset(args) else args.algo
+    return args.run_name or f"{args.env}__{label}__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}"
 
 
 def versions() -> dict:
@@ -143,31 +168,49 @@ def versions() -> dict:
     }
 
 
-def build_model(args: TrainArgs, venv, run_dir: Path):
-    """A new PPO model, or the one in ``args.resume`` attached to ``venv``."""
+def replay_buffer_path(checkpoint: Path, algo_name: str) -> Path:
+    """Where the replay buffer of an off-policy checkpoint lies: ``replay_buffer.pkl`` beside
+    ``model.zip``, ``<algo>_replay_buffer_<n>_steps.pkl`` beside ``<algo>_<n>_steps.zip``."""
+    if checkpoint.name == "model.zip":
+        return checkpoint.with_name("replay_buffer.pkl")
+    return checkpoint.with_name(checkpoint.name.replace(f"{algo_name}_", f"{algo_name}_replay_buffer_", 1)).with_suffix(".pkl")
+
+
+def build_model(args: TrainArgs, venv, run_dir: Path, hp: Hyperparams | None):
+    """A new model of ``args.algo``, or the one in ``args.resume`` attached to ``venv``."""
     from gymnasium import spaces
-    from stable_baselines3 import PPO
 
+    algorithm = algo(args.algo)
+    cls = algorithm.load_class()
     if args.resume is not None:
-        return PPO.load(args.resume, env=venv, device=args.device, tensorboard_log=str(run_dir / "tb"))
+        from lookout.commands.export import resolve_checkpoint
+
+        checkpoint, record = resolve_checkpoint(args.resume)
+        trained = algo_of_record(record).name if record else args.algo
+        if trained != args.algo:
+            raise AlgoError(f"--resume {args.resume} was trained with --algo {trained}; pass --algo {trained}")
+        model = cls.load(checkpoint, env=venv, device=args.device, tensorboard_log=str(run_dir / "tb"))
+        if algorithm.off_policy:
+            buffer = replay_buffer_path(checkpoint, args.algo)
+            if buffer.is_file():
+                model.load_replay_buffer(buffer)
+            else:
+                log.warning(">> [train] %s has no replay buffer beside it (%s): resuming with an empty one", checkpoint, buffer.name)
+        return model
+    common = dict(seed=args.seed, device=args.device, tensorboard_log=str(run_dir / "tb"), verbose=0)
+    if hp is not None:
+        return cls(hp.policy, venv, **common, **hp.algo_kwargs(venv.action_space.shape[0]))
     policy = "MultiInputPolicy" if isinstance(venv.observation_space, spaces.Dict) else "MlpPolicy"
-    return PPO(
-        policy,
-        venv,
-        seed=args.seed,
-        device=args.device,
-        tensorboard_log=str(run_dir / "tb"),
-        verbose=0,
-        **resolved_ppo(args).ppo_kwargs(),
-    )
+    return cls(policy, venv, **common, **resolved_ppo(args).ppo_kwargs())
 
 
-def write_record(run_dir: Path, args: TrainArgs, venv, timing: TimingCallback | None, extra: dict) -> None:
-    """``run.json``: arguments, PPO preset, env spec, versions, timings."""
+def write_record(run_dir: Path, args: TrainArgs, venv, hp: Hyperparams | None, timing: TimingCallback | None, extra: dict) -> None:
+    """``run.json``: arguments, PPO preset or rl-zoo3 hyperparameters, env spec, versions, timings."""
+    hyper = {"ppo": resolved_ppo(args).record()} if hp is None else {"hyperparams": {"source": hp.source, **hp.entry}}
     record = {
         "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
-        "ppo": resolved_ppo(args).record(),
-        "env_spec": asdict(venv.spec),
+        **hyper,
+        "env_spec": asdict(venv.env_spec),
         "versions": versions(),
         "timing": timing.summary() if timing else None,
         **extra,
@@ -177,7 +220,8 @@ def write_record(run_dir: Path, args: TrainArgs, venv, timing: TimingCallback | 
 
 def train(args: TrainArgs) -> Path:
     """Trains and returns the run folder."""
-    num_envs = args.envs or ppo_preset(args.preset).num_envs
+    hp = resolved_hyperparams(args)
+    num_envs = args.envs or (ppo_preset(args.preset).num_envs if hp is None else hp.n_envs or 1)
     run_dir = args.runs_dir / run_name(args)
     (run_dir / "checkpoints").mkdir(parents=True, exist_ok=True)
     venv, workers = open_vec_env(
@@ -194,13 +238,15 @@ def train(args: TrainArgs) -> Path:
         discover_timeout_s=args.discover_timeout_s,
     )
     try:
-        model = build_model(args, venv, run_dir)
+        model = build_model(args, venv, run_dir, hp)
+        off_policy = algo(args.algo).off_policy
         timing = TimingCallback()
-        write_record(run_dir, args, venv, None, {"status": "running"})
+        write_record(run_dir, args, venv, hp, None, {"status": "running"})
         checkpoints = CheckpointCallback(
             save_freq=max(1, args.checkpoint_every // num_envs),
             save_path=str(run_dir / "checkpoints"),
-            name_prefix="ppo",
+            name_prefix=args.algo,
+            save_replay_buffer=off_policy,
         )
         started = time.perf_counter()
         model.learn(
@@ -208,15 +254,18 @@ def train(args: TrainArgs) -> Path:
             callback=CallbackList([timing, checkpoints]),
             progress_bar=args.progress,
             reset_num_timesteps=args.resume is None,
-            tb_log_name="ppo",
+            tb_log_name=args.algo,
         )
         wall_s = time.perf_counter() - started
         model.save(run_dir / "model.zip")
+        if off_policy:
+            model.save_replay_buffer(replay_buffer_path(run_dir / "model.zip", args.algo))
         steps_done = model.num_timesteps
         write_record(
             run_dir,
             args,
             venv,
+            hp,
             timing,
             {"status": "done", "wall_s": wall_s, "num_timesteps": steps_done, "env_steps_per_s": steps_done / wall_s},
         )
@@ -229,9 +278,13 @@ def train(args: TrainArgs) -> Path:
 
 
 def run(args: TrainArgs) -> int:
-    """``lookout train``: trains and prints the run folder."""
-    print(train(args))
+    """``lookout train``: trains and prints the run folder; 2 on hyperparameters it cannot use."""
+    try:
+        print(train(args))
+    except AlgoError as err:
+        print(f">> [train] error: {err}", file=sys.stderr)
+        return 2
     return 0
 
 
-COMMAND = Command("train", "train a head policy with PPO on the workers", TrainArgs, run)
+COMMAND = Command("train", "train a head policy with PPO (or --algo) on the workers", TrainArgs, run)

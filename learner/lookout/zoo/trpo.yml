@@ -1,0 +1,53 @@
+# rl-zoo3 hyperparameters of TRPO (sb3-contrib) with the thesis' network and discounting for the lookout presets.
+# `default` serves every vector-observation preset (rl-zoo3 falls back to it); the `_maps`
+# presets observe a Dict (vector + occupancy maps) and take MultiInputPolicy.
+#   python -m rl_zoo3.train --algo trpo --env lookout/PatternBase-v0 --gym-packages lookout \
+#       --conf-file "$(python -m lookout.zoo trpo)"
+#   lookout train --algo trpo                 # this file is lookout train's default for trpo
+default: &default
+  n_envs: 8
+  n_timesteps: !!float 5e6
+  policy: MlpPolicy
+  n_steps: 1024
+  batch_size: 256
+  learning_rate: !!float 1e-3
+  gamma: 0.99
+  gae_lambda: 0.95
+  target_kl: 0.01
+  policy_kwargs: "dict(net_arch=dict(pi=[64, 64], vf=[64, 64]), activation_fn=nn.ReLU)"
+lookout/PatternBaseMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
+lookout/PatternHistoryMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
+lookout/PatternDemoMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
+lookout/PositionBaseMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
+lookout/PositionHistoryMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
+lookout/PositionDemoMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
+lookout/VelocityBaseMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
+lookout/VelocityHistoryMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
+lookout/VelocityDemoMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
+lookout/AbsoluteBaseMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
+lookout/AbsoluteHistoryMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
+lookout/AbsoluteDemoMaps-v0:
+  <<: *default
+  policy: MultiInputPolicy
