@@ -87,3 +87,39 @@ def test_render_returns_an_rgb_frame(env_kwargs):
         assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     finally:
         env.close()
+
+
+def run_python(code: str) -> str:
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-W", "error", "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip()
+
+
+@pytest.mark.filterwarnings("error")
+def test_import_lookout_registers_every_id_idempotently_without_torch():
+    out = run_python(
+        "import sys, gymnasium as gym\n"
+        "assert not any(i.startswith('lookout/') for i in gym.registry)\n"
+        "import lookout\n"
+        "from lookout.client.gym_env import register_envs\n"
+        "register_envs(); register_envs()\n"
+        "ids = [i for i in gym.registry if i.startswith('lookout/')]\n"
+        "print(len(ids), 'torch' in sys.modules, 'stable_baselines3' in sys.modules)\n"
+    )
+    assert out == f"{len(PRESETS)} False False"
+
+
+def test_the_module_colon_id_form_makes_the_env_in_a_fresh_interpreter(env_kwargs):
+    ns, connect = env_kwargs["namespace"], env_kwargs["connect"]
+    out = run_python(
+        "import gymnasium as gym\n"
+        "assert 'lookout/PatternBase-v0' not in gym.registry\n"
+        f"env = gym.make('lookout:lookout/PatternBase-v0', namespace={ns!r}, connect={connect!r}, multicast=False, local_workers=0)\n"
+        "obs, _ = env.reset(seed=0)\n"
+        "print(env.spec.id, obs.shape)\n"
+        "env.close()\n"
+    )
+    assert out == "lookout/PatternBase-v0 (18,)"
