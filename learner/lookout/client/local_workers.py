@@ -17,6 +17,7 @@ import shutil
 import signal
 import socket
 import subprocess
+import sysconfig
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,8 +43,10 @@ def repo_root() -> Path | None:
 
 
 def find_worker_binary(build: bool = True) -> Path:
-    """The worker binary: ``$LOOKOUT_WORKER``, the checkout's release build, one on ``PATH``,
-    or (with ``build``) a fresh ``cargo build --release`` of the checkout."""
+    """The worker binary: ``$LOOKOUT_WORKER``, the checkout's release build, the one the
+    ``lookout-worker`` wheel installed beside this Python (its environment's ``bin/``, found
+    also when that is not on ``PATH``), one on ``PATH``, or (with ``build``) a fresh
+    ``cargo build --release`` of the checkout."""
     explicit = os.environ.get(WORKER_ENV_VAR)
     if explicit:
         path = Path(explicit)
@@ -52,6 +55,7 @@ def find_worker_binary(build: bool = True) -> Path:
         return path
     root = repo_root()
     candidates = [root / "target" / "release" / WORKER_BINARY] if root else []
+    candidates.append(Path(sysconfig.get_path("scripts")) / WORKER_BINARY)
     on_path = shutil.which(WORKER_BINARY)
     candidates += [Path(on_path)] if on_path else []
     for candidate in candidates:
@@ -66,8 +70,8 @@ def find_worker_binary(build: bool = True) -> Path:
         )
         return root / "target" / "release" / WORKER_BINARY
     raise WorkerBinaryNotFound(
-        f"no {WORKER_BINARY} found: build it with `cargo build --release` in the lookout checkout, "
-        f"put it on PATH, or set ${WORKER_ENV_VAR}"
+        f"no {WORKER_BINARY} found: pip install the lookout-worker wheel (make wheels; pip install 'lookout[worker]'), "
+        f"build it with `cargo build --release` in the lookout checkout, put it on PATH, or set ${WORKER_ENV_VAR}"
     )
 
 
