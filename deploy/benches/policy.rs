@@ -17,7 +17,7 @@ const MODEL: &str = concat!(
 );
 
 fn policy(c: &mut Criterion) {
-    let spec = EnvSpecLike::for_preset("position_history", Profile::Default).unwrap();
+    let spec = EnvSpecLike::for_preset("position_history", Profile::Thesis).unwrap();
     let mut policy = Policy::load(MODEL, &spec).unwrap();
     let obs: Vec<f32> = (0..spec.obs_dim()).map(|i| (i as f32 * 0.37) % 1.0).collect();
     c.bench_function("policy_act_mlp_64x64", |b| {

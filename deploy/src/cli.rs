@@ -51,7 +51,7 @@ pub struct ModelArgs {
     /// Simulation preset [default: the model's].
     #[arg(long, value_name = "PRESET")]
     pub env: Option<String>,
-    /// Simulation profile, `default` or `reference` [default: the model's].
+    /// Simulation profile, `thesis` (alias `default`), `game` or `reference` [default: the model's].
     #[arg(long)]
     pub profile: Option<Profile>,
     /// The TOML/YAML overrides the training run used (`lookout train --env-overrides`).

@@ -24,11 +24,11 @@
 //! use lookout_sim::Profile;
 //!
 //! let model = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/position_history.onnx");
-//! let spec = EnvSpecLike::for_preset("position_history", Profile::Default)?;
+//! let spec = EnvSpecLike::for_preset("position_history", Profile::Thesis)?;
 //! let mut policy = Policy::load(model, &spec)?;
 //! let action = policy.act(&vec![0.5; spec.obs_dim()])?;
 //! assert!(action.len() == 2 && action.iter().all(|a| (-1.0..=1.0).contains(a)));
-//! assert!(Policy::load(model, &EnvSpecLike::for_preset("position_base", Profile::Default)?).is_err());
+//! assert!(Policy::load(model, &EnvSpecLike::for_preset("position_base", Profile::Thesis)?).is_err());
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![deny(missing_docs)]

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use lookout_proto::PROTOCOL_VERSION;
-use lookout_sim::{ConfigFile, ConfigFormat};
+use lookout_sim::{ConfigFile, ConfigFormat, Profile};
 use serde::Deserialize;
 use serde_json::Value;
 use tract_onnx::pb::ModelProto;
@@ -155,7 +155,8 @@ impl ModelSpec {
                 self.preset
             ));
         }
-        if self.profile != profile {
+        // A profile name the sim accepts names that profile (`default` is `thesis`).
+        if self.profile.parse::<Profile>().ok() != Some(expected.profile()) {
             out.push(format!(
                 "model was trained with profile {}, not {profile}",
                 self.profile
@@ -319,7 +320,7 @@ mod tests {
         let shared = shared_metadata();
         assert_eq!(shared["export_format"], EXPORT_FORMAT);
         assert_eq!(shared["action_output"], ACTION_OUTPUT);
-        let spec = EnvSpecLike::for_preset("position_history", Profile::Default).unwrap();
+        let spec = EnvSpecLike::for_preset("position_history", Profile::Thesis).unwrap();
         let all = props(&spec, "position_history");
         let required: Vec<&str> = shared["required_keys"]
             .as_array()
@@ -342,16 +343,16 @@ mod tests {
 
     #[test]
     fn a_model_of_the_preset_fits() {
-        let spec = EnvSpecLike::for_preset("position_history", Profile::Default).unwrap();
+        let spec = EnvSpecLike::for_preset("position_history", Profile::Thesis).unwrap();
         let model = ModelSpec::from_metadata(&props(&spec, "position_history")).unwrap();
         assert_eq!(model.differences(&spec).unwrap(), Vec::<String>::new());
     }
 
     #[test]
     fn differences_are_named() {
-        let trained = EnvSpecLike::for_preset("position_history", Profile::Default).unwrap();
+        let trained = EnvSpecLike::for_preset("position_history", Profile::Thesis).unwrap();
         let model = ModelSpec::from_metadata(&props(&trained, "position_history")).unwrap();
-        let base = EnvSpecLike::for_preset("position_base", Profile::Default).unwrap();
+        let base = EnvSpecLike::for_preset("position_base", Profile::Thesis).unwrap();
         let text = model.differences(&base).unwrap().join("; ");
         assert!(
             text.contains("model was trained on preset position_history, not position_base"),
@@ -367,7 +368,7 @@ mod tests {
             text.contains("observation.neck_history (model true, deployment false)"),
             "{text}"
         );
-        let pattern = EnvSpecLike::for_preset("pattern_history", Profile::Default).unwrap();
+        let pattern = EnvSpecLike::for_preset("pattern_history", Profile::Thesis).unwrap();
         let text = model.differences(&pattern).unwrap().join("; ");
         assert!(
             text.contains("model outputs 2 action values, preset pattern_history takes 4"),
@@ -377,7 +378,7 @@ mod tests {
 
     #[test]
     fn missing_or_bad_metadata_is_named() {
-        let spec = EnvSpecLike::for_preset("position_base", Profile::Default).unwrap();
+        let spec = EnvSpecLike::for_preset("position_base", Profile::Thesis).unwrap();
         let mut p = props(&spec, "position_base");
         p.remove("lookout.obs_dim");
         let err = ModelSpec::from_metadata(&p).unwrap_err().to_string();

@@ -105,7 +105,7 @@ mod tests {
 
     #[test]
     fn presets_give_the_thesis_spaces() {
-        let base = EnvSpecLike::for_preset("position_base", Profile::Default).unwrap();
+        let base = EnvSpecLike::for_preset("position_base", Profile::Thesis).unwrap();
         assert_eq!(
             (base.obs_dim(), base.action_dim(), base.map_shape()),
             (18, 2, None)
@@ -116,7 +116,7 @@ mod tests {
             (maps.map_shape(), maps.map_len()),
             (Some([2, 60, 90]), 2 * 60 * 90)
         );
-        assert!(EnvSpecLike::for_preset("position_bsae", Profile::Default).is_err());
+        assert!(EnvSpecLike::for_preset("position_bsae", Profile::Thesis).is_err());
     }
 
     #[test]
@@ -124,7 +124,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("o.toml");
         std::fs::write(&path, "[reward]\nball_visible = 2.0\n").unwrap();
-        let spec = EnvSpecLike::with_overrides("position_base", Profile::Default, Some(&path)).unwrap();
+        let spec = EnvSpecLike::with_overrides("position_base", Profile::Thesis, Some(&path)).unwrap();
         assert_eq!(spec.config().reward.ball_visible, 2.0);
     }
 }

@@ -59,7 +59,7 @@ fn deploy_eval_equals_an_evaluation_through_vec_env() {
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(
         (report["preset"].as_str(), report["profile"].as_str()),
-        (Some("position_history"), Some("default"))
+        (Some("position_history"), Some("thesis"))
     );
     assert_eq!(report["seed"], SEED);
 

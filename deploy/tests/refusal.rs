@@ -93,7 +93,7 @@ fn a_run_with_other_simulation_parameters_is_refused() {
     std::fs::write(&overrides, "[reward]\nball_visible = 2.0\n").unwrap();
     let spec = lookout_deploy::spec::EnvSpecLike::with_overrides(
         "position_base",
-        lookout_sim::Profile::Default,
+        lookout_sim::Profile::Thesis,
         Some(&overrides),
     )
     .unwrap();

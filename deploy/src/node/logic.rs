@@ -224,7 +224,7 @@ mod tests {
     const STALE: Duration = Duration::from_millis(300);
 
     fn spec() -> EnvSpecLike {
-        EnvSpecLike::for_preset("position_history", lookout_sim::Profile::Default).unwrap()
+        EnvSpecLike::for_preset("position_history", lookout_sim::Profile::Thesis).unwrap()
     }
 
     fn node() -> HeadNode {

@@ -25,7 +25,7 @@ pub fn fixture() -> PathBuf {
 
 /// The spec of `preset` (default profile).
 pub fn spec(preset: &str) -> EnvSpecLike {
-    EnvSpecLike::for_preset(preset, Profile::Default).unwrap()
+    EnvSpecLike::for_preset(preset, Profile::Thesis).unwrap()
 }
 
 /// The `env_spec` a worker reports for `preset` (what `run.json` records), built from the sim.

@@ -13,7 +13,7 @@ use lookout_sim::VecEnv;
 use nalgebra::Vector2;
 
 fn env_step(c: &mut Criterion, preset: &str) {
-    let cfg = Arc::new(EnvConfig::preset(preset, Profile::Default).unwrap());
+    let cfg = Arc::new(EnvConfig::preset(preset, Profile::Thesis).unwrap());
     let mut env = SoccerEnv::new(cfg, Arc::from(vec![]), 0, 0).unwrap();
     let mut obs = vec![0.0; env.layout().dim()];
     let mut maps = vec![0; env.map_len()];
@@ -59,7 +59,7 @@ fn map_update(c: &mut Criterion) {
 }
 
 fn vector_step(c: &mut Criterion) {
-    let cfg = Arc::new(EnvConfig::preset("pattern_base", Profile::Default).unwrap());
+    let cfg = Arc::new(EnvConfig::preset("pattern_base", Profile::Thesis).unwrap());
     let pool = Arc::new(rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap());
     let indices: Vec<u64> = (0..64).collect();
     let mut v = VecEnv::new(cfg, 0, &indices)

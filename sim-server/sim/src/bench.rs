@@ -113,7 +113,7 @@ mod tests {
     fn reports_consistent_counts() {
         let opts = BenchOptions {
             preset: "pattern_base".into(),
-            profile: Profile::Default,
+            profile: Profile::Thesis,
             envs: 4,
             seconds: 0.05,
             threads: 1,
@@ -128,7 +128,7 @@ mod tests {
     fn unknown_presets_are_refused() {
         let opts = BenchOptions {
             preset: "nope".into(),
-            profile: Profile::Default,
+            profile: Profile::Thesis,
             envs: 1,
             seconds: 0.01,
             threads: 1,

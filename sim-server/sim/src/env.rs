@@ -15,7 +15,9 @@
 //!
 //! ## Rewards
 //! [`crate::reward`]: visibility of the ball and the robots by default, plus the demonstration
-//! term in the Demonstration configurations.
+//! term in the Demonstration configurations. With the detection model on (the `game`
+//! profile) the visibility terms count the objects *detected* this step (phantoms excluded):
+//! an object that whips through a blurred image earns nothing.
 //!
 //! ## Starting State
 //! Motion sources drawn from the episode's random stream, neck at pan 0 and tilt 0, world model
@@ -30,7 +32,8 @@
 //! 1. map the action to joint targets (uses the step counter k);
 //! 2. advance every motion source and draw the pose noise;
 //! 3. drive the neck joints;
-//! 4. visibility and world-model update;
+//! 4. visibility, detections (the detection model of [`crate::detection`] when enabled) and
+//!    the world-model update;
 //! 5. build the observation and the histories, k += 1;
 //! 6. the reward from the state after the step (so its demonstration term uses the advanced
 //!    k, as the reference code does).
@@ -43,14 +46,15 @@ use crate::action::{joint_target, unit_action, JointTarget, Neck};
 use crate::camera::{BasePose, Camera, CameraPose};
 use crate::config::{ActionKind, EnvConfig, EpisodeEnd, FirstObservation};
 use crate::coverage::{CoverageCounts, EpisodeCoverage};
+use crate::detection::{Detector, ObjectClass};
 use crate::field::{clip_to_field, NUM_OBSERVED_ROBOTS, NUM_ROBOTS};
 use crate::maps::FeatureMaps;
-use crate::metrics::{EpisodeAccumulator, EpisodeSummary};
+use crate::metrics::{EpisodeAccumulator, EpisodeSummary, MetricsConfig};
 use crate::motion::{EpisodeMotion, GameLog, GameLogError, Pose2};
 use crate::observation::{ObservationInputs, ObservationLayout};
 use crate::reward::{reward, RewardInputs};
 use crate::rng::{episode_rng, normal, SimRng};
-use crate::world_model::WorldModel;
+use crate::world_model::{Estimate, WorldModel};
 
 /// The outcome of one step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -88,6 +92,10 @@ struct Episode {
     slot_robot: [usize; NUM_OBSERVED_ROBOTS],
     /// Noisy ball position this step, metres.
     ball_m: Vector2<f64>,
+    /// True (noise-free) ball position this step, metres.
+    true_ball_m: Vector2<f64>,
+    /// True (noise-free) robot positions this step, metres; index 0 is the agent.
+    true_robots_m: [Vector2<f64>; NUM_ROBOTS],
     /// Noisy robot poses this step; index 0 is the agent.
     robots: [BasePose; NUM_ROBOTS],
     neck: Neck,
@@ -98,6 +106,11 @@ struct Episode {
     ball_visible: bool,
     /// Visibility per observation slot.
     robot_visible: [bool; NUM_OBSERVED_ROBOTS],
+    /// Whether the ball was detected this step (a phantom excluded); equals `ball_visible`
+    /// without the detection model.
+    ball_detected: bool,
+    /// Detection per observation slot; equals `robot_visible` without the detection model.
+    robot_detected: [bool; NUM_OBSERVED_ROBOTS],
     metrics: EpisodeAccumulator,
 }
 
@@ -106,6 +119,8 @@ pub struct SoccerEnv {
     cfg: Arc<EnvConfig>,
     logs: Arc<[Arc<GameLog>]>,
     camera: Camera,
+    /// The detection model, when enabled.
+    detector: Option<Detector>,
     layout: ObservationLayout,
     /// View history and map channels; present when the observation or the reward needs them.
     maps: Option<FeatureMaps>,
@@ -131,6 +146,10 @@ impl SoccerEnv {
         env_index: u64,
     ) -> Result<Self, GameLogError> {
         let camera = Camera::new(&cfg.camera);
+        let detector = cfg
+            .detection
+            .enabled
+            .then(|| Detector::new(&cfg.detection, camera.intrinsics().fx));
         let layout = ObservationLayout::new(&cfg.observation);
         let needs_maps = cfg.observation.maps.enabled || cfg.reward.uses_coverage();
         let maps = needs_maps.then(|| FeatureMaps::new(&cfg.observation.maps));
@@ -143,6 +162,7 @@ impl SoccerEnv {
             cfg,
             logs,
             camera,
+            detector,
             layout,
             maps,
             coverage,
@@ -172,6 +192,8 @@ impl SoccerEnv {
             k: 0,
             slot_robot,
             ball_m: Vector2::zeros(),
+            true_ball_m: Vector2::zeros(),
+            true_robots_m: [Vector2::zeros(); NUM_ROBOTS],
             robots: [BasePose::default(); NUM_ROBOTS],
             neck,
             previous_neck_n: (0.5, 0.5),
@@ -180,6 +202,8 @@ impl SoccerEnv {
             camera_pose: camera.pose(&BasePose::default(), 0.0, 0.0),
             ball_visible: false,
             robot_visible: [false; NUM_OBSERVED_ROBOTS],
+            ball_detected: false,
+            robot_detected: [false; NUM_OBSERVED_ROBOTS],
             metrics: EpisodeAccumulator::default(),
         };
         let (ball, robots) = episode.motion.current();
@@ -264,6 +288,7 @@ impl SoccerEnv {
         let SoccerEnv {
             cfg,
             camera,
+            detector,
             layout,
             maps,
             coverage,
@@ -276,6 +301,7 @@ impl SoccerEnv {
         let target = joint_target(&cfg.action, action, ep.k, cfg.dt_s, ep.neck.normalised());
         let (ball, robots) = ep.motion.step(&cfg.motion, cfg.dt_s, &mut ep.rng);
         ep.apply_noise(cfg, *orientation_sigma_rad, ball, &robots);
+        let neck_before_rad = (ep.neck.pan_rad, ep.neck.tilt_rad);
         match target {
             JointTarget::Normalised { pan_n, tilt_n } => ep.neck.drive_normalised(pan_n, tilt_n),
             JointTarget::LookAt(point_m) => {
@@ -289,7 +315,9 @@ impl SoccerEnv {
                 ep.neck.drive_rad(pan, tilt);
             }
         }
-        ep.observe(camera, *decay_per_step);
+        let neck_speed_rad_s =
+            Vector2::new(ep.neck.pan_rad - neck_before_rad.0, ep.neck.tilt_rad - neck_before_rad.1).norm() / cfg.dt_s;
+        ep.observe(camera, detector.as_ref(), neck_speed_rad_s, *decay_per_step);
         let view_mean_std = update_view_history(maps.as_mut(), &ep.camera_pose, cfg.reward.uses_coverage());
         if let Some(coverage) = coverage {
             coverage.current.add_view(&ep.camera_pose.fov_polygon());
@@ -299,19 +327,21 @@ impl SoccerEnv {
         ep.previous_neck_n = ep.neck.normalised();
         ep.k += 1;
         let visible_robots = ep.robot_visible.iter().filter(|&&v| v).count();
+        let detected_robots = ep.robot_detected.iter().filter(|&&v| v).count();
         let r = reward(
             &cfg.reward,
             &RewardInputs {
-                ball_visible: ep.ball_visible,
-                visible_robots,
+                ball_visible: ep.ball_detected,
+                visible_robots: detected_robots,
                 world_model: &ep.world_model,
                 view_mean_std,
                 pan_n: ep.neck.normalised().0,
                 t_s: f64::from(ep.k) * cfg.dt_s,
             },
         );
+        let localised = ep.localised(&cfg.metrics);
         ep.metrics
-            .add(r, &ep.world_model, ep.ball_visible, visible_robots);
+            .add(r, &ep.world_model, ep.ball_visible, visible_robots, localised);
         let over = ep.k >= cfg.episode_steps;
         StepOutcome {
             reward: r,
@@ -392,6 +422,10 @@ impl Episode {
         ball: Vector2<f64>,
         robots: &[Pose2; NUM_ROBOTS],
     ) {
+        self.true_ball_m = ball;
+        for (true_m, truth) in self.true_robots_m.iter_mut().zip(robots) {
+            *true_m = truth.position_m;
+        }
         let rng = &mut self.rng;
         let sigma_ball = cfg.noise.ball_position_sigma_m;
         self.ball_m = clip_to_field(ball + Vector2::new(normal(rng), normal(rng)) * sigma_ball);
@@ -416,20 +450,50 @@ impl Episode {
         }
     }
 
-    /// Visibility and the world-model update (SPEC sections 4-5).
-    fn observe(&mut self, camera: &Camera, decay_per_step: f64) {
+    /// Visibility, detections and the world-model update (SPEC sections 4-5, 12.1). Without
+    /// a detector everything in view is detected at its noisy pose and nothing is drawn; with
+    /// one, the draws follow the order of `crate::detection`.
+    fn observe(&mut self, camera: &Camera, detector: Option<&Detector>, neck_speed_rad_s: f64, decay_per_step: f64) {
         self.camera_pose = camera.pose(&self.robots[0], self.neck.pan_rad, self.neck.tilt_rad);
-        self.ball_visible = self.camera_pose.is_visible(self.ball_m);
-        let seen = |visible: bool, p: Vector2<f64>| visible.then_some(p);
-        self.world_model
-            .ball
-            .update(decay_per_step, seen(self.ball_visible, self.ball_m));
+        let pose = &self.camera_pose;
+        let rng = &mut self.rng;
+        let mut detect = |visible: bool, class: ObjectClass, p_m: Vector2<f64>| match (visible, detector) {
+            (false, _) => None,
+            (true, None) => Some(p_m),
+            (true, Some(d)) => d.detect(pose, class, p_m, neck_speed_rad_s, rng),
+        };
+        self.ball_visible = pose.is_visible(self.ball_m);
+        let ball_seen = detect(self.ball_visible, ObjectClass::Ball, self.ball_m);
+        self.ball_detected = ball_seen.is_some();
+        let mut robots_seen = [None; NUM_OBSERVED_ROBOTS];
         for (slot, &robot) in self.slot_robot.iter().enumerate() {
-            let p = Vector2::new(self.robots[robot].x_m, self.robots[robot].y_m);
-            let visible = self.camera_pose.is_visible(p);
-            self.robot_visible[slot] = visible;
-            self.world_model.robots[slot].update(decay_per_step, seen(visible, p));
+            let p_m = Vector2::new(self.robots[robot].x_m, self.robots[robot].y_m);
+            self.robot_visible[slot] = pose.is_visible(p_m);
+            robots_seen[slot] = detect(self.robot_visible[slot], ObjectClass::Robot, p_m);
+            self.robot_detected[slot] = robots_seen[slot].is_some();
         }
+        let phantom = detector.and_then(|d| d.false_positive(pose, rng));
+        self.world_model.ball.update(decay_per_step, ball_seen.or(phantom));
+        for (estimate, seen) in self.world_model.robots.iter_mut().zip(robots_seen) {
+            estimate.update(decay_per_step, seen);
+        }
+    }
+
+    /// Whether the world model's ball and robot estimates are localised this step (SPEC
+    /// section 12.3): confident enough and near the true position.
+    fn localised(&self, cfg: &MetricsConfig) -> (bool, usize) {
+        let is_localised = |estimate: &Estimate, true_m: Vector2<f64>| {
+            estimate.confidence >= cfg.localised_min_confidence
+                && (estimate.position_m - true_m).norm() <= cfg.localised_radius_m
+        };
+        let ball = is_localised(&self.world_model.ball, self.true_ball_m);
+        let robots = self
+            .slot_robot
+            .iter()
+            .zip(&self.world_model.robots)
+            .filter(|(&robot, estimate)| is_localised(estimate, self.true_robots_m[robot]))
+            .count();
+        (ball, robots)
     }
 }
 

@@ -51,6 +51,10 @@ pub struct EvaluationSummary {
     pub ball_visible_fraction: MeanStd,
     /// Mean visible robots per step.
     pub visible_robots: MeanStd,
+    /// Fraction of steps with the ball localised (SPEC section 12.3).
+    pub ball_localised: MeanStd,
+    /// Mean fraction of the robots localised per step (SPEC section 12.3).
+    pub robots_localised: MeanStd,
     /// Episode return.
     pub episode_return: MeanStd,
     /// Mean fraction of the field in view per step ([`CoverageCounts::field_coverage`]), when
@@ -68,6 +72,8 @@ impl EvaluationSummary {
             robot_confidence: field(|e| e.mean_robot_confidence),
             ball_visible_fraction: field(|e| e.ball_visible_fraction),
             visible_robots: field(|e| e.mean_visible_robots),
+            ball_localised: field(|e| e.ball_localised_fraction),
+            robots_localised: field(|e| e.robots_localised_fraction),
             episode_return: field(|e| e.episode_return),
             field_coverage: None,
         }
@@ -94,20 +100,22 @@ pub fn markdown_table<'a>(
     rows: impl IntoIterator<Item = (&'a str, &'a str, &'a EvaluationSummary)>,
 ) -> String {
     let mut out = format!(
-        "| {label_header} | profile | episodes | ball confidence | robot confidence | ball visible | visible robots | field coverage |\n\
-         |---|---|---|---|---|---|---|---|\n"
+        "| {label_header} | profile | episodes | ball confidence | robot confidence | ball localised | robots localised | ball visible | visible robots | field coverage |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n"
     );
     for (label, profile, s) in rows {
         let coverage = s
             .field_coverage
             .map_or("–".to_owned(), |c| format!("{:.3}", c.mean));
         out += &format!(
-            "| {label} | {profile} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.2} | {coverage} |\n",
+            "| {label} | {profile} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {coverage} |\n",
             s.episodes,
             s.ball_confidence.mean,
             s.ball_confidence.std,
             s.robot_confidence.mean,
             s.robot_confidence.std,
+            s.ball_localised.mean,
+            s.robots_localised.mean,
             s.ball_visible_fraction.mean,
             s.visible_robots.mean
         );

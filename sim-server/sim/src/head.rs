@@ -278,9 +278,9 @@ mod tests {
     #[test]
     fn observations_are_the_envs_for_every_variant() {
         for (preset, profile) in [
-            ("position_history", Profile::Default),
-            ("pattern_demo", Profile::Default),
-            ("velocity_base_maps", Profile::Default),
+            ("position_history", Profile::Thesis),
+            ("pattern_demo", Profile::Thesis),
+            ("velocity_base_maps", Profile::Thesis),
             ("absolute_history", Profile::Reference),
             ("position_demo_maps", Profile::Reference),
         ] {
@@ -293,7 +293,7 @@ mod tests {
     #[test]
     fn goals_are_the_envs_joint_targets_for_every_action() {
         for action in ["position", "velocity", "pattern", "absolute"] {
-            for profile in [Profile::Default, Profile::Reference] {
+            for profile in [Profile::Thesis, Profile::Reference] {
                 let mut cfg = EnvConfig::preset(&format!("{action}_history"), profile).unwrap();
                 cfg.joints.motion = JointMotion::Instant;
                 follows_the_env(cfg);
@@ -303,7 +303,7 @@ mod tests {
 
     #[test]
     fn goals_stay_inside_the_joint_range() {
-        let cfg = EnvConfig::preset("position_base", Profile::Default).unwrap();
+        let cfg = EnvConfig::preset("position_base", Profile::Thesis).unwrap();
         let bridge = HeadBridge::new(&cfg);
         let limits = bridge.limits();
         let snapshot = RobotSnapshot {

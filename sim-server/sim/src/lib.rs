@@ -13,7 +13,8 @@
 //! - [`SoccerEnv`], [`VecEnv`]: one environment; N of them on all cores with auto-reset.
 //! - [`config`]: every parameter with unit and default, [`EnvConfig::preset`], [`Profile`]s,
 //!   TOML/YAML overrides ([`ConfigFile`]).
-//! - [`BaselineKind`] and [`evaluate_games`]: entropy sampling, the static scan, random.
+//! - [`BaselineKind`] and [`evaluate_games`]: entropy sampling, the static scan, random,
+//!   track-search.
 //! - [`HeadBridge`]: the same observation and action mapping outside an env, from
 //!   [`RobotSnapshot`]s (the deployed head-behaviour node).
 //! - [`Renderer`] and the [`render`] scene types: top-down pictures.
@@ -22,8 +23,8 @@
 //!
 //! # Inside (private modules)
 //! `field`, `rng` (frame convention, deterministic streams per (seed, env, episode)),
-//! `motion` (generators, game-log player), `camera` (kinematic chain, projection, visibility,
-//! footprint, look-at), `world_model`, `action`, `observation`, `maps`, `reward`, `metrics`,
+//! `motion` (generators, game scenes, game-log player), `camera` (kinematic chain, projection,
+//! visibility, footprint, look-at), `detection` (the `game` profile's detection model), `world_model`, `action`, `observation`, `maps`, `reward`, `metrics`,
 //! `coverage` (the pieces of one step), `env`, `vec_env`, `head`, `baselines`, `served`, and
 //! the tools `bench`, `baseline_report`, `evaluate`.
 //!
@@ -32,7 +33,7 @@
 //! use std::sync::Arc;
 //! use lookout_sim::{EnvConfig, Profile, VecEnv};
 //!
-//! let cfg = Arc::new(EnvConfig::preset("pattern_base", Profile::Default)?);
+//! let cfg = Arc::new(EnvConfig::preset("pattern_base", Profile::Thesis)?);
 //! let mut envs = VecEnv::new(cfg, 0, &[0, 1])?;
 //! envs.step(&[0.0; 8])?; // 2 envs x 4 pattern action values in [-1, 1]
 //! assert_eq!(envs.obs().len(), 2 * 18);
@@ -48,6 +49,7 @@ mod bench;
 mod camera;
 pub mod config;
 mod coverage;
+mod detection;
 mod env;
 mod error;
 mod evaluate;

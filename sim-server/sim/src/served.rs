@@ -334,9 +334,9 @@ mod tests {
 
     #[test]
     fn the_spec_describes_the_envs() {
-        let cfg = Arc::new(EnvConfig::preset("pattern_base_maps", Profile::Default).unwrap());
+        let cfg = Arc::new(EnvConfig::preset("pattern_base_maps", Profile::Thesis).unwrap());
         let envs = VecEnv::new(cfg, 0, &[0]).unwrap();
-        let spec = env_spec(&envs, "pattern_base_maps", Profile::Default);
+        let spec = env_spec(&envs, "pattern_base_maps", Profile::Thesis);
         assert_eq!(spec.obs_dim as usize, envs.obs_dim());
         assert_eq!(spec.obs_parts.iter().map(|p| p.dims).sum::<u32>(), spec.obs_dim);
         assert_eq!(spec.map_len(), envs.map_len());
@@ -345,7 +345,7 @@ mod tests {
             (spec.action_dim, spec.action_low, spec.action_high),
             (4, -1.0, 1.0)
         );
-        assert_eq!(spec.profile, "default");
+        assert_eq!(spec.profile, "thesis");
         let back: EnvConfig = toml::from_str(&spec.config_toml).unwrap();
         assert_eq!(&back, envs.config());
     }

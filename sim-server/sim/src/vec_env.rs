@@ -380,7 +380,7 @@ mod tests {
 
     #[test]
     fn same_seed_same_episode_whatever_the_other_envs() {
-        let cfg = config("position_history", Profile::Default, 50);
+        let cfg = config("position_history", Profile::Thesis, 50);
         let mut alone = VecEnv::new(Arc::clone(&cfg), 11, &[5]).unwrap();
         let mut crowd = VecEnv::new(Arc::clone(&cfg), 11, &[0, 9, 5, 3]).unwrap();
         let mut again = VecEnv::new(Arc::clone(&cfg), 11, &[5]).unwrap();
@@ -403,7 +403,7 @@ mod tests {
 
     #[test]
     fn auto_reset_keeps_the_terminal_observation_and_summary() {
-        let cfg = config("pattern_base", Profile::Default, 30);
+        let cfg = config("pattern_base", Profile::Thesis, 30);
         let mut v = VecEnv::new(cfg, 0, &[0, 1]).unwrap();
         let actions = vec![0.1f32; 2 * v.action_dim()];
         for step in 1..=30 {
@@ -426,7 +426,7 @@ mod tests {
 
     #[test]
     fn serial_and_parallel_steps_agree() {
-        let cfg = config("pattern_base_maps", Profile::Default, 5);
+        let cfg = config("pattern_base_maps", Profile::Thesis, 5);
         let mut parallel = VecEnv::new(Arc::clone(&cfg), 3, &[0, 1, 2]).unwrap();
         let mut serial = VecEnv::new(cfg, 3, &[0, 1, 2]).unwrap().with_parallel_min_envs(4);
         let actions: Vec<f32> = (0..12).map(|i| (i as f32 / 6.0) - 1.0).collect();
@@ -462,7 +462,7 @@ mod tests {
     #[test]
     fn observations_stay_in_bounds_for_every_preset() {
         for preset in preset_names() {
-            for profile in [Profile::Default, Profile::Reference] {
+            for profile in [Profile::Thesis, Profile::Reference] {
                 let mut v = VecEnv::new(config(&preset, profile, 1500), 1, &[0, 1]).unwrap();
                 let a = v.action_dim();
                 let mut rng = episode_rng(2, 0, 0);
@@ -491,7 +491,7 @@ mod tests {
 
     #[test]
     fn a_reopened_slot_continues_its_episode_numbering() {
-        let cfg = config("pattern_base", Profile::Default, 5);
+        let cfg = config("pattern_base", Profile::Thesis, 5);
         let mut original = VecEnv::new(Arc::clone(&cfg), 4, &[2]).unwrap();
         for _ in 0..5 {
             original.step(&[0.0; 4]).unwrap();
@@ -513,7 +513,7 @@ mod tests {
     #[test]
     fn bad_action_batches_are_refused() {
         use lookout_proto::ActionError;
-        let mut v = VecEnv::new(config("position_base", Profile::Default, 10), 0, &[0, 1]).unwrap();
+        let mut v = VecEnv::new(config("position_base", Profile::Thesis, 10), 0, &[0, 1]).unwrap();
         assert!(matches!(
             v.step(&[0.0; 3]),
             Err(SimError::Action(ActionError::Count { expected: 4, got: 3, .. }))
@@ -524,7 +524,7 @@ mod tests {
         ));
         assert!(v.step(&[0.0; 4]).is_ok(), "the env is still usable");
         assert!(matches!(
-            VecEnv::new(config("position_base", Profile::Default, 10), 0, &[]),
+            VecEnv::new(config("position_base", Profile::Thesis, 10), 0, &[]),
             Err(SimError::NoEnvs)
         ));
     }

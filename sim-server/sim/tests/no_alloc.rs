@@ -1,5 +1,6 @@
 //! The hot path allocates nothing: stepping a vector env (without an episode end) makes no
-//! heap allocation on the threads that step it, with or without feature maps. Only the pool's
+//! heap allocation on the threads that step it, with or without feature maps, in the thesis
+//! and the game profile (detection model and game scenes). Only the pool's
 //! threads are counted: the test harness's own threads may allocate while the test runs.
 //!
 //! With one stepping thread the count is exactly zero. With two, rayon's work stealing goes
@@ -45,8 +46,8 @@ unsafe impl GlobalAlloc for CountingAllocator {
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-fn allocations_during_steps(preset: &str, threads: usize, pool_id: usize) -> usize {
-    let cfg = Arc::new(EnvConfig::preset(preset, Profile::Default).unwrap());
+fn allocations_during_steps(preset: &str, profile: Profile, threads: usize, pool_id: usize) -> usize {
+    let cfg = Arc::new(EnvConfig::preset(preset, profile).unwrap());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .start_handler(move |_| POOL_ID.with(|c| c.set(pool_id)));
@@ -79,14 +80,13 @@ const PRESETS: [&str; 4] = [
 #[test]
 fn stepping_allocates_nothing() {
     for (i, preset) in PRESETS.iter().enumerate() {
-        assert_eq!(
-            allocations_during_steps(preset, 1, i + 1),
-            0,
-            "{preset} on one thread"
-        );
+        for (j, profile) in [Profile::Thesis, Profile::Game].into_iter().enumerate() {
+            let n = allocations_during_steps(preset, profile, 1, 2 * i + j + 1);
+            assert_eq!(n, 0, "{preset} ({profile:?}) on one thread");
+        }
     }
     for (i, preset) in PRESETS.iter().enumerate() {
-        let n = allocations_during_steps(preset, 2, PRESETS.len() + i + 1);
+        let n = allocations_during_steps(preset, Profile::Thesis, 2, 2 * PRESETS.len() + i + 1);
         assert!(n <= 16, "{preset} on two threads: {n} allocations in 500 steps");
     }
 }

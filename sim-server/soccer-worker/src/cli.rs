@@ -33,7 +33,7 @@ pub struct Args {
 pub enum Command {
     /// Simulation throughput: env-steps/s in total and per core.
     Bench(BenchArgs),
-    /// The baselines (entropy, static pattern, random) on seeded games.
+    /// The baselines (entropy, static pattern, random, track-search) on seeded games.
     Baselines(BaselinesArgs),
     /// Load on the workers of a namespace: vector steps/s, env steps/s, round-trip latency.
     Loadgen(LoadgenArgs),

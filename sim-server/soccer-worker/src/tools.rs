@@ -26,8 +26,8 @@ pub struct BenchArgs {
     /// Preset to step.
     #[arg(long, default_value = "pattern_base")]
     pub env: String,
-    /// Profile of the preset.
-    #[arg(long, default_value = "default")]
+    /// Profile of the preset: `thesis` (alias `default`), `game` or `reference`.
+    #[arg(long, default_value = "thesis")]
     pub profile: String,
     /// Envs stepped together.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
@@ -77,8 +77,8 @@ pub struct BaselinesArgs {
     /// Preset to evaluate.
     #[arg(long, default_value = "position_base")]
     pub env: String,
-    /// Profile of the preset.
-    #[arg(long, default_value = "default")]
+    /// Profile of the preset: `thesis` (alias `default`), `game` or `reference`.
+    #[arg(long, default_value = "thesis")]
     pub profile: String,
     /// Games per baseline.
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]

@@ -217,7 +217,7 @@ pub(crate) mod tests {
     fn local_envs(envs: u32, overrides: &str) -> VecEnv {
         let cfg = lookout_sim::ConfigFile::parse(overrides, lookout_sim::ConfigFormat::Toml, "overrides")
             .unwrap()
-            .resolve(Some("pattern_base"), Some(Profile::Default))
+            .resolve(Some("pattern_base"), Some(Profile::Thesis))
             .unwrap();
         let indices: Vec<u64> = (0..u64::from(envs)).collect();
         VecEnv::new(Arc::new(cfg), 5, &indices).unwrap()

@@ -6,10 +6,13 @@
 //!   would see the most confidently known objects, minus a movement penalty.
 //! - [`StaticPatternBaseline`]: the Bit-Bots head scan pattern through 8 keyframes.
 //! - [`RandomBaseline`]: uniform actions, the floor every learned policy must beat.
+//! - [`TrackSearchBaseline`]: looks at a confident ball, runs the scan pattern otherwise (SPEC
+//!   section 12.4), what a learned policy has to beat to be worth deploying.
 
 mod entropy;
 mod random;
 mod static_pattern;
+mod track_search;
 
 use std::sync::Arc;
 
@@ -19,6 +22,7 @@ pub use entropy::EntropyBaseline;
 pub use random::RandomBaseline;
 pub use static_pattern::StaticPatternBaseline;
 
+pub use track_search::TrackSearchBaseline;
 use crate::config::{ActionKind, EnvConfig};
 use crate::env::{EnvView, ObservationOut, SoccerEnv};
 use crate::error::SimError;
@@ -52,14 +56,17 @@ pub enum BaselineKind {
     /// Uniform random actions.
     Random,
 }
+    /// Track a confident ball, search with the scan pattern otherwise.
+    TrackSearch,
 
 impl BaselineKind {
-    /// All baselines, in the thesis' order.
-    pub const ALL: [BaselineKind; 3] = [
+    /// All baselines: the thesis' three in its order, then track-search.
+    pub const ALL: [BaselineKind; 4] = [
         BaselineKind::Entropy,
         BaselineKind::StaticPattern,
         BaselineKind::Random,
     ];
+        BaselineKind::TrackSearch,
 
     /// The baseline's name on the command line.
     pub fn name(self) -> &'static str {
@@ -68,6 +75,7 @@ impl BaselineKind {
             BaselineKind::StaticPattern => "static-pattern",
             BaselineKind::Random => "random",
         }
+            BaselineKind::TrackSearch => "track-search",
     }
 
     /// A fresh policy; `rng` feeds its random draws (entropy sampling, random actions).
@@ -77,6 +85,7 @@ impl BaselineKind {
             BaselineKind::StaticPattern => Box::new(StaticPatternBaseline::new()),
             BaselineKind::Random => Box::new(RandomBaseline::new(rng)),
         }
+            BaselineKind::TrackSearch => Box::new(TrackSearchBaseline::new()),
     }
 }
 
@@ -87,7 +96,10 @@ impl std::str::FromStr for BaselineKind {
         BaselineKind::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| format!("unknown baseline `{s}`; available: entropy, static-pattern, random"))
+            .ok_or_else(|| {
+                let names: Vec<&str> = BaselineKind::ALL.iter().map(|k| k.name()).collect();
+                format!("unknown baseline `{s}`; available: {}", names.join(", "))
+            })
     }
 }
 
@@ -114,7 +126,7 @@ pub fn run_episode(
         let outcome = env.step(&action, out);
         on_step(env);
         if outcome.done() {
-            return env.episode_summary();
+            return Some(env.episode_summary());
         }
     }
 }
@@ -174,7 +186,7 @@ mod tests {
     use crate::config::Profile;
 
     fn short_position_config() -> Arc<EnvConfig> {
-        let mut cfg = EnvConfig::preset("position_base", Profile::Default).unwrap();
+        let mut cfg = EnvConfig::preset("position_base", Profile::Thesis).unwrap();
         cfg.episode_steps = 600;
         Arc::new(cfg)
     }
@@ -228,7 +240,7 @@ mod tests {
 
     #[test]
     fn baselines_refuse_other_action_spaces() {
-        let cfg = Arc::new(EnvConfig::preset("pattern_base", Profile::Default).unwrap());
+        let cfg = Arc::new(EnvConfig::preset("pattern_base", Profile::Thesis).unwrap());
         let err = evaluate_baseline(cfg, BaselineKind::Random, 0, 1).unwrap_err();
         assert!(err.to_string().contains("action.kind"), "{err}");
     }
@@ -241,3 +253,11 @@ mod tests {
         assert!("entropi".parse::<BaselineKind>().is_err());
     }
 }
+
+    #[test]
+    fn names_match_the_shared_table() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../proto/constants/shared.json");
+        let table: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let names: Vec<&str> = BaselineKind::ALL.iter().map(|k| k.name()).collect();
+        assert_eq!(table["baselines"], serde_json::json!(names));
+    }

@@ -39,6 +39,16 @@ impl StaticPatternBaseline {
         Self::default()
     }
 
+    /// At the keyframe nearest the head position `neck_n` (normalised pan, tilt; the first
+    /// of equally near ones), heading to the one after it.
+    pub fn starting_nearest(neck_n: (f64, f64)) -> Self {
+        let distance = |k: &(f64, f64)| (k.0 - neck_n.0).hypot(k.1 - neck_n.1);
+        let index = (0..KEYFRAMES.len())
+            .min_by(|&a, &b| distance(&KEYFRAMES[a]).total_cmp(&distance(&KEYFRAMES[b])))
+            .unwrap_or(0);
+        Self { index, step: 0 }
+    }
+
     /// The keyframe the current segment heads to.
     pub fn next_keyframe_index(&self) -> usize {
         (self.index + 1) % KEYFRAMES.len()
@@ -95,6 +105,13 @@ mod tests {
         let expected: Vec<usize> = (1..=8).map(|i| i % 8).cycle().take(visited.len()).collect();
         assert_eq!(visited, expected);
         assert!(visited.len() >= 16, "two full cycles in 2000 steps");
+    }
+
+    #[test]
+    fn can_start_at_the_keyframe_nearest_the_head() {
+        let mut p = StaticPatternBaseline::starting_nearest((0.9, 0.45));
+        assert_eq!(p.next_keyframe_index(), 3, "starts at (1, 0.5), heads to (0, 0.5)");
+        assert_eq!(p.next_target(), (1.0, 0.5));
     }
 
     #[test]

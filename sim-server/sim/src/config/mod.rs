@@ -1,9 +1,10 @@
 //! Every parameter of one simulated environment, with its unit and default.
 //!
 //! [`EnvConfig`] gathers the sub-configurations (action, observation, reward, camera, joints,
-//! world model, noise, motion, metrics); each is defined in the module it configures and
+//! world model, detection, noise, motion, metrics); each is defined in the module it configures and
 //! re-exported here, so `config::RewardConfig` and `reward::RewardConfig` are one type. Defaults follow the thesis; [`Profile::Reference`] switches the
-//! parameters where the author's reference code differs (SPEC section 11). Named presets for the
+//! parameters where the author's reference code differs (SPEC section 11), [`Profile::Game`]
+//! adds the detection model and game scenes (SPEC section 12). Named presets for the
 //! thesis configurations ([`EnvConfig::preset`], [`preset_names`]) and overrides from TOML/YAML
 //! files ([`ConfigFile`]) live in the private submodules `presets` and `overrides`.
 
@@ -18,8 +19,10 @@ use crate::validate::{finite, non_negative, positive, require, Invalid};
 
 pub use crate::action::{ActionConfig, ActionKind, JointConfig, JointMotion, OutOfRangeTarget, VelocityTiltInput};
 pub use crate::camera::LookAtMode;
+pub use crate::detection::DetectionConfig;
 pub use crate::maps::MapConfig;
 pub use crate::metrics::MetricsConfig;
+pub use crate::motion::{GameSceneConfig, MotionSource};
 pub use crate::observation::{ActionHistoryEncoding, ObservationConfig};
 pub use crate::reward::RewardConfig;
 pub use crate::world_model::WorldModelConfig;
@@ -53,7 +56,7 @@ pub enum ConfigError {
         available: String,
     },
     /// A profile name that does not exist.
-    #[error("unknown profile `{0}`; available: default, reference")]
+    #[error("unknown profile `{0}`; available: thesis (alias: default), game, reference")]
     UnknownProfile(String),
     /// The configuration file could not be read or parsed.
     #[error("cannot read configuration file {path}: {problem}")]
@@ -135,6 +138,8 @@ pub struct EnvConfig {
     pub joints: JointConfig,
     /// World model.
     pub world_model: WorldModelConfig,
+    /// The detection model (off by default; on in the `game` profile).
+    pub detection: DetectionConfig,
     /// Pose noise.
     pub noise: NoiseConfig,
     /// Motion sources (generators or recorded games).
@@ -156,6 +161,7 @@ impl Default for EnvConfig {
             camera: CameraConfig::default(),
             joints: JointConfig::default(),
             world_model: WorldModelConfig::default(),
+            detection: DetectionConfig::default(),
             noise: NoiseConfig::default(),
             motion: MotionConfig::default(),
             metrics: MetricsConfig::default(),
@@ -192,6 +198,12 @@ impl EnvConfig {
             "metrics.coverage_cells_per_m",
             "must be in 0..=20 (0: off)",
         )?;
+        non_negative("metrics.localised_radius_m", self.metrics.localised_radius_m)?;
+        require(
+            (0.0..=1.0).contains(&self.metrics.localised_min_confidence),
+            "metrics.localised_min_confidence",
+            "must be in [0, 1]",
+        )?;
         let r = &self.reward;
         for (key, v) in [
             ("reward.base", r.base),
@@ -222,6 +234,9 @@ impl EnvConfig {
         self.camera
             .validate()
             .map_err(|(key, problem)| (format!("camera.{key}"), problem))?;
+        self.detection
+            .validate()
+            .map_err(|(key, problem)| (format!("detection.{key}"), problem))?;
         self.motion
             .validate()
             .map_err(|(key, problem)| (format!("motion.{key}"), problem))

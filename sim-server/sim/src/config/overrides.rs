@@ -163,7 +163,7 @@ mod tests {
             ConfigFormat::Toml,
         )
         .unwrap();
-        let mut expected = EnvConfig::preset("position_demo", Profile::Default).unwrap();
+        let mut expected = EnvConfig::preset("position_demo", Profile::Thesis).unwrap();
         expected.reward.ball_visible = 2.5;
         assert_eq!(cfg, expected);
     }

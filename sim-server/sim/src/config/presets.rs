@@ -1,9 +1,11 @@
-//! Named presets for the thesis configurations (tables 5.1-5.3) and the two profiles.
+//! Named presets for the thesis configurations (tables 5.1-5.3) and the three profiles.
 //!
 //! A preset is `<action>_<observation>` with action `pattern | position | velocity | absolute`
 //! and observation `base | history | demo`, optionally followed by `_maps` for the feature-map
-//! (CNN study) variant: `pattern_base`, `position_demo_maps`, ... The `default` profile follows
-//! the thesis; the `reference` profile reproduces the author's code (SPEC section 11).
+//! (CNN study) variant: `pattern_base`, `position_demo_maps`, ... The `thesis` profile (also
+//! accepted as `default`, its name before the `game` profile existed) follows the thesis; the
+//! `reference` profile reproduces the author's code (SPEC section 11); the `game` profile is
+//! the thesis profile plus the detection model and game scenes (SPEC section 12).
 
 use serde::{Deserialize, Serialize};
 
@@ -12,14 +14,22 @@ use super::{
     OutOfRangeTarget, VelocityTiltInput,
 };
 use crate::camera::{CameraChain, LookAtMode};
+use crate::detection::DetectionConfig;
+use crate::motion::MotionSource;
 
-/// Which set of behaviours the simulation follows where thesis and reference code differ.
+/// Which set of behaviours the simulation follows: the thesis, the reference code where it
+/// differs, or the thesis plus what a deployed head faces.
 #[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Profile {
-    /// The thesis' description (URDF chain, clipped and speed-limited joints, ...).
+    /// The thesis' description (URDF chain, clipped and speed-limited joints, perfect
+    /// detection, random-walk objects). Named `thesis`; `default` is accepted as an alias
+    /// (its name before the `game` profile existed). The default when none is named.
     #[default]
-    Default,
+    #[serde(alias = "default")]
+    Thesis,
+    /// The thesis profile plus the detection model (SPEC 12.1) and game scenes (SPEC 12.2).
+    Game,
     /// The author's reference implementation (point camera, instant joints, ...).
     Reference,
 }
@@ -29,7 +39,8 @@ impl std::str::FromStr for Profile {
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
-            "default" => Ok(Profile::Default),
+            "thesis" | "default" => Ok(Profile::Thesis),
+            "game" => Ok(Profile::Game),
             "reference" => Ok(Profile::Reference),
             other => Err(ConfigError::UnknownProfile(other.to_string())),
         }
@@ -37,10 +48,14 @@ impl std::str::FromStr for Profile {
 }
 
 impl Profile {
+    /// Every profile.
+    pub const ALL: [Profile; 3] = [Profile::Thesis, Profile::Game, Profile::Reference];
+
     /// The profile's name as written in configuration files.
     pub fn name(self) -> &'static str {
         match self {
-            Profile::Default => "default",
+            Profile::Thesis => "thesis",
+            Profile::Game => "game",
             Profile::Reference => "reference",
         }
     }
@@ -111,11 +126,19 @@ impl EnvConfig {
             }
         }
         cfg.observation.maps.enabled = maps;
-        if profile == Profile::Reference {
-            apply_reference_profile(&mut cfg, observation);
+        match profile {
+            Profile::Thesis => {}
+            Profile::Game => apply_game_profile(&mut cfg),
+            Profile::Reference => apply_reference_profile(&mut cfg, observation),
         }
         Ok(cfg)
     }
+}
+
+/// SPEC section 12: the thesis profile plus the detection model and game scenes.
+fn apply_game_profile(cfg: &mut EnvConfig) {
+    cfg.detection = DetectionConfig::game();
+    cfg.motion.source = MotionSource::Game;
 }
 
 /// The reference code's behaviour, SPEC section 11, one line per table row.
@@ -151,7 +174,7 @@ mod tests {
     #[test]
     fn every_listed_preset_builds_and_validates_in_both_profiles() {
         for name in preset_names() {
-            for profile in [Profile::Default, Profile::Reference] {
+            for profile in Profile::ALL {
                 EnvConfig::preset(&name, profile).unwrap().validate().unwrap();
             }
         }
@@ -160,14 +183,14 @@ mod tests {
 
     #[test]
     fn presets_set_the_thesis_parts() {
-        let demo = EnvConfig::preset("position_demo", Profile::Default).unwrap();
+        let demo = EnvConfig::preset("position_demo", Profile::Thesis).unwrap();
         assert_eq!(demo.action.kind, ActionKind::Position);
         assert!(demo.observation.phase && !demo.observation.neck_history);
         assert_eq!((demo.reward.base, demo.reward.demonstration), (1.0, -1.0));
-        let hist = EnvConfig::preset("velocity_history", Profile::Default).unwrap();
+        let hist = EnvConfig::preset("velocity_history", Profile::Thesis).unwrap();
         assert!(hist.observation.neck_history && hist.observation.action_history);
         assert_eq!(hist.reward.demonstration, 0.0);
-        let maps = EnvConfig::preset("pattern_base_maps", Profile::Default).unwrap();
+        let maps = EnvConfig::preset("pattern_base_maps", Profile::Thesis).unwrap();
         assert!(maps.observation.maps.enabled && !maps.observation.maps.robot_channel);
     }
 
@@ -186,7 +209,7 @@ mod tests {
 
     #[test]
     fn unknown_preset_lists_the_valid_ones() {
-        let err = EnvConfig::preset("pattern_bsae", Profile::Default)
+        let err = EnvConfig::preset("pattern_bsae", Profile::Thesis)
             .unwrap_err()
             .to_string();
         assert!(
@@ -194,5 +217,33 @@ mod tests {
             "{err}"
         );
         assert!("refrence".parse::<Profile>().is_err());
+    }
+
+    #[test]
+    fn profiles_by_name_with_default_an_alias_of_thesis() {
+        for profile in Profile::ALL {
+            assert_eq!(profile.name().parse::<Profile>().unwrap(), profile);
+        }
+        assert_eq!("default".parse::<Profile>().unwrap(), Profile::Thesis);
+        assert_eq!(serde_json::from_str::<Profile>(r#""default""#).unwrap(), Profile::Thesis);
+        assert_eq!(Profile::default(), Profile::Thesis);
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../proto/constants/shared.json");
+        let table: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let names: Vec<&str> = Profile::ALL.iter().map(|p| p.name()).collect();
+        assert_eq!(table["profiles"], serde_json::json!(names));
+        assert_eq!(table["profile_aliases"], serde_json::json!({"default": "thesis"}));
+        let err = "gaem".parse::<Profile>().unwrap_err().to_string();
+        assert!(err.contains("thesis") && err.contains("game") && err.contains("reference"), "{err}");
+    }
+
+    #[test]
+    fn game_profile_is_the_thesis_profile_plus_detection_and_game_scenes() {
+        let thesis = EnvConfig::preset("position_base", Profile::Thesis).unwrap();
+        let mut game = EnvConfig::preset("position_base", Profile::Game).unwrap();
+        assert!(game.detection.enabled);
+        assert_eq!(game.motion.source, MotionSource::Game);
+        game.detection = thesis.detection.clone();
+        game.motion.source = thesis.motion.source;
+        assert_eq!(game, thesis, "nothing else differs");
     }
 }

@@ -11,10 +11,12 @@
 //!   |v| <= `kick_max_speed_m_s`, then n1, n2 on a kick); then for each robot `0..NUM_ROBOTS`:
 //!   walk Bernoulli, n1, n2 on a walk, stop Bernoulli, turn Bernoulli, n on a turn, stop
 //!   Bernoulli.
+//! - Game scenes (`source = "game"`): see `game/mod.rs`.
 //! - Replay, [`EpisodeMotion::new`]: the log index, the `NUM_ROBOTS` robot picks, the window
 //!   start (see `replay.rs`); [`EpisodeMotion::step`] draws nothing.
 
 mod ball;
+mod game;
 mod game_log;
 mod heading;
 mod push_back;
@@ -24,6 +26,7 @@ mod robot;
 mod test_logs;
 
 pub use ball::BallGeneratorConfig;
+pub use game::GameSceneConfig;
 pub use game_log::{GameLog, GameLogError, GameLogErrorKind};
 pub use heading::HeadingTurnConfig;
 pub use robot::RobotWalkConfig;
@@ -37,17 +40,33 @@ use crate::field::{FIELD_WIDTH_M, NUM_ROBOTS};
 use crate::rng::SimRng;
 use crate::validate::{non_negative, probability, require, Invalid};
 use ball::BallGenerator;
+use game::GameScene;
 use heading::HeadingTurn;
 use replay::Replay;
 use robot::RobotWalk;
+
+/// What moves the objects when no game log is replayed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionSource {
+    /// Independent random walks for the ball and every robot (SPEC section 2, the thesis).
+    #[default]
+    Generators,
+    /// Game scenes: two teams playing the ball (SPEC section 12.2, the `game` profile).
+    Game,
+}
 
 /// Where the episode's motion comes from, and the generators' parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MotionConfig {
     /// Webots web logs to replay, as base paths (`<name>` for `<name>.x3d` + `<name>.json`);
-    /// empty = procedural generators. Default empty.
+    /// empty = `source`. Default empty.
     pub game_logs: Vec<PathBuf>,
+    /// The motion source without game logs. Default `generators` (the `game` profile: `game`).
+    pub source: MotionSource,
+    /// The game scenes of `source = "game"`. Default [`GameSceneConfig::spec`].
+    pub game: GameSceneConfig,
     /// The ball generator. Default [`BallGeneratorConfig::thesis`].
     pub ball: BallGeneratorConfig,
     /// The robot position generator. Default [`RobotWalkConfig::thesis`].
@@ -61,6 +80,8 @@ impl MotionConfig {
     pub fn thesis() -> Self {
         Self {
             game_logs: Vec::new(),
+            source: MotionSource::Generators,
+            game: GameSceneConfig::spec(),
             ball: BallGeneratorConfig::thesis(),
             robot: RobotWalkConfig::thesis(),
             heading: HeadingTurnConfig::thesis(),
@@ -94,7 +115,10 @@ impl MotionConfig {
         non_negative("robot.push_back_speed_m_s", r.push_back_speed_m_s)?;
         probability("heading.turn_probability", h.turn_probability)?;
         non_negative("heading.yaw_rate_sigma_rad_s", h.yaw_rate_sigma_rad_s)?;
-        probability("heading.stop_probability", h.stop_probability)
+        probability("heading.stop_probability", h.stop_probability)?;
+        self.game
+            .validate()
+            .map_err(|(key, problem)| (format!("game.{key}"), problem))
     }
 
     /// Loads every configured game log for a time step of `dt_s` seconds, to share (via
@@ -131,6 +155,7 @@ pub struct EpisodeMotion {
 #[derive(Clone, Debug)]
 enum Sources {
     Generators(Box<Generators>),
+    Game(Box<GameScene>),
     Replay(Replay),
 }
 
@@ -159,7 +184,10 @@ impl EpisodeMotion {
             "pass the loaded cfg.game_logs"
         );
         let sources = if logs.is_empty() {
-            Sources::Generators(Box::new(Generators::new(cfg, rng)))
+            match cfg.source {
+                MotionSource::Generators => Sources::Generators(Box::new(Generators::new(cfg, rng))),
+                MotionSource::Game => Sources::Game(Box::new(GameScene::new(&cfg.game, rng))),
+            }
         } else {
             Sources::Replay(Replay::new(logs, episode_steps, dt_s, rng)?)
         };
@@ -176,6 +204,7 @@ impl EpisodeMotion {
     ) -> (Vector2<f64>, [Pose2; NUM_ROBOTS]) {
         match &mut self.sources {
             Sources::Generators(generators) => generators.step(cfg, dt_s, rng),
+            Sources::Game(scene) => scene.step(&cfg.game, dt_s, rng),
             Sources::Replay(replay) => replay.step(),
         }
     }
@@ -184,6 +213,7 @@ impl EpisodeMotion {
     pub fn current(&self) -> (Vector2<f64>, [Pose2; NUM_ROBOTS]) {
         match &self.sources {
             Sources::Generators(generators) => generators.current(),
+            Sources::Game(scene) => scene.current(),
             Sources::Replay(replay) => replay.current(),
         }
     }
@@ -318,6 +348,7 @@ mod tests {
             cfg.validate().unwrap_err().0
         };
         assert_eq!(bad(|c| c.ball.kick_probability = 1.5), "ball.kick_probability");
+        assert_eq!(bad(|c| c.game.kick_wait_max_s = 0.5), "game.kick_wait_max_s");
         assert_eq!(bad(|c| c.ball.friction = -0.1), "ball.friction");
         assert_eq!(
             bad(|c| c.robot.walk_speed_sigma_m_s = f64::NAN),
@@ -375,6 +406,27 @@ mod tests {
         );
         let (next_ball_m, _) = motion.step(&cfg, DT_S, &mut rng);
         assert!((next_ball_m.y - 0.101).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_game_source_plays_a_game_and_recorded_games_still_replace_it() {
+        let cfg = MotionConfig {
+            source: MotionSource::Game,
+            ..MotionConfig::thesis()
+        };
+        let cfg_back: MotionConfig = serde_json::from_str(r#"{"source": "game"}"#).unwrap();
+        assert_eq!(cfg_back, cfg);
+        let mut rng = SimRng::seed_from_u64(3);
+        let motion = EpisodeMotion::new(&cfg, &[], 4000, DT_S, &mut rng).unwrap();
+        assert_eq!(motion.current().0, Vector2::new(4.5, 3.0), "kick-off on the centre spot");
+        let dir = tempfile::tempdir().unwrap();
+        let replayed = MotionConfig {
+            game_logs: vec![test_logs::linear_log(dir.path(), 4, 40)],
+            ..cfg
+        };
+        let logs = replayed.load_game_logs(DT_S).unwrap();
+        let motion = EpisodeMotion::new(&replayed, &logs, 39, DT_S, &mut rng).unwrap();
+        assert!(matches!(motion.sources, Sources::Replay(_)));
     }
 
     #[test]

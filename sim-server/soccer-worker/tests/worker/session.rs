@@ -13,7 +13,7 @@ const OVERRIDES: &str = "episode_steps = 20\n";
 
 fn local_envs(preset: &str, seed: u64, indices: &[u64]) -> VecEnv {
     let cfg = ConfigFile::parse(OVERRIDES, ConfigFormat::Toml, "test")
-        .and_then(|file| file.resolve(Some(preset), Some(Profile::Default)))
+        .and_then(|file| file.resolve(Some(preset), Some(Profile::Thesis)))
         .expect("a valid configuration");
     VecEnv::new(Arc::new(cfg), seed, indices).expect("local envs")
 }
