@@ -41,13 +41,15 @@ $(ZENOHD):
 DEMO_STEPS ?= 24000000
 LOOKOUT := $(VENV)/bin/lookout
 DEMO_RUN := $(OUT)/runs/pattern_base__fast__demo
+# The game profile (SPEC section 12): detection model and game scenes; `thesis` for the thesis'.
+DEMO_PROFILE ?= game
 
 demo: build venv
 	@mkdir -p $(OUT)
-	@echo ">> [demo] 1/3 train pattern_base, fast preset, $(DEMO_STEPS) steps"
-	$(LOOKOUT) train --env pattern_base --preset fast --steps $(DEMO_STEPS) --seed 0 --namespace demo --runs-dir $(OUT)/runs --run-name $(notdir $(DEMO_RUN))
+	@echo ">> [demo] 1/3 train pattern_base, fast preset, $(DEMO_STEPS) steps, $(DEMO_PROFILE) profile"
+	$(LOOKOUT) train --env pattern_base --preset fast --steps $(DEMO_STEPS) --seed 0 --profile $(DEMO_PROFILE) --namespace demo --runs-dir $(OUT)/runs --run-name $(notdir $(DEMO_RUN))
 	@echo ">> [demo] 2/3 evaluate the policy and the baselines on 10 held-out games"
-	$(LOOKOUT) eval --model $(DEMO_RUN) --baseline entropy --baseline static-pattern --baseline random --episodes 10 --namespace demo --out $(OUT)/eval
+	$(LOOKOUT) eval --model $(DEMO_RUN) --baseline entropy --baseline static-pattern --baseline random --baseline track-search --episodes 10 --profile $(DEMO_PROFILE) --namespace demo --out $(OUT)/eval
 	@echo ">> [demo] 3/3 report"
 	$(LOOKOUT) report $(DEMO_RUN) $(OUT)/eval --out $(OUT)/report
 	@echo ">> [demo] done: $(OUT)/report/report.md"

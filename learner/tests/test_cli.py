@@ -24,7 +24,7 @@ FLAGS = {
         "--model", "--baseline", "--env", "--episodes", "--seed", "--profile", "--game-log", "--out", "--json",
         "--local-workers", "--device", *ZENOH,
     },
-    ("experiment",): {"grid", "--out", "--only", "--local-workers", "--device", "--no-progress", *ZENOH},
+    ("experiment",): {"grid", "--out", "--only", "--local-workers", "--device", "--no-progress", "--profile", *ZENOH},
     ("bench",): {
         "--envs", "--workers", "--seconds", "--warmup-s", "--out", "--ppo-iterations", "--env", "--seed", "--device",
         "--no-rust-sim", "--no-netns", *ZENOH,
@@ -61,7 +61,7 @@ def test_each_command_takes_its_documented_flags(words: tuple[str, ...]) -> None
 
 def test_the_defaults_are_the_documented_ones() -> None:
     train = parsed("train")
-    assert (train.env, train.steps, train.envs, train.seed, train.preset, train.profile) == ("pattern_base", 5_000_000, None, 0, "thesis", "default")
+    assert (train.env, train.steps, train.envs, train.seed, train.preset, train.profile) == ("pattern_base", 5_000_000, None, 0, "thesis", "game")
     assert (train.local_workers, train.device, train.runs_dir, train.checkpoint_every, train.progress) == (1, "auto", Path("runs"), 250_000, True)
     assert (train.namespace, train.connect, train.zenoh_config, train.step_timeout_s) == ("default", [], None, 5.0)
     export = parsed("export", "run1")

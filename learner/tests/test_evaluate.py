@@ -47,8 +47,12 @@ def test_a_result_holds_the_thesis_metrics_and_the_coverage_heatmap(worker):
     assert result["format"] == EVAL_FORMAT and result["policy"] == {"kind": "baseline", "name": "static-pattern"}
     assert (result["preset"], result["episodes"], [g["game"] for g in result["games"]]) == ("position_base", 4, [0, 1, 2, 3])
     assert all(g["length"] == 4000 for g in result["games"])
-    for key in ("ball_confidence", "robot_confidence", "ball_visible_fraction", "visible_robots", "field_coverage"):
-        values = [g[{"ball_confidence": "mean_ball_confidence", "robot_confidence": "mean_robot_confidence", "visible_robots": "mean_visible_robots"}.get(key, key)] for g in result["games"]]
+    game_keys = {
+        "ball_confidence": "mean_ball_confidence", "robot_confidence": "mean_robot_confidence", "visible_robots": "mean_visible_robots",
+        "ball_localised": "ball_localised_fraction", "robots_localised": "robots_localised_fraction",
+    }
+    for key in ("ball_confidence", "robot_confidence", "ball_localised", "robots_localised", "ball_visible_fraction", "visible_robots", "field_coverage"):
+        values = [g[game_keys.get(key, key)] for g in result["games"]]
         assert math.isclose(result["summary"][key]["mean"], float(np.mean(values)), rel_tol=1e-12)
     counts = np.array(result["coverage"]["counts"])
     assert counts.shape == (6 * COVERAGE_CELLS_PER_M, 9 * COVERAGE_CELLS_PER_M)

@@ -40,6 +40,7 @@ def eval_data(name: str, preset: str, *, kind: str = "model", ball: float = 0.7,
             "mean_ball_confidence": ball + offset, "std_ball_confidence": 0.2,
             "mean_robot_confidence": robot + offset, "std_robot_confidence": 0.1,
             "ball_visible_fraction": 0.3, "mean_visible_robots": 0.9, "field_coverage": 0.8,
+            "ball_localised_fraction": 0.4, "robots_localised_fraction": 0.3,
         }
         for g, offset in enumerate((-0.05, 0.0, 0.05))
     ]
@@ -53,6 +54,7 @@ def eval_data(name: str, preset: str, *, kind: str = "model", ball: float = 0.7,
         "summary": {
             "ball_confidence": {"mean": ball, "std": 0.05}, "robot_confidence": {"mean": robot, "std": 0.05},
             "ball_visible_fraction": spread, "visible_robots": spread, "field_coverage": spread,
+            "ball_localised": spread, "robots_localised": spread,
             "episode_return": {"mean": 101.0, "std": 1.0},
         },
         "games": games,

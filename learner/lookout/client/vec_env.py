@@ -65,7 +65,7 @@ per worker per step. See :mod:`lookout.client.rebalance`.
 | `multicast`          | force multicast scouting on/off (None: as the config says)            | None             |
 | `step_timeout_s`     | a worker that does not answer a step within this is dropped, s        | 5.0              |
 | `env_overrides`      | TOML text or nested dict merged over the preset                       | None             |
-| `profile`            | simulation profile, `"default"` or `"reference"`                      | `"default"`      |
+| `profile`            | simulation profile, `"thesis"` (alias `"default"`), `"game"`, `"reference"` | `"default"` (thesis) |
 | `discover_timeout_s` | how long to look for a first worker, s                                | 10.0             |
 | `capacity_wait_s`    | how long to wait for enough free slots, s                             | 60.0             |
 | `control_timeout_s`  | timeout of one control request (open, reset, attributes, render), s   | 10.0             |

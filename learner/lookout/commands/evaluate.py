@@ -6,8 +6,10 @@ small training seeds, so the games are held out from training). A trained policy
 deterministically (the action mean) through one ``ZenohVecEnv`` of ``episodes`` envs; a
 baseline plays them in Rust on the workers (``ControlRequest::Evaluate``), its games split
 over the workers. Each game reports the thesis metric (mean ball and mean robot confidence
-over its steps) and its spread, the fraction of steps with the ball in view, the mean number
-of robots in view, its return, and the field coverage: the steps every field cell spent in the
+over its steps) and its spread, the localised fractions (SPEC section 12.3: steps with the
+ball's estimate, and the mean fraction of robot estimates, within 0.5 m of the truth at
+confidence >= 0.5), the fraction of steps with the ball in view, the mean number of robots in
+view, its return, and the field coverage: the steps every field cell spent in the
 camera's view (the heatmap of thesis figure 5.5; :data:`COVERAGE_CELLS_PER_M` cells per
 metre) and ``field_coverage``, the mean fraction of the field's cells in view per step.
 
@@ -17,6 +19,7 @@ The result is one JSON document per policy (format :data:`EVAL_FORMAT`; see
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import math
@@ -29,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from lookout.client.sim_presets import BASELINES, DEFAULT_PROFILE, PROFILE_CHOICES, canonical_profile
 from lookout.commands.options import Command, ZenohOptions, option
 from lookout.wire.messages import METRIC_FIELDS
 
@@ -40,7 +44,6 @@ DEFAULT_EVAL_SEED = 1_000_000
 #: Resolution of the coverage counts, cells per metre (a 24 x 36 grid on the 6 m x 9 m field);
 #: the same as the Rust ``coverage::EVALUATION_CELLS_PER_M`` that ``lookout-deploy eval`` uses.
 COVERAGE_CELLS_PER_M = 4
-BASELINES = ("entropy", "static-pattern", "random")
 #: Baselines act through the Position action space; they play this preset unless told.
 BASELINE_PRESET = "position_base"
 #: Most games one evaluate request asks a worker for (the worker's own limit is 64).
@@ -64,7 +67,8 @@ class EvalArgs(ZenohOptions):
     """Preset; default: the run's (model) or :data:`BASELINE_PRESET` (baseline)."""
     episodes: int = 10
     seed: int = DEFAULT_EVAL_SEED
-    profile: str = "default"
+    profile: str | None = None
+    """Simulation profile; default: the run's (model) or :data:`DEFAULT_PROFILE` (baseline)."""
     game_logs: list[Path] = field(default_factory=list)
     """Recorded games (base paths of ``<name>.x3d`` + ``<name>.json``) instead of generators."""
     out: Path | None = None
@@ -85,7 +89,7 @@ class EvalCommandArgs(ZenohOptions):
     env: str | None = option(None, f"preset (default: the run's; {BASELINE_PRESET} for baselines)")
     episodes: int = option(10, "number of games")
     seed: int = option(DEFAULT_EVAL_SEED, "seed of the games (held out from training)")
-    profile: str = option("default", choices=["default", "reference"])
+    profile: str | None = option(None, f"simulation profile (default: the run's; {DEFAULT_PROFILE} for baselines)", choices=list(PROFILE_CHOICES))
     game_log: list[Path] = option(factory=list, help="recorded game (base path of .x3d + .json; repeatable)")
     out: Path | None = option(
         None,
@@ -107,6 +111,8 @@ def summarise(games: list[dict]) -> dict:
     return {
         "ball_confidence": mean_std("mean_ball_confidence"),
         "robot_confidence": mean_std("mean_robot_confidence"),
+        "ball_localised": mean_std("ball_localised_fraction"),
+        "robots_localised": mean_std("robots_localised_fraction"),
         "ball_visible_fraction": mean_std("ball_visible_fraction"),
         "visible_robots": mean_std("mean_visible_robots"),
         "field_coverage": mean_std("field_coverage"),
@@ -152,15 +158,16 @@ def result_document(args: EvalArgs, policy: dict, preset: str, games: list[dict]
 def markdown_table(results: list[dict]) -> str:
     """One row per result: the thesis metrics as mean ± std over games."""
     lines = [
-        "| policy | preset | profile | games | ball confidence | robot confidence | ball visible | visible robots | field coverage |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| policy | preset | profile | games | ball confidence | robot confidence | ball localised | robots localised | ball visible | visible robots | field coverage |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
         s = r["summary"]
         pm = lambda k: f"{s[k]['mean']:.3f} ± {s[k]['std']:.3f}"  # noqa: E731
         lines.append(
             f"| {r['policy']['name']} | {r['preset']} | {r['profile']} | {r['episodes']} | {pm('ball_confidence')} | "
-            f"{pm('robot_confidence')} | {s['ball_visible_fraction']['mean']:.3f} | "
+            f"{pm('robot_confidence')} | {s['ball_localised']['mean']:.3f} | {s['robots_localised']['mean']:.3f} | "
+            f"{s['ball_visible_fraction']['mean']:.3f} | "
             f"{s['visible_robots']['mean']:.2f} | {s['field_coverage']['mean']:.3f} |"
         )
     return "\n".join(lines) + "\n"
@@ -442,10 +449,18 @@ def evaluate(args: EvalArgs) -> dict:
     if args.episodes < 1:
         raise EvaluationError(f"--episodes must be at least 1, got {args.episodes}")
     check_game_logs(args.game_logs)
+    args = dataclasses.replace(args, profile=canonical_profile(args.profile or default_profile(args)))
     result = evaluate_model(args) if args.model is not None else evaluate_baseline(args)
     if not all(math.isfinite(g["mean_ball_confidence"]) for g in result["games"]):
         raise EvaluationError("the evaluation produced non-finite confidences")
     return result
+
+
+def default_profile(args: EvalArgs) -> str:
+    """The profile a policy plays unless told: a model its run's, a baseline :data:`DEFAULT_PROFILE`."""
+    if args.model is None:
+        return DEFAULT_PROFILE
+    return load_run(args.model)[2].get("profile") or "thesis"
 
 
 def write_result(result: dict, path: Path) -> Path:

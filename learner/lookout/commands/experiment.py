@@ -8,7 +8,7 @@ the thesis grid, the CNN study, the network-size study, and the runs of ``docs/r
     ppo = "thesis"             # PPO preset of every cell (a config may override it)
     steps = 5_000_000          # env steps per cell
     seeds = [0, 1, 2]
-    profile = "default"
+    profile = "thesis"
     eval_episodes = 10         # games of the evaluation after training (0: none)
     eval_seed = 1000000
 
@@ -36,6 +36,7 @@ import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from lookout.client.sim_presets import PROFILE_CHOICES, canonical_profile
 from lookout.commands.options import Command, ZenohOptions, option
 
 log = logging.getLogger(__name__)
@@ -72,7 +73,7 @@ class Grid:
 
     name: str
     cells: list[Cell]
-    profile: str = "default"
+    profile: str = "thesis"
     eval_episodes: int = 10
     eval_seed: int = 1_000_000
     envs: int | None = None
@@ -135,7 +136,7 @@ def load_grid(path: Path) -> Grid:
     if len(set(names)) != len(names):
         raise GridError(f"{path}: two configs share a name; give each a distinct name")
     return Grid(
-        name=table.get("name", path.stem), cells=cells, profile=table.get("profile", "default"),
+        name=table.get("name", path.stem), cells=cells, profile=canonical_profile(table.get("profile", "thesis")),
         eval_episodes=int(table.get("eval_episodes", 10)), eval_seed=int(table.get("eval_seed", DEFAULT_EVAL_SEED)),
         envs=table.get("envs"), checkpoint_every=int(table.get("checkpoint_every", 250_000)),
     )
@@ -190,6 +191,7 @@ class ExperimentArgs(ZenohOptions):
     local_workers: int = option(1, "local workers to start when none answer (0: never)")
     device: str = option("auto", choices=["auto", "cpu", "cuda"])
     progress: bool = option(True, "no progress bars")
+    profile: str | None = option(None, "simulation profile of every cell (default: the grid's `profile`, thesis when it names none)", choices=list(PROFILE_CHOICES))
 
 
 def train_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
@@ -226,6 +228,9 @@ def run_grid(args: ExperimentArgs) -> Path:
     """Runs every unfinished cell of the grid; returns the grid's folder."""
     path = grid_file(args.grid)
     grid = load_grid(path)
+    if args.profile is not None:
+        # Its own folder: the grid's runs under another profile are other runs.
+        grid = replace(grid, name=f"{grid.name}__{canonical_profile(args.profile)}", profile=canonical_profile(args.profile))
     grid_dir = args.out / grid.name
     grid_dir.mkdir(parents=True, exist_ok=True)
     (grid_dir / "grid.toml").write_text(path.read_text())

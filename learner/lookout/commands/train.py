@@ -22,7 +22,7 @@ from pathlib import Path
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
 from lookout.client.local_workers import open_vec_env
-from lookout.client.sim_presets import gym_id
+from lookout.client.sim_presets import DEFAULT_PROFILE, PROFILE_CHOICES, gym_id
 from lookout.commands.algos import ALGOS, AlgoError, Hyperparams, algo, algo_of_record, hyperparams
 from lookout.commands.options import Command, ZenohOptions, count, file_text, option
 from lookout.commands.ppo_presets import PpoPreset
@@ -50,8 +50,9 @@ class TrainArgs(ZenohOptions):
     """rl-zoo3-format hyperparameter file (default: the shipped one; ``ppo`` without it: ``preset``)."""
     net_arch: list[int] | None = None
     """Hidden layer sizes of the policy and of the value MLP (default: the preset's 64-64; PPO presets only)."""
-    profile: str = option("default", "simulation profile", choices=["default", "reference"])
-    """Simulation profile: ``default`` (thesis) or ``reference`` (the author's code)."""
+    profile: str = option(DEFAULT_PROFILE, "simulation profile", choices=list(PROFILE_CHOICES))
+    """Simulation profile: ``game`` (the thesis plus detection model and game scenes, SPEC 12),
+    ``thesis`` (alias ``default``) or ``reference`` (the author's code)."""
     env_overrides: str | None = option(None, "TOML/YAML file of simulation overrides", type=file_text)
     """TOML/YAML text of simulation parameter overrides (on the command line: a file)."""
     local_workers: int = option(1, "local workers to start when none answer (0: never)")

@@ -22,6 +22,7 @@ import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from lookout.client.sim_presets import PROFILE_CHOICES
 from lookout.commands.options import Command, ZenohOptions, option
 from lookout.commands.report.data import Report
 from lookout.wire import keyexpr
@@ -52,7 +53,7 @@ class ReportArgs(ZenohOptions):
         None,
         "use the evals of this eval seed (default: each run's newest); also the episode's env seed (default: its run's eval seed)",
     )
-    profile: str | None = option(None, "use the evals of this simulation profile", choices=["default", "reference"])
+    profile: str | None = option(None, "use the evals of this simulation profile", choices=list(PROFILE_CHOICES))
     episode: bool = option(
         True,
         "leave out the episode frames and GIF (needs no worker); else the episode runs on a local worker "

@@ -17,10 +17,12 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lookout.client.sim_presets import canonical_profile
+
 EVAL_FORMAT = "lookout.eval/1"
 RUN_RECORD = "run.json"
 #: Summary metrics of an eval file, each ``{"mean", "std"}``.
-METRICS = ("ball_confidence", "robot_confidence", "ball_visible_fraction", "visible_robots", "field_coverage")
+METRICS = ("ball_confidence", "robot_confidence", "ball_localised", "robots_localised", "ball_visible_fraction", "visible_robots", "field_coverage")
 #: The per-game field of each class confidence.
 GAME_CONFIDENCE = {"ball_confidence": "mean_ball_confidence", "robot_confidence": "mean_robot_confidence"}
 #: Baselines in the thesis' order (figure 5.1); others follow by name.
@@ -45,7 +47,8 @@ class Eval:
 
     def matches(self, seed: int | None, profile: str | None) -> bool:
         """Whether this eval used ``seed`` and ``profile`` (None: any)."""
-        return (seed is None or self.data.get("seed") == seed) and (profile is None or self.data.get("profile") == profile)
+        same_profile = profile is None or canonical_profile(self.data.get("profile", "thesis")) == canonical_profile(profile)
+        return (seed is None or self.data.get("seed") == seed) and same_profile
 
 
 @dataclass
@@ -75,7 +78,7 @@ class Run:
 
     @property
     def profile(self) -> str:
-        return self.record.get("args", {}).get("profile") or self.eval.data.get("profile", "default")
+        return canonical_profile(self.record.get("args", {}).get("profile") or self.eval.data.get("profile", "thesis"))
 
     @property
     def net_arch(self) -> str:

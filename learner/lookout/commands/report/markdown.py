@@ -104,7 +104,7 @@ def runs_section(report: Report) -> str:
 def evals_section(report: Report) -> str:
     rows = [eval_row(run.name, run.eval) for run in report.inputs.runs]
     rows += [eval_row(baseline_label(e, report.inputs.baselines), e) for e in report.inputs.baselines]
-    header_cells = ["policy", "preset", "eval seed", "episodes", "ball confidence", "robot confidence", "ball visible", "visible robots", "field coverage"]
+    header_cells = ["policy", "preset", "eval seed", "episodes", "ball confidence", "robot confidence", "ball localised", "robots localised", "ball visible", "visible robots", "field coverage"]
     cells = [
         [r["policy"], r["preset"], plain(r["eval_seed"]), number(r["episodes"])]
         + [f"{r[metric]['mean']:.3f} ± {r[metric]['std']:.3f}" for metric in METRICS]
