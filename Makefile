@@ -15,7 +15,7 @@ STAMP := $(VENV)/.installed
 # through `lookout-router`, the same Zenoh library built with the workspace.
 ZENOHD := .tools/bin/zenohd
 
-.PHONY: all build venv zenohd demo test test-rust test-python bench clean
+.PHONY: all build venv zenohd wheels demo test test-rust test-python bench clean
 
 all: build venv
 
@@ -30,14 +30,21 @@ $(STAMP): learner/pyproject.toml
 	$(PY) -m pip install --quiet -e 'learner[report,export,test]'
 	touch $(STAMP)
 
+# Wheels into dist/: the learner (lookout), and the release binaries as platform wheels
+# (lookout-worker with lookout-router, lookout-deploy) assembled from target/release by
+# learner/tools/build_wheels.py, so a worker host needs no Rust: no compile beyond `build`.
+wheels: build venv
+	$(PY) learner/tools/build_wheels.py --target target/release --out dist
+
 zenohd: $(ZENOHD)
 $(ZENOHD):
 	$(CARGO) install zenohd --version =1.10.2 --locked --root .tools
 
 # The main job on one machine: train pattern_base with the fast PPO preset (about 11 minutes
 # on 2 idle cores; DEMO_STEPS to change), evaluate it and the three baselines on the same 10
-# held-out games, and write the report (figures 5.1, 5.2, 5.4, 5.5, learning curve, GIF).
-# Every command starts a local worker when none answers in the namespace.
+# held-out games, and write the report (figures 5.1, 5.2, 5.4, 5.5, learning curve, GIF); then
+# export the policy (parity-checked against torch) and play the same games with lookout-deploy,
+# so every run proves the deploy path. Every command starts a local worker when none answers.
 DEMO_STEPS ?= 24000000
 LOOKOUT := $(VENV)/bin/lookout
 DEMO_RUN := $(OUT)/runs/pattern_base__fast__demo
@@ -46,12 +53,15 @@ DEMO_PROFILE ?= game
 
 demo: build venv
 	@mkdir -p $(OUT)
-	@echo ">> [demo] 1/3 train pattern_base, fast preset, $(DEMO_STEPS) steps, $(DEMO_PROFILE) profile"
+	@echo ">> [demo] 1/4 train pattern_base, fast preset, $(DEMO_STEPS) steps, $(DEMO_PROFILE) profile"
 	$(LOOKOUT) train --env pattern_base --preset fast --steps $(DEMO_STEPS) --seed 0 --profile $(DEMO_PROFILE) --namespace demo --runs-dir $(OUT)/runs --run-name $(notdir $(DEMO_RUN))
-	@echo ">> [demo] 2/3 evaluate the policy and the baselines on 10 held-out games"
+	@echo ">> [demo] 2/4 evaluate the policy and the baselines on 10 held-out games"
 	$(LOOKOUT) eval --model $(DEMO_RUN) --baseline entropy --baseline static-pattern --baseline random --baseline track-search --episodes 10 --profile $(DEMO_PROFILE) --namespace demo --out $(OUT)/eval
-	@echo ">> [demo] 3/3 report"
+	@echo ">> [demo] 3/4 report"
 	$(LOOKOUT) report $(DEMO_RUN) $(OUT)/eval --out $(OUT)/report
+	@echo ">> [demo] 4/4 export the policy to ONNX and play the same 10 games with it in Rust (lookout-deploy)"
+	$(LOOKOUT) export $(DEMO_RUN) --out $(DEMO_RUN)/policy.onnx
+	target/release/lookout-deploy eval --model $(DEMO_RUN)/policy.onnx --episodes 10 --seed 1000000
 	@echo ">> [demo] done: $(OUT)/report/report.md"
 
 test: build venv test-rust test-python
