@@ -11,6 +11,8 @@ workers reached over Zenoh.
   the gymnasium env.
 - :mod:`lookout.commands`: the ``lookout`` command line (:mod:`lookout.commands.cli`): train,
   eval, export, experiment, report, bench, status, workers.
+- :mod:`lookout.zoo`: rl-zoo3 hyperparameter files (package data), read by rl-zoo3 and by
+  ``lookout train --algo``; it imports nothing from the layers.
 
 # Example
 ```python

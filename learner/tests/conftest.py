@@ -9,6 +9,9 @@ Test files, by group:
   rebalancing onto joining and returning workers.
 - ``test_status.py``: ``lookout status`` and ``lookout workers list`` against real and fake
   workers and live ``ZenohVecEnv`` learners (rows, other protocol versions, JSON, ``--watch``).
+- ``test_sb3_wrappers.py``, ``test_gym_env.py``, ``test_rl_zoo.py``: SB3's wrappers, the
+  gymnasium ids registered on import, and rl-zoo3 (train, enjoy, optimize) on real workers;
+  ``test_algos.py``: ``lookout train --algo`` for every algorithm, and the rl-zoo3 files.
 - ``test_vec_env_contract.py``: the SB3 VecEnv contract, parametrised over a DummyVecEnv of
   the toy env, ZenohVecEnv over fake workers, and ZenohVecEnv over real ``lookout-worker``
   processes (the ``worker`` fixture; skipped when the binary or its daemon mode is missing).

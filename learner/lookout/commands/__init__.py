@@ -5,7 +5,9 @@
   fields are its flags) and :class:`~lookout.commands.options.ZenohOptions`, the
   ``--namespace``/``--connect``/``--config`` every command that reaches workers takes;
 - one module per command: :mod:`~lookout.commands.train` (with the PPO presets of
-  :mod:`~lookout.commands.ppo_presets`), :mod:`~lookout.commands.evaluate`,
+  :mod:`~lookout.commands.ppo_presets` and the ``--algo`` table of
+  :mod:`~lookout.commands.algos`, whose shipped hyperparameters live in :mod:`lookout.zoo`),
+  :mod:`~lookout.commands.evaluate`,
   :mod:`~lookout.commands.export`, :mod:`~lookout.commands.experiment` (its shipped grids in
   ``grids/``), :mod:`~lookout.commands.status`, :mod:`~lookout.commands.workers`;
 - :mod:`lookout.commands.bench` and :mod:`lookout.commands.report`: the two commands made of
