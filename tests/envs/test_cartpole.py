@@ -38,6 +38,7 @@ def test_the_vec_env_contract_holds_for_another_environment(cartpole: dict) -> N
     try:
         assert env.observation_space == spaces.Box(0.0, 1.0, (4,), np.float32)
         assert env.action_space == spaces.Box(-1.0, 1.0, (1,), np.float32)
+        assert env.spec is None and env.env_spec.preset == "cartpole", "no gymnasium id is registered for it"
         obs = first = env.reset()
         assert obs.shape == (4, 4) and np.all((obs >= 0) & (obs <= 1))
         episodes = []
