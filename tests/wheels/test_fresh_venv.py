@@ -117,3 +117,20 @@ def test_a_fresh_venv_serves_trains_and_evaluates_without_rust(fresh) -> None:
         "--no-progress", "--runs-dir", "runs", "--run-name", "auto", "--namespace", unique_namespace("auto"), path="/usr/bin:/bin")
     assert (run.work / "runs" / "auto" / "model.zip").is_file()
     print(f"fresh venv: workers start, train, eval, export, deploy eval, auto-start train in {time.perf_counter() - started:.0f} s")
+
+
+def test_a_prefix_install_puts_the_daemon_where_the_systemd_unit_runs_it(fresh, tmp_path: Path) -> None:
+    _, venv, wheels = fresh
+    worker_wheel = next(w for w in wheels if w.name.startswith("lookout_worker"))
+    prefix = tmp_path / "usr-local"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "--python", str(venv / "bin" / "python"), "install", "--quiet", "--no-deps", "--no-index",
+         "--ignore-installed", "--prefix", str(prefix), str(worker_wheel)],
+        check=True,
+    )
+    unit = (REPO_ROOT / "deploy" / "systemd" / "lookout-worker.service").read_text()
+    (exec_start,) = [line for line in unit.splitlines() if line.startswith("ExecStart=")]
+    assert exec_start.split("=", 1)[1].split()[0] == "/usr/local/bin/lookout-worker"
+    daemon = prefix / "bin" / "lookout-worker"
+    assert os.access(daemon, os.X_OK)
+    assert "--namespace" in subprocess.run([str(daemon), "--help"], capture_output=True, text=True, check=True).stdout
