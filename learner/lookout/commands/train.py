@@ -39,7 +39,7 @@ class TrainArgs(ZenohOptions):
     """Simulation preset, e.g. ``pattern_base`` or ``position_demo``."""
     steps: int = option(5_000_000, "total env steps (5e6 works)", type=count)
     """Total env steps to train for."""
-    envs: int | None = option(None, "number of envs (default: the PPO preset's)")
+    envs: int | None = option(None, "number of envs (default: the PPO preset's, or the hyperparameter file's n_envs)")
     seed: int = option(0)
     """Run seed: PPO's and the simulation's."""
     preset: str = option("thesis", "PPO hyperparameters", choices=["thesis", "fast"])
@@ -62,9 +62,9 @@ class TrainArgs(ZenohOptions):
     runs_dir: Path = option(Path("runs"))
     """Where run folders go."""
     run_name: str | None = option(None)
-    """Run folder name (default ``<env>__<preset>__<seed>__<timestamp>``)."""
-    resume: Path | None = option(None, "checkpoint .zip to continue from")
-    """A checkpoint (``.zip``) to continue training from."""
+    """Run folder name (default ``<env>__<preset or algo>__<seed>__<timestamp>``)."""
+    resume: Path | None = option(None, "checkpoint .zip (or run folder) to continue from, of the same --algo")
+    """A checkpoint (``.zip``) or run folder to continue training from, trained with the same ``algo``."""
     checkpoint_every: int = option(250_000, "env steps between checkpoints", type=count)
     """Save a checkpoint every this many env steps."""
     progress: bool = option(True, "no progress bar")
