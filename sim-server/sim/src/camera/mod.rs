@@ -15,7 +15,7 @@
 //! - `look_at`: [`LookAtMode`] and [`Camera::look_at`].
 //!
 //! ```
-//! use lookout_sim::camera::{BasePose, Camera, CameraConfig};
+//! use lookout_sim::{BasePose, Camera, CameraConfig};
 //! use nalgebra::Vector2;
 //!
 //! let camera = Camera::new(&CameraConfig::default());

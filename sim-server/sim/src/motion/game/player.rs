@@ -175,10 +175,13 @@ mod tests {
         p.walk_to(&cfg, 0.1, Vector2::new(5.0, 3.0));
         assert!(((p.pose.yaw_rad - std::f64::consts::PI).abs() - 0.06).abs() < 1e-12, "turns 0.06 rad per step");
         assert_eq!(p.pose.position_m, Vector2::new(2.0, 3.0), "does not walk backwards");
-        for _ in 0..200 {
-            p.walk_to(&cfg, 0.1, Vector2::new(5.0, 3.0));
+        let far = Vector2::new(8.5, 3.0);
+        for _ in 0..100 {
+            p.walk_to(&cfg, 0.1, far);
         }
-        assert!(wrap(p.pose.yaw_rad).abs() < 1e-6, "faces the target");
+        let to_far = far - p.pose.position_m;
+        assert!(wrap(p.pose.yaw_rad - to_far.y.atan2(to_far.x)).abs() < 1e-6, "faces the target");
+        assert!(p.pose.position_m.x > 3.0, "and walks towards it: {}", p.pose.position_m);
         let mut straight = player_at(2.0, 3.0, 0.0);
         straight.walk_to(&cfg, 0.1, Vector2::new(5.0, 3.0));
         assert!((straight.pose.position_m.x - 2.025).abs() < 1e-12, "0.25 m/s");
