@@ -1,0 +1,693 @@
+"""Hostile peers inside a namespace (issue 12): every attack of the issue's table, and the
+cheap findings of the paragraph under it, sent from a second Zenoh session while a learner
+steps one real ``lookout-worker``.
+
+The victim is a seeded, deterministic stepping loop through ``ZenohVecEnv`` (4 envs, 40-step
+episodes, uniform random actions from a fixed numpy seed, a control-plane ``reset()`` at step
+``RESET_AT`` so every run also shows the control plane still works after the attack). Each
+attack runs at step ``ATTACK_AT`` (some also finish at ``FINISH_AT``) from a peer that knows
+only what any member of the namespace knows: the learner ids of the liveliness tokens, and
+that session ids count from 1. It never learns the victim's capability.
+
+For every attack the test asserts:
+
+- the victim's run is the run without the attack, bit for bit (a SHA-256 over every
+  observation, reward, done flag and terminal observation it got, step by step);
+- the worker process is alive, its log has no ``panicked``, and its peak RSS (``VmHWM`` of
+  ``/proc/<pid>/status``) stays under ``RSS_BOUND_MB``;
+- the attack is counted where the protocol says: the worker's ``forged_messages``,
+  ``dropped_messages`` or ``refused_requests`` (its info reply), or, for what only a learner
+  receives (goodbyes, step replies and errors, control replies), the victim's own counters.
+
+The rows (what the victim saw, what was counted, the RSS) go to the fault table format of
+``tests/faults/fault_table.py``: printed at the end, and written to ``$LOOKOUT_HOSTILE_TABLE``
+(JSON and ``.md``) when that is set; ``docs/faults.md`` ("Hostile peers") holds a measured copy.
+
+Not done here (see ``docs/security.md``): eavesdropping a capability off ``lookout/<ns>/**``
+and forging with it, a peer that answers as a worker before the learner's first query to it,
+and a goodbye or step reply forged on the real worker's own keys; without ACLs they work.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import os
+import subprocess
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+import zenoh
+
+from lookout import ZenohVecEnv
+from lookout.client.transport import make_config
+from lookout.wire import codec, keyexpr
+from lookout.wire import messages as m
+from lookout.wire.errors import Malformed
+from lookout_test_support import free_port, loopback_config, skip_reason, unique_namespace, worker_binary
+from tests.faults.fault_table import FaultTable, markdown
+
+pytestmark = pytest.mark.worker
+
+NUM_ENVS = 4
+EPISODE_STEPS = 40
+STEPS = 100
+ATTACK_AT, RESET_AT, FINISH_AT = 20, 50, 70
+SEED = 11
+PRESET = "pattern_base"
+#: The scripted baselines act through the position action space: evaluations use this preset.
+EVAL_PRESET = "position_base"
+#: The worker's peak resident set may not pass this, MB (it starts near 15 MB; the issue's
+#: GetAttr attack took it past 1 GB before the bounds).
+RSS_BOUND_MB = 200
+#: The victim's one session on the worker: fleets number their sessions from 1.
+SESSION = 1
+#: Slots of the worker, and what one learner may hold (``--max-slots-per-learner``).
+CAPACITY, QUOTA = 32, 8
+#: Bounded waits, seconds.
+QUERY_TIMEOUT_S = 5.0
+COUNT_TIMEOUT_S = 5.0
+#: Where the rows go (JSON + ``.md``); unset: the terminal summary only.
+TABLE_ENV_VAR = "LOOKOUT_HOSTILE_TABLE"
+#: How long the largest evaluation runs before the victim steps on, seconds.
+EVAL_RUN_S = 1.0
+#: How long the flood's evaluations hold the worker's control permits, seconds.
+FLOOD_HOLD_S = 0.6
+#: What the forged ``Opened`` claims: a learner that believed it would allocate 8 GB per env.
+FORGED_OPENED_OBS_DIM = 2**31
+
+TABLE = FaultTable()
+
+
+# --------------------------------------------------------------------------- the worker
+class LoggedWorker:
+    """A ``lookout-worker`` daemon whose log goes to a file (a pipe nobody reads would block
+    it once full, and the attacks make it log)."""
+
+    def __init__(self, binary: Path, namespace: str, log_path: Path) -> None:
+        self.namespace, self.worker_id, self.log_path = namespace, "w0", log_path
+        self.endpoint = f"tcp/127.0.0.1:{free_port()}"
+        args = [
+            str(binary), "--namespace", namespace, "--id", self.worker_id, "--capacity", str(CAPACITY),
+            "--max-slots-per-learner", str(QUOTA), "--threads", "1", "--listen", self.endpoint,
+            "--no-multicast-scouting", "--lease-ms", "1000",
+        ]
+        self._log = log_path.open("w")
+        self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT, env=dict(os.environ, NO_COLOR="1"))
+
+    def log(self) -> str:
+        return self.log_path.read_text(errors="replace")
+
+    def status_kb(self, field_name: str) -> int:
+        for line in Path(f"/proc/{self.proc.pid}/status").read_text().splitlines():
+            if line.startswith(field_name + ":"):
+                return int(line.split()[1])
+        raise AssertionError(f"no {field_name} in /proc/{self.proc.pid}/status")
+
+    def check_healthy(self) -> tuple[float, float]:
+        """Alive, no panic in the log, peak RSS under the bound; returns (VmRSS, VmHWM) in MB."""
+        assert self.proc.poll() is None, f"the worker exited with {self.proc.returncode}:\n{self.log()[-4000:]}"
+        assert "panicked" not in self.log(), self.log()[-4000:]
+        rss, hwm = self.status_kb("VmRSS") / 1024, self.status_kb("VmHWM") / 1024
+        assert hwm < RSS_BOUND_MB, f"worker peak RSS {hwm:.0f} MB, over the {RSS_BOUND_MB} MB bound"
+        return rss, hwm
+
+    def stop(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._log.close()
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory) -> Iterator[LoggedWorker]:
+    reason = skip_reason()
+    if reason:
+        pytest.skip(reason)
+    binary = worker_binary()
+    assert binary is not None
+    worker = LoggedWorker(binary, unique_namespace("hostile"), tmp_path_factory.mktemp("hostile") / "w0.log")
+    try:
+        deadline = time.monotonic() + 20.0
+        while "worker ready" not in worker.log():
+            assert worker.proc.poll() is None, worker.log()
+            assert time.monotonic() < deadline, f"the worker was not ready within 20 s:\n{worker.log()}"
+            time.sleep(0.05)
+        yield worker
+    finally:
+        worker.stop()
+        assert "panicked" not in worker.log(), worker.log()[-4000:]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _table() -> Iterator[None]:
+    yield
+    if not TABLE.rows:
+        return
+    print("\n" + markdown(TABLE.document()))
+    target = os.environ.get(TABLE_ENV_VAR)
+    if target:
+        TABLE.write(Path(target))
+
+
+# --------------------------------------------------------------------------- the hostile peer
+class Hostile:
+    """A second Zenoh session in the victim's namespace: no token unless it declares one."""
+
+    def __init__(self, lab: LoggedWorker) -> None:
+        self.ns, self.wid = lab.namespace, lab.worker_id
+        self.session = zenoh.open(make_config(loopback_config([lab.endpoint])))
+        self.tokens: dict[str, zenoh.LivelinessToken] = {}
+
+    def close(self) -> None:
+        for token in self.tokens.values():
+            token.undeclare()
+        self.session.close()
+
+    def learners(self) -> set[str]:
+        """Learner ids of the namespace's liveliness tokens, as anyone can list them."""
+        found = set()
+        for reply in self.session.liveliness().get(keyexpr.learner_tokens(self.ns), timeout=QUERY_TIMEOUT_S):
+            if reply.ok is not None:
+                lid = keyexpr.parse_learner_token(self.ns, str(reply.ok.key_expr))
+                if lid is not None:
+                    found.add(lid)
+        return found - set(self.tokens)
+
+    def declare_learner(self, lid: str) -> None:
+        self.tokens[lid] = self.session.liveliness().declare_token(keyexpr.learner_token(self.ns, lid))
+
+    def drop_learner(self, lid: str) -> None:
+        self.tokens.pop(lid).undeclare()
+
+    def ask(self, request: m.ControlRequest | bytes, timeout_s: float = QUERY_TIMEOUT_S):
+        """A control query to the worker; returns the handler (iterate it for the reply)."""
+        payload = request if isinstance(request, bytes) else codec.encode_control_request(request)
+        return self.session.get(keyexpr.worker_control(self.ns, self.wid), payload=payload, timeout=timeout_s)
+
+    def control(self, request: m.ControlRequest | bytes, timeout_s: float = QUERY_TIMEOUT_S) -> m.ControlReply:
+        return first_reply(self.ask(request, timeout_s))
+
+    def info(self) -> m.WorkerInfo:
+        for reply in self.session.get(keyexpr.worker_info(self.ns, self.wid), timeout=QUERY_TIMEOUT_S):
+            if reply.ok is not None:
+                return codec.decode_worker_info(reply.ok.payload.to_bytes())
+        raise AssertionError("the worker's info queryable did not answer")
+
+    def put(self, key: str, payload: bytes) -> None:
+        self.session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
+
+
+def first_reply(handler) -> m.ControlReply:
+    for reply in handler:
+        assert reply.ok is not None, reply.err.payload.to_bytes()
+        return codec.decode_control_reply(reply.ok.payload.to_bytes())
+    raise AssertionError("the control query got no reply")
+
+
+def refused(reply: m.ControlReply, code: m.ErrorCode, needle: str = "") -> m.ErrorReply:
+    assert isinstance(reply, m.ErrorReply) and reply.code == code, reply
+    assert needle in reply.message, reply.message
+    assert len(reply.message) <= 512, f"an error reply of {len(reply.message)} bytes"
+    return reply
+
+
+def wait_until(condition: Callable[[], bool], what: str, timeout_s: float = COUNT_TIMEOUT_S) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        assert time.monotonic() < deadline, f"{what}: not within {timeout_s} s"
+        time.sleep(0.02)
+
+
+def counters(info: m.WorkerInfo) -> dict[str, int]:
+    return {"forged": info.forged_messages, "dropped": info.dropped_messages, "refused": info.refused_requests}
+
+
+def delta(after: dict[str, int], before: dict[str, int]) -> dict[str, int]:
+    return {k: after[k] - before[k] for k in after}
+
+
+# --------------------------------------------------------------------------- the victim
+@dataclass
+class Run:
+    """What the victim got, as one digest per step, and its own counters."""
+
+    digests: list[str] = field(default_factory=list)
+    returns: list[float] = field(default_factory=list)
+    step_s: list[float] = field(default_factory=list)
+    #: How long the victim's mid-run ``reset()`` (a control request) took, seconds.
+    reset_s: float = 0.0
+    dropped_messages: int = 0
+    foreign_messages: int = 0
+    foreign_step_errors: int = 0
+    lost_workers: int = 0
+
+
+def _digest(*parts: object) -> str:
+    h = hashlib.sha256()
+    for part in parts:
+        if isinstance(part, dict):
+            for key in sorted(part):
+                h.update(np.ascontiguousarray(part[key]).tobytes())
+        else:
+            h.update(np.ascontiguousarray(part).tobytes())
+    return h.hexdigest()
+
+
+@dataclass
+class Ctx:
+    """What an attack gets: the hostile peer, the victim's id (read off its token) and, to
+    check the victim's side of the counting only, its env."""
+
+    hostile: Hostile
+    victim: str
+    env: ZenohVecEnv
+    lab: LoggedWorker
+    notes: dict[str, object] = field(default_factory=dict)
+    state: dict[str, object] = field(default_factory=dict)
+
+
+@dataclass
+class Attack:
+    name: str
+    start: Callable[[Ctx], None]
+    finish: Callable[[Ctx], None] | None = None
+    #: The victim step before which ``start`` runs (``finish`` runs before ``FINISH_AT``).
+    at: int = ATTACK_AT
+
+
+def run_victim(lab: LoggedWorker, attack: Attack | None = None) -> tuple[Run, Ctx | None]:
+    env = ZenohVecEnv(
+        NUM_ENVS, PRESET, namespace=lab.namespace, zenoh_config=loopback_config([lab.endpoint]), seed=SEED,
+        env_overrides={"episode_steps": EPISODE_STEPS}, discover_timeout_s=10.0, control_timeout_s=10.0,
+        step_timeout_s=5.0,
+    )
+    hostile = Hostile(lab) if attack else None
+    ctx: Ctx | None = None
+    run = Run()
+    try:
+        assert [s.session_id for s in env._fleet.sessions] == [SESSION]
+        rng = np.random.default_rng(SEED)
+        obs = env.reset()
+        run.digests.append(_digest(obs))
+        adim = env.action_space.shape[0]
+        ep_ret = np.zeros(NUM_ENVS)
+        for t in range(STEPS):
+            if hostile is not None and t == attack.at:
+                (victim,) = hostile.learners()
+                ctx = Ctx(hostile, victim, env, lab)
+                attack.start(ctx)
+            if ctx is not None and t == FINISH_AT and attack.finish is not None:
+                attack.finish(ctx)
+            if t == RESET_AT:
+                t0 = time.perf_counter()
+                obs = env.reset()
+                run.reset_s = time.perf_counter() - t0
+                run.digests.append(_digest(obs))
+                ep_ret[:] = 0
+            actions = rng.uniform(-1.0, 1.0, (NUM_ENVS, adim)).astype(np.float32)
+            t0 = time.perf_counter()
+            obs, rewards, dones, infos = env.step(actions)
+            run.step_s.append(time.perf_counter() - t0)
+            terminal = [infos[i]["terminal_observation"] for i in np.flatnonzero(dones)]
+            run.digests.append(_digest(obs, rewards, dones, *terminal))
+            ep_ret += rewards
+            for i in np.flatnonzero(dones):
+                run.returns.append(float(ep_ret[i]))
+                ep_ret[i] = 0
+                assert not infos[i].get("lookout.worker_lost", False), f"env {i} lost its worker at step {t}"
+        run.dropped_messages = env.dropped_messages
+        run.foreign_messages = env.transport.foreign_messages
+        run.foreign_step_errors = env._fleet.foreign_step_errors
+        run.lost_workers = len(env._fleet.lost_workers)
+    finally:
+        env.close()
+        if hostile is not None:
+            hostile.close()
+    return run, ctx
+
+
+@pytest.fixture(scope="module")
+def clean_run(lab) -> Run:
+    run, _ = run_victim(lab)
+    assert len(run.returns) >= NUM_ENVS, "the run should end a few episodes"
+    return run
+
+
+# --------------------------------------------------------------------------- the attacks
+def wrong_capabilities() -> list[bytes]:
+    return [bytes(16), b"\xff" * 16, os.urandom(16)]
+
+
+def close_forged(ctx: Ctx) -> None:
+    before = counters(ctx.hostile.info())
+    for cap in wrong_capabilities():
+        refused(ctx.hostile.control(m.CloseRequest(ctx.victim, SESSION, cap)), m.ErrorCode.UnknownSession,
+                "is not named by this capability")
+    after = counters(ctx.hostile.info())
+    assert delta(after, before) == {"forged": 0, "dropped": 0, "refused": 3}
+    ctx.notes["counted"] = "refused_requests +3"
+    ctx.notes["worker_said"] = "UnknownSession: session 1 of learner <victim> on worker w0 is not named by this capability"
+
+
+def reset_forged(ctx: Ctx) -> None:
+    before = counters(ctx.hostile.info())
+    reply = ctx.hostile.control(m.ResetRequest(ctx.victim, SESSION, os.urandom(16), 12345, "{}"))
+    refused(reply, m.ErrorCode.UnknownSession, "is not named by this capability")
+    assert delta(counters(ctx.hostile.info()), before)["refused"] == 1
+    ctx.notes["counted"] = "refused_requests +1"
+
+
+def seq_trap(ctx: Ctx) -> None:
+    before = counters(ctx.hostile.info())
+    actions = np.zeros(NUM_ENVS * ctx.env.action_space.shape[0], np.float32)
+    key = keyexpr.step_actions(ctx.hostile.ns, ctx.hostile.wid, ctx.victim, SESSION)
+    for cap in wrong_capabilities():
+        ctx.hostile.put(key, codec.encode_step_request(SESSION, 2**64 - 1, actions, cap))
+    wait_until(lambda: ctx.hostile.info().forged_messages >= before["forged"] + 3, "the worker counts 3 forged steps")
+    d = delta(counters(ctx.hostile.info()), before)
+    assert d["forged"] == 3 and d["dropped"] == 3, d
+    ctx.notes["counted"] = "forged_messages +3, dropped_messages +3"
+
+
+def seq_trap_check(run: Run, clean: Run) -> None:
+    # Dropped without a StepError: the owner hears nothing of it.
+    assert run.foreign_step_errors == clean.foreign_step_errors == 0
+
+
+def goodbyes(ctx: Ctx) -> None:
+    ns, wid = ctx.hostile.ns, ctx.hostile.wid
+    before = ctx.env.transport.foreign_messages
+    # Naming the victim's worker, on another worker's key; naming another worker, on w0's key.
+    ctx.hostile.put(keyexpr.worker_goodbye(ns, "w1"), codec.Writer(codec.Kind.Goodbye).string(wid).string("forged").bytes())
+    ctx.hostile.put(keyexpr.worker_goodbye(ns, wid), codec.Writer(codec.Kind.Goodbye).string("w1").string("forged").bytes())
+    wait_until(lambda: ctx.env.transport.foreign_messages >= before + 2, "the victim ignores both goodbyes")
+    ctx.notes["counted"] = "victim's foreign_messages +2 (the worker never sees goodbyes)"
+
+
+def attrs(ctx: Ctx) -> None:
+    h = ctx.hostile
+    h.declare_learner("mallory")
+    before = counters(h.info())
+    opened = h.control(m.OpenRequest("mallory", 1, PRESET, f"episode_steps = {EPISODE_STEPS}", "default", 1, [0, 1]))
+    assert isinstance(opened, m.Opened), opened
+    cap = opened.capability
+    big = json.dumps("x" * 200_000)
+    t0 = time.monotonic()
+    assert isinstance(h.control(m.SetAttrRequest("mallory", 1, cap, "junk", big, [0])), m.AttrSet)
+    refused(h.control(m.GetAttrRequest("mallory", 1, cap, "junk", [0] * 5000)), m.ErrorCode.BadRequest)
+    refused(h.control(m.GetAttrRequest("mallory", 1, cap, "junk", [0, 0])), m.ErrorCode.BadRequest)
+    one = h.control(m.GetAttrRequest("mallory", 1, cap, "junk", [0]))
+    assert isinstance(one, m.Attr) and one.values_json == [big]
+    # Over the 1 MiB value cap: refused before it is parsed, quoting a prefix only.
+    huge = json.dumps("y" * (2 << 20))
+    refused(h.control(m.SetAttrRequest("mallory", 1, cap, "junk", huge, [0])), m.ErrorCode.BadRequest, "limit")
+    # The same on the victim's session, without its capability.
+    for req in (m.SetAttrRequest(ctx.victim, SESSION, os.urandom(16), "junk", big, [0]),
+                m.GetAttrRequest(ctx.victim, SESSION, os.urandom(16), "junk", [0] * 5000)):
+        refused(h.control(req), m.ErrorCode.UnknownSession, "is not named by this capability")
+    ctx.notes["wall_s"] = round(time.monotonic() - t0, 3)
+    assert isinstance(h.control(m.CloseRequest("mallory", 1, cap)), m.Closed)
+    h.drop_learner("mallory")
+    d = delta(counters(h.info()), before)
+    assert d["refused"] == 5, d
+    ctx.notes["counted"] = "refused_requests +5"
+
+
+def evaluate_huge(ctx: Ctx) -> None:
+    h = ctx.hostile
+    before = counters(h.info())
+    t0 = time.monotonic()
+    reply = h.control(m.EvaluateRequest("mallory", 1, EVAL_PRESET, "episode_steps = 4294967295", "default", 0,
+                                        list(range(64)), "random"))
+    refused(reply, m.ErrorCode.InvalidConfig)
+    refused(h.control(m.EvaluateRequest("mallory", 2, EVAL_PRESET, "", "default", 0, list(range(65)), "random")),
+            m.ErrorCode.BadRequest)
+    ctx.notes["wall_s"] = round(time.monotonic() - t0, 3)
+    ctx.notes["worker_said"] = reply.message[:160]
+    assert delta(counters(h.info()), before)["refused"] == 2
+    ctx.notes["counted"] = "refused_requests +2"
+
+
+def evaluate_cancel_start(ctx: Ctx) -> None:
+    """The largest evaluation a request may ask (64 games x 40,000 steps) from a learner with
+    a token, left running while the victim steps."""
+    h = ctx.hostile
+    h.declare_learner("mallory-eval")
+    time.sleep(0.2)  # the worker sees the token before the request
+    request = m.EvaluateRequest("mallory-eval", 1, EVAL_PRESET, "episode_steps = 40000", "default", 0,
+                                list(range(64)), "random")
+    ctx.state["before"] = counters(h.info())
+    ctx.state["log0"] = len(ctx.lab.log())
+    ctx.state["handler"] = h.ask(request, timeout_s=30.0)
+    # Let it run a while: the worker's CPU use shows it working (on its nice-10 thread).
+    c0, t0 = _cpu_s(ctx.lab), time.monotonic()
+    time.sleep(EVAL_RUN_S)
+    ctx.notes["worker_cpu_while_evaluating"] = round((_cpu_s(ctx.lab) - c0) / (time.monotonic() - t0), 2)
+
+
+def evaluate_cancel_finish(ctx: Ctx) -> None:
+    h = ctx.hostile
+    t0 = time.monotonic()
+    h.drop_learner("mallory-eval")
+    reply = first_reply(ctx.state.pop("handler"))
+    ctx.notes["reply_after_token_gone_s"] = round(time.monotonic() - t0, 3)
+    assert isinstance(reply, m.ErrorReply), reply
+    ctx.notes["worker_said"] = f"{reply.code.name}: {reply.message[:160]}"
+    wait_until(lambda: "its evaluations cancelled" in ctx.lab.log()[ctx.state["log0"]:], "the worker logs the cancel")
+    # After the cancel the worker's CPU use is the victim's stepping only.
+    c0, t1 = _cpu_s(ctx.lab), time.monotonic()
+    time.sleep(0.5)
+    ctx.notes["worker_cpu_after_cancel"] = round((_cpu_s(ctx.lab) - c0) / (time.monotonic() - t1), 2)
+    assert delta(counters(h.info()), ctx.state["before"])["refused"] == 1
+    ctx.notes["counted"] = "refused_requests +1 (the cancelled evaluation's error reply)"
+
+
+def control_flood_start(ctx: Ctx) -> None:
+    """Four of the largest evaluations hold every in-flight permit (2 + 2 x 1 thread), then 200
+    control queries arrive: the worker answers them `Busy` at once. The victim resets right
+    after (this runs before its reset), is answered `Busy` and retries until the evaluations
+    are cancelled by their learner's token going, 0.6 s later."""
+    h = ctx.hostile
+    ctx.state["before"] = counters(h.info())
+    h.declare_learner("mallory-flood")
+    time.sleep(0.2)  # the worker sees the token before the requests
+    slow = m.EvaluateRequest("mallory-flood", 1, EVAL_PRESET, "episode_steps = 40000", "default", 0,
+                             list(range(64)), "random")
+    ctx.state["slow"] = [h.ask(slow, timeout_s=30.0) for _ in range(4)]
+    time.sleep(0.3)
+    junk = m.GetAttrRequest(ctx.victim, SESSION, bytes(16), "preset", [0])
+    replies = [first_reply(x) for x in [h.ask(junk) for _ in range(200)]]
+    busy = sum(isinstance(r, m.ErrorReply) and r.code == m.ErrorCode.Busy for r in replies)
+    other = sum(isinstance(r, m.ErrorReply) and r.code == m.ErrorCode.UnknownSession for r in replies)
+    assert busy + other == 200 and busy > 0, (busy, other)
+    ctx.notes["busy"], ctx.notes["unknown_session"] = busy, other
+    timer = threading.Timer(FLOOD_HOLD_S, h.drop_learner, ("mallory-flood",))
+    timer.start()
+    ctx.state["timer"], ctx.state["t_reset"] = timer, time.monotonic()
+
+
+def control_flood_finish(ctx: Ctx) -> None:
+    ctx.state.pop("timer").join(5.0)
+    slow = [first_reply(x) for x in ctx.state.pop("slow")]
+    assert all(isinstance(r, m.ErrorReply) and "cancelled" in r.message for r in slow), slow
+    d = delta(counters(ctx.hostile.info()), ctx.state["before"])
+    victim_busy = d["refused"] - 200 - len(slow)
+    # Busy answers to the victim's own reset, which it retried until a permit was free.
+    assert victim_busy >= 1, d
+    ctx.notes["counted"] = (
+        f"refused_requests +{d['refused']} (200 flood, {len(slow)} cancelled evaluations, {victim_busy} `Busy` "
+        "to the victim's reset, which it retried)"
+    )
+
+
+
+
+def forged_replies(ctx: Ctx) -> None:
+    """What only the learner receives: a step reply and step errors on keys of a worker that
+    does not hold the session (or disagreeing with their key), and a control queryable
+    answering on the worker's own key with a ~100-byte ``Opened`` claiming ``obs_dim = 2**31``."""
+    h, ns, wid = ctx.hostile, ctx.hostile.ns, ctx.hostile.wid
+    env = ctx.env
+    ctx.state["before"] = (env.dropped_messages, env.transport.foreign_messages, env._fleet.foreign_step_errors)
+    (s,) = env._fleet.sessions
+    k, spec = s.k, s.spec
+    nan_obs = np.full(k * spec.obs_dim, np.nan, np.float32)
+    import fake_worker  # learner/tests: the worker-side encoders
+
+    reply = m.StepReply(SESSION, s.seq + 1, k, 0, np.zeros(k, np.float32), np.zeros(k, np.uint8),
+                        np.zeros(k, np.uint8), np.zeros(0, m.EPISODE_DTYPE), np.zeros(0, np.float32),
+                        np.zeros(0, np.uint8), nan_obs, np.zeros(k * spec.map_len, np.uint8))
+    h.put(keyexpr.step_results(ns, "w9", ctx.victim, SESSION), fake_worker.encode_step_reply(reply))
+    err = m.StepError(SESSION, s.seq + 1, m.ErrorCode.BadRequest, "forged")
+    h.put(keyexpr.step_errors(ns, "w9", ctx.victim, SESSION), fake_worker.encode_step_error(err))
+    h.put(keyexpr.step_errors(ns, wid, ctx.victim, SESSION + 1), fake_worker.encode_step_error(err))
+    forged_spec = m.EnvSpec(PRESET, "default", FORGED_OPENED_OBS_DIM, [m.ObsPart("x", FORGED_OPENED_OBS_DIM)],
+                            None, 2, -1.0, 1.0, 40, 0.1, "")
+    opened = fake_worker.encode_control_reply(m.Opened(SESSION, bytes(16), forged_spec))
+    ctx.notes["forged_opened_bytes"] = len(opened)
+    # Were it read (it answers first, before the learner knows the worker), it is refused at
+    # decode, before anything of that size is allocated.
+    with pytest.raises(Malformed, match="obs_dim"):
+        codec.decode_control_reply(opened)
+
+    def answer(query: zenoh.Query) -> None:
+        ctx.state["answered"] = ctx.state.get("answered", 0) + 1
+        request = codec.decode_control_request(query.payload.to_bytes()) if query.payload is not None else None
+        ctx.state.setdefault("heard", []).append(request)
+        query.reply(keyexpr.worker_control(ns, wid), opened)
+
+    ctx.state["queryable"] = h.session.declare_queryable(keyexpr.worker_control(ns, wid), answer)
+
+
+def forged_replies_finish(ctx: Ctx) -> None:
+    ctx.state.pop("queryable").undeclare()
+    env = ctx.env
+    dropped, foreign, step_errors = (
+        a - b for a, b in zip((env.dropped_messages, env.transport.foreign_messages, env._fleet.foreign_step_errors),
+                              ctx.state["before"], strict=True)
+    )
+    answered = ctx.state.get("answered", 0)
+    # The step reply names the seq the learner sent next, but came on w9's key: dropped.
+    assert dropped == 1, dropped
+    # The step error of session 2's key naming session 1, and each forged control reply that
+    # arrived before the worker's (one that arrives after it is never looked at).
+    assert answered >= 1 and 1 <= foreign <= 1 + answered, (foreign, answered)
+    # w9's step error: on a key of the victim's session, but w9 holds none of its sessions.
+    assert step_errors == 0, step_errors
+    # The known gap (docs/security.md): a queryable on the worker's key hears the victim's
+    # control requests, capability included; only access control keeps it from declaring one.
+    (s,) = env._fleet.sessions
+    heard = [r for r in ctx.state["heard"] if isinstance(r, m.ResetRequest)]
+    assert heard and heard[0].capability == s.capability
+    ctx.notes["known_gap"] = "the forged queryable heard the victim's ResetRequest, capability included"
+    ctx.notes["counted"] = (
+        f"victim's dropped_messages +{dropped} (the step reply), foreign_messages +{foreign} (1 step error whose "
+        f"key disagrees with it, {foreign - 1} of {answered} forged control replies to its reset, read and ignored; one "
+        "that arrives after the worker's is never read), w9's step error ignored (no session of ours on w9)"
+    )
+
+
+def quota(ctx: Ctx) -> None:
+    h = ctx.hostile
+    h.declare_learner("mallory-q")
+    before = counters(h.info())
+    reply = h.control(m.OpenRequest("mallory-q", 1, PRESET, "", "default", 1, list(range(QUOTA + 1))))
+    refused(reply, m.ErrorCode.CapacityExhausted, "--max-slots-per-learner")
+    ctx.notes["worker_said"] = reply.message[:200]
+    h.drop_learner("mallory-q")
+    assert delta(counters(h.info()), before)["refused"] == 1
+    ctx.notes["counted"] = "refused_requests +1"
+
+
+def _cpu_s(lab: LoggedWorker) -> float:
+    """CPU seconds the worker process used so far (user + system)."""
+    stat = Path(f"/proc/{lab.proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(stat[11]) + int(stat[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def eavesdrop(ctx: Ctx) -> None:
+    """Not refused, and not meant to be (docs/security.md): a subscriber on the namespace reads
+    the capability off the victim's step requests. It forges nothing with it here; what it
+    could do with it is what per-identity access control is for."""
+    h = ctx.hostile
+    seen: list[bytes] = []
+    sub = h.session.declare_subscriber(keyexpr.namespace_all(h.ns), lambda s: seen.append(s.payload.to_bytes()))
+    ctx.state["sub"], ctx.state["seen"] = sub, seen
+
+
+def eavesdrop_finish(ctx: Ctx) -> None:
+    ctx.state.pop("sub").undeclare()
+    (s,) = ctx.env._fleet.sessions
+    steps = [p for p in ctx.state["seen"] if p[6:7] == bytes([codec.Kind.StepRequest])]
+    assert steps and all(codec.decode_step_request(p).capability == s.capability for p in steps)
+    ctx.notes["known_gap"] = f"read the victim's capability off {len(steps)} step requests"
+    ctx.notes["counted"] = "nothing (a subscriber is invisible to the others)"
+
+
+ATTACKS = [
+    Attack("close_forged", close_forged),
+    Attack("reset_forged", reset_forged),
+    Attack("seq_trap", seq_trap),
+    Attack("goodbyes", goodbyes),
+    Attack("attrs", attrs),
+    Attack("evaluate_huge", evaluate_huge),
+    Attack("evaluate_cancel", evaluate_cancel_start, evaluate_cancel_finish),
+    Attack("control_flood", control_flood_start, control_flood_finish, at=RESET_AT),
+    Attack("forged_replies", forged_replies, forged_replies_finish),
+    Attack("quota", quota),
+    Attack("eavesdrop", eavesdrop, eavesdrop_finish),
+]
+
+DESCRIPTIONS = {
+    "close_forged": "`CloseRequest(<victim>, 1, cap)` with a zero, an all-0xff and a random capability",
+    "reset_forged": "`ResetRequest(<victim>, 1, <random cap>, reseed=12345)`",
+    "seq_trap": "3 `StepRequest`s with `seq = 2**64-1` and wrong capabilities on the victim's actions key",
+    "goodbyes": "`Goodbye(w0)` on `worker/w1/goodbye`, `Goodbye(w1)` on `worker/w0/goodbye`",
+    "attrs": "own session: `SetAttr` of a 200 kB string, `GetAttr` with slot 0 x 5000 and x 2, a 2 MiB `SetAttr`; "
+             "victim's session: the same `SetAttr` and `GetAttr` x 5000 with a random capability",
+    "evaluate_huge": "`EvaluateRequest` with `episode_steps = 4294967295` and 64 games; one with 65 games",
+    "evaluate_cancel": "`EvaluateRequest` of 64 games x 40,000 steps (the most allowed) from a learner with a "
+                       f"token, left running {EVAL_RUN_S:g} s and 50 victim steps, then the token withdrawn",
+    "control_flood": "4 of the largest evaluate requests hold the in-flight permits (2 + 2 x 1 thread) for "
+                     f"{FLOOD_HOLD_S} s, then 200 control queries at once; the victim resets meanwhile",
+    "forged_replies": "a NaN step reply and a step error on `worker/w9/...` (a worker not holding the session), a "
+                      "step error on w0's key of session 2 naming session 1, and a second queryable on "
+                      f"`worker/w0/control` answering a forged `Opened` (obs_dim = 2**31) to the victim's reset",
+    "quota": f"`OpenRequest` of {QUOTA + 1} envs with `--max-slots-per-learner {QUOTA}`",
+    "eavesdrop": "(known gap, passive) a subscriber on `lookout/<ns>/**` during 50 victim steps",
+}
+
+
+@pytest.mark.parametrize("attack", ATTACKS, ids=[a.name for a in ATTACKS])
+def test_hostile_peer_changes_nothing(lab, clean_run, attack) -> None:
+    before = worker_counters(lab)
+    t0 = time.monotonic()
+    run, ctx = run_victim(lab, attack)
+    wall_s = time.monotonic() - t0
+    assert ctx is not None
+    rss, hwm = lab.check_healthy()
+    assert run.digests == clean_run.digests, (
+        f"the victim's run differs from the clean run from step {_first_diff(run.digests, clean_run.digests)}"
+    )
+    assert run.returns == clean_run.returns and run.lost_workers == 0
+    if attack.name == "seq_trap":
+        seq_trap_check(run, clean_run)
+    total = delta(worker_counters(lab), before)
+    window = slice(attack.at, FINISH_AT if attack.finish else attack.at + 5)
+    slow = max(run.step_s[window])
+    mean, clean_mean = float(np.mean(run.step_s[window])), float(np.mean(clean_run.step_s[window]))
+    notes = "; ".join(f"{k} = {v}" for k, v in ctx.notes.items() if k not in ("counted", "worker_said"))
+    TABLE.record(
+        f"{attack.name}: {DESCRIPTIONS[attack.name]}",
+        "nothing: the same observations, rewards and dones, bit for bit, as the run without the attack "
+        f"({len(run.digests)} steps, {len(run.returns)} episodes)"
+        + (f"; the worker answered `{ctx.notes['worker_said']}`" if "worker_said" in ctx.notes else ""),
+        None,
+        0,
+        f"counted: {ctx.notes.get('counted')}; worker totals over the run {total}; worker VmRSS {rss:.0f} MB, "
+        f"VmHWM {hwm:.0f} MB (bound {RSS_BOUND_MB}); victim's slowest / mean step in the attack window {slow * 1e3:.1f} / {mean * 1e3:.2f} ms (clean run {clean_mean * 1e3:.2f} ms); "
+        f"victim's mid-run reset {run.reset_s * 1e3:.0f} ms (clean {clean_run.reset_s * 1e3:.0f} ms); run {wall_s:.1f} s" + (f"; {notes}" if notes else ""),
+    )
+
+
+def worker_counters(lab: LoggedWorker) -> dict[str, int]:
+    h = Hostile(lab)
+    try:
+        return counters(h.info())
+    finally:
+        h.close()
+
+
+def _first_diff(a: list[str], b: list[str]) -> int:
+    return next((i for i, (x, y) in enumerate(itertools.zip_longest(a, b)) if x != y), -1)
