@@ -58,7 +58,8 @@ def encode_control_reply(r: m.ControlReply) -> bytes:
         for g in r.games:
             w.u64(g.game).f64(g.episode_return).u32(g.length).f64(g.mean_ball_confidence)
             w.f64(g.std_ball_confidence).f64(g.mean_robot_confidence).f64(g.std_robot_confidence)
-            w.f64(g.ball_visible_fraction).f64(g.mean_visible_robots).f64(g.field_coverage)
+            w.f64(g.ball_visible_fraction).f64(g.mean_visible_robots)
+            w.f64(g.ball_localised_fraction).f64(g.robots_localised_fraction).f64(g.field_coverage)
             w.array(g.coverage_counts, "<u4")
     return w.bytes()
 
@@ -240,7 +241,7 @@ class FakeWorker:
                 vec, maps = self._obs(s)
                 d, ml = OBS_DIM, 0 if self.map_shape is None else int(np.prod(self.map_shape))
                 for slot in np.flatnonzero(trunc):
-                    ended.append((slot, s.step[slot], s.ret[slot], 0.5, 0.125, 0.25, 0.0625, 0.75, 1.5, 0))
+                    ended.append((slot, s.step[slot], s.ret[slot], 0.5, 0.125, 0.25, 0.0625, 0.75, 1.5, 0.5, 0.25, 0))
                     term_vec.append(vec[slot * d : (slot + 1) * d])
                     term_maps.append(maps[slot * ml : (slot + 1) * ml])
                     s.episode[slot] += 1

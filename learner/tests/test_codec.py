@@ -158,7 +158,7 @@ def test_control_reply_rendered() -> None:
 
 def test_control_reply_evaluated() -> None:
     reply = codec.decode_control_reply(golden("control_reply_evaluated"))
-    assert reply == m.Evaluated(1, 2, [m.GameResult(5, 12.5, 400, 0.75, 0.125, 0.5, 0.25, 0.375, 1.5, 0.0625, np.zeros(0))])
+    assert reply == m.Evaluated(1, 2, [m.GameResult(5, 12.5, 400, 0.75, 0.125, 0.5, 0.25, 0.375, 1.5, 0.3125, 0.1875, 0.0625, np.zeros(0))])
     assert reply.games[0].coverage_counts.tolist() == [7, 0]
     assert encode_control_reply(reply) == golden("control_reply_evaluated")
 
@@ -170,7 +170,7 @@ def test_step_reply() -> None:
     np.testing.assert_array_equal(r.terminated, [0, 1, 0])
     np.testing.assert_array_equal(r.truncated, [0, 0, 0])
     assert r.episodes.dtype == m.EPISODE_DTYPE and r.episodes.shape == (1,)
-    assert r.episodes[0].tolist() == (1, 17, 3.5, 0.75, 0.125, 0.5, 0.25, 0.875, 1.5, 0)
+    assert r.episodes[0].tolist() == (1, 17, 3.5, 0.75, 0.125, 0.5, 0.25, 0.875, 1.5, 0.625, 0.4375, 0)
     np.testing.assert_array_equal(r.terminal_obs, ramp(4, 10.0, 0.5))
     np.testing.assert_array_equal(r.terminal_maps, byte_run(24, 200))
     np.testing.assert_array_equal(r.obs, ramp(12, -1.0, 0.25))
@@ -193,7 +193,7 @@ def test_episode_dtype_matches_the_rust_docs() -> None:
     doc = text[text.index("numpy dtype") : text.index("pub struct EpisodeEnd")]
     fields = re.findall(r'\("(\w+)", "([<u]\w+)"\)', doc)
     assert fields == [(name, m.EPISODE_DTYPE.fields[name][0].str.replace("|", "")) for name in m.EPISODE_DTYPE.names]
-    assert m.EPISODE_DTYPE.itemsize == 65
+    assert m.EPISODE_DTYPE.itemsize == 81
 
 
 # --------------------------------------------------------------------------- bad input

@@ -35,6 +35,8 @@ def test_ended_episode_gets_terminal_obs_episode_and_metrics() -> None:
         "std_robot_confidence": 0.25,
         "ball_visible_fraction": 0.875,
         "mean_visible_robots": 1.5,
+        "ball_localised_fraction": 0.625,
+        "robots_localised_fraction": 0.4375,
     }
     assert "lookout.worker_lost" not in ended
     for i in (0, 1, 2, 4):

@@ -76,7 +76,7 @@ pub struct OpenRequest {
     /// TOML text merged over the preset's configuration; empty for none.
     #[serde(deserialize_with = "text::string")]
     pub config_overrides: String,
-    /// Simulation profile: `"default"` or `"reference"`.
+    /// Simulation profile: `"thesis"` (alias `"default"`), `"game"` or `"reference"`.
     #[serde(deserialize_with = "text::string")]
     pub profile: String,
     /// The run seed: env `i` draws its randomness from (`run_seed`, `i`, episode number).
@@ -186,14 +186,14 @@ pub struct EvaluateRequest {
     /// coverage is counted when it sets `metrics.coverage_cells_per_m`.
     #[serde(deserialize_with = "text::string")]
     pub config_overrides: String,
-    /// Simulation profile: `"default"` or `"reference"`.
+    /// Simulation profile: `"thesis"` (alias `"default"`), `"game"` or `"reference"`.
     #[serde(deserialize_with = "text::string")]
     pub profile: String,
     /// The run seed of the games.
     pub run_seed: u64,
     /// The games to play, by env index.
     pub games: Vec<u64>,
-    /// The scripted policy: `entropy`, `static-pattern` or `random`.
+    /// The scripted policy: `entropy`, `static-pattern`, `random` or `track-search`.
     #[serde(deserialize_with = "text::string")]
     pub policy: String,
 }

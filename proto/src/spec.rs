@@ -16,7 +16,7 @@ pub struct EnvSpec {
     /// The preset the session runs.
     #[serde(deserialize_with = "text::string")]
     pub preset: String,
-    /// The simulation profile, `"default"` or `"reference"`.
+    /// The simulation profile, `"thesis"`, `"game"` or `"reference"`.
     #[serde(deserialize_with = "text::string")]
     pub profile: String,
     /// Length of one env's observation vector (`f32`s); the sum of `obs_parts[..].dims`.

@@ -63,11 +63,12 @@ pub struct StepReply {
 
 /// Statistics of an episode that ended (SB3 `infos[i]["episode"]` and lookout's extras).
 ///
-/// Fixed-size on the wire ([`EpisodeEnd::WIRE_LEN`] = 65 bytes, fields in order, no padding):
+/// Fixed-size on the wire ([`EpisodeEnd::WIRE_LEN`] = 81 bytes, fields in order, no padding):
 /// numpy dtype `[("slot", "<u4"), ("length", "<u4"), ("episode_return", "<f8"),
 /// ("mean_ball_confidence", "<f8"), ("std_ball_confidence", "<f8"),
 /// ("mean_robot_confidence", "<f8"), ("std_robot_confidence", "<f8"),
-/// ("ball_visible_fraction", "<f8"), ("mean_visible_robots", "<f8"), ("worker_lost", "u1")]`.
+/// ("ball_visible_fraction", "<f8"), ("mean_visible_robots", "<f8"),
+/// ("ball_localised_fraction", "<f8"), ("robots_localised_fraction", "<f8"), ("worker_lost", "u1")]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeEnd {
     /// Session-local slot (0 ..< K) of the env.
@@ -84,13 +85,14 @@ pub struct EpisodeEnd {
 }
 
 impl EpisodeEnd {
-    /// Encoded size of one `EpisodeEnd`, bytes: 2 x 4 + 7 x 8 + 1.
-    pub const WIRE_LEN: usize = 65;
+    /// Encoded size of one `EpisodeEnd`, bytes: 2 x 4 + 9 x 8 + 1.
+    pub const WIRE_LEN: usize = 81;
 }
 
-/// The thesis' evaluation metrics of one episode, in [`EpisodeEnd`] and
-/// [`GameResult`](crate::GameResult) alike. On the wire these are six `f64` in order, inline
-/// in the message that holds them (a struct adds no bytes).
+/// The evaluation metrics of one episode (the thesis' six and the localised fractions of SPEC
+/// section 12.3), in [`EpisodeEnd`] and [`GameResult`](crate::GameResult) alike. On the wire
+/// these are eight `f64` in order, inline in the message that holds them (a struct adds no
+/// bytes).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeMetrics {
     /// Mean over the episode's steps of the ball-belief confidence, in [0, 1].
@@ -111,6 +113,11 @@ pub struct EpisodeMetrics {
 pub const STEP_SEQ_OFFSET: usize = 15;
 
 /// The `seq` an encoded [`StepRequest`] claims, read without decoding it (0 when the payload
+    /// Fraction of the steps in which the ball's estimate was localised (within 0.5 m of the
+    /// true ball, confidence at least 0.5), in [0, 1].
+    pub ball_localised_fraction: f64,
+    /// Mean over steps of the fraction of robot estimates localised, in [0, 1].
+    pub robots_localised_fraction: f64,
 /// is too short), so the refusal of a request that does not decode can still name its seq.
 pub fn peek_step_seq(payload: &[u8]) -> u64 {
     payload
@@ -250,6 +257,8 @@ mod tests {
             num_envs: 2,
             step_time_us: 3,
             rewards: vec![1.0, 2.0],
+                ball_localised_fraction: 0.0,
+                robots_localised_fraction: 0.0,
             terminated: vec![0, 1],
             truncated: vec![0, 0],
             episodes: vec![end],

@@ -265,6 +265,8 @@ pub fn all() -> Vec<Sample> {
                 session_id: SESSION,
                 seq: 7,
                 actions: ramp(6, -0.5, 0.25),
+                        ball_localised_fraction: 0.3125,
+                        robots_localised_fraction: 0.1875,
             },
         ),
         sample(
@@ -301,6 +303,8 @@ pub fn all() -> Vec<Sample> {
             "step_error",
             StepError {
                 session_id: SESSION,
+                        ball_localised_fraction: 0.625,
+                        robots_localised_fraction: 0.4375,
                 seq: 8,
                 code: ErrorCode::BadRequest,
                 message: "expected 6 actions (3 envs x 2), got 5".into(),

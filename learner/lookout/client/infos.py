@@ -8,10 +8,10 @@ already reset it, so the step's observation is the new episode's first):
   ``{"vec", "map"}`` with maps);
 - ``info["episode"] = {"r": return, "l": length, "t": seconds since the VecEnv started}``,
   what SB3's ``Monitor`` writes, so ``ep_rew_mean`` / ``ep_len_mean`` are logged without one;
-- ``info["lookout.metrics"]``: the episode's confidence metrics, a dict of floats keyed by
+- ``info["lookout.metrics"]``: the episode's metrics, a dict of floats keyed by
   :data:`lookout.wire.messages.METRIC_FIELDS` (``mean_ball_confidence``, ``std_ball_confidence``,
   ``mean_robot_confidence``, ``std_robot_confidence``, ``ball_visible_fraction``,
-  ``mean_visible_robots``).
+  ``mean_visible_robots``, ``ball_localised_fraction``, ``robots_localised_fraction``).
 
 An env whose worker was lost gets ``info["lookout.worker_lost"] = True``, a truncation
 (``TimeLimit.truncated = True``, so SB3 bootstraps from the value of ``terminal_observation``,

@@ -417,13 +417,14 @@ def decode_learner_info(buf: bytes) -> m.LearnerInfo:
     return info
 
 
-# A GameResult: game u64, return f64, length u32, seven f64 metrics, coverage count u64 + data.
+# A GameResult: game u64, return f64, length u32, eight f64 metrics and the field coverage f64,
+# coverage count u64 + data.
 _GAME_RESULT_MIN_BYTES = 8 + 8 + 4 + 7 * 8 + 8
 
 
 def _game_result(r: Reader) -> m.GameResult:
     game, episode_return, length = r.u64(), r.f64(), r.u32()
-    metrics = [r.f64() for _ in range(7)]
+    metrics = [r.f64() for _ in range(9)]
     return m.GameResult(game, episode_return, length, *metrics, coverage_counts=r.bytes_array("<u4"))
 
 

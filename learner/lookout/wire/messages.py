@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: One ``EpisodeEnd`` row (65 bytes, packed, no padding), as documented on the Rust struct.
+#: One ``EpisodeEnd`` row (81 bytes, packed, no padding), as documented on the Rust struct.
 EPISODE_DTYPE = np.dtype(
     [
         ("slot", "<u4"),
@@ -27,11 +27,15 @@ EPISODE_DTYPE = np.dtype(
         ("std_robot_confidence", "<f8"),
         ("ball_visible_fraction", "<f8"),
         ("mean_visible_robots", "<f8"),
+        ("ball_localised_fraction", "<f8"),
+        ("robots_localised_fraction", "<f8"),
         ("worker_lost", "u1"),
     ]
 )
 
-#: The confidence metrics of an ended episode: every ``EPISODE_DTYPE`` field after the return.
+#: The metrics of an ended episode (``lookout_proto::EpisodeMetrics``: the thesis' confidences
+#: and visibility, the localised fractions of SPEC 12.3): every ``EPISODE_DTYPE`` field after
+#: the return.
 METRIC_FIELDS: tuple[str, ...] = EPISODE_DTYPE.names[3:-1]
 
 
@@ -316,6 +320,8 @@ ControlReply = Opened | ObservationBatch | Closed | Attr | AttrSet | Rendered | 
 # --------------------------------------------------------------------------- data plane
 
 
+    ball_localised_fraction: float
+    robots_localised_fraction: float
 @dataclass
 class StepRequest:
     """The actions of one vector step of a session (decoded form; the learner encodes with

@@ -211,6 +211,8 @@ fn evaluate_reply(games: &[EvaluatedGame]) -> EvaluateReply {
             .collect(),
     }
 }
+        ball_localised_fraction: s.ball_localised_fraction,
+        robots_localised_fraction: s.robots_localised_fraction,
 
 /// One session's soccer envs.
 struct SoccerEnvs {
