@@ -22,19 +22,24 @@ from lookout.wire.errors import DecodeError
 from toy_env import ACTION_DIM, EPISODE_STEPS, OBS_DIM, toy_map, toy_obs, toy_reward
 
 
+def fake_capability(session_id: int) -> bytes:
+    """The capability a fake worker names session ``session_id`` by (fixed: fakes keep no secrets)."""
+    return bytes([session_id % 256]) * 16
+
+
 # --------------------------------------------------------------------------- worker-side encoders
 def encode_worker_info(i: m.WorkerInfo) -> bytes:
     w = Writer(Kind.WorkerInfo).string(i.worker_id).string(i.version).u16(i.protocol_version)
     w.string(i.host).u32(i.cores).u32(i.capacity).u32(i.free_slots).strings(i.presets)
     w.u32(i.sessions).u64(i.env_steps_total).f64(i.env_steps_per_s).u64(i.dropped_messages)
-    return w.f64(i.uptime_s).bytes()
+    return w.u64(i.forged_messages).u64(i.refused_requests).f64(i.uptime_s).bytes()
 
 
 def encode_control_reply(r: m.ControlReply) -> bytes:
     w = Writer(Kind.ControlReply)
     if isinstance(r, m.Opened):
         s = r.spec
-        w.u32(0).u64(r.session_id).string(s.preset).string(s.profile).u32(s.obs_dim)
+        w.u32(0).u64(r.session_id).capability(r.capability).string(s.preset).string(s.profile).u32(s.obs_dim)
         w.u64(len(s.obs_parts))
         for part in s.obs_parts:
             w.string(part.name).u32(part.dims)
@@ -145,7 +150,7 @@ class FakeWorker:
     def _on_info(self, query: zenoh.Query) -> None:
         info = m.WorkerInfo(
             self.wid, "0.0.0-fake", self.protocol_version, "fakehost", 1, self.capacity,
-            self.free_slots(), self.presets, len(self.sessions), 0, 0.0, 0, 1.0,
+            self.free_slots(), self.presets, len(self.sessions), 0, 0.0, 0, 0, 0, 1.0,
         )
         query.reply(query.key_expr, self._versioned(encode_worker_info(info)))
 
@@ -185,9 +190,9 @@ class FakeWorker:
                 self.sessions[key] = FakeSession(
                     list(req.env_indices), req.run_seed, [e - 1 for e in firsts], [0] * k, [0.0] * k, 0, [{} for _ in range(k)]
                 )
-                return m.Opened(req.session_id, self._spec())
+                return m.Opened(req.session_id, fake_capability(req.session_id), self._spec())
             s = self.sessions.get(key)
-            if s is None:
+            if s is None or req.capability != fake_capability(req.session_id):
                 return m.ErrorReply(m.ErrorCode.UnknownSession, f"no session {req.session_id}")
             if isinstance(req, m.ResetRequest):
                 if req.reseed is not None:

@@ -44,16 +44,19 @@ SPEC = m.EnvSpec(
     config_toml='preset = "pattern_base"\n',
 )
 
+#: The capability of every golden message: the bytes 0xA0 ... 0xAF.
+CAPABILITY = bytes(range(0xA0, 0xB0))
+
 # --------------------------------------------------------------------------- learner-sent
 REQUESTS = {
     "control_request_open": m.OpenRequest(
         LEARNER, SESSION, "pattern_base", "[reward]\nscale = 2.0\n", "default", 1234, [0, 1, 2], [0, 5, 7]
     ),
-    "control_request_reset": m.ResetRequest(LEARNER, SESSION, 99, "{}"),
-    "control_request_close": m.CloseRequest(LEARNER, SESSION),
-    "control_request_get_attr": m.GetAttrRequest(LEARNER, SESSION, "render_mode", [0, 2]),
-    "control_request_set_attr": m.SetAttrRequest(LEARNER, SESSION, "difficulty", "0.5", []),
-    "control_request_render": m.RenderRequest(LEARNER, SESSION, [1], 20),
+    "control_request_reset": m.ResetRequest(LEARNER, SESSION, CAPABILITY, 99, "{}"),
+    "control_request_close": m.CloseRequest(LEARNER, SESSION, CAPABILITY),
+    "control_request_get_attr": m.GetAttrRequest(LEARNER, SESSION, CAPABILITY, "render_mode", [0, 2]),
+    "control_request_set_attr": m.SetAttrRequest(LEARNER, SESSION, CAPABILITY, "difficulty", "0.5", []),
+    "control_request_render": m.RenderRequest(LEARNER, SESSION, CAPABILITY, [1], 20),
     "control_request_evaluate": m.EvaluateRequest(
         LEARNER, SESSION, "position_base", "metrics.coverage_cells_per_m = 1\n", "default", 3, [0, 5], "entropy"
     ),
@@ -72,14 +75,14 @@ def test_control_requests_decode_back(name: str) -> None:
 
 def test_step_request_encodes_to_the_golden_bytes() -> None:
     actions = ramp(6, -0.5, 0.25)
-    assert codec.encode_step_request(SESSION, 7, actions) == golden("step_request")
+    assert codec.encode_step_request(SESSION, 7, actions, CAPABILITY) == golden("step_request")
     decoded = codec.decode_step_request(golden("step_request"))
-    assert (decoded.session_id, decoded.seq) == (SESSION, 7)
+    assert (decoded.session_id, decoded.seq, decoded.capability) == (SESSION, 7, CAPABILITY)
     np.testing.assert_array_equal(decoded.actions, actions)
 
 
 def test_step_request_encoder_reuses_its_buffer_and_casts() -> None:
-    enc = codec.StepRequestEncoder(SESSION, 6)
+    enc = codec.StepRequestEncoder(SESSION, CAPABILITY, 6)
     enc.encode(1, np.zeros((3, 2)))
     actions64 = ramp(6, -0.5, 0.25).astype(np.float64).reshape(3, 2)
     out = enc.encode(7, actions64)
@@ -105,14 +108,14 @@ def test_learner_info() -> None:
 def test_worker_info() -> None:
     info = codec.decode_worker_info(golden("worker_info"))
     assert info == m.WorkerInfo(
-        "w-0", "0.1.0", 1, "host-a", 2, 64, 61, ["pattern_base", "fast"], 1, 123456789, 500000.5, 3, 12.25
+        "w-0", "0.1.0", 1, "host-a", 2, 64, 61, ["pattern_base", "fast"], 1, 123456789, 500000.5, 3, 2, 5, 12.25
     )
     assert encode_worker_info(info) == golden("worker_info")
 
 
 def test_control_reply_opened() -> None:
     reply = codec.decode_control_reply(golden("control_reply_opened"))
-    assert reply == m.Opened(SESSION, SPEC)
+    assert reply == m.Opened(SESSION, CAPABILITY, SPEC)
     assert reply.spec.map_len == 24
     assert encode_control_reply(reply) == golden("control_reply_opened")
 
@@ -229,11 +232,11 @@ def test_trailing_bytes_are_refused(name: str) -> None:
 
 def test_another_protocol_version_names_both_versions() -> None:
     data = bytearray(golden("step_reply"))
-    data[4:6] = (2).to_bytes(2, "little")
+    data[4:6] = (3).to_bytes(2, "little")
     with pytest.raises(errors.ProtocolVersionMismatch) as caught:
         codec.decode_step_reply(bytes(data))
-    assert (caught.value.ours, caught.value.theirs) == (1, 2)
-    assert "this peer speaks v1, the message is v2" in str(caught.value)
+    assert (caught.value.ours, caught.value.theirs) == (2, 3)
+    assert "this peer speaks v2, the message is v3" in str(caught.value)
 
 
 def test_wrong_and_unknown_kinds_are_named() -> None:
@@ -272,11 +275,11 @@ def test_bad_enum_bool_and_utf8_are_malformed() -> None:
     with pytest.raises(errors.Malformed, match="variant index 9"):
         codec.decode_control_reply(bytes(error))
     error = bytearray(golden("control_reply_error"))
-    error[11:15] = (8).to_bytes(4, "little")  # ErrorCode 8 does not exist
+    error[11:15] = (9).to_bytes(4, "little")  # ErrorCode 9 does not exist
     with pytest.raises(errors.Malformed, match="ErrorCode"):
         codec.decode_control_reply(bytes(error))
     reply = bytearray(golden("step_reply"))
-    reply[81 + 64] = 2  # EpisodeEnd.worker_lost
+    reply[81 + m.EPISODE_DTYPE.itemsize - 1] = 2  # EpisodeEnd.worker_lost, its last byte
     with pytest.raises(errors.Malformed, match="bool"):
         codec.decode_step_reply(bytes(reply))
     bye = bytearray(golden("goodbye"))
@@ -287,7 +290,7 @@ def test_bad_enum_bool_and_utf8_are_malformed() -> None:
 
 def test_oversized_payload_is_refused() -> None:
     with pytest.raises(errors.TooLarge):
-        codec.decode_step_reply(b"LKT\0\x01\x00\x05" + bytes(codec.MAX_MESSAGE_BYTES))
+        codec.decode_step_reply(b"LKT\0\x02\x00\x05" + bytes(codec.MAX_MESSAGE_BYTES))
 
 
 @pytest.mark.parametrize("name", sorted(DECODERS))

@@ -98,7 +98,7 @@ def test_export_matches_predict_and_records_the_metadata(vec_run: Path, tmp_path
     assert json.loads(meta["lookout.obs_parts"]) == PATTERN_BASE_PARTS
     assert json.loads(meta["lookout.map_shape"]) is None
     assert (meta["lookout.action_dim"], meta["lookout.action_low"], meta["lookout.action_high"]) == ("4", "-1.0", "1.0")
-    assert meta["lookout.protocol_version"] == "1"
+    assert meta["lookout.protocol_version"] == str(codec.PROTOCOL_VERSION)
     assert meta["lookout.dt_s"] == "0.1"
     assert json.loads(meta["lookout.inputs"]) == ["obs"]
     assert graph.opset_import[0].version >= 17

@@ -22,7 +22,8 @@ from lookout_test_support import free_port, loopback_config, unique_namespace
 
 WORKER_KEYS = {
     "worker_id", "version", "protocol_version", "host", "cores", "capacity", "free_slots", "presets", "sessions",
-    "env_steps_total", "env_steps_per_s", "dropped_messages", "uptime_s", "slots_in_use", "problem",
+    "env_steps_total", "env_steps_per_s", "dropped_messages", "forged_messages", "refused_requests", "uptime_s",
+    "slots_in_use", "problem",
 }
 LEARNER_KEYS = {
     "learner_id", "version", "protocol_version", "host", "pid", "preset", "num_envs", "sessions", "env_steps_total",
@@ -103,27 +104,30 @@ def test_a_worker_of_another_protocol_version_is_a_row_not_hidden(fake_workers, 
     fake_workers(worker_id="w-old", protocol_version=codec.PROTOCOL_VERSION + 1)
     snapshot = status_json(capsys, fake_workers.namespace, fake_workers.endpoints)
     rows = {w["worker_id"]: w for w in snapshot["workers"]}
-    assert rows["w-old"] == {"worker_id": "w-old", "problem": "protocol v2 (ours v1)", "protocol_version": 2}
+    theirs, ours = codec.PROTOCOL_VERSION + 1, codec.PROTOCOL_VERSION
+    problem = f"protocol v{theirs} (ours v{ours})"
+    assert rows["w-old"] == {"worker_id": "w-old", "problem": problem, "protocol_version": theirs}
     assert rows["w-new"]["problem"] is None and rows["w-new"]["capacity"] == 4
 
     code, text = status_cli(capsys, fake_workers.namespace, fake_workers.endpoints)
     assert code == 0
-    assert ["w-old", "protocol v2 (ours v1)"] in [line.split(None, 1) for line in text.splitlines()]
+    assert ["w-old", problem] in [line.split(None, 1) for line in text.splitlines()]
     argv = ["workers", "list", "--namespace", fake_workers.namespace, *[f for e in fake_workers.endpoints for f in ("--connect", e)]]
     assert cli.main(argv) == 0
-    assert ["w-old", "protocol v2 (ours v1)"] in [line.split(None, 1) for line in capsys.readouterr().out.splitlines()]
+    assert ["w-old", problem] in [line.split(None, 1) for line in capsys.readouterr().out.splitlines()]
 
 
 def test_learners_without_a_readable_info_reply_are_rows(fake_workers, capsys) -> None:
-    """A learner of another protocol version (its reply's header says v2) and one of an older
-    release (a liveliness token, no info queryable)."""
+    """A learner of another protocol version (its reply's header says ours + 1) and one of an
+    older release (a liveliness token, no info queryable)."""
     fake_workers(capacity=4)
     ns, endpoint = fake_workers.namespace, f"tcp/127.0.0.1:{free_port()}"
     config = zenoh.Config.from_json5(json.dumps({"mode": "peer", "scouting": {"multicast": {"enabled": False}}, "listen": {"endpoints": [endpoint]}}))
     session = zenoh.open(config)
     info = m.LearnerInfo("l-v2", "9.0.0", 2, "h", 1, "pattern_base", 1, [], 0, 0.0, 0, 0, 0, 1.0)
     payload = bytearray(codec.encode_learner_info(info))
-    payload[4:6] = (2).to_bytes(2, "little")
+    theirs = codec.PROTOCOL_VERSION + 1
+    payload[4:6] = theirs.to_bytes(2, "little")
     entities = [
         session.declare_queryable(keyexpr.learner_info(ns, "l-v2"), lambda q: q.reply(q.key_expr, bytes(payload))),
         session.liveliness().declare_token(keyexpr.learner_token(ns, "l-v2")),
@@ -133,7 +137,8 @@ def test_learners_without_a_readable_info_reply_are_rows(fake_workers, capsys) -
         snapshot = status_json(capsys, ns, [*fake_workers.endpoints, endpoint])
         rows = {lr["learner_id"]: lr for lr in snapshot["learners"]}
         assert set(rows) == {"l-v2", "l-old"}
-        assert rows["l-v2"] == {"learner_id": "l-v2", "problem": "protocol v2 (ours v1)", "protocol_version": 2}
+        problem = f"protocol v{theirs} (ours v{codec.PROTOCOL_VERSION})"
+        assert rows["l-v2"] == {"learner_id": "l-v2", "problem": problem, "protocol_version": theirs}
         assert rows["l-old"]["problem"].startswith("liveliness token, but no info reply")
     finally:
         for entity in entities:
@@ -153,7 +158,7 @@ def test_json_shape_and_the_learner_leaving(fake_workers, capsys) -> None:
     finally:
         env.close()
     assert set(snapshot) == {"namespace", "time_unix_s", "protocol_version", "workers", "learners"}
-    assert snapshot["namespace"] == fake_workers.namespace and snapshot["protocol_version"] == 1
+    assert snapshot["namespace"] == fake_workers.namespace and snapshot["protocol_version"] == codec.PROTOCOL_VERSION
     assert abs(snapshot["time_unix_s"] - time.time()) < 60
     assert [w["worker_id"] for w in snapshot["workers"]] == ["w0", "w1"]
     assert all(set(w) == WORKER_KEYS for w in snapshot["workers"])
@@ -214,10 +219,47 @@ def test_the_meter_reports_the_rate_over_the_last_window() -> None:
 
 
 def test_plain_tables_align_columns_and_keep_note_rows_whole() -> None:
-    info = m.WorkerInfo("w-long-name", "0.1.0", 1, "h", 2, 64, 60, [], 1, 10, 12345.6, 0, 3700.0)
+    ours = codec.PROTOCOL_VERSION
+    info = m.WorkerInfo("w-long-name", "0.1.0", ours, "h", 2, 64, 60, [], 1, 10, 12345.6, 0, 0, 0, 3700.0)
     text = status.plain(status.workers_table([info, status.Unreadable("w9", "protocol v3 (ours v1)", 3)]))
     lines = text.splitlines()
     assert lines[0] == "workers (2)"
     assert lines[1].index("host") == lines[2].index(" h ") + 1
-    assert lines[2].split() == ["w-long-name", "h", "0.1.0", "v1", "2", "4/64", "1", "12,346", "0", "1h01m"]
+    assert lines[2].split() == ["w-long-name", "h", "0.1.0", f"v{ours}", "2", "4/64", "1", "12,346", "0", "1h01m"]
     assert lines[3] == "w9".ljust(len("w-long-name")) + "  protocol v3 (ours v1)"
+
+
+def _info(cls, **given):
+    """A ``cls`` (a wire info dataclass) with ``given`` fields and blanks for the rest."""
+    import dataclasses
+
+    blank = {"str": "", "int": 0, "float": 0.0, "bytes": b""}
+    values = {f.name: blank.get(str(f.type), []) for f in dataclasses.fields(cls)}
+    return cls(**(values | given))
+
+
+def test_wire_strings_are_shown_literally_never_as_rich_markup() -> None:
+    """Ids, hosts, versions, presets and problems come from peers: a peer naming itself
+    ``[bold red]x[/]`` is printed as exactly that, not as a bold red ``x``."""
+    import io
+
+    from rich.console import Console
+
+    evil = "[bold red]x[/]"
+    worker = _info(m.WorkerInfo, worker_id=f"w{evil}", host=f"h{evil}", version=f"v{evil}", capacity=4)
+    learner = _info(
+        m.LearnerInfo, learner_id=f"l{evil}", host=f"lh{evil}", version=f"lv{evil}", preset=f"p{evil}",
+        sessions=[_info(m.LearnerSession, worker_id=f"s{evil}", envs=2)],
+    )
+    snapshot = status.Snapshot(
+        "ns", time.time(), [worker, status.Unreadable(f"u{evil}", f"why{evil}")], [learner, status.Unreadable(f"ul{evil}", "silent")]
+    )
+    out = status.Output(as_json_lines=False)
+    buffer = io.StringIO()
+    out.console, out.rich = Console(file=buffer, force_terminal=True, color_system="truecolor", width=400), True
+    out.show(snapshot, status.tables(snapshot))
+    text = buffer.getvalue()
+    for shown in ["w", "h", "v", "u", "why", "l", "lh", "lv", "p", "ul"]:
+        assert f"{shown}{evil}" in text, (shown, text)
+    assert f"s{evil}:2" in text  # the learner's placement, worker:envs
+    assert "\x1b[1;31m" not in text  # nothing was made bold red

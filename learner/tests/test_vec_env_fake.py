@@ -265,9 +265,9 @@ def test_no_workers_found_names_the_namespace() -> None:
 
 def test_a_worker_of_another_protocol_version_is_named(fake_workers) -> None:
     fake_workers(protocol_version=codec.PROTOCOL_VERSION + 1)
-    with pytest.raises(ProtocolVersionMismatch, match=r"speaks v1, the message \(.*\) is v2") as caught:
+    with pytest.raises(ProtocolVersionMismatch, match=rf"speaks v{codec.PROTOCOL_VERSION}, the message \(.*\) is v{codec.PROTOCOL_VERSION + 1}") as caught:
         make_env(fake_workers, 2, discover_timeout_s=0.5)
-    assert (caught.value.ours, caught.value.theirs) == (1, 2)
+    assert (caught.value.ours, caught.value.theirs) == (codec.PROTOCOL_VERSION, codec.PROTOCOL_VERSION + 1)
 
 
 def test_an_unknown_preset_lists_the_offered_ones(fake_workers) -> None:
@@ -285,7 +285,7 @@ def test_a_refused_step_raises_at_once(fake_workers) -> None:
 
         class ShortEncoder:  # sends one action too few
             def encode(self, seq: int, actions: np.ndarray) -> bytes:
-                return codec.encode_step_request(session.session_id, seq, actions.ravel()[:3])
+                return codec.encode_step_request(session.session_id, seq, actions.ravel()[:3], session.capability)
 
         session.encoder = ShortEncoder()
         t0 = time.monotonic()

@@ -9,9 +9,10 @@ use crate::text;
 /// A control-plane request. Wire: `u32` variant index (Open 0, Reset 1, Close 2, GetAttr 3,
 /// SetAttr 4, Render 5, Evaluate 6), then the request struct.
 ///
-/// A session on a worker is owned by (`learner_id`, `session_id`): every request names both,
-/// and a worker answers a request for a session another learner opened, or one that is not
-/// open, with `ErrorCode::UnknownSession`.
+/// A session on a worker is owned by (`learner_id`, `session_id`) and named by the
+/// [`Capability`] its `Open` returned: every request on a session carries all three, and a
+/// worker answers a request for a session that is not open, or with another capability,
+/// with `ErrorCode::UnknownSession`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ControlRequest {
     /// Open a session; answered by `ControlReply::Opened`.
@@ -57,6 +58,43 @@ impl ControlRequest {
             ControlRequest::Evaluate(r) => r.session_id,
         }
     }
+
+    /// The capability of the session the request acts on; `None` for `Open` and `Evaluate`,
+    /// which act on no open session.
+    pub fn capability(&self) -> Option<&Capability> {
+        match self {
+            ControlRequest::Open(_) | ControlRequest::Evaluate(_) => None,
+            ControlRequest::Reset(r) => Some(&r.capability),
+            ControlRequest::Close(r) => Some(&r.capability),
+            ControlRequest::GetAttr(r) => Some(&r.capability),
+            ControlRequest::SetAttr(r) => Some(&r.capability),
+            ControlRequest::Render(r) => Some(&r.capability),
+        }
+    }
+}
+
+/// What names an open session: 128 random bits from the worker's OS random number generator,
+/// returned by `Open` ([`OpenReply::capability`](crate::OpenReply)) and carried by every
+/// request on the session and every [`StepRequest`](crate::StepRequest). Knowing a learner's
+/// id (it is in its liveliness token) and counting session ids is not enough to act on its
+/// sessions. Wire: 16 bytes. Its `Debug` shows only the first 2 bytes, so logs never hold one.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Capability(pub [u8; 16]);
+
+impl Capability {
+    /// Bytes on the wire.
+    pub const LEN: usize = 16;
+
+    /// Whether `other` is this capability, in time independent of where they differ.
+    pub fn matches(&self, other: &Capability) -> bool {
+        self.0.iter().zip(other.0.iter()).fold(0u8, |acc, (a, b)| acc | (a ^ b)) == 0
+    }
+}
+
+impl std::fmt::Debug for Capability {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Capability({:02x}{:02x}..)", self.0[0], self.0[1])
+    }
 }
 
 /// Open a session of `env_indices.len()` env slots on the worker. The envs are not reset: the
@@ -98,6 +136,8 @@ pub struct ResetRequest {
     pub learner_id: String,
     /// The session to reset.
     pub session_id: u64,
+    /// The session's capability, as `Open` returned it.
+    pub capability: Capability,
     /// A new run seed (SB3 `VecEnv.seed`): replaces `OpenRequest::run_seed` and restarts the
     /// episode counters. `None` continues the current streams with the next episode.
     pub reseed: Option<u64>,
@@ -115,6 +155,8 @@ pub struct CloseRequest {
     pub learner_id: String,
     /// The session to close.
     pub session_id: u64,
+    /// The session's capability, as `Open` returned it.
+    pub capability: Capability,
 }
 
 /// Read an attribute of some envs of a session (SB3 `get_attr`).
@@ -125,6 +167,8 @@ pub struct GetAttrRequest {
     pub learner_id: String,
     /// The session.
     pub session_id: u64,
+    /// The session's capability, as `Open` returned it.
+    pub capability: Capability,
     /// Attribute name.
     #[serde(deserialize_with = "text::string")]
     pub name: String,
@@ -140,6 +184,8 @@ pub struct SetAttrRequest {
     pub learner_id: String,
     /// The session.
     pub session_id: u64,
+    /// The session's capability, as `Open` returned it.
+    pub capability: Capability,
     /// Attribute name.
     #[serde(deserialize_with = "text::string")]
     pub name: String,
@@ -158,6 +204,8 @@ pub struct RenderRequest {
     pub learner_id: String,
     /// The session.
     pub session_id: u64,
+    /// The session's capability, as `Open` returned it.
+    pub capability: Capability,
     /// Session-local slot indices (0 ..< K) to render; empty means every slot, in order.
     pub slots: Vec<u32>,
     /// Image scale, pixels per meter of field.
@@ -208,12 +256,25 @@ mod tests {
         let close = ControlRequest::Close(CloseRequest {
             learner_id: "l".into(),
             session_id: 9,
+            capability: Capability([0xAB; 16]),
         });
         let bytes = encode(&close);
-        // variant 2, learner_id (u64 length 1, "l"), session_id
+        // variant 2, learner_id (u64 length 1, "l"), session_id, the capability's 16 bytes
         let body = [2, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, b'l', 9, 0, 0, 0, 0, 0, 0, 0];
-        assert_eq!(&bytes[HEADER_LEN..], &body);
+        assert_eq!(&bytes[HEADER_LEN..HEADER_LEN + body.len()], &body);
+        assert_eq!(&bytes[HEADER_LEN + body.len()..], &[0xAB; 16]);
+        assert_eq!(close.capability(), Some(&Capability([0xAB; 16])));
         assert_eq!((close.learner_id(), close.session_id()), ("l", 9));
+    }
+
+    #[test]
+    fn capabilities_match_only_themselves_and_never_show_in_logs() {
+        let a = Capability([5; 16]);
+        let mut b = a;
+        assert!(a.matches(&b));
+        b.0[15] = 6;
+        assert!(!a.matches(&b));
+        assert_eq!(format!("{a:?}"), "Capability(0505..)");
     }
 
     #[test]
@@ -232,22 +293,26 @@ mod tests {
             ControlRequest::Reset(ResetRequest {
                 learner_id: "l".into(),
                 session_id: 1,
+                capability: Capability([1; 16]),
                 reseed: None,
                 options_json: "{}".into(),
             }),
             ControlRequest::Close(CloseRequest {
                 learner_id: "l".into(),
                 session_id: 1,
+                capability: Capability([1; 16]),
             }),
             ControlRequest::GetAttr(GetAttrRequest {
                 learner_id: "l".into(),
                 session_id: 1,
+                capability: Capability([1; 16]),
                 name: "n".into(),
                 slots: vec![],
             }),
             ControlRequest::SetAttr(SetAttrRequest {
                 learner_id: "l".into(),
                 session_id: 1,
+                capability: Capability([1; 16]),
                 name: "n".into(),
                 value_json: "1".into(),
                 slots: vec![0],
@@ -255,6 +320,7 @@ mod tests {
             ControlRequest::Render(RenderRequest {
                 learner_id: "l".into(),
                 session_id: 1,
+                capability: Capability([1; 16]),
                 slots: vec![1],
                 px_per_m: 10,
             }),

@@ -37,8 +37,13 @@ pub struct WorkerInfo {
     /// Recent throughput, env steps per second.
     pub env_steps_per_s: f64,
     /// Data-plane messages counted and dropped (malformed, wrong version, unknown session,
-    /// out-of-order sequence number) since the worker started.
+    /// out-of-order sequence number, wrong capability) since the worker started.
     pub dropped_messages: u64,
+    /// Of those, step requests that carried the wrong capability for their session (sent by
+    /// someone other than the session's owner).
+    pub forged_messages: u64,
+    /// Control requests refused (every error reply, `Busy` included) since the worker started.
+    pub refused_requests: u64,
     /// Seconds since the worker started.
     pub uptime_s: f64,
 }
@@ -128,6 +133,8 @@ mod tests {
             env_steps_total: 10,
             env_steps_per_s: 2.5,
             dropped_messages: 0,
+            forged_messages: 0,
+            refused_requests: 0,
             uptime_s: 1.0,
         };
         assert_eq!(decode::<WorkerInfo>(&encode(&info)), Ok(info));

@@ -22,9 +22,10 @@
 //! # Example
 //!
 //! ```
-//! use lookout_proto::{decode, encode, StepRequest};
+//! use lookout_proto::{decode, encode, Capability, StepRequest};
 //!
-//! let request = StepRequest { session_id: 7, seq: 1, actions: vec![0.5, -0.5] };
+//! let capability = Capability([7; 16]); // what the session's Open returned
+//! let request = StepRequest { session_id: 7, seq: 1, capability, actions: vec![0.5, -0.5] };
 //! let bytes = encode(&request);
 //! assert_eq!(&bytes[..4], b"LKT\0");
 //! let back: StepRequest = decode(&bytes)?;
@@ -65,9 +66,10 @@
 //! array last, so a reader skips the fixed prefix once and then walks the arrays: at offset `o`
 //! read the `u64` count `n`; the data is `n * size_of(T)` bytes at `o + 8` (hand that to
 //! `numpy.frombuffer(payload, dtype, n, o + 8)`); the next array starts at `o + 8 + n * size`.
-//! The first array's count is at offset 23 (data at 31) in a [`StepRequest`] (`actions`) and
-//! in a `ControlReply::Reset` (`obs`, after the reply's 4-byte variant index), and at offset 31
-//! (data at 39) in a [`StepReply`] (`rewards`).
+//! The first array's count is at offset 39 (data at 47) in a [`StepRequest`] (`actions`,
+//! after the 16-byte [`Capability`]), at offset 23 (data at 31) in a `ControlReply::Reset`
+//! (`obs`, after the reply's 4-byte variant index), and at offset 31 (data at 39) in a
+//! [`StepReply`] (`rewards`).
 //! [`EpisodeEnd`] is fixed-size (65 bytes), so `StepReply::episodes` is a packed numpy
 //! structured array. Offsets are not aligned to the element size; numpy reads unaligned data.
 //!
@@ -91,7 +93,7 @@ mod text;
 pub use crate::{
     codec::{decode, encode, encode_into, peek_header, Message, MAX_MESSAGE_BYTES},
     control::{
-        CloseRequest, ControlRequest, EvaluateRequest, GetAttrRequest, OpenRequest, RenderRequest,
+        Capability, CloseRequest, ControlRequest, EvaluateRequest, GetAttrRequest, OpenRequest, RenderRequest,
         ResetRequest, SetAttrRequest, MAX_EVALUATE_GAMES,
     },
     error::DecodeError,

@@ -5,6 +5,7 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::Capability;
 use crate::error::DecodeError;
 use crate::spec::{EnvSpec, ObservationBatch};
 use crate::step::EpisodeMetrics;
@@ -37,6 +38,8 @@ pub enum ControlReply {
 pub struct OpenReply {
     /// The session id of the request, echoed.
     pub session_id: u64,
+    /// The session's capability: every later request on it and every step carries it.
+    pub capability: Capability,
     /// The session's spaces and resolved configuration.
     pub spec: EnvSpec,
 }
@@ -102,7 +105,7 @@ pub struct ErrorReply {
 }
 
 /// Why a worker refused a request. Wire: `u32` in declaration order (BadRequest 0 ..
-/// Internal 7).
+/// Internal 7, Busy 8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum ErrorCode {
     /// The request could not be decoded, or its contents are inconsistent (e.g. the wrong
@@ -122,6 +125,8 @@ pub enum ErrorCode {
     UnknownAttribute,
     /// The worker failed on its side; the message says how.
     Internal,
+    /// The worker has as many control requests in flight as it allows; retry shortly.
+    Busy,
 }
 
 impl ErrorCode {
@@ -135,6 +140,7 @@ impl ErrorCode {
             ErrorCode::UnknownPreset => "UnknownPreset",
             ErrorCode::InvalidConfig => "InvalidConfig",
             ErrorCode::UnknownAttribute => "UnknownAttribute",
+            ErrorCode::Busy => "Busy",
             ErrorCode::Internal => "Internal",
         }
     }

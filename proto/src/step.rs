@@ -4,21 +4,27 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::Capability;
 use crate::reply::ErrorCode;
 use crate::text;
 
 /// The actions of every env of a session for one vector step, published on
 /// [`keyexpr::step_actions`](crate::keyexpr::step_actions).
 ///
-/// Wire: `session_id` at offset 7, `seq` at 15, `actions` count at 23, data at 31.
+/// Wire: `session_id` at offset 7, `seq` at 15, `capability` at 23, `actions` count at 39,
+/// data at 47.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepRequest {
     /// The session.
     pub session_id: u64,
     /// Sequence number, strictly increasing per session (the learner starts at 1 and adds 1
     /// per step). The reply echoes it; the worker counts and drops a request whose `seq` is
-    /// not above the last one it stepped, so a duplicate or late message is never used.
+    /// not above the last one it stepped, so a duplicate or late message is never used. It is
+    /// looked at only once the capability matched: a forged request moves nothing.
     pub seq: u64,
+    /// The session's capability; a request without the right one is counted and dropped
+    /// without a reply (its sender is not the session's owner).
+    pub capability: Capability,
     /// Actions, `num_envs x action_dim`, row-major (env after env).
     pub actions: Vec<f32>,
 }
@@ -107,17 +113,17 @@ pub struct EpisodeMetrics {
     pub ball_visible_fraction: f64,
     /// Mean number of robots in view per step.
     pub mean_visible_robots: f64,
+    /// Fraction of the steps in which the ball's estimate was localised (within 0.5 m of the
+    /// true ball, confidence at least 0.5), in [0, 1].
+    pub ball_localised_fraction: f64,
+    /// Mean over steps of the fraction of robot estimates localised, in [0, 1].
+    pub robots_localised_fraction: f64,
 }
 
 /// Offset of `seq` in an encoded [`StepRequest`] (header 7 + `session_id` 8).
 pub const STEP_SEQ_OFFSET: usize = 15;
 
 /// The `seq` an encoded [`StepRequest`] claims, read without decoding it (0 when the payload
-    /// Fraction of the steps in which the ball's estimate was localised (within 0.5 m of the
-    /// true ball, confidence at least 0.5), in [0, 1].
-    pub ball_localised_fraction: f64,
-    /// Mean over steps of the fraction of robot estimates localised, in [0, 1].
-    pub robots_localised_fraction: f64,
 /// is too short), so the refusal of a request that does not decode can still name its seq.
 pub fn peek_step_seq(payload: &[u8]) -> u64 {
     payload
@@ -198,16 +204,18 @@ mod tests {
     }
 
     #[test]
-    fn step_request_actions_start_at_offset_31() {
+    fn step_request_actions_start_at_offset_47() {
         let request = StepRequest {
             session_id: 1,
             seq: 2,
+            capability: Capability([9; 16]),
             actions: vec![0.5, 1.5],
         };
         let bytes = encode(&request);
-        assert_eq!(u64_at(&bytes, 23), 2);
-        assert_eq!(&bytes[31..35], &0.5f32.to_le_bytes());
-        assert_eq!(bytes.len(), 39);
+        assert_eq!(&bytes[23..39], &[9; 16]);
+        assert_eq!(u64_at(&bytes, 39), 2);
+        assert_eq!(&bytes[47..51], &0.5f32.to_le_bytes());
+        assert_eq!(bytes.len(), 55);
         assert_eq!(decode::<StepRequest>(&bytes), Ok(request));
     }
 
@@ -229,6 +237,7 @@ mod tests {
         let bytes = encode(&StepRequest {
             session_id: 3,
             seq: 0x0102_0304_0506_0708,
+            capability: Capability([0; 16]),
             actions: vec![1.0],
         });
         assert_eq!(peek_step_seq(&bytes), 0x0102_0304_0506_0708);
@@ -248,6 +257,8 @@ mod tests {
                 std_robot_confidence: 0.0,
                 ball_visible_fraction: 0.0,
                 mean_visible_robots: 0.0,
+                ball_localised_fraction: 0.0,
+                robots_localised_fraction: 0.0,
             },
             worker_lost: true,
         };
@@ -257,8 +268,6 @@ mod tests {
             num_envs: 2,
             step_time_us: 3,
             rewards: vec![1.0, 2.0],
-                ball_localised_fraction: 0.0,
-                robots_localised_fraction: 0.0,
             terminated: vec![0, 1],
             truncated: vec![0, 0],
             episodes: vec![end],

@@ -172,10 +172,11 @@ fn a_huge_length_prefix_is_too_large_or_truncated() {
     let step = encode(&StepRequest {
         session_id: 1,
         seq: 1,
+        capability: Capability([1; 16]),
         actions: vec![1.0; 4],
     });
     // (bytes, offset of a length prefix)
-    for (bytes, at) in [(goodbye, HEADER_LEN), (step, 23)] {
+    for (bytes, at) in [(goodbye, HEADER_LEN), (step, 39)] {
         for (value, want) in [
             (u64::MAX, [DecodeError::TooLarge, DecodeError::Truncated]),
             (
@@ -203,7 +204,7 @@ fn a_huge_length_prefix_is_too_large_or_truncated() {
 #[test]
 fn version_mismatch_names_both_versions() {
     for sample in samples::all() {
-        for theirs in [0u16, 2, 0xFFFF] {
+        for theirs in [0u16, 1, 3, 0xFFFF] {
             let mut bytes = sample.bytes.clone();
             bytes[4..6].copy_from_slice(&theirs.to_le_bytes());
             let err = reencode_as(sample.kind, &bytes).unwrap_err();
@@ -248,15 +249,15 @@ fn wrong_kind_is_reported() {
 fn foreign_and_damaged_headers_are_named() {
     assert_eq!(peek_header(b"{\"seq\": 1}"), Err(DecodeError::BadMagic));
     assert_eq!(
-        decode::<StepReply>(b"LKT\x01\x01\x00\x05"),
+        decode::<StepReply>(b"LKT\x01\x02\x00\x05"),
         Err(DecodeError::BadMagic)
     );
     assert_eq!(
-        decode::<StepReply>(b"LKT\0\x01\x00\x00"),
+        decode::<StepReply>(b"LKT\0\x02\x00\x00"),
         Err(DecodeError::UnknownKind(0))
     );
     assert_eq!(
-        decode::<StepReply>(b"LKT\0\x01\x00\xFF"),
+        decode::<StepReply>(b"LKT\0\x02\x00\xFF"),
         Err(DecodeError::UnknownKind(255))
     );
 }
@@ -278,14 +279,14 @@ fn trailing_bytes_are_counted() {
 #[test]
 fn bad_enum_bool_and_utf8_are_malformed() {
     // ControlRequest variant index 7 does not exist.
-    let bytes = [b"LKT\0\x01\x00\x02".as_slice(), &[7, 0, 0, 0]].concat();
+    let bytes = [b"LKT\0\x02\x00\x02".as_slice(), &[7, 0, 0, 0]].concat();
     assert!(matches!(
         decode::<ControlRequest>(&bytes),
         Err(DecodeError::Malformed(_))
     ));
     // Goodbye with a worker id that is not UTF-8.
     let bytes = [
-        b"LKT\0\x01\x00\x07".as_slice(),
+        b"LKT\0\x02\x00\x07".as_slice(),
         &[1, 0, 0, 0, 0, 0, 0, 0, 0xFF],
         &[0; 8],
     ]

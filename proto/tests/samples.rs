@@ -48,6 +48,10 @@ pub fn reencode_as(kind: MessageKind, bytes: &[u8]) -> Result<Vec<u8>, DecodeErr
 }
 
 const SESSION: u64 = 42;
+/// The capability of every sample: the bytes 0xA0, 0xA1, ... 0xAF.
+const CAPABILITY: Capability = Capability([
+    0xA0, 0xA1, 0xA2, 0xA3, 0xA4, 0xA5, 0xA6, 0xA7, 0xA8, 0xA9, 0xAA, 0xAB, 0xAC, 0xAD, 0xAE, 0xAF,
+]);
 const LEARNER: &str = "learner-1";
 
 /// `count` floats `start, start + step, ...`.
@@ -125,6 +129,8 @@ pub fn all() -> Vec<Sample> {
                 env_steps_total: 123_456_789,
                 env_steps_per_s: 500_000.5,
                 dropped_messages: 3,
+                forged_messages: 2,
+                refused_requests: 5,
                 uptime_s: 12.25,
             },
         ),
@@ -146,6 +152,7 @@ pub fn all() -> Vec<Sample> {
             ControlRequest::Reset(ResetRequest {
                 learner_id: LEARNER.into(),
                 session_id: SESSION,
+                capability: CAPABILITY,
                 reseed: Some(99),
                 options_json: "{}".into(),
             }),
@@ -155,6 +162,7 @@ pub fn all() -> Vec<Sample> {
             ControlRequest::Close(CloseRequest {
                 learner_id: LEARNER.into(),
                 session_id: SESSION,
+                capability: CAPABILITY,
             }),
         ),
         sample(
@@ -162,6 +170,7 @@ pub fn all() -> Vec<Sample> {
             ControlRequest::GetAttr(GetAttrRequest {
                 learner_id: LEARNER.into(),
                 session_id: SESSION,
+                capability: CAPABILITY,
                 name: "render_mode".into(),
                 slots: vec![0, 2],
             }),
@@ -171,6 +180,7 @@ pub fn all() -> Vec<Sample> {
             ControlRequest::SetAttr(SetAttrRequest {
                 learner_id: LEARNER.into(),
                 session_id: SESSION,
+                capability: CAPABILITY,
                 name: "difficulty".into(),
                 value_json: "0.5".into(),
                 slots: vec![],
@@ -181,6 +191,7 @@ pub fn all() -> Vec<Sample> {
             ControlRequest::Render(RenderRequest {
                 learner_id: LEARNER.into(),
                 session_id: SESSION,
+                capability: CAPABILITY,
                 slots: vec![1],
                 px_per_m: 20,
             }),
@@ -202,6 +213,7 @@ pub fn all() -> Vec<Sample> {
             "control_reply_opened",
             ControlReply::Opened(OpenReply {
                 session_id: SESSION,
+                capability: CAPABILITY,
                 spec: spec(),
             }),
         ),
@@ -253,6 +265,8 @@ pub fn all() -> Vec<Sample> {
                         std_robot_confidence: 0.25,
                         ball_visible_fraction: 0.375,
                         mean_visible_robots: 1.5,
+                        ball_localised_fraction: 0.3125,
+                        robots_localised_fraction: 0.1875,
                     },
                     field_coverage: 0.0625,
                     coverage_counts: vec![7, 0],
@@ -263,10 +277,9 @@ pub fn all() -> Vec<Sample> {
             "step_request",
             StepRequest {
                 session_id: SESSION,
+                capability: CAPABILITY,
                 seq: 7,
                 actions: ramp(6, -0.5, 0.25),
-                        ball_localised_fraction: 0.3125,
-                        robots_localised_fraction: 0.1875,
             },
         ),
         sample(
@@ -290,6 +303,8 @@ pub fn all() -> Vec<Sample> {
                         std_robot_confidence: 0.25,
                         ball_visible_fraction: 0.875,
                         mean_visible_robots: 1.5,
+                        ball_localised_fraction: 0.625,
+                        robots_localised_fraction: 0.4375,
                     },
                     worker_lost: false,
                 }],
@@ -303,8 +318,6 @@ pub fn all() -> Vec<Sample> {
             "step_error",
             StepError {
                 session_id: SESSION,
-                        ball_localised_fraction: 0.625,
-                        robots_localised_fraction: 0.4375,
                 seq: 8,
                 code: ErrorCode::BadRequest,
                 message: "expected 6 actions (3 envs x 2), got 5".into(),

@@ -91,15 +91,22 @@ def garbage(rng: np.random.Generator, count: int) -> list[bytes]:
 
 
 def refused_steps(session_id: int, action_count: int) -> list[bytes]:
-    """Step requests for a real session that decode but are refused without being stepped."""
+    """Step requests for a real session that decode but are refused without being stepped:
+    the burst does not know the session's capability (``FORGED``), so each is counted and
+    dropped, whatever else is wrong with it (a seq far ahead of the learner's included)."""
     actions = np.zeros(action_count, np.float32)
     return [
-        codec.encode_step_request(session_id, 0, actions),  # stale
-        codec.encode_step_request(session_id, FAR_SEQ, np.full(action_count, np.nan, np.float32)),
-        codec.encode_step_request(session_id, FAR_SEQ + 1, actions[:-1]),  # one action short
-        codec.encode_step_request(session_id + 1000, FAR_SEQ + 2, actions),  # body names another session
-        codec.encode_step_request(session_id, FAR_SEQ + 3, actions)[:20],  # truncated
+        codec.encode_step_request(session_id, 0, actions, FORGED),  # stale
+        codec.encode_step_request(session_id, FAR_SEQ, np.full(action_count, np.nan, np.float32), FORGED),
+        codec.encode_step_request(session_id, FAR_SEQ + 1, actions[:-1], FORGED),  # one action short
+        codec.encode_step_request(session_id + 1000, FAR_SEQ + 2, actions, FORGED),  # body names another session
+        codec.encode_step_request(session_id, FAR_SEQ + 3, actions, FORGED)[:20],  # truncated
+        codec.encode_step_request(session_id, FAR_SEQ + 4, actions, FORGED),  # a valid step, but forged
     ]
+
+
+#: The capability the burst's steps carry: not the session's.
+FORGED = bytes(16)
 
 
 def step_error(session_id: int, seq: int) -> bytes:

@@ -30,8 +30,11 @@ def test_a_user_cannot_touch_another_namespaces_sessions(lab_worker, learner_con
     step_zeros(env, 3)
     dropped = dropped_messages(env)
     actions_key = keyexpr.step_actions("team-b", lab_worker.worker_id, LEARNER, SESSION)
-    stale_step = codec.encode_step_request(SESSION, 1, np.zeros(env.num_envs * env.action_space.shape[0], np.float32))
-    close = codec.encode_control_request(m.CloseRequest(LEARNER, SESSION))
+    # Both carry a capability nobody was given: the worker drops the step (counted) and refuses the close.
+    stale_step = codec.encode_step_request(
+        SESSION, 1, np.zeros(env.num_envs * env.action_space.shape[0], np.float32), bytes(16)
+    )
+    close = codec.encode_control_request(m.CloseRequest(LEARNER, SESSION, bytes(16)))
     mark = lab_worker.log_mark()
 
     alice = zenoh.open(zenoh.Config.from_file(str(learner_config("learner-usrpwd.json5", lab_worker, {BOB: ALICE}))))
@@ -58,7 +61,8 @@ def test_a_user_cannot_touch_another_namespaces_sessions(lab_worker, learner_con
     finally:
         bob.close()
     assert dropped_messages(env) == dropped + 1, "the forged step did not reach the worker even with bob's login"
-    # The worker answers the forged stale step with a step error that names a seq not in flight:
-    # the learner counts it and goes on (only an error about its own step in flight stops it).
+    (info,) = [i for i in env.transport.worker_infos(2.0) if isinstance(i, m.WorkerInfo)]
+    assert info.forged_messages == 1, "the worker counts the step without the session's capability as forged"
+    # ...and answers it with nothing: the owner's training goes on undisturbed.
     step_zeros(env, 2)
-    assert env._fleet.foreign_step_errors >= 1
+    assert env._fleet.foreign_step_errors == 0

@@ -91,7 +91,8 @@ class Fleet:
         self._events_seen = -1
         #: Workers that declared a liveliness token since :mod:`lookout.client.rebalance` last looked.
         self.joined: set[str] = set()
-        self._stale: dict[str, list[int]] = {}  # worker id -> ids of sessions dropped on loss
+        # worker id -> (id, capability) of the sessions dropped on loss
+        self._stale: dict[str, list[tuple[int, bytes]]] = {}
         #: Workers back with sessions of ours they may still hold: :meth:`close_stale` them.
         self.returned: set[str] = set()
         #: ``set_attr`` values, attribute name -> global env index -> JSON value.
@@ -148,7 +149,11 @@ class Fleet:
         """Closes, best effort, the sessions we dropped when the :attr:`returned` workers were
         lost (called between steps, never while a step's deadline runs)."""
         lid = self.transport.learner_id
-        requests = [(wid, m.CloseRequest(lid, sid)) for wid in self.returned for sid in self._stale.pop(wid, [])]
+        requests = [
+            (wid, m.CloseRequest(lid, sid, capability))
+            for wid in self.returned
+            for sid, capability in self._stale.pop(wid, [])
+        ]
         self.returned.clear()
         for (wid, req), res in zip(requests, self.transport.control_many(requests, CLOSE_TIMEOUT_S), strict=True):
             if isinstance(res, m.Closed):
@@ -186,7 +191,7 @@ class Fleet:
             remaining = []
             for (wid, req), res in zip(requests, self.control(requests), strict=True):
                 if isinstance(res, m.Opened):
-                    opened.append(self._add_session(wid, req, res.spec))
+                    opened.append(self._add_session(wid, req, res))
                 elif isinstance(res, m.ErrorReply) and res.code == m.ErrorCode.CapacityExhausted:
                     log.info(">> [learner] worker %s is full (%s); placing its envs again", wid, res.message)
                     remaining += req.env_indices
@@ -206,7 +211,7 @@ class Fleet:
         out: list[Session | None] = []
         for (wid, req), res in zip(requests, self.control(requests), strict=True):
             if isinstance(res, m.Opened):
-                out.append(self._add_session(wid, req, res.spec))
+                out.append(self._add_session(wid, req, res))
                 continue
             if isinstance(res, WorkerTimeout):
                 self.exclude(wid, "it did not answer an Open request")
@@ -220,7 +225,7 @@ class Fleet:
     def close_sessions(self, sessions: list[Session]) -> None:
         """Closes ``sessions`` on their workers (best effort) and forgets them."""
         lid = self.transport.learner_id
-        requests = [(s.worker_id, m.CloseRequest(lid, s.session_id)) for s in sessions]
+        requests = [(s.worker_id, m.CloseRequest(lid, s.session_id, s.capability)) for s in sessions]
         for (wid, req), res in zip(requests, self.control(requests), strict=True):
             if not isinstance(res, m.Closed):
                 log.warning(">> [learner] closing session %d on worker %s failed: %s", req.session_id, wid, res)
@@ -245,7 +250,7 @@ class Fleet:
                 for slot, i in enumerate(s.env_indices.tolist()):
                     if i in values:
                         by_value.setdefault(values[i], []).append(slot)
-                requests += [(s.worker_id, m.SetAttrRequest(lid, s.session_id, name, v, slots)) for v, slots in by_value.items()]
+                requests += [(s.worker_id, m.SetAttrRequest(lid, s.session_id, s.capability, name, v, slots)) for v, slots in by_value.items()]
         for (wid, req), res in zip(requests, self.control(requests) if requests else [], strict=True):
             if not isinstance(res, m.AttrSet):
                 raise reply_error(wid, f"SetAttr {req.name!r}", res)
@@ -261,7 +266,7 @@ class Fleet:
                 s.worker_id, why, s.env_indices.tolist(),
             )
             self.drop(s)
-            self._stale.setdefault(s.worker_id, []).append(s.session_id)
+            self._stale.setdefault(s.worker_id, []).append((s.session_id, s.capability))
         return self.open(indices, target, self.settings.capacity_wait_s)
 
     def reset(
@@ -281,7 +286,7 @@ class Fleet:
         if not sessions:
             return []
         lid = self.transport.learner_id
-        requests = [(s.worker_id, m.ResetRequest(lid, s.session_id, reseed, options_json)) for s in sessions]
+        requests = [(s.worker_id, m.ResetRequest(lid, s.session_id, s.capability, reseed, options_json)) for s in sessions]
         failed: list[tuple[Session, str]] = []
         for s, res in zip(sessions, self.control(requests), strict=True):
             if isinstance(res, m.ObservationBatch):
@@ -346,7 +351,8 @@ class Fleet:
                 )
             time.sleep(POLL_S)
 
-    def _add_session(self, wid: str, req: m.OpenRequest, spec: m.EnvSpec) -> Session:
+    def _add_session(self, wid: str, req: m.OpenRequest, opened: m.Opened) -> Session:
+        spec = opened.spec
         if self.spec is None:
             self.spec = spec
         elif space_key(spec) != space_key(self.spec):
@@ -354,7 +360,7 @@ class Fleet:
                 f"worker {wid} reports other spaces for {self.settings.env_name!r} than the first worker "
                 f"({space_key(spec)} vs {space_key(self.spec)}): run one lookout release everywhere"
             )
-        s = Session.open(self.transport, wid, req.session_id, np.asarray(req.env_indices, np.int64), spec)
+        s = Session.open(self.transport, wid, opened, np.asarray(req.env_indices, np.int64), spec)
         self.sessions.append(s)
         return s
 
@@ -369,25 +375,34 @@ class Fleet:
     def control(self, requests: list[tuple[str, m.ControlRequest]]) -> list[Any]:
         return self.transport.control_many(requests, self.settings.control_timeout_s)
 
-    def group(self, targets: list[int]) -> list[tuple[Session, list[int], list[int]]]:
-        """``(session, slots, positions in targets)`` for the sessions hosting ``targets``."""
+    def group(self, targets: list[int]) -> list[tuple[Session, list[int], list[list[int]]]]:
+        """``(session, slots, positions in targets of each slot)`` for the sessions hosting
+        ``targets``; each slot is named once (workers refuse a slot list naming one twice), so
+        an env listed twice in ``targets`` has two positions."""
         where: dict[int, tuple[Session, int]] = {}
         for s in self.sessions:
             for slot, i in enumerate(s.env_indices.tolist()):
                 where[i] = (s, slot)
-        groups: dict[int, tuple[Session, list[int], list[int]]] = {}
+        groups: dict[int, tuple[Session, list[int], list[list[int]]]] = {}
+        at: dict[int, list[int]] = {}  # env index -> its positions, shared with its group
         for pos, i in enumerate(targets):
+            if i in at:
+                at[i].append(pos)
+                continue
             s, slot = where[i]
             group = groups.setdefault(s.session_id, (s, [], []))
             group[1].append(slot)
-            group[2].append(pos)
+            at[i] = [pos]
+            group[2].append(at[i])
         return list(groups.values())
 
     def close(self, timeout_s: float = 2.0) -> None:
         """Closes every session on the workers still alive (best effort) and forgets them."""
         alive = self.transport.alive()
         lid = self.transport.learner_id
-        closable = [(s.worker_id, m.CloseRequest(lid, s.session_id)) for s in self.sessions if s.worker_id in alive]
+        closable = [
+            (s.worker_id, m.CloseRequest(lid, s.session_id, s.capability)) for s in self.sessions if s.worker_id in alive
+        ]
         if closable:
             self.transport.control_many(closable, timeout_s)
         for s in self.sessions:

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from lookout.wire.codec import StepRequestEncoder
-from lookout.wire.messages import EnvSpec
+from lookout.wire.messages import EnvSpec, Opened
 
 if TYPE_CHECKING:
     from lookout.client.transport import Transport
@@ -33,6 +33,8 @@ class Session:
 
     worker_id: str
     session_id: int
+    #: The 16 random bytes the worker named the session by; every request on it carries them.
+    capability: bytes = field(repr=False)
     #: Global env index of each slot: slot ``k`` is env ``env_indices[k]`` of the run.
     env_indices: np.ndarray
     spec: EnvSpec
@@ -44,15 +46,18 @@ class Session:
     seq: int = 0
 
     @classmethod
-    def open(cls, transport: Transport, worker_id: str, session_id: int, env_indices: np.ndarray, spec: EnvSpec) -> Session:
-        """The learner side of a session the worker just opened."""
+    def open(
+        cls, transport: Transport, worker_id: str, opened: Opened, env_indices: np.ndarray, spec: EnvSpec
+    ) -> Session:
+        """The learner side of a session the worker just opened (its ``Opened`` reply)."""
         return cls(
             worker_id=worker_id,
-            session_id=session_id,
+            session_id=opened.session_id,
+            capability=opened.capability,
             env_indices=env_indices,
             spec=spec,
-            publisher=transport.publisher(worker_id, session_id),
-            encoder=StepRequestEncoder(session_id, int(env_indices.size) * spec.action_dim),
+            publisher=transport.publisher(worker_id, opened.session_id),
+            encoder=StepRequestEncoder(opened.session_id, opened.capability, int(env_indices.size) * spec.action_dim),
             sel=selector(env_indices),
         )
 

@@ -43,6 +43,12 @@ from lookout.wire.errors import DecodeError, ProtocolVersionMismatch, WorkerErro
 
 log = logging.getLogger("lookout.transport")
 
+#: Most step errors kept between two polls of the learner loop; older ones are dropped.
+MAX_QUEUED_STEP_ERRORS = 1024
+#: First and longest pause before asking a ``Busy`` worker again, seconds.
+BUSY_RETRY_FIRST_S = 0.02
+BUSY_RETRY_MAX_S = 0.5
+
 #: A decoded info message (``WorkerInfo`` or ``LearnerInfo``).
 T = TypeVar("T")
 
@@ -143,7 +149,14 @@ class Transport:
         self._alive: set[str] = set()
         self._departed: set[str] = set()  # said goodbye or lost their token, not back since
         self._joined: set[str] = set()  # declared a token since the last take_joined()
-        self._step_errors: deque[tuple[str, m.StepError]] = deque()
+        # Bounded: a flood of step errors (from a broken or hostile peer) cannot grow memory.
+        self._step_errors: deque[tuple[str, m.StepError]] = deque(maxlen=MAX_QUEUED_STEP_ERRORS)
+        #: Messages on our keys whose payload disagrees with the key they came on, or replies
+        #: from a peer other than the worker they name: counted and ignored.
+        self.foreign_messages = 0
+        # worker id -> the Zenoh id of the peer that first answered as that worker (trust on
+        # first use; forgotten when the worker's token goes, so a restarted worker is learned again)
+        self._worker_zids: dict[str, str] = {}
         #: Bumped by every callback event (worker lost/joined, step error): the hot loop
         #: compares one int instead of taking the lock.
         self.events = 0
@@ -186,6 +199,7 @@ class Transport:
             return
         with self._lock:
             if sample.kind == zenoh.SampleKind.DELETE:
+                self._worker_zids.pop(wid, None)
                 self._alive.discard(wid)
                 self._departed.add(wid)
                 self._lost[wid] = "its liveliness token disappeared"
@@ -203,18 +217,30 @@ class Transport:
         except DecodeError as err:
             log.warning("ignoring a malformed goodbye on %s: %s", sample.key_expr, err)
             return
+        key_wid = keyexpr.parse_worker_goodbye(self.namespace, str(sample.key_expr))
+        if key_wid is None or bye.worker_id != key_wid:
+            self.foreign_messages += 1
+            log.warning("ignoring a goodbye naming worker %.64r published on %s", bye.worker_id, sample.key_expr)
+            return
         with self._lock:
             self._alive.discard(bye.worker_id)
             self._departed.add(bye.worker_id)
-            self._lost[bye.worker_id] = f"it said goodbye ({bye.reason})"
+            self._lost[bye.worker_id] = f"it said goodbye ({bye.reason[:200]})"
         self._event()
 
     def _on_step_error(self, sample: zenoh.Sample) -> None:
-        wid = str(sample.key_expr).split("/")[3]
+        parts = keyexpr.parse_session_key(self.namespace, str(sample.key_expr))
+        if parts is None or parts[1] != self.learner_id:
+            self.foreign_messages += 1
+            return
+        wid, _, key_sid, _ = parts
         try:
             err = codec.decode_step_error(sample.payload.to_bytes())
         except DecodeError as decode_err:
             log.warning("ignoring a malformed step error from worker %s: %s", wid, decode_err)
+            return
+        if err.session_id != key_sid:
+            self.foreign_messages += 1
             return
         self._step_errors.append((wid, err))
         self._event()
@@ -283,9 +309,11 @@ class Transport:
         if not self._closed:
             self.session.put(self._wake_key, b"")
 
-    def recv(self) -> bytes:
-        """The next step result payload (blocking); ``b""`` is a wake-up, not a message."""
-        return self._results.recv().payload.to_bytes()
+    def recv(self) -> tuple[str, bytes]:
+        """The next step result as ``(key, payload)`` (blocking); an empty payload is a
+        wake-up, not a message."""
+        sample = self._results.recv()
+        return str(sample.key_expr), sample.payload.to_bytes()
 
     def publisher(self, worker_id: str, session_id: int) -> zenoh.Publisher:
         """The publisher of a session's step requests."""
@@ -347,8 +375,25 @@ class Transport:
 
         A reply that is a Zenoh error becomes a :class:`WorkerErrorReply`, no reply a
         :class:`WorkerTimeout`, an undecodable one its :class:`DecodeError`; a lookout
-        ``ControlReply::Error`` is returned as the :class:`ErrorReply` value it is.
+        ``ControlReply::Error`` is returned as the :class:`ErrorReply` value it is. A worker
+        that answers ``Busy`` (too many control requests in flight) is asked again after a
+        short, growing pause, until ``timeout_s`` has passed.
         """
+        results = self._control_once(requests, timeout_s)
+        deadline, pause_s = time.monotonic() + timeout_s, BUSY_RETRY_FIRST_S
+        while True:
+            busy = [i for i, r in enumerate(results) if isinstance(r, m.ErrorReply) and r.code == m.ErrorCode.Busy]
+            if not busy or time.monotonic() + pause_s >= deadline:
+                return results
+            time.sleep(pause_s)
+            pause_s = min(2 * pause_s, BUSY_RETRY_MAX_S)
+            again = self._control_once([requests[i] for i in busy], max(0.1, deadline - time.monotonic()))
+            for i, result in zip(busy, again, strict=True):
+                results[i] = result
+
+    def _control_once(
+        self, requests: Sequence[tuple[str, m.ControlRequest]], timeout_s: float
+    ) -> list[m.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError]:
         handlers = []
         for wid, req in requests:
             key = keyexpr.worker_control(self.namespace, wid)
@@ -362,6 +407,8 @@ class Transport:
             result: m.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError
             result = WorkerTimeout(wid, what, timeout_s)
             for reply in handler:
+                if not self._from_worker(wid, keyexpr.worker_control(self.namespace, wid), reply):
+                    continue
                 if reply.ok is None:
                     result = WorkerErrorReply(wid, what, "zenoh", _err_text(reply))
                 else:
@@ -372,6 +419,22 @@ class Transport:
                 break
             results.append(result)
         return results
+
+    def _from_worker(self, wid: str, key: str, reply: zenoh.Reply) -> bool:
+        """Whether ``reply`` to a query on ``key`` comes from worker ``wid``: on that key, and
+        from the Zenoh peer that answered first as that worker (another peer answering as it is
+        counted in :attr:`foreign_messages` and ignored)."""
+        if reply.ok is not None and str(reply.ok.key_expr) != key:
+            self.foreign_messages += 1
+            return False
+        zid = str(reply.replier_id) if reply.replier_id is not None else ""
+        with self._lock:
+            pinned = self._worker_zids.setdefault(wid, zid)
+        if zid and pinned and zid != pinned:
+            self.foreign_messages += 1
+            log.warning(">> [learner] ignoring a reply from peer %s answering as worker %s (the worker is %s)", zid, wid, pinned)
+            return False
+        return True
 
     def close(self) -> None:
         """Stops the watchdog, undeclares everything and closes the session, waiting at most

@@ -275,7 +275,6 @@ class ZenohVecEnv(VecEnv):
         elapsed = time.monotonic() - self._t0
         slowest = 0
         for s, r in replies.items():
-            _check_step_reply(s, r)
             rewards[s.sel] = r.rewards
             terminated[s.sel] = r.terminated
             truncated[s.sel] = r.truncated
@@ -339,15 +338,17 @@ class ZenohVecEnv(VecEnv):
         out: list[Any] = [None] * len(targets)
         groups = fleet.group(targets)
         lid = self.learner_id
-        requests = [(s.worker_id, m.GetAttrRequest(lid, s.session_id, attr_name, slots)) for s, slots, _ in groups]
+        requests = [(s.worker_id, m.GetAttrRequest(lid, s.session_id, s.capability, attr_name, slots)) for s, slots, _ in groups]
         for (s, slots, positions), res in zip(groups, fleet.control(requests), strict=True):
             if not isinstance(res, m.Attr) or len(res.values_json) != len(slots):
                 raise _attr_error(s, f"GetAttr {attr_name!r}", res)
-            for pos, text in zip(positions, res.values_json, strict=True):
+            for where, text in zip(positions, res.values_json, strict=True):
                 try:
-                    out[pos] = json.loads(text)
+                    value = json.loads(text)
                 except json.JSONDecodeError as err:
                     raise Malformed(f"worker {s.worker_id} sent {attr_name!r} as invalid JSON: {err}") from None
+                for pos in where:
+                    out[pos] = value
         return out
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
@@ -357,7 +358,7 @@ class ZenohVecEnv(VecEnv):
         groups = fleet.group(targets)
         lid = self.learner_id
         requests = [
-            (s.worker_id, m.SetAttrRequest(lid, s.session_id, attr_name, value_json, slots)) for s, slots, _ in groups
+            (s.worker_id, m.SetAttrRequest(lid, s.session_id, s.capability, attr_name, value_json, slots)) for s, slots, _ in groups
         ]
         for (s, _, _), res in zip(groups, fleet.control(requests), strict=True):
             if not isinstance(res, m.AttrSet):
@@ -457,7 +458,7 @@ class ZenohVecEnv(VecEnv):
                         fleet.exclude(s.worker_id, reason)
                         dead.append((s, reason))
                     break
-                payload = transport.recv()
+                key, payload = transport.recv()
                 if not payload:
                     continue  # a wake-up: re-check events and the deadline
                 try:
@@ -467,10 +468,16 @@ class ZenohVecEnv(VecEnv):
                     log.debug("dropped a step message: %s", err)
                     continue
                 s = pending.get(reply.session_id)
-                if s is None or reply.seq != s.seq:
+                if s is None or reply.seq != s.seq or not _sent_by_its_worker(self.namespace, key, s):
                     self.dropped_messages += 1
                     continue
                 del pending[reply.session_id]
+                problem = _step_reply_problem(s, reply)
+                if problem:
+                    log.warning(">> [learner] worker %s is faulty: %s", s.worker_id, problem)
+                    fleet.exclude(s.worker_id, problem)
+                    dead.append((s, problem))
+                    continue
                 replies[s] = reply
         finally:
             transport.disarm()
@@ -505,15 +512,16 @@ class ZenohVecEnv(VecEnv):
         out: list[Any] = [None] * len(targets)
         groups = fleet.group(targets)
         lid, px = self.learner_id, self.render_px_per_m
-        requests = [(s.worker_id, m.RenderRequest(lid, s.session_id, slots, px)) for s, slots, _ in groups]
+        requests = [(s.worker_id, m.RenderRequest(lid, s.session_id, s.capability, slots, px)) for s, slots, _ in groups]
         for (s, slots, positions), res in zip(groups, fleet.control(requests), strict=True):
             if not isinstance(res, m.Rendered):
                 raise reply_error(s.worker_id, "Render", res)
             images = res.images().copy()
             if images.shape[0] != len(slots):
                 raise Malformed(f"worker {s.worker_id} rendered {images.shape[0]} frames for {len(slots)} envs")
-            for pos, image in zip(positions, images, strict=True):
-                out[pos] = image
+            for where, image in zip(positions, images, strict=True):
+                for pos in where:
+                    out[pos] = image
         return out
 
     def _indices(self, indices: VecEnvIndices) -> list[int]:
@@ -531,13 +539,25 @@ class ZenohVecEnv(VecEnv):
         return self._fleet
 
 
-def _check_step_reply(s: Session, r: m.StepReply) -> None:
+def _sent_by_its_worker(namespace: str, key: str, s: Session) -> bool:
+    """Whether a step reply for ``s`` arrived on the key of ``s``'s worker and session."""
+    parts = keyexpr.parse_session_key(namespace, key)
+    return parts is not None and parts[0] == s.worker_id and parts[2] == s.session_id
+
+
+def _step_reply_problem(s: Session, r: m.StepReply) -> str | None:
+    """Why a step reply of session ``s`` cannot be used (its sizes do not match the session's
+    envs, or it holds a NaN or infinite observation or reward), or ``None``. Such a reply
+    makes its worker faulty: its envs end as for a lost worker, the numbers never reach PPO."""
     spec, k, e = s.spec, s.k, r.episodes.shape[0]
     ok = (r.num_envs, r.rewards.size, r.terminated.size, r.truncated.size) == (k, k, k, k)
     ok = ok and r.obs.size == k * spec.obs_dim and r.maps.size == k * spec.map_len
     ok = ok and r.terminal_obs.size == e * spec.obs_dim and r.terminal_maps.size == e * spec.map_len
     if not ok or (e and int(r.episodes["slot"].max()) >= k):
-        raise Malformed(f"step reply of worker {s.worker_id} session {s.session_id} does not match its {k} envs")
+        return f"its step reply for session {s.session_id} does not match the session's {k} envs"
+    if not (np.isfinite(r.obs).all() and np.isfinite(r.rewards).all() and np.isfinite(r.terminal_obs).all()):
+        return f"its step reply for session {s.session_id} holds a NaN or infinite observation or reward"
+    return None
 
 
 def _attr_error(s: Session, what: str, res: Any) -> Exception:

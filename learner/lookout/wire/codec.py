@@ -21,6 +21,7 @@ crash, and a hostile length prefix is refused before anything of that size is to
 from __future__ import annotations
 
 import enum
+import math
 import struct
 from collections.abc import Callable, Sequence
 from typing import TypeVar
@@ -41,7 +42,7 @@ from lookout.wire.errors import (
 
 MAGIC = b"LKT\0"
 #: The protocol version this learner speaks (``lookout_proto::PROTOCOL_VERSION``).
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 HEADER_LEN = 7
 #: The largest payload (and the largest length inside one) accepted, bytes (64 MiB).
 MAX_MESSAGE_BYTES = 64 * 1024 * 1024
@@ -66,6 +67,8 @@ class Kind(enum.IntEnum):
 
 
 _HEADER = struct.Struct("<4sHB")
+#: Bytes of a session capability (``lookout_proto::Capability``), on the wire without a length.
+CAPABILITY_LEN = 16
 _U8, _U16, _U32, _U64 = (struct.Struct(f) for f in ("<B", "<H", "<I", "<Q"))
 _F32, _F64 = struct.Struct("<f"), struct.Struct("<d")
 _F32_DT, _U8_DT = np.dtype("<f4"), np.dtype("u1")
@@ -157,6 +160,14 @@ class Reader:
             raise Truncated()
         return n
 
+    def capability(self) -> bytes:
+        """A session capability: 16 bytes, no length prefix."""
+        end = self.pos + CAPABILITY_LEN
+        if end > len(self.buf):
+            raise Truncated()
+        value, self.pos = bytes(self.buf[self.pos : end]), end
+        return value
+
     def string(self) -> str:
         n = self.count(1)
         raw = bytes(self.buf[self.pos : self.pos + n])
@@ -239,6 +250,10 @@ class Writer:
     def bool(self, v: bool) -> Writer:
         return self.u8(1 if v else 0)
 
+    def capability(self, v: bytes) -> Writer:
+        self.out += _capability(v)
+        return self
+
     def string(self, v: str) -> Writer:
         raw = v.encode("utf-8")
         self.out += _U64.pack(len(raw)) + raw
@@ -266,6 +281,12 @@ class Writer:
         return bytes(self.out)
 
 
+def _capability(v: bytes) -> bytes:
+    if len(v) != CAPABILITY_LEN:
+        raise ValueError(f"a session capability is {CAPABILITY_LEN} bytes, got {len(v)}")
+    return bytes(v)
+
+
 # --------------------------------------------------------------------------- learner -> worker
 def encode_control_request(req: m.ControlRequest) -> bytes:
     """Encodes a ``ControlRequest`` (kind 2): ``u32`` variant index, then the request."""
@@ -275,18 +296,18 @@ def encode_control_request(req: m.ControlRequest) -> bytes:
         w.string(req.config_overrides).string(req.profile).u64(req.run_seed)
         w.array(req.env_indices, "<u4").array(req.first_episodes, "<u8")
     elif isinstance(req, m.ResetRequest):
-        w.u32(1).string(req.learner_id).u64(req.session_id)
+        w.u32(1).string(req.learner_id).u64(req.session_id).capability(req.capability)
         w.option(req.reseed, w.u64).string(req.options_json)
     elif isinstance(req, m.CloseRequest):
-        w.u32(2).string(req.learner_id).u64(req.session_id)
+        w.u32(2).string(req.learner_id).u64(req.session_id).capability(req.capability)
     elif isinstance(req, m.GetAttrRequest):
-        w.u32(3).string(req.learner_id).u64(req.session_id).string(req.name)
+        w.u32(3).string(req.learner_id).u64(req.session_id).capability(req.capability).string(req.name)
         w.array(req.slots, "<u4")
     elif isinstance(req, m.SetAttrRequest):
-        w.u32(4).string(req.learner_id).u64(req.session_id).string(req.name)
+        w.u32(4).string(req.learner_id).u64(req.session_id).capability(req.capability).string(req.name)
         w.string(req.value_json).array(req.slots, "<u4")
     elif isinstance(req, m.RenderRequest):
-        w.u32(5).string(req.learner_id).u64(req.session_id).array(req.slots, "<u4")
+        w.u32(5).string(req.learner_id).u64(req.session_id).capability(req.capability).array(req.slots, "<u4")
         w.u32(req.px_per_m)
     elif isinstance(req, m.EvaluateRequest):
         w.u32(6).string(req.learner_id).u64(req.session_id).string(req.preset)
@@ -307,15 +328,15 @@ def encode_learner_info(info: m.LearnerInfo) -> bytes:
     return w.u64(info.lost_workers).u64(info.moved_envs).f64(info.uptime_s).bytes()
 
 
-# Offsets of a StepRequest: session_id 7, seq 15, actions count 23, data 31.
-_STEP_REQUEST_PREFIX = struct.Struct("<4sHBQQQ")
-STEP_REQUEST_ACTIONS_AT = 31
+# Offsets of a StepRequest: session_id 7, seq 15, capability 23, actions count 39, data 47.
+_STEP_REQUEST_PREFIX = struct.Struct("<4sHBQQ16sQ")
+STEP_REQUEST_ACTIONS_AT = 47
 
 
 class StepRequestEncoder:
     """One session's reusable ``StepRequest`` buffer.
 
-    The header, ``session_id`` and the action count are written once; :meth:`encode` writes the
+    The header, ``session_id``, the session's ``capability`` and the action count are written once; :meth:`encode` writes the
     sequence number with ``struct.pack_into`` and the actions by one numpy copy into
     :attr:`actions` (a float32 view of the buffer), and returns the buffer itself: hand it to
     ``put`` before the next :meth:`encode` (Zenoh copies it).
@@ -323,10 +344,10 @@ class StepRequestEncoder:
 
     __slots__ = ("buf", "actions")
 
-    def __init__(self, session_id: int, num_actions: int) -> None:
+    def __init__(self, session_id: int, capability: bytes, num_actions: int) -> None:
         self.buf = bytearray(STEP_REQUEST_ACTIONS_AT + 4 * num_actions)
         _STEP_REQUEST_PREFIX.pack_into(
-            self.buf, 0, MAGIC, PROTOCOL_VERSION, Kind.StepRequest, session_id, 0, num_actions
+            self.buf, 0, MAGIC, PROTOCOL_VERSION, Kind.StepRequest, session_id, 0, _capability(capability), num_actions
         )
         self.actions = np.frombuffer(self.buf, _F32_DT, num_actions, STEP_REQUEST_ACTIONS_AT)
 
@@ -337,18 +358,25 @@ class StepRequestEncoder:
         return self.buf
 
 
-def encode_step_request(session_id: int, seq: int, actions: np.ndarray) -> bytes:
+def encode_step_request(session_id: int, seq: int, actions: np.ndarray, capability: bytes) -> bytes:
     """One ``StepRequest`` as new bytes (tests and tools; the learner reuses an encoder)."""
     actions = np.asarray(actions, dtype=np.float32)
-    return bytes(StepRequestEncoder(session_id, actions.size).encode(seq, actions))
+    return bytes(StepRequestEncoder(session_id, capability, actions.size).encode(seq, actions))
 
 
 # --------------------------------------------------------------------------- worker -> learner
+#: The largest spaces a learner accepts from a worker, before it allocates anything for them:
+#: a 100-byte reply claiming ``obs_dim = 2**31`` is refused instead of costing tens of GB.
+MAX_OBS_DIM = 1 << 16
+MAX_ACTION_DIM = 1 << 10
+MAX_MAP_BYTES = 1 << 24
+
+
 def _env_spec(r: Reader) -> m.EnvSpec:
     preset, profile, obs_dim = r.string(), r.string(), r.u32()
     parts = [m.ObsPart(r.string(), r.u32()) for _ in range(r.count(12))]
     map_shape = r.option(lambda: (r.u32(), r.u32(), r.u32()))
-    return m.EnvSpec(
+    spec = m.EnvSpec(
         preset=preset,
         profile=profile,
         obs_dim=obs_dim,
@@ -361,6 +389,19 @@ def _env_spec(r: Reader) -> m.EnvSpec:
         dt_s=r.f64(),
         config_toml=r.string(),
     )
+    _check_spec_bounds(spec)
+    return spec
+
+
+def _check_spec_bounds(spec: m.EnvSpec) -> None:
+    if not 1 <= spec.obs_dim <= MAX_OBS_DIM or sum(p.dims for p in spec.obs_parts) != spec.obs_dim:
+        raise Malformed(f"EnvSpec with obs_dim {spec.obs_dim} (parts {sum(p.dims for p in spec.obs_parts)}; at most {MAX_OBS_DIM})")
+    if not 1 <= spec.action_dim <= MAX_ACTION_DIM:
+        raise Malformed(f"EnvSpec with action_dim {spec.action_dim} (1 to {MAX_ACTION_DIM})")
+    if spec.map_shape is not None and not 1 <= int(np.prod(spec.map_shape, dtype=np.int64)) <= MAX_MAP_BYTES:
+        raise Malformed(f"EnvSpec with map_shape {spec.map_shape} (at most {MAX_MAP_BYTES} bytes)")
+    if not (math.isfinite(spec.action_low) and math.isfinite(spec.action_high) and spec.action_low < spec.action_high):
+        raise Malformed(f"EnvSpec with action bounds [{spec.action_low}, {spec.action_high}]")
 
 
 def decode_worker_info(buf: bytes) -> m.WorkerInfo:
@@ -380,6 +421,8 @@ def decode_worker_info(buf: bytes) -> m.WorkerInfo:
         env_steps_total=r.u64(),
         env_steps_per_s=r.f64(),
         dropped_messages=r.u64(),
+        forged_messages=r.u64(),
+        refused_requests=r.u64(),
         uptime_s=r.f64(),
     )
     r.finish()
@@ -435,7 +478,7 @@ def decode_control_reply(buf: bytes) -> m.ControlReply:
     variant = r.variant(8, "ControlReply")
     reply: m.ControlReply
     if variant == 0:
-        reply = m.Opened(session_id=r.u64(), spec=_env_spec(r))
+        reply = m.Opened(session_id=r.u64(), capability=r.capability(), spec=_env_spec(r))
     elif variant == 1:
         reply = m.ObservationBatch(r.u64(), r.u32(), r.bytes_array(_F32_DT), r.bytes_array(_U8_DT))
     elif variant == 2:
@@ -521,15 +564,15 @@ def decode_control_request(buf: bytes) -> m.ControlRequest:
     if variant == 0:
         req = m.OpenRequest(lid, sid, r.string(), r.string(), r.string(), r.u64(), r.u32_list(), r.u64_list())
     elif variant == 1:
-        req = m.ResetRequest(lid, sid, r.option(r.u64), r.string())
+        req = m.ResetRequest(lid, sid, r.capability(), r.option(r.u64), r.string())
     elif variant == 2:
-        req = m.CloseRequest(lid, sid)
+        req = m.CloseRequest(lid, sid, r.capability())
     elif variant == 3:
-        req = m.GetAttrRequest(lid, sid, r.string(), r.u32_list())
+        req = m.GetAttrRequest(lid, sid, r.capability(), r.string(), r.u32_list())
     elif variant == 4:
-        req = m.SetAttrRequest(lid, sid, r.string(), r.string(), r.u32_list())
+        req = m.SetAttrRequest(lid, sid, r.capability(), r.string(), r.string(), r.u32_list())
     elif variant == 5:
-        req = m.RenderRequest(lid, sid, r.u32_list(), r.u32())
+        req = m.RenderRequest(lid, sid, r.capability(), r.u32_list(), r.u32())
     else:
         req = m.EvaluateRequest(lid, sid, r.string(), r.string(), r.string(), r.u64(), r.u64_list(), r.string())
     r.finish()
@@ -540,6 +583,6 @@ def decode_step_request(buf: bytes) -> m.StepRequest:
     """Decodes a ``StepRequest`` (kind 4): what a worker does; used by tests and fakes."""
     check_header(buf, Kind.StepRequest)
     r = Reader(buf)
-    req = m.StepRequest(session_id=r.u64(), seq=r.u64(), actions=r.bytes_array(_F32_DT))
+    req = m.StepRequest(session_id=r.u64(), seq=r.u64(), capability=r.capability(), actions=r.bytes_array(_F32_DT))
     r.finish()
     return req

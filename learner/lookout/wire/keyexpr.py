@@ -133,6 +133,26 @@ def neck_goal(ns: str, robot_id: str) -> str:
     return _key(ns, "robot", robot_id, "neck_goal")
 
 
+def parse_worker_goodbye(ns: str, key: str) -> str | None:
+    """The worker id of a :func:`worker_goodbye` key of namespace ``ns``; ``None`` otherwise."""
+    chunks = key.split("/")
+    if len(chunks) != 5 or chunks[:3] != [ROOT, ns, "worker"] or chunks[4] != "goodbye":
+        return None
+    return chunks[3] if _SEGMENT.fullmatch(chunks[3]) else None
+
+
+def parse_session_key(ns: str, key: str) -> tuple[str, str, int, str] | None:
+    """``(worker_id, learner_id, session_id, channel)`` of a session key of namespace ``ns``
+    (``.../worker/<wid>/session/<lid>/<sid>/<channel>``); ``None`` for any other key."""
+    chunks = key.split("/")
+    if len(chunks) != 8 or chunks[:3] != [ROOT, ns, "worker"] or chunks[4] != "session":
+        return None
+    wid, lid, sid, channel = chunks[3], chunks[5], chunks[6], chunks[7]
+    if not (_SEGMENT.fullmatch(wid) and _SEGMENT.fullmatch(lid) and sid.isdigit() and len(sid) <= 20):
+        return None
+    return wid, lid, int(sid), channel
+
+
 def _parse_token(ns: str, kind: str, key: str) -> str | None:
     chunks = key.split("/")
     if len(chunks) != 4 or chunks[:3] != [ROOT, ns, kind]:

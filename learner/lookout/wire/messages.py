@@ -50,6 +50,8 @@ class ErrorCode(enum.IntEnum):
     InvalidConfig = 5
     UnknownAttribute = 6
     Internal = 7
+    #: The worker has as many control requests in flight as it allows; retry shortly.
+    Busy = 8
 
 
 # --------------------------------------------------------------------------- presence
@@ -69,6 +71,10 @@ class WorkerInfo:
     env_steps_total: int
     env_steps_per_s: float
     dropped_messages: int
+    #: Of those, step requests without their session's capability (not from its owner).
+    forged_messages: int
+    #: Control requests the worker refused (error replies, ``Busy`` included).
+    refused_requests: int
     uptime_s: float
 
 
@@ -166,6 +172,8 @@ class ResetRequest:
 
     learner_id: str
     session_id: int
+    #: The session's 16-byte capability, as its ``Opened`` reply gave it.
+    capability: bytes
     reseed: int | None
     options_json: str
 
@@ -176,6 +184,8 @@ class CloseRequest:
 
     learner_id: str
     session_id: int
+    #: The session's 16-byte capability, as its ``Opened`` reply gave it.
+    capability: bytes
 
 
 @dataclass
@@ -184,6 +194,8 @@ class GetAttrRequest:
 
     learner_id: str
     session_id: int
+    #: The session's 16-byte capability, as its ``Opened`` reply gave it.
+    capability: bytes
     name: str
     slots: list[int]
 
@@ -194,6 +206,8 @@ class SetAttrRequest:
 
     learner_id: str
     session_id: int
+    #: The session's 16-byte capability, as its ``Opened`` reply gave it.
+    capability: bytes
     name: str
     value_json: str
     slots: list[int]
@@ -205,6 +219,8 @@ class RenderRequest:
 
     learner_id: str
     session_id: int
+    #: The session's 16-byte capability, as its ``Opened`` reply gave it.
+    capability: bytes
     slots: list[int]
     px_per_m: int
 
@@ -236,6 +252,8 @@ class Opened:
     """``ControlReply::Opened`` (variant 0)."""
 
     session_id: int
+    #: The 16 random bytes that name the session: every later request on it carries them.
+    capability: bytes
     spec: EnvSpec
 
 
@@ -302,6 +320,8 @@ class GameResult:
     std_robot_confidence: float
     ball_visible_fraction: float
     mean_visible_robots: float
+    ball_localised_fraction: float
+    robots_localised_fraction: float
     field_coverage: float
     coverage_counts: np.ndarray = field(repr=False, compare=False)  # uint32
 
@@ -320,8 +340,6 @@ ControlReply = Opened | ObservationBatch | Closed | Attr | AttrSet | Rendered | 
 # --------------------------------------------------------------------------- data plane
 
 
-    ball_localised_fraction: float
-    robots_localised_fraction: float
 @dataclass
 class StepRequest:
     """The actions of one vector step of a session (decoded form; the learner encodes with
@@ -329,6 +347,7 @@ class StepRequest:
 
     session_id: int
     seq: int
+    capability: bytes
     actions: np.ndarray = field(repr=False)  # float32, num_envs * action_dim
 
 

@@ -29,6 +29,7 @@
 //! space is `Box(0, 1)`); maps are bytes.
 #![deny(missing_docs)]
 
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 pub use {rayon, serde_json};
@@ -85,10 +86,17 @@ pub trait EnvServer: Send + Sync + 'static {
     fn open(&self, request: &OpenRequest, threads: &StepThreads) -> Result<Box<dyn ServedEnvs>, EnvError>;
 
     /// Plays `request.games` with a scripted policy (`ControlRequest::Evaluate`, at most
-    /// `lookout_proto::MAX_EVALUATE_GAMES` of them, checked by the worker). Environments
-    /// without scripted policies keep this default, which refuses.
-    fn evaluate(&self, request: &EvaluateRequest, pool: &ThreadPool) -> Result<EvaluateReply, EnvError> {
-        let _ = (request, pool);
+    /// `lookout_proto::MAX_EVALUATE_GAMES` of them, checked by the worker) on `pool` (the
+    /// worker's low-priority evaluation threads). An implementation bounds the steps one
+    /// request may cost and stops soon after `cancel` is set (its learner is gone), with an
+    /// error. Environments without scripted policies keep this default, which refuses.
+    fn evaluate(
+        &self,
+        request: &EvaluateRequest,
+        pool: &ThreadPool,
+        cancel: &AtomicBool,
+    ) -> Result<EvaluateReply, EnvError> {
+        let _ = (request, pool, cancel);
         Err(EnvError::unsupported("scripted-policy evaluation", &self.name()))
     }
 

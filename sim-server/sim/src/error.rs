@@ -22,6 +22,9 @@ pub enum SimError {
     /// A picture could not be written.
     #[error("{0}")]
     Render(String),
+    /// The work was cancelled (its requester went away).
+    #[error("cancelled: the learner that asked for it is gone")]
+    Cancelled,
     /// A per-env list has the wrong length.
     #[error("expected one first-episode index per env ({expected}), got {got}")]
     EpisodeCount {

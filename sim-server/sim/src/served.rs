@@ -5,6 +5,7 @@
 //! ([`episode_metrics`]) is defined here, once.
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
 use lookout_env_api::{EnvError, EnvServer, ResetStart, ServedEnvs, StepOutputs, StepThreads};
@@ -26,6 +27,10 @@ use crate::metrics::EpisodeSummary;
 use crate::motion::GameLog;
 use crate::render::Renderer;
 use crate::vec_env::VecEnv;
+
+/// Most env steps one evaluate request plays (games x episode steps): 64 games of 40,000
+/// steps (10 x the thesis episode), a few seconds of one core.
+pub const MAX_EVALUATE_STEPS: u64 = 64 * 40_000;
 
 /// The soccer attributes of every env, after the worker's own (`preset`, `profile`, ...).
 const ATTRIBUTES: &[&str] = &["episode_index", "episode_summary", "coverage"];
@@ -81,14 +86,31 @@ impl EnvServer for SoccerServer {
         }))
     }
 
-    fn evaluate(&self, request: &EvaluateRequest, pool: &ThreadPool) -> Result<EvaluateReply, EnvError> {
+    fn evaluate(
+        &self,
+        request: &EvaluateRequest,
+        pool: &ThreadPool,
+        cancel: &AtomicBool,
+    ) -> Result<EvaluateReply, EnvError> {
         let (cfg, _) = self.resolve(&request.preset, &request.config_overrides, &request.profile)?;
+        let steps = u64::from(cfg.episode_steps).saturating_mul(request.games.len() as u64);
+        if steps > MAX_EVALUATE_STEPS {
+            return Err(EnvError::new(
+                ErrorCode::InvalidConfig,
+                format!(
+                    "invalid configuration: {} games of {} steps are {steps} env steps, over the {MAX_EVALUATE_STEPS} \
+                     one evaluate request may play; send fewer games per request or shorter episodes",
+                    request.games.len(),
+                    cfg.episode_steps
+                ),
+            ));
+        }
         let kind: BaselineKind = request
             .policy
             .parse()
             .map_err(|message: String| EnvError::new(ErrorCode::BadRequest, message))?;
         let games = pool
-            .install(|| evaluate_games(Arc::new(cfg), kind, request.run_seed, &request.games))
+            .install(|| evaluate_games(Arc::new(cfg), kind, request.run_seed, &request.games, cancel))
             .map_err(sim_error)?;
         Ok(evaluate_reply(&games))
     }
@@ -189,6 +211,8 @@ pub(crate) fn episode_metrics(s: &EpisodeSummary) -> EpisodeMetrics {
         std_robot_confidence: s.std_robot_confidence,
         ball_visible_fraction: s.ball_visible_fraction,
         mean_visible_robots: s.mean_visible_robots,
+        ball_localised_fraction: s.ball_localised_fraction,
+        robots_localised_fraction: s.robots_localised_fraction,
     }
 }
 
@@ -211,8 +235,6 @@ fn evaluate_reply(games: &[EvaluatedGame]) -> EvaluateReply {
             .collect(),
     }
 }
-        ball_localised_fraction: s.ball_localised_fraction,
-        robots_localised_fraction: s.robots_localised_fraction,
 
 /// One session's soccer envs.
 struct SoccerEnvs {

@@ -15,10 +15,9 @@ use lookout_proto::{RenderReply, MAX_MESSAGE_BYTES};
 use serde_json::json;
 
 use crate::error::RequestError;
+use crate::limits::MAX_NAME_BYTES;
 use crate::session::Session;
 
-/// Longest attribute name, bytes.
-const MAX_NAME_BYTES: usize = 256;
 /// Most bytes of user attribute names and values a session may hold (4 MiB).
 const MAX_STORE_BYTES: usize = 4 << 20;
 /// Largest render scale, pixels per metre (a 1040 x 740 frame of the soccer field).
@@ -75,11 +74,22 @@ impl Session {
         WORKER_ATTRIBUTES.contains(&name) || self.envs().attribute_names().contains(&name)
     }
 
-    /// The slots a request names (empty = all), each checked against the session's size.
+    /// The slots a request names (empty = all), each checked against the session's size;
+    /// a list longer than the session or with a slot twice is refused.
     fn slots(&self, requested: &[u32]) -> Result<Vec<usize>, RequestError> {
         let num_envs = self.envs().num_envs();
         if requested.is_empty() {
             return Ok((0..num_envs).collect());
+        }
+        let mut seen = vec![false; num_envs];
+        let twice = requested
+            .iter()
+            .any(|&slot| (slot as usize) < num_envs && std::mem::replace(&mut seen[slot as usize], true));
+        if requested.len() > num_envs || twice {
+            return Err(RequestError::SlotList {
+                got: requested.len(),
+                num_envs,
+            });
         }
         requested
             .iter()
@@ -92,11 +102,21 @@ impl Session {
             .collect()
     }
 
-    /// One JSON value of attribute `name` per requested slot.
+    /// One JSON value of attribute `name` per requested slot; refused before the values
+    /// add up to more than one message.
     pub(crate) fn get_attr(&self, name: &str, slots: &[u32]) -> Result<Vec<String>, RequestError> {
+        let max = MAX_MESSAGE_BYTES - 1024;
+        let mut bytes = 0usize;
         self.slots(slots)?
             .into_iter()
-            .map(|slot| self.attr_of(name, slot))
+            .map(|slot| {
+                let value = self.attr_of(name, slot)?;
+                bytes += value.len() + 8;
+                if bytes > max {
+                    return Err(RequestError::ReplyTooLarge { max });
+                }
+                Ok(value)
+            })
             .collect()
     }
 
@@ -212,6 +232,7 @@ mod tests {
             let request = lookout_proto::StepRequest {
                 session_id: 1,
                 seq,
+                capability: *s.capability(),
                 actions: vec![0.0; 4],
             };
             s.step(1, &lookout_proto::encode(&request)).unwrap();

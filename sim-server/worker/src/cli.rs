@@ -23,6 +23,9 @@ pub struct ServeArgs {
     /// Env slots offered [default: 64 per thread].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     pub capacity: Option<u32>,
+    /// The most env slots one learner may hold here [default: all].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub max_slots_per_learner: Option<u32>,
     /// Threads stepping the envs [default: all cores].
     #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
     pub threads: Option<u16>,
@@ -44,6 +47,7 @@ impl ServeArgs {
         settings.capacity = self
             .capacity
             .unwrap_or_else(|| settings::default_capacity(settings.threads));
+        settings.max_slots_per_learner = self.max_slots_per_learner.unwrap_or(u32::MAX);
         settings.parallel_min_envs = self.parallel_min_envs;
         Ok(settings)
     }

@@ -28,6 +28,71 @@ pub enum RequestError {
         /// The session the request named.
         session_id: u64,
     },
+    /// The request names an open session but not with its capability: it does not come from
+    /// the learner that opened it.
+    #[error(
+        "session {session_id} of learner {learner_id} on worker {worker_id} is not named by this \
+         capability: only the learner that opened a session can act on it"
+    )]
+    WrongCapability {
+        /// The worker.
+        worker_id: String,
+        /// The learner the request named.
+        learner_id: String,
+        /// The session the request named.
+        session_id: u64,
+    },
+    /// The learner would hold more slots here than one learner may.
+    #[error(
+        "learner {learner_id} holds {held} slots on worker {worker_id} and asks for {requested} more; one \
+         learner may hold at most {max} here (--max-slots-per-learner): place envs on other workers"
+    )]
+    LearnerQuota {
+        /// The worker.
+        worker_id: String,
+        /// The learner.
+        learner_id: String,
+        /// Slots the request asked for.
+        requested: usize,
+        /// Slots the learner holds.
+        held: u32,
+        /// The quota.
+        max: u32,
+    },
+    /// A text field is longer than the worker reads.
+    #[error("{field} is {len} bytes, over the {max}-byte limit (it starts {prefix:?})")]
+    TextTooLong {
+        /// The field.
+        field: &'static str,
+        /// Its length.
+        len: usize,
+        /// The limit.
+        max: usize,
+        /// Its first bytes.
+        prefix: String,
+    },
+    /// A slot list longer than the session, or with a slot twice.
+    #[error("the slot list has {got} entries for a session of {num_envs} envs, or names a slot twice; name each slot once")]
+    SlotList {
+        /// Entries in the request.
+        got: usize,
+        /// Envs in the session.
+        num_envs: usize,
+    },
+    /// The reply would not fit in one message.
+    #[error("the reply would be over {max} bytes; ask for fewer slots")]
+    ReplyTooLarge {
+        /// The limit.
+        max: usize,
+    },
+    /// Too many control requests in flight.
+    #[error("worker {worker_id} has {in_flight} control requests in flight, its limit; retry shortly")]
+    Busy {
+        /// The worker.
+        worker_id: String,
+        /// Requests in flight.
+        in_flight: usize,
+    },
     /// The learner already has a session of this id here.
     #[error(
         "learner {learner_id} already has a session {session_id} on worker {worker_id}; close it first \
@@ -159,7 +224,9 @@ impl RequestError {
     pub fn code(&self) -> ErrorCode {
         match self {
             RequestError::Decode(err) => ErrorCode::from(err),
-            RequestError::UnknownSession { .. } => ErrorCode::UnknownSession,
+            RequestError::UnknownSession { .. } | RequestError::WrongCapability { .. } => ErrorCode::UnknownSession,
+            RequestError::LearnerQuota { .. } => ErrorCode::CapacityExhausted,
+            RequestError::Busy { .. } => ErrorCode::Busy,
             RequestError::CapacityExhausted { .. } => ErrorCode::CapacityExhausted,
             RequestError::ReadOnlyAttribute { .. } | RequestError::UnknownAttribute { .. } => {
                 ErrorCode::UnknownAttribute
@@ -170,13 +237,26 @@ impl RequestError {
         }
     }
 
-    /// The error reply sent back.
+    /// The error reply sent back (its message at most [`MAX_ERROR_BYTES`]).
     pub fn to_reply(&self) -> ErrorReply {
         ErrorReply {
             code: self.code(),
-            message: self.to_string(),
+            message: clip(&self.to_string(), MAX_ERROR_BYTES),
         }
     }
+}
+
+/// Longest error message a reply or a log line carries, bytes: an error about a long input
+/// quotes only its start.
+pub const MAX_ERROR_BYTES: usize = 512;
+
+/// `text` cut to at most `max` bytes at a character boundary, saying how long it was.
+pub fn clip(text: &str, max: usize) -> String {
+    if text.len() <= max {
+        return text.to_owned();
+    }
+    let end = (0..=max).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(0);
+    format!("{}... ({} bytes)", &text[..end], text.len())
 }
 
 /// A refused step request: counted as dropped, and published as a `StepError` when the key
@@ -214,6 +294,10 @@ pub enum StepRejection {
         /// The last seq stepped.
         last: u64,
     },
+    /// The request does not carry the session's capability: not from its owner. Counted and
+    /// dropped; no `StepError` goes to the owner, whose training it must not disturb.
+    #[error("the step request does not carry the session's capability (not from its owner)")]
+    Forged,
     /// The actions break the rule of every batch (count, finiteness).
     #[error(transparent)]
     Actions(#[from] ActionError),

@@ -76,6 +76,8 @@ mod attrs;
 pub mod cli;
 pub mod client;
 mod error;
+mod evaluations;
+mod limits;
 mod service;
 mod session;
 mod settings;

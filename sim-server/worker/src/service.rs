@@ -7,6 +7,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use lookout_env_api::{EnvServer, StepThreads};
+use rayon::ThreadPool;
 use lookout_proto::{
     decode, AttrReply, ControlReply, ControlRequest, EvaluateRequest, OpenReply, OpenRequest, WorkerInfo,
     MAX_EVALUATE_GAMES, PROTOCOL_VERSION,
@@ -14,6 +15,7 @@ use lookout_proto::{
 use tracing::{info, warn};
 
 use crate::error::RequestError;
+use crate::evaluations::Evaluations;
 use crate::session::Session;
 use crate::settings::Settings;
 use crate::stats::{RateLimit, Stats};
@@ -45,16 +47,29 @@ pub(crate) struct Service<T: Transport> {
     pub(crate) stats: Stats,
     server: Arc<dyn EnvServer>,
     threads: StepThreads,
+    /// Where scripted-policy evaluations run: their own threads, at a lower priority than
+    /// stepping, so an evaluation never slows a learner's steps much.
+    eval_pool: Arc<ThreadPool>,
+    evaluations: Evaluations,
     host: String,
     pub(super) drop_log: RateLimit,
     refusal_log: RateLimit,
 }
 
 impl<T: Transport> Service<T> {
-    /// A service of `server`'s envs with no sessions, stepping on `threads`.
-    pub(crate) fn new(settings: Settings, transport: T, server: Arc<dyn EnvServer>, threads: StepThreads) -> Self {
+    /// A service of `server`'s envs with no sessions, stepping on `threads` and evaluating on
+    /// `eval_pool`.
+    pub(crate) fn new(
+        settings: Settings,
+        transport: T,
+        server: Arc<dyn EnvServer>,
+        threads: StepThreads,
+        eval_pool: Arc<ThreadPool>,
+    ) -> Self {
         Service {
-            table: SessionTable::new(&settings.worker_id, settings.capacity),
+            table: SessionTable::new(&settings.worker_id, settings.capacity, settings.max_slots_per_learner),
+            eval_pool,
+            evaluations: Evaluations::default(),
             host: crate::settings::host_name(),
             stats: Stats::new(),
             drop_log: RateLimit::new(LOG_INTERVAL),
@@ -87,33 +102,51 @@ impl<T: Transport> Service<T> {
             env_steps_total: self.stats.env_steps(),
             env_steps_per_s: self.stats.env_steps_per_s(),
             dropped_messages: self.stats.dropped(),
+            forged_messages: self.stats.forged(),
+            refused_requests: self.stats.refused(),
             uptime_s: self.stats.uptime_s(),
         }
     }
 
     /// Answers one control request payload; a failure is an error reply, never silence.
     pub(crate) fn control(&self, payload: &[u8]) -> ControlReply {
-        self.try_control(payload).unwrap_or_else(|err| {
-            if let Some(held_back) = self.refusal_log.permit() {
-                warn!(code = %err.code(), cause = %err, held_back, "control request refused");
-            }
-            ControlReply::Error(err.to_reply())
+        self.try_control(payload).unwrap_or_else(|err| self.refuse(&err))
+    }
+
+    /// The error reply of a refused request, counted and logged (rate-limited, clipped).
+    pub(crate) fn refuse(&self, err: &RequestError) -> ControlReply {
+        self.stats.add_refused();
+        let reply = err.to_reply();
+        if let Some(held_back) = self.refusal_log.permit() {
+            warn!(code = %err.code(), cause = %reply.message, held_back, "control request refused");
+        }
+        ControlReply::Error(reply)
+    }
+
+    /// The reply to a control request that arrived while `in_flight` others were being
+    /// answered: `Busy` (the learner retries).
+    pub(crate) fn busy(&self, in_flight: usize) -> ControlReply {
+        self.refuse(&RequestError::Busy {
+            worker_id: self.settings.worker_id.clone(),
+            in_flight,
         })
     }
 
     fn try_control(&self, payload: &[u8]) -> Result<ControlReply, RequestError> {
         let request: ControlRequest = decode(payload)?;
         lookout_proto::validate_segment(request.learner_id()).map_err(RequestError::LearnerId)?;
+        crate::limits::check_request(&request)?;
         let (learner_id, session_id) = (request.learner_id(), request.session_id());
         let on_session = |f: &dyn Fn(&mut Session) -> Result<ControlReply, RequestError>| {
-            let entry = self.table.find(learner_id, session_id)?;
+            let capability = request.capability().expect("a request on a session carries its capability");
+            let entry = self.table.find(learner_id, session_id, capability)?;
             let mut session = lock(&entry.session);
             f(&mut session)
         };
         match &request {
             ControlRequest::Open(r) => self.open(r),
-            ControlRequest::Close(_) => {
-                self.table.close(learner_id, session_id)?;
+            ControlRequest::Close(r) => {
+                self.table.close(learner_id, session_id, &r.capability)?;
                 info!(learner = %learner_id, session = session_id, "session closed");
                 Ok(ControlReply::Closed)
             }
@@ -145,7 +178,10 @@ impl<T: Transport> Service<T> {
             });
         }
         let started = Instant::now();
-        let reply = self.server.evaluate(request, &self.threads.pool)?;
+        let cancel = self.evaluations.start(&request.learner_id);
+        let reply = self.server.evaluate(request, &self.eval_pool, &cancel.flag);
+        drop(cancel);
+        let reply = reply?;
         info!(
             learner = %request.learner_id,
             request = request.session_id,
@@ -168,7 +204,7 @@ impl<T: Transport> Service<T> {
             .transport
             .outbox(&request.learner_id, request.session_id)
             .map_err(RequestError::Transport)?;
-        let spec = session.spec().clone();
+        let (spec, capability) = (session.spec().clone(), *session.capability());
         reservation.commit(session, outbox);
         info!(
             learner = %request.learner_id,
@@ -179,6 +215,7 @@ impl<T: Transport> Service<T> {
         );
         Ok(ControlReply::Opened(OpenReply {
             session_id: request.session_id,
+            capability,
             spec,
         }))
     }
@@ -191,6 +228,10 @@ impl<T: Transport> Service<T> {
     /// A learner's liveliness token disappeared: its sessions go unless it returns within
     /// [`Settings::learner_return_grace`].
     pub(crate) fn learner_gone(&self, learner_id: &str) {
+        let cancelled = self.evaluations.cancel(learner_id);
+        if cancelled > 0 {
+            info!(learner = %learner_id, evaluations = cancelled, "learner token gone, its evaluations cancelled");
+        }
         let held = self.table.learner_gone(learner_id);
         if held > 0 {
             let grace_s = self.settings.learner_return_grace.as_secs_f64();
@@ -214,7 +255,7 @@ impl<T: Transport> Service<T> {
 pub(crate) mod tests {
     use std::sync::Mutex;
 
-    use lookout_proto::{encode, keyexpr, CloseRequest, ErrorCode, PROTOCOL_VERSION};
+    use lookout_proto::{encode, keyexpr, Capability, CloseRequest, ErrorCode, PROTOCOL_VERSION};
 
     use super::*;
     use crate::session::tests::{open_request, threads};
@@ -248,7 +289,9 @@ pub(crate) mod tests {
         settings.learner_grace = Duration::ZERO;
         settings.learner_return_grace = Duration::ZERO;
         let server = Arc::new(lookout_sim::SoccerServer::default());
-        Service::new(settings, Recorder::default(), server, threads())
+        let t = threads();
+        let eval_pool = Arc::clone(&t.pool);
+        Service::new(settings, Recorder::default(), server, t, eval_pool)
     }
 
     pub(crate) fn control(s: &Service<Recorder>, request: ControlRequest) -> ControlReply {
@@ -262,6 +305,14 @@ pub(crate) mod tests {
         }
     }
 
+    /// The capability an `Opened` reply returned.
+    pub(crate) fn capability(reply: &ControlReply) -> Capability {
+        match reply {
+            ControlReply::Opened(opened) => opened.capability,
+            other => panic!("expected Opened, got {other:?}"),
+        }
+    }
+
     pub(crate) fn open(s: &Service<Recorder>, learner: &str, session_id: u64, envs: u32) -> ControlReply {
         let mut request = open_request(session_id, envs, "");
         request.learner_id = learner.into();
@@ -271,7 +322,7 @@ pub(crate) mod tests {
     #[test]
     fn slots_are_counted_and_refused_clearly() {
         let s = service(8);
-        assert!(matches!(open(&s, "a", 1, 6), ControlReply::Opened(_)));
+        let capability = capability(&open(&s, "a", 1, 6));
         assert_eq!(
             error_code(open(&s, "a", 1, 1)),
             ErrorCode::BadRequest,
@@ -287,21 +338,26 @@ pub(crate) mod tests {
             full.message
         );
         assert_eq!((s.info().free_slots, s.info().sessions), (2, 1));
-        let close = |learner: &str| {
+        let close = |learner: &str, capability: Capability| {
             control(
                 &s,
                 ControlRequest::Close(CloseRequest {
                     learner_id: learner.into(),
                     session_id: 1,
+                    capability,
                 }),
             )
         };
         assert_eq!(
-            error_code(close("b")),
+            error_code(close("b", capability)),
             ErrorCode::UnknownSession,
             "not b's session"
         );
-        assert_eq!(close("a"), ControlReply::Closed);
+        let ControlReply::Error(forged) = close("a", Capability([0; 16])) else {
+            panic!("a close without the capability was accepted")
+        };
+        assert!(forged.message.contains("not named by this capability"), "{}", forged.message);
+        assert_eq!(close("a", capability), ControlReply::Closed);
         assert_eq!(s.info().free_slots, 8);
     }
 
@@ -311,6 +367,7 @@ pub(crate) mod tests {
         let mut bytes = encode(&ControlRequest::Close(CloseRequest {
             learner_id: "a".into(),
             session_id: 1,
+            capability: Capability([0; 16]),
         }));
         bytes[4..6].copy_from_slice(&(PROTOCOL_VERSION + 1).to_le_bytes());
         let ControlReply::Error(err) = s.control(&bytes) else {

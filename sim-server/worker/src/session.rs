@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use lookout_env_api::{EnvServer, ResetStart, ServedEnvs, StepThreads};
 use lookout_proto::{
-    check_actions, decode, encode_into, EnvSpec, EpisodeEnd, ObservationBatch, OpenRequest, StepReply,
-    StepRequest,
+    check_actions, decode, encode_into, Capability, EnvSpec, EpisodeEnd, ObservationBatch, OpenRequest,
+    StepReply, StepRequest,
 };
 
 use crate::attrs::UserAttributes;
@@ -17,6 +17,8 @@ use crate::error::{RequestError, StepRejection};
 /// An open session.
 pub(crate) struct Session {
     session_id: u64,
+    /// What names the session (random, from the OS); every step must carry it.
+    capability: Capability,
     envs: Box<dyn ServedEnvs>,
     /// The episodes the first reset starts at; `Some` until the first reset or step.
     first_episodes: Option<Vec<u64>>,
@@ -47,6 +49,7 @@ impl Session {
         let envs = server.open(request, threads)?;
         Ok(Session {
             session_id: request.session_id,
+            capability: new_capability()?,
             reply: empty_reply(request.session_id, n),
             attrs: UserAttributes::new(n),
             first_episodes: Some(first_episodes),
@@ -54,6 +57,11 @@ impl Session {
             buf: Vec::new(),
             envs,
         })
+    }
+
+    /// What names the session.
+    pub(crate) fn capability(&self) -> &Capability {
+        &self.capability
     }
 
     /// The envs.
@@ -109,6 +117,9 @@ impl Session {
     }
 
     fn check(&self, key_session: u64, request: &StepRequest) -> Result<(), StepRejection> {
+        if !self.capability.matches(&request.capability) {
+            return Err(StepRejection::Forged);
+        }
         if request.session_id != key_session {
             return Err(StepRejection::SessionMismatch {
                 key: key_session,
@@ -142,6 +153,13 @@ impl Session {
         refill(&mut reply.obs, out.obs);
         refill(&mut reply.maps, out.maps);
     }
+}
+
+/// 128 random bits from the operating system's generator.
+fn new_capability() -> Result<Capability, RequestError> {
+    let mut bytes = [0u8; Capability::LEN];
+    getrandom::fill(&mut bytes).map_err(|err| RequestError::Transport(format!("no OS randomness: {err}")))?;
+    Ok(Capability(bytes))
 }
 
 fn refill<T: Copy>(dst: &mut Vec<T>, src: &[T]) {
@@ -223,10 +241,11 @@ pub(crate) mod tests {
         VecEnv::new(Arc::new(cfg), 5, &indices).unwrap()
     }
 
-    fn step_bytes(seq: u64, actions: Vec<f32>) -> Vec<u8> {
+    fn step_bytes_for(s: &Session, seq: u64, actions: Vec<f32>) -> Vec<u8> {
         encode(&StepRequest {
             session_id: 1,
             seq,
+            capability: *s.capability(),
             actions,
         })
     }
@@ -238,7 +257,7 @@ pub(crate) mod tests {
         let mut local = local_envs(2, "episode_steps = 3\n");
         assert_eq!(first.obs, local.obs());
         for seq in 1..=3 {
-            let bytes = s.step(1, &step_bytes(seq, vec![0.25; 8])).unwrap().to_vec();
+            let bytes = s.step(1, &step_bytes_for(&s, seq, vec![0.25; 8])).unwrap().to_vec();
             local.step(&[0.25; 8]).unwrap();
             let reply: StepReply = decode(&bytes).unwrap();
             assert_eq!((reply.seq, reply.obs.as_slice()), (seq, local.obs()));
@@ -253,25 +272,40 @@ pub(crate) mod tests {
         let mut s = session(2, "");
         let codes = |s: &mut Session, key, bytes: Vec<u8>| s.step(key, &bytes).unwrap_err().code();
         assert_eq!(codes(&mut s, 1, vec![1, 2, 3]), ErrorCode::BadRequest);
-        let wrong_count = s.step(1, &step_bytes(1, vec![0.0; 3])).unwrap_err();
+        let wrong_count = s.step(1, &step_bytes_for(&s, 1, vec![0.0; 3])).unwrap_err();
         assert_eq!(wrong_count.to_string(), "expected 8 actions (2 envs x 4), got 3");
         let mut nan = vec![0.0; 8];
         nan[5] = f32::NAN;
-        let err = s.step(1, &step_bytes(1, nan)).unwrap_err();
+        let err = s.step(1, &step_bytes_for(&s, 1, nan)).unwrap_err();
         assert!(
             matches!(err, StepRejection::Actions(ActionError::NonFinite { slot: 1, index: 1 })),
             "{err}"
         );
         assert!(matches!(
-            s.step(2, &step_bytes(1, vec![0.0; 8])).unwrap_err(),
+            s.step(2, &step_bytes_for(&s, 1, vec![0.0; 8])).unwrap_err(),
             StepRejection::SessionMismatch { key: 2, body: 1 }
         ));
-        s.step(1, &step_bytes(5, vec![0.0; 8])).unwrap();
-        let stale = s.step(1, &step_bytes(5, vec![0.0; 8])).unwrap_err();
+        s.step(1, &step_bytes_for(&s, 5, vec![0.0; 8])).unwrap();
+        let stale = s.step(1, &step_bytes_for(&s, 5, vec![0.0; 8])).unwrap_err();
         assert!(
             matches!(stale, StepRejection::Stale { seq: 5, last: 5 }),
             "{stale}"
         );
+    }
+
+    #[test]
+    fn a_forged_step_moves_nothing_not_even_the_seq() {
+        let mut s = session(2, "");
+        let mut forged = *s.capability();
+        forged.0[3] ^= 0x80;
+        let trap = encode(&StepRequest {
+            session_id: 1,
+            seq: u64::MAX,
+            capability: forged,
+            actions: vec![0.0; 8],
+        });
+        assert!(matches!(s.step(1, &trap).unwrap_err(), StepRejection::Forged));
+        assert!(s.step(1, &step_bytes_for(&s, 1, vec![0.0; 8])).is_ok(), "the owner's seq 1 still steps");
     }
 
     #[test]

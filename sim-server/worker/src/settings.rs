@@ -32,6 +32,8 @@ pub struct Settings {
     pub worker_id: String,
     /// Env slots offered in total.
     pub capacity: u32,
+    /// The most env slots one learner may hold (default: all of them).
+    pub max_slots_per_learner: u32,
     /// Threads of the rayon pool the envs step on.
     pub threads: usize,
     /// Sessions with fewer envs step serially on the receiving thread.
@@ -54,6 +56,7 @@ impl Settings {
             namespace: namespace.to_owned(),
             worker_id: worker_id.to_owned(),
             capacity: default_capacity(threads),
+            max_slots_per_learner: u32::MAX,
             threads,
             parallel_min_envs: DEFAULT_PARALLEL_MIN_ENVS,
             learner_grace: DEFAULT_LEARNER_GRACE,

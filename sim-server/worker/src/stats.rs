@@ -14,6 +14,8 @@ pub(crate) struct Stats {
     started: Instant,
     env_steps: AtomicU64,
     dropped: AtomicU64,
+    forged: AtomicU64,
+    refused: AtomicU64,
     /// `f64::to_bits` of the env steps per second over the last tick.
     rate_bits: AtomicU64,
     /// (time, env steps) at the last tick.
@@ -28,6 +30,8 @@ impl Stats {
             started: now,
             env_steps: AtomicU64::new(0),
             dropped: AtomicU64::new(0),
+            forged: AtomicU64::new(0),
+            refused: AtomicU64::new(0),
             rate_bits: AtomicU64::new(0f64.to_bits()),
             last_sample: Mutex::new((now, 0)),
         }
@@ -41,6 +45,27 @@ impl Stats {
     /// Counts one dropped data-plane message.
     pub(crate) fn add_dropped(&self) {
         self.dropped.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// Counts one step request without its session's capability (dropped too).
+    pub(crate) fn add_forged(&self) {
+        self.forged.fetch_add(1, Ordering::Relaxed);
+        self.add_dropped();
+    }
+
+    /// Counts one refused control request.
+    pub(crate) fn add_refused(&self) {
+        self.refused.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// Step requests without their session's capability since start.
+    pub(crate) fn forged(&self) -> u64 {
+        self.forged.load(Ordering::Relaxed)
+    }
+
+    /// Refused control requests since start.
+    pub(crate) fn refused(&self) -> u64 {
+        self.refused.load(Ordering::Relaxed)
     }
 
     /// Env steps since start.

@@ -35,6 +35,13 @@ impl<T: Transport> Service<T> {
                 self.transport.publish_reply(&entry.outbox, reply);
                 self.stats.add_env_steps(session.envs().num_envs() as u64);
             }
+            Err(StepRejection::Forged) => {
+                drop(session);
+                self.stats.add_forged();
+                if let Some(held_back) = self.drop_log.permit() {
+                    warn!(learner = learner_id, session = session_id, held_back, "step request without the session's capability dropped");
+                }
+            }
             Err(err) => {
                 drop(session);
                 self.reject(learner_id, session_id, peek_step_seq(payload), &err);
@@ -66,42 +73,46 @@ impl<T: Transport> Service<T> {
 #[cfg(test)]
 mod tests {
     use lookout_proto::{
-        decode, keyexpr, ControlReply, ControlRequest, ErrorCode, ResetRequest, StepReply, StepRequest,
+        decode, keyexpr, Capability, ControlReply, ControlRequest, ErrorCode, ResetRequest, StepReply, StepRequest,
     };
 
     use super::*;
-    use crate::service::tests::{control, open, service};
+    use crate::service::tests::{capability, control, open, service};
 
     #[test]
     fn steps_are_published_and_refusals_counted() {
         let s = service(8);
-        open(&s, "a", 3, 2);
+        let capability = capability(&open(&s, "a", 3, 2));
         let reset = control(
             &s,
             ControlRequest::Reset(ResetRequest {
                 learner_id: "a".into(),
                 session_id: 3,
+                capability,
                 reseed: None,
                 options_json: String::new(),
             }),
         );
         assert!(matches!(reset, ControlReply::Reset(batch) if batch.num_envs == 2));
-        let step = |seq| {
+        let step_as = |seq, capability| {
             encode(&StepRequest {
                 session_id: 3,
                 seq,
+                capability,
                 actions: vec![0.0; 8],
             })
         };
+        let step = |seq| step_as(seq, capability);
         s.step(&keyexpr::step_actions("ns", "w", "a", 3), &step(1));
         s.step(&keyexpr::step_actions("ns", "w", "a", 3), &step(1));
         s.step(&keyexpr::step_actions("ns", "w", "b", 3), &step(2));
         s.step("lookout/ns/not/a/step/key", &step(2));
+        s.step(&keyexpr::step_actions("ns", "w", "a", 3), &step_as(u64::MAX, Capability([7; 16])));
         let sent = lock(&s.transport.sent).clone();
         assert_eq!(
             sent.len(),
             3,
-            "one reply, two errors; nothing for a key without a session"
+            "one reply, two errors; nothing for a key without a session, nothing for a forged step"
         );
         let reply: StepReply = decode(&sent[0].1).unwrap();
         assert_eq!((reply.seq, reply.rewards.len()), (1, 2));
@@ -115,6 +126,9 @@ mod tests {
                 "lookout/ns/worker/w/session/b/3/errors"
             )
         );
-        assert_eq!((s.info().env_steps_total, s.info().dropped_messages), (2, 3));
+        let info = s.info();
+        assert_eq!((info.env_steps_total, info.dropped_messages, info.forged_messages), (2, 4, 1));
+        s.step(&keyexpr::step_actions("ns", "w", "a", 3), &step(2));
+        assert_eq!(s.info().env_steps_total, 4, "the forged seq trapped nothing: the owner's seq 2 steps");
     }
 }

@@ -10,6 +10,8 @@ use std::collections::{HashMap, HashSet};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
+use lookout_proto::Capability;
+
 use crate::error::RequestError;
 use crate::session::Session;
 
@@ -24,6 +26,8 @@ pub(crate) struct Entry<O> {
     pub(crate) session: Mutex<Session>,
     /// Where its step replies are published (a Zenoh publisher in the daemon).
     pub(crate) outbox: O,
+    /// What names the session; every request on it must carry it.
+    capability: Capability,
     num_envs: u32,
 }
 
@@ -32,6 +36,8 @@ struct Learner<O> {
     sessions: HashMap<u64, Arc<Entry<O>>>,
     /// Session ids reserved by opens still building their envs.
     pending: HashSet<u64>,
+    /// Slots held by this learner's sessions and reservations.
+    slots: u32,
     /// When this learner's first session was opened (for the no-token grace period).
     since: Instant,
 }
@@ -41,6 +47,7 @@ impl<O> Learner<O> {
         Learner {
             sessions: HashMap::new(),
             pending: HashSet::new(),
+            slots: 0,
             since: Instant::now(),
         }
     }
@@ -61,15 +68,19 @@ struct Inner<O> {
 pub(crate) struct SessionTable<O> {
     worker_id: String,
     capacity: u32,
+    /// The most slots one learner may hold.
+    max_slots_per_learner: u32,
     inner: Mutex<Inner<O>>,
 }
 
 impl<O> SessionTable<O> {
-    /// An empty table of `capacity` env slots.
-    pub(crate) fn new(worker_id: &str, capacity: u32) -> Self {
+    /// An empty table of `capacity` env slots, at most `max_slots_per_learner` of them for
+    /// any one learner.
+    pub(crate) fn new(worker_id: &str, capacity: u32, max_slots_per_learner: u32) -> Self {
         SessionTable {
             worker_id: worker_id.to_owned(),
             capacity,
+            max_slots_per_learner,
             inner: Mutex::new(Inner {
                 used: 0,
                 learners: HashMap::new(),
@@ -115,6 +126,17 @@ impl<O> SessionTable<O> {
             .learners
             .entry(learner_id.to_owned())
             .or_insert_with(Learner::new);
+        if learner.slots.saturating_add(slots) > self.max_slots_per_learner {
+            let held = learner.slots;
+            Self::forget_if_empty(&mut inner, learner_id);
+            return Err(RequestError::LearnerQuota {
+                worker_id: self.worker_id.clone(),
+                learner_id: learner_id.to_owned(),
+                requested: envs,
+                held,
+                max: self.max_slots_per_learner,
+            });
+        }
         if learner.sessions.contains_key(&session_id) || !learner.pending.insert(session_id) {
             return Err(RequestError::DuplicateSession {
                 worker_id: self.worker_id.clone(),
@@ -122,6 +144,7 @@ impl<O> SessionTable<O> {
                 session_id,
             });
         }
+        learner.slots += slots;
         inner.used += slots;
         Ok(Reservation {
             table: self,
@@ -138,20 +161,45 @@ impl<O> SessionTable<O> {
         inner.learners.get(learner_id)?.sessions.get(&session_id).cloned()
     }
 
-    /// Like [`get`](Self::get), with the error a control request answers.
-    pub(crate) fn find(&self, learner_id: &str, session_id: u64) -> Result<Arc<Entry<O>>, RequestError> {
-        self.get(learner_id, session_id)
-            .ok_or_else(|| self.unknown(learner_id, session_id))
+    /// Like [`get`](Self::get) for a request that carries `capability`, with the error a
+    /// control request answers: the session must be open and named by that capability.
+    pub(crate) fn find(
+        &self,
+        learner_id: &str,
+        session_id: u64,
+        capability: &Capability,
+    ) -> Result<Arc<Entry<O>>, RequestError> {
+        let entry = self
+            .get(learner_id, session_id)
+            .ok_or_else(|| self.unknown(learner_id, session_id))?;
+        if entry.capability.matches(capability) {
+            Ok(entry)
+        } else {
+            Err(self.forged(learner_id, session_id))
+        }
     }
 
-    /// Removes the session and frees its slots.
-    pub(crate) fn close(&self, learner_id: &str, session_id: u64) -> Result<Arc<Entry<O>>, RequestError> {
+    /// Removes the session named by `capability` and frees its slots.
+    pub(crate) fn close(
+        &self,
+        learner_id: &str,
+        session_id: u64,
+        capability: &Capability,
+    ) -> Result<Arc<Entry<O>>, RequestError> {
         let mut inner = lock(&self.inner);
-        let entry = inner
+        let learner = inner
             .learners
             .get_mut(learner_id)
-            .and_then(|l| l.sessions.remove(&session_id))
             .ok_or_else(|| self.unknown(learner_id, session_id))?;
+        let entry = learner
+            .sessions
+            .get(&session_id)
+            .ok_or_else(|| self.unknown(learner_id, session_id))?;
+        if !entry.capability.matches(capability) {
+            return Err(self.forged(learner_id, session_id));
+        }
+        let entry = learner.sessions.remove(&session_id).expect("found above");
+        learner.slots -= entry.num_envs;
         inner.used -= entry.num_envs;
         Self::forget_if_empty(&mut inner, learner_id);
         Ok(entry)
@@ -246,6 +294,14 @@ impl<O> SessionTable<O> {
         }
     }
 
+    fn forged(&self, learner_id: &str, session_id: u64) -> RequestError {
+        RequestError::WrongCapability {
+            worker_id: self.worker_id.clone(),
+            learner_id: learner_id.to_owned(),
+            session_id,
+        }
+    }
+
     fn unknown(&self, learner_id: &str, session_id: u64) -> RequestError {
         RequestError::UnknownSession {
             worker_id: self.worker_id.clone(),
@@ -268,6 +324,7 @@ impl<O> Reservation<'_, O> {
     /// Turns the reservation into the open session.
     pub(crate) fn commit(mut self, session: Session, outbox: O) -> Arc<Entry<O>> {
         let entry = Arc::new(Entry {
+            capability: *session.capability(),
             session: Mutex::new(session),
             outbox,
             num_envs: self.slots,
@@ -293,6 +350,7 @@ impl<O> Drop for Reservation<'_, O> {
         inner.used -= self.slots;
         if let Some(learner) = inner.learners.get_mut(&self.learner_id) {
             learner.pending.remove(&self.session_id);
+            learner.slots -= self.slots;
         }
         SessionTable::forget_if_empty(&mut inner, &self.learner_id);
     }
@@ -305,7 +363,7 @@ mod tests {
 
     #[test]
     fn reservations_count_slots_and_give_them_back_unless_committed() {
-        let table: SessionTable<()> = SessionTable::new("w", 8);
+        let table: SessionTable<()> = SessionTable::new("w", 8, 8);
         let pending = table.reserve("l", 1, 6).unwrap();
         assert_eq!(table.usage(), (2, 0));
         assert!(matches!(
@@ -331,6 +389,32 @@ mod tests {
         std::thread::sleep(Duration::from_millis(1));
         assert_eq!(table.reap_gone(Duration::ZERO), vec![("l".to_owned(), 1)]);
         assert_eq!(table.usage(), (8, 0));
-        assert!(table.close("l", 1).is_err());
+        assert!(table.close("l", 1, &Capability([0; 16])).is_err());
+    }
+
+    #[test]
+    fn only_the_capability_acts_on_a_session() {
+        let table: SessionTable<()> = SessionTable::new("w", 8, 8);
+        let s = session(2, "");
+        let capability = *s.capability();
+        table.reserve("l", 1, 2).unwrap().commit(s, ());
+        let mut forged = capability;
+        forged.0[0] ^= 1;
+        let err = table.find("l", 1, &forged).err().unwrap();
+        assert!(matches!(err, RequestError::WrongCapability { .. }), "{err}");
+        assert!(matches!(table.close("l", 1, &forged), Err(RequestError::WrongCapability { .. })));
+        assert_eq!(table.usage(), (6, 1), "a forged close frees nothing");
+        assert!(table.find("l", 1, &capability).is_ok());
+        table.close("l", 1, &capability).unwrap();
+        assert_eq!(table.usage(), (8, 0));
+    }
+
+    #[test]
+    fn a_learner_holds_at_most_its_quota() {
+        let table: SessionTable<()> = SessionTable::new("w", 16, 6);
+        table.reserve("a", 1, 4).unwrap().commit(session(4, ""), ());
+        let err = table.reserve("a", 2, 3).err().unwrap();
+        assert!(matches!(err, RequestError::LearnerQuota { held: 4, max: 6, .. }), "{err}");
+        assert!(table.reserve("b", 1, 6).is_ok(), "another learner has its own quota");
     }
 }

@@ -31,6 +31,14 @@ use crate::service::{Service, Transport};
 use crate::settings::Settings;
 use crate::shutdown::Shutdown;
 
+/// How many control requests a worker answers at once per stepping thread (plus
+/// [`CONTROL_IN_FLIGHT_BASE`]); the rest are answered `Busy` at once.
+const CONTROL_IN_FLIGHT_PER_THREAD: usize = 2;
+/// See [`CONTROL_IN_FLIGHT_PER_THREAD`].
+const CONTROL_IN_FLIGHT_BASE: usize = 2;
+/// Nice value of the evaluation threads: evaluations yield the cores to stepping.
+const EVALUATION_NICE: i32 = 10;
+
 /// How often throughput is sampled and token-less learners are reaped.
 const HOUSEKEEPING_PERIOD: Duration = Duration::from_secs(1);
 
@@ -132,11 +140,27 @@ fn service(session: &Session, settings: Settings, server: Arc<dyn EnvServer>) ->
         namespace: settings.namespace.clone(),
         worker_id: settings.worker_id.clone(),
     };
+    let eval_pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(settings.threads.max(1))
+        .thread_name(|i| format!("lookout-eval-{i}"))
+        .start_handler(|_| lower_this_threads_priority())
+        .build()
+        .map_err(|err| WorkerError::Pool(err.to_string()))?;
     let threads = StepThreads {
         pool: Arc::new(pool),
         parallel_min_envs: settings.parallel_min_envs,
     };
-    Ok(Service::new(settings, transport, server, threads))
+    Ok(Service::new(settings, transport, server, threads, Arc::new(eval_pool)))
+}
+
+/// Gives the calling thread a lower scheduling priority ([`EVALUATION_NICE`]; on Linux a
+/// thread has its own nice value). A failure only costs priority, so it is logged.
+fn lower_this_threads_priority() {
+    // SAFETY: setpriority reads no memory of ours; who = 0 names the calling thread.
+    let rc = unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, EVALUATION_NICE) };
+    if rc != 0 {
+        warn!(cause = %std::io::Error::last_os_error(), "evaluation thread keeps its priority");
+    }
 }
 
 /// Declares the control and info queryables and the learner liveliness subscriber, and spawns
@@ -242,9 +266,18 @@ async fn serve_control(
     mut shutdown: Shutdown,
     done: mpsc::Sender<()>,
 ) {
+    let limit = CONTROL_IN_FLIGHT_BASE + CONTROL_IN_FLIGHT_PER_THREAD * worker.settings.threads;
+    let in_flight = Arc::new(tokio::sync::Semaphore::new(limit));
     loop {
         let Some(query) = next_or_shutdown(queryable.recv_async(), &mut shutdown).await else {
             break;
+        };
+        let Ok(permit) = Arc::clone(&in_flight).try_acquire_owned() else {
+            let reply = encode(&worker.busy(limit));
+            if let Err(err) = query.reply(query.key_expr().clone(), reply).await {
+                warn!(cause = %err, "control reply not sent");
+            }
+            continue;
         };
         let (worker, done) = (Arc::clone(&worker), done.clone());
         tokio::task::spawn_blocking(move || {
@@ -253,7 +286,7 @@ async fn serve_control(
             if let Err(err) = query.reply(query.key_expr().clone(), reply).wait() {
                 warn!(cause = %err, "control reply not sent");
             }
-            drop(done);
+            drop((permit, done));
         });
     }
 }

@@ -14,6 +14,7 @@ mod random;
 mod static_pattern;
 mod track_search;
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use rayon::prelude::*;
@@ -21,8 +22,8 @@ use rayon::prelude::*;
 pub use entropy::EntropyBaseline;
 pub use random::RandomBaseline;
 pub use static_pattern::StaticPatternBaseline;
-
 pub use track_search::TrackSearchBaseline;
+
 use crate::config::{ActionKind, EnvConfig};
 use crate::env::{EnvView, ObservationOut, SoccerEnv};
 use crate::error::SimError;
@@ -55,9 +56,9 @@ pub enum BaselineKind {
     StaticPattern,
     /// Uniform random actions.
     Random,
-}
     /// Track a confident ball, search with the scan pattern otherwise.
     TrackSearch,
+}
 
 impl BaselineKind {
     /// All baselines: the thesis' three in its order, then track-search.
@@ -65,8 +66,8 @@ impl BaselineKind {
         BaselineKind::Entropy,
         BaselineKind::StaticPattern,
         BaselineKind::Random,
-    ];
         BaselineKind::TrackSearch,
+    ];
 
     /// The baseline's name on the command line.
     pub fn name(self) -> &'static str {
@@ -74,8 +75,8 @@ impl BaselineKind {
             BaselineKind::Entropy => "entropy",
             BaselineKind::StaticPattern => "static-pattern",
             BaselineKind::Random => "random",
-        }
             BaselineKind::TrackSearch => "track-search",
+        }
     }
 
     /// A fresh policy; `rng` feeds its random draws (entropy sampling, random actions).
@@ -84,8 +85,8 @@ impl BaselineKind {
             BaselineKind::Entropy => Box::new(EntropyBaseline::new(rng)),
             BaselineKind::StaticPattern => Box::new(StaticPatternBaseline::new()),
             BaselineKind::Random => Box::new(RandomBaseline::new(rng)),
-        }
             BaselineKind::TrackSearch => Box::new(TrackSearchBaseline::new()),
+        }
     }
 }
 
@@ -113,6 +114,20 @@ pub fn run_episode(
     policy: &mut dyn HeadPolicy,
     mut on_step: impl FnMut(&SoccerEnv),
 ) -> EpisodeSummary {
+    let played = run_episode_while(env, policy, |env| {
+        on_step(env);
+        true
+    });
+    played.expect("never stopped early")
+}
+
+/// Like [`run_episode`], but stops early (`None`) as soon as `go_on` returns false after a
+/// step.
+fn run_episode_while(
+    env: &mut SoccerEnv,
+    policy: &mut dyn HeadPolicy,
+    mut go_on: impl FnMut(&SoccerEnv) -> bool,
+) -> Option<EpisodeSummary> {
     let mut obs = vec![0.0; env.layout().dim()];
     let mut maps = vec![0; env.map_len()];
     let mut action = [0.0f32; 2];
@@ -124,7 +139,9 @@ pub fn run_episode(
             maps: (!maps.is_empty()).then_some(&mut maps[..]),
         };
         let outcome = env.step(&action, out);
-        on_step(env);
+        if !go_on(env) {
+            return None;
+        }
         if outcome.done() {
             return Some(env.episode_summary());
         }
@@ -140,7 +157,7 @@ pub fn evaluate_baseline(
     episodes: u32,
 ) -> Result<Vec<EpisodeSummary>, SimError> {
     let games: Vec<u64> = (0..u64::from(episodes)).collect();
-    Ok(evaluate_games(cfg, kind, seed, &games)?
+    Ok(evaluate_games(cfg, kind, seed, &games, &AtomicBool::new(false))?
         .into_iter()
         .map(|g| g.summary)
         .collect())
@@ -149,12 +166,14 @@ pub fn evaluate_baseline(
 /// Plays the given games (env indices; each game is episode 0 of its env index in a run seeded
 /// `seed`) with a baseline, in parallel on the current rayon pool; one result per game, in
 /// order, with the field coverage counts when the configuration sets
-/// `metrics.coverage_cells_per_m`.
+/// `metrics.coverage_cells_per_m`. Stops with [`SimError::Cancelled`] soon after `cancel` is
+/// set.
 pub fn evaluate_games(
     cfg: Arc<EnvConfig>,
     kind: BaselineKind,
     seed: u64,
     games: &[u64],
+    cancel: &AtomicBool,
 ) -> Result<Vec<EvaluatedGame>, SimError> {
     if cfg.action.kind != ActionKind::Position {
         return Err(crate::config::ConfigError::InvalidValue {
@@ -170,7 +189,8 @@ pub fn evaluate_games(
         .map(|&game| {
             let mut env = SoccerEnv::new(Arc::clone(&cfg), Arc::clone(&logs), seed, game)?;
             let mut policy = kind.policy(episode_rng(seed ^ POLICY_STREAM_SALT, game, 0));
-            let summary = run_episode(&mut env, policy.as_mut(), |_| {});
+            let summary = run_episode_while(&mut env, policy.as_mut(), |_| !cancel.load(Ordering::Relaxed))
+                .ok_or(SimError::Cancelled)?;
             Ok(EvaluatedGame {
                 game,
                 summary,
@@ -228,7 +248,7 @@ mod tests {
         cfg.metrics.coverage_cells_per_m = 2;
         let cfg = Arc::new(cfg);
         let all = evaluate_baseline(Arc::clone(&cfg), BaselineKind::StaticPattern, 5, 3).unwrap();
-        let picked = evaluate_games(cfg, BaselineKind::StaticPattern, 5, &[2, 0]).unwrap();
+        let picked = evaluate_games(cfg, BaselineKind::StaticPattern, 5, &[2, 0], &AtomicBool::new(false)).unwrap();
         assert_eq!((picked[0].game, picked[1].game), (2, 0));
         assert_eq!((picked[0].summary, picked[1].summary), (all[2], all[0]));
         let coverage = picked[0].coverage.as_ref().expect("coverage counted");
@@ -252,7 +272,6 @@ mod tests {
         }
         assert!("entropi".parse::<BaselineKind>().is_err());
     }
-}
 
     #[test]
     fn names_match_the_shared_table() {
@@ -261,3 +280,4 @@ mod tests {
         let names: Vec<&str> = BaselineKind::ALL.iter().map(|k| k.name()).collect();
         assert_eq!(table["baselines"], serde_json::json!(names));
     }
+}

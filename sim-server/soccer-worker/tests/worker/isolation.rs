@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use lookout_proto::{ControlReply, ControlRequest, ErrorCode, ResetRequest};
+use lookout_proto::{Capability, ControlReply, ControlRequest, ErrorCode, ResetRequest};
 use lookout_worker::client::{ClientError, OpenParams};
 
 use crate::helpers::{actions, bits, Worker};
@@ -37,6 +37,7 @@ fn two_learners_on_one_worker_are_isolated() {
     let steal = ControlRequest::Reset(ResetRequest {
         learner_id: "learner-a".into(),
         session_id: 2,
+        capability: Capability([0; 16]),
         reseed: None,
         options_json: String::new(),
     });

@@ -129,21 +129,25 @@ fn garbage_on_every_key_is_answered_or_counted_and_the_worker_keeps_serving() {
         StepRequest {
             session_id: sid,
             seq: 0,
+            capability: target.capability(),
             actions: vec![0.0; 8],
         },
         StepRequest {
             session_id: sid,
             seq: 9,
+            capability: target.capability(),
             actions: vec![f32::NAN; 8],
         },
         StepRequest {
             session_id: sid + 1,
             seq: 9,
+            capability: target.capability(),
             actions: vec![0.0; 8],
         },
         StepRequest {
             session_id: sid,
             seq: 9,
+            capability: target.capability(),
             actions: vec![0.0; 7],
         },
     ];
@@ -211,6 +215,7 @@ fn another_protocol_version_is_refused_naming_both_versions() {
     let step = encode(&StepRequest {
         session_id: session.session_id(),
         seq: 1,
+        capability: session.capability(),
         actions: vec![0.0; 4],
     });
     put(

@@ -204,7 +204,7 @@ impl Client {
             ControlReply::Opened(opened) => Ok(RemoteSession::new(
                 self.link.clone(),
                 worker,
-                session_id,
+                (session_id, opened.capability),
                 num_envs,
                 opened.spec,
                 channels,

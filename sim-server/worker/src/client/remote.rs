@@ -9,7 +9,7 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::time::Instant;
 
 use lookout_proto::{
-    decode, encode_into, keyexpr, CloseRequest, ControlReply, ControlRequest, EnvSpec, GetAttrRequest,
+    decode, encode_into, keyexpr, Capability, CloseRequest, ControlReply, ControlRequest, EnvSpec, GetAttrRequest,
     ObservationBatch, RenderReply, RenderRequest, ResetRequest, SetAttrRequest, StepError, StepReply,
     StepRequest,
 };
@@ -79,6 +79,7 @@ pub struct RemoteSession {
     link: Link,
     worker: String,
     session_id: u64,
+    capability: Capability,
     num_envs: usize,
     spec: EnvSpec,
     request: StepRequest,
@@ -87,11 +88,12 @@ pub struct RemoteSession {
 }
 
 impl RemoteSession {
-    /// The session `session_id` of `num_envs` envs the worker opened with `spec`.
+    /// The session `session_id` of `num_envs` envs the worker opened with `spec`, named by
+    /// `capability`.
     pub(crate) fn new(
         link: Link,
         worker: &str,
-        session_id: u64,
+        (session_id, capability): (u64, Capability),
         num_envs: usize,
         spec: EnvSpec,
         channels: Channels,
@@ -99,11 +101,13 @@ impl RemoteSession {
         RemoteSession {
             worker: worker.to_owned(),
             session_id,
+            capability,
             num_envs,
             spec,
             request: StepRequest {
                 session_id,
                 seq: 0,
+                capability,
                 actions: Vec::new(),
             },
             buf: Vec::new(),
@@ -122,6 +126,11 @@ impl RemoteSession {
         self.session_id
     }
 
+    /// The capability the worker returned for the session (every request on it carries it).
+    pub fn capability(&self) -> Capability {
+        self.capability
+    }
+
     /// The session's spaces, as the worker sent them.
     pub fn spec(&self) -> &EnvSpec {
         &self.spec
@@ -138,6 +147,7 @@ impl RemoteSession {
         let request = ControlRequest::Reset(ResetRequest {
             learner_id: self.link.learner_id.clone(),
             session_id: self.session_id,
+            capability: self.capability,
             reseed,
             options_json: String::new(),
         });
@@ -215,6 +225,7 @@ impl RemoteSession {
         let request = ControlRequest::GetAttr(GetAttrRequest {
             learner_id: self.link.learner_id.clone(),
             session_id: self.session_id,
+            capability: self.capability,
             name: name.to_owned(),
             slots: slots.to_vec(),
         });
@@ -229,6 +240,7 @@ impl RemoteSession {
         let request = ControlRequest::SetAttr(SetAttrRequest {
             learner_id: self.link.learner_id.clone(),
             session_id: self.session_id,
+            capability: self.capability,
             name: name.to_owned(),
             value_json: value_json.to_owned(),
             slots: slots.to_vec(),
@@ -244,6 +256,7 @@ impl RemoteSession {
         let request = ControlRequest::Render(RenderRequest {
             learner_id: self.link.learner_id.clone(),
             session_id: self.session_id,
+            capability: self.capability,
             slots: slots.to_vec(),
             px_per_m,
         });
@@ -258,6 +271,7 @@ impl RemoteSession {
         let request = ControlRequest::Close(CloseRequest {
             learner_id: self.link.learner_id.clone(),
             session_id: self.session_id,
+            capability: self.capability,
         });
         match self.control("close", &request)? {
             ControlReply::Closed => Ok(()),
