@@ -59,7 +59,7 @@ def test_a_result_holds_the_thesis_metrics_and_the_coverage_heatmap(worker):
     per_game_in_view = sum(g["field_coverage"] * counts.size * g["length"] for g in result["games"])
     assert math.isclose(counts.sum(), per_game_in_view, rel_tol=1e-9)
     assert 0 < counts.max() <= 4 * 4000
-    assert "| static-pattern | position_base | default | 4 |" in markdown_table([result])
+    assert "| static-pattern | position_base | game | 4 |" in markdown_table([result]), "baselines play the game profile by default"
 
 
 def test_baselines_refuse_presets_of_other_action_spaces(worker):
@@ -86,8 +86,8 @@ def test_a_model_plays_the_games_deterministically_and_writes_its_result(worker,
     run = trained_run(tmp_path, worker, w.endpoint)
     argv = ["eval", "--model", str(run), "--episodes", "3", "--seed", "5", "--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]
     assert cli.main(argv) == 0
-    assert "| position_base__fast__0 | position_base | default | 3 |" in capsys.readouterr().out
-    written = run / "eval" / "position_base__fast__0__position_base__default__seed5.json"
+    assert "| position_base__fast__0 | position_base | thesis | 3 |" in capsys.readouterr().out, "a run without a recorded profile is a thesis run"
+    written = run / "eval" / "position_base__fast__0__position_base__thesis__seed5.json"
     first = json.loads(written.read_text())
     assert cli.main(argv) == 0
     second = json.loads(written.read_text())

@@ -21,6 +21,7 @@ onnx = pytest.importorskip("onnx")
 PPO = pytest.importorskip("stable_baselines3").PPO
 
 from lookout.commands.export import ExportArgs, ExportError, export, random_observations, run_export, torch_outputs  # noqa: E402
+from lookout.wire import codec  # noqa: E402
 
 #: ``pattern_base``'s observation parts (``sim-server/sim/src/observation.rs``).
 PATTERN_BASE_PARTS = [

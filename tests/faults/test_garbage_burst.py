@@ -29,6 +29,7 @@ from .fault_ledger import LedgerCallback, StepLedger
 from lookout.client.transport import make_config
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
+from lookout.wire.errors import DecodeError
 
 pytestmark = pytest.mark.worker
 
@@ -109,6 +110,16 @@ def refused_steps(session_id: int, action_count: int) -> list[bytes]:
 FORGED = bytes(16)
 
 
+def answered_with_a_step_error(payload: bytes) -> bool:
+    """Whether the worker answers a refused step on the owner's key with a ``StepError``: one
+    that does not decode is; a whole request with the wrong capability is dropped silently."""
+    try:
+        codec.decode_step_request(payload)
+    except DecodeError:
+        return True
+    return False
+
+
 def step_error(session_id: int, seq: int) -> bytes:
     """A well-formed ``StepError`` as a worker would publish it."""
     w = codec.Writer(codec.Kind.StepError).u64(session_id).u64(seq)
@@ -176,7 +187,7 @@ class Burst:
             for sid, k in ours:
                 for payload in refused_steps(sid, k):
                     self._put(session, keyexpr.step_actions(ns, wid, lid, sid), payload)
-                    self.own_key_puts += 1
+                    self.own_key_puts += answered_with_a_step_error(payload)
             self.step_puts[wid] = len(payloads) + sum(len(refused_steps(sid, k)) for sid, k in ours)
             control = [
                 session.get(keyexpr.worker_control(ns, wid), payload=payload, timeout=5.0)
