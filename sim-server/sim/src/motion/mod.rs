@@ -186,7 +186,7 @@ impl EpisodeMotion {
         let sources = if logs.is_empty() {
             match cfg.source {
                 MotionSource::Generators => Sources::Generators(Box::new(Generators::new(cfg, rng))),
-                MotionSource::Game => Sources::Game(Box::new(GameScene::new(&cfg.game, rng))),
+                MotionSource::Game => Sources::Game(Box::new(GameScene::new(&cfg.game, dt_s, rng))),
             }
         } else {
             Sources::Replay(Replay::new(logs, episode_steps, dt_s, rng)?)

@@ -31,7 +31,7 @@ use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M, NUM_ROBOTS};
 use crate::rng::SimRng;
 use crate::validate::{non_negative, positive, probability, require, Invalid};
 use ball::GameBall;
-use player::Player;
+use player::{Player, TurnStep};
 
 /// Parameters of the game scenes (SPEC section 12.2).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -179,6 +179,8 @@ pub(crate) struct Kick {
 pub(crate) struct GameScene {
     ball: GameBall,
     players: [Player; NUM_ROBOTS],
+    /// The largest turn of one step.
+    turn: TurnStep,
     /// The kick of the last step, if any (kept for the tests' statistics).
     #[cfg(test)]
     last_kick: Option<Kick>,
@@ -186,18 +188,20 @@ pub(crate) struct GameScene {
 
 impl GameScene {
     /// Kick-off: each team in its own half, facing the goal it attacks, the ball at rest on
-    /// the centre spot.
-    pub(crate) fn new(cfg: &GameSceneConfig, rng: &mut SimRng) -> Self {
+    /// the centre spot; steps will be `dt_s` seconds.
+    pub(crate) fn new(cfg: &GameSceneConfig, dt_s: f64, rng: &mut SimRng) -> Self {
         let players = std::array::from_fn(|robot| Player::kick_off(cfg, team_of(robot), rng));
         Self {
             ball: GameBall::at_centre(),
             players,
+            turn: TurnStep::new(cfg, dt_s),
             #[cfg(test)]
             last_kick: None,
         }
     }
 
-    /// One step of `dt_s` seconds; returns the ball position and the robot poses.
+    /// One step of `dt_s` seconds (the `dt_s` of [`GameScene::new`]); returns the ball position
+    /// and the robot poses.
     pub(crate) fn step(&mut self, cfg: &GameSceneConfig, dt_s: f64, rng: &mut SimRng) -> (Vector2<f64>, [Pose2; NUM_ROBOTS]) {
         for player in &mut self.players {
             player.maybe_fall(cfg, dt_s, rng);
@@ -212,7 +216,7 @@ impl GameScene {
             let team = team_of(robot);
             if strikers[team] == Some(robot) {
                 let goal_m = attacked_goal_m(team);
-                if let Some(velocity_m_s) = player.strike(cfg, dt_s, ball_m, self.ball.in_play(), goal_m, rng) {
+                if let Some(velocity_m_s) = player.strike(cfg, &self.turn, dt_s, ball_m, self.ball.in_play(), goal_m, rng) {
                     self.ball.kick(velocity_m_s);
                     #[cfg(test)]
                     {
@@ -220,7 +224,7 @@ impl GameScene {
                     }
                 }
             } else {
-                player.support(cfg, dt_s, ball_m, team);
+                player.support(cfg, &self.turn, dt_s, ball_m, team);
             }
         }
         self.ball.step(cfg, dt_s);

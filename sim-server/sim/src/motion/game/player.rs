@@ -7,11 +7,31 @@ use super::{attacked_goal_m, GameSceneConfig, Pose2};
 use crate::field::{clip_to_field, FIELD_LENGTH_M, FIELD_WIDTH_M};
 use crate::rng::{chance, normal, uniform, SimRng};
 
+/// The largest turn of one step, with its sine and cosine (computed once per episode, so a
+/// step turns without trigonometry beyond one `atan2`).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct TurnStep {
+    rad: f64,
+    sin: f64,
+    cos: f64,
+}
+
+impl TurnStep {
+    /// The turn of one `dt_s` step at `cfg.max_turn_rate_rad_s`.
+    pub(super) fn new(cfg: &GameSceneConfig, dt_s: f64) -> Self {
+        let rad = cfg.max_turn_rate_rad_s * dt_s;
+        let (sin, cos) = rad.sin_cos();
+        Self { rad, sin, cos }
+    }
+}
+
 /// The state of one robot.
 #[derive(Clone, Debug)]
 pub(super) struct Player {
     /// The true pose.
     pub(super) pose: Pose2,
+    /// The unit vector of `pose.yaw_rad`, kept with it.
+    heading: Vector2<f64>,
     /// Walking speed, m/s (the configured speed times this robot's factor).
     speed_m_s: f64,
     /// Steps the robot still lies on the ground (0: standing).
@@ -25,16 +45,6 @@ fn steps_of(duration_s: f64, dt_s: f64) -> u32 {
     (duration_s / dt_s).round().max(1.0) as u32
 }
 
-/// `angle_rad` wrapped into (-pi, pi].
-fn wrap(angle_rad: f64) -> f64 {
-    let wrapped = angle_rad.rem_euclid(std::f64::consts::TAU);
-    if wrapped > std::f64::consts::PI {
-        wrapped - std::f64::consts::TAU
-    } else {
-        wrapped
-    }
-}
-
 impl Player {
     /// A robot of `team` somewhere in its own half, facing the goal it attacks. Draws x, y and
     /// the speed factor.
@@ -46,11 +56,13 @@ impl Player {
         let y_m = uniform(rng, margin, FIELD_WIDTH_M - margin);
         let factor = uniform(rng, cfg.walk_speed_factor_min, cfg.walk_speed_factor_max);
         let goal = attacked_goal_m(team);
+        let forward = if goal.x > x_m { 1.0 } else { -1.0 };
         Self {
             pose: Pose2 {
                 position_m: Vector2::new(x_m, y_m),
-                yaw_rad: if goal.x > x_m { 0.0 } else { std::f64::consts::PI },
+                yaw_rad: if forward > 0.0 { 0.0 } else { std::f64::consts::PI },
             },
+            heading: Vector2::new(forward, 0.0),
             speed_m_s: cfg.walk_speed_m_s * factor,
             fallen_steps: 0,
             wait_steps: None,
@@ -74,36 +86,44 @@ impl Player {
         }
     }
 
-    /// Turns towards `direction_rad` by at most the turning rate over one step.
-    fn turn_towards(&mut self, cfg: &GameSceneConfig, dt_s: f64, direction_rad: f64) {
-        let max_turn_rad = cfg.max_turn_rate_rad_s * dt_s;
-        let error_rad = wrap(direction_rad - self.pose.yaw_rad);
-        self.pose.yaw_rad += error_rad.clamp(-max_turn_rad, max_turn_rad);
+    /// Turns towards the direction of `towards` (non-zero) by at most one [`TurnStep`].
+    fn turn_towards(&mut self, turn: &TurnStep, towards: Vector2<f64>) {
+        let h = self.heading;
+        let error_rad = (h.x * towards.y - h.y * towards.x).atan2(h.dot(&towards));
+        if error_rad.abs() <= turn.rad {
+            self.heading = towards.normalize();
+            self.pose.yaw_rad += error_rad;
+        } else {
+            let sin = turn.sin.copysign(error_rad);
+            let rotated = Vector2::new(h.x * turn.cos - h.y * sin, h.x * sin + h.y * turn.cos);
+            self.heading = rotated.normalize();
+            self.pose.yaw_rad += turn.rad.copysign(error_rad);
+        }
     }
 
     /// Walks one step towards `target_m`: turns towards it, then moves along its heading at
     /// the walking speed scaled by how well it faces the target (not backwards, never past the
     /// target), staying on the field.
-    fn walk_to(&mut self, cfg: &GameSceneConfig, dt_s: f64, target_m: Vector2<f64>) {
+    fn walk_to(&mut self, turn: &TurnStep, dt_s: f64, target_m: Vector2<f64>) {
         let to_target = target_m - self.pose.position_m;
         let distance_m = to_target.norm();
         if distance_m < 1e-9 {
             return;
         }
-        self.turn_towards(cfg, dt_s, to_target.y.atan2(to_target.x));
-        let (sin, cos) = self.pose.yaw_rad.sin_cos();
-        let heading = Vector2::new(cos, sin);
-        let facing = heading.dot(&to_target) / distance_m;
+        self.turn_towards(turn, to_target);
+        let facing = self.heading.dot(&to_target) / distance_m;
         let step_m = (self.speed_m_s * dt_s * facing.max(0.0)).min(distance_m);
-        self.pose.position_m = clip_to_field(self.pose.position_m + heading * step_m);
+        self.pose.position_m = clip_to_field(self.pose.position_m + self.heading * step_m);
     }
 
     /// The striker of its team: walks to the ball; within reach of a ball in play it waits
     /// (drawing the wait on arrival), facing the ball, and when the wait is over kicks towards
     /// `goal_m`: returns the ball's new velocity (draws the direction normal and the speed).
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn strike(
         &mut self,
         cfg: &GameSceneConfig,
+        turn: &TurnStep,
         dt_s: f64,
         ball_m: Vector2<f64>,
         ball_in_play: bool,
@@ -116,10 +136,12 @@ impl Player {
         let to_ball = ball_m - self.pose.position_m;
         if !ball_in_play || to_ball.norm() > cfg.kick_reach_m {
             self.wait_steps = None;
-            self.walk_to(cfg, dt_s, ball_m);
+            self.walk_to(turn, dt_s, ball_m);
             return None;
         }
-        self.turn_towards(cfg, dt_s, to_ball.y.atan2(to_ball.x));
+        if to_ball.norm_squared() > 0.0 {
+            self.turn_towards(turn, to_ball);
+        }
         let wait = self
             .wait_steps
             .get_or_insert_with(|| steps_of(uniform(rng, cfg.kick_wait_min_s, cfg.kick_wait_max_s), dt_s));
@@ -137,7 +159,7 @@ impl Player {
     /// The supporter of `team`: walks to the point `support_behind_m` behind the ball towards
     /// its own goal, offset `support_side_m` towards the side of the field it is on; there, it
     /// faces the ball.
-    pub(super) fn support(&mut self, cfg: &GameSceneConfig, dt_s: f64, ball_m: Vector2<f64>, team: usize) {
+    pub(super) fn support(&mut self, cfg: &GameSceneConfig, turn: &TurnStep, dt_s: f64, ball_m: Vector2<f64>, team: usize) {
         if self.is_fallen() {
             return;
         }
@@ -145,11 +167,11 @@ impl Player {
         let towards_own_goal = if team == 0 { -1.0 } else { 1.0 };
         let side = if self.pose.position_m.y >= FIELD_WIDTH_M / 2.0 { 1.0 } else { -1.0 };
         let point_m = clip_to_field(ball_m + Vector2::new(towards_own_goal * cfg.support_behind_m, side * cfg.support_side_m));
+        let to_ball = ball_m - self.pose.position_m;
         if (point_m - self.pose.position_m).norm() > cfg.support_arrive_m {
-            self.walk_to(cfg, dt_s, point_m);
-        } else {
-            let to_ball = ball_m - self.pose.position_m;
-            self.turn_towards(cfg, dt_s, to_ball.y.atan2(to_ball.x));
+            self.walk_to(turn, dt_s, point_m);
+        } else if to_ball.norm_squared() > 0.0 {
+            self.turn_towards(turn, to_ball);
         }
     }
 }
@@ -159,9 +181,21 @@ mod tests {
     use super::*;
     use crate::rng::episode_rng;
 
+    const DT_S: f64 = 0.1;
+
+    fn turn() -> TurnStep {
+        TurnStep::new(&GameSceneConfig::spec(), DT_S)
+    }
+
+    /// `angle_rad` wrapped into [-pi, pi).
+    fn wrap(angle_rad: f64) -> f64 {
+        (angle_rad + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+    }
+
     fn player_at(x_m: f64, y_m: f64, yaw_rad: f64) -> Player {
         Player {
             pose: Pose2 { position_m: Vector2::new(x_m, y_m), yaw_rad },
+            heading: Vector2::new(yaw_rad.cos(), yaw_rad.sin()),
             speed_m_s: 0.25,
             fallen_steps: 0,
             wait_steps: None,
@@ -170,20 +204,19 @@ mod tests {
 
     #[test]
     fn walking_turns_at_most_the_rate_and_faces_where_it_walks() {
-        let cfg = GameSceneConfig::spec();
         let mut p = player_at(2.0, 3.0, std::f64::consts::PI);
-        p.walk_to(&cfg, 0.1, Vector2::new(5.0, 3.0));
+        p.walk_to(&turn(), DT_S, Vector2::new(5.0, 3.0));
         assert!(((p.pose.yaw_rad - std::f64::consts::PI).abs() - 0.06).abs() < 1e-12, "turns 0.06 rad per step");
         assert_eq!(p.pose.position_m, Vector2::new(2.0, 3.0), "does not walk backwards");
         let far = Vector2::new(8.5, 3.0);
         for _ in 0..100 {
-            p.walk_to(&cfg, 0.1, far);
+            p.walk_to(&turn(), DT_S, far);
         }
         let to_far = far - p.pose.position_m;
         assert!(wrap(p.pose.yaw_rad - to_far.y.atan2(to_far.x)).abs() < 1e-6, "faces the target");
         assert!(p.pose.position_m.x > 3.0, "and walks towards it: {}", p.pose.position_m);
         let mut straight = player_at(2.0, 3.0, 0.0);
-        straight.walk_to(&cfg, 0.1, Vector2::new(5.0, 3.0));
+        straight.walk_to(&turn(), DT_S, Vector2::new(5.0, 3.0));
         assert!((straight.pose.position_m.x - 2.025).abs() < 1e-12, "0.25 m/s");
     }
 
@@ -194,13 +227,13 @@ mod tests {
         let mut p = player_at(4.4, 3.0, 0.0);
         let ball = Vector2::new(4.5, 3.0);
         let goal = Vector2::new(9.0, 3.0);
-        let steps = (1..=40).find(|_| p.strike(&cfg, 0.1, ball, true, goal, &mut rng).is_some());
+        let steps = (1..=40).find(|_| p.strike(&cfg, &turn(), DT_S, ball, true, goal, &mut rng).is_some());
         let steps = steps.expect("kicks within 3 s");
         assert!((10..=30).contains(&steps), "waits 1 to 3 s: {steps} steps");
         let mut p = player_at(4.4, 3.0, 0.0);
-        let kick = (0..40).find_map(|_| p.strike(&cfg, 0.1, ball, true, goal, &mut rng)).unwrap();
+        let kick = (0..40).find_map(|_| p.strike(&cfg, &turn(), DT_S, ball, true, goal, &mut rng)).unwrap();
         assert!(kick.y.abs() < 1e-12 && (1.5..=3.5).contains(&kick.x), "{kick}");
-        assert_eq!(p.strike(&cfg, 0.1, ball, false, goal, &mut rng), None, "no kick out of play");
+        assert_eq!(p.strike(&cfg, &turn(), DT_S, ball, false, goal, &mut rng), None, "no kick out of play");
     }
 
     #[test]
@@ -208,7 +241,7 @@ mod tests {
         let cfg = GameSceneConfig::spec();
         let mut p = player_at(1.0, 5.0, 0.0);
         for _ in 0..600 {
-            p.support(&cfg, 0.1, Vector2::new(5.0, 3.0), 0);
+            p.support(&cfg, &turn(), DT_S, Vector2::new(5.0, 3.0), 0);
         }
         assert!((p.pose.position_m - Vector2::new(3.5, 4.0)).norm() <= cfg.support_arrive_m + 1e-9);
         let to_ball = Vector2::new(5.0, 3.0) - p.pose.position_m;

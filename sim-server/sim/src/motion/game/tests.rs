@@ -23,7 +23,7 @@ struct Played {
 
 fn play(cfg: &GameSceneConfig, seed: u64) -> Played {
     let mut rng = episode_rng(seed, 0, 0);
-    let mut scene = GameScene::new(cfg, &mut rng);
+    let mut scene = GameScene::new(cfg, DT_S, &mut rng);
     let mut played = Played { balls_m: vec![], robots: vec![], kicks: vec![], in_play: vec![] };
     for _ in 0..STEPS {
         let (ball_m, robots) = scene.step(cfg, DT_S, &mut rng);
@@ -51,7 +51,7 @@ fn the_same_stream_gives_the_same_game() {
 fn kick_off_puts_each_team_in_its_own_half_and_the_ball_on_the_centre_spot() {
     let cfg = GameSceneConfig::spec();
     for seed in 0..20 {
-        let scene = GameScene::new(&cfg, &mut episode_rng(seed, 1, 0));
+        let scene = GameScene::new(&cfg, DT_S, &mut episode_rng(seed, 1, 0));
         let (ball_m, robots) = scene.current();
         assert_eq!(ball_m, Vector2::new(4.5, 3.0));
         assert!(robots[..2].iter().all(|r| r.position_m.x < 4.5 && r.yaw_rad == 0.0));
@@ -133,7 +133,7 @@ fn ball_speed_and_kick_rate_are_in_the_ranges_the_parameters_imply() {
 fn robots_fall_and_lie_still() {
     let cfg = GameSceneConfig { fall_probability: 1.0, ..GameSceneConfig::spec() };
     let mut rng = episode_rng(0, 0, 0);
-    let mut scene = GameScene::new(&cfg, &mut rng);
+    let mut scene = GameScene::new(&cfg, DT_S, &mut rng);
     let (_, start) = scene.current();
     for _ in 0..49 {
         let (_, robots) = scene.step(&cfg, DT_S, &mut rng);
