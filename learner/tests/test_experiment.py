@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -70,6 +71,44 @@ def test_shipped_grids_hold_the_thesis_studies():
 def test_bad_grid_files_name_the_problem(tmp_path, text, message):
     with pytest.raises(GridError, match=message.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
         load_grid(write_grid(tmp_path, text))
+
+
+@pytest.mark.parametrize(
+    ("grid", "config", "message"),
+    [
+        ("../../escape", "a", "grid name '../../escape' must not contain '/'"),
+        ("..", "a", "grid name '..' must not contain '..'"),
+        ("a..b", "a", "grid name 'a..b' must not contain '..'"),
+        (".hidden", "a", "grid name '.hidden' must not start with '.'"),
+        ("", "a", "grid name '' must not be empty"),
+        ("a\\b", "a", "grid name 'a\\\\b' must not contain '/' or '\\'"),
+        ("a\u0007b", "a", "grid name 'a\\x07b' must not contain control characters"),
+        ("a\nb", "a", "grid name 'a\\nb' must not contain control characters"),
+        (7, "a", "grid name 7 must be a string"),
+        ("ok", "..", "config #1: config name '..' must not contain '..'"),
+        ("ok", "..__x", "config #1: config name '..__x' must not contain '..'"),
+        ("ok", ".a", "config #1: config name '.a' must not start with '.'"),
+        ("ok", "a/b", "config #1: config name 'a/b' must not contain '/'"),
+        ("ok", "", "config #1: config name '' must not be empty"),
+        ("ok", "a\u202eb", "config #1: config name 'a\\u202eb' must not contain control characters"),
+        ("ok", ["a"], "config #1: config name ['a'] must be a string"),
+    ],
+)
+def test_grid_and_config_names_must_be_one_folder_name(tmp_path, grid, config, message):
+    """Grid and config names name folders under --out: a grid file cannot make a run write
+    outside it, into a hidden folder, or under a name a terminal would mangle; the error
+    names the grid or the config."""
+    text = f"name = {json.dumps(grid)}\n[[config]]\nname = {json.dumps(config)}\nenv = 'pattern_base'\n"
+    with pytest.raises(GridError, match=re.escape(message)):
+        load_grid(write_grid(tmp_path, text))
+
+
+def test_a_grid_without_a_name_takes_its_file_name_which_is_checked_too(tmp_path):
+    path = tmp_path / ".tiny.toml"
+    path.write_text("[[config]]\nenv = 'pattern_base'\n")
+    with pytest.raises(GridError, match=r"grid name '\.tiny' must not start with '\.'"):
+        load_grid(path)
+    assert load_grid(write_grid(tmp_path, "[[config]]\nenv = 'pattern_base'\n")).name == "tiny"
 
 
 def cell_state(grid_dir: Path, cell: str) -> tuple[str | None, float | None]:

@@ -33,6 +33,7 @@ import logging
 import re
 import time
 import tomllib
+import unicodedata
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -48,6 +49,25 @@ CHECKPOINT_STEPS = re.compile(r"ppo_(\d+)_steps\.zip$")
 
 class GridError(ValueError):
     """A grid file that cannot be run; the message names the file and the key."""
+
+
+def segment_problem(name: object) -> str | None:
+    """Why ``name`` cannot be one folder name under ``--out`` (None when it can): it must be a
+    non-empty string without ``/``, ``\\``, ``..`` or control characters, not starting with
+    ``.``. Grid and config names are folder names, and a grid file may come from anyone."""
+    if not isinstance(name, str):
+        return f"must be a string, got {type(name).__name__}"
+    if not name:
+        return "must not be empty"
+    if "/" in name or "\\" in name:
+        return "must not contain '/' or '\\'"
+    if ".." in name:
+        return "must not contain '..'"
+    if name.startswith("."):
+        return "must not start with '.'"
+    if any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") for ch in name):
+        return "must not contain control characters"
+    return None
 
 
 @dataclass(frozen=True)
@@ -86,7 +106,7 @@ SHIPPED_GRIDS = Path(__file__).with_name("grids")
 
 def grid_file(name_or_path: Path) -> Path:
     """A grid file by path, or by the name of a shipped grid (``thesis``, ``cnn``, ...)."""
-    if name_or_path.exists() or name_or_path.suffix:
+    if name_or_path.exists() or name_or_path.suffix or segment_problem(str(name_or_path)) is not None:
         return name_or_path
     shipped = SHIPPED_GRIDS / f"{name_or_path}.toml"
     if shipped.is_file():
@@ -127,16 +147,23 @@ def load_grid(path: Path) -> Grid:
         if ppo not in PRESETS:
             raise GridError(f"{where}: unknown ppo preset {ppo!r}; available: {', '.join(PRESETS)}")
         name = cfg.get("name", cfg["env"])
+        problem = segment_problem(name)
+        if problem is not None:
+            raise GridError(f"{where}: config name {name!r} {problem} (it names the cells' folders)")
         if not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
-            raise GridError(f"{where}: name {name!r} must be letters, digits, '_', '-' or '.'")
+            raise GridError(f"{where}: config name {name!r} must be letters, digits, '_', '-' or '.'")
         steps = int(cfg.get("steps", table.get("steps", 5_000_000)))
         for seed in seeds:
             cells.append(Cell(name, cfg["env"], seed, ppo, steps, cfg.get("net_arch"), cfg.get("env_overrides")))
     names = [c.name for c in cells]
     if len(set(names)) != len(names):
         raise GridError(f"{path}: two configs share a name; give each a distinct name")
+    grid_name = table.get("name", path.stem)
+    problem = segment_problem(grid_name)
+    if problem is not None:
+        raise GridError(f"{path}: grid name {grid_name!r} {problem} (it names the grid's folder under --out)")
     return Grid(
-        name=table.get("name", path.stem), cells=cells, profile=canonical_profile(table.get("profile", "thesis")),
+        name=grid_name, cells=cells, profile=canonical_profile(table.get("profile", "thesis")),
         eval_episodes=int(table.get("eval_episodes", 10)), eval_seed=int(table.get("eval_seed", DEFAULT_EVAL_SEED)),
         envs=table.get("envs"), checkpoint_every=int(table.get("checkpoint_every", 250_000)),
     )

@@ -240,14 +240,17 @@ def plain(table: Table) -> str:
 
 
 def rich_table(table: Table) -> Any:
-    """``table`` as a ``rich.table.Table``; note rows are yellow."""
+    """``table`` as a ``rich.table.Table``; note rows are yellow. Every cell is a
+    ``rich.text.Text``, never markup: ids, hosts, versions, presets and problems came over the
+    network, and a worker calling itself ``[bold red]x[/]`` is shown as exactly that."""
     from rich.table import Table as RichTable
+    from rich.text import Text
 
     out = RichTable(title=f"{table.title} ({len(table.rows)})", title_justify="left")
     for header, align in table.columns:
         out.add_column(header, justify=align, no_wrap=header != PLACEMENT_COLUMN)
     for row in table.rows:
-        out.add_row(*row, style="yellow" if len(row) < len(table.columns) else None)
+        out.add_row(*[Text(cell) for cell in row], style="yellow" if len(row) < len(table.columns) else None)
     if not table.rows:
         out.caption, out.caption_justify = "(none)", "left"
     return out
