@@ -6,7 +6,12 @@
 //!
 //! Both run the model in the preset and profile it records unless `--env` / `--profile` say
 //! otherwise; a model that does not fit is refused with the differences.
+//!
+//! Every number is checked when the command line is parsed: out of range, clap refuses it
+//! naming the flag and the range ([`rate_hz`], [`stale_after_s`], [`MAX_EVAL_EPISODES`];
+//! `--seed` takes any `u64`, `--lease-ms` the range of [`lookout_node::LEASE_MS_RANGE`]).
 
+use std::ops::RangeInclusive;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -17,7 +22,7 @@ use lookout_sim::Profile;
 
 use crate::error::DeployError;
 use crate::metadata::ModelSpec;
-use crate::node::NodeSettings;
+use crate::node::{NodeSettings, RATE_HZ_RANGE};
 use crate::policy::SharedPolicy;
 use crate::spec::EnvSpecLike;
 
@@ -79,11 +84,13 @@ pub struct EvalArgs {
     /// The model and its simulation.
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Number of games (game j is episode 0 of env j, as `lookout eval` and the baselines).
-    #[arg(long, default_value_t = 10)]
+    /// Number of games (game j is episode 0 of env j, as `lookout eval` and the baselines),
+    /// 1 to 10000.
+    #[arg(long, default_value_t = 10, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u32).range(1..=i64::from(MAX_EVAL_EPISODES)))]
     pub episodes: u32,
-    /// Run seed of the games.
-    #[arg(long, default_value_t = 0)]
+    /// Run seed of the games (any `u64`: the seed is hashed, no range is special).
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub seed: u64,
     /// Print JSON instead of a table.
     #[arg(long)]
@@ -102,18 +109,61 @@ pub struct ServeArgs {
     /// The robot's id in the keys, `lookout/<ns>/robot/<rid>/...`.
     #[arg(long, default_value = "0")]
     pub robot_id: String,
-    /// Policy ticks per second.
-    #[arg(long, default_value_t = 10.0)]
+    /// Policy ticks per second, 0.01 to 1000.
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true, value_parser = rate_hz)]
     pub rate_hz: f64,
     /// Run the policy on each robot-state update instead of on the ticks.
     #[arg(long)]
     pub on_update: bool,
-    /// Hold the head when no valid robot state arrived for this long, seconds.
-    #[arg(long, default_value_t = 0.5)]
+    /// Hold the head when no valid robot state arrived for this long, seconds (more than 0,
+    /// at most 86400).
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true, value_parser = stale_after_s)]
     pub stale_after_s: f64,
     /// Where and how to join the Zenoh network.
     #[command(flatten)]
     pub zenoh: ZenohArgs,
+}
+
+/// The most games `eval --episodes` plays (each keeps its coverage counts, a few kB, until
+/// the summary).
+pub const MAX_EVAL_EPISODES: u32 = 10_000;
+
+/// The staleness limits `serve --stale-after-s` accepts, seconds (0 excluded: it would hold
+/// the head on every tick).
+pub const STALE_AFTER_S_RANGE: RangeInclusive<f64> = 0.0..=86_400.0;
+
+/// A finite number in `range` (its start excluded when `open_start`), or a message giving the
+/// range; clap prefixes it with the flag and the value.
+fn number_in(text: &str, range: &RangeInclusive<f64>, open_start: bool, unit: &str) -> Result<f64, String> {
+    let value: f64 = text
+        .trim()
+        .parse()
+        .map_err(|err| format!("{text:?} is not a number: {err}"))?;
+    let above_start = if open_start {
+        value > *range.start()
+    } else {
+        value >= *range.start()
+    };
+    if value.is_finite() && above_start && value <= *range.end() {
+        Ok(value)
+    } else {
+        let start = if open_start { "more than" } else { "at least" };
+        Err(format!(
+            "{text} {unit} is out of range: give {start} {} and at most {}",
+            range.start(),
+            range.end()
+        ))
+    }
+}
+
+/// Parses `--rate-hz`: a number of ticks per second within [`RATE_HZ_RANGE`].
+pub fn rate_hz(text: &str) -> Result<f64, String> {
+    number_in(text, &RATE_HZ_RANGE, false, "Hz")
+}
+
+/// Parses `--stale-after-s`: seconds within [`STALE_AFTER_S_RANGE`], 0 excluded.
+pub fn stale_after_s(text: &str) -> Result<f64, String> {
+    number_in(text, &STALE_AFTER_S_RANGE, true, "seconds")
 }
 
 impl ServeArgs {
@@ -121,15 +171,14 @@ impl ServeArgs {
     pub fn settings(&self) -> Result<(NodeSettings, Duration), DeployError> {
         let bad = |e: lookout_proto::KeyError| DeployError::Settings(e.to_string());
         let mut settings = NodeSettings::new(&self.namespace, &self.robot_id).map_err(bad)?;
-        settings.rate_hz = self.rate_hz;
+        // The parsers check both when the flags come from a command line; these are for
+        // `ServeArgs` built in code.
+        settings.rate_hz = rate_hz(&self.rate_hz.to_string())
+            .map_err(|e| DeployError::Settings(format!("--rate-hz: {e}")))?;
         settings.on_update = self.on_update;
-        let stale = Duration::try_from_secs_f64(self.stale_after_s).map_err(|_| {
-            DeployError::Settings(format!(
-                "--stale-after-s must be >= 0, got {}",
-                self.stale_after_s
-            ))
-        })?;
-        Ok((settings, stale))
+        let stale = stale_after_s(&self.stale_after_s.to_string())
+            .map_err(|e| DeployError::Settings(format!("--stale-after-s: {e}")))?;
+        Ok((settings, Duration::from_secs_f64(stale)))
     }
 }
 
@@ -189,5 +238,77 @@ mod tests {
             panic!("serve")
         };
         assert!(serve.settings().unwrap_err().to_string().contains("a/b"));
+        let mut serve = serve.clone();
+        serve.robot_id = "0".into();
+        serve.rate_hz = 1e10;
+        assert!(serve.settings().unwrap_err().to_string().contains("--rate-hz"));
+        serve.rate_hz = 10.0;
+        serve.stale_after_s = -1.0;
+        assert!(serve.settings().unwrap_err().to_string().contains("--stale-after-s"));
+    }
+
+    /// The error clap gives for `flag value` after `subcommand --model p`.
+    fn refusal(subcommand: &str, flag: &str, value: &str) -> String {
+        let parsed = Args::try_parse_from(["lookout-deploy", subcommand, "--model", "p", flag, value]);
+        match parsed {
+            Ok(args) => panic!("{flag} {value} was accepted: {args:?}"),
+            Err(err) => err.to_string(),
+        }
+    }
+
+    #[test]
+    fn numbers_out_of_range_are_refused_naming_the_flag_and_the_range() {
+        for (subcommand, flag, value, range) in [
+            ("serve", "--rate-hz", "1e10", "at least 0.01 and at most 1000"),
+            ("serve", "--rate-hz", "0", "at least 0.01 and at most 1000"),
+            ("serve", "--rate-hz", "-5", "at least 0.01 and at most 1000"),
+            ("serve", "--rate-hz", "NaN", "at least 0.01 and at most 1000"),
+            ("serve", "--rate-hz", "inf", "at least 0.01 and at most 1000"),
+            ("serve", "--rate-hz", "fast", "not a number"),
+            ("serve", "--stale-after-s", "0", "more than 0 and at most 86400"),
+            ("serve", "--stale-after-s", "-0.5", "more than 0 and at most 86400"),
+            ("serve", "--stale-after-s", "1e300", "more than 0 and at most 86400"),
+            ("serve", "--stale-after-s", "nan", "more than 0 and at most 86400"),
+            ("serve", "--lease-ms", "0", "100..=3600000"),
+            ("serve", "--lease-ms", "99999999999", "100..=3600000"),
+            ("serve", "--lease-ms", "-1", ""),
+            ("eval", "--episodes", "0", "1..=10000"),
+            ("eval", "--episodes", "10001", "1..=10000"),
+            ("eval", "--episodes", "-3", ""),
+            ("eval", "--seed", "-1", ""),
+            ("eval", "--seed", "18446744073709551616", ""),
+        ] {
+            let err = refusal(subcommand, flag, value);
+            assert!(err.contains(flag) && err.contains(range), "{flag} {value}: {err}");
+        }
+    }
+
+    #[test]
+    fn numbers_in_range_are_taken() {
+        assert_eq!(rate_hz("0.01"), Ok(0.01));
+        assert_eq!(rate_hz("1000"), Ok(1000.0));
+        assert_eq!(rate_hz(" 20 "), Ok(20.0));
+        assert_eq!(stale_after_s("86400"), Ok(86_400.0));
+        assert_eq!(stale_after_s("0.001"), Ok(0.001));
+        let args = Args::try_parse_from([
+            "lookout-deploy", "serve", "--model", "p", "--rate-hz", "1000", "--stale-after-s", "2",
+            "--lease-ms", "100",
+        ])
+        .unwrap();
+        let Command::Serve(serve) = args.command else {
+            panic!("serve")
+        };
+        assert_eq!((serve.rate_hz, serve.stale_after_s, serve.zenoh.lease_ms), (1000.0, 2.0, 100));
+        let (settings, stale) = serve.settings().unwrap();
+        assert_eq!((settings.rate_hz, stale), (1000.0, Duration::from_secs(2)));
+        let args = Args::try_parse_from([
+            "lookout-deploy", "eval", "--model", "p", "--episodes", "10000", "--seed",
+            "18446744073709551615",
+        ])
+        .unwrap();
+        let Command::Eval(eval) = args.command else {
+            panic!("eval")
+        };
+        assert_eq!((eval.episodes, eval.seed), (MAX_EVAL_EPISODES, u64::MAX));
     }
 }

@@ -26,6 +26,10 @@ use crate::error::DeployError;
 /// Log a refused or malformed input once per this many.
 const LOG_EVERY: u64 = 100;
 
+/// The tick rates the node accepts, Hz: from one tick every 100 s up to 1 kHz (tokio's timer
+/// resolution is 1 ms; a faster rate rounds the period to zero, which tokio refuses by panicking).
+pub const RATE_HZ_RANGE: std::ops::RangeInclusive<f64> = 0.01..=1000.0;
+
 /// Where and how fast the node runs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NodeSettings {
@@ -33,7 +37,7 @@ pub struct NodeSettings {
     pub namespace: String,
     /// The robot's id, `<rid>` of the keys (a valid key segment).
     pub robot_id: String,
-    /// Ticks per second. Default 10 (the simulation's 0.1 s step).
+    /// Ticks per second, within [`RATE_HZ_RANGE`]. Default 10 (the simulation's 0.1 s step).
     pub rate_hz: f64,
     /// Run the policy on each state update instead of on the ticks.
     pub on_update: bool,
@@ -73,9 +77,11 @@ pub async fn serve(
     mut node: HeadNode,
     shutdown: impl Future<Output = ()>,
 ) -> Result<NodeStats, DeployError> {
-    if !(settings.rate_hz.is_finite() && settings.rate_hz > 0.0) {
+    if !RATE_HZ_RANGE.contains(&settings.rate_hz) {
         return Err(DeployError::Settings(format!(
-            "--rate-hz must be > 0, got {}",
+            "--rate-hz must be at least {} and at most {}, got {}",
+            RATE_HZ_RANGE.start(),
+            RATE_HZ_RANGE.end(),
             settings.rate_hz
         )));
     }

@@ -14,5 +14,5 @@ mod zenoh_args;
 pub use self::{
     logging::{LogArgs, LogError},
     shutdown::shutdown_signal,
-    zenoh_args::{Mode, ZenohArgs, ZenohConfigError, DEFAULT_LEASE_MS},
+    zenoh_args::{Mode, ZenohArgs, ZenohConfigError, DEFAULT_LEASE_MS, LEASE_MS_RANGE},
 };

@@ -17,6 +17,10 @@ use zenoh::Config;
 /// about 0.75 x this (a crashed one within milliseconds, by the closed TCP connection).
 pub const DEFAULT_LEASE_MS: u64 = 1000;
 
+/// The leases `--lease-ms` accepts, milliseconds: from 100 ms (Zenoh sends keep-alives at a
+/// quarter of the lease; 0 would make that a busy loop) up to one hour.
+pub const LEASE_MS_RANGE: std::ops::RangeInclusive<u64> = 100..=3_600_000;
+
 /// The Zenoh session role.
 #[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mode {
@@ -61,8 +65,9 @@ pub struct ZenohArgs {
     /// Switch multicast scouting off: peers then meet only through --connect/--listen.
     #[arg(long)]
     pub no_multicast_scouting: bool,
-    /// Zenoh lease announced by this process, milliseconds.
-    #[arg(long, value_name = "MS", default_value_t = DEFAULT_LEASE_MS)]
+    /// Zenoh lease announced by this process, milliseconds (100 to 3600000).
+    #[arg(long, value_name = "MS", default_value_t = DEFAULT_LEASE_MS, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u64).range(LEASE_MS_RANGE))]
     pub lease_ms: u64,
 }
 
@@ -209,6 +214,25 @@ mod tests {
         assert_eq!(get(&config, "connect/endpoints"), "[\"tcp/10.0.0.1:7447\"]");
         assert_eq!(get(&config, "listen/endpoints"), "[\"tcp/127.0.0.1:7450\"]");
         assert_eq!(get(&config, "scouting/multicast/enabled"), "false");
+    }
+
+    #[test]
+    fn leases_out_of_range_are_refused_naming_the_flag() {
+        use clap::Parser;
+
+        #[derive(Parser, Debug)]
+        struct Flags {
+            #[command(flatten)]
+            zenoh: ZenohArgs,
+        }
+        for lease in ["0", "99", "3600001", "-1", "1e3"] {
+            let err = Flags::try_parse_from(["p", "--lease-ms", lease]).unwrap_err().to_string();
+            assert!(err.contains("--lease-ms"), "{lease}: {err}");
+        }
+        for lease in [100, DEFAULT_LEASE_MS, 60_000, 3_600_000] {
+            let flags = Flags::try_parse_from(["p", "--lease-ms", &lease.to_string()]).unwrap();
+            assert_eq!(flags.zenoh.lease_ms, lease);
+        }
     }
 
     #[test]
