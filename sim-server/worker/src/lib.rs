@@ -63,9 +63,9 @@
 //!     serve: lookout_worker::cli::ServeArgs,
 //! }
 //!
-//! # fn my_server() -> Arc<dyn lookout_worker::EnvServer> { unimplemented!() }
-//! fn main() -> Result<(), lookout_worker::ServeError> {
-//!     lookout_worker::serve(my_server(), &Args::parse().serve)
+//! /// Serves `server` (your environment's `EnvServer`) with the flags of the command line.
+//! fn serve_from_main(server: Arc<dyn lookout_worker::EnvServer>) -> Result<(), lookout_worker::ServeError> {
+//!     lookout_worker::serve(server, &Args::parse().serve)
 //! }
 //! ```
 //!
