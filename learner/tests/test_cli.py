@@ -22,7 +22,7 @@ FLAGS = {
     ("export",): {"run", "--out", "--samples", "--atol", "--value-rtol"},
     ("eval",): {
         "--model", "--baseline", "--env", "--episodes", "--seed", "--profile", "--game-log", "--out", "--json",
-        "--local-workers", "--device", *ZENOH,
+        "--paired", "--paired-out", "--resamples", "--bootstrap-seed", "--local-workers", "--device", *ZENOH,
     },
     ("experiment",): {"grid", "--out", "--only", "--local-workers", "--device", "--no-progress", "--profile", *ZENOH},
     ("bench",): {
@@ -31,7 +31,7 @@ FLAGS = {
     },
     ("report",): {
         "inputs", "--out", "--seed", "--profile", "--no-episode", "--episode-run", "--episode-s", "--strip-frames",
-        "--gif-every", *ZENOH,
+        "--gif-every", "--resamples", "--bootstrap-seed", *ZENOH,
     },
     ("status",): {"--watch", "--json", "--timeout-s", "--wait-s", *ZENOH},
     ("workers", "list"): {"--wait-s", *ZENOH},

@@ -94,7 +94,21 @@ def test_a_model_plays_the_games_deterministically_and_writes_its_result(worker,
     assert without_wall_time(first) == without_wall_time(second)
     assert first["policy"]["kind"] == "model" and first["policy"]["run"] == str(run)
     assert [g["length"] for g in first["games"]] == [120, 120, 120], "the run's own overrides apply"
+    assert first["env_overrides"]["episode_steps"] == 120, "the file records the overrides its games were played with"
     assert sum(map(sum, first["coverage"]["counts"])) > 0
+
+
+def test_paired_compares_what_was_evaluated_on_the_same_games(worker, tmp_path, capsys):
+    w = worker(capacity=4)
+    zenoh = ["--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]
+    paired = tmp_path / "paired.json"
+    argv = ["eval", "--baseline", "track-search", "--baseline", "random", "--episodes", "4", "--seed", "5", "--out", str(tmp_path), "--paired-out", str(paired)]
+    assert cli.main([*argv, *zenoh]) == 0
+    assert "### track-search vs random" in capsys.readouterr().out
+    (comparison,) = json.loads(paired.read_text())["comparisons"]
+    assert (comparison["a"], comparison["b"], comparison["games"], comparison["resamples"]) == ("track-search", "random", 4, 10_000)
+    ball = comparison["metrics"][0]
+    assert ball["metric"] == "ball_confidence" and ball["low"] <= ball["mean_difference"] <= ball["high"]
 
 
 def write_game_log(directory, name: str = "game", duration_s: int = 420) -> "Path":  # noqa: F821

@@ -14,7 +14,12 @@ camera's view (the heatmap of thesis figure 5.5; :data:`COVERAGE_CELLS_PER_M` ce
 metre) and ``field_coverage``, the mean fraction of the field's cells in view per step.
 
 The result is one JSON document per policy (format :data:`EVAL_FORMAT`; see
-:func:`result_path` for where it goes) and a markdown table.
+:func:`result_path` for where it goes) and a markdown table. The document keeps every game's
+record (``games``: the game index, its length, return, metrics and field coverage) and the env
+overrides the games were played with (``env_overrides``), so two policies' games can be paired:
+``--paired`` adds the paired comparison of every two policies evaluated
+(:mod:`lookout.commands.paired`; ``--paired-out`` writes it as JSON, format
+:data:`PAIRED_FORMAT`).
 """
 
 from __future__ import annotations
@@ -34,11 +39,14 @@ import numpy as np
 
 from lookout.client.sim_presets import BASELINES, DEFAULT_PROFILE, PROFILE_CHOICES, canonical_profile
 from lookout.commands.options import Command, ZenohOptions, option
+from lookout.commands.paired import BOOTSTRAP_SEED, GAME_FIELDS, RESAMPLES
 from lookout.wire.messages import METRIC_FIELDS
 
 log = logging.getLogger(__name__)
 
 EVAL_FORMAT = "lookout.eval/1"
+#: Format of the ``--paired-out`` file: the comparisons of :mod:`lookout.commands.paired`.
+PAIRED_FORMAT = "lookout.paired/1"
 #: Seed of the evaluation games unless one is given: training runs use small seeds (0, 1, 2).
 DEFAULT_EVAL_SEED = 1_000_000
 #: Resolution of the coverage counts, cells per metre (a 24 x 36 grid on the 6 m x 9 m field);
@@ -96,28 +104,27 @@ class EvalCommandArgs(ZenohOptions):
         "results folder (default out/eval; a run's model always writes into <run>/eval/) or, for one policy, a .json file",
     )
     json: bool = option(False, "print the results as JSON instead of a table")
+    paired: bool = option(
+        False,
+        "after the table, the paired comparison (A vs B: per-game differences, mean, 95 %% bootstrap interval) of every "
+        "two policies evaluated, A the one given first, models before baselines, runs of one configuration as its seeds",
+    )
+    paired_out: Path | None = option(None, "also write the paired comparisons as JSON to this file (implies --paired)")
+    resamples: int = option(RESAMPLES, "bootstrap resamples of the paired comparisons")
+    bootstrap_seed: int = option(BOOTSTRAP_SEED, "seed of the paired comparisons' bootstrap")
     local_workers: int = option(1, "local workers to start when none answer (0: never)")
     device: str = option("cpu", choices=["auto", "cpu", "cuda"])
 
 
 # ----------------------------------------------------------------------------- results
 def summarise(games: list[dict]) -> dict:
-    """Mean and (population) std over games of each reported metric."""
+    """Mean and (population) std over games of each reported metric (:data:`GAME_FIELDS`)."""
 
     def mean_std(key: str) -> dict:
         values = np.array([g[key] for g in games], dtype=np.float64)
         return {"mean": float(values.mean()), "std": float(values.std())}
 
-    return {
-        "ball_confidence": mean_std("mean_ball_confidence"),
-        "robot_confidence": mean_std("mean_robot_confidence"),
-        "ball_localised": mean_std("ball_localised_fraction"),
-        "robots_localised": mean_std("robots_localised_fraction"),
-        "ball_visible_fraction": mean_std("ball_visible_fraction"),
-        "visible_robots": mean_std("mean_visible_robots"),
-        "field_coverage": mean_std("field_coverage"),
-        "episode_return": mean_std("episode_return"),
-    }
+    return {metric: mean_std(game_field) for metric, game_field in GAME_FIELDS.items()}
 
 
 def game_record(game: int, episode_return: float, length: int, metrics: dict, field_coverage: float) -> dict:
@@ -129,8 +136,9 @@ def game_record(game: int, episode_return: float, length: int, metrics: dict, fi
     return record
 
 
-def result_document(args: EvalArgs, policy: dict, preset: str, games: list[dict], coverage: np.ndarray, wall_s: float) -> dict:
-    """The JSON document of one evaluated policy (format :data:`EVAL_FORMAT`)."""
+def result_document(args: EvalArgs, policy: dict, preset: str, overrides: dict, games: list[dict], coverage: np.ndarray, wall_s: float) -> dict:
+    """The JSON document of one evaluated policy (format :data:`EVAL_FORMAT`); ``overrides``
+    is the env override table the games were played with (:func:`env_overrides`)."""
     from lookout.version import __version__
 
     games = sorted(games, key=lambda g: g["game"])
@@ -142,6 +150,7 @@ def result_document(args: EvalArgs, policy: dict, preset: str, games: list[dict]
         "seed": args.seed,
         "episodes": len(games),
         "game_logs": [str(p) for p in args.game_logs],
+        "env_overrides": overrides,
         "summary": summarise(games),
         "games": games,
         "coverage": {
@@ -283,7 +292,7 @@ def evaluate_model(args: EvalArgs) -> dict:
         if workers is not None:
             workers.stop()
     policy = {"kind": "model", "name": run_dir.name if run_dir else zip_path.stem, "path": str(zip_path), "run": str(run_dir) if run_dir else None}
-    return result_document(args, policy, preset, games, coverage, time.perf_counter() - started)
+    return result_document(args, policy, preset, overrides, games, coverage, time.perf_counter() - started)
 
 
 def play_first_episodes(venv, model) -> tuple[list[dict], np.ndarray]:
@@ -340,7 +349,7 @@ def evaluate_baseline(args: EvalArgs) -> dict:
     finally:
         if workers is not None:
             workers.stop()
-    return result_document(args, {"kind": "baseline", "name": args.baseline}, preset, games, coverage, time.perf_counter() - started)
+    return result_document(args, {"kind": "baseline", "name": args.baseline}, preset, overrides, games, coverage, time.perf_counter() - started)
 
 
 class BaselineGames:
@@ -487,8 +496,15 @@ def run(args: EvalCommandArgs) -> int:
 
 
 def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespace: str, connect: list[str]) -> int:
-    """Evaluates each policy, writes its JSON, prints one table (or the JSON list)."""
-    results = []
+    """Evaluates each policy, writes its JSON, prints one table (or the JSON list), then, with
+    ``--paired``, the paired comparisons."""
+    if args.resamples < 1:
+        log.error(">> [eval] --resamples must be at least 1, got %d", args.resamples)
+        return 2
+    if args.out is not None and args.out.suffix == ".json" and len(policies) > 1:
+        log.error(">> [eval] --out %s names one file, but %d policies were given: give a folder", args.out, len(policies))
+        return 2
+    written: list[tuple[dict, Path]] = []
     for kind, value in policies:
         eval_args = EvalArgs(
             model=value if kind == "model" else None, baseline=value if kind == "baseline" else None,
@@ -501,14 +517,60 @@ def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespa
         except EvaluationError as err:
             log.error(">> [eval] %s", err)
             return 2
-        if args.out is not None and args.out.suffix == ".json" and len(policies) > 1:
-            log.error(">> [eval] --out %s names one file, but %d policies were given: give a folder", args.out, len(policies))
-            return 2
-        out = result_path(result, args.out)
-        log.info(">> [eval] %s -> %s (%.1f s)", result["policy"]["name"], write_result(result, out), result["wall_s"])
-        results.append(result)
-    print(json.dumps(results, indent=1) if args.json else markdown_table(results), end="" if not args.json else "\n")
-    return 0
+        out = write_result(result, result_path(result, args.out))
+        log.info(">> [eval] %s -> %s (%.1f s)", result["policy"]["name"], out, result["wall_s"])
+        written.append((result, out))
+    results = [result for result, _ in written]
+    if not (args.paired or args.paired_out):
+        print(json.dumps(results, indent=1) if args.json else markdown_table(results), end="" if not args.json else "\n")
+        return 0
+    return print_paired(args, written)
+
+
+def print_paired(args: EvalCommandArgs, written: list[tuple[dict, Path]]) -> int:
+    """The table and the paired comparisons of the evaluated policies (``--json``: one object
+    with both); writes ``--paired-out``; 2 when a pair was refused."""
+    from dataclasses import asdict
+
+    from lookout.commands.paired import compare_all, markdown_comparisons
+
+    comparisons, refused = compare_all(paired_sides(written), args.resamples, args.bootstrap_seed)
+    document = {"format": PAIRED_FORMAT, "comparisons": [asdict(c) for c in comparisons], "refused": refused}
+    if args.paired_out is not None:
+        write_result(document, args.paired_out)
+        log.info(">> [eval] paired comparisons -> %s", args.paired_out)
+    results = [result for result, _ in written]
+    if args.json:
+        print(json.dumps({"results": results, "paired": document}, indent=1))
+    else:
+        print(markdown_table(results) + "\n## Paired comparisons\n\n" + (markdown_comparisons(comparisons, refused) or "Fewer than two policies: nothing to pair."))
+    for reason in refused:
+        log.error(">> [eval] %s", reason)
+    return 2 if refused else 0
+
+
+def paired_sides(written: list[tuple[dict, Path]]) -> list:
+    """The sides to pair, as ``lookout report`` makes them: learned runs grouped into
+    configurations (each run one seed), then each baseline."""
+    from lookout.commands.report.data import configurations, paired_sides as report_sides
+    from lookout.commands.report.inputs import Eval, Run
+
+    runs, baselines = [], []
+    for result, path in written:
+        e = Eval(path, result, path.stat().st_mtime)
+        if e.is_baseline:
+            baselines.append(e)
+        else:
+            run = result["policy"].get("run")
+            record = load_run_record(Path(run)) if run else {}
+            runs.append(Run(Path(run) if run else Path(result["policy"]["name"]), record, e))
+    return report_sides(configurations(runs), baselines)
+
+
+def load_run_record(run_dir: Path) -> dict:
+    """A run folder's ``run.json`` (empty when there is none)."""
+    path = run_dir / "run.json"
+    return json.loads(path.read_text()) if path.is_file() else {}
 
 
 COMMAND = Command("eval", "evaluate trained policies and baselines on seeded games (the thesis metric)", EvalCommandArgs, run)

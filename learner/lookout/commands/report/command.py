@@ -11,6 +11,10 @@ aggregated numbers in ``report.json``, and the figures:
 - ``coverage.png``: steps each field cell was in view, per configuration and baseline (figure 5.5);
 - ``episode_strip.png`` and ``episode.gif``: one episode of a policy, top-down (figure 5.4);
   needs a worker (one is started in a fresh namespace); ``--no-episode`` leaves it out.
+
+``report.md`` and ``report.json`` also hold the paired comparisons "A vs B" of every two
+policies (configurations, their runs as seeds, then baselines) evaluated on the same games
+(:mod:`lookout.commands.paired`); pairs on different games are listed as not paired, with why.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from pathlib import Path
 
 from lookout.client.sim_presets import PROFILE_CHOICES
 from lookout.commands.options import Command, ZenohOptions, option
+from lookout.commands.paired import BOOTSTRAP_SEED, RESAMPLES
 from lookout.commands.report.data import Report
 from lookout.wire import keyexpr
 
@@ -63,6 +68,8 @@ class ReportArgs(ZenohOptions):
     episode_s: float = option(21.0, "game time of the episode, s")
     strip_frames: int = option(6, "frames in the episode strip")
     gif_every: int = option(2, "env steps between GIF frames")
+    resamples: int = option(RESAMPLES, "bootstrap resamples of the paired comparisons")
+    bootstrap_seed: int = option(BOOTSTRAP_SEED, "seed of the paired comparisons' bootstrap")
     namespace: str | None = option(None, "key namespace lookout/<ns>/")
     """The episode's namespace; None: a local worker in a fresh one, unless ``connect`` or
     ``zenoh_config`` name workers (then the default namespace)."""
@@ -84,8 +91,12 @@ def run(args: ReportArgs) -> int:
     configs = configurations(inputs.runs)
     best = max(configs, key=lambda c: c.score) if configs else None
     progress(f"{len(inputs.runs)} run(s) in {len(configs)} configuration(s), {len(inputs.baselines)} baseline eval(s)")
+    if args.resamples < 1:
+        progress(f"error: --resamples must be at least 1, got {args.resamples}")
+        return 1
     args.out.mkdir(parents=True, exist_ok=True)
     report = Report(args.out, inputs, configs, best)
+    pair_policies(report, args)
     try:
         draw_bar_charts(report)
         draw_learning_curves(report)
@@ -103,6 +114,16 @@ def run(args: ReportArgs) -> int:
     progress(f"wrote {args.out / 'report.md'}")
     print(args.out / "report.md")
     return 0
+
+
+def pair_policies(report: Report, args: ReportArgs) -> None:
+    """The paired comparisons of every two policies on the same games."""
+    from lookout.commands.paired import compare_all
+    from lookout.commands.report.data import paired_sides
+
+    sides = paired_sides(report.configs, report.inputs.baselines)
+    progress(f"pairing {len(sides)} policies ({args.resamples:,} bootstrap resamples, seed {args.bootstrap_seed})")
+    report.paired, report.paired_refused = compare_all(sides, args.resamples, args.bootstrap_seed)
 
 
 def remove_stale_figures(report: Report) -> None:
@@ -256,6 +277,8 @@ def report_json(report: Report, args: ReportArgs) -> dict:
             {"label": p.label, "cells_per_m": p.cells_per_m, "steps_observed_total": float(p.counts.sum()), "cells_seen_fraction": float((p.counts > 0).mean())}
             for p in report.coverage
         ],
+        "paired": [asdict(c) for c in report.paired],
+        "paired_refused": report.paired_refused,
         "episode": report.episode,
         "figures": report.figures,
         "notes": report.notes,

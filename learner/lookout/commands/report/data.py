@@ -1,6 +1,8 @@
 """The numbers of ``lookout report``: runs grouped into configurations, statistics over training
 seeds and over evaluation games, learning curves from tensorboard, summed coverage counts, and
-the rows of the run and eval tables; and :class:`Report`, all of it for one report folder.
+the rows of the run and eval tables, the sides of the paired comparisons
+(:func:`paired_sides`; the statistics are :mod:`lookout.commands.paired`'s); and
+:class:`Report`, all of it for one report folder.
 
 A configuration is the runs that share simulation preset, PPO preset and profile; its label is
 the preset, plus the PPO preset and profile where the runs in the report differ in them.
@@ -14,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lookout.commands.paired import Comparison, Side
 from lookout.commands.report.figures import ClassBars, CoveragePanel, Curve
 from lookout.commands.report.inputs import GAME_CONFIDENCE, METRICS, Eval, Inputs, Run
 
@@ -65,6 +68,8 @@ class Report:
     coverage: list[CoveragePanel] = field(default_factory=list)
     episode: dict | None = None
     notes: list[str] = field(default_factory=list)
+    paired: list[Comparison] = field(default_factory=list)
+    paired_refused: list[str] = field(default_factory=list)
 
 
 def games_mean_std(evals: list[Eval], metric: str) -> dict:
@@ -93,6 +98,13 @@ def baseline_label(e: Eval, baselines: list[Eval]) -> str:
     name = e.policy["name"]
     presets = {b.data["preset"] for b in baselines if b.policy["name"] == name}
     return f"{name} ({e.data['preset']})" if len(presets) > 1 else name
+
+
+def paired_sides(configs: list[Configuration], baselines: list[Eval]) -> list[Side]:
+    """The sides of the paired comparisons: each configuration (its runs' evals, one per
+    training seed), then each baseline."""
+    sides = [Side(c.label, [run.eval.data for run in c.runs]) for c in configs]
+    return sides + [Side(baseline_label(e, baselines), [e.data]) for e in baselines]
 
 
 def baseline_comparison(best: Configuration | None, baselines: list[Eval]) -> list[ClassBars]:

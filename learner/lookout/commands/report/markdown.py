@@ -1,10 +1,11 @@
 """``report.md`` of ``lookout report``: one section per figure, then the run and eval tables,
-notes and skipped inputs. Figures are linked by relative paths, so the folder can be moved."""
+the paired comparisons, notes and skipped inputs. Figures are linked by relative paths, so the folder can be moved."""
 
 from __future__ import annotations
 
 import time
 
+from lookout.commands.paired import markdown_comparisons
 from lookout.commands.report.data import Report, baseline_label, eval_row, run_row
 from lookout.commands.report.inputs import METRICS
 
@@ -37,6 +38,7 @@ def markdown(report: Report) -> str:
         episode_section(report),
         runs_section(report),
         evals_section(report),
+        paired_section(report),
         list_section("Notes", report.notes),
         list_section("Skipped inputs", [f"`{s.input}`: {s.reason}" for s in report.inputs.skipped]),
     ]
@@ -111,6 +113,20 @@ def evals_section(report: Report) -> str:
         for r in rows
     ]
     return "## Evaluations\n\nMean ± std as `lookout eval` reports them.\n\n" + table(header_cells, cells)
+
+
+def paired_section(report: Report) -> str:
+    """Every "A vs B" table, then the pairs refused because their games differ."""
+    if not report.paired and not report.paired_refused:
+        return ""
+    intro = (
+        "## Paired comparisons (A vs B)\n\n"
+        "Each table pairs two policies game by game on the same held-out games: the difference A - B of each "
+        "game's metric, its mean over games and a 95 % percentile bootstrap interval (games resampled, shared by "
+        "both sides; a configuration's training seeds resampled too). An interval containing 0 is "
+        '"no difference shown"; otherwise the side named is higher.'
+    )
+    return intro + "\n\n" + markdown_comparisons(report.paired, report.paired_refused)
 
 
 def list_section(title: str, items: list[str]) -> str:
