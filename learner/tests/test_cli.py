@@ -35,6 +35,10 @@ FLAGS = {
     },
     ("status",): {"--watch", "--json", "--timeout-s", "--wait-s", *ZENOH},
     ("workers", "list"): {"--wait-s", *ZENOH},
+    ("acl",): {
+        "--namespace", "--worker", "--learner", "--out", "--listen", "--router", "--users-file", "--tls-key", "--tls-cert",
+        "--tls-ca", "--no-credentials",
+    },
     ("workers", "start"): {"--count", "--capacity", "--threads", "--listen", *ZENOH},
 }
 

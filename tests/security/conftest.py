@@ -9,6 +9,9 @@ Test files:
   and what the learner and the worker's log say about a refusal.
 - ``test_acl.py``: ``worker-acl.json5`` keeps a user of one namespace from stepping, closing
   or even seeing another namespace's sessions, while that namespace's learner steps on.
+- ``test_acl_identity.py``: the router config of ``lookout acl`` (access control per worker
+  and learner id, with this PKI) keeps valid worker and learner logins from publishing as
+  another worker or on another learner's session, through ``lookout-router``.
 """
 
 from __future__ import annotations

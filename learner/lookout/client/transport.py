@@ -18,6 +18,8 @@ One :class:`Transport` per ``ZenohVecEnv`` owns one Zenoh session and, on it:
   blocked ``recv()``. It also samples the learner's :class:`lookout.client.meter.StepMeter`.
 
 Control requests are ``session.get`` queries with a timeout; both reply arms are handled.
+A control or info reply counts only when it comes on the key of the worker it is from and from
+the Zenoh peer that first answered as that worker (see :meth:`Transport.worker_infos`).
 """
 
 from __future__ import annotations
@@ -51,6 +53,9 @@ BUSY_RETRY_MAX_S = 0.5
 
 #: A decoded info message (``WorkerInfo`` or ``LearnerInfo``).
 T = TypeVar("T")
+
+#: Least time left for asking the silent workers one by one after a wildcard info query, seconds.
+MIN_INFO_FALLBACK_S = 0.05
 
 #: How often the watchdog checks the armed deadline, seconds.
 WATCHDOG_PERIOD_S = 0.05
@@ -154,8 +159,9 @@ class Transport:
         #: Messages on our keys whose payload disagrees with the key they came on, or replies
         #: from a peer other than the worker they name: counted and ignored.
         self.foreign_messages = 0
-        # worker id -> the Zenoh id of the peer that first answered as that worker (trust on
-        # first use; forgotten when the worker's token goes, so a restarted worker is learned again)
+        # worker id -> the Zenoh id of the peer that first answered as that worker, by a control
+        # or an info reply (trust on first use; forgotten when the worker's token goes, so a
+        # restarted worker is learned again)
         self._worker_zids: dict[str, str] = {}
         #: Bumped by every callback event (worker lost/joined, step error): the hot loop
         #: compares one int instead of taking the lock.
@@ -305,9 +311,10 @@ class Transport:
         self._deadline = None
 
     def wake(self) -> None:
-        """Makes a blocked :meth:`recv` return ``b""``."""
+        """Makes a blocked :meth:`recv` return ``b""``. The wake-up stays in this session: no
+        other peer sees it, and an access control need not let it out."""
         if not self._closed:
-            self.session.put(self._wake_key, b"")
+            self.session.put(self._wake_key, b"", allowed_destination=zenoh.Locality.SESSION_LOCAL)
 
     def recv(self) -> tuple[str, bytes]:
         """The next step result as ``(key, payload)`` (blocking); an empty payload is a
@@ -326,12 +333,69 @@ class Transport:
         return self._query_tokens(keyexpr.worker_tokens(self.namespace), keyexpr.parse_worker_token, timeout_s)
 
     def worker_infos(self, timeout_s: float, worker_id: str | None = None) -> list[m.WorkerInfo | DecodeError]:
-        """Every worker's ``WorkerInfo`` (or why its reply did not decode), one query, or only
+        """Every worker's ``WorkerInfo`` (or why its reply did not decode), or only
         ``worker_id``'s (workers answer on the key queried, so only then is an undecodable
-        reply known to be that worker's)."""
+        reply known to be that worker's).
+
+        Every worker is asked by one wildcard query; when fewer replies come back than worker
+        tokens are alive, each silent worker with a token is then asked on its own key within
+        what is left of ``timeout_s``. That is how workers are found through an access control
+        that lets a worker answer only on its own keys (``lookout acl``): it drops a worker's
+        answer to the wildcard query, which comes on the key queried.
+
+        An info counts only from the worker it names: on the key queried or that worker's own
+        info key (``worker_id``'s when one is asked for), and from the Zenoh peer that first
+        answered as that worker, the rule of control replies. Others are counted in
+        :attr:`foreign_messages` and left out."""
         ns = self.namespace
-        key = keyexpr.worker_info(ns, worker_id) if worker_id else keyexpr.worker_infos(ns)
-        return self._query_infos(key, codec.decode_worker_info, "worker", timeout_s)
+        if worker_id:
+            return self._worker_infos_of([worker_id], timeout_s)
+        deadline = time.monotonic() + timeout_s
+        key = keyexpr.worker_infos(ns)
+        replies = list(self.session.get(key, timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE))
+        out = [info for reply in replies if (info := self._worker_info(key, None, reply)) is not None]
+        alive = self.alive()
+        silent = alive - {i.worker_id for i in out if isinstance(i, m.WorkerInfo)}
+        left = deadline - time.monotonic()
+        if silent and sum(r.ok is not None for r in replies) < len(alive) and left >= MIN_INFO_FALLBACK_S:
+            out += self._worker_infos_of(sorted(silent), left)
+        return out
+
+    def _worker_infos_of(self, worker_ids: Sequence[str], timeout_s: float) -> list[m.WorkerInfo | DecodeError]:
+        """The info replies of ``worker_ids``, each asked on its own key, all at once."""
+        ns = self.namespace
+        asked = [
+            (wid, keyexpr.worker_info(ns, wid),
+             self.session.get(keyexpr.worker_info(ns, wid), timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE))
+            for wid in worker_ids
+        ]
+        return [info for wid, key, replies in asked for reply in replies if (info := self._worker_info(key, wid, reply)) is not None]
+
+    def _worker_info(self, key: str, worker_id: str | None, reply: zenoh.Reply) -> m.WorkerInfo | DecodeError | None:
+        """What an info reply to a query on ``key`` (asked of ``worker_id``, or of all) counts
+        as: the info, why it did not decode, or ``None`` (an error reply, or not from the
+        worker it names: counted in :attr:`foreign_messages`)."""
+        if reply.ok is None:
+            log.warning("a worker info query failed: %s", _err_text(reply))
+            return None
+        reply_key = str(reply.ok.key_expr)
+        try:
+            info = codec.decode_worker_info(reply.ok.payload.to_bytes())
+        except DecodeError as err:
+            if worker_id is not None and not (reply_key == key and self._pinned(worker_id, reply)):
+                return None
+            return with_peer(err, reply_key)
+        wid = info.worker_id
+        try:
+            keyexpr.validate_segment(wid)
+        except ValueError:
+            wid = ""
+        named = bool(wid) and (worker_id is None or wid == worker_id)
+        if not named or reply_key not in (key, keyexpr.worker_info(self.namespace, wid)):
+            self.foreign_messages += 1
+            log.warning(">> [learner] ignoring an info reply naming worker %.64r on %s", info.worker_id, reply_key)
+            return None
+        return info if self._pinned(wid, reply) else None
 
     def learner_tokens(self, timeout_s: float) -> set[str]:
         """Learner ids with a liveliness token, by a liveliness query."""
@@ -427,7 +491,13 @@ class Transport:
         if reply.ok is not None and str(reply.ok.key_expr) != key:
             self.foreign_messages += 1
             return False
-        zid = str(reply.replier_id) if reply.replier_id is not None else ""
+        return self._pinned(wid, reply)
+
+    def _pinned(self, wid: str, reply: zenoh.Reply) -> bool:
+        """Whether ``reply`` comes from the Zenoh peer (its session's Zenoh id) that first
+        answered as worker ``wid``, pinning its peer when none has; a reply from another peer
+        is counted in :attr:`foreign_messages`."""
+        zid = str(reply.replier_id.zid) if reply.replier_id is not None else ""
         with self._lock:
             pinned = self._worker_zids.setdefault(wid, zid)
         if zid and pinned and zid != pinned:

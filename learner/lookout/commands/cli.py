@@ -9,6 +9,7 @@
 - ``lookout workers start --count N``: worker daemons for this host, in the foreground.
 - ``lookout workers list``: who answers in a namespace.
 - ``lookout status [--watch]``: every worker and learner of a namespace, live.
+- ``lookout acl --worker ID --learner ID``: a router config with access control per identity.
 - ``lookout version``: package and protocol versions.
 
 Each command lives in its own module as a :class:`lookout.commands.options.Command`: its
@@ -21,7 +22,7 @@ import argparse
 import logging
 import sys
 
-from lookout.commands import evaluate, experiment, export, status, train, workers
+from lookout.commands import acl, evaluate, experiment, export, status, train, workers
 from lookout.commands.bench import command as bench
 from lookout.commands.options import Command, add_command, arguments
 from lookout.commands.report import command as report
@@ -37,6 +38,7 @@ COMMANDS: list[Command] = [
     experiment.COMMAND,
     report.COMMAND,
     status.COMMAND,
+    acl.COMMAND,
 ]
 
 

@@ -3,17 +3,24 @@
 table). No other Python module spells a key.
 
 All keys live under ``lookout/<ns>/``; ``<ns>``, worker ids and learner ids must pass
-:func:`validate_segment`.
+:func:`validate_segment`. An id (or session id) given as :data:`ANY` makes the key the pattern
+of every such key; :func:`worker_uses` and :func:`learner_uses` say, that way, which keys a
+worker and a learner send and receive on (``lookout acl`` builds Zenoh access control from
+them, :mod:`lookout.commands.acl`).
 """
 
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 
 ROOT = "lookout"
 DEFAULT_NAMESPACE = "default"
 _SEGMENT = re.compile(r"[A-Za-z0-9_.\-]+")
 _ALLOWED = "use only ASCII letters, digits, '_', '-' and '.'"
+#: One chunk of any value (Zenoh's ``*``), in place of an id: the key becomes a pattern. Never
+#: a valid id (:func:`validate_segment` refuses it).
+ANY = "*"
 
 
 def validate_segment(segment: str) -> str:
@@ -73,7 +80,7 @@ def worker_goodbyes(ns: str) -> str:
     return _key(ns, "worker", "*", "goodbye")
 
 
-def step_actions(ns: str, worker_id: str, learner_id: str, session_id: int) -> str:
+def step_actions(ns: str, worker_id: str, learner_id: str, session_id: int | str) -> str:
     """``lookout/<ns>/worker/<wid>/session/<lid>/<sid>/actions``: where the learner publishes."""
     return _key(ns, "worker", worker_id, "session", learner_id, str(session_id), "actions")
 
@@ -83,12 +90,12 @@ def step_actions_all(ns: str, worker_id: str) -> str:
     return _key(ns, "worker", worker_id, "session", "*", "*", "actions")
 
 
-def step_results(ns: str, worker_id: str, learner_id: str, session_id: int) -> str:
+def step_results(ns: str, worker_id: str, learner_id: str, session_id: int | str) -> str:
     """``lookout/<ns>/worker/<wid>/session/<lid>/<sid>/results``: where a worker answers."""
     return _key(ns, "worker", worker_id, "session", learner_id, str(session_id), "results")
 
 
-def step_errors(ns: str, worker_id: str, learner_id: str, session_id: int) -> str:
+def step_errors(ns: str, worker_id: str, learner_id: str, session_id: int | str) -> str:
     """``lookout/<ns>/worker/<wid>/session/<lid>/<sid>/errors``."""
     return _key(ns, "worker", worker_id, "session", learner_id, str(session_id), "errors")
 
@@ -168,3 +175,88 @@ def parse_worker_token(ns: str, key: str) -> str | None:
 def parse_learner_token(ns: str, key: str) -> str | None:
     """The learner id of a :func:`learner_token` key of namespace ``ns``; ``None`` otherwise."""
     return _parse_token(ns, "learner", key)
+
+
+# --------------------------------------------------------------------------- who uses which key
+@dataclass(frozen=True)
+class Uses:
+    """The keys one worker or one learner uses, by the message names of Zenoh's access
+    control (``put``, ``delete``, ``query``, ``reply``, ``declare_subscriber``,
+    ``declare_queryable``, ``liveliness_token``, ``declare_liveliness_subscriber``,
+    ``liveliness_query``).
+
+    ``sends``: what it publishes, queries, answers and declares (the messages that enter Zenoh
+    from it: the ``ingress`` flow of its link at the router). ``receives``: what Zenoh delivers
+    to it (``egress``): samples its subscribers get, queries its queryables get, replies to its
+    queries, and the declarations of the namespace (key expressions only, no payload). A key
+    of a pattern covers the keys it includes, so each pattern names exactly what may pass."""
+
+    sends: dict[str, tuple[str, ...]]
+    receives: dict[str, tuple[str, ...]]
+
+
+def _declarations(ns: str) -> dict[str, tuple[str, ...]]:
+    """Every declaration of namespace ``ns``: each peer sees which keys the others subscribe
+    to, answer on and hold tokens on (Zenoh's routing needs them; ids are public anyway)."""
+    everything = (namespace_all(ns),)
+    return {
+        "declare_subscriber": everything,
+        "declare_queryable": everything,
+        "liveliness_token": everything,
+        "declare_liveliness_subscriber": everything,
+    }
+
+
+def worker_uses(ns: str, worker_id: str) -> Uses:
+    """What worker ``worker_id`` declares and sends (``sim-server/worker/src/zenoh_io.rs``):
+    its token, its control and info queryables and their replies, its step subscriber, the
+    step results, step errors and goodbye under its own id, and a liveliness subscriber on the
+    learners' tokens. It receives the steps of its sessions and the queries on its queryables,
+    wildcard info queries (``worker/*/info``) included. It answers those on the key queried,
+    which names no worker, so they are not among its replies: through an access control built
+    from this, a learner asks each worker's own ``worker/<wid>/info`` (the learner's
+    ``Transport.worker_infos`` does)."""
+    wid = worker_id
+    control, info = worker_control(ns, wid), worker_info(ns, wid)
+    return Uses(
+        sends={
+            "liveliness_token": (worker_token(ns, wid),),
+            "declare_queryable": (control, info),
+            "reply": (control, info),
+            "declare_subscriber": (step_actions_all(ns, wid),),
+            "declare_liveliness_subscriber": (learner_tokens(ns),),
+            "put": (step_results(ns, wid, ANY, ANY), step_errors(ns, wid, ANY, ANY), worker_goodbye(ns, wid)),
+        },
+        receives={
+            "put": (step_actions_all(ns, wid),),
+            "query": (control, info, worker_infos(ns)),
+            **_declarations(ns),
+        },
+    )
+
+
+def learner_uses(ns: str, learner_id: str) -> Uses:
+    """What learner ``learner_id`` declares and sends (``lookout.client.transport``): its token
+    and info queryable, the step actions of its own sessions, subscriptions to its own step
+    results and errors and to every worker's goodbye and token, control and info queries to
+    any worker, info queries to any learner (``lookout status``). It receives its own step
+    results and errors, goodbyes, the replies to its queries and the info queries of others."""
+    lid = learner_id
+    return Uses(
+        sends={
+            "liveliness_token": (learner_token(ns, lid),),
+            "declare_queryable": (learner_info(ns, lid),),
+            "reply": (learner_info(ns, lid),),
+            "declare_subscriber": (learner_step_results(ns, lid), learner_step_errors(ns, lid), worker_goodbyes(ns)),
+            "declare_liveliness_subscriber": (worker_tokens(ns),),
+            "liveliness_query": (worker_tokens(ns), learner_tokens(ns)),
+            "put": (step_actions(ns, ANY, lid, ANY),),
+            "query": (worker_control(ns, ANY), worker_infos(ns), learner_infos(ns)),
+        },
+        receives={
+            "put": (learner_step_results(ns, lid), learner_step_errors(ns, lid), worker_goodbyes(ns)),
+            "reply": (worker_control(ns, ANY), worker_infos(ns), learner_infos(ns)),
+            "query": (learner_info(ns, lid), learner_infos(ns)),
+            **_declarations(ns),
+        },
+    )
