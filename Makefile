@@ -15,7 +15,7 @@ STAMP := $(VENV)/.installed
 # through `lookout-router`, the same Zenoh library built with the workspace.
 ZENOHD := .tools/bin/zenohd
 
-.PHONY: all build venv zenohd wheels demo test test-rust test-python bench clean
+.PHONY: all build venv zenohd wheels demo demo-run test test-rust test-python bench clean
 
 all: build venv
 
@@ -51,7 +51,11 @@ DEMO_RUN := $(OUT)/runs/pattern_base__fast__demo
 # The game profile (SPEC section 12): detection model and game scenes; `thesis` for the thesis'.
 DEMO_PROFILE ?= game
 
-demo: build venv
+demo:
+	$(MAKE) --no-print-directory -j2 build venv
+	$(MAKE) --no-print-directory demo-run
+
+demo-run: build venv
 	@mkdir -p $(OUT)
 	@echo ">> [demo] 1/4 train pattern_base, fast preset, $(DEMO_STEPS) steps, $(DEMO_PROFILE) profile"
 	$(LOOKOUT) train --env pattern_base --preset fast --steps $(DEMO_STEPS) --seed 0 --profile $(DEMO_PROFILE) --namespace demo --runs-dir $(OUT)/runs --run-name $(notdir $(DEMO_RUN))
@@ -64,10 +68,13 @@ demo: build venv
 	target/release/lookout-deploy eval --model $(DEMO_RUN)/policy.onnx --episodes 10 --seed 1000000
 	@echo ">> [demo] done: $(OUT)/report/report.md"
 
-test: build venv test-rust test-python
+# The venv (downloads, mostly waiting on the network and the disk) is made while cargo compiles.
+test:
+	$(MAKE) --no-print-directory -j2 build venv
+	$(MAKE) --no-print-directory --keep-going test-rust test-python
 
 test-rust:
-	$(CARGO) test --workspace --release --locked
+	$(CARGO) test --workspace --release --locked --no-fail-fast
 
 # The settings live in learner/pyproject.toml; --rootdir . because pytest would take learner/ as
 # the root and then scope the conftest fixtures of the folders under tests/ globally (collisions).

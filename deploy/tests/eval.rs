@@ -105,5 +105,5 @@ fn eval_prints_a_table_by_default_and_refuses_a_mismatched_preset() {
     let out = run(&["--profile", "reference"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr)
-        .contains("model was trained with profile default, not reference"));
+        .contains("model was trained with profile thesis, not reference"));
 }

@@ -16,7 +16,7 @@ fn refusal(model: &std::path::Path, preset: &str) -> String {
 fn a_model_of_another_observation_size_is_refused() {
     let err = refusal(&support::fixture(), "position_base");
     assert!(
-        err.contains("does not fit preset position_base (default)"),
+        err.contains("does not fit preset position_base (thesis)"),
         "{err}"
     );
     assert!(

@@ -30,13 +30,13 @@ pub struct BenchArgs {
     #[arg(long, default_value = "thesis")]
     pub profile: String,
     /// Envs stepped together.
-    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = 64, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub envs: u32,
     /// Measurement time, seconds.
-    #[arg(long, default_value_t = 5.0, value_parser = lookout_worker::cli::seconds)]
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true, value_parser = lookout_worker::cli::seconds)]
     pub seconds: f64,
     /// Worker threads [default: all cores].
-    #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u16).range(1..))]
     pub threads: Option<u16>,
     /// Print JSON.
     #[arg(long)]
@@ -81,7 +81,7 @@ pub struct BaselinesArgs {
     #[arg(long, default_value = "thesis")]
     pub profile: String,
     /// Games per baseline.
-    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = 10, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub episodes: u32,
     /// Seed of the games.
     #[arg(long, default_value_t = 0)]

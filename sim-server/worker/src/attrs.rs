@@ -286,8 +286,10 @@ mod tests {
             s.render(&[], 0),
             Err(RequestError::PxPerM { got: 0, .. })
         ));
+        let mut many = session(32, "");
+        let all: Vec<u32> = (0..32).collect();
         assert!(matches!(
-            s.render(&[0; 100], MAX_PX_PER_M),
+            many.render(&all, MAX_PX_PER_M),
             Err(RequestError::FramesTooLarge { .. })
         ));
     }

@@ -21,13 +21,13 @@ pub struct ServeArgs {
     #[arg(long)]
     pub id: Option<String>,
     /// Env slots offered [default: 64 per thread].
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub capacity: Option<u32>,
     /// The most env slots one learner may hold here [default: all].
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub max_slots_per_learner: Option<u32>,
     /// Threads stepping the envs [default: all cores].
-    #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u16).range(1..))]
     pub threads: Option<u16>,
     /// Sessions with fewer envs step on the thread that received the request instead of
     /// waking the stepping threads (cheaper for small sessions).
@@ -72,19 +72,19 @@ pub enum ToolError {
 #[derive(Args, Debug, Clone)]
 pub struct LoadgenArgs {
     /// Envs in total.
-    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = 64, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub envs: u32,
     /// Workers to split them over.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = clap::value_parser!(u16).range(1..))]
     pub workers: u16,
     /// Measurement time, seconds (more than 0, at most a day).
-    #[arg(long, default_value_t = 5.0, value_parser = seconds)]
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true, value_parser = seconds)]
     pub seconds: f64,
     /// Preset of every session.
     #[arg(long, default_value = "pattern_base")]
     pub env: String,
     /// Profile of every session.
-    #[arg(long, default_value = "default")]
+    #[arg(long, default_value = "thesis")]
     pub profile: String,
     /// Namespace of the workers.
     #[arg(long, default_value = keyexpr::DEFAULT_NAMESPACE)]

@@ -375,7 +375,8 @@ pub(crate) mod tests {
         };
         assert_eq!(err.code, ErrorCode::VersionMismatch);
         assert!(
-            err.message.contains("v1") && err.message.contains("v2"),
+            err.message.contains(&format!("v{PROTOCOL_VERSION}"))
+                && err.message.contains(&format!("v{}", PROTOCOL_VERSION + 1)),
             "{}",
             err.message
         );

@@ -19,7 +19,7 @@ use crate::helpers::{eventually, Worker};
 
 /// Every golden message of the protocol.
 fn goldens() -> Vec<Vec<u8>> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../proto/golden");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../proto/golden");
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .expect("proto/golden")
         .map(|entry| entry.expect("dir entry").path())
@@ -184,7 +184,7 @@ fn another_protocol_version_is_refused_naming_both_versions() {
     let client = worker.client("learner");
     let (ns, id) = (worker.namespace.as_str(), worker.id.as_str());
     let close = std::fs::read(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../proto/golden/control_request_close.bin"),
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../proto/golden/control_request_close.bin"),
     )
     .expect("golden close request");
     let theirs = PROTOCOL_VERSION + 1;
