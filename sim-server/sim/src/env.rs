@@ -557,3 +557,6 @@ impl<'a> EnvView<'a> {
         self.env.cfg.action.kind
     }
 }
+
+#[cfg(test)]
+mod tests;
