@@ -255,8 +255,16 @@ pub fn clip(text: &str, max: usize) -> String {
     if text.len() <= max {
         return text.to_owned();
     }
-    let end = (0..=max).rev().find(|&i| text.is_char_boundary(i)).unwrap_or(0);
-    format!("{}... ({} bytes)", &text[..end], text.len())
+    format!("{}... ({} bytes)", prefix(text, max), text.len())
+}
+
+/// The longest start of `text` of at most `max_bytes` bytes that ends at a character boundary.
+pub(crate) fn prefix(text: &str, max_bytes: usize) -> &str {
+    let end = (0..=max_bytes.min(text.len()))
+        .rev()
+        .find(|&i| text.is_char_boundary(i))
+        .unwrap_or(0);
+    &text[..end]
 }
 
 /// A refused step request: counted as dropped, and published as a `StepError` when the key
@@ -342,6 +350,14 @@ pub enum WorkerError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn long_text_is_cut_at_a_character_boundary() {
+        assert_eq!(prefix("abc", 8), "abc");
+        assert_eq!(prefix("aé", 2), "a", "é is two bytes; half of it is not text");
+        assert_eq!(clip("ééé", 3), "é... (6 bytes)");
+        assert_eq!(clip("short", MAX_ERROR_BYTES), "short");
+    }
 
     #[test]
     fn codes_follow_the_variants() {

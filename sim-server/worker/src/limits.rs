@@ -6,7 +6,7 @@
 
 use lookout_proto::ControlRequest;
 
-use crate::error::RequestError;
+use crate::error::{prefix, RequestError};
 
 /// Longest preset or profile name, bytes.
 pub(crate) const MAX_NAME_BYTES: usize = 256;
@@ -24,12 +24,11 @@ pub(crate) fn check_text(field: &'static str, value: &str, max: usize) -> Result
     if value.len() <= max {
         return Ok(());
     }
-    let end = (0..=PREFIX_BYTES).rev().find(|&i| value.is_char_boundary(i)).unwrap_or(0);
     Err(RequestError::TextTooLong {
         field,
         len: value.len(),
         max,
-        prefix: value[..end].to_owned(),
+        prefix: prefix(value, PREFIX_BYTES).to_owned(),
     })
 }
 
