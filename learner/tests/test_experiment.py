@@ -54,6 +54,8 @@ def test_shipped_grids_hold_the_thesis_studies():
     cnn = load_grid(SHIPPED_GRIDS / "cnn.toml")
     assert {c.steps for c in cnn.cells} == {10_000_000} and any(c.env.endswith("_maps") for c in cnn.cells)
     assert load_grid(SHIPPED_GRIDS / "results.toml").cells[0].ppo == "fast"
+    recipe = load_grid(SHIPPED_GRIDS / "recipe.toml")
+    assert recipe.profile == "game" and {c.seed for c in recipe.cells} == {0, 1, 2} and recipe.eval_episodes == 20
 
 
 @pytest.mark.parametrize(

@@ -211,7 +211,7 @@ def evaluated(run_dir: Path, grid: Grid) -> bool:
 class ExperimentArgs(ZenohOptions):
     """Arguments of ``lookout experiment``."""
 
-    grid: Path = option(help="grid file (TOML) or a shipped grid: thesis, cnn, network, results", positional=True)
+    grid: Path = option(help="grid file (TOML) or a shipped grid: thesis, cnn, network, results, recipe", positional=True)
     out: Path = option(Path("runs/grids"), "folder of the grids' run folders")
     only: list[str] = option(factory=list, help="run only cells whose name contains this (repeatable)")
     """Run only the cells whose name contains one of these strings."""
