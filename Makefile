@@ -40,20 +40,18 @@ zenohd: $(ZENOHD)
 $(ZENOHD):
 	$(CARGO) install zenohd --version =1.10.2 --locked --root .tools
 
-# The main job on one machine: train seed 0 of the recipe grid (learner/lookout/commands/grids/
-# recipe.toml: absolute_history, fast PPO preset, 10 M steps, game profile; about 10 minutes on
-# 2 idle cores; DEMO_STEPS to change), evaluate it and the four baselines on the same 20
-# held-out games with paired intervals, and write the report (figures 5.1, 5.2, 5.4, 5.5,
-# learning curve, GIF, "A vs B" tables); then export the policy (parity-checked against torch)
-# and play the same games with lookout-deploy, so every run proves the deploy path. Every
-# command starts a local worker when none answers.
-DEMO_ENV ?= absolute_history
-DEMO_STEPS ?= 10000000
-DEMO_GAMES ?= 20
+# The main job on one machine: train and evaluate seed 0 of the recipe grid
+# (learner/lookout/commands/grids/recipe.toml: absolute_history with the confidence reward,
+# fast PPO preset, 10 M steps, game profile, 20 held-out games; about 8 minutes on 2 idle
+# cores), evaluate the four baselines on the same games, and write the report (figures 5.1,
+# 5.2, 5.4, 5.5, learning curve, GIF, paired "A vs B" tables with 95 % intervals); then export
+# the policy (parity-checked against torch) and play the same games with lookout-deploy, so
+# every run proves the deploy path (with the run's simulation overrides, which lookout-deploy
+# checks against the model's record). Every command starts a local worker when none answers.
+DEMO_CELL ?= absolute_history_confidence__seed0
+DEMO_GAMES := 20
 LOOKOUT := $(VENV)/bin/lookout
-DEMO_RUN := $(OUT)/runs/$(DEMO_ENV)__fast__demo
-# The game profile (SPEC section 12): detection model and game scenes; `thesis` for the thesis'.
-DEMO_PROFILE ?= game
+DEMO_RUN := $(OUT)/experiments/recipe/$(DEMO_CELL)
 
 demo:
 	$(MAKE) --no-print-directory -j2 build venv
@@ -61,15 +59,16 @@ demo:
 
 demo-run: build venv
 	@mkdir -p $(OUT)
-	@echo ">> [demo] 1/4 train $(DEMO_ENV), fast preset, $(DEMO_STEPS) steps, $(DEMO_PROFILE) profile"
-	$(LOOKOUT) train --env $(DEMO_ENV) --preset fast --steps $(DEMO_STEPS) --seed 0 --profile $(DEMO_PROFILE) --namespace demo --runs-dir $(OUT)/runs --run-name $(notdir $(DEMO_RUN))
-	@echo ">> [demo] 2/4 evaluate the policy and the baselines on $(DEMO_GAMES) held-out games, paired"
-	$(LOOKOUT) eval --model $(DEMO_RUN) --baseline entropy --baseline static-pattern --baseline random --baseline track-search --episodes $(DEMO_GAMES) --profile $(DEMO_PROFILE) --paired --namespace demo --out $(OUT)/eval
-	@echo ">> [demo] 3/4 report"
-	$(LOOKOUT) report $(DEMO_RUN) $(OUT)/eval --out $(OUT)/report
+	@echo ">> [demo] 1/4 train and evaluate $(DEMO_CELL) of the recipe grid (game profile)"
+	$(LOOKOUT) experiment recipe --only $(DEMO_CELL) --out $(OUT)/experiments --namespace demo
+	@echo ">> [demo] 2/4 evaluate the four baselines on the same $(DEMO_GAMES) held-out games"
+	$(LOOKOUT) eval --baseline entropy --baseline static-pattern --baseline random --baseline track-search --episodes $(DEMO_GAMES) --profile game --namespace demo --out $(OUT)/eval
+	@echo ">> [demo] 3/4 report, with the policy against every baseline game by game"
+	$(LOOKOUT) report $(DEMO_RUN) $(OUT)/eval --profile game --out $(OUT)/report
 	@echo ">> [demo] 4/4 export the policy to ONNX and play the same $(DEMO_GAMES) games with it in Rust (lookout-deploy)"
 	$(LOOKOUT) export $(DEMO_RUN) --out $(DEMO_RUN)/policy.onnx
-	target/release/lookout-deploy eval --model $(DEMO_RUN)/policy.onnx --episodes $(DEMO_GAMES) --seed 1000000
+	$(PY) -c "import json, sys; print(json.load(open(sys.argv[1]))['args']['env_overrides'] or '')" $(DEMO_RUN)/run.json > $(DEMO_RUN)/env_overrides.toml
+	target/release/lookout-deploy eval --model $(DEMO_RUN)/policy.onnx --env-overrides $(DEMO_RUN)/env_overrides.toml --episodes $(DEMO_GAMES) --seed 1000000
 	@echo ">> [demo] done: $(OUT)/report/report.md"
 
 # The venv (downloads, mostly waiting on the network and the disk) is made while cargo compiles.
