@@ -1,18 +1,23 @@
 """Hostile peers inside a namespace (issue 12): every attack of the issue's table, and the
 cheap findings of the paragraph under it, sent from a second Zenoh session while a learner
-steps one real ``lookout-worker``.
+trains on one real ``lookout-worker``.
 
-The victim is a seeded, deterministic stepping loop through ``ZenohVecEnv`` (4 envs, 40-step
-episodes, uniform random actions from a fixed numpy seed, a control-plane ``reset()`` at step
-``RESET_AT`` so every run also shows the control plane still works after the attack). Each
-attack runs at step ``ATTACK_AT`` (some also finish at ``FINISH_AT``) from a peer that knows
-only what any member of the namespace knows: the learner ids of the liveliness tokens, and
-that session ids count from 1. It never learns the victim's capability.
+The victim is a short seeded PPO training (Stable-Baselines3, ``MlpPolicy``, CPU, one torch
+thread) through ``ZenohVecEnv``: 4 envs of 40-step episodes, 2 rollouts of 48 steps, each
+trained on in minibatches of 64 for 4 epochs, and a control-plane ``reset()`` of the env at
+the end of the first rollout (``RESET_AT``) so every run also shows the control plane still
+works after the attack. Each attack starts from a callback inside ``learn()`` after
+``ATTACK_AT`` steps (some also finish after ``FINISH_AT``, in the second rollout) from a peer
+that knows only what any member of the namespace knows: the learner ids of the liveliness
+tokens, and that session ids count from 1. It never learns the victim's capability.
+``test_the_training_without_an_attack_is_deterministic`` shows that two runs without an
+attack are equal, bit for bit, so the rows' comparisons mean something.
 
 For every attack the test asserts:
 
-- the victim's run is the run without the attack, bit for bit (a SHA-256 over every
-  observation, reward, done flag and terminal observation it got, step by step);
+- the victim's training is the training without the attack, bit for bit: a SHA-256 per step
+  over the actions PPO sent and every observation, reward, done flag and terminal
+  observation it got, and one per tensor of the trained policy's ``state_dict()``;
 - the worker process is alive, its log has no ``panicked``, and its peak RSS (``VmHWM`` of
   ``/proc/<pid>/status``) stays under ``RSS_BOUND_MB``;
 - the attack is counted where the protocol says: the worker's ``forged_messages``,
@@ -43,7 +48,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 import zenoh
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from lookout import ZenohVecEnv
 from lookout.client.transport import make_config
@@ -57,8 +65,14 @@ pytestmark = pytest.mark.worker
 
 NUM_ENVS = 4
 EPISODE_STEPS = 40
-STEPS = 100
-ATTACK_AT, RESET_AT, FINISH_AT = 20, 50, 70
+#: The victim's PPO: rollouts of ``N_STEPS`` steps of ``NUM_ENVS`` envs, ``ITERATIONS`` of them,
+#: each trained on in minibatches of ``BATCH_SIZE`` for ``N_EPOCHS`` epochs.
+N_STEPS, ITERATIONS, BATCH_SIZE, N_EPOCHS = 48, 2, 64, 4
+#: Env steps of the victim's ``learn()``.
+STEPS = ITERATIONS * N_STEPS
+#: The attack starts after ``ATTACK_AT`` steps and finishes after ``FINISH_AT`` (in the second
+#: rollout); the control-plane ``reset()`` comes at the end of the first rollout.
+ATTACK_AT, RESET_AT, FINISH_AT = 20, N_STEPS, 70
 SEED = 11
 PRESET = "pattern_base"
 #: The scripted baselines act through the position action space: evaluations use this preset.
@@ -240,13 +254,18 @@ def delta(after: dict[str, int], before: dict[str, int]) -> dict[str, int]:
 # --------------------------------------------------------------------------- the victim
 @dataclass
 class Run:
-    """What the victim got, as one digest per step, and its own counters."""
+    """What the victim got and learned: one digest per step of what the env gave PPO (and of
+    the actions PPO sent), a digest per trained parameter, and its own counters."""
 
     digests: list[str] = field(default_factory=list)
     returns: list[float] = field(default_factory=list)
     step_s: list[float] = field(default_factory=list)
+    #: ``{name: SHA-256}`` of every tensor of the trained policy's ``state_dict()``.
+    params: dict[str, str] = field(default_factory=dict)
     #: How long the victim's mid-run ``reset()`` (a control request) took, seconds.
     reset_s: float = 0.0
+    #: How long ``learn()`` took, seconds.
+    learn_s: float = 0.0
     dropped_messages: int = 0
     foreign_messages: int = 0
     foreign_step_errors: int = 0
@@ -262,6 +281,11 @@ def _digest(*parts: object) -> str:
         else:
             h.update(np.ascontiguousarray(part).tobytes())
     return h.hexdigest()
+
+
+def param_digests(policy: torch.nn.Module) -> dict[str, str]:
+    """``{name: SHA-256 of its bytes}`` of every tensor of ``policy.state_dict()``."""
+    return {name: _digest(t.detach().cpu().numpy()) for name, t in policy.state_dict().items()}
 
 
 @dataclass
@@ -286,46 +310,105 @@ class Attack:
     at: int = ATTACK_AT
 
 
+class Recorder(VecEnvWrapper):
+    """Between PPO and the ``ZenohVecEnv``: digests every reset and every step (the actions
+    PPO sent, then the observations, rewards, dones and terminal observations it got, before
+    PPO touches them), times each step, sums episode returns, and fails on an env flagged
+    ``lookout.worker_lost``."""
+
+    def __init__(self, venv: ZenohVecEnv, run: Run) -> None:
+        super().__init__(venv)
+        self.run = run
+        self.steps = 0
+        self._ep_ret = np.zeros(venv.num_envs)
+        self._actions: np.ndarray | None = None
+        self._t0 = 0.0
+
+    def reset(self):
+        obs = self.venv.reset()
+        self.run.digests.append(_digest(obs))
+        self._ep_ret[:] = 0
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.array(actions, copy=True)
+        self._t0 = time.perf_counter()
+        self.venv.step_async(actions)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self.run.step_s.append(time.perf_counter() - self._t0)
+        terminal = [infos[i]["terminal_observation"] for i in np.flatnonzero(dones)]
+        self.run.digests.append(_digest(self._actions, obs, rewards, dones, *terminal))
+        self._ep_ret += rewards
+        for i in np.flatnonzero(dones):
+            self.run.returns.append(float(self._ep_ret[i]))
+            self._ep_ret[i] = 0
+            assert not infos[i].get("lookout.worker_lost", False), f"env {i} lost its worker at step {self.steps}"
+        self.steps += 1
+        return obs, rewards, dones, infos
+
+
+class Victim(BaseCallback):
+    """The attack's timing inside ``learn()``: ``attack.start`` after ``attack.at`` steps,
+    ``attack.finish`` after ``FINISH_AT``; and, at the end of the first rollout (``RESET_AT``
+    steps), a control-plane ``reset()`` of the env that the second rollout starts from."""
+
+    def __init__(self, lab: LoggedWorker, env: ZenohVecEnv, run: Run, hostile: Hostile | None, attack: Attack | None) -> None:
+        super().__init__()
+        self.lab, self.env, self.run, self.hostile, self.attack = lab, env, run, hostile, attack
+        self.ctx: Ctx | None = None
+
+    def _on_step(self) -> bool:
+        t = self.n_calls  # steps taken; what follows runs before step t (counting from 0)
+        if self.attack is not None and t == self.attack.at:
+            (victim,) = self.hostile.learners()
+            self.ctx = Ctx(self.hostile, victim, self.env, self.lab)
+            self.attack.start(self.ctx)
+        if self.ctx is not None and t == FINISH_AT and self.attack.finish is not None:
+            self.attack.finish(self.ctx)
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if self.n_calls != RESET_AT:
+            return
+        t0 = time.perf_counter()
+        self.model._last_obs = self.training_env.reset()
+        self.run.reset_s = time.perf_counter() - t0
+        self.model._last_episode_starts = np.ones(self.training_env.num_envs, bool)
+
+
 def run_victim(lab: LoggedWorker, attack: Attack | None = None) -> tuple[Run, Ctx | None]:
+    """A short seeded PPO training through ``ZenohVecEnv`` (``ITERATIONS`` rollouts of
+    ``N_STEPS`` steps of ``NUM_ENVS`` envs, one torch thread, CPU), attacked from a second
+    session while ``learn()`` runs."""
+    from stable_baselines3 import PPO
+
+    # One thread: the same digests run to run and process to process. (With 2 threads each run
+    # is also reproducible, but learns other bits than with 1, and next to another busy process
+    # on 2 cores its learn() took 7 to 11 s instead of 0.2 s.)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
     env = ZenohVecEnv(
         NUM_ENVS, PRESET, namespace=lab.namespace, zenoh_config=loopback_config([lab.endpoint]), seed=SEED,
         env_overrides={"episode_steps": EPISODE_STEPS}, discover_timeout_s=10.0, control_timeout_s=10.0,
         step_timeout_s=5.0,
     )
     hostile = Hostile(lab) if attack else None
-    ctx: Ctx | None = None
     run = Run()
+    victim = Victim(lab, env, run, hostile, attack)
     try:
         assert [s.session_id for s in env._fleet.sessions] == [SESSION]
-        rng = np.random.default_rng(SEED)
-        obs = env.reset()
-        run.digests.append(_digest(obs))
-        adim = env.action_space.shape[0]
-        ep_ret = np.zeros(NUM_ENVS)
-        for t in range(STEPS):
-            if hostile is not None and t == attack.at:
-                (victim,) = hostile.learners()
-                ctx = Ctx(hostile, victim, env, lab)
-                attack.start(ctx)
-            if ctx is not None and t == FINISH_AT and attack.finish is not None:
-                attack.finish(ctx)
-            if t == RESET_AT:
-                t0 = time.perf_counter()
-                obs = env.reset()
-                run.reset_s = time.perf_counter() - t0
-                run.digests.append(_digest(obs))
-                ep_ret[:] = 0
-            actions = rng.uniform(-1.0, 1.0, (NUM_ENVS, adim)).astype(np.float32)
-            t0 = time.perf_counter()
-            obs, rewards, dones, infos = env.step(actions)
-            run.step_s.append(time.perf_counter() - t0)
-            terminal = [infos[i]["terminal_observation"] for i in np.flatnonzero(dones)]
-            run.digests.append(_digest(obs, rewards, dones, *terminal))
-            ep_ret += rewards
-            for i in np.flatnonzero(dones):
-                run.returns.append(float(ep_ret[i]))
-                ep_ret[i] = 0
-                assert not infos[i].get("lookout.worker_lost", False), f"env {i} lost its worker at step {t}"
+        recorder = Recorder(env, run)
+        model = PPO("MlpPolicy", recorder, n_steps=N_STEPS, batch_size=BATCH_SIZE, n_epochs=N_EPOCHS, seed=SEED,
+                    device="cpu", verbose=0)
+        initial = param_digests(model.policy)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=ITERATIONS * N_STEPS * NUM_ENVS, callback=victim)
+        run.learn_s = time.perf_counter() - t0
+        assert recorder.steps == STEPS and model.num_timesteps == STEPS * NUM_ENVS
+        run.params = param_digests(model.policy)
+        assert all(run.params[k] != initial[k] for k in initial), "PPO left a tensor untrained"
         run.dropped_messages = env.dropped_messages
         run.foreign_messages = env.transport.foreign_messages
         run.foreign_step_errors = env._fleet.foreign_step_errors
@@ -334,7 +417,9 @@ def run_victim(lab: LoggedWorker, attack: Attack | None = None) -> tuple[Run, Ct
         env.close()
         if hostile is not None:
             hostile.close()
-    return run, ctx
+        torch.set_num_threads(threads)
+    assert attack is None or victim.ctx is not None, "the attack never ran"
+    return run, victim.ctx
 
 
 @pytest.fixture(scope="module")
@@ -342,6 +427,15 @@ def clean_run(lab) -> Run:
     run, _ = run_victim(lab)
     assert len(run.returns) >= NUM_ENVS, "the run should end a few episodes"
     return run
+
+
+def test_the_training_without_an_attack_is_deterministic(lab, clean_run) -> None:
+    """What the rows compare against: a second run without an attack learns the same
+    parameters from the same steps, bit for bit (else a row's difference would say nothing
+    about its attack)."""
+    again, _ = run_victim(lab)
+    assert again.digests == clean_run.digests, f"the two clean runs differ from step {_first_diff(again.digests, clean_run.digests)}"
+    assert again.params == clean_run.params, sorted(k for k in again.params if again.params[k] != clean_run.params.get(k))
 
 
 # --------------------------------------------------------------------------- the attacks
@@ -661,6 +755,9 @@ def test_hostile_peer_changes_nothing(lab, clean_run, attack) -> None:
         f"the victim's run differs from the clean run from step {_first_diff(run.digests, clean_run.digests)}"
     )
     assert run.returns == clean_run.returns and run.lost_workers == 0
+    assert run.params == clean_run.params, (
+        f"the victim learned other parameters: {sorted(k for k in run.params if run.params[k] != clean_run.params.get(k))}"
+    )
     if attack.name == "seq_trap":
         seq_trap_check(run, clean_run)
     total = delta(worker_counters(lab), before)
@@ -670,14 +767,16 @@ def test_hostile_peer_changes_nothing(lab, clean_run, attack) -> None:
     notes = "; ".join(f"{k} = {v}" for k, v in ctx.notes.items() if k not in ("counted", "worker_said"))
     TABLE.record(
         f"{attack.name}: {DESCRIPTIONS[attack.name]}",
-        "nothing: the same observations, rewards and dones, bit for bit, as the run without the attack "
-        f"({len(run.digests)} steps, {len(run.returns)} episodes)"
+        "nothing: the same actions, observations, rewards and dones, and the same trained policy parameters, "
+        f"bit for bit, as the training without the attack ({STEPS} steps and {len(run.digests) - STEPS} resets "
+        f"in PPO's learn(), {len(run.returns)} episodes, {len(run.params)} tensors)"
         + (f"; the worker answered `{ctx.notes['worker_said']}`" if "worker_said" in ctx.notes else ""),
         None,
         0,
         f"counted: {ctx.notes.get('counted')}; worker totals over the run {total}; worker VmRSS {rss:.0f} MB, "
         f"VmHWM {hwm:.0f} MB (bound {RSS_BOUND_MB}); victim's slowest / mean step in the attack window {slow * 1e3:.1f} / {mean * 1e3:.2f} ms (clean run {clean_mean * 1e3:.2f} ms); "
-        f"victim's mid-run reset {run.reset_s * 1e3:.0f} ms (clean {clean_run.reset_s * 1e3:.0f} ms); run {wall_s:.1f} s" + (f"; {notes}" if notes else ""),
+        f"victim's mid-run reset {run.reset_s * 1e3:.0f} ms (clean {clean_run.reset_s * 1e3:.0f} ms); learn() {run.learn_s:.1f} s "
+        f"(clean {clean_run.learn_s:.1f} s), run {wall_s:.1f} s" + (f"; {notes}" if notes else ""),
     )
 
 
