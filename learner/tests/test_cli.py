@@ -12,26 +12,28 @@ from lookout.commands import cli
 from lookout.commands.options import arguments
 
 ZENOH = {"--namespace", "--connect", "--config"}
+#: The commands that open sessions on workers also take the learner id they do it under.
+LEARNER = {*ZENOH, "--learner-id"}
 
 #: Every flag of every command (positionals by name).
 FLAGS = {
     ("train",): {
         "--env", "--steps", "--envs", "--seed", "--preset", "--algo", "--hyperparams", "--profile", "--env-overrides", "--local-workers", "--device",
-        "--runs-dir", "--run-name", "--resume", "--checkpoint-every", "--no-progress", "--step-timeout-s", *ZENOH,
+        "--runs-dir", "--run-name", "--resume", "--checkpoint-every", "--no-progress", "--step-timeout-s", *LEARNER,
     },
     ("export",): {"run", "--out", "--samples", "--atol", "--value-rtol"},
     ("eval",): {
         "--model", "--baseline", "--env", "--episodes", "--seed", "--profile", "--game-log", "--out", "--json",
-        "--paired", "--paired-out", "--resamples", "--bootstrap-seed", "--local-workers", "--device", *ZENOH,
+        "--paired", "--paired-out", "--resamples", "--bootstrap-seed", "--local-workers", "--device", *LEARNER,
     },
-    ("experiment",): {"grid", "--out", "--only", "--local-workers", "--device", "--no-progress", "--profile", *ZENOH},
+    ("experiment",): {"grid", "--out", "--only", "--local-workers", "--device", "--no-progress", "--profile", *LEARNER},
     ("bench",): {
         "--envs", "--workers", "--seconds", "--warmup-s", "--out", "--ppo-iterations", "--env", "--seed", "--device",
-        "--no-rust-sim", "--no-netns", *ZENOH,
+        "--no-rust-sim", "--no-netns", *LEARNER,
     },
     ("report",): {
         "inputs", "--out", "--seed", "--profile", "--no-episode", "--episode-run", "--episode-s", "--strip-frames",
-        "--gif-every", "--resamples", "--bootstrap-seed", *ZENOH,
+        "--gif-every", "--resamples", "--bootstrap-seed", *LEARNER,
     },
     ("status",): {"--watch", "--json", "--timeout-s", "--wait-s", *ZENOH},
     ("workers", "list"): {"--wait-s", *ZENOH},
@@ -68,6 +70,8 @@ def test_the_defaults_are_the_documented_ones() -> None:
     assert (train.env, train.steps, train.envs, train.seed, train.preset, train.profile) == ("pattern_base", 5_000_000, None, 0, "thesis", "game")
     assert (train.local_workers, train.device, train.runs_dir, train.checkpoint_every, train.progress) == (1, "auto", Path("runs"), 250_000, True)
     assert (train.namespace, train.connect, train.zenoh_config, train.step_timeout_s) == ("default", [], None, 5.0)
+    # No learner id: each env picks its own <host>-<pid>-<random>.
+    assert [parsed(*words).learner_id for words in (("train",), ("eval",), ("experiment", "g.toml"), ("bench",), ("report", "r"))] == [None] * 5
     export = parsed("export", "run1")
     assert (export.run, export.out, export.samples, export.atol) == (Path("run1"), Path("policy.onnx"), 256, 1e-5)
     evaluate = parsed("eval")
@@ -98,3 +102,67 @@ def test_flags_read_their_values(tmp_path: Path) -> None:
     assert parsed("report", "a", "b", "--no-episode").episode is False
     with pytest.raises(SystemExit):
         parsed("eval", "--baseline", "nobody")
+
+
+def test_the_learner_id_is_one_key_segment(capsys) -> None:
+    assert parsed("train", "--learner-id", "alice.lab-1_x").learner_id == "alice.lab-1_x"
+    assert parsed("eval", "--learner-id", "alice").learner_id == "alice"
+    for bad in ("a/b", "a*", "", "al ice", "é"):
+        with pytest.raises(SystemExit):
+            parsed("train", "--learner-id", bad)
+        assert "argument --learner-id: " in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        parsed("status", "--learner-id", "alice")  # looks only: it opens no session
+
+
+class Opened(Exception):
+    """Raised by the stand-ins below in place of opening an env or a transport."""
+
+
+def test_the_learner_id_reaches_every_env_and_transport_the_commands_open(monkeypatch, tmp_path: Path) -> None:
+    """``--learner-id`` is the id of the ``ZenohVecEnv`` of ``train`` and of ``eval --model``,
+    of the ``Transport`` of ``eval --baseline``, and of both steps of an ``experiment`` cell;
+    the look for workers before (``workers_or_local``) declares no learner token."""
+    from lookout.client import local_workers, transport, vec_env
+    from lookout.commands import evaluate, experiment, train
+
+    seen: list[tuple[str, object]] = []
+
+    def env(*args, **kwargs):
+        seen.append(("env", kwargs.get("learner_id")))
+        raise Opened
+
+    def learner_transport(namespace, learner_id, config, announce=True, **kwargs):
+        seen.append(("transport" if announce else "probe", learner_id))
+        raise Opened
+
+    monkeypatch.setattr(train, "open_vec_env", env)
+    monkeypatch.setattr(vec_env, "ZenohVecEnv", env)
+    monkeypatch.setattr(transport, "Transport", learner_transport)
+    base = ["--learner-id", "alice", "--connect", "tcp/127.0.0.1:9", "--namespace", "lab"]
+    with pytest.raises(Opened):
+        train.train(parsed("train", "--runs-dir", str(tmp_path / "runs"), *base))
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "model.zip").write_bytes(b"")
+    (tmp_path / "run" / "run.json").write_text('{"args": {"env": "pattern_base", "profile": "game"}}')
+    with pytest.raises(Opened):
+        evaluate.evaluate(evaluate.EvalArgs(model=tmp_path / "run", learner_id="alice", connect=["tcp/127.0.0.1:9"]))
+    with pytest.raises(Opened):
+        evaluate.evaluate(evaluate.EvalArgs(baseline="random", learner_id="alice", connect=["tcp/127.0.0.1:9"]))
+    assert seen == [("env", "alice"), ("env", "alice"), ("transport", "alice")]
+
+    cell_args: list[object] = []
+    monkeypatch.setattr(train, "train", cell_args.append)
+    monkeypatch.setattr(evaluate, "evaluate", lambda a: cell_args.append(a) or {"policy": {}, "games": []})
+    monkeypatch.setattr(evaluate, "write_result", lambda *a: None)
+    monkeypatch.setattr(evaluate, "result_path", lambda *a: None)
+    grid = tmp_path / "g.toml"
+    grid.write_text('name = "g"\nsteps = 64\nseeds = [0]\neval_episodes = 1\n[[config]]\nname = "c"\nenv = "pattern_base"\n')
+    experiment.run_grid(parsed("experiment", str(grid), "--out", str(tmp_path / "grids"), *base))
+    assert [type(a).__name__ for a in cell_args] == ["TrainArgs", "EvalArgs"]
+    assert [a.learner_id for a in cell_args] == ["alice", "alice"]
+
+    seen.clear()
+    with pytest.raises(Opened):
+        local_workers.workers_or_local("lab", [], None, 1)
+    assert [kind for kind, _ in seen] == ["probe"]

@@ -18,6 +18,10 @@ and queryables get nothing, the worker counts no forged step (the same step sent
 victim's own login is counted), and the router logs each refusal. What the ACL cannot stop,
 because it sees keys and not payloads, is asserted too: mallory's control request naming
 the victim's session reaches ``w0``, which refuses it for want of the capability.
+
+The commands take the same login: ``lookout train --learner-id victim --config <victim's
+config>`` trains a few hundred PPO steps through the router, and ``lookout eval`` evaluates
+that run and a baseline the same way.
 """
 
 from __future__ import annotations
@@ -385,3 +389,51 @@ def test_the_learner_finds_w0_by_its_own_info_key_and_trains(lab: Lab, clean_run
     finally:
         env.close()
     assert f"is unauthorized to Reply (ingress) on {keyexpr.worker_infos(lab.namespace)}" in lab.router.log()
+
+
+def test_lookout_train_and_eval_with_the_learner_id_of_their_login(lab: Lab, tmp_path: Path, capsys) -> None:
+    """``lookout train --learner-id victim --config <victim's client config>`` (as ``lookout
+    acl`` prints it) trains through the router: 256 PPO steps on w0 under learner id
+    ``victim``, none of them refused by the router (its log) or by w0 (nothing forged); then
+    ``lookout eval`` of that run and of a baseline with the same id and login. Without
+    ``--learner-id`` the command would pick ``<host>-<pid>-<random>``, whose steps the router
+    drops (``docs/operations.md``)."""
+    import torch
+
+    hyperparams = tmp_path / "ppo.yml"
+    hyperparams.write_text("default:\n  n_envs: 2\n  policy: MlpPolicy\n  n_steps: 64\n  batch_size: 64\n  n_epochs: 2\n")
+    overrides = tmp_path / "env.toml"
+    overrides.write_text(f"episode_steps = {EPISODE_STEPS}\n")
+    login = ["--namespace", lab.namespace, "--config", str(lab.config(VICTIM)), "--learner-id", VICTIM, "--local-workers", "0"]
+    observer = lab.session(VICTIM)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        before, marks = worker_info(observer, lab.namespace), (len(lab.worker.log()), len(lab.router.log()))
+        assert cli.main([
+            "train", "--env", PRESET, "--steps", "256", "--seed", str(SEED), "--hyperparams", str(hyperparams),
+            "--env-overrides", str(overrides), "--device", "cpu", "--runs-dir", str(tmp_path / "runs"), "--run-name", "acl",
+            "--no-progress", *login,
+        ]) == 0
+        trained = worker_info(observer, lab.namespace)
+        capsys.readouterr()
+        assert cli.main([
+            "eval", "--model", str(tmp_path / "runs" / "acl"), "--baseline", "random", "--episodes", "2", "--json",
+            "--out", str(tmp_path / "eval"), *login,
+        ]) == 0
+        results = json.loads(capsys.readouterr().out)
+    finally:
+        torch.set_num_threads(threads)
+        observer.close()
+    record = json.loads((tmp_path / "runs" / "acl" / "run.json").read_text())
+    assert (record["status"], record["num_timesteps"], record["args"]["learner_id"]) == ("done", 256, VICTIM)
+    assert trained.forged_messages == before.forged_messages
+    worker_log, router_log = lab.worker.log()[marks[0]:], lab.router.log()[marks[1]:]
+    assert f"session opened learner={VICTIM} session=1 envs=2" in worker_log
+    assert f"session closed learner={VICTIM} session=1" in worker_log
+    # The step keys of every session of the victim's on w0: lookout/<ns>/worker/w0/session/victim/
+    actions = keyexpr.step_actions(lab.namespace, WORKER, VICTIM, SESSION).rsplit("/", 2)[0] + "/"
+    denied = [line for line in router_log.splitlines() if f"is unauthorized to Put (ingress) on {actions}" in line]
+    allowed = [line for line in router_log.splitlines() if f"is authorized to Put (ingress) on {actions}" in line]
+    assert denied == [] and allowed, denied[:3]
+    assert [(r["policy"]["kind"], r["episodes"]) for r in results] == [("model", 2), ("baseline", 2)]

@@ -177,13 +177,15 @@ def workers_or_local(namespace: str, connect: list[str], zenoh_config: str | Non
     """Makes sure workers answer in ``namespace``: when none does within ``wait_s`` (and no
     ``connect`` endpoints are given, and ``count`` > 0), starts ``count`` local ones for a whole
     command (a grid, several evaluations). Returns ``(LocalWorkers or None, endpoints to
-    connect to)``; the caller stops the workers."""
+    connect to)``; the caller stops the workers. It only looks (no learner token), so the
+    command's own learner, opened next under a ``--learner-id`` perhaps, is the only one of
+    that id any worker sees."""
     from lookout.client.transport import Transport, make_config
     from lookout.client.vec_env import default_learner_id
 
     if connect or count <= 0:
         return None, connect
-    transport = Transport(namespace, default_learner_id(), make_config(zenoh_config, None))
+    transport = Transport(namespace, default_learner_id(), make_config(zenoh_config, None), announce=False)
     try:
         deadline = time.monotonic() + wait_s
         found = bool(transport.worker_tokens(0.5))

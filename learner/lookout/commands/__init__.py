@@ -3,7 +3,9 @@
 - :mod:`lookout.commands.cli`: the ``lookout`` entry point, put together from the commands;
 - :mod:`lookout.commands.options`: how a command declares its arguments (a dataclass whose
   fields are its flags) and :class:`~lookout.commands.options.ZenohOptions`, the
-  ``--namespace``/``--connect``/``--config`` every command that reaches workers takes;
+  ``--namespace``/``--connect``/``--config`` every command that reaches workers takes
+  (:class:`~lookout.commands.options.LearnerOptions` adds ``--learner-id`` for those that
+  open sessions on them);
 - one module per command: :mod:`~lookout.commands.train` (with the PPO presets of
   :mod:`~lookout.commands.ppo_presets` and the ``--algo`` table of
   :mod:`~lookout.commands.algos`, whose shipped hyperparameters live in :mod:`lookout.zoo`),

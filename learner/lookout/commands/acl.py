@@ -19,7 +19,8 @@ link at the router; everything else is denied (``default_permission: "deny"``).
   kept, new ones random; mode 0600;
 - ``DIR/worker-<wid>.json5`` and ``DIR/learner-<lid>.json5``: client configs that log in to
   the router with that credential (mode 0600), for ``lookout-worker --id <wid> --config ...``
-  and ``ZenohVecEnv(learner_id="<lid>", zenoh_config=...)``.
+  and ``lookout train --learner-id <lid> --config ...`` (``eval``, ``experiment``, ``bench``
+  and ``report`` too) or ``ZenohVecEnv(learner_id="<lid>", zenoh_config=...)``.
 
 ``--no-credentials`` writes the router config only. ``--tls-key``/``--tls-cert`` (the
 router's) and ``--tls-ca`` (what the clients check it with) add TLS, the default endpoint then
@@ -316,7 +317,11 @@ def run(args: AclArgs) -> int:
         for spec in args.learner:
             lid = spec.partition("=")[0]
             cfg = out / f"learner-{lid}.json5"
-            print(f"learner:  ZenohVecEnv(..., namespace={ns!r}, learner_id={lid!r}, zenoh_config={str(cfg)!r})", file=sys.stderr)
+            print(f"learner:  lookout train --namespace {ns} --learner-id {lid} --config {cfg} ...   (also eval, experiment, "
+                  "bench, report)", file=sys.stderr)
+            print(f"          ZenohVecEnv(..., namespace={ns!r}, learner_id={lid!r}, zenoh_config={str(cfg)!r})", file=sys.stderr)
+        if args.learner:
+            print("          one process per learner id at a time; lookout status needs no --learner-id", file=sys.stderr)
     return 0
 
 

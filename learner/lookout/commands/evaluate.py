@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from lookout.client.sim_presets import BASELINES, DEFAULT_PROFILE, PROFILE_CHOICES, canonical_profile
-from lookout.commands.options import Command, ZenohOptions, option
+from lookout.commands.options import Command, LearnerOptions, option
 from lookout.commands.paired import BOOTSTRAP_SEED, GAME_FIELDS, RESAMPLES
 from lookout.wire.messages import METRIC_FIELDS
 
@@ -65,7 +65,7 @@ class EvaluationError(RuntimeError):
 
 
 @dataclass
-class EvalArgs(ZenohOptions):
+class EvalArgs(LearnerOptions):
     """Arguments of one policy's evaluation: ``model`` (a run folder or a ``.zip``) or
     ``baseline`` (one of :data:`BASELINES`)."""
 
@@ -88,7 +88,7 @@ class EvalArgs(ZenohOptions):
 
 
 @dataclass
-class EvalCommandArgs(ZenohOptions):
+class EvalCommandArgs(LearnerOptions):
     """Arguments of ``lookout eval``: any number of models and baselines, each evaluated with
     its :class:`EvalArgs`, one table at the end."""
 
@@ -282,7 +282,10 @@ def evaluate_model(args: EvalArgs) -> dict:
     workers, namespace, connect = evaluation_workers(args)
     kwargs.update(namespace=namespace, connect=connect or None, multicast=False if workers else None)
     try:
-        venv = ZenohVecEnv(args.episodes, zenoh_config=args.zenoh_config, discover_timeout_s=args.discover_timeout_s, **kwargs)
+        venv = ZenohVecEnv(
+            args.episodes, zenoh_config=args.zenoh_config, discover_timeout_s=args.discover_timeout_s,
+            learner_id=args.learner_id, **kwargs,
+        )
         try:
             model = algo(run_args.get("algo") or "ppo").load_class().load(zip_path, device=args.device)
             games, coverage = play_first_episodes(venv, model)
@@ -368,7 +371,8 @@ class BaselineGames:
         from lookout.client.vec_env import default_learner_id
         from lookout.wire.errors import NoWorkersFound
 
-        transport = Transport(self.namespace, default_learner_id(), make_config(self.args.zenoh_config, self.connect or None))
+        lid = self.args.learner_id or default_learner_id()
+        transport = Transport(self.namespace, lid, make_config(self.args.zenoh_config, self.connect or None))
         try:
             workers = self._workers(transport)
             if not workers:
@@ -509,7 +513,7 @@ def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespa
         eval_args = EvalArgs(
             model=value if kind == "model" else None, baseline=value if kind == "baseline" else None,
             env=args.env, episodes=args.episodes, seed=args.seed, profile=args.profile, game_logs=args.game_log,
-            namespace=namespace, connect=connect, zenoh_config=args.zenoh_config,
+            namespace=namespace, connect=connect, zenoh_config=args.zenoh_config, learner_id=args.learner_id,
             local_workers=args.local_workers, device=args.device,
         )
         try:

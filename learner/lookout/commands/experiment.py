@@ -38,7 +38,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from lookout.client.sim_presets import PROFILE_CHOICES, canonical_profile
-from lookout.commands.options import Command, ZenohOptions, option
+from lookout.commands.options import Command, LearnerOptions, option
 
 log = logging.getLogger(__name__)
 
@@ -208,7 +208,7 @@ def evaluated(run_dir: Path, grid: Grid) -> bool:
 
 # ----------------------------------------------------------------------------- running
 @dataclass
-class ExperimentArgs(ZenohOptions):
+class ExperimentArgs(LearnerOptions):
     """Arguments of ``lookout experiment``."""
 
     grid: Path = option(help="grid file (TOML) or a shipped grid: thesis, cnn, network, results, recipe", positional=True)
@@ -234,7 +234,7 @@ def train_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> N
     train(TrainArgs(
         env=cell.env, steps=steps, envs=grid.envs, seed=cell.seed, preset=cell.ppo, net_arch=cell.net_arch,
         profile=grid.profile, env_overrides=cell.env_overrides, namespace=args.namespace, connect=args.connect,
-        zenoh_config=args.zenoh_config, local_workers=args.local_workers, device=args.device,
+        zenoh_config=args.zenoh_config, learner_id=args.learner_id, local_workers=args.local_workers, device=args.device,
         runs_dir=run_dir.parent, run_name=run_dir.name, resume=resume, checkpoint_every=grid.checkpoint_every,
         progress=args.progress,
     ))
@@ -245,7 +245,7 @@ def evaluate_cell(grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
 
     result = evaluate(EvalArgs(
         model=run_dir, episodes=grid.eval_episodes, seed=grid.eval_seed, profile=grid.profile,
-        namespace=args.namespace, connect=args.connect, zenoh_config=args.zenoh_config,
+        namespace=args.namespace, connect=args.connect, zenoh_config=args.zenoh_config, learner_id=args.learner_id,
         local_workers=args.local_workers,
     ))
     write_result(result, result_path(result, None))

@@ -7,6 +7,8 @@ fields of its own dataclass, and its parser is built from them.
   Python callers only.
 - :class:`ZenohOptions`: ``--namespace``, ``--connect`` and ``--config``, where the workers
   are; the arguments of every command that reaches workers extend it.
+  :class:`LearnerOptions` adds ``--learner-id``, the id under which a command that holds
+  sessions on workers (``train``, ``eval``, ``experiment``, ``bench``, ``report``) opens them.
 - :class:`Command`: a command's name, help, arguments dataclass and run function;
   :func:`add_command` adds its parser, :func:`arguments` turns what the parser read back
   into the dataclass.
@@ -16,7 +18,7 @@ False is ``--<name>`` (``store_true``), one defaulting to True is ``--no-<name>`
 (``store_false``); ``list[T]`` is repeatable (``append`` of ``T``) unless the option gives its
 own ``type`` (which then reads the whole list from one argument); ``T | None`` reads a ``T``;
 ``positional=True`` makes it a positional argument named after the field. The flags of
-:class:`ZenohOptions` come after a command's own.
+:class:`ZenohOptions` (and :class:`LearnerOptions`) come after a command's own.
 """
 
 from __future__ import annotations
@@ -66,6 +68,15 @@ def file_text(path: str) -> str:
     return Path(path).read_text()
 
 
+def key_segment(text: str) -> str:
+    """``text`` if it is one key segment (``[A-Za-z0-9_.-]+``, as a learner or worker id must
+    be), else an ``argparse`` error naming the first bad character."""
+    try:
+        return keyexpr.validate_segment(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 # --------------------------------------------------------------------------- shared options
 @dataclass(kw_only=True)
 class ZenohOptions:
@@ -79,6 +90,24 @@ class ZenohOptions:
     """Zenoh endpoints to connect to (a router or workers on other hosts)."""
     zenoh_config: str | None = option(None, "Zenoh config file (JSON5)", flag="--config")
     """A Zenoh JSON5 config file (TLS, user/password, ...)."""
+
+
+@dataclass(kw_only=True)
+class LearnerOptions(ZenohOptions):
+    """:class:`ZenohOptions` of a command that is a learner (opens sessions on workers), and
+    the learner id it opens them under."""
+
+    learner_id: str | None = option(
+        None,
+        "learner id of this command's sessions and liveliness token, a key segment [A-Za-z0-9_.-]; with the "
+        "per-identity access control of `lookout acl`, the id its --config logs in as (default: a new "
+        "<host>-<pid>-<random> for each env the command opens)",
+        type=key_segment,
+        metavar="ID",
+    )
+    """The learner id of every ``ZenohVecEnv`` and learner ``Transport`` the command opens
+    (one after the other, never two at once); ``None``: each its own
+    :func:`lookout.client.vec_env.default_learner_id`."""
 
 
 # --------------------------------------------------------------------------- parsers
@@ -95,8 +124,9 @@ class Command:
 
 
 def _options(cls: type) -> list[tuple[dataclasses.Field, dict[str, Any]]]:
-    """The option fields of ``cls``: its own first, then those of :class:`ZenohOptions`."""
-    shared = {f.name for f in dataclasses.fields(ZenohOptions)}
+    """The option fields of ``cls``: its own first, then those of :class:`LearnerOptions`
+    (which holds those of :class:`ZenohOptions`)."""
+    shared = {f.name for f in dataclasses.fields(LearnerOptions)}
     found = [(f, f.metadata[_OPTION]) for f in dataclasses.fields(cls) if _OPTION in f.metadata]
     return sorted(found, key=lambda item: item[0].name in shared)
 

@@ -24,7 +24,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 from lookout.client.local_workers import open_vec_env
 from lookout.client.sim_presets import DEFAULT_PROFILE, PROFILE_CHOICES, gym_id
 from lookout.commands.algos import ALGOS, AlgoError, Hyperparams, algo, algo_of_record, hyperparams
-from lookout.commands.options import Command, ZenohOptions, count, file_text, option
+from lookout.commands.options import Command, LearnerOptions, count, file_text, option
 from lookout.commands.ppo_presets import PpoPreset
 from lookout.commands.ppo_presets import preset as ppo_preset
 
@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 
 
 @dataclass
-class TrainArgs(ZenohOptions):
+class TrainArgs(LearnerOptions):
     """Arguments of ``lookout train``."""
 
     env: str = option("pattern_base", "simulation preset, e.g. pattern_base, position_demo")
@@ -237,6 +237,7 @@ def train(args: TrainArgs) -> Path:
         env_overrides=args.env_overrides,
         profile=args.profile,
         discover_timeout_s=args.discover_timeout_s,
+        learner_id=args.learner_id,
     )
     try:
         model = build_model(args, venv, run_dir, hp)

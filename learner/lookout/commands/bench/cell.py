@@ -116,10 +116,12 @@ def zenoh_sweep(
     seed: int,
     zenoh_config=None,
     multicast: bool | None = False,
+    learner_id: str | None = None,
 ) -> list[dict]:
     """One cell per entry of ``envs_per_worker``: a ``ZenohVecEnv`` of ``n x workers`` envs on
     the workers at ``connect`` (``workers=None``: on however many answer). Each cell records
-    the worker count and how many envs each worker hosted (``placement``)."""
+    the worker count and how many envs each worker hosted (``placement``). ``learner_id``:
+    the id of every cell's env (one after the other; default a new one each)."""
     from lookout.client.vec_env import ZenohVecEnv
 
     found = wait_for_workers(namespace, connect, workers, zenoh_config, multicast)
@@ -127,7 +129,7 @@ def zenoh_sweep(
     for n in envs_per_worker:
         venv = ZenohVecEnv(
             n * found, env, seed=seed, namespace=namespace, connect=connect, zenoh_config=zenoh_config,
-            multicast=multicast, rebalance=False,
+            multicast=multicast, rebalance=False, learner_id=learner_id,
         )
         try:
             cell = measure(backend, venv, seconds, warmup_s, seed)

@@ -57,7 +57,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 
 from lookout.commands.bench.cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS, load1, measure, zenoh_sweep
 from lookout.commands.bench.results import markdown, plot, ratios, targets
-from lookout.commands.options import Command, ZenohOptions, comma_counts, option
+from lookout.commands.options import Command, LearnerOptions, comma_counts, option
 
 log = logging.getLogger(__name__)
 
@@ -67,7 +67,7 @@ PPO_SPLIT = "PPO split"
 
 
 @dataclass
-class BenchArgs(ZenohOptions):
+class BenchArgs(LearnerOptions):
     """Arguments of ``lookout bench``; with ``connect``, the ``ZenohVecEnv`` cells run on the
     workers there instead of on local ones (and ``zenoh_config`` is the learner's config)."""
 
@@ -172,7 +172,7 @@ def ppo_split(args: BenchArgs, zenoh_kwargs: dict) -> dict:
     from lookout.commands.train import TimingCallback
 
     ppo = preset("thesis")
-    venv = StepTimer(ZenohVecEnv(ppo.num_envs, args.env, seed=args.seed, **zenoh_kwargs))
+    venv = StepTimer(ZenohVecEnv(ppo.num_envs, args.env, seed=args.seed, learner_id=args.learner_id, **zenoh_kwargs))
     try:
         model = PPO("MlpPolicy", venv, seed=args.seed, device=args.device, verbose=0, **ppo.ppo_kwargs())
         timing = TimingCallback()
@@ -246,7 +246,7 @@ def log_cell(c: dict) -> None:
 def loopback_cells(args: BenchArgs, binary: Path | None) -> tuple[list[dict], str]:
     """``ZenohVecEnv`` over the ``connect`` workers, or over 1, 2, ... fresh local workers
     (``args.workers``) with a slot for every env; returns the cells and where they ran."""
-    sweep = {"env": args.env, "seconds": args.seconds, "warmup_s": args.warmup_s, "seed": args.seed}
+    sweep = {"env": args.env, "seconds": args.seconds, "warmup_s": args.warmup_s, "seed": args.seed, "learner_id": args.learner_id}
     if args.connect:
         cells = zenoh_sweep(
             ZENOH, namespace=args.namespace, connect=args.connect, workers=None, envs_per_worker=args.envs,

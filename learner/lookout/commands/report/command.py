@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from lookout.client.sim_presets import PROFILE_CHOICES
-from lookout.commands.options import Command, ZenohOptions, option
+from lookout.commands.options import Command, LearnerOptions, option
 from lookout.commands.paired import BOOTSTRAP_SEED, RESAMPLES
 from lookout.commands.report.data import Report
 from lookout.wire import keyexpr
@@ -49,7 +49,7 @@ def progress(message: str) -> None:
 
 
 @dataclass(kw_only=True)
-class ReportArgs(ZenohOptions):
+class ReportArgs(LearnerOptions):
     """Arguments of ``lookout report``."""
 
     inputs: list[Path] = option(help="run folders, eval JSON files, or folders holding either", positional=True, nargs="+")
@@ -207,6 +207,7 @@ def draw_episode(report: Report, args: ReportArgs) -> None:
         namespace=args.namespace or (keyexpr.DEFAULT_NAMESPACE if args.connect or args.zenoh_config else None),
         connect=args.connect,
         zenoh_config=args.zenoh_config,
+        learner_id=args.learner_id,
     )
     try:
         record = read_run_record(run_dir)

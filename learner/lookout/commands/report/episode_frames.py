@@ -33,6 +33,8 @@ class EpisodeSettings:
     """Zenoh endpoints of the workers."""
     zenoh_config: str | None = None
     """A Zenoh JSON5 config file."""
+    learner_id: str | None = None
+    """The episode env's learner id (None: a new random one)."""
 
 
 @dataclass
@@ -57,6 +59,7 @@ def episode_env(run_args: dict, settings: EpisodeSettings) -> Iterator:
         "seed": settings.seed,
         "profile": run_args.get("profile", "default"),
         "env_overrides": run_args.get("env_overrides"),
+        "learner_id": settings.learner_id,
     }
     if settings.namespace is None:
         workers = LocalWorkers(count=1, namespace=f"report-{uuid.uuid4().hex[:10]}").start()
