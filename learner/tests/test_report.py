@@ -168,6 +168,23 @@ def test_runs_that_differ_in_network_size_are_two_configurations(tmp_path):
     assert [(c.label, len(c.runs)) for c in configs] == [("pattern_base (net 64-64)", 2), ("pattern_base (net 255-255)", 1)]
 
 
+def test_runs_with_another_reward_are_another_configuration_named_by_their_grid_config(tmp_path):
+    for seed in (0, 1):
+        thesis = write_run(tmp_path / "thesis_reward", "absolute_history", seed)
+        thesis.rename(thesis.with_name(f"absolute_history__seed{seed}"))
+        confidence = write_run(tmp_path / "confidence_reward", "absolute_history", seed)
+        record = json.loads((confidence / "run.json").read_text())
+        record["args"]["env_overrides"] = "[reward]\nball_confidence = 1.0\n"
+        write_json(confidence / "run.json", record)
+        confidence.rename(confidence.with_name(f"absolute_history_confidence__seed{seed}"))
+    configs = configurations(collect([tmp_path / "thesis_reward", tmp_path / "confidence_reward"]).runs)
+    assert [(c.label, len(c.runs)) for c in configs] == [
+        ("absolute_history", 2),
+        ("absolute_history_confidence", 2),
+    ]
+    assert configs[1].env_overrides == "[reward]\nball_confidence = 1.0"
+
+
 def test_learning_curve_is_the_mean_over_seeds_with_a_min_max_band(tmp_path):
     first = write_run(tmp_path, "pattern_base", 0)
     second = write_run(tmp_path, "pattern_base", 1, curve_offset=4.0)

@@ -39,6 +39,8 @@ class Configuration:
     profile: str
     net_arch: str
     runs: list[Run]
+    #: The simulation overrides its runs trained with (``Run.env_overrides``).
+    env_overrides: str = ""
 
     def over_seeds(self, metric: str) -> dict:
         """Mean and std over the runs of each run's eval mean (figure 5.2)."""
@@ -78,18 +80,23 @@ def games_mean_std(evals: list[Eval], metric: str) -> dict:
 
 
 def configurations(runs: list[Run]) -> list[Configuration]:
-    """Runs grouped by (preset, PPO preset, profile, network), in order of first appearance;
-    labelled by the preset and whichever of the others differ between the groups."""
-    keys = [(run.preset, run.ppo_preset, run.profile, run.net_arch) for run in runs]
+    """Runs grouped by (preset, PPO preset, profile, network, simulation overrides), in order of
+    first appearance; labelled by the preset and whichever of the others differ between the
+    groups (when the overrides differ, by the config name of the group's first run instead of
+    the preset: a grid's cells are ``<config>__seed<n>``)."""
+    keys = [(run.preset, run.ppo_preset, run.profile, run.net_arch, run.env_overrides) for run in runs]
     varying = [i for i in (1, 2, 3) if len({key[i] for key in keys}) > 1]
+    overrides_vary = len({key[4] for key in keys}) > 1
     groups: dict[tuple, list[Run]] = {}
     for key, run in zip(keys, runs):
         groups.setdefault(key, []).append(run)
     result = []
     for key, members in groups.items():
+        members = sorted(members, key=lambda r: (r.seed is None, r.seed, r.name))
         parts = [f"net {key[i]}" if i == 3 else key[i] for i in varying]
-        label = key[0] + (f" ({', '.join(parts)})" if parts else "")
-        result.append(Configuration(label, *key, sorted(members, key=lambda r: (r.seed is None, r.seed, r.name))))
+        name = members[0].config_name if overrides_vary else key[0]
+        label = name + (f" ({', '.join(parts)})" if parts else "")
+        result.append(Configuration(label, *key[:4], members, env_overrides=key[4]))
     return result
 
 

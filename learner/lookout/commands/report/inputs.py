@@ -14,6 +14,7 @@ Nothing here raises on one bad input: each is recorded as :class:`Skipped` with 
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -85,6 +86,22 @@ class Run:
         """Hidden layer sizes of the policy, e.g. ``64-64`` (``?`` without a run record)."""
         sizes = self.record.get("ppo", {}).get("net_arch")
         return "-".join(str(size) for size in sizes) if sizes else "?"
+
+    @property
+    def env_overrides(self) -> str:
+        """The simulation overrides the run trained with (its record's TOML text, else the eval's
+        override table as JSON; ``""`` for none): another reward is another configuration."""
+        recorded = self.record.get("args", {}).get("env_overrides")
+        if recorded:
+            return recorded.strip()
+        played = self.eval.data.get("env_overrides")
+        return json.dumps(played, sort_keys=True) if played and not self.record else ""
+
+    @property
+    def config_name(self) -> str:
+        """The run folder's name without a ``__seed<n>`` suffix: the grid config's name for the
+        cells of ``lookout experiment``."""
+        return re.sub(r"__seed\d+$", "", self.name)
 
 
 @dataclass
