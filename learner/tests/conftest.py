@@ -41,6 +41,7 @@ from lookout_test_support import (  # noqa: E402  (after the sys.path entry abov
     has_daemon_mode,
     loopback_config,
     skip_reason,
+    stop_process,
     unique_namespace,
     worker_binary,
 )
@@ -106,12 +107,7 @@ class WorkerProcess:
         that it hears the SIGTERM."""
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGCONT)
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        stop_process(self.proc)
 
 
 @pytest.fixture

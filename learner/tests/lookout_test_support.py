@@ -33,6 +33,18 @@ def loopback_config(endpoints: list[str]) -> dict:
     return {"mode": "peer", "scouting": {"multicast": {"enabled": False}}, "connect": {"endpoints": endpoints}}
 
 
+def stop_process(proc: subprocess.Popen, timeout_s: float = 10.0) -> None:
+    """SIGTERM, then SIGKILL when ``proc`` has not exited within ``timeout_s``; waits for it."""
+    if proc.poll() is not None:
+        return
+    proc.terminate()
+    try:
+        proc.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
 def worker_binary() -> Path | None:
     """``$LOOKOUT_WORKER``, else ``target/release/lookout-worker``, else the debug build."""
     explicit = os.environ.get(WORKER_ENV_VAR)

@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 
 from lookout.client.vec_env import ZenohVecEnv
-from lookout_test_support import free_port, skip_reason, worker_binary
+from lookout_test_support import free_port, skip_reason, stop_process, worker_binary
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DOCS_ZENOH = REPO_ROOT / "docs" / "zenoh"
@@ -134,13 +134,7 @@ class SecureWorker:
             time.sleep(0.05)
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        stop_process(self.proc)
         self._log.close()
 
 

@@ -45,7 +45,7 @@ from lookout import ZenohVecEnv
 from lookout.commands import cli
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
-from lookout_test_support import free_port, skip_reason, unique_namespace, worker_binary
+from lookout_test_support import free_port, skip_reason, stop_process, unique_namespace, worker_binary
 
 pytestmark = pytest.mark.worker
 
@@ -89,13 +89,7 @@ class Daemon:
             time.sleep(0.05)
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        stop_process(self.proc)
         self._log.close()
 
 

@@ -58,7 +58,7 @@ from lookout.client.transport import make_config
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
 from lookout.wire.errors import Malformed
-from lookout_test_support import free_port, loopback_config, skip_reason, unique_namespace, worker_binary
+from lookout_test_support import free_port, loopback_config, skip_reason, stop_process, unique_namespace, worker_binary
 from tests.faults.fault_table import FaultTable, markdown
 
 pytestmark = pytest.mark.worker
@@ -133,13 +133,7 @@ class LoggedWorker:
         return rss, hwm
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        stop_process(self.proc)
         self._log.close()
 
 
