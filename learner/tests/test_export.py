@@ -1,4 +1,5 @@
-"""``lookout.commands.export``: parity with torch, the recorded metadata, Dict observations, refusals.
+"""``lookout.commands.export``: parity with torch, the recorded metadata, Dict observations, refusals,
+and the sampled policy (``action_mean`` and ``lookout.action_std`` against SB3's distribution).
 
 Checkpoints come from PPO models built on stand-in gymnasium envs with the spaces a worker's
 ``EnvSpec`` gives (no worker needed), saved with a ``run.json`` shaped as ``lookout train``
@@ -102,6 +103,9 @@ def test_export_matches_predict_and_records_the_metadata(vec_run: Path, tmp_path
     assert meta["lookout.protocol_version"] == str(codec.PROTOCOL_VERSION)
     assert meta["lookout.dt_s"] == "0.1"
     assert json.loads(meta["lookout.inputs"]) == ["obs"]
+    assert json.loads(meta["lookout.outputs"]) == [o.name for o in graph.graph.output] == ["action", "value", "action_mean"]
+    assert meta["lookout.export_format"] == "2"
+    assert json.loads(meta["lookout.action_std"]) == [1.0] * 4, "a fresh PPO's log_std is 0"
     assert graph.opset_import[0].version >= 17
     batch = graph.graph.input[0].type.tensor_type.shape.dim[0]
     assert batch.dim_param, "the batch dimension is dynamic"
@@ -119,6 +123,55 @@ def test_exported_actions_are_the_clipped_mean(vec_run: Path, tmp_path: Path) ->
     np.testing.assert_allclose(value, want_value, atol=1e-5, rtol=0)
     assert np.any(np.abs(action) == 1.0), "some means lie beyond the bounds and are clipped"
     assert np.all(np.abs(action) <= 1.0)
+
+
+def test_the_action_mean_and_std_are_sb3s_gaussian_and_sample_as_predict(tmp_path: Path) -> None:
+    """``action_mean`` is the unclipped mean of ``get_distribution``, ``lookout.action_std`` its
+    std, and ``clip(action_mean + action_std * eps)`` with torch's own noise ``eps`` is exactly
+    ``model.predict(obs, deterministic=False)``."""
+    import onnxruntime
+
+    run = make_run(tmp_path / "run", VEC, spec())
+    model = PPO.load(run / "model.zip", device="cpu")
+    with torch.no_grad():
+        model.policy.log_std.copy_(torch.tensor([-1.5, -0.5, 0.0, 0.4]))
+    model.save(run / "model.zip")
+    result = export(run, tmp_path / "policy.onnx")
+    assert result.max_abs_diff["action_mean"] <= 1e-5
+    std = np.asarray(json.loads(result.metadata["lookout.action_std"]), np.float32)
+    obs = random_observations(VEC, 128, seed=9)
+    action, _, mean = onnxruntime.InferenceSession(str(result.path)).run(None, {"obs": obs})
+    with torch.no_grad():
+        gaussian = model.policy.get_distribution(model.policy.obs_to_tensor(obs)[0]).distribution
+    np.testing.assert_allclose(mean, gaussian.mean.numpy(), atol=1e-5, rtol=0)
+    np.testing.assert_allclose(np.broadcast_to(std, mean.shape), gaussian.stddev.numpy(), atol=0, rtol=1e-6)
+    np.testing.assert_array_equal(action, np.clip(mean, -1.0, 1.0))
+    assert np.mean(np.abs(mean) > 1.0) > 0.1, "many means lie outside the box, so the unclipped mean matters"
+    torch.manual_seed(4)
+    sampled, _ = model.predict(obs, deterministic=False)
+    torch.manual_seed(4)
+    eps = torch.empty(mean.shape).normal_().numpy()
+    np.testing.assert_allclose(np.clip(mean + std * eps, -1.0, 1.0), sampled, atol=2e-5, rtol=0)
+    assert not np.allclose(sampled, action), "the samples are not the mean"
+
+
+def test_a_gsde_policy_exports_its_mean_and_no_std(tmp_path: Path) -> None:
+    env = SpacesOnly(VEC, spaces.Box(-1.0, 1.0, (4,), np.float32))
+    model = PPO("MlpPolicy", env, use_sde=True, n_steps=8, batch_size=8, seed=1, device="cpu")
+    result = export(_run_of(tmp_path, "ppo", model), tmp_path / "gsde.onnx", samples=64)
+    assert json.loads(result.metadata["lookout.action_std"]) is None
+    assert result.max_abs_diff["action_mean"] <= 1e-5 and result.max_abs_diff["action"] <= 1e-5
+
+
+def test_a_std_that_is_not_finite_is_refused_before_writing(tmp_path: Path) -> None:
+    run = make_run(tmp_path / "run", VEC, spec())
+    model = PPO.load(run / "model.zip", device="cpu")
+    with torch.no_grad():
+        model.policy.log_std[2] = float("nan")
+    model.save(run / "model.zip")
+    with pytest.raises(ExportError, match=r"action std exp\(log_std\) is \[1.0, 1.0, nan, 1.0\]"):
+        export(run, tmp_path / "policy.onnx")
+    assert not (tmp_path / "policy.onnx").exists()
 
 
 def test_dict_observations_export_with_both_inputs(tmp_path: Path) -> None:
@@ -225,6 +278,12 @@ def test_every_feed_forward_algorithm_exports(algo_name: str, tmp_path: Path) ->
     assert result.max_abs_diff["action"] <= 1e-5 and result.max_abs_diff["value_rel"] <= 1e-5
     assert result.metadata["lookout.algo"] == algo_name
     assert result.metadata["lookout.value_output"] == algo(algo_name).value_output
+    assert result.max_abs_diff["action_mean"] <= 1e-5
+    std = json.loads(result.metadata["lookout.action_std"])
+    if algo(algo_name).off_policy:
+        assert std is None, "no state-independent Gaussian: sampling is not offered"
+    else:
+        assert std == [1.0] * 4
 
 
 def test_a_recurrent_policy_is_refused_naming_its_state(tmp_path: Path) -> None:

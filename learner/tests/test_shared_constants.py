@@ -55,7 +55,7 @@ def tiny_spec(**extra) -> dict:
 
 def metadata_of(spec: dict) -> dict[str, str]:
     model = SimpleNamespace(action_space=spaces.Box(-1.0, 1.0, (2,)), num_timesteps=0)
-    return onnx_metadata(model, spec, ["obs"], Path("model.zip"), None)
+    return onnx_metadata(model, spec, ["obs"], Path("model.zip"), None, std=None)
 
 
 def test_the_onnx_metadata_has_the_shared_format_and_action_output() -> None:

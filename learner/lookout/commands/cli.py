@@ -1,7 +1,7 @@
 """The ``lookout`` command line.
 
 - ``lookout train``: PPO on the workers (starts local ones when none answer).
-- ``lookout export RUN --out policy.onnx``: the deterministic policy and value head as ONNX.
+- ``lookout export RUN --out policy.onnx``: the policy (clipped mean, unclipped mean, std when Gaussian) and value head as ONNX.
 - ``lookout eval --model RUN | --baseline NAME``: the thesis metrics on seeded games.
 - ``lookout experiment GRID.toml``: configurations x seeds, trained and evaluated, resumable.
 - ``lookout bench``: env-steps/s and step latency against SB3's vector envs, PPO time split.

@@ -1,11 +1,11 @@
 """``lookout export``: an SB3 checkpoint as one ONNX file that ``lookout-deploy`` runs in Rust.
 
-The exported graph is the deterministic policy and the value head, for the algorithm the run
-was trained with (``run.json``'s ``args.algo``, PPO when absent; see
-:mod:`lookout.commands.algos`): PPO, A2C, TRPO (the value is V(s)), SAC, TD3, TQC (the value is
-the critics' estimate of Q(s, pi(s))). RecurrentPPO is refused: its policy carries an LSTM state
-between steps, which the graph would take and return as extra inputs and outputs, and
-``lookout-deploy`` feeds observations only.
+The exported graph is the policy's action (its clipped mean and the unclipped mean) and the
+value head, for the algorithm the run was trained with (``run.json``'s ``args.algo``, PPO when
+absent; see :mod:`lookout.commands.algos`): PPO, A2C, TRPO (the value is V(s)), SAC, TD3, TQC
+(the value is the critics' estimate of Q(s, pi(s))). RecurrentPPO is refused: its policy carries
+an LSTM state between steps, which the graph would take and return as extra inputs and outputs,
+and ``lookout-deploy`` feeds observations only.
 
 | input | dtype | shape | when |
 |---|---|---|---|
@@ -16,25 +16,32 @@ between steps, which the graph would take and return as extra inputs and outputs
 |---|---|---|---|
 | ``action`` | float32 | ``(batch, action_dim)`` | ``clip(mean, action_low, action_high)`` |
 | ``value`` | float32 | ``(batch, 1)`` | the critic's value (``lookout.value_output``) |
+| ``action_mean`` | float32 | ``(batch, action_dim)`` | ``mean``, not clipped |
 
 ``action`` is exactly what ``model.predict(obs, deterministic=True)`` returns: the Gaussian's
 mean (SAC, TQC: its tanh, rescaled to the box; TD3: the actor's output), clipped to the action
 space as SB3 clips it before the env sees it (the clip is in the graph, so a runtime cannot
-forget it). Observation preprocessing (``map / 255``) is in the
-graph too. The batch dimension is dynamic; opset 17.
+forget it). ``action_mean`` is that mean before the clip (PPO, A2C, TRPO: the Gaussian's mean,
+``policy.get_distribution(obs).distribution.mean``, which leaves the box for a trained policy's
+more decided observations; SAC, TD3, TQC: the rescaled action, inside the box up to rounding).
+With ``lookout.action_std`` (PPO, A2C, TRPO with a state-independent ``DiagGaussian``) a runtime
+plays ``model.predict(obs, deterministic=False)``: ``clip(action_mean + action_std * N(0, 1))``
+per dimension. Observation preprocessing (``map / 255``) is in the graph too. The batch
+dimension is dynamic; opset 17.
 
 The model's ``metadata_props`` record what the deploy runtime checks against the simulation's
 preset before it runs the model (all values are strings):
 
 | key | value |
 |---|---|
-| ``lookout.export_format`` | ``"1"``, the version of this table |
+| ``lookout.export_format`` | ``"2"``, the version of this table (``"1"`` had no ``action_mean`` and no ``lookout.action_std``) |
 | ``lookout.preset``, ``lookout.profile`` | the simulation preset and profile of the run |
 | ``lookout.obs_dim`` | floats in the vector observation |
 | ``lookout.obs_parts`` | JSON ``[{"name": "base_position", "dims": 2}, ...]`` in order |
 | ``lookout.map_shape`` | JSON ``[C, R, W]`` or ``null`` |
 | ``lookout.action_dim``, ``lookout.action_low``, ``lookout.action_high`` | the action ``Box`` |
 | ``lookout.action_output`` | ``"clip(mean)"``: ``action`` is the clipped mean |
+| ``lookout.action_std`` | JSON list of the Gaussian's per-dimension std ``exp(log_std)`` (in action units, each finite and > 0), or ``null`` when the policy has no state-independent Gaussian (gSDE, SAC, TD3, TQC): then only the mean can be played |
 | ``lookout.algo``, ``lookout.value_output`` | the algorithm (rl-zoo3's name) and what ``value`` is (``"V(s)"``, ``"min Q(s, pi(s))"``, ...) |
 | ``lookout.inputs``, ``lookout.outputs`` | JSON lists of the graph's input and output names |
 | ``lookout.protocol_version`` | the wire protocol version of the learner that exported |
@@ -49,10 +56,10 @@ back to ``args.profile`` and then ``"default"``) or from the ``env_spec`` argume
 
 Before :func:`export` returns it runs the file on random observations with onnxruntime (or,
 when that is not installed, ``onnx.reference``) and compares with ``model.predict(...,
-deterministic=True)`` and the critic: an action further than ``atol`` (1e-5) from torch's, or a
-value further than ``atol + value_rtol * |value|`` (``value_rtol`` 1e-5, about 80 float32 ulps:
-returns in the thousands differ by float32 rounding alone) is an :class:`ExportError`, and the
-file is removed.
+deterministic=True)``, the action before the clip (:func:`torch_action_mean`) and the critic:
+an action or an ``action_mean`` further than ``atol`` (1e-5) from torch's, or a value further
+than ``atol + value_rtol * |value|`` (``value_rtol`` 1e-5, about 80 float32 ulps: returns in the
+thousands differ by float32 rounding alone) is an :class:`ExportError`, and the file is removed.
 """
 
 from __future__ import annotations
@@ -75,9 +82,11 @@ from lookout.wire.errors import LookoutError
 log = logging.getLogger("lookout.export")
 
 #: Version of the metadata table above; ``lookout-deploy`` refuses formats it does not know.
-EXPORT_FORMAT = "1"
+EXPORT_FORMAT = "2"
 #: What the ``action`` output is (``lookout.action_output``): the mean, clipped to the action box.
 ACTION_OUTPUT = "clip(mean)"
+#: The graph's outputs, in order (``lookout.outputs``).
+OUTPUTS = ("action", "value", "action_mean")
 #: The ONNX opset of the exported graph.
 OPSET = 17
 #: Largest allowed |ONNX - torch| of an action (bounded by the box), and the value's floor.
@@ -186,8 +195,9 @@ def _part(part: Any) -> dict[str, Any]:
 
 # --------------------------------------------------------------------------- the graph
 def _exportable_policy(model, algorithm: Algo, input_names: list[str]):
-    """A torch module ``(*inputs) -> (action, value)`` equal to SB3's deterministic predict
-    and the algorithm's critic; raises for a recurrent policy, naming why."""
+    """A torch module ``(*inputs) -> (action, value, action_mean)``: SB3's deterministic
+    predict, the algorithm's critic and the mean before the clip; raises for a recurrent
+    policy, naming why."""
     if algorithm.recurrent:
         raise ExportError(
             f"cannot export a {algorithm.cls} ({algorithm.name}) policy: it carries an LSTM state from step to step, "
@@ -211,7 +221,8 @@ def critic_value(policy, obs, scaled_action):
 
 
 def _off_policy_graph(policy, input_names: list[str]):
-    """SAC, TQC: tanh of the Gaussian's mean; TD3: the actor; rescaled to the box and clipped."""
+    """SAC, TQC: tanh of the Gaussian's mean; TD3: the actor; rescaled to the box, clipped and
+    (``action_mean``) not clipped."""
     import torch
 
     class DeterministicActor(torch.nn.Module):
@@ -229,13 +240,13 @@ def _off_policy_graph(policy, input_names: list[str]):
             else:
                 scaled = actor(obs)
             action = self.low + 0.5 * (scaled + 1.0) * (self.high - self.low)
-            return torch.max(torch.min(action, self.high), self.low), critic_value(self.policy, obs, scaled)
+            return torch.max(torch.min(action, self.high), self.low), critic_value(self.policy, obs, scaled), action
 
     return DeterministicActor().eval()
 
 
 def _actor_critic_graph(policy, input_names: list[str]):
-    """PPO, A2C, TRPO: the Gaussian's mean, clipped, and the value head."""
+    """PPO, A2C, TRPO: the Gaussian's mean, clipped, the value head, and the mean itself."""
     import torch
     from stable_baselines3.common.distributions import DiagGaussianDistribution, StateDependentNoiseDistribution
     from stable_baselines3.common.policies import BaseModel
@@ -261,9 +272,28 @@ def _actor_critic_graph(policy, input_names: list[str]):
             latent_pi = p.mlp_extractor.forward_actor(BaseModel.extract_features(p, obs, p.pi_features_extractor))
             latent_vf = p.mlp_extractor.forward_critic(BaseModel.extract_features(p, obs, p.vf_features_extractor))
             mean = p.action_net(latent_pi)
-            return torch.max(torch.min(mean, self.high), self.low), p.value_net(latent_vf)
+            return torch.max(torch.min(mean, self.high), self.low), p.value_net(latent_vf), mean
 
     return DeterministicPolicy().eval()
+
+
+def action_std(model, algorithm: Algo) -> list[float] | None:
+    """The per-dimension std ``exp(log_std)`` (float32 values, action units) of a PPO, A2C or
+    TRPO policy whose Gaussian does not depend on the state (``DiagGaussianDistribution``), what
+    ``lookout.action_std`` records; ``None`` for gSDE and the off-policy algorithms, whose noise
+    a runtime cannot draw from a fixed std. Raises when the std is not finite and positive."""
+    from stable_baselines3.common.distributions import DiagGaussianDistribution
+
+    policy = model.policy
+    if algorithm.off_policy or not isinstance(policy.action_dist, DiagGaussianDistribution):
+        return None
+    std = policy.log_std.detach().cpu().exp().numpy().astype(np.float32)
+    if std.shape != model.action_space.shape or not np.all(np.isfinite(std) & (std > 0)):
+        raise ExportError(
+            f"the policy's action std exp(log_std) is {std.tolist()} for actions of shape {model.action_space.shape}: "
+            "expected one finite value > 0 per action dimension"
+        )
+    return [float(x) for x in std]
 
 
 def _input_names(observation_space) -> list[str]:
@@ -295,9 +325,12 @@ def _check_spaces(model, spec: Mapping, input_names: list[str]) -> None:
         raise ExportError("checkpoint and env spec disagree: " + "; ".join(problems))
 
 
-def onnx_metadata(model, spec: Mapping, input_names: list[str], checkpoint: Path, record: Mapping | None) -> dict[str, str]:
+def onnx_metadata(
+    model, spec: Mapping, input_names: list[str], checkpoint: Path, record: Mapping | None, *, std: list[float] | None,
+) -> dict[str, str]:
     """The ``metadata_props`` of the module docs for ``model`` (its ``action_space`` and
-    ``num_timesteps``) exported from ``checkpoint`` with the env ``spec`` of :func:`env_spec_of`."""
+    ``num_timesteps``) exported from ``checkpoint`` with the env ``spec`` of :func:`env_spec_of`;
+    ``std`` is :func:`action_std` of the model (``None``: sampling is not offered)."""
     import stable_baselines3
     import torch
 
@@ -317,10 +350,11 @@ def onnx_metadata(model, spec: Mapping, input_names: list[str], checkpoint: Path
         "lookout.action_low": repr(float(np.min(space.low))),
         "lookout.action_high": repr(float(np.max(space.high))),
         "lookout.action_output": ACTION_OUTPUT,
+        "lookout.action_std": json.dumps(std),
         "lookout.algo": algorithm.name,
         "lookout.value_output": algorithm.value_output,
         "lookout.inputs": json.dumps(input_names),
-        "lookout.outputs": json.dumps(["action", "value"]),
+        "lookout.outputs": json.dumps(list(OUTPUTS)),
         "lookout.protocol_version": str(PROTOCOL_VERSION),
         "lookout.source": str(checkpoint),
         "lookout.num_timesteps": str(int(getattr(model, "num_timesteps", 0))),
@@ -357,14 +391,14 @@ def random_observations(observation_space, count: int, seed: int) -> dict[str, n
 
 
 def _runner(path: Path):
-    """``(name, run(feeds) -> [action, value])`` with onnxruntime, else ``onnx.reference``."""
+    """``(name, run(feeds) -> [action, value, action_mean])`` with onnxruntime, else ``onnx.reference``."""
     try:
         import onnxruntime
     except ImportError:
         onnxruntime = None
     if onnxruntime is not None:
         session = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"])
-        return "onnxruntime", lambda feeds: session.run(["action", "value"], feeds)
+        return "onnxruntime", lambda feeds: session.run(list(OUTPUTS), feeds)
     try:
         from onnx.reference import ReferenceEvaluator
     except ImportError as err:
@@ -373,7 +407,7 @@ def _runner(path: Path):
             "(pip install 'lookout[test]' or pip install onnxruntime)"
         ) from err
     evaluator = ReferenceEvaluator(str(path))
-    return "onnx.reference", lambda feeds: evaluator.run(["action", "value"], feeds)
+    return "onnx.reference", lambda feeds: evaluator.run(list(OUTPUTS), feeds)
 
 
 def torch_outputs(model, obs) -> tuple[np.ndarray, np.ndarray]:
@@ -392,28 +426,49 @@ def torch_outputs(model, obs) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(action, np.float32), value.cpu().numpy().astype(np.float32)
 
 
+def torch_action_mean(model, obs) -> np.ndarray:
+    """SB3's action before the clip: the Gaussian's mean ``get_distribution(obs).distribution.mean``
+    for PPO, A2C and TRPO (DiagGaussian and gSDE), the rescaled ``_predict(obs, deterministic=True)``
+    for SAC, TD3 and TQC."""
+    import torch
+
+    policy = model.policy
+    obs_tensor, _ = policy.obs_to_tensor(obs)
+    with torch.no_grad():
+        if hasattr(policy, "get_distribution"):
+            mean = policy.get_distribution(obs_tensor).distribution.mean
+        else:
+            mean = torch.as_tensor(policy.unscale_action(policy._predict(obs_tensor, deterministic=True).cpu().numpy()))
+    return np.asarray(mean, np.float32)
+
+
 def _check_parity(
     path: Path, model, input_names: list[str], samples: int, seed: int, atol: float, value_rtol: float,
 ) -> tuple[str, dict]:
-    """Actions within ``atol``; values within ``atol + value_rtol * |value|``; a batch of one as
-    the batch's first row. Raises naming the largest differences."""
+    """Actions and action means within ``atol``; values within ``atol + value_rtol * |value|``;
+    a batch of one as the batch's first row. Raises naming the largest differences."""
     obs = random_observations(model.observation_space, samples, seed)
     feeds = {"obs": obs} if input_names == ["obs"] else dict(obs)
     name, run = _runner(path)
-    onnx_action, onnx_value = run(feeds)
+    onnx_action, onnx_value, onnx_mean = run(feeds)
     want_action, want_value = torch_outputs(model, obs)
+    want_mean = torch_action_mean(model, obs)
     first = {k: v[:1] for k, v in feeds.items()}
-    one_action, one_value = run(first)
+    one_action, one_value, one_mean = run(first)
     value_diff = np.abs(onnx_value - want_value)
     diffs = {
         "action": float(np.max(np.abs(onnx_action - want_action))),
+        "action_mean": float(np.max(np.abs(onnx_mean - want_mean))),
         "value": float(np.max(value_diff)),
         "value_rel": float(np.max(value_diff / np.maximum(np.abs(want_value), 1.0))),
         "batch1_action": float(np.max(np.abs(one_action - onnx_action[:1]))),
+        "batch1_action_mean": float(np.max(np.abs(one_mean - onnx_mean[:1]))),
     }
     problems = []
-    if not (np.isfinite(diffs["action"]) and diffs["action"] <= atol and diffs["batch1_action"] <= atol):
-        problems.append(f"actions differ by up to {max(diffs['action'], diffs['batch1_action']):.3g} (atol {atol:g})")
+    for what, key in (("actions", "action"), ("action means", "action_mean")):
+        worst = max(diffs[key], diffs[f"batch1_{key}"])
+        if not (np.isfinite(worst) and worst <= atol):
+            problems.append(f"{what} differ by up to {worst:.3g} (atol {atol:g})")
     for what, got, want in (("values", onnx_value, want_value), ("batch-of-one values", one_value, onnx_value[:1])):
         excess = np.abs(got - want) - (atol + value_rtol * np.abs(want))
         if not np.all(np.isfinite(got)) or np.any(excess > 0):
@@ -445,7 +500,8 @@ def export(
 
     ``env_spec`` replaces the run record's ``env_spec`` (needed when there is no ``run.json``).
     Raises :class:`ExportError` with what is wrong: no spec, spaces that differ from the spec,
-    an unsupported policy, or a parity failure (the file is then removed).
+    an unsupported policy, an action std that is not finite and positive, or a parity failure
+    (the file is then removed).
     """
     import onnx
     import torch
@@ -457,6 +513,7 @@ def export(
     input_names = _input_names(model.observation_space)
     _check_spaces(model, spec, input_names)
     module = _exportable_policy(model, algorithm, input_names)
+    std = action_std(model, algorithm)
     example = random_observations(model.observation_space, 1, seed)
     args = (torch.as_tensor(example),) if input_names == ["obs"] else tuple(torch.as_tensor(example[k]) for k in input_names)
     out = Path(out_path)
@@ -470,11 +527,11 @@ def export(
             dynamo=False,
             opset_version=OPSET,
             input_names=input_names,
-            output_names=["action", "value"],
-            dynamic_axes={name: {0: "batch"} for name in [*input_names, "action", "value"]},
+            output_names=list(OUTPUTS),
+            dynamic_axes={name: {0: "batch"} for name in [*input_names, *OUTPUTS]},
         )
     graph = onnx.load(str(out))
-    metadata = onnx_metadata(model, spec, input_names, checkpoint, record)
+    metadata = onnx_metadata(model, spec, input_names, checkpoint, record, std=std)
     for key, value in metadata.items():
         graph.metadata_props.add(key=key, value=value)
     onnx.checker.check_model(graph)
@@ -484,7 +541,10 @@ def export(
     except BaseException:
         out.unlink(missing_ok=True)
         raise
-    log.info(">> [export] %s -> %s (%s, max |diff| action %.2g, value %.2g = %.2g relative)", checkpoint, out, checker, diffs["action"], diffs["value"], diffs["value_rel"])
+    log.info(
+        ">> [export] %s -> %s (%s, max |diff| action %.2g, action_mean %.2g, value %.2g = %.2g relative)",
+        checkpoint, out, checker, diffs["action"], diffs["action_mean"], diffs["value"], diffs["value_rel"],
+    )
     return ExportResult(path=out, metadata=metadata, checker=checker, max_abs_diff=diffs)
 
 
@@ -499,7 +559,9 @@ def run_export(args: ExportArgs) -> int:
     print(
         f">> [export] wrote {result.path}: preset {meta['lookout.preset']} ({meta['lookout.profile']}), "
         f"{meta['lookout.obs_dim']} observation values -> {meta['lookout.action_dim']} actions; "
-        f"{meta['lookout.algo']}; parity vs torch ({result.checker}): max |diff| action {result.max_abs_diff['action']:.2g}, "
+        f"{meta['lookout.algo']}, {'sampling offered' if meta['lookout.action_std'] != 'null' else 'mean only'}; "
+        f"parity vs torch ({result.checker}): max |diff| action {result.max_abs_diff['action']:.2g}, "
+        f"action_mean {result.max_abs_diff['action_mean']:.2g}, "
         f"value {result.max_abs_diff['value']:.2g} ({result.max_abs_diff['value_rel']:.2g} relative)"
     )
     return 0
