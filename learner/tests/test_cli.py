@@ -24,7 +24,8 @@ FLAGS = {
     ("export",): {"run", "--out", "--samples", "--atol", "--value-rtol"},
     ("eval",): {
         "--model", "--baseline", "--env", "--episodes", "--seed", "--profile", "--game-log", "--out", "--json",
-        "--paired", "--paired-out", "--resamples", "--bootstrap-seed", "--local-workers", "--device", *LEARNER,
+        "--paired", "--paired-out", "--resamples", "--bootstrap-seed", "--local-workers", "--device", "--sampled", "--action-seed",
+        *LEARNER,
     },
     ("experiment",): {"grid", "--out", "--only", "--local-workers", "--device", "--no-progress", "--profile", *LEARNER},
     ("bench",): {
@@ -33,7 +34,7 @@ FLAGS = {
     },
     ("report",): {
         "inputs", "--out", "--seed", "--profile", "--no-episode", "--episode-run", "--episode-s", "--strip-frames",
-        "--gif-every", "--resamples", "--bootstrap-seed", *LEARNER,
+        "--gif-every", "--resamples", "--bootstrap-seed", "--sampled", *LEARNER,
     },
     ("status",): {"--watch", "--json", "--timeout-s", "--wait-s", *ZENOH},
     ("workers", "list"): {"--wait-s", *ZENOH},

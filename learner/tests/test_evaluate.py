@@ -98,6 +98,28 @@ def test_a_model_plays_the_games_deterministically_and_writes_its_result(worker,
     assert sum(map(sum, first["coverage"]["counts"])) > 0
 
 
+def test_sampled_actions_are_seeded_recorded_and_kept_apart_from_the_mean(worker, tmp_path, capsys):
+    w = worker(capacity=8)
+    run = trained_run(tmp_path, worker, w.endpoint)
+    zenoh = ["--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]
+    base = ["eval", "--model", str(run), "--episodes", "3", "--seed", "5", *zenoh]
+    assert cli.main(base) == 0
+    assert cli.main([*base, "--sampled", "--action-seed", "3"]) == 0
+    assert "| position_base__fast__0 (sampled) | position_base |" in capsys.readouterr().out
+    folder = run / "eval"
+    mean = json.loads((folder / "position_base__fast__0__position_base__thesis__seed5.json").read_text())
+    sampled_file = folder / "position_base__fast__0__position_base__thesis__seed5__sampled3.json"
+    sampled = json.loads(sampled_file.read_text())
+    assert (mean["policy"]["actions"], mean["policy"]["action_seed"]) == ("mean", None)
+    assert (sampled["policy"]["actions"], sampled["policy"]["action_seed"]) == ("sampled", 3)
+    assert sampled["games"] != mean["games"], "an untrained policy's samples are not its mean"
+    assert cli.main([*base, "--sampled", "--action-seed", "3"]) == 0
+    assert without_wall_time(json.loads(sampled_file.read_text())) == without_wall_time(sampled), "the same action seed repeats"
+    assert cli.main([*base, "--sampled", "--action-seed", "4"]) == 0
+    other = json.loads((folder / "position_base__fast__0__position_base__thesis__seed5__sampled4.json").read_text())
+    assert other["games"] != sampled["games"]
+
+
 def test_paired_compares_what_was_evaluated_on_the_same_games(worker, tmp_path, capsys):
     w = worker(capacity=4)
     zenoh = ["--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]

@@ -11,11 +11,12 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
-from lookout.commands.experiment import SHIPPED_GRIDS, ExperimentArgs, GridError, load_grid, newest_checkpoint, run_grid
+from lookout.commands.experiment import SHIPPED_GRIDS, ExperimentArgs, GridError, evaluated, load_grid, newest_checkpoint, run_grid
 
 GRID = """
 name = "tiny"
@@ -56,6 +57,23 @@ def test_shipped_grids_hold_the_thesis_studies():
     assert load_grid(SHIPPED_GRIDS / "results.toml").cells[0].ppo == "fast"
     recipe = load_grid(SHIPPED_GRIDS / "recipe.toml")
     assert recipe.profile == "game" and {c.seed for c in recipe.cells} == {0, 1, 2} and recipe.eval_episodes == 20
+    assert recipe.eval_sampled, "the recipe's policies are evaluated as they are deployed: sampled"
+    fast = load_grid(SHIPPED_GRIDS / "thesis_fast.toml")
+    assert {c.config for c in fast.cells} == {c.config for c in thesis.cells} and len(fast.cells) == 24
+    assert {c.ppo for c in fast.cells} == {"fast"} and fast.eval_episodes == 20 and not fast.eval_sampled
+
+
+def test_a_cell_counts_as_evaluated_only_in_the_grids_action_mode(tmp_path):
+    grid = load_grid(write_grid(tmp_path))
+    run_dir = tmp_path / "run"
+    (run_dir / "eval").mkdir(parents=True)
+    games = {"profile": grid.profile, "seed": grid.eval_seed, "game_logs": []}
+    (run_dir / "eval" / "mean.json").write_text(json.dumps({**games, "policy": {"kind": "model", "name": "run"}}))
+    assert evaluated(run_dir, grid), "an eval without an action mode is one of the mean"
+    assert not evaluated(run_dir, replace(grid, eval_sampled=True))
+    sampled = {**games, "policy": {"kind": "model", "name": "run", "actions": "sampled", "action_seed": 0}}
+    (run_dir / "eval" / "sampled.json").write_text(json.dumps(sampled))
+    assert evaluated(run_dir, replace(grid, eval_sampled=True))
 
 
 @pytest.mark.parametrize(
@@ -68,6 +86,7 @@ def test_shipped_grids_hold_the_thesis_studies():
         ("[[config]]\nenv = 'a'\n[[config]]\nenv = 'a'\n", "share a name"),
         ("seeds = []\n[[config]]\nenv = 'a'\n", "seeds must be"),
         ("[[config]\n", "not valid TOML"),
+        ("eval_sampled = 'yes'\n[[config]]\nenv = 'a'\n", "eval_sampled must be true or false"),
     ],
 )
 def test_bad_grid_files_name_the_problem(tmp_path, text, message):

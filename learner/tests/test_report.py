@@ -18,7 +18,7 @@ from lookout.commands import cli
 from lookout.commands.report import figures
 from lookout.commands.report.command import FIGURE_FILES
 from lookout.commands.report.data import combine_curves, configurations, read_learning_curve, summed_coverage
-from lookout.commands.report.inputs import collect
+from lookout.commands.report.inputs import Wanted, collect
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 ROWS, COLS, CELLS_PER_M = 24, 36, 4
@@ -255,10 +255,25 @@ def test_each_run_uses_the_matching_eval_else_the_newest(tmp_path):
     write_json(run_dir / "eval" / "reference.json", eval_data(name, "pattern_base", ball=0.3, seed=1, profile="reference"), now_s - 200)
 
     assert collect([run_dir]).runs[0].eval.path.name == "new.json"
-    assert collect([run_dir], seed=1).runs[0].eval.path.name == "reference.json"
-    assert collect([run_dir], profile="default", seed=0).runs[0].eval.path.name == "new.json"
-    unmatched = collect([run_dir], seed=5)
+    assert collect([run_dir], Wanted(seed=1)).runs[0].eval.path.name == "reference.json"
+    assert collect([run_dir], Wanted(profile="default", seed=0)).runs[0].eval.path.name == "new.json"
+    unmatched = collect([run_dir], Wanted(seed=5))
     assert not unmatched.runs and "lookout eval --model" in unmatched.skipped[0].reason
+
+
+def test_sampled_and_mean_evals_of_a_run_are_chosen_apart(tmp_path):
+    run_dir = write_run(tmp_path, "pattern_base", 0, evaluate=False)
+    name, now_s = run_dir.name, time.time()
+    sampled = eval_data(name, "pattern_base", ball=0.9)
+    sampled["policy"] |= {"actions": "sampled", "action_seed": 0}
+    write_json(run_dir / "eval" / "mean.json", eval_data(name, "pattern_base", ball=0.2), now_s - 100)
+    write_json(run_dir / "eval" / "sampled.json", sampled, now_s - 50)
+
+    assert collect([run_dir]).runs[0].eval.path.name == "mean.json", "the mean unless told, even when a sampled eval is newer"
+    assert collect([run_dir], Wanted(actions="sampled")).runs[0].eval.path.name == "sampled.json"
+    (run_dir / "eval" / "sampled.json").unlink()
+    unmatched = collect([run_dir], Wanted(actions="sampled"))
+    assert not unmatched.runs and unmatched.skipped[0].reason.endswith(f"`lookout eval --model {run_dir} --sampled`")
 
 
 def test_an_eval_file_finds_its_run_folder(tmp_path, monkeypatch):

@@ -5,7 +5,11 @@ Every policy meets the same fixed set of seeded games: game ``j`` is episode 0 o
 small training seeds, so the games are held out from training). A trained policy plays them
 deterministically (the action mean) through one ``ZenohVecEnv`` of ``episodes`` envs; a
 baseline plays them in Rust on the workers (``ControlRequest::Evaluate``), its games split
-over the workers. Each game reports the thesis metric (mean ball and mean robot confidence
+over the workers. With ``--sampled`` a model plays actions sampled from its policy's
+distribution instead (``predict(..., deterministic=False)``: for PPO the Gaussian's sample,
+clipped to the action box), the torch generator seeded with ``--action-seed`` before the first
+step, so a sampled evaluation is reproducible too; the result records which (``policy.actions``:
+:data:`MEAN_ACTIONS` or :data:`SAMPLED_ACTIONS`, and ``policy.action_seed``). Each game reports the thesis metric (mean ball and mean robot confidence
 over its steps) and its spread, the localised fractions (SPEC section 12.3: steps with the
 ball's estimate, and the mean fraction of robot estimates, within 0.5 m of the truth at
 confidence >= 0.5), the fraction of steps with the ball in view, the mean number of robots in
@@ -45,6 +49,11 @@ from lookout.wire.messages import METRIC_FIELDS
 log = logging.getLogger(__name__)
 
 EVAL_FORMAT = "lookout.eval/1"
+#: ``policy.actions`` of a model played by its action mean (``deterministic=True``; also what an
+#: eval file without the key means).
+MEAN_ACTIONS = "mean"
+#: ``policy.actions`` of a model played by actions sampled from its policy's distribution.
+SAMPLED_ACTIONS = "sampled"
 #: Format of the ``--paired-out`` file: the comparisons of :mod:`lookout.commands.paired`.
 PAIRED_FORMAT = "lookout.paired/1"
 #: Seed of the evaluation games unless one is given: training runs use small seeds (0, 1, 2).
@@ -85,6 +94,10 @@ class EvalArgs(LearnerOptions):
     """Local workers to start when none answers (0: never); always private with game logs."""
     device: str = "cpu"
     discover_timeout_s: float = 3.0
+    sampled: bool = False
+    """A model plays actions sampled from its distribution, not its mean (baselines: no effect)."""
+    action_seed: int = 0
+    """Seed of the torch generator the sampled actions come from."""
 
 
 @dataclass
@@ -114,6 +127,12 @@ class EvalCommandArgs(LearnerOptions):
     bootstrap_seed: int = option(BOOTSTRAP_SEED, "seed of the paired comparisons' bootstrap")
     local_workers: int = option(1, "local workers to start when none answer (0: never)")
     device: str = option("cpu", choices=["auto", "cpu", "cuda"])
+    sampled: bool = option(
+        False,
+        "models play actions sampled from their policy's distribution (seeded by --action-seed) instead of its mean; "
+        "baselines are unaffected",
+    )
+    action_seed: int = option(0, "seed of the sampled actions (torch's generator, set before the first step)")
 
 
 # ----------------------------------------------------------------------------- results
@@ -174,7 +193,7 @@ def markdown_table(results: list[dict]) -> str:
         s = r["summary"]
         pm = lambda k: f"{s[k]['mean']:.3f} ± {s[k]['std']:.3f}"  # noqa: E731
         lines.append(
-            f"| {r['policy']['name']} | {r['preset']} | {r['profile']} | {r['episodes']} | {pm('ball_confidence')} | "
+            f"| {policy_label(r['policy'])} | {r['preset']} | {r['profile']} | {r['episodes']} | {pm('ball_confidence')} | "
             f"{pm('robot_confidence')} | {s['ball_localised']['mean']:.3f} | {s['robots_localised']['mean']:.3f} | "
             f"{s['ball_visible_fraction']['mean']:.3f} | "
             f"{s['visible_robots']['mean']:.2f} | {s['field_coverage']['mean']:.3f} |"
@@ -183,9 +202,25 @@ def markdown_table(results: list[dict]) -> str:
 
 
 def result_name(result: dict) -> str:
-    """``<policy>__<preset>__<profile>__seed<S>[__logs].json``: one file per evaluation."""
+    """``<policy>__<preset>__<profile>__seed<S>[__logs][__sampled<A>].json``: one file per
+    evaluation (``A`` the action seed of a sampled one)."""
     logs = "__logs" if result["game_logs"] else ""
-    return f"{result['policy']['name']}__{result['preset']}__{result['profile']}__seed{result['seed']}{logs}.json"
+    policy = result["policy"]
+    sampled = f"__sampled{policy['action_seed']}" if policy_actions(policy) == SAMPLED_ACTIONS else ""
+    return f"{policy['name']}__{result['preset']}__{result['profile']}__seed{result['seed']}{logs}{sampled}.json"
+
+
+def policy_label(policy: dict) -> str:
+    """The policy's name in tables, ``(sampled)`` after a model that played sampled actions."""
+    return policy["name"] + (" (sampled)" if policy_actions(policy) == SAMPLED_ACTIONS else "")
+
+
+def policy_actions(policy: dict) -> str | None:
+    """How an eval file's model chose its actions (:data:`MEAN_ACTIONS` when the file predates
+    the key); None for a baseline."""
+    if policy.get("kind") == "baseline":
+        return None
+    return policy.get("actions", MEAN_ACTIONS)
 
 
 def result_path(result: dict, out: Path | None) -> Path:
@@ -263,8 +298,8 @@ def evaluation_workers(args: EvalArgs):
 
 # ----------------------------------------------------------------------------- models
 def evaluate_model(args: EvalArgs) -> dict:
-    """Plays the games with the run's policy (deterministic, of the run's ``--algo``) and
-    returns the result."""
+    """Plays the games with the run's policy (of the run's ``--algo``; its mean, or sampled
+    actions with ``args.sampled``) and returns the result."""
     from lookout.client.vec_env import ZenohVecEnv
     from lookout.commands.algos import algo
 
@@ -288,20 +323,30 @@ def evaluate_model(args: EvalArgs) -> dict:
         )
         try:
             model = algo(run_args.get("algo") or "ppo").load_class().load(zip_path, device=args.device)
-            games, coverage = play_first_episodes(venv, model)
+            games, coverage = play_first_episodes(venv, model, args.action_seed if args.sampled else None)
         finally:
             venv.close()
     finally:
         if workers is not None:
             workers.stop()
-    policy = {"kind": "model", "name": run_dir.name if run_dir else zip_path.stem, "path": str(zip_path), "run": str(run_dir) if run_dir else None}
+    policy = {
+        "kind": "model", "name": run_dir.name if run_dir else zip_path.stem, "path": str(zip_path), "run": str(run_dir) if run_dir else None,
+        "actions": SAMPLED_ACTIONS if args.sampled else MEAN_ACTIONS, "action_seed": args.action_seed if args.sampled else None,
+    }
     return result_document(args, policy, preset, overrides, games, coverage, time.perf_counter() - started)
 
 
-def play_first_episodes(venv, model) -> tuple[list[dict], np.ndarray]:
+def play_first_episodes(venv, model, action_seed: int | None = None) -> tuple[list[dict], np.ndarray]:
     """Steps every env until its first episode has ended; the games and summed coverage.
-    A recurrent policy's state is carried between steps and reset at episode starts."""
+    The policy plays its mean, or, with an ``action_seed``, actions sampled from its
+    distribution after seeding torch's generator with it. A recurrent policy's state is
+    carried between steps and reset at episode starts."""
+    import torch
+
     from lookout.client.infos import EPISODE, METRICS, WORKER_LOST
+
+    if action_seed is not None:
+        torch.manual_seed(action_seed)
 
     n = venv.num_envs
     games: dict[int, dict] = {}
@@ -309,7 +354,7 @@ def play_first_episodes(venv, model) -> tuple[list[dict], np.ndarray]:
     obs = venv.reset()
     state, starts = None, np.ones(n, bool)
     while len(games) < n:
-        actions, state = model.predict(obs, state=state, episode_start=starts, deterministic=True)
+        actions, state = model.predict(obs, state=state, episode_start=starts, deterministic=action_seed is None)
         obs, _, dones, infos = venv.step(actions)
         starts = dones
         ended = [i for i in np.flatnonzero(dones).tolist() if i not in games]
@@ -514,7 +559,7 @@ def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespa
             model=value if kind == "model" else None, baseline=value if kind == "baseline" else None,
             env=args.env, episodes=args.episodes, seed=args.seed, profile=args.profile, game_logs=args.game_log,
             namespace=namespace, connect=connect, zenoh_config=args.zenoh_config, learner_id=args.learner_id,
-            local_workers=args.local_workers, device=args.device,
+            local_workers=args.local_workers, device=args.device, sampled=args.sampled, action_seed=args.action_seed,
         )
         try:
             result = evaluate(eval_args)

@@ -1,8 +1,9 @@
 """``lookout experiment GRID.toml``: a grid of configurations x seeds, trained and evaluated
 cell by cell on the workers of the namespace, resumable.
 
-A grid file (four ship in ``lookout/commands/grids/`` and run by name, ``lookout experiment thesis``:
-the thesis grid, the CNN study, the network-size study, and the runs of ``docs/results.md``)::
+A grid file (six ship in ``lookout/commands/grids/`` and run by name, ``lookout experiment thesis``:
+the thesis grid at the thesis' PPO and budget and at the fast preset's (``thesis_fast``), the CNN
+study, the network-size study, the earlier runs of ``docs/results.md``, and issue 14's recipe)::
 
     name = "thesis"            # the grid's folder under --out (default runs/grids)
     ppo = "thesis"             # PPO preset of every cell (a config may override it)
@@ -11,6 +12,8 @@ the thesis grid, the CNN study, the network-size study, and the runs of ``docs/r
     profile = "thesis"
     eval_episodes = 10         # games of the evaluation after training (0: none)
     eval_seed = 1000000
+    eval_sampled = false       # true: the models play actions sampled from their policy
+                               # (`lookout eval --sampled`, action seed 0), not their mean
 
     [[config]]
     name = "position_demo"     # the cell's folder is <name>__seed<seed>
@@ -42,7 +45,7 @@ from lookout.commands.options import Command, LearnerOptions, option
 
 log = logging.getLogger(__name__)
 
-GRID_KEYS = {"name", "ppo", "steps", "seeds", "profile", "eval_episodes", "eval_seed", "config", "envs", "checkpoint_every"}
+GRID_KEYS = {"name", "ppo", "steps", "seeds", "profile", "eval_episodes", "eval_seed", "eval_sampled", "config", "envs", "checkpoint_every"}
 CONFIG_KEYS = {"name", "env", "net_arch", "env_overrides", "ppo", "steps"}
 CHECKPOINT_STEPS = re.compile(r"ppo_(\d+)_steps\.zip$")
 
@@ -96,6 +99,7 @@ class Grid:
     profile: str = "thesis"
     eval_episodes: int = 10
     eval_seed: int = 1_000_000
+    eval_sampled: bool = False
     envs: int | None = None
     checkpoint_every: int = 250_000
 
@@ -158,13 +162,16 @@ def load_grid(path: Path) -> Grid:
     names = [c.name for c in cells]
     if len(set(names)) != len(names):
         raise GridError(f"{path}: two configs share a name; give each a distinct name")
+    eval_sampled = table.get("eval_sampled", False)
+    if not isinstance(eval_sampled, bool):
+        raise GridError(f"{path}: eval_sampled must be true or false, got {eval_sampled!r}")
     grid_name = table.get("name", path.stem)
     problem = segment_problem(grid_name)
     if problem is not None:
         raise GridError(f"{path}: grid name {grid_name!r} {problem} (it names the grid's folder under --out)")
     return Grid(
         name=grid_name, cells=cells, profile=canonical_profile(table.get("profile", "thesis")),
-        eval_episodes=int(table.get("eval_episodes", 10)), eval_seed=int(table.get("eval_seed", DEFAULT_EVAL_SEED)),
+        eval_episodes=int(table.get("eval_episodes", 10)), eval_seed=int(table.get("eval_seed", DEFAULT_EVAL_SEED)), eval_sampled=eval_sampled,
         envs=table.get("envs"), checkpoint_every=int(table.get("checkpoint_every", 250_000)),
     )
 
@@ -195,13 +202,17 @@ def newest_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
 
 
 def evaluated(run_dir: Path, grid: Grid) -> bool:
-    """Whether the run has an evaluation of the grid's profile and eval seed."""
+    """Whether the run has an evaluation of the grid's profile, eval seed and action mode."""
+    from lookout.commands.evaluate import MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
+
+    actions = SAMPLED_ACTIONS if grid.eval_sampled else MEAN_ACTIONS
     for path in (run_dir / "eval").glob("*.json"):
         try:
             result = json.loads(path.read_text())
         except json.JSONDecodeError:
             continue
-        if (result.get("profile"), result.get("seed"), result.get("game_logs")) == (grid.profile, grid.eval_seed, []):
+        same_games = (result.get("profile"), result.get("seed"), result.get("game_logs")) == (grid.profile, grid.eval_seed, [])
+        if same_games and policy_actions(result.get("policy", {})) == actions:
             return True
     return False
 
@@ -211,7 +222,7 @@ def evaluated(run_dir: Path, grid: Grid) -> bool:
 class ExperimentArgs(LearnerOptions):
     """Arguments of ``lookout experiment``."""
 
-    grid: Path = option(help="grid file (TOML) or a shipped grid: thesis, cnn, network, results, recipe", positional=True)
+    grid: Path = option(help="grid file (TOML) or a shipped grid: thesis, thesis_fast, cnn, network, results, recipe", positional=True)
     out: Path = option(Path("runs/grids"), "folder of the grids' run folders")
     only: list[str] = option(factory=list, help="run only cells whose name contains this (repeatable)")
     """Run only the cells whose name contains one of these strings."""
@@ -244,7 +255,7 @@ def evaluate_cell(grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
     from lookout.commands.evaluate import EvalArgs, evaluate, result_path, write_result
 
     result = evaluate(EvalArgs(
-        model=run_dir, episodes=grid.eval_episodes, seed=grid.eval_seed, profile=grid.profile,
+        model=run_dir, episodes=grid.eval_episodes, seed=grid.eval_seed, profile=grid.profile, sampled=grid.eval_sampled,
         namespace=args.namespace, connect=args.connect, zenoh_config=args.zenoh_config, learner_id=args.learner_id,
         local_workers=args.local_workers,
     ))

@@ -59,6 +59,11 @@ class ReportArgs(LearnerOptions):
         "use the evals of this eval seed (default: each run's newest); also the episode's env seed (default: its run's eval seed)",
     )
     profile: str | None = option(None, "use the evals of this simulation profile", choices=list(PROFILE_CHOICES))
+    sampled: bool = option(
+        False,
+        "use the evals in which the models played actions sampled from their policy (`lookout eval --sampled`) instead "
+        "of their mean; the episode samples too",
+    )
     episode: bool = option(
         True,
         "leave out the episode frames and GIF (needs no worker); else the episode runs on a local worker "
@@ -82,7 +87,7 @@ def run(args: ReportArgs) -> int:
     from lookout.commands.report.markdown import markdown
 
     progress(f"reading {len(args.inputs)} input(s)")
-    inputs = collect(args.inputs, args.seed, args.profile)
+    inputs = collect(args.inputs, wanted_evals(args))
     for skipped in inputs.skipped:
         progress(f"skipped {skipped.input}: {skipped.reason}")
     if not inputs.runs and not inputs.baselines:
@@ -95,7 +100,7 @@ def run(args: ReportArgs) -> int:
         progress(f"error: --resamples must be at least 1, got {args.resamples}")
         return 1
     args.out.mkdir(parents=True, exist_ok=True)
-    report = Report(args.out, inputs, configs, best)
+    report = Report(args.out, inputs, configs, best, actions=wanted_evals(args).actions)
     pair_policies(report, args)
     try:
         draw_bar_charts(report)
@@ -114,6 +119,14 @@ def run(args: ReportArgs) -> int:
     progress(f"wrote {args.out / 'report.md'}")
     print(args.out / "report.md")
     return 0
+
+
+def wanted_evals(args: ReportArgs):
+    """Which eval of each run the report uses (:class:`~lookout.commands.report.inputs.Wanted`)."""
+    from lookout.commands.evaluate import MEAN_ACTIONS, SAMPLED_ACTIONS
+    from lookout.commands.report.inputs import Wanted
+
+    return Wanted(args.seed, args.profile, SAMPLED_ACTIONS if args.sampled else MEAN_ACTIONS)
 
 
 def pair_policies(report: Report, args: ReportArgs) -> None:
@@ -208,6 +221,7 @@ def draw_episode(report: Report, args: ReportArgs) -> None:
         connect=args.connect,
         zenoh_config=args.zenoh_config,
         learner_id=args.learner_id,
+        action_seed=report.actions_seed,
     )
     try:
         record = read_run_record(run_dir)
@@ -218,7 +232,7 @@ def draw_episode(report: Report, args: ReportArgs) -> None:
         progress(f"episode left out: {err}")
         return
     picked = evenly_spaced(args.strip_frames, len(episode.frames))
-    title = f"{run_dir.name}: {record['args']['env']}, env seed {settings.seed}, deterministic policy"
+    title = f"{run_dir.name}: {record['args']['env']}, env seed {settings.seed}, {report.actions_phrase}"
     figures.episode_strip([episode.frames[i] for i in picked], [episode.times_s[i] for i in picked], figure(report, "episode_strip"), title)
     figures.episode_gif(episode.frames, settings.frame_every_steps * episode.dt_s, figure(report, "episode_gif"))
     report.episode = {
@@ -251,7 +265,7 @@ def report_json(report: Report, args: ReportArgs) -> dict:
         "format": REPORT_FORMAT,
         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "inputs": [str(path) for path in args.inputs],
-        "eval_filter": {"seed": args.seed, "profile": args.profile},
+        "eval_filter": {"seed": args.seed, "profile": args.profile, "actions": wanted_evals(args).actions},
         "best_configuration": report.best.label if report.best else None,
         "configurations": [
             {

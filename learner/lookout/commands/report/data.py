@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lookout.commands.evaluate import MEAN_ACTIONS, SAMPLED_ACTIONS
 from lookout.commands.paired import Comparison, Side
 from lookout.commands.report.figures import ClassBars, CoveragePanel, Curve
 from lookout.commands.report.inputs import GAME_CONFIDENCE, METRICS, Eval, Inputs, Run
@@ -72,6 +73,19 @@ class Report:
     notes: list[str] = field(default_factory=list)
     paired: list[Comparison] = field(default_factory=list)
     paired_refused: list[str] = field(default_factory=list)
+    #: How the runs' models chose their actions in the evals used (``mean`` or ``sampled``).
+    actions: str = MEAN_ACTIONS
+
+    @property
+    def actions_seed(self) -> int | None:
+        """The action seed the episode samples with (the first run's eval's), None for the mean."""
+        if self.actions != SAMPLED_ACTIONS:
+            return None
+        return next((run.eval.policy.get("action_seed") or 0 for run in self.inputs.runs), 0)
+
+    @property
+    def actions_phrase(self) -> str:
+        return "sampled actions" if self.actions == SAMPLED_ACTIONS else "action mean"
 
 
 def games_mean_std(evals: list[Eval], metric: str) -> dict:

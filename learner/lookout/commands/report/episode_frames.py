@@ -1,4 +1,4 @@
-"""The episode of thesis figure 5.4: one run's policy, deterministic, in one env for a few
+"""The episode of thesis figure 5.4: one run's policy (its action mean, or sampled actions), in one env for a few
 seconds of game time, rendered top-down by the worker.
 
 The env is the run's own (preset, profile, overrides from ``run.json``) with a chosen seed. It
@@ -35,6 +35,8 @@ class EpisodeSettings:
     """A Zenoh JSON5 config file."""
     learner_id: str | None = None
     """The episode env's learner id (None: a new random one)."""
+    action_seed: int | None = None
+    """Play actions sampled from the policy, torch's generator seeded with this (None: the mean)."""
 
 
 @dataclass
@@ -79,8 +81,13 @@ def episode_env(run_args: dict, settings: EpisodeSettings) -> Iterator:
 
 
 def record_episode(run_dir: Path, run_args: dict, settings: EpisodeSettings) -> EpisodeFrames:
-    """Plays the run's ``model.zip`` deterministically from a reset for ``duration_s``."""
+    """Plays the run's ``model.zip`` from a reset for ``duration_s``: its action mean, or
+    sampled actions with ``settings.action_seed``."""
+    import torch
     from stable_baselines3 import PPO
+
+    if settings.action_seed is not None:
+        torch.manual_seed(settings.action_seed)
 
     model = PPO.load(run_dir / "model.zip", device="cpu")
     with episode_env(run_args, settings) as venv:
@@ -89,7 +96,7 @@ def record_episode(run_dir: Path, run_args: dict, settings: EpisodeSettings) -> 
         obs = venv.reset()
         frames, times_s = [venv.get_images()[0]], [0.0]
         for step in range(1, steps + 1):
-            action, _ = model.predict(obs, deterministic=True)
+            action, _ = model.predict(obs, deterministic=settings.action_seed is None)
             obs, _, _, _ = venv.step(action)
             if step % settings.frame_every_steps == 0:
                 frames.append(venv.get_images()[0])

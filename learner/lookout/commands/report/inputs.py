@@ -4,7 +4,8 @@ A positional input is a run folder (it holds ``run.json``, made by ``lookout tra
 file (JSON with ``"format": "lookout.eval/1"``, made by ``lookout eval``), or a folder holding
 either at any depth (``runs/``, ``out/eval/``). Each learned run gets one eval: among its
 ``<run>/eval/*.json`` and the given eval files that name it, the one matching the requested
-eval seed and profile, the newest (by modification time) when several match. Model evals whose
+eval seed, profile and action mode (:class:`Wanted`: a model's mean unless ``--sampled``), the
+newest (by modification time) when several match. Model evals whose
 run is not among the inputs are looked up through their ``policy.run`` path; baseline evals
 stand on their own.
 
@@ -19,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lookout.client.sim_presets import canonical_profile
+from lookout.commands.evaluate import MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
 
 EVAL_FORMAT = "lookout.eval/1"
 RUN_RECORD = "run.json"
@@ -46,10 +48,36 @@ class Eval:
     def is_baseline(self) -> bool:
         return self.policy.get("kind") == "baseline"
 
-    def matches(self, seed: int | None, profile: str | None) -> bool:
-        """Whether this eval used ``seed`` and ``profile`` (None: any)."""
-        same_profile = profile is None or canonical_profile(self.data.get("profile", "thesis")) == canonical_profile(profile)
-        return (seed is None or self.data.get("seed") == seed) and same_profile
+    @property
+    def actions(self) -> str | None:
+        """How the model chose its actions (``mean`` or ``sampled``; None for a baseline)."""
+        return policy_actions(self.policy)
+
+
+@dataclass(frozen=True)
+class Wanted:
+    """Which eval of a run the report uses: of this eval seed and profile (None: any), and
+    of this action mode (a model's mean, or its sampled actions)."""
+
+    seed: int | None = None
+    profile: str | None = None
+    actions: str = MEAN_ACTIONS
+
+    def matches(self, e: Eval) -> bool:
+        same_profile = self.profile is None or canonical_profile(e.data.get("profile", "thesis")) == canonical_profile(self.profile)
+        return (self.seed is None or e.data.get("seed") == self.seed) and same_profile and e.actions == self.actions
+
+    def describe(self) -> str:
+        parts = ([f"seed {self.seed}"] if self.seed is not None else []) + ([f"profile {self.profile}"] if self.profile is not None else [])
+        return " and ".join(parts + [f"{self.actions} actions"])
+
+    def eval_flags(self) -> str:
+        """The ``lookout eval`` flags that make such an eval."""
+        return (
+            (f" --seed {self.seed}" if self.seed is not None else "")
+            + (f" --profile {self.profile}" if self.profile is not None else "")
+            + (" --sampled" if self.actions == SAMPLED_ACTIONS else "")
+        )
 
 
 @dataclass
@@ -160,7 +188,7 @@ def read_run_record(run_dir: Path) -> dict:
     return record
 
 
-def collect(paths: list[Path], seed: int | None = None, profile: str | None = None) -> Inputs:
+def collect(paths: list[Path], wanted: Wanted = Wanted()) -> Inputs:
     """Sorts ``paths`` into runs (each with its chosen eval) and baseline evals."""
     inputs = Inputs()
     run_dirs: dict[Path, None] = {}
@@ -181,7 +209,7 @@ def collect(paths: list[Path], seed: int | None = None, profile: str | None = No
                 eval_files.setdefault(found, False)
     evals = read_evals(eval_files, inputs.skipped)
     inputs.baselines = sorted((e for e in evals if e.is_baseline), key=baseline_sort_key)
-    inputs.runs = attach_evals(list(run_dirs), [e for e in evals if not e.is_baseline], seed, profile, inputs.skipped)
+    inputs.runs = attach_evals(list(run_dirs), [e for e in evals if not e.is_baseline], wanted, inputs.skipped)
     return inputs
 
 
@@ -216,7 +244,7 @@ def read_evals(files: dict[Path, bool], skipped: list[Skipped]) -> list[Eval]:
     return evals
 
 
-def attach_evals(run_dirs: list[Path], model_evals: list[Eval], seed: int | None, profile: str | None, skipped: list[Skipped]) -> list[Run]:
+def attach_evals(run_dirs: list[Path], model_evals: list[Eval], wanted: Wanted, skipped: list[Skipped]) -> list[Run]:
     """One :class:`Run` per run folder with an eval: the given ones, those the model evals
     point at, and one per policy whose run folder is not found."""
     given_names = {run_dir.name for run_dir in run_dirs}
@@ -230,8 +258,8 @@ def attach_evals(run_dirs: list[Path], model_evals: list[Eval], seed: int | None
             orphans.setdefault(run_name_of(e), []).append(e)
         elif located not in located_dirs:
             located_dirs.append(located)
-    runs = [make_run(run_dir, model_evals, seed, profile, skipped) for run_dir in run_dirs + located_dirs]
-    return [run for run in runs if run is not None] + orphan_runs(orphans, seed, profile, skipped)
+    runs = [make_run(run_dir, model_evals, wanted, skipped) for run_dir in run_dirs + located_dirs]
+    return [run for run in runs if run is not None] + orphan_runs(orphans, wanted, skipped)
 
 
 def run_name_of(e: Eval) -> str:
@@ -253,7 +281,7 @@ def locate_run(e: Eval) -> Path | None:
     return None
 
 
-def make_run(run_dir: Path, model_evals: list[Eval], seed: int | None, profile: str | None, skipped: list[Skipped]) -> Run | None:
+def make_run(run_dir: Path, model_evals: list[Eval], wanted: Wanted, skipped: list[Skipped]) -> Run | None:
     """The run with its chosen eval, or None (recorded as skipped)."""
     try:
         record = read_run_record(run_dir)
@@ -270,35 +298,26 @@ def make_run(run_dir: Path, model_evals: list[Eval], seed: int | None, profile: 
     if not candidates:
         skipped.append(Skipped(str(run_dir), f"run without an eval: make one with `lookout eval --model {run_dir}`"))
         return None
-    chosen = choose_eval(candidates, seed, profile)
+    chosen = choose_eval(candidates, wanted)
     if chosen is None:
-        skipped.append(Skipped(str(run_dir), f"no eval with {wanted(seed, profile)}: make one with `lookout eval --model {run_dir}{eval_flags(seed, profile)}`"))
+        skipped.append(Skipped(str(run_dir), f"no eval with {wanted.describe()}: make one with `lookout eval --model {run_dir}{wanted.eval_flags()}`"))
         return None
     return Run(run_dir, record, chosen)
 
 
-def orphan_runs(by_name: dict[str, list[Eval]], seed: int | None, profile: str | None, skipped: list[Skipped]) -> list[Run]:
+def orphan_runs(by_name: dict[str, list[Eval]], wanted: Wanted, skipped: list[Skipped]) -> list[Run]:
     """Model evals whose run folder is not at hand: one run per policy, without a run record."""
     runs = []
     for name, candidates in by_name.items():
-        chosen = choose_eval(candidates, seed, profile)
+        chosen = choose_eval(candidates, wanted)
         if chosen is None:
-            skipped.append(Skipped(str(candidates[0].path), f"no eval of {name} with {wanted(seed, profile)}"))
+            skipped.append(Skipped(str(candidates[0].path), f"no eval of {name} with {wanted.describe()}"))
         else:
             runs.append(Run(Path(chosen.policy.get("run") or name), {}, chosen))
     return runs
 
 
-def choose_eval(candidates: list[Eval], seed: int | None, profile: str | None) -> Eval | None:
-    """The newest candidate matching ``seed`` and ``profile``."""
-    matching = [e for e in candidates if e.matches(seed, profile)]
+def choose_eval(candidates: list[Eval], wanted: Wanted) -> Eval | None:
+    """The newest candidate that ``wanted`` matches."""
+    matching = [e for e in candidates if wanted.matches(e)]
     return max(matching, key=lambda e: e.mtime_s) if matching else None
-
-
-def wanted(seed: int | None, profile: str | None) -> str:
-    parts = ([f"seed {seed}"] if seed is not None else []) + ([f"profile {profile}"] if profile is not None else [])
-    return " and ".join(parts)
-
-
-def eval_flags(seed: int | None, profile: str | None) -> str:
-    return (f" --seed {seed}" if seed is not None else "") + (f" --profile {profile}" if profile is not None else "")

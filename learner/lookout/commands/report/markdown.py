@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import time
 
+from lookout.commands.evaluate import SAMPLED_ACTIONS
 from lookout.commands.paired import markdown_comparisons
 from lookout.commands.report.data import Report, baseline_label, eval_row, run_row
 from lookout.commands.report.inputs import METRICS
@@ -52,6 +53,10 @@ def header(report: Report) -> str:
         f"{len(report.inputs.runs)} run(s) in {len(report.configs)} configuration(s) and "
         f"{len(report.inputs.baselines)} baseline evaluation(s); written {time.strftime('%Y-%m-%d %H:%M', time.gmtime())} UTC "
         "by `lookout report` (numbers in `report.json`).",
+        "",
+        "The learned policies play "
+        + ("actions sampled from their policy (`lookout eval --sampled`)" if report.actions == SAMPLED_ACTIONS else "their action mean (deterministic)")
+        + " in the evaluations used.",
     ]
     if report.best is not None:
         ball = report.best.over_seeds("ball_confidence")["mean"]
@@ -82,7 +87,7 @@ def episode_section(report: Report) -> str:
     return (
         f"## {title}\n\n![Episode frames]({report.figures['episode_strip']})\n\n"
         f"![Animated episode]({report.figures['episode_gif']})\n\n"
-        f"Run `{episode['run']}` ({episode['preset']}), deterministic policy, env seed {episode['env_seed']}: "
+        f"Run `{episode['run']}` ({episode['preset']}), {report.actions_phrase}, env seed {episode['env_seed']}: "
         f"{episode['duration_s']:.1f} s of game time ({episode['steps']} steps of {episode['dt_s']} s) from a reset. "
         f"The strip shows {len(episode['strip_times_s'])} evenly spaced frames; the GIF plays in game time, "
         f"one frame every {episode['gif_every_steps']} step(s)."
