@@ -120,6 +120,25 @@ def test_sampled_actions_are_seeded_recorded_and_kept_apart_from_the_mean(worker
     assert other["games"] != sampled["games"]
 
 
+def test_env_overrides_play_other_games_recorded_apart(worker, tmp_path, caplog):
+    w = worker(capacity=4)
+    harder = tmp_path / "shutter.toml"
+    harder.write_text("[detection]\nexposure_s = 0.05\n")
+    zenoh = ["--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]
+    base = ["eval", "--baseline", "random", "--episodes", "2", "--seed", "5", "--profile", "game", "--out", str(tmp_path), *zenoh]
+    assert cli.main(base) == 0
+    assert cli.main([*base, "--env-overrides", str(harder)]) == 0
+    plain = json.loads((tmp_path / "random__position_base__game__seed5.json").read_text())
+    (other_file,) = tmp_path.glob("random__position_base__game__seed5__ov*.json")
+    other = json.loads(other_file.read_text())
+    assert (plain["eval_overrides"], other["eval_overrides"]) == (None, harder.read_text())
+    assert other["env_overrides"]["detection"] == {"exposure_s": 0.05}
+    assert other["summary"]["ball_confidence"]["mean"] < plain["summary"]["ball_confidence"]["mean"], "a 50 ms shutter blurs a whipping head"
+    harder.write_text("[detection\n")
+    assert cli.main([*base, "--env-overrides", str(harder)]) == 2
+    assert f"--env-overrides {harder} is not valid TOML" in caplog.text
+
+
 def test_paired_compares_what_was_evaluated_on_the_same_games(worker, tmp_path, capsys):
     w = worker(capacity=4)
     zenoh = ["--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]

@@ -94,6 +94,9 @@ class EvalArgs(LearnerOptions):
     """Local workers to start when none answers (0: never); always private with game logs."""
     device: str = "cpu"
     discover_timeout_s: float = 3.0
+    extra_overrides: str | None = None
+    """Simulation overrides (TOML) over the run's own, or over the baseline's preset: other
+    games (a harder detection model, say), recorded in the result."""
     sampled: bool = False
     """A model plays actions sampled from its distribution, not its mean (baselines: no effect)."""
     action_seed: int = 0
@@ -112,6 +115,11 @@ class EvalCommandArgs(LearnerOptions):
     seed: int = option(DEFAULT_EVAL_SEED, "seed of the games (held out from training)")
     profile: str | None = option(None, f"simulation profile (default: the run's; {DEFAULT_PROFILE} for baselines)", choices=list(PROFILE_CHOICES))
     game_log: list[Path] = option(factory=list, help="recorded game (base path of .x3d + .json; repeatable)")
+    env_overrides: Path | None = option(
+        None,
+        "TOML file of simulation overrides played over each model's own and over the baselines' preset (e.g. "
+        "[detection] exposure_s = 0.05); recorded in the eval files",
+    )
     out: Path | None = option(
         None,
         "results folder (default out/eval; a run's model always writes into <run>/eval/) or, for one policy, a .json file",
@@ -170,6 +178,7 @@ def result_document(args: EvalArgs, policy: dict, preset: str, overrides: dict, 
         "episodes": len(games),
         "game_logs": [str(p) for p in args.game_logs],
         "env_overrides": overrides,
+        "eval_overrides": args.extra_overrides,
         "summary": summarise(games),
         "games": games,
         "coverage": {
@@ -202,12 +211,17 @@ def markdown_table(results: list[dict]) -> str:
 
 
 def result_name(result: dict) -> str:
-    """``<policy>__<preset>__<profile>__seed<S>[__logs][__sampled<A>].json``: one file per
-    evaluation (``A`` the action seed of a sampled one)."""
+    """``<policy>__<preset>__<profile>__seed<S>[__logs][__ov<H>][__sampled<A>].json``: one file
+    per evaluation (``H`` the start of the SHA-256 of its ``--env-overrides`` text, ``A`` the
+    action seed of a sampled one)."""
+    import hashlib
+
     logs = "__logs" if result["game_logs"] else ""
+    extra = result.get("eval_overrides")
+    overridden = f"__ov{hashlib.sha256(extra.encode()).hexdigest()[:8]}" if extra else ""
     policy = result["policy"]
     sampled = f"__sampled{policy['action_seed']}" if policy_actions(policy) == SAMPLED_ACTIONS else ""
-    return f"{policy['name']}__{result['preset']}__{result['profile']}__seed{result['seed']}{logs}{sampled}.json"
+    return f"{policy['name']}__{result['preset']}__{result['profile']}__seed{result['seed']}{logs}{overridden}{sampled}.json"
 
 
 def policy_label(policy: dict) -> str:
@@ -234,8 +248,9 @@ def result_path(result: dict, out: Path | None) -> Path:
 
 
 # ----------------------------------------------------------------------------- configuration
-def env_overrides(base: str | None, game_logs: list[Path]) -> dict:
-    """The run's own overrides (TOML or YAML text) plus coverage counting and game logs."""
+def env_overrides(base: str | None, game_logs: list[Path], extra: str | None = None) -> dict:
+    """The run's own overrides (TOML or YAML text), then ``extra`` (TOML) over them, plus
+    coverage counting and game logs."""
     table: dict[str, Any] = {}
     if base:
         try:
@@ -244,10 +259,36 @@ def env_overrides(base: str | None, game_logs: list[Path]) -> dict:
             import yaml
 
             table = yaml.safe_load(base) or {}
+    if extra:
+        merge_tables(table, tomllib.loads(extra))
     table.setdefault("metrics", {})["coverage_cells_per_m"] = COVERAGE_CELLS_PER_M
     if game_logs:
         table.setdefault("motion", {})["game_logs"] = [str(p.resolve()) for p in game_logs]
     return table
+
+
+def merge_tables(into: dict, over: dict) -> None:
+    """Sets every key of ``over`` in ``into``, descending into tables both hold."""
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(into.get(key), dict):
+            merge_tables(into[key], value)
+        else:
+            into[key] = value
+
+
+def read_overrides_file(path: Path | None) -> str | None:
+    """The TOML text of an ``--env-overrides`` file; :class:`EvaluationError` naming the file
+    when it is missing or not TOML."""
+    if path is None:
+        return None
+    try:
+        text = path.read_text()
+        tomllib.loads(text)
+    except OSError as err:
+        raise EvaluationError(f"--env-overrides {path}: cannot read it ({err.strerror or err})") from None
+    except tomllib.TOMLDecodeError as err:
+        raise EvaluationError(f"--env-overrides {path} is not valid TOML: {err}") from None
+    return text
 
 
 def game_log_dirs(game_logs: list[Path]) -> list[str]:
@@ -307,7 +348,7 @@ def evaluate_model(args: EvalArgs) -> dict:
     preset = args.env or run_args.get("env")
     if not preset:
         raise EvaluationError(f"{zip_path} has no run.json next to it naming its preset: pass --env")
-    overrides = env_overrides(run_args.get("env_overrides"), args.game_logs)
+    overrides = env_overrides(run_args.get("env_overrides"), args.game_logs, args.extra_overrides)
     # No rebalancing: a moved env would report the coverage of its new session, not its game's.
     kwargs = dict(
         env=preset, seed=args.seed, namespace=args.namespace, env_overrides=overrides, profile=args.profile, rebalance=False,
@@ -388,7 +429,7 @@ def evaluate_baseline(args: EvalArgs) -> dict:
     if args.baseline not in BASELINES:
         raise EvaluationError(f"unknown baseline {args.baseline!r}; available: {', '.join(BASELINES)}")
     preset = args.env or BASELINE_PRESET
-    overrides = env_overrides(None, args.game_logs)
+    overrides = env_overrides(None, args.game_logs, args.extra_overrides)
     log.info(">> [eval] baseline %s: %d games of %s (%s profile, seed %d)", args.baseline, args.episodes, preset, args.profile, args.seed)
     started = time.perf_counter()
     workers, namespace, connect = evaluation_workers(args)
@@ -553,6 +594,11 @@ def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespa
     if args.out is not None and args.out.suffix == ".json" and len(policies) > 1:
         log.error(">> [eval] --out %s names one file, but %d policies were given: give a folder", args.out, len(policies))
         return 2
+    try:
+        extra_overrides = read_overrides_file(args.env_overrides)
+    except EvaluationError as err:
+        log.error(">> [eval] %s", err)
+        return 2
     written: list[tuple[dict, Path]] = []
     for kind, value in policies:
         eval_args = EvalArgs(
@@ -560,6 +606,7 @@ def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespa
             env=args.env, episodes=args.episodes, seed=args.seed, profile=args.profile, game_logs=args.game_log,
             namespace=namespace, connect=connect, zenoh_config=args.zenoh_config, learner_id=args.learner_id,
             local_workers=args.local_workers, device=args.device, sampled=args.sampled, action_seed=args.action_seed,
+            extra_overrides=extra_overrides,
         )
         try:
             result = evaluate(eval_args)

@@ -211,7 +211,9 @@ def evaluated(run_dir: Path, grid: Grid) -> bool:
             result = json.loads(path.read_text())
         except json.JSONDecodeError:
             continue
-        same_games = (result.get("profile"), result.get("seed"), result.get("game_logs")) == (grid.profile, grid.eval_seed, [])
+        same_games = (result.get("profile"), result.get("seed"), result.get("game_logs"), result.get("eval_overrides")) == (
+            grid.profile, grid.eval_seed, [], None,
+        )
         if same_games and policy_actions(result.get("policy", {})) == actions:
             return True
     return False

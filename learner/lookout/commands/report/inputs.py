@@ -64,6 +64,10 @@ class Wanted:
     actions: str = MEAN_ACTIONS
 
     def matches(self, e: Eval) -> bool:
+        """Whether the report uses ``e`` for its run (never one played with ``--env-overrides``:
+        those are other games)."""
+        if e.data.get("eval_overrides"):
+            return False
         same_profile = self.profile is None or canonical_profile(e.data.get("profile", "thesis")) == canonical_profile(self.profile)
         return (self.seed is None or e.data.get("seed") == self.seed) and same_profile and e.actions == self.actions
 
