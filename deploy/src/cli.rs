@@ -1,6 +1,7 @@
 //! The command line of `lookout-deploy` (clap), so the binary stays a few lines.
 //!
-//! - `lookout-deploy eval --model policy.onnx [--episodes N] [--seed S] [--json]`
+//! - `lookout-deploy eval --model policy.onnx [--episodes N] [--seed S] [--sampled
+//!   [--action-seed A]] [--json]`
 //! - `lookout-deploy serve --model policy.onnx [--namespace NS] [--robot-id R] [--rate-hz 10]
 //!   [--stale-after-s 0.5] [--on-update] [Zenoh flags]`
 //!
@@ -9,18 +10,20 @@
 //!
 //! Every number is checked when the command line is parsed: out of range, clap refuses it
 //! naming the flag and the range ([`rate_hz`], [`stale_after_s`], [`MAX_EVAL_EPISODES`];
-//! `--seed` takes any `u64`, `--lease-ms` the range of [`lookout_node::LEASE_MS_RANGE`]).
+//! `--seed` and `--action-seed` take any `u64`, `--lease-ms` the range of
+//! [`lookout_node::LEASE_MS_RANGE`]).
 
 use std::ops::RangeInclusive;
 use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
-use lookout_proto::keyexpr::DEFAULT_NAMESPACE;
 use lookout_node::{LogArgs, ZenohArgs};
+use lookout_proto::keyexpr::DEFAULT_NAMESPACE;
 use lookout_sim::Profile;
 
 use crate::error::DeployError;
+use crate::eval::ActionMode;
 use crate::metadata::ModelSpec;
 use crate::node::{NodeSettings, RATE_HZ_RANGE};
 use crate::policy::SharedPolicy;
@@ -92,9 +95,36 @@ pub struct EvalArgs {
     /// Run seed of the games (any `u64`: the seed is hashed, no range is special).
     #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub seed: u64,
+    /// Sample each action from the policy's Gaussian, clip(mean + std * N(0, 1)), as
+    /// `predict(obs, deterministic=False)` does, instead of playing its mean (models that
+    /// record an action std: PPO, A2C, TRPO without gSDE).
+    #[arg(long)]
+    pub sampled: bool,
+    /// Seed of the sampled actions' noise (any `u64`; game j draws from its own stream of
+    /// (action seed, j)).
+    #[arg(
+        long,
+        default_value_t = 0,
+        allow_negative_numbers = true,
+        requires = "sampled"
+    )]
+    pub action_seed: u64,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+impl EvalArgs {
+    /// How the games pick their actions: the mean, or samples seeded `--action-seed`.
+    pub fn action_mode(&self) -> ActionMode {
+        if self.sampled {
+            ActionMode::Sampled {
+                seed: self.action_seed,
+            }
+        } else {
+            ActionMode::Mean
+        }
+    }
 }
 
 /// `lookout-deploy serve`.
@@ -223,11 +253,9 @@ mod tests {
             (eval.episodes, eval.seed, eval.model.profile),
             (10, 0, Some(Profile::Reference))
         );
+        assert_eq!(eval.action_mode(), ActionMode::Mean);
         let quiet = Args::try_parse_from(["lookout-deploy", "--log-level", "debug", "eval", "--model", "p"]);
-        assert_eq!(
-            quiet.unwrap().log.directives(),
-            "warn,lookout=debug"
-        );
+        assert_eq!(quiet.unwrap().log.directives(), "warn,lookout=debug");
     }
 
     #[test]
@@ -244,7 +272,11 @@ mod tests {
         assert!(serve.settings().unwrap_err().to_string().contains("--rate-hz"));
         serve.rate_hz = 10.0;
         serve.stale_after_s = -1.0;
-        assert!(serve.settings().unwrap_err().to_string().contains("--stale-after-s"));
+        assert!(serve
+            .settings()
+            .unwrap_err()
+            .to_string()
+            .contains("--stale-after-s"));
     }
 
     /// The error clap gives for `flag value` after `subcommand --model p`.
@@ -266,8 +298,18 @@ mod tests {
             ("serve", "--rate-hz", "inf", "at least 0.01 and at most 1000"),
             ("serve", "--rate-hz", "fast", "not a number"),
             ("serve", "--stale-after-s", "0", "more than 0 and at most 86400"),
-            ("serve", "--stale-after-s", "-0.5", "more than 0 and at most 86400"),
-            ("serve", "--stale-after-s", "1e300", "more than 0 and at most 86400"),
+            (
+                "serve",
+                "--stale-after-s",
+                "-0.5",
+                "more than 0 and at most 86400",
+            ),
+            (
+                "serve",
+                "--stale-after-s",
+                "1e300",
+                "more than 0 and at most 86400",
+            ),
             ("serve", "--stale-after-s", "nan", "more than 0 and at most 86400"),
             ("serve", "--lease-ms", "0", "100..=3600000"),
             ("serve", "--lease-ms", "99999999999", "100..=3600000"),
@@ -277,6 +319,7 @@ mod tests {
             ("eval", "--episodes", "-3", ""),
             ("eval", "--seed", "-1", ""),
             ("eval", "--seed", "18446744073709551616", ""),
+            ("eval", "--action-seed", "-1", ""),
         ] {
             let err = refusal(subcommand, flag, value);
             assert!(err.contains(flag) && err.contains(range), "{flag} {value}: {err}");
@@ -291,18 +334,35 @@ mod tests {
         assert_eq!(stale_after_s("86400"), Ok(86_400.0));
         assert_eq!(stale_after_s("0.001"), Ok(0.001));
         let args = Args::try_parse_from([
-            "lookout-deploy", "serve", "--model", "p", "--rate-hz", "1000", "--stale-after-s", "2",
-            "--lease-ms", "100",
+            "lookout-deploy",
+            "serve",
+            "--model",
+            "p",
+            "--rate-hz",
+            "1000",
+            "--stale-after-s",
+            "2",
+            "--lease-ms",
+            "100",
         ])
         .unwrap();
         let Command::Serve(serve) = args.command else {
             panic!("serve")
         };
-        assert_eq!((serve.rate_hz, serve.stale_after_s, serve.zenoh.lease_ms), (1000.0, 2.0, 100));
+        assert_eq!(
+            (serve.rate_hz, serve.stale_after_s, serve.zenoh.lease_ms),
+            (1000.0, 2.0, 100)
+        );
         let (settings, stale) = serve.settings().unwrap();
         assert_eq!((settings.rate_hz, stale), (1000.0, Duration::from_secs(2)));
         let args = Args::try_parse_from([
-            "lookout-deploy", "eval", "--model", "p", "--episodes", "10000", "--seed",
+            "lookout-deploy",
+            "eval",
+            "--model",
+            "p",
+            "--episodes",
+            "10000",
+            "--seed",
             "18446744073709551615",
         ])
         .unwrap();
@@ -310,5 +370,27 @@ mod tests {
             panic!("eval")
         };
         assert_eq!((eval.episodes, eval.seed), (MAX_EVAL_EPISODES, u64::MAX));
+    }
+
+    #[test]
+    fn sampled_actions_take_an_action_seed_and_the_seed_needs_sampled() {
+        let parse = |extra: &[&str]| {
+            Args::try_parse_from(["lookout-deploy", "eval", "--model", "p"].iter().chain(extra)).map(|args| {
+                match args.command {
+                    Command::Eval(eval) => eval.action_mode(),
+                    Command::Serve(_) => panic!("eval"),
+                }
+            })
+        };
+        assert_eq!(parse(&["--sampled"]).unwrap(), ActionMode::Sampled { seed: 0 });
+        assert_eq!(
+            parse(&["--sampled", "--action-seed", "18446744073709551615"]).unwrap(),
+            ActionMode::Sampled { seed: u64::MAX }
+        );
+        let err = parse(&["--action-seed", "3"]).unwrap_err().to_string();
+        assert!(
+            err.contains("--sampled") && err.contains("--action-seed"),
+            "{err}"
+        );
     }
 }

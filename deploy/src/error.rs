@@ -29,6 +29,28 @@ pub enum DeployError {
         /// What is missing or wrong.
         problem: String,
     },
+    /// The model was written in another export format than this build reads (a format-1 file
+    /// has no `action_mean` output and no `lookout.action_std`).
+    #[error(
+        "the model is export format {found:?}, this build reads format {reads:?} (format 2 adds the \
+         unclipped `action_mean` output and `lookout.action_std`): re-export it with `lookout export RUN \
+         --out FILE`"
+    )]
+    ExportFormat {
+        /// The file's `lookout.export_format`.
+        found: String,
+        /// The format this build reads.
+        reads: &'static str,
+    },
+    /// Sampled actions were asked of a model that records no action std.
+    #[error(
+        "this export records no action std (algo {algo}): it can only play its mean (its noise is not a \
+         state-independent Gaussian: gSDE, SAC, TD3 or TQC); play it without sampling"
+    )]
+    NoActionStd {
+        /// The model's training algorithm (`lookout.algo`).
+        algo: String,
+    },
     /// The model does not fit the simulation preset it is asked to run in.
     #[error("model {path} does not fit preset {preset} ({profile}): {}", differences.join("; "))]
     Mismatch {

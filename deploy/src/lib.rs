@@ -12,9 +12,10 @@
 //! # Layout
 //! - [`spec`]: [`EnvSpecLike`], what a preset's observation and action spaces are.
 //! - [`metadata`]: [`ModelSpec`], what a model records, and how it differs from a spec.
-//! - [`policy`]: [`Policy`] (load, check, act at batch 1) and [`SharedPolicy`] (one model,
-//!   many threads).
-//! - [`eval`]: seeded games in the simulation, [`EvalReport`].
+//! - [`policy`]: [`Policy`] (load, check, act at batch 1: the mean, or a sample of the
+//!   Gaussian) and [`SharedPolicy`] (one model, many threads).
+//! - [`eval`]: seeded games in the simulation, the mean's or sampled ([`ActionMode`]),
+//!   [`EvalReport`].
 //! - [`node`]: the head-behaviour node: [`HeadNode`] (decisions) and [`node::serve`] (Zenoh).
 //! - [`cli`]: the `lookout-deploy` command line; [`error`]: [`DeployError`].
 //!
@@ -43,7 +44,7 @@ pub mod spec;
 
 pub use crate::{
     error::DeployError,
-    eval::{evaluate, EvalReport},
+    eval::{evaluate, ActionMode, EvalReport},
     metadata::ModelSpec,
     node::{HeadNode, NodeSettings, NodeStats},
     policy::{Policy, SharedPolicy},

@@ -1,6 +1,10 @@
 //! [`ModelSpec`]: what a `lookout export` file says about itself (its `metadata_props`, keys
 //! listed in `learner/lookout/commands/export.py` and pinned for both languages by
 //! `proto/constants/shared.json`), and how it differs from an [`EnvSpecLike`].
+//!
+//! Only [`EXPORT_FORMAT`] is read: an older file is refused with [`DeployError::ExportFormat`],
+//! which says to export it again. The recorded action std is validated when read (one finite
+//! value > 0 per action dimension), so a [`ModelSpec`] that has one can always be sampled.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -15,8 +19,9 @@ use tract_onnx::prelude::Framework;
 use crate::error::DeployError;
 use crate::spec::EnvSpecLike;
 
-/// The version of the metadata table this build reads (`lookout.export_format`).
-pub const EXPORT_FORMAT: &str = "1";
+/// The version of the metadata table this build reads (`lookout.export_format`). Format 2 added
+/// the unclipped `action_mean` output and `lookout.action_std`; format 1 files are refused.
+pub const EXPORT_FORMAT: &str = "2";
 
 /// What the `action` output is (`lookout.action_output`): the Gaussian's mean clipped to the
 /// action bounds, i.e. `PPO.predict(obs, deterministic=True)`.
@@ -53,6 +58,12 @@ pub struct ModelSpec {
     pub action_low: f32,
     /// Upper action bound.
     pub action_high: f32,
+    /// The policy's Gaussian std per action dimension (action units; `action_dim` values, each
+    /// finite and > 0), for sampling `clip(action_mean + std * N(0, 1))`; `None` when the
+    /// policy has no state-independent Gaussian (gSDE, SAC, TD3, TQC): it can only play its mean.
+    pub action_std: Option<Vec<f32>>,
+    /// The training algorithm (rl-zoo3's name: `ppo`, `sac`, ...).
+    pub algo: String,
     /// Wire protocol version of the exporting learner.
     pub protocol_version: u16,
     /// The resolved simulation configuration (TOML) of the run, when recorded.
@@ -87,6 +98,34 @@ fn json<T: serde::de::DeserializeOwned>(
     })
 }
 
+/// `lookout.action_std`: `null`, or `action_dim` finite values > 0.
+fn action_std(props: &HashMap<String, String>, action_dim: usize) -> Result<Option<Vec<f32>>, DeployError> {
+    const KEY: &str = "lookout.action_std";
+    let std: Option<Vec<f32>> = json(props, KEY)?;
+    let bad = |problem: String| DeployError::Metadata {
+        key: KEY.to_owned(),
+        problem,
+    };
+    if let Some(values) = &std {
+        if values.len() != action_dim {
+            return Err(bad(format!(
+                "{} values for {action_dim} action dimensions",
+                values.len()
+            )));
+        }
+        if let Some((dim, value)) = values
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(v.is_finite() && **v > 0.0))
+        {
+            return Err(bad(format!(
+                "the std of action dimension {dim} is {value}, it must be finite and > 0"
+            )));
+        }
+    }
+    Ok(std)
+}
+
 /// Reads an ONNX file's protobuf (graph and metadata).
 pub(crate) fn read_proto(path: &Path) -> Result<ModelProto, DeployError> {
     tract_onnx::onnx()
@@ -117,9 +156,9 @@ impl ModelSpec {
     pub fn from_metadata(props: &HashMap<String, String>) -> Result<Self, DeployError> {
         let format = get(props, "lookout.export_format")?;
         if format != EXPORT_FORMAT {
-            return Err(DeployError::Metadata {
-                key: "lookout.export_format".into(),
-                problem: format!("format {format:?}, this build reads format {EXPORT_FORMAT:?}"),
+            return Err(DeployError::ExportFormat {
+                found: format.to_owned(),
+                reads: EXPORT_FORMAT,
             });
         }
         let action_output = get(props, "lookout.action_output")?;
@@ -131,18 +170,31 @@ impl ModelSpec {
                 ),
             });
         }
+        let action_dim = parse(props, "lookout.action_dim")?;
         Ok(ModelSpec {
             preset: get(props, "lookout.preset")?.to_owned(),
             profile: get(props, "lookout.profile")?.to_owned(),
             obs_dim: parse(props, "lookout.obs_dim")?,
             obs_parts: json(props, "lookout.obs_parts")?,
             map_shape: json(props, "lookout.map_shape")?,
-            action_dim: parse(props, "lookout.action_dim")?,
+            action_dim,
             action_low: parse(props, "lookout.action_low")?,
             action_high: parse(props, "lookout.action_high")?,
+            action_std: action_std(props, action_dim)?,
+            algo: get(props, "lookout.algo")?.to_owned(),
             protocol_version: parse(props, "lookout.protocol_version")?,
             config_toml: props.get("lookout.config_toml").cloned(),
         })
+    }
+
+    /// The std to sample actions with, or [`DeployError::NoActionStd`] naming the algorithm
+    /// when the export records none.
+    pub fn sampling_std(&self) -> Result<&[f32], DeployError> {
+        self.action_std
+            .as_deref()
+            .ok_or_else(|| DeployError::NoActionStd {
+                algo: self.algo.clone(),
+            })
     }
 
     /// Every way the model differs from `expected`, in words; empty when it fits.
@@ -300,6 +352,8 @@ mod tests {
             ("lookout.action_low", "-1.0".to_owned()),
             ("lookout.action_high", "1.0".to_owned()),
             ("lookout.action_output", ACTION_OUTPUT.to_owned()),
+            ("lookout.action_std", "[0.25, 0.5]".to_owned()),
+            ("lookout.algo", "ppo".to_owned()),
             ("lookout.protocol_version", PROTOCOL_VERSION.to_string()),
             ("lookout.config_toml", spec.config().to_toml()),
         ]
@@ -329,10 +383,20 @@ mod tests {
             .map(|k| k.as_str().unwrap())
             .collect();
         let optional = shared["optional_keys"].as_array().unwrap();
-        assert_eq!(required.len() + optional.len(), all.len(), "every key read is in the table");
-        let only_required: HashMap<String, String> =
-            all.iter().filter(|(k, _)| required.contains(&k.as_str())).map(|(k, v)| (k.clone(), v.clone())).collect();
-        assert!(ModelSpec::from_metadata(&only_required).is_ok(), "the optional keys are optional");
+        assert_eq!(
+            required.len() + optional.len(),
+            all.len(),
+            "every key read is in the table"
+        );
+        let only_required: HashMap<String, String> = all
+            .iter()
+            .filter(|(k, _)| required.contains(&k.as_str()))
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        assert!(
+            ModelSpec::from_metadata(&only_required).is_ok(),
+            "the optional keys are optional"
+        );
         for key in required {
             let mut missing = only_required.clone();
             missing.remove(key);
@@ -388,10 +452,79 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("eighteen"));
-        p.insert("lookout.export_format".into(), "2".into());
-        assert!(ModelSpec::from_metadata(&p)
-            .unwrap_err()
-            .to_string()
-            .contains("format \"2\""));
+    }
+
+    #[test]
+    fn a_format_1_model_is_refused_saying_to_export_it_again() {
+        let spec = EnvSpecLike::for_preset("position_base", Profile::Thesis).unwrap();
+        let mut p = props(&spec, "position_base");
+        p.insert("lookout.export_format".into(), "1".into());
+        let err = ModelSpec::from_metadata(&p).unwrap_err();
+        assert!(
+            matches!(err, DeployError::ExportFormat { ref found, .. } if found == "1"),
+            "{err:?}"
+        );
+        let text = err.to_string();
+        assert!(
+            text.contains("export format \"1\"") && text.contains("reads format \"2\""),
+            "{text}"
+        );
+        assert!(text.contains("re-export it with `lookout export"), "{text}");
+    }
+
+    #[test]
+    fn the_action_std_is_read_and_a_missing_one_refuses_sampling() {
+        let spec = EnvSpecLike::for_preset("position_base", Profile::Thesis).unwrap();
+        let mut p = props(&spec, "position_base");
+        let model = ModelSpec::from_metadata(&p).unwrap();
+        assert_eq!(model.action_std.as_deref(), Some(&[0.25f32, 0.5][..]));
+        assert_eq!(model.sampling_std().unwrap(), [0.25, 0.5]);
+        p.insert("lookout.action_std".into(), "null".into());
+        p.insert("lookout.algo".into(), "sac".into());
+        let model = ModelSpec::from_metadata(&p).unwrap();
+        assert_eq!(model.action_std, None);
+        let err = model.sampling_std().unwrap_err().to_string();
+        assert!(
+            err.contains("this export records no action std (algo sac): it can only play its mean"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_damaged_action_std_is_refused_naming_the_key() {
+        let spec = EnvSpecLike::for_preset("position_base", Profile::Thesis).unwrap();
+        for (value, problem) in [
+            ("[0.25]", "1 values for 2 action dimensions"),
+            ("[0.25, 0.5, 1.0]", "3 values for 2 action dimensions"),
+            (
+                "[0.25, -0.5]",
+                "the std of action dimension 1 is -0.5, it must be finite and > 0",
+            ),
+            (
+                "[0.0, 0.5]",
+                "the std of action dimension 0 is 0, it must be finite and > 0",
+            ),
+            (
+                "[1e-50, 0.5]",
+                "the std of action dimension 0 is 0, it must be finite and > 0",
+            ),
+            ("[0.25, 1e40]", "number out of range"),
+            ("[NaN, 0.5]", "expected value"),
+            ("[0.25, \"wide\"]", "invalid type"),
+            ("0.25", "invalid type"),
+        ] {
+            let mut p = props(&spec, "position_base");
+            p.insert("lookout.action_std".into(), value.into());
+            let err = ModelSpec::from_metadata(&p).unwrap_err();
+            assert!(
+                matches!(err, DeployError::Metadata { ref key, .. } if key == "lookout.action_std"),
+                "{value}: {err:?}"
+            );
+            let text = err.to_string();
+            assert!(
+                text.contains("`lookout.action_std`") && text.contains(problem),
+                "{value}: {text}"
+            );
+        }
     }
 }

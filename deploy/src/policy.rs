@@ -7,10 +7,17 @@
 //! (batch 1), optimised and planned once; [`Policy::act`] copies the observation into an input
 //! tensor and runs the plan. tract allocates the intermediate tensors of every run (its plan
 //! API has no caller-owned buffers), so a call is a few small allocations, not zero.
+//!
+//! Two ways to act, as Stable-Baselines3 has: [`Policy::act`] plays the mean, clipped to the
+//! action bounds (`model.predict(obs, deterministic=True)`); [`Policy::act_sampled`] draws
+//! `clip(action_mean + action_std * N(0, 1))` per dimension from the unclipped mean output and
+//! the recorded std (`model.predict(obs, deterministic=False)`), for models that record a std.
 
 use std::path::Path;
 use std::sync::Arc;
 
+use rand::Rng;
+use rand_distr::StandardNormal;
 use tract_onnx::pb::tensor_shape_proto::dimension::Value as Dim;
 use tract_onnx::pb::{type_proto, GraphProto, ValueInfoProto};
 use tract_onnx::prelude::*;
@@ -28,8 +35,9 @@ type State = TypedSimpleState<TypedModel, Arc<Plan>>;
 const ONNX_FLOAT: i32 = 1;
 /// ONNX `TensorProto.DataType` of uint8.
 const ONNX_UINT8: i32 = 2;
-/// The outputs of a lookout export, in order.
-const OUTPUTS: [&str; 2] = ["action", "value"];
+/// The outputs of a lookout export, in order: the clipped mean, the critic's value, the
+/// unclipped mean.
+const OUTPUTS: [&str; 3] = ["action", "value", "action_mean"];
 
 /// A loaded model, shareable across threads; [`SharedPolicy::instance`] makes a [`Policy`].
 #[derive(Clone, Debug)]
@@ -42,12 +50,15 @@ pub struct SharedPolicy {
     map_input: Option<(usize, [usize; 3])>,
 }
 
-/// A policy ready to act: the shared model plus its run state and output buffer.
+/// A policy ready to act: the shared model plus its run state and output buffers.
 #[derive(Debug)]
 pub struct Policy {
     shared: SharedPolicy,
     state: State,
+    /// The action last returned (`action_dim` values inside the action bounds).
     action: Vec<f32>,
+    /// The unclipped mean of the last observation (`action_dim` values).
+    action_mean: Vec<f32>,
     value: f32,
 }
 
@@ -67,6 +78,37 @@ impl Policy {
     /// [`act`](Self::act) for map presets: `maps` is the `C x R x W` map observation (empty for
     /// vector presets).
     pub fn act_with_maps(&mut self, obs: &[f32], maps: &[u8]) -> Result<&[f32], DeployError> {
+        self.run(obs, maps)?;
+        Ok(&self.action)
+    }
+
+    /// A sampled action for one observation (`maps` as in [`act_with_maps`](Self::act_with_maps)),
+    /// as `PPO.predict(obs, deterministic=False)` plays: for each dimension i in order, one
+    /// standard normal draw z from `rng` and `clip(action_mean[i] + action_std[i] * z,
+    /// action_low, action_high)`. The same `rng` state gives the same action. A model whose
+    /// export records no std (gSDE, SAC, TD3, TQC) returns [`DeployError::NoActionStd`] and
+    /// draws nothing.
+    pub fn act_sampled(
+        &mut self,
+        obs: &[f32],
+        maps: &[u8],
+        rng: &mut impl Rng,
+    ) -> Result<&[f32], DeployError> {
+        let spec = Arc::clone(&self.shared.spec);
+        let std = spec.sampling_std()?;
+        self.run(obs, maps)?;
+        // The bounds are the simulation's (checked at load), so low < high and clamp is safe.
+        let (low, high) = (spec.action_low, spec.action_high);
+        for ((action, &mean), &std) in self.action.iter_mut().zip(&self.action_mean).zip(std) {
+            let z: f32 = rng.sample(StandardNormal);
+            *action = (mean + std * z).clamp(low, high);
+        }
+        Ok(&self.action)
+    }
+
+    /// Runs the graph on one observation: the clipped mean into `action`, the unclipped mean
+    /// into `action_mean`, the critic into `value`.
+    fn run(&mut self, obs: &[f32], maps: &[u8]) -> Result<(), DeployError> {
         let shared = &self.shared;
         let obs_dim = shared.spec.obs_dim;
         if obs.len() != obs_dim {
@@ -99,15 +141,23 @@ impl Policy {
             _ => tvec![vec_tensor.into_tvalue()],
         };
         let outputs = self.state.run(inputs).map_err(infer)?;
-        let action = outputs[0].as_slice::<f32>().map_err(infer)?;
-        self.action.copy_from_slice(action);
+        self.action
+            .copy_from_slice(outputs[0].as_slice::<f32>().map_err(infer)?);
         self.value = outputs[1].as_slice::<f32>().map_err(infer)?[0];
-        Ok(&self.action)
+        self.action_mean
+            .copy_from_slice(outputs[2].as_slice::<f32>().map_err(infer)?);
+        Ok(())
     }
 
-    /// The critic's value of the last observation passed to [`act`](Self::act).
+    /// The critic's value of the last observation acted on.
     pub fn value(&self) -> f32 {
         self.value
+    }
+
+    /// The unclipped mean of the last observation acted on (`action_dim` values; may lie
+    /// outside the action bounds).
+    pub fn action_mean(&self) -> &[f32] {
+        &self.action_mean
     }
 
     /// What the model records about itself.
@@ -164,11 +214,12 @@ impl SharedPolicy {
         }
         let typed = model.into_optimized().map_err(prepare)?;
         let shapes = output_shapes(&typed).map_err(prepare)?;
-        let want = [vec![1, expected.action_dim()], vec![1, 1]];
+        let action = vec![1, expected.action_dim()];
+        let want = [action.clone(), vec![1, 1], action];
         if shapes != want {
             return Err(mismatch(vec![format!(
-                "the graph's outputs (action, value) have shapes {shapes:?} for one observation, the \
-                 preset needs {want:?}"
+                "the graph's outputs (action, value, action_mean) have shapes {shapes:?} for one \
+                 observation, the preset needs {want:?}"
             )]));
         }
         Ok(SharedPolicy {
@@ -185,6 +236,7 @@ impl SharedPolicy {
             State::new(Arc::clone(&self.plan)).map_err(|e| DeployError::Inference(format!("{e:#}")))?;
         Ok(Policy {
             action: vec![0.0; self.spec.action_dim],
+            action_mean: vec![0.0; self.spec.action_dim],
             value: 0.0,
             state,
             shared: self.clone(),
@@ -291,11 +343,146 @@ fn output_shapes(model: &TypedModel) -> TractResult<Vec<Vec<usize>>> {
 
 #[cfg(test)]
 mod tests {
+    use lookout_sim::Profile;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
     use super::*;
 
     #[test]
     fn a_shared_policy_crosses_threads() {
         fn send_sync<T: Send + Sync>() {}
         send_sync::<SharedPolicy>();
+    }
+
+    /// The committed fixture (`position_history`, std 0.1 and 0.3, means beyond the bounds).
+    fn fixture() -> Policy {
+        let model = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/fixtures/position_history.onnx"
+        );
+        let spec = EnvSpecLike::for_preset("position_history", Profile::Thesis).unwrap();
+        Policy::load(model, &spec).unwrap()
+    }
+
+    /// `count` observations uniform in [0, 1) (the stand-in env's box), from seed `seed`.
+    fn observations(count: usize, seed: u64) -> Vec<Vec<f32>> {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+        (0..count)
+            .map(|_| (0..22).map(|_| rng.random::<f32>()).collect())
+            .collect()
+    }
+
+    /// Mean, variance and fourth central moment of `clip(mean + sd * Z, -1, 1)` for
+    /// Z ~ N(0, 1), by Simpson's rule over z in [-12, 12].
+    fn clipped_normal_moments(mean: f64, sd: f64) -> [f64; 3] {
+        const STEPS: usize = 24_000;
+        let h = 24.0 / STEPS as f64;
+        let expect = |f: &dyn Fn(f64) -> f64| {
+            let total: f64 = (0..=STEPS)
+                .map(|i| {
+                    let z = -12.0 + i as f64 * h;
+                    let weight = match i {
+                        0 | STEPS => 1.0,
+                        _ if i % 2 == 1 => 4.0,
+                        _ => 2.0,
+                    };
+                    let density = (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt();
+                    weight * density * f((mean + sd * z).clamp(-1.0, 1.0))
+                })
+                .sum();
+            total * h / 3.0
+        };
+        let first = expect(&|x| x);
+        [
+            first,
+            expect(&|x| (x - first).powi(2)),
+            expect(&|x| (x - first).powi(4)),
+        ]
+    }
+
+    #[test]
+    fn sampled_actions_repeat_with_the_seed_and_change_with_another() {
+        let mut policy = fixture();
+        let obs = observations(50, 1);
+        let mut play = |seed: u64| {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+            obs.iter()
+                .flat_map(|o| policy.act_sampled(o, &[], &mut rng).unwrap().to_vec())
+                .collect::<Vec<f32>>()
+        };
+        let first = play(3);
+        assert_eq!(first, play(3), "the same seed, the same actions");
+        let other = play(4);
+        assert_ne!(first, other, "another seed, other actions");
+        assert!(first.iter().zip(&other).filter(|(a, b)| a != b).count() > first.len() / 2);
+    }
+
+    #[test]
+    fn sampled_actions_follow_the_clipped_gaussian_of_the_mean_and_std() {
+        const SAMPLES: usize = 10_000;
+        let mut policy = fixture();
+        let std = policy.spec().sampling_std().unwrap().to_vec();
+        let fixture_std = [0.1, 0.3]; // make_models.py's ACTION_STD
+        assert!(
+            std.iter().zip(fixture_std).all(|(a, b)| (a - b).abs() < 1e-6),
+            "{std:?}"
+        );
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let (mut inside, mut clipped) = (0, 0);
+        for obs in observations(24, 2) {
+            let mean = policy.act(&obs).unwrap().to_vec();
+            let unclipped = policy.action_mean().to_vec();
+            assert_eq!(
+                mean,
+                unclipped.iter().map(|m| m.clamp(-1.0, 1.0)).collect::<Vec<_>>()
+            );
+            let (mut sum, mut squares) = ([0.0f64; 2], [0.0f64; 2]);
+            for _ in 0..SAMPLES {
+                let action = policy.act_sampled(&obs, &[], &mut rng).unwrap();
+                assert!(
+                    action.iter().all(|a| (-1.0..=1.0).contains(a)),
+                    "{action:?} leaves the box"
+                );
+                for d in 0..2 {
+                    sum[d] += f64::from(action[d]);
+                    squares[d] += f64::from(action[d]).powi(2);
+                }
+            }
+            assert_eq!(
+                policy.action_mean(),
+                unclipped,
+                "sampling leaves the mean as it is"
+            );
+            for d in 0..2 {
+                let (m, s) = (f64::from(unclipped[d]), f64::from(std[d]));
+                if m.abs() + 3.0 * s < 1.0 {
+                    inside += 1;
+                } else if m.abs() > 1.0 {
+                    clipped += 1;
+                }
+                let [want_mean, want_var, want_fourth] = clipped_normal_moments(m, s);
+                let n = SAMPLES as f64;
+                let got_mean = sum[d] / n;
+                let got_var = squares[d] / n - got_mean * got_mean;
+                // 5 standard errors of the sample mean and of the sample variance (+ rounding).
+                let mean_tolerance = 5.0 * (want_var / n).sqrt() + 1e-6;
+                let var_tolerance = 5.0 * ((want_fourth - want_var * want_var).max(0.0) / n).sqrt() + 1e-8;
+                assert!(
+                    (got_mean - want_mean).abs() <= mean_tolerance,
+                    "dimension {d}, mean {m}, std {s}: sample mean {got_mean}, expected {want_mean}"
+                );
+                assert!(
+                    (got_var - want_var).abs() <= var_tolerance,
+                    "dimension {d}, mean {m}, std {s}: sample variance {got_var}, expected {want_var} \
+                     (tolerance {var_tolerance})"
+                );
+            }
+        }
+        eprintln!("means 3 std inside the box: {inside}, beyond it: {clipped} (of 48)");
+        assert!(
+            inside >= 2 && clipped >= 2,
+            "means inside ({inside}) and beyond ({clipped}) the box"
+        );
     }
 }

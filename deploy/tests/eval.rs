@@ -1,16 +1,17 @@
 //! `lookout-deploy eval` against an evaluation of the same games through the simulation's
 //! `VecEnv` (the path the workers take for `lookout eval`), with the same ONNX policy: the
-//! numbers are identical, bit for bit.
+//! numbers are identical, bit for bit; and sampled evaluation (`--sampled`), reproducible per
+//! action seed whatever the threads.
 
 use std::process::Command;
 use std::sync::Arc;
 
-use lookout_deploy::eval::evaluate;
+use lookout_deploy::eval::{evaluate, ActionMode};
 use lookout_deploy::policy::SharedPolicy;
-use lookout_sim::EvaluationSummary;
 use lookout_sim::EpisodeSummary;
+use lookout_sim::EvaluationSummary;
 use lookout_sim::VecEnv;
-use serde_json::Value;
+use serde_json::{json, Value};
 
 use crate::support;
 
@@ -62,6 +63,10 @@ fn deploy_eval_equals_an_evaluation_through_vec_env() {
         (Some("position_history"), Some("thesis"))
     );
     assert_eq!(report["seed"], SEED);
+    assert_eq!(
+        (&report["actions"], &report["action_seed"]),
+        (&json!("mean"), &Value::Null)
+    );
 
     let spec = support::spec("position_history");
     let policy = SharedPolicy::load(&model, &spec).unwrap();
@@ -77,7 +82,7 @@ fn deploy_eval_equals_an_evaluation_through_vec_env() {
         summary,
         serde_json::to_value(EvaluationSummary::of(&expected)).unwrap()
     );
-    let games = evaluate(&policy, &spec, SEED, GAMES as u32).unwrap();
+    let games = evaluate(&policy, &spec, SEED, GAMES as u32, ActionMode::Mean).unwrap();
     assert_eq!(
         games.iter().map(|g| g.summary).collect::<Vec<_>>(),
         expected,
@@ -104,6 +109,81 @@ fn eval_prints_a_table_by_default_and_refuses_a_mismatched_preset() {
     );
     let out = run(&["--profile", "reference"]);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr)
-        .contains("model was trained with profile thesis, not reference"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("model was trained with profile thesis, not reference")
+    );
+}
+
+#[test]
+fn sampled_eval_runs_records_its_mode_and_does_not_depend_on_the_threads() {
+    let model = support::fixture();
+    let out = Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
+        .args([
+            "eval",
+            "--episodes",
+            &GAMES.to_string(),
+            "--seed",
+            &SEED.to_string(),
+            "--sampled",
+            "--action-seed",
+            "7",
+            "--json",
+            "--model",
+        ])
+        .arg(&model)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (&report["actions"], &report["action_seed"]),
+        (&json!("sampled"), &json!(7))
+    );
+
+    let spec = support::spec("position_history");
+    let policy = SharedPolicy::load(&model, &spec).unwrap();
+    let sampled = |seed: u64, threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let games = pool
+            .install(|| evaluate(&policy, &spec, SEED, GAMES as u32, ActionMode::Sampled { seed }))
+            .unwrap();
+        games.iter().map(|g| g.summary).collect::<Vec<_>>()
+    };
+    let one_thread = sampled(7, 1);
+    assert_eq!(
+        one_thread,
+        sampled(7, GAMES),
+        "each game draws from its own stream"
+    );
+    let mut summary = report["summary"].clone();
+    summary["field_coverage"] = Value::Null;
+    assert_eq!(
+        summary,
+        serde_json::to_value(EvaluationSummary::of(&one_thread)).unwrap(),
+        "the binary plays the library's games"
+    );
+    assert_ne!(one_thread, sampled(8, 1), "another action seed, other games");
+    let mean = evaluate(&policy, &spec, SEED, GAMES as u32, ActionMode::Mean).unwrap();
+    assert_ne!(
+        one_thread,
+        mean.iter().map(|g| g.summary).collect::<Vec<_>>(),
+        "samples are not the mean"
+    );
+    let table = Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
+        .args([
+            "eval",
+            "--episodes",
+            "1",
+            "--sampled",
+            "--action-seed",
+            "3",
+            "--model",
+        ])
+        .arg(&model)
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&table.stdout).contains("(sampled, action seed 3)"));
 }

@@ -1,5 +1,6 @@
-//! tract against onnxruntime and torch: the same outputs within 1e-5 on the random
-//! observations `make_models.py` recorded, for a vector and a map (CNN) policy.
+//! tract against onnxruntime and torch: the same outputs (action, value, unclipped action
+//! mean) within 1e-5 on the random observations `make_models.py` recorded, for a vector and a
+//! map (CNN) policy.
 
 use std::path::Path;
 
@@ -41,17 +42,18 @@ fn check(models: &Path, name: &str) {
             .map(|&x| f64::from(x))
             .collect();
         let value = [f64::from(policy.value())];
+        let mean: Vec<f64> = policy.action_mean().iter().map(|&x| f64::from(x)).collect();
         for (source, worst) in [("torch", &mut worst_torch), ("onnxruntime", &mut worst_ort)] {
-            let want_action = &rows(&parity[source]["action"])[i];
-            let want_value = &rows(&parity[source]["value"])[i];
+            let want = |output: &str| rows(&parity[source][output])[i].clone();
             *worst = worst
-                .max(max_diff(&action, want_action))
-                .max(max_diff(&value, want_value));
+                .max(max_diff(&action, &want("action")))
+                .max(max_diff(&value, &want("value")))
+                .max(max_diff(&mean, &want("action_mean")));
         }
         let (ort, torch) = (&parity["onnxruntime"], &parity["torch"]);
-        ort_vs_torch = ort_vs_torch
-            .max(max_diff(&rows(&ort["action"])[i], &rows(&torch["action"])[i]))
-            .max(max_diff(&rows(&ort["value"])[i], &rows(&torch["value"])[i]));
+        for output in ["action", "value", "action_mean"] {
+            ort_vs_torch = ort_vs_torch.max(max_diff(&rows(&ort[output])[i], &rows(&torch[output])[i]));
+        }
     }
     eprintln!("{name}: max |tract - torch| {worst_torch:.2e}, |tract - ort| {worst_ort:.2e}, |ort - torch| {ort_vs_torch:.2e}");
     assert!(
@@ -65,6 +67,14 @@ fn check(models: &Path, name: &str) {
     assert!(
         clipped,
         "{name}: the test policy's means reach the bounds, so the clip is exercised"
+    );
+    let outside = rows(&parity["torch"]["action_mean"])
+        .iter()
+        .flatten()
+        .any(|m| m.abs() > 1.0);
+    assert!(
+        outside,
+        "{name}: some unclipped means lie outside the bounds, so action_mean is not the action"
     );
 }
 

@@ -1,7 +1,12 @@
-//! Models that do not fit the preset are refused with the difference named.
+//! Models that do not fit the preset are refused with the difference named: other spaces, a
+//! damaged graph or metadata, an older export format; and a model without an action std is
+//! refused sampling.
+
+use std::process::Command;
 
 use lookout_deploy::error::DeployError;
-use lookout_deploy::policy::Policy;
+use lookout_deploy::eval::{evaluate, ActionMode};
+use lookout_deploy::policy::{Policy, SharedPolicy};
 
 use crate::support;
 
@@ -115,5 +120,126 @@ fn a_file_that_is_not_onnx_is_refused() {
     assert!(
         err.starts_with(&format!("cannot read the ONNX model {}", path.display())),
         "{err}"
+    );
+}
+
+/// The fixture with metadata `changes`, loaded for its own preset.
+fn load_edited(
+    changes: &[(&str, Option<&str>)],
+) -> (tempfile::TempDir, std::path::PathBuf, Result<Policy, DeployError>) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("policy.onnx");
+    support::edited_fixture(&path, changes, |_| {});
+    let loaded = Policy::load(&path, &support::spec("position_history"));
+    (dir, path, loaded)
+}
+
+#[test]
+fn a_format_1_model_is_refused_saying_to_export_it_again() {
+    // What a format-1 export records: no action std, and another format number.
+    let (_dir, path, loaded) =
+        load_edited(&[("lookout.export_format", Some("1")), ("lookout.action_std", None)]);
+    let err = loaded.unwrap_err();
+    assert!(
+        matches!(err, DeployError::ExportFormat { ref found, reads: "2" } if found == "1"),
+        "{err:?}"
+    );
+    let text = err.to_string();
+    assert!(
+        text.contains("the model is export format \"1\", this build reads format \"2\""),
+        "{text}"
+    );
+    assert!(
+        text.contains("re-export it with `lookout export RUN --out FILE`"),
+        "{text}"
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
+        .args(["eval", "--episodes", "1", "--model"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("re-export it with `lookout export"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_damaged_action_std_is_refused_naming_the_key() {
+    for (value, problem) in [
+        (Some("[0.1]"), "1 values for 2 action dimensions"),
+        (
+            Some("[0.1, -0.3]"),
+            "the std of action dimension 1 is -0.3, it must be finite and > 0",
+        ),
+        (Some("[NaN, 0.3]"), "expected value"),
+        (None, "missing"),
+    ] {
+        let (_dir, _path, loaded) = load_edited(&[("lookout.action_std", value)]);
+        let err = loaded.unwrap_err();
+        assert!(
+            matches!(err, DeployError::Metadata { ref key, .. } if key == "lookout.action_std"),
+            "{value:?}: {err:?}"
+        );
+        let text = err.to_string();
+        assert!(
+            text.contains("model metadata `lookout.action_std`: ") && text.contains(problem),
+            "{value:?}: {text}"
+        );
+    }
+}
+
+#[test]
+fn a_graph_without_the_action_mean_output_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("policy.onnx");
+    support::edited_fixture(&path, &[], |proto| {
+        proto.graph.as_mut().unwrap().output.truncate(2);
+    });
+    let err = refusal(&path, "position_history");
+    assert!(
+        err.contains(
+            r#"the graph's outputs are ["action", "value"], a lookout export has ["action", "value", "action_mean"]"#
+        ),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_model_without_an_action_std_plays_its_mean_and_refuses_sampling() {
+    let changes = [
+        ("lookout.action_std", Some("null")),
+        ("lookout.algo", Some("sac")),
+    ];
+    let (_dir, path, loaded) = load_edited(&changes);
+    let mut policy = loaded.unwrap();
+    assert_eq!(policy.spec().action_std, None);
+    let mean = policy.act(&[0.5; 22]).unwrap().to_vec();
+    let said = "this export records no action std (algo sac): it can only play its mean";
+    let mut rng = lookout_deploy::eval::action_rng(0, 0);
+    let err = policy.act_sampled(&[0.5; 22], &[], &mut rng).unwrap_err();
+    assert!(
+        matches!(err, DeployError::NoActionStd { ref algo } if algo == "sac"),
+        "{err:?}"
+    );
+    assert!(err.to_string().contains(said), "{err}");
+    assert_eq!(policy.act(&[0.5; 22]).unwrap(), mean, "the mean still plays");
+
+    let spec = support::spec("position_history");
+    let shared = SharedPolicy::load(&path, &spec).unwrap();
+    let err = evaluate(&shared, &spec, 0, 1, ActionMode::Sampled { seed: 0 }).unwrap_err();
+    assert!(err.to_string().contains(said), "{err}");
+    let out = Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
+        .args(["eval", "--episodes", "1", "--sampled", "--model"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains(said),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
 }

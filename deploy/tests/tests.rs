@@ -2,10 +2,12 @@
 //!
 //! - `support`: the committed fixture model, spec records from the sim, and the models the
 //!   Python exporter makes (`support/make_models.py`, skipped without a suitable Python).
-//! - `eval`: `lookout-deploy eval` equals an evaluation of the same games through `VecEnv`.
+//! - `eval`: `lookout-deploy eval` equals an evaluation of the same games through `VecEnv`;
+//!   `--sampled` records its mode and is reproducible per action seed.
 //! - `node`: the head-behaviour node over Zenoh, fed a scripted robot: goals, garbage, holds.
 //! - `parity`: tract against onnxruntime and torch within 1e-5 (vector and map policies).
-//! - `refusal`: models that do not fit the preset are refused, naming the difference.
+//! - `refusal`: models that do not fit the preset, of another export format or with a damaged
+//!   action std are refused, naming the difference; a model without a std refuses sampling.
 
 mod eval;
 mod node;

@@ -19,11 +19,13 @@ fn main() -> Result<()> {
 
 fn run_eval(args: &EvalArgs) -> Result<()> {
     let (policy, spec) = args.model.load()?;
-    let episodes = evaluate(&policy, &spec, args.seed, args.episodes)?;
+    let actions = args.action_mode();
+    let episodes = evaluate(&policy, &spec, args.seed, args.episodes, actions)?;
     let report = EvalReport::new(
         &args.model.model.display().to_string(),
         &spec,
         args.seed,
+        actions,
         &episodes,
     );
     if args.json {

@@ -5,10 +5,12 @@ worker would send for it (the Rust test builds it from the sim library). For eve
 writes, in ``OUT_DIR``:
 
 - ``<name>/run.json`` and ``<name>/model.zip``: a run folder with a 64-64 ReLU PPO (the thesis
-  network) on a stand-in env with the spec's spaces; its action means reach beyond [-1, 1];
+  network) on a stand-in env with the spec's spaces; its action means reach beyond [-1, 1], and
+  its action std is ``ACTION_STD`` (spread over the dimensions, as a trained policy's narrows);
 - ``<name>.onnx``: ``lookout.export.export`` of that run;
 - ``<name>.parity.json``: 32 random observations with the outputs of torch
-  (``model.predict(deterministic=True)``, ``predict_values``) and of onnxruntime on them.
+  (``model.predict(deterministic=True)``, ``predict_values``, the Gaussian's mean) and of
+  onnxruntime on them.
 
 Then two broken models for the refusal tests: ``mislabelled.onnx`` (``position_base``'s graph
 whose metadata names preset ``velocity_base``) and ``tampered.onnx`` (``position_history``'s
@@ -29,9 +31,11 @@ import torch
 from gymnasium import spaces
 from stable_baselines3 import PPO
 
-from lookout.commands.export import export, random_observations, torch_outputs
+from lookout.commands.export import OUTPUTS, export, random_observations, torch_action_mean, torch_outputs
 
 PARITY_SAMPLES = 32
+#: The smallest and largest std of the models' Gaussians (geometric steps between them).
+ACTION_STD = (0.1, 0.3)
 
 
 class SpacesOnly(gym.Env):
@@ -61,6 +65,7 @@ def make_run(folder: Path, spec: dict, seed: int) -> PPO:
     model = PPO(policy, SpacesOnly(obs_space, action_space), n_steps=8, batch_size=8, seed=seed, device="cpu", policy_kwargs=kwargs)
     with torch.no_grad():
         model.policy.action_net.weight.mul_(300.0)
+        model.policy.log_std.copy_(torch.log(torch.as_tensor(np.geomspace(*ACTION_STD, spec["action_dim"]))))
     folder.mkdir(parents=True, exist_ok=True)
     model.save(folder / "model.zip")
     record = {"args": {"env": spec["preset"], "profile": spec["profile"], "seed": seed}, "env_spec": spec}
@@ -71,13 +76,13 @@ def make_run(folder: Path, spec: dict, seed: int) -> PPO:
 def parity(model: PPO, path: Path, seed: int) -> dict:
     obs = random_observations(model.observation_space, PARITY_SAMPLES, seed)
     feeds = {"obs": obs} if isinstance(obs, np.ndarray) else obs
-    ort_action, ort_value = onnxruntime.InferenceSession(str(path)).run(["action", "value"], feeds)
+    ort_action, ort_value, ort_mean = onnxruntime.InferenceSession(str(path)).run(list(OUTPUTS), feeds)
     torch_action, torch_value = torch_outputs(model, obs)
     flat = lambda a: np.asarray(a).reshape(PARITY_SAMPLES, -1).tolist()  # noqa: E731
     return {
         "inputs": {name: flat(x) for name, x in feeds.items()},
-        "torch": {"action": flat(torch_action), "value": flat(torch_value)},
-        "onnxruntime": {"action": flat(ort_action), "value": flat(ort_value)},
+        "torch": {"action": flat(torch_action), "value": flat(torch_value), "action_mean": flat(torch_action_mean(model, obs))},
+        "onnxruntime": {"action": flat(ort_action), "value": flat(ort_value), "action_mean": flat(ort_mean)},
     }
 
 

@@ -1,6 +1,6 @@
-//! Shared helpers: the committed fixture model, the simulation's env-spec records, and the
-//! models `support/make_models.py` exports with the real Python exporter (once per test run,
-//! when a Python with the learner's dependencies is found).
+//! Shared helpers: the committed fixture model, hand-edited copies of it, the simulation's
+//! env-spec records, and the models `support/make_models.py` exports with the real Python
+//! exporter (once per test run, when a Python with the learner's dependencies is found).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -8,7 +8,10 @@ use std::sync::OnceLock;
 
 use lookout_deploy::spec::EnvSpecLike;
 use lookout_sim::Profile;
+use prost::Message;
 use serde_json::{json, Value};
+use tract_onnx::pb::{ModelProto, StringStringEntryProto};
+use tract_onnx::prelude::Framework;
 
 /// The crate's folder.
 pub fn manifest_dir() -> PathBuf {
@@ -21,6 +24,23 @@ pub fn manifest_dir() -> PathBuf {
 /// `cargo test -p lookout-deploy --test deploy -- --ignored regenerate_fixture`.
 pub fn fixture() -> PathBuf {
     manifest_dir().join("tests/fixtures/position_history.onnx")
+}
+
+/// Writes to `target` a copy of the fixture whose metadata `changes` set (`Some`, adding the key
+/// when missing) or remove (`None`), and whose graph `edit` then changes.
+pub fn edited_fixture(target: &Path, changes: &[(&str, Option<&str>)], edit: impl FnOnce(&mut ModelProto)) {
+    let mut proto = tract_onnx::onnx().proto_model_for_path(fixture()).unwrap();
+    for &(key, value) in changes {
+        proto.metadata_props.retain(|p| p.key != key);
+        if let Some(value) = value {
+            proto.metadata_props.push(StringStringEntryProto {
+                key: key.to_owned(),
+                value: value.to_owned(),
+            });
+        }
+    }
+    edit(&mut proto);
+    std::fs::write(target, proto.encode_to_vec()).unwrap();
 }
 
 /// The spec of `preset` (default profile).
