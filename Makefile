@@ -42,10 +42,12 @@ $(ZENOHD):
 
 # The main job on one machine: train and evaluate seed 0 of the recipe grid
 # (learner/lookout/commands/grids/recipe.toml: absolute_history with the confidence reward,
-# fast PPO preset, 10 M steps, game profile, 20 held-out games; 11.5 minutes here on 2
-# cores once built), evaluate the four baselines on the same games, and write the report (figures 5.1,
+# fast PPO preset, 10 M steps, game profile, 20 held-out games, played as deployed: actions
+# sampled from the policy; 11.5 minutes here on 2 cores once built), evaluate the four
+# baselines on the same games, and write the report (figures 5.1,
 # 5.2, 5.4, 5.5, learning curve, GIF, paired "A vs B" tables with 95 % intervals); then export
-# the policy (parity-checked against torch) and play the same games with lookout-deploy, so
+# the policy (parity-checked against torch) and play the same games with lookout-deploy sampling
+its actions too (its own seeded generator, so the numbers are close to, not equal to, Python's), so
 # every run proves the deploy path (with the run's simulation overrides, which lookout-deploy
 # checks against the model's record). Every command starts a local worker when none answers.
 DEMO_CELL ?= absolute_history_confidence__seed0
@@ -64,11 +66,11 @@ demo-run: build venv
 	@echo ">> [demo] 2/4 evaluate the four baselines on the same $(DEMO_GAMES) held-out games"
 	$(LOOKOUT) eval --baseline entropy --baseline static-pattern --baseline random --baseline track-search --episodes $(DEMO_GAMES) --profile game --namespace demo --out $(OUT)/eval
 	@echo ">> [demo] 3/4 report, with the policy against every baseline game by game"
-	$(LOOKOUT) report $(DEMO_RUN) $(OUT)/eval --profile game --out $(OUT)/report
+	$(LOOKOUT) report $(DEMO_RUN) $(OUT)/eval --profile game --sampled --out $(OUT)/report
 	@echo ">> [demo] 4/4 export the policy to ONNX and play the same $(DEMO_GAMES) games with it in Rust (lookout-deploy)"
 	$(LOOKOUT) export $(DEMO_RUN) --out $(DEMO_RUN)/policy.onnx
 	$(PY) -c "import json, sys; print(json.load(open(sys.argv[1]))['args']['env_overrides'] or '')" $(DEMO_RUN)/run.json > $(DEMO_RUN)/env_overrides.toml
-	target/release/lookout-deploy eval --model $(DEMO_RUN)/policy.onnx --env-overrides $(DEMO_RUN)/env_overrides.toml --episodes $(DEMO_GAMES) --seed 1000000
+	target/release/lookout-deploy eval --model $(DEMO_RUN)/policy.onnx --env-overrides $(DEMO_RUN)/env_overrides.toml --episodes $(DEMO_GAMES) --seed 1000000 --sampled
 	@echo ">> [demo] done: $(OUT)/report/report.md"
 
 # The venv (downloads, mostly waiting on the network and the disk) is made while cargo compiles.
