@@ -47,7 +47,7 @@ $(ZENOHD):
 # baselines on the same games, and write the report (figures 5.1,
 # 5.2, 5.4, 5.5, learning curve, GIF, paired "A vs B" tables with 95 % intervals); then export
 # the policy (parity-checked against torch) and play the same games with lookout-deploy sampling
-its actions too (its own seeded generator, so the numbers are close to, not equal to, Python's), so
+# its actions too (its own seeded generator, so the numbers are close to, not equal to, Python's), so
 # every run proves the deploy path (with the run's simulation overrides, which lookout-deploy
 # checks against the model's record). Every command starts a local worker when none answers.
 DEMO_CELL ?= absolute_history_confidence__seed0
