@@ -25,7 +25,7 @@ FLAGS = {
     ("eval",): {
         "--model", "--baseline", "--env", "--episodes", "--seed", "--profile", "--game-log", "--out", "--json",
         "--paired", "--paired-out", "--resamples", "--bootstrap-seed", "--local-workers", "--device", "--sampled", "--action-seed",
-        "--env-overrides",
+        "--extra-overrides",
         *LEARNER,
     },
     ("experiment",): {"grid", "--out", "--only", "--local-workers", "--device", "--no-progress", "--profile", *LEARNER},

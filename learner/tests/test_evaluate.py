@@ -127,16 +127,28 @@ def test_env_overrides_play_other_games_recorded_apart(worker, tmp_path, caplog)
     zenoh = ["--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]
     base = ["eval", "--baseline", "random", "--episodes", "2", "--seed", "5", "--profile", "game", "--out", str(tmp_path), *zenoh]
     assert cli.main(base) == 0
-    assert cli.main([*base, "--env-overrides", str(harder)]) == 0
+    assert cli.main([*base, "--extra-overrides", str(harder)]) == 0
     plain = json.loads((tmp_path / "random__position_base__game__seed5.json").read_text())
     (other_file,) = tmp_path.glob("random__position_base__game__seed5__ov*.json")
     other = json.loads(other_file.read_text())
     assert (plain["eval_overrides"], other["eval_overrides"]) == (None, harder.read_text())
     assert other["env_overrides"]["detection"] == {"exposure_s": 0.05}
     assert other["summary"]["ball_confidence"]["mean"] < plain["summary"]["ball_confidence"]["mean"], "a 50 ms shutter blurs a whipping head"
-    harder.write_text("[detection\n")
-    assert cli.main([*base, "--env-overrides", str(harder)]) == 2
-    assert f"--env-overrides {harder} is not valid TOML" in caplog.text
+    for text, problem in [
+        ("[detection\n", "is not valid TOML"),
+        ("[observation]\nparts = []\n", "sets [observation]"),
+        ("metrics = 1\n", "sets [metrics]"),
+        ("motion = 'x'\n", "motion must be a table"),
+        ("[motion]\ngame_logs = ['x']\n", "sets motion.game_logs"),
+    ]:
+        harder.write_text(text)
+        assert cli.main([*base, "--extra-overrides", str(harder)]) == 2
+        assert problem in caplog.text and f"--extra-overrides {harder}" in caplog.text
+    harder.write_bytes(b"\xff\xfe")
+    assert cli.main([*base, "--extra-overrides", str(harder)]) == 2
+    assert "is not UTF-8 text" in caplog.text
+    assert cli.main([*base, "--action-seed", "3"]) == 2 and "--action-seed 3 needs --sampled" in caplog.text
+    assert cli.main([*base, "--sampled", "--action-seed", str(2**64)]) == 2 and "from 0 to 2**64 - 1" in caplog.text
 
 
 def test_paired_compares_what_was_evaluated_on_the_same_games(worker, tmp_path, capsys):
@@ -186,3 +198,18 @@ def test_bad_input_is_named(tmp_path):
         evaluate(EvalArgs())
     with pytest.raises(EvaluationError, match="missing"):
         evaluate(EvalArgs(baseline="random", game_logs=[tmp_path / "game"], local_workers=0))
+
+
+def test_sampled_play_is_refused_for_a_policy_without_a_fixed_gaussian(tmp_path):
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    from lookout.commands.algos import algo
+    from lookout.commands.evaluate import check_samples_a_gaussian
+
+    env = gym.make("Pendulum-v1")
+    check_samples_a_gaussian(PPO("MlpPolicy", env, n_steps=64, batch_size=64), algo("ppo"), tmp_path / "ppo.zip")
+    with pytest.raises(EvaluationError, match="cannot play sampled actions of a sac policy"):
+        check_samples_a_gaussian(SAC("MlpPolicy", env, buffer_size=100), algo("sac"), tmp_path / "sac.zip")
+    with pytest.raises(EvaluationError, match="no state-independent Gaussian"):
+        check_samples_a_gaussian(PPO("MlpPolicy", env, n_steps=64, batch_size=64, use_sde=True), algo("ppo"), tmp_path / "sde.zip")

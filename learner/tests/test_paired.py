@@ -152,6 +152,15 @@ def test_game_logs_must_be_the_same():
         compare(side("A", BASE), other)
 
 
+def test_extra_overrides_are_other_games_even_against_an_old_file():
+    old = side("A", BASE)
+    del old.evals[0]["env_overrides"]
+    harder = side("B", BASE)
+    harder.evals[0]["eval_overrides"] = "[detection]\nexposure_s = 0.05\n"
+    with pytest.raises(PairingError, match=r"extra overrides \(--extra-overrides\) None vs"):
+        compare(old, harder)
+
+
 def test_the_runs_of_one_side_must_share_their_games_too():
     mixed = Side("A", [eval_doc("A", BASE), eval_doc("A", BASE, seed=3)])
     with pytest.raises(PairingError, match="game seed 1000000 vs 3"):

@@ -271,9 +271,37 @@ def test_sampled_and_mean_evals_of_a_run_are_chosen_apart(tmp_path):
 
     assert collect([run_dir]).runs[0].eval.path.name == "mean.json", "the mean unless told, even when a sampled eval is newer"
     assert collect([run_dir], Wanted(actions="sampled")).runs[0].eval.path.name == "sampled.json"
+    (run_dir / "eval" / "mean.json").unlink()
+    only_sampled = collect([run_dir])
+    assert not only_sampled.runs and "(it has sampled evals: pass --sampled)" in only_sampled.skipped[0].reason
     (run_dir / "eval" / "sampled.json").unlink()
+    write_json(run_dir / "eval" / "mean.json", eval_data(name, "pattern_base", ball=0.2))
     unmatched = collect([run_dir], Wanted(actions="sampled"))
-    assert not unmatched.runs and unmatched.skipped[0].reason.endswith(f"`lookout eval --model {run_dir} --sampled`")
+    reason = unmatched.skipped[0].reason
+    assert not unmatched.runs and "(it has mean evals: leave out --sampled)" in reason
+    assert reason.endswith(f"`lookout eval --model {run_dir} --sampled`")
+
+
+def test_evals_on_other_games_are_neither_a_runs_nor_a_baseline(tmp_path):
+    run_dir = write_run(tmp_path / "runs", "pattern_base", 0, evaluate=False)
+    harder = eval_data(run_dir.name, "pattern_base", ball=0.1) | {"eval_overrides": "[detection]\nexposure_s = 0.05\n"}
+    write_json(run_dir / "eval" / "harder.json", harder)
+    write_json(tmp_path / "eval" / "random.json", eval_data("random", "position_base", kind="baseline"))
+    write_json(tmp_path / "eval" / "random_harder.json", eval_data("random", "position_base", kind="baseline") | {"eval_overrides": "x = 1\n"})
+    write_json(tmp_path / "eval" / "random_reference.json", eval_data("random", "position_base", kind="baseline", profile="reference"))
+    inputs = collect([tmp_path], Wanted(profile="default"))
+    assert [e.path.name for e in inputs.baselines] == ["random.json"]
+    reasons = {Path(s.input).name: s.reason for s in inputs.skipped}
+    assert "--extra-overrides" in reasons["random_harder.json"] and "profile default" in reasons["random_reference.json"]
+    assert not inputs.runs and "(its other evals were played with --extra-overrides: other games)" in reasons[run_dir.name]
+
+
+def test_a_damaged_action_mode_is_named(tmp_path):
+    data = eval_data("run", "pattern_base")
+    data["policy"] |= {"actions": "greedy", "action_seed": "seven"}
+    inputs = collect([write_json(tmp_path / "bad.json", data)])
+    reason = inputs.skipped[0].reason
+    assert "policy.actions is 'greedy'" in reason and "policy.action_seed is 'seven'" in reason
 
 
 def test_an_eval_file_finds_its_run_folder(tmp_path, monkeypatch):

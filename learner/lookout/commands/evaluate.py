@@ -95,8 +95,8 @@ class EvalArgs(LearnerOptions):
     device: str = "cpu"
     discover_timeout_s: float = 3.0
     extra_overrides: str | None = None
-    """Simulation overrides (TOML) over the run's own, or over the baseline's preset: other
-    games (a harder detection model, say), recorded in the result."""
+    """Simulation overrides (TOML) on top of the run's own, or of the baseline's preset: other
+    games (a harder detection model, say), recorded in the result (``eval_overrides``)."""
     sampled: bool = False
     """A model plays actions sampled from its distribution, not its mean (baselines: no effect)."""
     action_seed: int = 0
@@ -115,10 +115,11 @@ class EvalCommandArgs(LearnerOptions):
     seed: int = option(DEFAULT_EVAL_SEED, "seed of the games (held out from training)")
     profile: str | None = option(None, f"simulation profile (default: the run's; {DEFAULT_PROFILE} for baselines)", choices=list(PROFILE_CHOICES))
     game_log: list[Path] = option(factory=list, help="recorded game (base path of .x3d + .json; repeatable)")
-    env_overrides: Path | None = option(
+    extra_overrides: Path | None = option(
         None,
-        "TOML file of simulation overrides played over each model's own and over the baselines' preset (e.g. "
-        "[detection] exposure_s = 0.05); recorded in the eval files",
+        "TOML file of simulation overrides played on top of each model's own and of the baselines' preset: other "
+        "games (e.g. [detection] exposure_s = 0.05); recorded in the eval files, which experiment and report never "
+        "take for a run's own",
     )
     out: Path | None = option(
         None,
@@ -140,7 +141,7 @@ class EvalCommandArgs(LearnerOptions):
         "models play actions sampled from their policy's distribution (seeded by --action-seed) instead of its mean; "
         "baselines are unaffected",
     )
-    action_seed: int = option(0, "seed of the sampled actions (torch's generator, set before the first step)")
+    action_seed: int | None = option(None, "with --sampled: seed of the sampled actions, 0 to 2**64 - 1 (torch's generator, set before the first step; default 0)")
 
 
 # ----------------------------------------------------------------------------- results
@@ -212,7 +213,7 @@ def markdown_table(results: list[dict]) -> str:
 
 def result_name(result: dict) -> str:
     """``<policy>__<preset>__<profile>__seed<S>[__logs][__ov<H>][__sampled<A>].json``: one file
-    per evaluation (``H`` the start of the SHA-256 of its ``--env-overrides`` text, ``A`` the
+    per evaluation (``H`` the start of the SHA-256 of its ``--extra-overrides`` text, ``A`` the
     action seed of a sampled one)."""
     import hashlib
 
@@ -276,19 +277,36 @@ def merge_tables(into: dict, over: dict) -> None:
             into[key] = value
 
 
+#: Tables an ``--extra-overrides`` file may not set: the policy's spaces (a model could not play
+#: them) and what the evaluation itself sets (coverage counting, ``--game-log``).
+FIXED_OVERRIDE_KEYS = {"observation": "the observation a model was trained on", "action": "the action space a model was trained on", "metrics": "the evaluation's own coverage counting"}
+
+
 def read_overrides_file(path: Path | None) -> str | None:
-    """The TOML text of an ``--env-overrides`` file; :class:`EvaluationError` naming the file
-    when it is missing or not TOML."""
+    """The TOML text of an ``--extra-overrides`` file (None for none, or for a file that sets
+    nothing); :class:`EvaluationError` naming the file and the key when it cannot be read, is
+    not TOML, or sets what an evaluation must not change (:data:`FIXED_OVERRIDE_KEYS`, the game
+    logs, a ``motion`` that is not a table). The worker validates the rest."""
     if path is None:
         return None
+    where = f"--extra-overrides {path}"
     try:
         text = path.read_text()
-        tomllib.loads(text)
+        table = tomllib.loads(text)
     except OSError as err:
-        raise EvaluationError(f"--env-overrides {path}: cannot read it ({err.strerror or err})") from None
+        raise EvaluationError(f"{where}: cannot read it ({err.strerror or err})") from None
+    except UnicodeDecodeError:
+        raise EvaluationError(f"{where} is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as err:
-        raise EvaluationError(f"--env-overrides {path} is not valid TOML: {err}") from None
-    return text
+        raise EvaluationError(f"{where} is not valid TOML: {err}") from None
+    for key in table:
+        if key in FIXED_OVERRIDE_KEYS:
+            raise EvaluationError(f"{where} sets [{key}], {FIXED_OVERRIDE_KEYS[key]}: an evaluation cannot change it")
+    if not isinstance(table.get("motion", {}), dict):
+        raise EvaluationError(f"{where}: motion must be a table ([motion]), got {table['motion']!r}")
+    if "game_logs" in table.get("motion", {}):
+        raise EvaluationError(f"{where} sets motion.game_logs: give recorded games with --game-log")
+    return text if table else None
 
 
 def game_log_dirs(game_logs: list[Path]) -> list[str]:
@@ -363,7 +381,10 @@ def evaluate_model(args: EvalArgs) -> dict:
             learner_id=args.learner_id, **kwargs,
         )
         try:
-            model = algo(run_args.get("algo") or "ppo").load_class().load(zip_path, device=args.device)
+            algorithm = algo(run_args.get("algo") or "ppo")
+            model = algorithm.load_class().load(zip_path, device=args.device)
+            if args.sampled:
+                check_samples_a_gaussian(model, algorithm, zip_path)
             games, coverage = play_first_episodes(venv, model, args.action_seed if args.sampled else None)
         finally:
             venv.close()
@@ -375,6 +396,19 @@ def evaluate_model(args: EvalArgs) -> dict:
         "actions": SAMPLED_ACTIONS if args.sampled else MEAN_ACTIONS, "action_seed": args.action_seed if args.sampled else None,
     }
     return result_document(args, policy, preset, overrides, games, coverage, time.perf_counter() - started)
+
+
+def check_samples_a_gaussian(model, algorithm, zip_path: Path) -> None:
+    """Refuses ``--sampled`` for a policy whose noise is not a state-independent Gaussian (gSDE,
+    SAC, TD3, TQC): the rule ``lookout export`` records as ``lookout.action_std``, so what Python
+    samples is what ``lookout-deploy`` can sample."""
+    from lookout.commands.export import action_std
+
+    if action_std(model, algorithm) is None:
+        raise EvaluationError(
+            f"{zip_path}: cannot play sampled actions of a {algorithm.name} policy: it has no state-independent Gaussian "
+            "(gSDE or an off-policy algorithm), so lookout-deploy could not sample it either; evaluate its mean"
+        )
 
 
 def play_first_episodes(venv, model, action_seed: int | None = None) -> tuple[list[dict], np.ndarray]:
@@ -594,8 +628,14 @@ def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespa
     if args.out is not None and args.out.suffix == ".json" and len(policies) > 1:
         log.error(">> [eval] --out %s names one file, but %d policies were given: give a folder", args.out, len(policies))
         return 2
+    if args.action_seed is not None and not args.sampled:
+        log.error(">> [eval] --action-seed %d needs --sampled: the action mean draws no noise", args.action_seed)
+        return 2
+    if args.action_seed is not None and not 0 <= args.action_seed < 2**64:
+        log.error(">> [eval] --action-seed must be from 0 to 2**64 - 1, got %d", args.action_seed)
+        return 2
     try:
-        extra_overrides = read_overrides_file(args.env_overrides)
+        extra_overrides = read_overrides_file(args.extra_overrides)
     except EvaluationError as err:
         log.error(">> [eval] %s", err)
         return 2
@@ -605,7 +645,7 @@ def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespa
             model=value if kind == "model" else None, baseline=value if kind == "baseline" else None,
             env=args.env, episodes=args.episodes, seed=args.seed, profile=args.profile, game_logs=args.game_log,
             namespace=namespace, connect=connect, zenoh_config=args.zenoh_config, learner_id=args.learner_id,
-            local_workers=args.local_workers, device=args.device, sampled=args.sampled, action_seed=args.action_seed,
+            local_workers=args.local_workers, device=args.device, sampled=args.sampled, action_seed=args.action_seed or 0,
             extra_overrides=extra_overrides,
         )
         try:

@@ -153,6 +153,8 @@ def game_identity(doc: dict) -> dict[str, object]:
         "game logs": list(doc.get("game_logs") or []),
         "game lengths (steps)": [game.get("length") for game in games],
         "game-shaping env overrides": world_overrides(doc),
+        # Exact for files older than `--extra-overrides`: they had none.
+        "extra overrides (--extra-overrides)": doc.get("eval_overrides"),
     }
 
 

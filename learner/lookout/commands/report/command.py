@@ -28,6 +28,7 @@ from pathlib import Path
 
 from lookout.client.sim_presets import PROFILE_CHOICES
 from lookout.commands.options import Command, LearnerOptions, option
+from lookout.commands.evaluate import MEAN_ACTIONS, SAMPLED_ACTIONS
 from lookout.commands.paired import BOOTSTRAP_SEED, RESAMPLES
 from lookout.commands.report.data import Report
 from lookout.wire import keyexpr
@@ -123,7 +124,6 @@ def run(args: ReportArgs) -> int:
 
 def wanted_evals(args: ReportArgs):
     """Which eval of each run the report uses (:class:`~lookout.commands.report.inputs.Wanted`)."""
-    from lookout.commands.evaluate import MEAN_ACTIONS, SAMPLED_ACTIONS
     from lookout.commands.report.inputs import Wanted
 
     return Wanted(args.seed, args.profile, SAMPLED_ACTIONS if args.sampled else MEAN_ACTIONS)
@@ -221,7 +221,7 @@ def draw_episode(report: Report, args: ReportArgs) -> None:
         connect=args.connect,
         zenoh_config=args.zenoh_config,
         learner_id=args.learner_id,
-        action_seed=report.actions_seed,
+        action_seed=episode_action_seed(report, run_dir),
     )
     try:
         record = read_run_record(run_dir)
@@ -245,6 +245,8 @@ def draw_episode(report: Report, args: ReportArgs) -> None:
         "gif_frames": len(episode.frames),
         "gif_every_steps": settings.frame_every_steps,
         "strip_times_s": [episode.times_s[i] for i in picked],
+        "actions": report.actions,
+        "action_seed": settings.action_seed,
     }
 
 
@@ -252,8 +254,21 @@ def episode_seed(report: Report, run_dir: Path, requested: int | None) -> int:
     """``requested``, else the seed of the run's eval (a held-out game), else 0."""
     if requested is not None:
         return requested
-    evals = [run.eval for run in report.inputs.runs if run.path.resolve() == run_dir.resolve()]
+    evals = run_evals(report, run_dir)
     return evals[0].data.get("seed", 0) if evals else 0
+
+
+def episode_action_seed(report: Report, run_dir: Path) -> int | None:
+    """None when the report uses the models' mean, else the action seed of the run's own eval
+    (0 when the run is not among the report's runs)."""
+    if report.actions != SAMPLED_ACTIONS:
+        return None
+    evals = run_evals(report, run_dir)
+    return (evals[0].policy.get("action_seed") or 0) if evals else 0
+
+
+def run_evals(report: Report, run_dir: Path) -> list:
+    return [run.eval for run in report.inputs.runs if run.path.resolve() == run_dir.resolve()]
 
 
 def report_json(report: Report, args: ReportArgs) -> dict:

@@ -77,13 +77,6 @@ class Report:
     actions: str = MEAN_ACTIONS
 
     @property
-    def actions_seed(self) -> int | None:
-        """The action seed the episode samples with (the first run's eval's), None for the mean."""
-        if self.actions != SAMPLED_ACTIONS:
-            return None
-        return next((run.eval.policy.get("action_seed") or 0 for run in self.inputs.runs), 0)
-
-    @property
     def actions_phrase(self) -> str:
         return "sampled actions" if self.actions == SAMPLED_ACTIONS else "action mean"
 

@@ -86,10 +86,10 @@ def record_episode(run_dir: Path, run_args: dict, settings: EpisodeSettings) -> 
     import torch
     from stable_baselines3 import PPO
 
-    if settings.action_seed is not None:
-        torch.manual_seed(settings.action_seed)
 
     model = PPO.load(run_dir / "model.zip", device="cpu")
+    if settings.action_seed is not None:
+        torch.manual_seed(settings.action_seed)
     with episode_env(run_args, settings) as venv:
         dt_s = venv.env_spec.dt_s
         steps = max(1, round(settings.duration_s / dt_s))

@@ -61,7 +61,8 @@ class Wanted:
 
     seed: int | None = None
     profile: str | None = None
-    actions: str = MEAN_ACTIONS
+    actions: str | None = MEAN_ACTIONS
+    """A model's action mode; None for baselines, which have none."""
 
     def matches(self, e: Eval) -> bool:
         """Whether the report uses ``e`` for its run (never one played with ``--env-overrides``:
@@ -73,7 +74,7 @@ class Wanted:
 
     def describe(self) -> str:
         parts = ([f"seed {self.seed}"] if self.seed is not None else []) + ([f"profile {self.profile}"] if self.profile is not None else [])
-        return " and ".join(parts + [f"{self.actions} actions"])
+        return " and ".join(parts + ([f"{self.actions} actions"] if self.actions else [])) or "any seed and profile"
 
     def eval_flags(self) -> str:
         """The ``lookout eval`` flags that make such an eval."""
@@ -178,6 +179,12 @@ def shape_problems(data: dict) -> list[str]:
     problems += [f"a game without {key}" for key in GAME_CONFIDENCE.values() if not all(key in game for game in data["games"])]
     problems += [] if data["games"] else ["no games"]
     problems += [f"coverage without {key}" for key in ("cells_per_m", "rows", "cols", "counts") if key not in data["coverage"]]
+    policy = data["policy"]
+    if policy.get("actions", MEAN_ACTIONS) not in (MEAN_ACTIONS, SAMPLED_ACTIONS):
+        problems.append(f"policy.actions is {policy.get('actions')!r}, not {MEAN_ACTIONS!r} or {SAMPLED_ACTIONS!r}")
+    seed = policy.get("action_seed")
+    if seed is not None and not (isinstance(seed, int) and not isinstance(seed, bool) and 0 <= seed < 2**64):
+        problems.append(f"policy.action_seed is {seed!r}, not an integer from 0 to 2**64 - 1")
     return problems
 
 
@@ -212,9 +219,23 @@ def collect(paths: list[Path], wanted: Wanted = Wanted()) -> Inputs:
             for found in found_evals:
                 eval_files.setdefault(found, False)
     evals = read_evals(eval_files, inputs.skipped)
-    inputs.baselines = sorted((e for e in evals if e.is_baseline), key=baseline_sort_key)
+    inputs.baselines = sorted(wanted_baselines([e for e in evals if e.is_baseline], wanted, inputs.skipped), key=baseline_sort_key)
     inputs.runs = attach_evals(list(run_dirs), [e for e in evals if not e.is_baseline], wanted, inputs.skipped)
     return inputs
+
+
+def wanted_baselines(baselines: list[Eval], wanted: Wanted, skipped: list[Skipped]) -> list[Eval]:
+    """The baseline evals of ``wanted``'s seed and profile played on the plain games; the
+    others are recorded as skipped (one played with ``--extra-overrides`` is of other games)."""
+    kept = []
+    for e in baselines:
+        if e.data.get("eval_overrides"):
+            skipped.append(Skipped(str(e.path), "played with `lookout eval --extra-overrides` (other games): not a baseline of these runs"))
+        elif not Wanted(wanted.seed, wanted.profile, actions=None).matches(e):
+            skipped.append(Skipped(str(e.path), f"a baseline eval without {Wanted(wanted.seed, wanted.profile, actions=None).describe()}"))
+        else:
+            kept.append(e)
+    return kept
 
 
 def baseline_sort_key(e: Eval) -> tuple:
@@ -304,7 +325,7 @@ def make_run(run_dir: Path, model_evals: list[Eval], wanted: Wanted, skipped: li
         return None
     chosen = choose_eval(candidates, wanted)
     if chosen is None:
-        skipped.append(Skipped(str(run_dir), f"no eval with {wanted.describe()}: make one with `lookout eval --model {run_dir}{wanted.eval_flags()}`"))
+        skipped.append(Skipped(str(run_dir), f"no eval with {wanted.describe()}{what_it_has(candidates, wanted)}: make one with `lookout eval --model {run_dir}{wanted.eval_flags()}`"))
         return None
     return Run(run_dir, record, chosen)
 
@@ -319,6 +340,20 @@ def orphan_runs(by_name: dict[str, list[Eval]], wanted: Wanted, skipped: list[Sk
         else:
             runs.append(Run(Path(chosen.policy.get("run") or name), {}, chosen))
     return runs
+
+
+def what_it_has(candidates: list[Eval], wanted: Wanted) -> str:
+    """Why the run's evals do not match, when one would with another action mode or without
+    ``--extra-overrides``: ``" (it has sampled evals: pass --sampled)"`` and the like."""
+    plain = [e for e in candidates if not e.data.get("eval_overrides")]
+    other_modes = {e.actions for e in plain if Wanted(wanted.seed, wanted.profile, e.actions).matches(e)} - {wanted.actions}
+    if SAMPLED_ACTIONS in other_modes:
+        return " (it has sampled evals: pass --sampled)"
+    if MEAN_ACTIONS in other_modes:
+        return " (it has mean evals: leave out --sampled)"
+    if len(plain) < len(candidates):
+        return " (its other evals were played with --extra-overrides: other games)"
+    return ""
 
 
 def choose_eval(candidates: list[Eval], wanted: Wanted) -> Eval | None:
