@@ -46,9 +46,9 @@ $(ZENOHD):
 # sampled from the policy; 11.5 minutes here on 2 cores once built), evaluate the four
 # baselines on the same games, and write the report (figures 5.1,
 # 5.2, 5.4, 5.5, learning curve, GIF, paired "A vs B" tables with 95 % intervals); then export
-# the policy (parity-checked against torch) and play the same games with lookout-deploy sampling
-# its actions too (its own seeded generator, so the numbers are close to, not equal to, Python's), so
-# every run proves the deploy path (with the run's simulation overrides, which lookout-deploy
+# the policy (parity-checked against torch) and play the same games with lookout-deploy, sampling
+# its actions too (its own seeded generator, so the numbers are close to, not equal to, Python's)
+# and then by its mean (the same actions as torch's to 2.4e-7), so every run proves the deploy path (with the run's simulation overrides, which lookout-deploy
 # checks against the model's record). Every command starts a local worker when none answers.
 DEMO_CELL ?= absolute_history_confidence__seed0
 DEMO_GAMES := 20
@@ -71,6 +71,7 @@ demo-run: build venv
 	$(LOOKOUT) export $(DEMO_RUN) --out $(DEMO_RUN)/policy.onnx
 	$(PY) -c "import json, sys; print(json.load(open(sys.argv[1]))['args']['env_overrides'] or '')" $(DEMO_RUN)/run.json > $(DEMO_RUN)/env_overrides.toml
 	target/release/lookout-deploy eval --model $(DEMO_RUN)/policy.onnx --env-overrides $(DEMO_RUN)/env_overrides.toml --episodes $(DEMO_GAMES) --seed 1000000 --sampled
+	target/release/lookout-deploy eval --model $(DEMO_RUN)/policy.onnx --env-overrides $(DEMO_RUN)/env_overrides.toml --episodes $(DEMO_GAMES) --seed 1000000
 	@echo ">> [demo] done: $(OUT)/report/report.md"
 
 # The venv (downloads, mostly waiting on the network and the disk) is made while cargo compiles.
