@@ -3,10 +3,12 @@
 //! - `lookout-deploy eval --model policy.onnx [--episodes N] [--seed S] [--sampled
 //!   [--action-seed A]] [--json]`
 //! - `lookout-deploy serve --model policy.onnx [--namespace NS] [--robot-id R] [--rate-hz 10]
-//!   [--stale-after-s 0.5] [--on-update] [Zenoh flags]`
+//!   [--stale-after-s 0.5] [--on-update] [--sampled [--action-seed A]] [Zenoh flags]`
 //!
 //! Both run the model in the preset and profile it records unless `--env` / `--profile` say
-//! otherwise; a model that does not fit is refused with the differences.
+//! otherwise; a model that does not fit is refused with the differences. Both play the
+//! policy's mean unless `--sampled` ([`ActionArgs`], the same flags for both) asks for the
+//! actions sampled from its Gaussian.
 //!
 //! Every number is checked when the command line is parsed: out of range, clap refuses it
 //! naming the flag and the range ([`rate_hz`], [`stale_after_s`], [`MAX_EVAL_EPISODES`];
@@ -95,13 +97,24 @@ pub struct EvalArgs {
     /// Run seed of the games (any `u64`: the seed is hashed, no range is special).
     #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub seed: u64,
+    /// The policy's mean or sampled actions.
+    #[command(flatten)]
+    pub actions: ActionArgs,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `--sampled [--action-seed A]`, of `eval` and `serve`.
+#[derive(clap::Args, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ActionArgs {
     /// Sample each action from the policy's Gaussian, clip(mean + std * N(0, 1)), as
     /// `predict(obs, deterministic=False)` does, instead of playing its mean (models that
     /// record an action std: PPO, A2C, TRPO without gSDE).
     #[arg(long)]
     pub sampled: bool,
-    /// Seed of the sampled actions' noise (any `u64`; game j draws from its own stream of
-    /// (action seed, j)).
+    /// Seed of the sampled actions' noise (any `u64`; in `eval` game j draws from the stream
+    /// of (action seed, j), `serve` from that of game 0).
     #[arg(
         long,
         default_value_t = 0,
@@ -109,14 +122,11 @@ pub struct EvalArgs {
         requires = "sampled"
     )]
     pub action_seed: u64,
-    /// Print JSON instead of a table.
-    #[arg(long)]
-    pub json: bool,
 }
 
-impl EvalArgs {
-    /// How the games pick their actions: the mean, or samples seeded `--action-seed`.
-    pub fn action_mode(&self) -> ActionMode {
+impl ActionArgs {
+    /// How the actions are picked: the mean, or samples seeded `--action-seed`.
+    pub fn mode(self) -> ActionMode {
         if self.sampled {
             ActionMode::Sampled {
                 seed: self.action_seed,
@@ -149,6 +159,9 @@ pub struct ServeArgs {
     /// at most 86400).
     #[arg(long, default_value_t = 0.5, allow_negative_numbers = true, value_parser = stale_after_s)]
     pub stale_after_s: f64,
+    /// The policy's mean or, as deployed, its sampled actions.
+    #[command(flatten)]
+    pub actions: ActionArgs,
     /// Where and how to join the Zenoh network.
     #[command(flatten)]
     pub zenoh: ZenohArgs,
@@ -253,7 +266,8 @@ mod tests {
             (eval.episodes, eval.seed, eval.model.profile),
             (10, 0, Some(Profile::Reference))
         );
-        assert_eq!(eval.action_mode(), ActionMode::Mean);
+        assert_eq!(eval.actions.mode(), ActionMode::Mean);
+        assert_eq!(serve.actions.mode(), ActionMode::Mean);
         let quiet = Args::try_parse_from(["lookout-deploy", "--log-level", "debug", "eval", "--model", "p"]);
         assert_eq!(quiet.unwrap().log.directives(), "warn,lookout=debug");
     }
@@ -320,6 +334,7 @@ mod tests {
             ("eval", "--seed", "-1", ""),
             ("eval", "--seed", "18446744073709551616", ""),
             ("eval", "--action-seed", "-1", ""),
+            ("serve", "--action-seed", "-1", ""),
         ] {
             let err = refusal(subcommand, flag, value);
             assert!(err.contains(flag) && err.contains(range), "{flag} {value}: {err}");
@@ -374,23 +389,48 @@ mod tests {
 
     #[test]
     fn sampled_actions_take_an_action_seed_and_the_seed_needs_sampled() {
-        let parse = |extra: &[&str]| {
-            Args::try_parse_from(["lookout-deploy", "eval", "--model", "p"].iter().chain(extra)).map(|args| {
-                match args.command {
-                    Command::Eval(eval) => eval.action_mode(),
-                    Command::Serve(_) => panic!("eval"),
-                }
-            })
-        };
-        assert_eq!(parse(&["--sampled"]).unwrap(), ActionMode::Sampled { seed: 0 });
-        assert_eq!(
-            parse(&["--sampled", "--action-seed", "18446744073709551615"]).unwrap(),
-            ActionMode::Sampled { seed: u64::MAX }
-        );
-        let err = parse(&["--action-seed", "3"]).unwrap_err().to_string();
-        assert!(
-            err.contains("--sampled") && err.contains("--action-seed"),
-            "{err}"
-        );
+        for subcommand in ["eval", "serve"] {
+            let parse = |extra: &[&str]| {
+                Args::try_parse_from(["lookout-deploy", subcommand, "--model", "p"].iter().chain(extra)).map(
+                    |args| match args.command {
+                        Command::Eval(eval) => eval.actions.mode(),
+                        Command::Serve(serve) => serve.actions.mode(),
+                    },
+                )
+            };
+            assert_eq!(parse(&[]).unwrap(), ActionMode::Mean, "{subcommand}");
+            assert_eq!(
+                parse(&["--sampled"]).unwrap(),
+                ActionMode::Sampled { seed: 0 },
+                "{subcommand}"
+            );
+            assert_eq!(
+                parse(&["--sampled", "--action-seed", "18446744073709551615"]).unwrap(),
+                ActionMode::Sampled { seed: u64::MAX },
+                "{subcommand}"
+            );
+            assert_eq!(
+                parse(&["--action-seed", "7", "--sampled"]).unwrap(),
+                ActionMode::Sampled { seed: 7 },
+                "{subcommand}"
+            );
+            let err = parse(&["--action-seed", "3"]).unwrap_err();
+            assert_eq!(
+                err.kind(),
+                clap::error::ErrorKind::MissingRequiredArgument,
+                "{subcommand}"
+            );
+            let err = err.to_string();
+            assert!(
+                err.contains("--sampled") && err.contains("--action-seed"),
+                "{subcommand}: {err}"
+            );
+            for bad in ["-1", "18446744073709551616", "seven"] {
+                let err = parse(&["--sampled", "--action-seed", bad])
+                    .unwrap_err()
+                    .to_string();
+                assert!(err.contains("--action-seed"), "{subcommand} {bad}: {err}");
+            }
+        }
     }
 }

@@ -29,12 +29,12 @@ pub enum DeployError {
         /// What is missing or wrong.
         problem: String,
     },
-    /// The model was written in another export format than this build reads (a format-1 file
-    /// has no `action_mean` output and no `lookout.action_std`).
+    /// The model was written in another export format than this build reads. An older file (a
+    /// format-1 file has no `action_mean` output and no `lookout.action_std`) is to be exported
+    /// again; a newer one needs a newer `lookout-deploy`.
     #[error(
-        "the model is export format {found:?}, this build reads format {reads:?} (format 2 adds the \
-         unclipped `action_mean` output and `lookout.action_std`): re-export it with `lookout export RUN \
-         --out FILE`"
+        "the model is export format {found:?}, this build reads format {reads:?}{}",
+        export_format_advice(.found, .reads)
     )]
     ExportFormat {
         /// The file's `lookout.export_format`.
@@ -101,4 +101,19 @@ pub enum DeployError {
     /// The simulation failed (a game log, an env).
     #[error(transparent)]
     Sim(#[from] SimError),
+}
+
+/// What to do about a model of export format `found` when this build reads `reads`: update
+/// `lookout-deploy` when the file is newer (a larger format number), else export it again.
+fn export_format_advice(found: &str, reads: &str) -> &'static str {
+    match (found.trim().parse::<u64>(), reads.parse::<u64>()) {
+        (Ok(found), Ok(reads)) if found > reads => {
+            ": the file is newer than this build; update lookout-deploy (build it from the lookout \
+             version that exported the model)"
+        }
+        _ => {
+            " (format 2 adds the unclipped `action_mean` output and `lookout.action_std`): re-export it \
+             with `lookout export RUN --out FILE`"
+        }
+    }
 }

@@ -143,7 +143,7 @@ pub fn evaluate(
     actions: ActionMode,
 ) -> Result<Vec<EvaluatedGame>, DeployError> {
     if let ActionMode::Sampled { .. } = actions {
-        policy.spec().sampling_std()?;
+        policy.sampling_std()?;
     }
     let mut cfg = (**spec.config()).clone();
     if cfg.metrics.coverage_cells_per_m == 0 {

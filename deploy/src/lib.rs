@@ -16,7 +16,8 @@
 //!   Gaussian) and [`SharedPolicy`] (one model, many threads).
 //! - [`eval`]: seeded games in the simulation, the mean's or sampled ([`ActionMode`]),
 //!   [`EvalReport`].
-//! - [`node`]: the head-behaviour node: [`HeadNode`] (decisions) and [`node::serve`] (Zenoh).
+//! - [`node`]: the head-behaviour node: [`HeadNode`] (decisions; the mean's or sampled actions)
+//!   and [`node::serve`] (Zenoh).
 //! - [`cli`]: the `lookout-deploy` command line; [`error`]: [`DeployError`].
 //!
 //! # Example

@@ -2,8 +2,8 @@
 //! listed in `learner/lookout/commands/export.py` and pinned for both languages by
 //! `proto/constants/shared.json`), and how it differs from an [`EnvSpecLike`].
 //!
-//! Only [`EXPORT_FORMAT`] is read: an older file is refused with [`DeployError::ExportFormat`],
-//! which says to export it again. The recorded action std is validated when read (one finite
+//! Only [`EXPORT_FORMAT`] is read: another is refused with [`DeployError::ExportFormat`], which
+//! says to export an older file again and to update `lookout-deploy` for a newer one. The recorded action std is validated when read (one finite
 //! value > 0 per action dimension), so a [`ModelSpec`] that has one can always be sampled.
 
 use std::collections::HashMap;
@@ -20,7 +20,8 @@ use crate::error::DeployError;
 use crate::spec::EnvSpecLike;
 
 /// The version of the metadata table this build reads (`lookout.export_format`). Format 2 added
-/// the unclipped `action_mean` output and `lookout.action_std`; format 1 files are refused.
+/// the unclipped `action_mean` output and `lookout.action_std`; format 1 files are refused, and so
+/// are files of a newer format.
 pub const EXPORT_FORMAT: &str = "2";
 
 /// What the `action` output is (`lookout.action_output`): the Gaussian's mean clipped to the
@@ -470,6 +471,36 @@ mod tests {
             "{text}"
         );
         assert!(text.contains("re-export it with `lookout export"), "{text}");
+    }
+
+    #[test]
+    fn a_newer_format_is_refused_saying_to_update_lookout_deploy() {
+        let spec = EnvSpecLike::for_preset("position_base", Profile::Thesis).unwrap();
+        let mut p = props(&spec, "position_base");
+        for newer in ["3", "10"] {
+            p.insert("lookout.export_format".into(), newer.into());
+            let text = ModelSpec::from_metadata(&p).unwrap_err().to_string();
+            assert!(
+                text.contains(&format!(
+                    "export format \"{newer}\", this build reads format \"2\""
+                )),
+                "{text}"
+            );
+            assert!(
+                text.contains("the file is newer than this build; update lookout-deploy"),
+                "{text}"
+            );
+            assert!(!text.contains("re-export"), "{text}");
+        }
+        for other in ["0", "two", ""] {
+            p.insert("lookout.export_format".into(), other.into());
+            let text = ModelSpec::from_metadata(&p).unwrap_err().to_string();
+            assert!(
+                text.contains("re-export it with `lookout export"),
+                "{other:?}: {text}"
+            );
+            assert!(!text.contains("update lookout-deploy"), "{other:?}: {text}");
+        }
     }
 
     #[test]

@@ -12,6 +12,8 @@
 //! action bounds (`model.predict(obs, deterministic=True)`); [`Policy::act_sampled`] draws
 //! `clip(action_mean + action_std * N(0, 1))` per dimension from the unclipped mean output and
 //! the recorded std (`model.predict(obs, deterministic=False)`), for models that record a std.
+//! The std is validated when the metadata is read and kept in the [`SharedPolicy`]: a sampled
+//! step runs the graph and draws `action_dim` normals, nothing more.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -48,6 +50,20 @@ pub struct SharedPolicy {
     vec_input: usize,
     /// Index and shape of the map input, for map presets.
     map_input: Option<(usize, [usize; 3])>,
+    /// The model's action std, validated when its metadata was read (`action_dim` finite
+    /// values > 0); `None` for a model that records none.
+    sampling_std: Option<Arc<[f32]>>,
+}
+
+/// What one run of the graph gives.
+#[derive(Debug)]
+struct Outputs {
+    /// The action last returned (`action_dim` values inside the action bounds).
+    action: Vec<f32>,
+    /// The unclipped mean of the last observation (`action_dim` values).
+    action_mean: Vec<f32>,
+    /// The critic's value of the last observation.
+    value: f32,
 }
 
 /// A policy ready to act: the shared model plus its run state and output buffers.
@@ -55,11 +71,7 @@ pub struct SharedPolicy {
 pub struct Policy {
     shared: SharedPolicy,
     state: State,
-    /// The action last returned (`action_dim` values inside the action bounds).
-    action: Vec<f32>,
-    /// The unclipped mean of the last observation (`action_dim` values).
-    action_mean: Vec<f32>,
-    value: f32,
+    out: Outputs,
 }
 
 impl Policy {
@@ -78,91 +90,56 @@ impl Policy {
     /// [`act`](Self::act) for map presets: `maps` is the `C x R x W` map observation (empty for
     /// vector presets).
     pub fn act_with_maps(&mut self, obs: &[f32], maps: &[u8]) -> Result<&[f32], DeployError> {
-        self.run(obs, maps)?;
-        Ok(&self.action)
+        self.shared.run(&mut self.state, &mut self.out, obs, maps)?;
+        Ok(&self.out.action)
     }
 
     /// A sampled action for one observation (`maps` as in [`act_with_maps`](Self::act_with_maps)),
     /// as `PPO.predict(obs, deterministic=False)` plays: for each dimension i in order, one
     /// standard normal draw z from `rng` and `clip(action_mean[i] + action_std[i] * z,
     /// action_low, action_high)`. The same `rng` state gives the same action. A model whose
-    /// export records no std (gSDE, SAC, TD3, TQC) returns [`DeployError::NoActionStd`] and
-    /// draws nothing.
+    /// export records no std (gSDE, SAC, TD3, TQC) returns [`DeployError::NoActionStd`],
+    /// runs nothing and draws nothing. The std is the one validated at load (a step neither
+    /// validates nor copies it).
     pub fn act_sampled(
         &mut self,
         obs: &[f32],
         maps: &[u8],
         rng: &mut impl Rng,
     ) -> Result<&[f32], DeployError> {
-        let spec = Arc::clone(&self.shared.spec);
-        let std = spec.sampling_std()?;
-        self.run(obs, maps)?;
+        let shared = &self.shared;
+        let std = shared.sampling_std()?;
+        let out = &mut self.out;
+        shared.run(&mut self.state, out, obs, maps)?;
         // The bounds are the simulation's (checked at load), so low < high and clamp is safe.
-        let (low, high) = (spec.action_low, spec.action_high);
-        for ((action, &mean), &std) in self.action.iter_mut().zip(&self.action_mean).zip(std) {
+        let (low, high) = (shared.spec.action_low, shared.spec.action_high);
+        for ((action, &mean), &std) in out.action.iter_mut().zip(&out.action_mean).zip(std) {
             let z: f32 = rng.sample(StandardNormal);
             *action = (mean + std * z).clamp(low, high);
         }
-        Ok(&self.action)
-    }
-
-    /// Runs the graph on one observation: the clipped mean into `action`, the unclipped mean
-    /// into `action_mean`, the critic into `value`.
-    fn run(&mut self, obs: &[f32], maps: &[u8]) -> Result<(), DeployError> {
-        let shared = &self.shared;
-        let obs_dim = shared.spec.obs_dim;
-        if obs.len() != obs_dim {
-            return Err(DeployError::InputLength {
-                what: "observation values",
-                expected: obs_dim,
-                got: obs.len(),
-            });
-        }
-        let map_shape = shared.map_input.map(|(_, shape)| shape);
-        let map_len = map_shape.map_or(0, |[c, r, w]| c * r * w);
-        if maps.len() != map_len {
-            return Err(DeployError::InputLength {
-                what: "map bytes",
-                expected: map_len,
-                got: maps.len(),
-            });
-        }
-        let infer = |e: TractError| DeployError::Inference(format!("{e:#}"));
-        let vec_tensor = Tensor::from_shape(&[1, obs_dim], obs).map_err(infer)?;
-        let inputs: TVec<TValue> = match (shared.map_input, map_shape) {
-            (Some((map_index, _)), Some([c, r, w])) => {
-                let map_tensor = Tensor::from_shape(&[1, c, r, w], maps).map_err(infer)?;
-                let mut pair = [vec_tensor.into_tvalue(), map_tensor.into_tvalue()];
-                if map_index < shared.vec_input {
-                    pair.swap(0, 1);
-                }
-                pair.into_iter().collect()
-            }
-            _ => tvec![vec_tensor.into_tvalue()],
-        };
-        let outputs = self.state.run(inputs).map_err(infer)?;
-        self.action
-            .copy_from_slice(outputs[0].as_slice::<f32>().map_err(infer)?);
-        self.value = outputs[1].as_slice::<f32>().map_err(infer)?[0];
-        self.action_mean
-            .copy_from_slice(outputs[2].as_slice::<f32>().map_err(infer)?);
-        Ok(())
+        Ok(&out.action)
     }
 
     /// The critic's value of the last observation acted on.
     pub fn value(&self) -> f32 {
-        self.value
+        self.out.value
     }
 
     /// The unclipped mean of the last observation acted on (`action_dim` values; may lie
     /// outside the action bounds).
     pub fn action_mean(&self) -> &[f32] {
-        &self.action_mean
+        &self.out.action_mean
     }
 
     /// What the model records about itself.
     pub fn spec(&self) -> &ModelSpec {
         &self.shared.spec
+    }
+
+    /// The std [`act_sampled`](Self::act_sampled) samples with, as
+    /// [`SharedPolicy::sampling_std`].
+    pub fn sampling_std(&self) -> Result<&[f32], DeployError> {
+        self.shared.sampling_std()
     }
 
     /// The shared model, to make more instances (one per thread).
@@ -224,6 +201,7 @@ impl SharedPolicy {
         }
         Ok(SharedPolicy {
             plan: Arc::new(typed.into_runnable().map_err(prepare)?),
+            sampling_std: spec.action_std.as_deref().map(Arc::from),
             spec: Arc::new(spec),
             vec_input,
             map_input,
@@ -235,9 +213,11 @@ impl SharedPolicy {
         let state =
             State::new(Arc::clone(&self.plan)).map_err(|e| DeployError::Inference(format!("{e:#}")))?;
         Ok(Policy {
-            action: vec![0.0; self.spec.action_dim],
-            action_mean: vec![0.0; self.spec.action_dim],
-            value: 0.0,
+            out: Outputs {
+                action: vec![0.0; self.spec.action_dim],
+                action_mean: vec![0.0; self.spec.action_dim],
+                value: 0.0,
+            },
             state,
             shared: self.clone(),
         })
@@ -246,6 +226,59 @@ impl SharedPolicy {
     /// What the model records about itself.
     pub fn spec(&self) -> &ModelSpec {
         &self.spec
+    }
+
+    /// The std sampled actions are drawn with (`action_dim` finite values > 0), kept from
+    /// load, or [`DeployError::NoActionStd`] naming the algorithm when the export records none:
+    /// the check to make before anything is to play the model sampled.
+    pub fn sampling_std(&self) -> Result<&[f32], DeployError> {
+        self.sampling_std
+            .as_deref()
+            .ok_or_else(|| DeployError::NoActionStd {
+                algo: self.spec.algo.clone(),
+            })
+    }
+
+    /// Runs the graph with `state` on one observation: the clipped mean into `out.action`, the
+    /// unclipped mean into `out.action_mean`, the critic into `out.value`.
+    fn run(&self, state: &mut State, out: &mut Outputs, obs: &[f32], maps: &[u8]) -> Result<(), DeployError> {
+        let obs_dim = self.spec.obs_dim;
+        if obs.len() != obs_dim {
+            return Err(DeployError::InputLength {
+                what: "observation values",
+                expected: obs_dim,
+                got: obs.len(),
+            });
+        }
+        let map_shape = self.map_input.map(|(_, shape)| shape);
+        let map_len = map_shape.map_or(0, |[c, r, w]| c * r * w);
+        if maps.len() != map_len {
+            return Err(DeployError::InputLength {
+                what: "map bytes",
+                expected: map_len,
+                got: maps.len(),
+            });
+        }
+        let infer = |e: TractError| DeployError::Inference(format!("{e:#}"));
+        let vec_tensor = Tensor::from_shape(&[1, obs_dim], obs).map_err(infer)?;
+        let inputs: TVec<TValue> = match (self.map_input, map_shape) {
+            (Some((map_index, _)), Some([c, r, w])) => {
+                let map_tensor = Tensor::from_shape(&[1, c, r, w], maps).map_err(infer)?;
+                let mut pair = [vec_tensor.into_tvalue(), map_tensor.into_tvalue()];
+                if map_index < self.vec_input {
+                    pair.swap(0, 1);
+                }
+                pair.into_iter().collect()
+            }
+            _ => tvec![vec_tensor.into_tvalue()],
+        };
+        let outputs = state.run(inputs).map_err(infer)?;
+        out.action
+            .copy_from_slice(outputs[0].as_slice::<f32>().map_err(infer)?);
+        out.value = outputs[1].as_slice::<f32>().map_err(infer)?[0];
+        out.action_mean
+            .copy_from_slice(outputs[2].as_slice::<f32>().map_err(infer)?);
+        Ok(())
     }
 }
 
@@ -422,7 +455,12 @@ mod tests {
     fn sampled_actions_follow_the_clipped_gaussian_of_the_mean_and_std() {
         const SAMPLES: usize = 10_000;
         let mut policy = fixture();
-        let std = policy.spec().sampling_std().unwrap().to_vec();
+        let std = policy.sampling_std().unwrap().to_vec();
+        assert_eq!(
+            std,
+            policy.spec().sampling_std().unwrap(),
+            "the recorded std, kept at load"
+        );
         let fixture_std = [0.1, 0.3]; // make_models.py's ACTION_STD
         assert!(
             std.iter().zip(fixture_std).all(|(a, b)| (a - b).abs() < 1e-6),

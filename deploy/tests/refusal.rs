@@ -1,11 +1,14 @@
 //! Models that do not fit the preset are refused with the difference named: other spaces, a
-//! damaged graph or metadata, an older export format; and a model without an action std is
-//! refused sampling.
+//! damaged graph or metadata, an older or a newer export format; and a model without an
+//! action std is refused sampling, in `eval` and in a node, before it starts.
 
+use std::net::TcpListener;
 use std::process::Command;
+use std::time::Duration;
 
 use lookout_deploy::error::DeployError;
 use lookout_deploy::eval::{evaluate, ActionMode};
+use lookout_deploy::node::HeadNode;
 use lookout_deploy::policy::{Policy, SharedPolicy};
 
 use crate::support;
@@ -153,6 +156,7 @@ fn a_format_1_model_is_refused_saying_to_export_it_again() {
         text.contains("re-export it with `lookout export RUN --out FILE`"),
         "{text}"
     );
+    assert!(!text.contains("update lookout-deploy"), "{text}");
     let out = Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
         .args(["eval", "--episodes", "1", "--model"])
         .arg(&path)
@@ -164,6 +168,33 @@ fn a_format_1_model_is_refused_saying_to_export_it_again() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+#[test]
+fn a_newer_format_model_is_refused_saying_to_update_lookout_deploy() {
+    let (_dir, path, loaded) = load_edited(&[("lookout.export_format", Some("3"))]);
+    let err = loaded.unwrap_err();
+    assert!(
+        matches!(err, DeployError::ExportFormat { ref found, reads: "2" } if found == "3"),
+        "{err:?}"
+    );
+    let said = "the model is export format \"3\", this build reads format \"2\": the file is newer than \
+                this build; update lookout-deploy";
+    let text = err.to_string();
+    assert!(text.contains(said), "{text}");
+    assert!(!text.contains("re-export"), "{text}");
+    for subcommand in ["eval", "serve"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
+            .args([subcommand, "--model"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && stderr.contains(said),
+            "{subcommand}: {stderr}"
+        );
+    }
 }
 
 #[test]
@@ -241,5 +272,63 @@ fn a_model_without_an_action_std_plays_its_mean_and_refuses_sampling() {
         String::from_utf8_lossy(&out.stderr).contains(said),
         "{}",
         String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_sampled_node_of_a_model_without_an_action_std_is_refused_at_start() {
+    let changes = [
+        ("lookout.action_std", Some("null")),
+        ("lookout.algo", Some("sac")),
+    ];
+    let (_dir, path, loaded) = load_edited(&changes);
+    let spec = support::spec("position_history");
+    let said = "this export records no action std (algo sac): it can only play its mean";
+    let stale = Duration::from_millis(500);
+    match HeadNode::new(loaded.unwrap(), &spec, stale, ActionMode::Sampled { seed: 0 }) {
+        Ok(_) => panic!("a sampled node of a model without a std was made"),
+        Err(err) => {
+            assert!(
+                matches!(err, DeployError::NoActionStd { ref algo } if algo == "sac"),
+                "{err:?}"
+            );
+            assert!(err.to_string().contains(said), "{err}");
+        }
+    }
+    let mean = HeadNode::new(
+        Policy::load(&path, &spec).unwrap(),
+        &spec,
+        stale,
+        ActionMode::Mean,
+    );
+    assert!(mean.is_ok(), "the mean node of the same model starts");
+
+    // The binary refuses before it joins Zenoh: it would otherwise fail (or wait) on the
+    // router nobody listens at.
+    let port = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let out = Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
+        .args([
+            "serve",
+            "--sampled",
+            "--mode",
+            "client",
+            "--no-multicast-scouting",
+            "--connect",
+        ])
+        .arg(format!("tcp/127.0.0.1:{port}"))
+        .arg("--model")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains(said), "{stderr}");
+    assert!(
+        !stderr.contains("Zenoh") && !stderr.contains("head-behaviour node running"),
+        "{stderr}"
     );
 }

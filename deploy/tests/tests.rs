@@ -4,10 +4,12 @@
 //!   Python exporter makes (`support/make_models.py`, skipped without a suitable Python).
 //! - `eval`: `lookout-deploy eval` equals an evaluation of the same games through `VecEnv`;
 //!   `--sampled` records its mode and is reproducible per action seed.
-//! - `node`: the head-behaviour node over Zenoh, fed a scripted robot: goals, garbage, holds.
+//! - `node`: the head-behaviour node over Zenoh, fed a scripted robot: goals, garbage, holds;
+//!   a sampled node's goals (its seed's, not the mean's) and the mode in `serve`'s start-up log.
 //! - `parity`: tract against onnxruntime and torch within 1e-5 (vector and map policies).
 //! - `refusal`: models that do not fit the preset, of another export format or with a damaged
-//!   action std are refused, naming the difference; a model without a std refuses sampling.
+//!   action std are refused, naming the difference (a newer format: update lookout-deploy); a
+//!   model without a std refuses sampling, in `eval` and in a `serve --sampled` node at start.
 
 mod eval;
 mod node;

@@ -19,7 +19,7 @@ fn main() -> Result<()> {
 
 fn run_eval(args: &EvalArgs) -> Result<()> {
     let (policy, spec) = args.model.load()?;
-    let actions = args.action_mode();
+    let actions = args.actions.mode();
     let episodes = evaluate(&policy, &spec, args.seed, args.episodes, actions)?;
     let report = EvalReport::new(
         &args.model.model.display().to_string(),
@@ -40,7 +40,8 @@ fn run_eval(args: &EvalArgs) -> Result<()> {
 async fn run_serve(args: &ServeArgs) -> Result<()> {
     let (settings, stale_after) = args.settings()?;
     let (policy, spec) = args.model.load()?;
-    let node = HeadNode::new(policy.instance()?, &spec, stale_after);
+    // Refuses a sampled node of a model without an action std, before any network.
+    let node = HeadNode::new(policy.instance()?, &spec, stale_after, args.actions.mode())?;
     let config = zenoh::Config::try_from(&args.zenoh)?;
     let session = zenoh::open(config)
         .await

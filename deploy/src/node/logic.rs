@@ -11,6 +11,15 @@
 //! the start of an episode. A non-finite policy output gives a
 //! [`GoalStatus::HoldBadOutput`] hold. Before any valid state the node returns nothing (and
 //! warns once when none came within the staleness limit).
+//!
+//! The policy plays its mean ([`ActionMode::Mean`], [`Policy::act_with_maps`]) or samples
+//! its Gaussian ([`ActionMode::Sampled`], [`Policy::act_sampled`]) as the deployed policy
+//! plays. A sampled node owns one noise stream for its whole life, [`action_rng`]`(seed, 0)`:
+//! the stream game 0 of `lookout-deploy eval --sampled --action-seed <seed>` draws from, so
+//! the same seed and the same states give the same goals. Each policy step draws
+//! `action_dim` normals from it; holds draw nothing and do not restart it (a restarted stream
+//! would replay the same noise after every hold). A model without an action std cannot make a
+//! sampled node ([`HeadNode::new`] refuses it).
 
 use std::time::{Duration, Instant};
 
@@ -19,6 +28,8 @@ use lookout_sim::ObservationOut;
 use lookout_sim::{HeadBridge, RobotSnapshot};
 use tracing::{error, info, warn};
 
+use crate::error::DeployError;
+use crate::eval::{action_rng, ActionMode, ActionRng};
 use crate::node::input::{snapshot, InputError};
 use crate::policy::Policy;
 use crate::spec::EnvSpecLike;
@@ -50,6 +61,9 @@ struct Latest {
 /// The node's state between ticks.
 pub struct HeadNode {
     policy: Policy,
+    actions: ActionMode,
+    /// The action noise of a sampled node (`None` for the mean).
+    noise: Option<ActionRng>,
     bridge: HeadBridge,
     obs: Vec<f32>,
     maps: Vec<u8>,
@@ -63,13 +77,25 @@ pub struct HeadNode {
 }
 
 impl HeadNode {
-    /// A node running `policy` (loaded for `spec`), holding after `stale_after` without input.
-    pub fn new(policy: Policy, spec: &EnvSpecLike, stale_after: Duration) -> Self {
+    /// A node running `policy` (loaded for `spec`) with its actions picked by `actions`,
+    /// holding after `stale_after` without input. A sampled node of a model that records no
+    /// action std is refused with [`DeployError::NoActionStd`].
+    pub fn new(
+        policy: Policy,
+        spec: &EnvSpecLike,
+        stale_after: Duration,
+        actions: ActionMode,
+    ) -> Result<Self, DeployError> {
+        if let ActionMode::Sampled { .. } = actions {
+            policy.sampling_std()?;
+        }
         let bridge = HeadBridge::new(spec.config());
-        HeadNode {
+        Ok(HeadNode {
             obs: vec![0.0; bridge.layout().dim()],
             maps: vec![0; bridge.map_len()],
             policy,
+            actions,
+            noise: actions.seed().map(|seed| action_rng(seed, 0)),
             bridge,
             stale_after,
             latest: None,
@@ -77,7 +103,12 @@ impl HeadNode {
             missing_reported: false,
             holding: false,
             stats: NodeStats::default(),
-        }
+        })
+    }
+
+    /// How the node picks its actions.
+    pub fn actions(&self) -> ActionMode {
+        self.actions
     }
 
     /// The counters so far.
@@ -190,7 +221,11 @@ impl HeadNode {
                 maps: has_maps.then_some(&mut self.maps[..]),
             },
         );
-        let action = match self.policy.act_with_maps(&self.obs, &self.maps) {
+        let played = match self.noise.as_mut() {
+            Some(rng) => self.policy.act_sampled(&self.obs, &self.maps, rng),
+            None => self.policy.act_with_maps(&self.obs, &self.maps),
+        };
+        let action = match played {
             Ok(action) if action.iter().all(|x| x.is_finite()) => action,
             Ok(action) => {
                 error!(?action, "the policy's action is not finite: holding the head");
@@ -227,12 +262,17 @@ mod tests {
         EnvSpecLike::for_preset("position_history", lookout_sim::Profile::Thesis).unwrap()
     }
 
+    const MODEL: &str = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/position_history.onnx"
+    );
+
+    fn node_playing(actions: ActionMode) -> HeadNode {
+        HeadNode::new(Policy::load(MODEL, &spec()).unwrap(), &spec(), STALE, actions).unwrap()
+    }
+
     fn node() -> HeadNode {
-        let model = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tests/fixtures/position_history.onnx"
-        );
-        HeadNode::new(Policy::load(model, &spec()).unwrap(), &spec(), STALE)
+        node_playing(ActionMode::Mean)
     }
 
     fn state(i: u32) -> RobotState {
@@ -282,14 +322,7 @@ mod tests {
     fn ticks_use_the_latest_state_and_goals_follow_the_bridge() {
         let mut n = node();
         let mut bridge = HeadBridge::new(spec().config());
-        let mut policy = Policy::load(
-            concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/tests/fixtures/position_history.onnx"
-            ),
-            &spec(),
-        )
-        .unwrap();
+        let mut policy = Policy::load(MODEL, &spec()).unwrap();
         let mut obs = vec![0.0; 22];
         let t0 = Instant::now();
         for i in 0..10 {
@@ -368,6 +401,93 @@ mod tests {
                 malformed: 1,
                 ..NodeStats::default()
             }
+        );
+    }
+
+    /// The goals `n` answers to `count` scripted states, one tick per state.
+    fn goals(n: &mut HeadNode, count: u32) -> Vec<(f64, f64)> {
+        let t0 = Instant::now();
+        (0..count)
+            .map(|i| {
+                let now = t0 + Duration::from_millis(100 * u64::from(i));
+                n.on_state(&state(i), now).unwrap();
+                let goal = n.tick(now, 0.0).unwrap();
+                assert_eq!(goal.status, GoalStatus::Active, "goal {i}");
+                (goal.pan_rad, goal.tilt_rad)
+            })
+            .collect()
+    }
+
+    /// The goals a bridge and the policy sampling from `rng` give for the scripted states
+    /// `from..to`.
+    fn sampled_reference(rng: &mut ActionRng, from: u32, to: u32) -> Vec<(f64, f64)> {
+        let mut bridge = HeadBridge::new(spec().config());
+        let mut policy = Policy::load(MODEL, &spec()).unwrap();
+        let mut obs = vec![0.0; 22];
+        (from..to)
+            .map(|i| {
+                let snapshot = snapshot(&state(i)).unwrap();
+                bridge.observe(
+                    &snapshot,
+                    ObservationOut {
+                        vec: &mut obs,
+                        maps: None,
+                    },
+                );
+                let action = policy.act_sampled(&obs, &[], rng).unwrap().to_vec();
+                let goal = bridge.neck_goal_rad(&snapshot, &action);
+                bridge.record_action(&action);
+                goal
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_sampled_node_draws_from_the_action_stream_of_its_seed() {
+        const STEPS: u32 = 20;
+        let sampled = ActionMode::Sampled { seed: 3 };
+        let mut n = node_playing(sampled);
+        assert_eq!(n.actions(), sampled);
+        let first = goals(&mut n, STEPS);
+        assert_eq!(
+            first,
+            sampled_reference(&mut action_rng(3, 0), 0, STEPS),
+            "the policy's samples from action_rng(seed, 0)"
+        );
+        assert_eq!(
+            first,
+            goals(&mut node_playing(sampled), STEPS),
+            "the same seed, the same goals"
+        );
+        let mean = goals(&mut node(), STEPS);
+        let other = goals(&mut node_playing(ActionMode::Sampled { seed: 4 }), STEPS);
+        for (what, goals) in [("the mean's", &mean), ("another seed's", &other)] {
+            let differ = first.iter().zip(goals).filter(|(a, b)| a != b).count();
+            assert!(
+                differ > STEPS as usize / 2,
+                "{differ} of {STEPS} goals differ from {what}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_hold_restarts_the_histories_but_not_the_noise() {
+        let mut n = node_playing(ActionMode::Sampled { seed: 7 });
+        let t0 = Instant::now();
+        for i in 0..3 {
+            n.on_state(&state(i), t0).unwrap();
+            n.tick(t0, 0.0).unwrap();
+        }
+        let late = t0 + STALE + Duration::from_millis(1);
+        assert_eq!(n.tick(late, 0.0).unwrap().status, GoalStatus::HoldStaleInput);
+        n.on_state(&state(3), late).unwrap();
+        let resumed = n.tick(late, 0.0).unwrap();
+        let mut rng = action_rng(7, 0);
+        sampled_reference(&mut rng, 0, 3);
+        assert_eq!(
+            vec![(resumed.pan_rad, resumed.tilt_rad)],
+            sampled_reference(&mut rng, 3, 4),
+            "fresh histories, the stream continued"
         );
     }
 }

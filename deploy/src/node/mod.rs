@@ -8,6 +8,12 @@
 //! staleness). What a tick decides is [`HeadNode`]'s job (see the private `logic` module): policy
 //! goals, or holds after `stale_after` without a valid state. A state that does not decode or
 //! does not validate is counted, logged (the first and then every 100th) and ignored.
+//!
+//! The policy plays its mean or, as deployed, actions sampled from its Gaussian from one
+//! seeded noise stream ([`ActionMode`](crate::eval::ActionMode); `serve --sampled
+//! --action-seed N`), chosen when the [`HeadNode`] is made: a model without an action std is
+//! refused then, before [`serve`] declares anything. The start-up log line names the mode
+//! (`actions=mean`, or `actions=sampled action_seed=N`).
 
 mod input;
 mod logic;
@@ -98,7 +104,15 @@ pub async fn serve(
     let mut ticks = tokio::time::interval(Duration::from_secs_f64(1.0 / settings.rate_hz));
     ticks.set_missed_tick_behavior(MissedTickBehavior::Delay);
     let mut buf = Vec::new();
-    info!(state = %state_key, goal = %goal_key, rate_hz = settings.rate_hz, "head-behaviour node running");
+    let actions = node.actions();
+    info!(
+        state = %state_key,
+        goal = %goal_key,
+        rate_hz = settings.rate_hz,
+        actions = %actions.name(),
+        action_seed = actions.seed(),
+        "head-behaviour node running"
+    );
     tokio::pin!(shutdown);
     loop {
         let goal = tokio::select! {
