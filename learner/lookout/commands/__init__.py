@@ -9,7 +9,9 @@
 - one module per command: :mod:`~lookout.commands.train` (with the PPO presets of
   :mod:`~lookout.commands.ppo_presets` and the ``--algo`` table of
   :mod:`~lookout.commands.algos`, whose shipped hyperparameters live in :mod:`lookout.zoo`),
-  :mod:`~lookout.commands.evaluate`,
+  :mod:`~lookout.commands.evaluate` (with :mod:`~lookout.commands.paired`, its paired
+  comparisons, and :mod:`~lookout.commands.eval_file`, what its result files say about
+  themselves to the commands that read them),
   :mod:`~lookout.commands.export`, :mod:`~lookout.commands.experiment` (its shipped grids in
   ``grids/``), :mod:`~lookout.commands.status`, :mod:`~lookout.commands.workers`;
 - :mod:`lookout.commands.bench` and :mod:`lookout.commands.report`: the two commands made of

@@ -9,8 +9,10 @@ over the workers. With ``--sampled`` a model plays actions sampled from its poli
 distribution instead (``predict(..., deterministic=False)``: for PPO the Gaussian's sample,
 clipped to the action box), the torch generator seeded with ``--action-seed`` before the first
 step, so a sampled evaluation is reproducible too; the result records which (``policy.actions``:
-:data:`MEAN_ACTIONS` or :data:`SAMPLED_ACTIONS`, and ``policy.action_seed``). Each game reports the thesis metric (mean ball and mean robot confidence
-over its steps) and its spread, the localised fractions (SPEC section 12.3: steps with the
+:data:`MEAN_ACTIONS` or :data:`SAMPLED_ACTIONS`, and ``policy.action_seed``).
+
+Each game reports the thesis metric (mean ball and mean robot confidence over its steps) and
+its spread, the localised fractions (SPEC section 12.3: steps with the
 ball's estimate, and the mean fraction of robot estimates, within 0.5 m of the truth at
 confidence >= 0.5), the fraction of steps with the ball in view, the mean number of robots in
 view, its return, and the field coverage: the steps every field cell spent in the
@@ -29,6 +31,7 @@ overrides the games were played with (``env_overrides``), so two policies' games
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import logging
 import math
@@ -42,18 +45,13 @@ from typing import Any
 import numpy as np
 
 from lookout.client.sim_presets import BASELINES, DEFAULT_PROFILE, PROFILE_CHOICES, canonical_profile
+from lookout.commands.eval_file import EVAL_FORMAT, MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
 from lookout.commands.options import Command, LearnerOptions, option
 from lookout.commands.paired import BOOTSTRAP_SEED, GAME_FIELDS, RESAMPLES
 from lookout.wire.messages import METRIC_FIELDS
 
 log = logging.getLogger(__name__)
 
-EVAL_FORMAT = "lookout.eval/1"
-#: ``policy.actions`` of a model played by its action mean (``deterministic=True``; also what an
-#: eval file without the key means).
-MEAN_ACTIONS = "mean"
-#: ``policy.actions`` of a model played by actions sampled from its policy's distribution.
-SAMPLED_ACTIONS = "sampled"
 #: Format of the ``--paired-out`` file: the comparisons of :mod:`lookout.commands.paired`.
 PAIRED_FORMAT = "lookout.paired/1"
 #: Seed of the evaluation games unless one is given: training runs use small seeds (0, 1, 2).
@@ -215,8 +213,6 @@ def result_name(result: dict) -> str:
     """``<policy>__<preset>__<profile>__seed<S>[__logs][__ov<H>][__sampled<A>].json``: one file
     per evaluation (``H`` the start of the SHA-256 of its ``--extra-overrides`` text, ``A`` the
     action seed of a sampled one)."""
-    import hashlib
-
     logs = "__logs" if result["game_logs"] else ""
     extra = result.get("eval_overrides")
     overridden = f"__ov{hashlib.sha256(extra.encode()).hexdigest()[:8]}" if extra else ""
@@ -228,14 +224,6 @@ def result_name(result: dict) -> str:
 def policy_label(policy: dict) -> str:
     """The policy's name in tables, ``(sampled)`` after a model that played sampled actions."""
     return policy["name"] + (" (sampled)" if policy_actions(policy) == SAMPLED_ACTIONS else "")
-
-
-def policy_actions(policy: dict) -> str | None:
-    """How an eval file's model chose its actions (:data:`MEAN_ACTIONS` when the file predates
-    the key); None for a baseline."""
-    if policy.get("kind") == "baseline":
-        return None
-    return policy.get("actions", MEAN_ACTIONS)
 
 
 def result_path(result: dict, out: Path | None) -> Path:

@@ -203,7 +203,7 @@ def newest_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
 
 def evaluated(run_dir: Path, grid: Grid) -> bool:
     """Whether the run has an evaluation of the grid's profile, eval seed and action mode."""
-    from lookout.commands.evaluate import MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
+    from lookout.commands.eval_file import MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
 
     actions = SAMPLED_ACTIONS if grid.eval_sampled else MEAN_ACTIONS
     for path in (run_dir / "eval").glob("*.json"):

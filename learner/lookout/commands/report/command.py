@@ -27,8 +27,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from lookout.client.sim_presets import PROFILE_CHOICES
+from lookout.commands.eval_file import MEAN_ACTIONS, SAMPLED_ACTIONS
 from lookout.commands.options import Command, LearnerOptions, option
-from lookout.commands.evaluate import MEAN_ACTIONS, SAMPLED_ACTIONS
 from lookout.commands.paired import BOOTSTRAP_SEED, RESAMPLES
 from lookout.commands.report.data import Report
 from lookout.wire import keyexpr

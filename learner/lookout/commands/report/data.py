@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lookout.commands.evaluate import MEAN_ACTIONS, SAMPLED_ACTIONS
+from lookout.commands.eval_file import MEAN_ACTIONS, SAMPLED_ACTIONS
 from lookout.commands.paired import Comparison, Side
 from lookout.commands.report.figures import ClassBars, CoveragePanel, Curve
 from lookout.commands.report.inputs import GAME_CONFIDENCE, METRICS, Eval, Inputs, Run

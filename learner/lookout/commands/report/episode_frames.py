@@ -1,5 +1,5 @@
-"""The episode of thesis figure 5.4: one run's policy (its action mean, or sampled actions), in one env for a few
-seconds of game time, rendered top-down by the worker.
+"""The episode of thesis figure 5.4: one run's policy (its action mean, or sampled actions), in
+one env for a few seconds of game time, rendered top-down by the worker.
 
 The env is the run's own (preset, profile, overrides from ``run.json``) with a chosen seed. It
 runs on the workers of a given namespace, or, by default, on one local ``lookout-worker``
@@ -85,7 +85,6 @@ def record_episode(run_dir: Path, run_args: dict, settings: EpisodeSettings) -> 
     sampled actions with ``settings.action_seed``."""
     import torch
     from stable_baselines3 import PPO
-
 
     model = PPO.load(run_dir / "model.zip", device="cpu")
     if settings.action_seed is not None:

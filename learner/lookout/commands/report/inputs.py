@@ -20,9 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lookout.client.sim_presets import canonical_profile
-from lookout.commands.evaluate import MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
+from lookout.commands.eval_file import EVAL_FORMAT, MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
 
-EVAL_FORMAT = "lookout.eval/1"
 RUN_RECORD = "run.json"
 #: Summary metrics of an eval file, each ``{"mean", "std"}``.
 METRICS = ("ball_confidence", "robot_confidence", "ball_localised", "robots_localised", "ball_visible_fraction", "visible_robots", "field_coverage")
@@ -65,7 +64,7 @@ class Wanted:
     """A model's action mode; None for baselines, which have none."""
 
     def matches(self, e: Eval) -> bool:
-        """Whether the report uses ``e`` for its run (never one played with ``--env-overrides``:
+        """Whether the report uses ``e`` for its run (never one played with ``--extra-overrides``:
         those are other games)."""
         if e.data.get("eval_overrides"):
             return False

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-from lookout.commands.evaluate import SAMPLED_ACTIONS
+from lookout.commands.eval_file import SAMPLED_ACTIONS
 from lookout.commands.paired import markdown_comparisons
 from lookout.commands.report.data import Report, baseline_label, eval_row, run_row
 from lookout.commands.report.inputs import METRICS
