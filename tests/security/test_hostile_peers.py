@@ -75,8 +75,11 @@ STEPS = ITERATIONS * N_STEPS
 ATTACK_AT, RESET_AT, FINISH_AT = 20, N_STEPS, 70
 SEED = 11
 PRESET = "pattern_base"
-#: The scripted baselines act through the position action space: evaluations use this preset.
-EVAL_PRESET = "position_base"
+#: The scripted baselines act through the position action space: evaluations use this preset,
+#: the costliest such per step (it renders the CNN maps: about 370k env-steps/s on one quiet core
+#: against 2.6 M without maps), so the largest evaluation (64 x 40,000 steps) is several seconds
+#: of work, well past the cancel, on a quiet machine too.
+EVAL_PRESET = "position_base_maps"
 #: The worker's peak resident set may not pass this, MB (it starts near 15 MB; the issue's
 #: GetAttr attack took it past 1 GB before the bounds).
 RSS_BOUND_MB = 200
