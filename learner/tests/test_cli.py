@@ -13,7 +13,7 @@ from lookout.commands.options import arguments
 
 ZENOH = {"--namespace", "--connect", "--config"}
 #: The commands that open sessions on workers also take the learner id they do it under.
-LEARNER = {*ZENOH, "--learner-id"}
+LEARNER = {*ZENOH, "--learner-id", "--torch-threads"}
 
 #: Every flag of every command (positionals by name).
 FLAGS = {
@@ -115,6 +115,29 @@ def test_the_learner_id_is_one_key_segment(capsys) -> None:
         assert "argument --learner-id: " in capsys.readouterr().err
     with pytest.raises(SystemExit):
         parsed("status", "--learner-id", "alice")  # looks only: it opens no session
+
+
+def test_torch_threads_is_a_count_of_at_least_one(capsys) -> None:
+    assert parsed("train", "--torch-threads", "1").torch_threads == 1
+    assert parsed("experiment", "recipe").torch_threads is None
+    for bad in ("0", "-2", "1.5", "two"):
+        with pytest.raises(SystemExit):
+            parsed("eval", "--torch-threads", bad)
+        assert "argument --torch-threads: " in capsys.readouterr().err
+
+
+def test_torch_threads_limits_torch_before_the_command_runs(tmp_path: Path) -> None:
+    """``--torch-threads`` is in force when the command starts (here a report that finds
+    nothing to report and ends at once)."""
+    import torch
+
+    before = torch.get_num_threads()
+    wanted = before + 1  # not torch's default on any host
+    try:
+        assert cli.main(["report", str(tmp_path), "--no-episode", "--out", str(tmp_path / "out"), "--torch-threads", str(wanted)]) != 0
+        assert torch.get_num_threads() == wanted
+    finally:
+        torch.set_num_threads(before)
 
 
 class Opened(Exception):

@@ -63,7 +63,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"lookout {__version__} (protocol v{PROTOCOL_VERSION})")
         return 0
     command: Command = args.lookout_command
-    return command.run(arguments(command.args, args))
+    options = arguments(command.args, args)
+    threads = getattr(options, "torch_threads", None)
+    if threads is not None:
+        limit_torch_threads(threads)
+    return command.run(options)
+
+
+def limit_torch_threads(threads: int) -> None:
+    """At most ``threads`` CPU threads in torch's operations (its OpenMP and MKL pools)."""
+    import torch
+
+    torch.set_num_threads(threads)
 
 
 if __name__ == "__main__":

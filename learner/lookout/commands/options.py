@@ -8,7 +8,8 @@ fields of its own dataclass, and its parser is built from them.
 - :class:`ZenohOptions`: ``--namespace``, ``--connect`` and ``--config``, where the workers
   are; the arguments of every command that reaches workers extend it.
   :class:`LearnerOptions` adds ``--learner-id``, the id under which a command that holds
-  sessions on workers (``train``, ``eval``, ``experiment``, ``bench``, ``report``) opens them.
+  sessions on workers (``train``, ``eval``, ``experiment``, ``bench``, ``report``) opens them,
+  and ``--torch-threads``, the CPU threads its policy may use.
 - :class:`Command`: a command's name, help, arguments dataclass and run function;
   :func:`add_command` adds its parser, :func:`arguments` turns what the parser read back
   into the dataclass.
@@ -68,6 +69,17 @@ def file_text(path: str) -> str:
     return Path(path).read_text()
 
 
+def positive_count(text: str) -> int:
+    """An integer of at least 1, else an ``argparse`` error naming the value."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number of at least 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1, got {value}")
+    return value
+
+
 def key_segment(text: str) -> str:
     """``text`` if it is one key segment (``[A-Za-z0-9_.-]+``, as a learner or worker id must
     be), else an ``argparse`` error naming the first bad character."""
@@ -108,6 +120,17 @@ class LearnerOptions(ZenohOptions):
     """The learner id of every ``ZenohVecEnv`` and learner ``Transport`` the command opens
     (one after the other, never two at once); ``None``: each its own
     :func:`lookout.client.vec_env.default_learner_id`."""
+    torch_threads: int | None = option(
+        None,
+        "CPU threads of torch in this command (default: torch's, one per core). Learners that share a host "
+        "should split its cores: two on 2 cores with the default both ran 11x slower than with 1 each "
+        "(docs/operations.md)",
+        type=positive_count,
+        metavar="N",
+    )
+    """``torch.set_num_threads`` before the command runs (:func:`lookout.commands.cli.main`);
+    ``None``: torch's default. Torch's OpenMP threads spin while they wait for work, so two
+    learners with a thread per core each on one host starve each other and their workers."""
 
 
 # --------------------------------------------------------------------------- parsers
