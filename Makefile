@@ -43,7 +43,7 @@ $(ZENOHD):
 # The main job on one machine: train and evaluate seed 0 of the recipe grid
 # (learner/lookout/commands/grids/recipe.toml: absolute_history with the confidence reward,
 # fast PPO preset, 10 M steps, game profile, 20 held-out games, played as deployed: actions
-# sampled from the policy; 11.5 minutes here on 2 cores once built), evaluate the four
+# sampled from the policy; about 6 minutes here on 2 cores once built, 333 s of it training), evaluate the four
 # baselines on the same games, and write the report (figures 5.1,
 # 5.2, 5.4, 5.5, learning curve, GIF, paired "A vs B" tables with 95 % intervals); then export
 # the policy (parity-checked against torch) and play the same games with lookout-deploy, sampling
