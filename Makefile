@@ -43,13 +43,14 @@ $(ZENOHD):
 # The main job on one machine: train and evaluate seed 0 of the recipe grid
 # (learner/lookout/commands/grids/recipe.toml: absolute_history with the confidence reward,
 # fast PPO preset, 10 M steps, game profile, 20 held-out games, played as deployed: actions
-# sampled from the policy; about 6 minutes here on 2 cores once built, 333 s of it training), evaluate the four
-# baselines on the same games, and write the report (figures 5.1,
-# 5.2, 5.4, 5.5, learning curve, GIF, paired "A vs B" tables with 95 % intervals); then export
-# the policy (parity-checked against torch) and play the same games with lookout-deploy, sampling
-# its actions too (its own seeded generator, so the numbers are close to, not equal to, Python's)
-# and then by its mean (the same actions as torch's to 2.4e-7), so every run proves the deploy path (with the run's simulation overrides, which lookout-deploy
-# checks against the model's record). Every command starts a local worker when none answers.
+# sampled from the policy; about 6 minutes here on 2 cores once built, 333 s of it training),
+# evaluate the four baselines on the same games, and write the report (figures 5.1, 5.2, 5.4,
+# 5.5, learning curve, GIF, paired "A vs B" tables with 95 % intervals). Then export the policy
+# (parity-checked against torch) and play the same games with lookout-deploy, with the run's
+# simulation overrides (which lookout-deploy checks against the model's record): sampling its
+# actions too (its own seeded generator, so the numbers are close to Python's, not equal), then
+# by its mean (the same actions as torch's to 2.4e-7), so every run proves the deploy path.
+# Every command starts a local worker when none answers.
 DEMO_CELL ?= absolute_history_confidence__seed0
 DEMO_GAMES := 20
 LOOKOUT := $(VENV)/bin/lookout
