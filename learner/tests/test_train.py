@@ -4,6 +4,8 @@ resumes from a checkpoint, and starts local workers when none answer."""
 from __future__ import annotations
 
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -42,6 +44,12 @@ def test_ppo_beats_a_random_policy_by_a_clear_margin(worker):
     assert trained > 1.2 * random, f"trained return {trained:.1f} vs random {random:.1f}"
 
 
+def rust_zenoh_version() -> str:
+    """The version the workspace pins the Rust ``zenoh`` crate to (``=X.Y.Z`` in Cargo.toml)."""
+    cargo = (Path(__file__).resolve().parents[2] / "Cargo.toml").read_text()
+    return re.search(r'^zenoh = \{ version = "=([0-9.]+)"', cargo, re.M).group(1)
+
+
 def test_train_writes_the_run_folder_and_resumes(worker, tmp_path):
     w = worker(capacity=8)
     args = TrainArgs(
@@ -54,6 +62,8 @@ def test_train_writes_the_run_folder_and_resumes(worker, tmp_path):
     assert record["status"] == "done" and record["num_timesteps"] == 4096
     assert record["env_spec"]["preset"] == "pattern_base" and record["env_spec"]["obs_dim"] == 18
     assert record["ppo"]["name"] == "fast" and record["versions"]["protocol"] >= 1
+    # The Python Zenoh the run trained with: the version the Rust workers are built on.
+    assert record["versions"]["eclipse_zenoh"] == rust_zenoh_version()
     assert record["timing"]["rollout_s"] > 0 and record["timing"]["update_s"] > 0
     assert (run / "model.zip").is_file() and list((run / "checkpoints").glob("*.zip"))
     assert list((run / "tb").rglob("events.out.tfevents.*"))

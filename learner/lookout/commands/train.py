@@ -147,11 +147,12 @@ def run_name(args: TrainArgs) -> str:
 
 def versions() -> dict:
     """Versions of everything that shapes a run."""
+    from importlib import metadata
+
     import gymnasium
     import numpy
     import stable_baselines3
     import torch
-    import zenoh
 
     from lookout.version import __version__
     from lookout.wire.codec import PROTOCOL_VERSION
@@ -163,7 +164,8 @@ def versions() -> dict:
         "torch": torch.__version__,
         "gymnasium": gymnasium.__version__,
         "numpy": numpy.__version__,
-        "eclipse_zenoh": getattr(zenoh, "__version__", "unknown"),
+        # The zenoh module has no __version__: the installed distribution's.
+        "eclipse_zenoh": metadata.version("eclipse-zenoh"),
         "python": platform.python_version(),
         "host": platform.node(),
     }
