@@ -12,8 +12,8 @@
 //! action bounds (`model.predict(obs, deterministic=True)`); [`Policy::act_sampled`] draws
 //! `clip(action_mean + action_std * N(0, 1))` per dimension from the unclipped mean output and
 //! the recorded std (`model.predict(obs, deterministic=False)`), for models that record a std.
-//! The std is validated when the metadata is read and kept in the [`SharedPolicy`]: a sampled
-//! step runs the graph and draws `action_dim` normals, nothing more.
+//! The std is validated when the metadata is read and kept in the model's [`ModelSpec`]: a
+//! sampled step runs the graph and draws `action_dim` normals, nothing more.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -50,9 +50,6 @@ pub struct SharedPolicy {
     vec_input: usize,
     /// Index and shape of the map input, for map presets.
     map_input: Option<(usize, [usize; 3])>,
-    /// The model's action std, validated when its metadata was read (`action_dim` finite
-    /// values > 0); `None` for a model that records none.
-    sampling_std: Option<Arc<[f32]>>,
 }
 
 /// What one run of the graph gives.
@@ -201,7 +198,6 @@ impl SharedPolicy {
         }
         Ok(SharedPolicy {
             plan: Arc::new(typed.into_runnable().map_err(prepare)?),
-            sampling_std: spec.action_std.as_deref().map(Arc::from),
             spec: Arc::new(spec),
             vec_input,
             map_input,
@@ -232,11 +228,7 @@ impl SharedPolicy {
     /// load, or [`DeployError::NoActionStd`] naming the algorithm when the export records none:
     /// the check to make before anything is to play the model sampled.
     pub fn sampling_std(&self) -> Result<&[f32], DeployError> {
-        self.sampling_std
-            .as_deref()
-            .ok_or_else(|| DeployError::NoActionStd {
-                algo: self.spec.algo.clone(),
-            })
+        self.spec.sampling_std()
     }
 
     /// Runs the graph with `state` on one observation: the clipped mean into `out.action`, the
