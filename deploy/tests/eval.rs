@@ -40,9 +40,9 @@ fn through_vec_env(policy: &SharedPolicy) -> Vec<EpisodeSummary> {
     summaries.into_iter().map(Option::unwrap).collect()
 }
 
-#[test]
-fn deploy_eval_equals_an_evaluation_through_vec_env() {
-    let model = support::fixture();
+/// The JSON report of `lookout-deploy eval --json` of `model` on the GAMES games of SEED,
+/// with `extra` flags; the run must succeed.
+fn eval_json(model: &std::path::Path, extra: &[&str]) -> Value {
     let out = Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
         .args([
             "eval",
@@ -51,13 +51,20 @@ fn deploy_eval_equals_an_evaluation_through_vec_env() {
             "--seed",
             &SEED.to_string(),
             "--json",
-            "--model",
         ])
-        .arg(&model)
+        .args(extra)
+        .arg("--model")
+        .arg(model)
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn deploy_eval_equals_an_evaluation_through_vec_env() {
+    let model = support::fixture();
+    let report = eval_json(&model, &[]);
     assert_eq!(
         (report["preset"].as_str(), report["profile"].as_str()),
         (Some("position_history"), Some("thesis"))
@@ -117,24 +124,7 @@ fn eval_prints_a_table_by_default_and_refuses_a_mismatched_preset() {
 #[test]
 fn sampled_eval_runs_records_its_mode_and_does_not_depend_on_the_threads() {
     let model = support::fixture();
-    let out = Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
-        .args([
-            "eval",
-            "--episodes",
-            &GAMES.to_string(),
-            "--seed",
-            &SEED.to_string(),
-            "--sampled",
-            "--action-seed",
-            "7",
-            "--json",
-            "--model",
-        ])
-        .arg(&model)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let report = eval_json(&model, &["--sampled", "--action-seed", "7"]);
     assert_eq!(
         (&report["actions"], &report["action_seed"]),
         (&json!("sampled"), &json!(7))

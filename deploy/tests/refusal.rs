@@ -13,6 +13,14 @@ use lookout_deploy::policy::{Policy, SharedPolicy};
 
 use crate::support;
 
+/// The metadata edits that make the fixture an export without an action std (a SAC policy),
+/// and what refusing to sample it says.
+const WITHOUT_STD: [(&str, Option<&str>); 2] = [
+    ("lookout.action_std", Some("null")),
+    ("lookout.algo", Some("sac")),
+];
+const NO_STD_SAID: &str = "this export records no action std (algo sac): it can only play its mean";
+
 fn refusal(model: &std::path::Path, preset: &str) -> String {
     match Policy::load(model, &support::spec(preset)) {
         Ok(_) => panic!("{} was accepted for {preset}", model.display()),
@@ -240,28 +248,23 @@ fn a_graph_without_the_action_mean_output_is_refused() {
 
 #[test]
 fn a_model_without_an_action_std_plays_its_mean_and_refuses_sampling() {
-    let changes = [
-        ("lookout.action_std", Some("null")),
-        ("lookout.algo", Some("sac")),
-    ];
-    let (_dir, path, loaded) = load_edited(&changes);
+    let (_dir, path, loaded) = load_edited(&WITHOUT_STD);
     let mut policy = loaded.unwrap();
     assert_eq!(policy.spec().action_std, None);
     let mean = policy.act(&[0.5; 22]).unwrap().to_vec();
-    let said = "this export records no action std (algo sac): it can only play its mean";
     let mut rng = lookout_deploy::eval::action_rng(0, 0);
     let err = policy.act_sampled(&[0.5; 22], &[], &mut rng).unwrap_err();
     assert!(
         matches!(err, DeployError::NoActionStd { ref algo } if algo == "sac"),
         "{err:?}"
     );
-    assert!(err.to_string().contains(said), "{err}");
+    assert!(err.to_string().contains(NO_STD_SAID), "{err}");
     assert_eq!(policy.act(&[0.5; 22]).unwrap(), mean, "the mean still plays");
 
     let spec = support::spec("position_history");
     let shared = SharedPolicy::load(&path, &spec).unwrap();
     let err = evaluate(&shared, &spec, 0, 1, ActionMode::Sampled { seed: 0 }).unwrap_err();
-    assert!(err.to_string().contains(said), "{err}");
+    assert!(err.to_string().contains(NO_STD_SAID), "{err}");
     let out = Command::new(env!("CARGO_BIN_EXE_lookout-deploy"))
         .args(["eval", "--episodes", "1", "--sampled", "--model"])
         .arg(&path)
@@ -269,7 +272,7 @@ fn a_model_without_an_action_std_plays_its_mean_and_refuses_sampling() {
         .unwrap();
     assert!(!out.status.success());
     assert!(
-        String::from_utf8_lossy(&out.stderr).contains(said),
+        String::from_utf8_lossy(&out.stderr).contains(NO_STD_SAID),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
@@ -277,13 +280,8 @@ fn a_model_without_an_action_std_plays_its_mean_and_refuses_sampling() {
 
 #[test]
 fn a_sampled_node_of_a_model_without_an_action_std_is_refused_at_start() {
-    let changes = [
-        ("lookout.action_std", Some("null")),
-        ("lookout.algo", Some("sac")),
-    ];
-    let (_dir, path, loaded) = load_edited(&changes);
+    let (_dir, path, loaded) = load_edited(&WITHOUT_STD);
     let spec = support::spec("position_history");
-    let said = "this export records no action std (algo sac): it can only play its mean";
     let stale = Duration::from_millis(500);
     match HeadNode::new(loaded.unwrap(), &spec, stale, ActionMode::Sampled { seed: 0 }) {
         Ok(_) => panic!("a sampled node of a model without a std was made"),
@@ -292,7 +290,7 @@ fn a_sampled_node_of_a_model_without_an_action_std_is_refused_at_start() {
                 matches!(err, DeployError::NoActionStd { ref algo } if algo == "sac"),
                 "{err:?}"
             );
-            assert!(err.to_string().contains(said), "{err}");
+            assert!(err.to_string().contains(NO_STD_SAID), "{err}");
         }
     }
     let mean = HeadNode::new(
@@ -326,7 +324,7 @@ fn a_sampled_node_of_a_model_without_an_action_std_is_refused_at_start() {
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "{stderr}");
-    assert!(stderr.contains(said), "{stderr}");
+    assert!(stderr.contains(NO_STD_SAID), "{stderr}");
     assert!(
         !stderr.contains("Zenoh") && !stderr.contains("head-behaviour node running"),
         "{stderr}"
