@@ -227,11 +227,12 @@ def wanted_baselines(baselines: list[Eval], wanted: Wanted, skipped: list[Skippe
     """The baseline evals of ``wanted``'s seed and profile played on the plain games; the
     others are recorded as skipped (one played with ``--extra-overrides`` is of other games)."""
     kept = []
+    of_baselines = Wanted(wanted.seed, wanted.profile, actions=None)
     for e in baselines:
         if e.data.get("eval_overrides"):
             skipped.append(Skipped(str(e.path), "played with `lookout eval --extra-overrides` (other games): not a baseline of these runs"))
-        elif not Wanted(wanted.seed, wanted.profile, actions=None).matches(e):
-            skipped.append(Skipped(str(e.path), f"a baseline eval without {Wanted(wanted.seed, wanted.profile, actions=None).describe()}"))
+        elif not of_baselines.matches(e):
+            skipped.append(Skipped(str(e.path), f"a baseline eval without {of_baselines.describe()}"))
         else:
             kept.append(e)
     return kept
