@@ -144,3 +144,22 @@ def test_the_client_endpoint_defaults_to_loopback_for_every_interface() -> None:
     assert acl.client_endpoints(["tcp/0.0.0.0:7447", "tls/[::]:7448", "tls/10.1.2.3:7447"]) == [
         "tcp/127.0.0.1:7447", "tls/127.0.0.1:7448", "tls/10.1.2.3:7447",
     ]
+
+
+def test_a_router_with_a_key_listens_on_quic_and_its_clients_connect_there(tmp_path: Path, capsys) -> None:
+    keys = ["--tls-key", "router.key", "--tls-cert", "router.pem", "--tls-ca", "ca.pem"]
+    assert cli.main(["acl", "--worker", "w0", "--out", str(tmp_path), *keys]) == 0
+    router = zenoh.Config.from_file(str(tmp_path / acl.ROUTER_FILE))
+    worker = zenoh.Config.from_file(str(tmp_path / "worker-w0.json5"))
+    assert json.loads(router.get_json("listen/endpoints")) == ["quic/0.0.0.0:7447"]
+    assert json.loads(worker.get_json("connect/endpoints")) == ["quic/127.0.0.1:7447"]
+    assert json.loads(worker.get_json("transport/link/tls/root_ca_certificate")) == "ca.pem"
+    assert "warning" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("where", ["--listen", "--router"])
+def test_a_tls_endpoint_is_written_with_a_warning_naming_the_upstream_race(tmp_path: Path, capsys, where: str) -> None:
+    argv = ["acl", "--worker", "w0", "--out", str(tmp_path), where, "tls/10.0.0.2:7447"]
+    assert cli.main(argv) == 0
+    err = capsys.readouterr().err
+    assert ">> [acl] warning: tls/10.0.0.2:7447: " in err and "eclipse-zenoh/zenoh#2557" in err and "quic/" in err

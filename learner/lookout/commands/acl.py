@@ -23,9 +23,13 @@ link at the router; everything else is denied (``default_permission: "deny"``).
   and ``report`` too) or ``ZenohVecEnv(learner_id="<lid>", zenoh_config=...)``.
 
 ``--no-credentials`` writes the router config only. ``--tls-key``/``--tls-cert`` (the
-router's) and ``--tls-ca`` (what the clients check it with) add TLS, the default endpoint then
-being ``tls/0.0.0.0:7447``: without it a login is not given away (Zenoh's usrpwd answers a
-challenge) but the traffic, capabilities included, can be read on the wire.
+router's) and ``--tls-ca`` (what the clients check it with) encrypt the links, the default
+endpoint then being ``quic/0.0.0.0:7447`` (QUIC over UDP, with TLS 1.3 inside): without them a
+login is not given away (Zenoh's usrpwd answers a challenge) but the traffic, capabilities
+included, can be read on the wire. A ``tls/`` endpoint is written as asked, with a warning:
+Zenoh 1.10's TLS link reads and writes one rustls stream from two threads at once
+(eclipse-zenoh/zenoh#2557), which here dropped a link every few seconds under training traffic
+and once aborted the router with a corrupted heap (``docs/security.md``).
 ``docs/zenoh/router-acl.json5`` is this command's output for the example in its first lines.
 """
 
@@ -48,7 +52,13 @@ ROUTER_FILE = "router-acl.json5"
 USERS_FILE = "users.txt"
 #: What a login is called by default: ``worker-<wid>``, ``learner-<lid>``.
 WORKER_PREFIX, LEARNER_PREFIX = "worker-", "learner-"
-DEFAULT_LISTEN, DEFAULT_LISTEN_TLS = "tcp/0.0.0.0:7447", "tls/0.0.0.0:7447"
+DEFAULT_LISTEN, DEFAULT_LISTEN_ENCRYPTED = "tcp/0.0.0.0:7447", "quic/0.0.0.0:7447"
+#: Why a ``tls/`` endpoint gets a warning (the module docs say more).
+TLS_LINK_WARNING = (
+    "Zenoh 1.10's tls/ link races its reads against its writes (eclipse-zenoh/zenoh#2557): under training "
+    "traffic it drops links (each one a lost worker to the learner) and can corrupt the router's memory; "
+    "quic/ endpoints take the same --tls-key/--tls-cert/--tls-ca (docs/security.md)"
+)
 #: Hosts of a listen endpoint that mean "every interface"; clients reach them on loopback
 #: unless ``--router`` says where.
 _ANY_HOST = ("0.0.0.0", "[::]")
@@ -167,8 +177,13 @@ def client_config(connect: Sequence[str], login: str, password: str, tls_ca: str
 
 
 def listen_endpoints(args: AclArgs) -> list[str]:
-    """``--listen``, or the default endpoint (TLS when the router has a key)."""
-    return list(args.listen) or [DEFAULT_LISTEN_TLS if args.tls_key else DEFAULT_LISTEN]
+    """``--listen``, or the default endpoint (QUIC when the router has a key)."""
+    return list(args.listen) or [DEFAULT_LISTEN_ENCRYPTED if args.tls_key else DEFAULT_LISTEN]
+
+
+def tls_endpoints(args: AclArgs) -> list[str]:
+    """The ``tls/`` endpoints the router listens on or the clients connect to."""
+    return [e for e in [*listen_endpoints(args), *args.router] if e.startswith("tls/")]
 
 
 def client_endpoints(listen: Sequence[str]) -> list[str]:
@@ -308,6 +323,8 @@ def run(args: AclArgs) -> int:
         return 2
     for path in written:
         print(path)
+    if tls_endpoints(args):
+        print(f">> [acl] warning: {', '.join(tls_endpoints(args))}: {TLS_LINK_WARNING}", file=sys.stderr)
     if args.credentials:
         out, ns = Path(args.out), args.namespace
         print(f"\nrouter:   lookout-router --config {out / ROUTER_FILE}", file=sys.stderr)
