@@ -28,15 +28,15 @@ import numpy as np
 import pytest
 
 from lookout.client.vec_env import ZenohVecEnv
-from lookout_test_support import free_port, skip_reason, stop_process, worker_binary
+from lookout_test_support import free_udp_port, skip_reason, stop_process, worker_binary
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DOCS_ZENOH = REPO_ROOT / "docs" / "zenoh"
 #: Where the example configs keep certificates and the login dictionary.
 ETC_PLACEHOLDER = "/etc/lookout/"
 #: The endpoints the example configs listen on and connect to.
-LISTEN_PLACEHOLDER = "tls/0.0.0.0:7447"
-CONNECT_PLACEHOLDER = "tls/192.0.2.10:7447"
+LISTEN_PLACEHOLDER = "quic/0.0.0.0:7447"
+CONNECT_PLACEHOLDER = "quic/192.0.2.10:7447"
 #: How long a worker may take to log "worker ready", seconds.
 READY_TIMEOUT_S = 20.0
 #: How long a learner that is expected to find nothing looks for workers, seconds.
@@ -86,13 +86,13 @@ def etc(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def render(template: str, dest: Path, etc_dir: Path, port: int, replace: dict[str, str] | None = None) -> Path:
-    """``docs/zenoh/<template>`` with its endpoint at ``tls/127.0.0.1:<port>``, then
+    """``docs/zenoh/<template>`` with its endpoint at ``quic/127.0.0.1:<port>``, then
     ``replace`` applied, then ``/etc/lookout/`` pointing at ``etc_dir``, written to ``dest``.
     The endpoint and every ``replace`` key must occur, so the documented file and the tested
     one cannot drift apart."""
     text = (DOCS_ZENOH / template).read_text()
     endpoint = LISTEN_PLACEHOLDER if LISTEN_PLACEHOLDER in text else CONNECT_PLACEHOLDER
-    for old, new in [(endpoint, f"tls/127.0.0.1:{port}"), *(replace or {}).items()]:
+    for old, new in [(endpoint, f"quic/127.0.0.1:{port}"), *(replace or {}).items()]:
         assert old in text, f"docs/zenoh/{template} no longer contains {old!r}"
         text = text.replace(old, new)
     dest.write_text(text.replace(ETC_PLACEHOLDER, f"{etc_dir}/"))
@@ -104,7 +104,7 @@ class SecureWorker:
 
     def __init__(self, binary: Path, namespace: str, worker_id: str, config: Path, port: int, log_path: Path) -> None:
         self.namespace, self.worker_id, self.port, self.log_path = namespace, worker_id, port, log_path
-        self.endpoint = f"tls/127.0.0.1:{port}"
+        self.endpoint = f"quic/127.0.0.1:{port}"
         args = [
             str(binary), "--namespace", namespace, "--id", worker_id, "--capacity", "16", "--threads", "1",
             "--config", str(config), "--log-level", LOG_FILTER,
@@ -153,7 +153,7 @@ def start_worker(tmp_path_factory: pytest.TempPathFactory, etc: Path) -> Iterato
 
     def start(template: str, namespace: str, replace: dict[str, str] | None = None) -> SecureWorker:
         n = next(counter)
-        port = free_port()
+        port = free_udp_port()
         config = render(template, run_dir / f"w{n}-{template}", etc, port, replace)
         worker = SecureWorker(binary, namespace, f"w{n}", config, port, run_dir / f"w{n}.log")
         started.append(worker)

@@ -1,5 +1,5 @@
 """Access control per identity (``lookout acl``, ``docs/security.md``): through a router whose
-config ``lookout acl`` wrote (TLS, a login per worker and learner, rules from
+config ``lookout acl`` wrote (QUIC with TLS 1.3, a login per worker and learner, rules from
 ``lookout.wire.keyexpr.worker_uses`` / ``learner_uses``), a credential may publish, answer and
 declare only under its own id.
 
@@ -45,7 +45,7 @@ from lookout import ZenohVecEnv
 from lookout.commands import cli
 from lookout.wire import codec, keyexpr
 from lookout.wire import messages as m
-from lookout_test_support import free_port, skip_reason, stop_process, unique_namespace, worker_binary
+from lookout_test_support import free_udp_port, skip_reason, stop_process, unique_namespace, worker_binary
 
 pytestmark = pytest.mark.worker
 
@@ -111,7 +111,7 @@ class Lab:
 
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory: pytest.TempPathFactory, etc: Path) -> Iterator[Lab]:
-    """The router with ``lookout acl``'s config (TLS with the test PKI of ``conftest.etc``) and
+    """The router with ``lookout acl``'s config (QUIC, TLS with the test PKI of ``conftest.etc``) and
     worker ``w0`` logged in to it."""
     reason = skip_reason()
     if reason:
@@ -122,11 +122,11 @@ def lab(tmp_path_factory: pytest.TempPathFactory, etc: Path) -> Iterator[Lab]:
     if not router_bin.is_file():
         pytest.skip(f"no {router_bin}: run `cargo build --release`")
     run_dir = tmp_path_factory.mktemp("acl-identity")
-    ns, port = unique_namespace("acl"), free_port()
+    ns, port = unique_namespace("acl"), free_udp_port()
     tls = etc / "tls"
     argv = [
         "acl", "--namespace", ns, "--worker", WORKER, "--worker", OTHER_WORKER, "--learner", VICTIM, "--learner", MALLORY,
-        "--out", str(run_dir / "acl"), "--listen", f"tls/127.0.0.1:{port}",
+        "--out", str(run_dir / "acl"), "--listen", f"quic/127.0.0.1:{port}",
         "--tls-key", str(tls / "worker.key"), "--tls-cert", str(tls / "worker.pem"), "--tls-ca", str(tls / "ca.pem"),
     ]
     assert cli.main(argv) == 0

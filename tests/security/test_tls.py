@@ -1,7 +1,8 @@
-"""TLS between learners and a worker, with ``docs/zenoh/worker-tls.json5`` and
+"""TLS 1.3 between learners and a worker, inside QUIC (``quic/`` endpoints; Zenoh's ``tls/``
+link is not used, ``docs/security.md`` says why), with ``docs/zenoh/worker-tls.json5`` and
 ``learner-tls.json5`` (and their mutual-TLS variants): a learner with the CA steps; plain TCP,
 a learner without the CA, or (mutual TLS) without a certificate of its own gets no link, and
-the worker's log says why."""
+the worker's log says why where a link reached it."""
 
 from __future__ import annotations
 
@@ -12,6 +13,8 @@ import zenoh
 from lookout.wire.errors import NoWorkersFound
 
 CA_LINE = 'root_ca_certificate: "/etc/lookout/tls/ca.pem",'
+#: What the worker's log names a refused QUIC link by.
+QUIC_ACCEPTOR = "zenoh_link_commons::quic::unicast: QUIC acceptor failed"
 
 
 @pytest.fixture(scope="module")
@@ -34,8 +37,9 @@ def test_a_learner_with_the_ca_steps_over_tls(tls_worker, learner_config, open_e
 @pytest.mark.parametrize(
     ("case", "replace", "worker_says"),
     [
-        ("plain tcp", {'["tls/': '["tcp/'}, "received corrupt message of type InvalidContentType"),
-        ("no CA", {CA_LINE: ""}, "received fatal alert: UnknownCA"),
+        # The worker listens on UDP: a TCP connection is refused before it reaches Zenoh.
+        ("plain tcp", {'["quic/': '["tcp/'}, None),
+        ("no CA", {CA_LINE: ""}, "invalid peer certificate: UnknownIssuer"),
     ],
 )
 @pytest.mark.parametrize("mode", ["client", "peer"])
@@ -52,8 +56,11 @@ def test_a_learner_without_tls_or_the_ca_gets_no_link(
         # A peer opens its session and keeps retrying in the background: no worker shows up.
         with pytest.raises(NoWorkersFound, match=tls_worker.namespace):
             open_env(config, tls_worker.namespace, finds_nothing=True)
+    if worker_says is None:
+        assert "session opened" not in tls_worker.log()[mark:]
+        return
     line = tls_worker.wait_for_log(worker_says, since=mark)
-    assert "WARN" in line and "zenoh_link_tls" in line, line
+    assert "WARN" in line and QUIC_ACCEPTOR in line, line
 
 
 def test_mutual_tls_needs_the_learners_certificate(mtls_worker, learner_config, open_env, step_zeros):
@@ -62,7 +69,7 @@ def test_mutual_tls_needs_the_learners_certificate(mtls_worker, learner_config, 
     mark = mtls_worker.log_mark()
     with pytest.raises(zenoh.ZError, match="Unable to connect"):
         open_env(learner_config("learner-tls.json5", mtls_worker), mtls_worker.namespace)
-    line = mtls_worker.wait_for_log("zenoh_link_tls", since=mark)
+    line = mtls_worker.wait_for_log(QUIC_ACCEPTOR, since=mark)
     assert "peer sent no certificates" in line, line
 
 

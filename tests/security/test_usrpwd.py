@@ -30,7 +30,7 @@ def test_the_right_login_steps(lab_worker, learner_config, open_env, step_zeros)
 def test_a_wrong_login_is_refused_and_the_worker_logs_why(lab_worker, learner_config, open_env, login, worker_says):
     config = learner_config("learner-usrpwd.json5", lab_worker, {BOB: login})
     mark = lab_worker.log_mark()
-    with pytest.raises(zenoh.ZError, match=r"Unable to connect to any of .*tls/127\.0\.0\.1:%d" % lab_worker.port):
+    with pytest.raises(zenoh.ZError, match=r"Unable to connect to any of .*quic/127\.0\.0\.1:%d" % lab_worker.port):
         open_env(config, "team-b")
     line = lab_worker.wait_for_log(worker_says, since=mark)
     assert "DEBUG zenoh_transport::unicast::establishment::accept: UsrPwd extension" in line, line
