@@ -25,10 +25,17 @@ def free_port() -> int:
 
 
 def free_udp_port() -> int:
-    """A UDP port (for a ``quic/`` endpoint) that was free a moment ago on 127.0.0.1."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
+    """A UDP port (for a ``quic/`` endpoint) that was free a moment ago on 127.0.0.1, and free
+    for TCP too (a test may check that nothing listens there on TCP)."""
+    while True:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as udp, socket.socket() as tcp:
+            udp.bind(("127.0.0.1", 0))
+            port = udp.getsockname()[1]
+            try:
+                tcp.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return port
 
 
 def unique_namespace(prefix: str = "t") -> str:

@@ -157,9 +157,16 @@ def test_a_router_with_a_key_listens_on_quic_and_its_clients_connect_there(tmp_p
     assert "warning" not in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("where", ["--listen", "--router"])
-def test_a_tls_endpoint_is_written_with_a_warning_naming_the_upstream_race(tmp_path: Path, capsys, where: str) -> None:
+@pytest.mark.parametrize(("where", "written_to", "key"), [
+    ("--listen", acl.ROUTER_FILE, "listen/endpoints"),
+    ("--router", "worker-w0.json5", "connect/endpoints"),
+])
+def test_a_tls_endpoint_is_written_as_asked_with_a_warning_naming_the_upstream_race(
+    tmp_path: Path, capsys, where: str, written_to: str, key: str
+) -> None:
     argv = ["acl", "--worker", "w0", "--out", str(tmp_path), where, "tls/10.0.0.2:7447"]
     assert cli.main(argv) == 0
     err = capsys.readouterr().err
     assert ">> [acl] warning: tls/10.0.0.2:7447: " in err and "eclipse-zenoh/zenoh#2557" in err and "quic/" in err
+    config = zenoh.Config.from_file(str(tmp_path / written_to))
+    assert json.loads(config.get_json(key)) == ["tls/10.0.0.2:7447"]

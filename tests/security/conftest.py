@@ -167,7 +167,7 @@ def start_worker(tmp_path_factory: pytest.TempPathFactory, etc: Path) -> Iterato
 
 @pytest.fixture(scope="session")
 def lab_worker(start_worker) -> SecureWorker:
-    """One worker of namespace ``team-b`` with ``docs/zenoh/worker-acl.json5``: TLS, the
+    """One worker of namespace ``team-b`` with ``docs/zenoh/worker-acl.json5``: QUIC, the
     logins of ``users.txt``, access control (alice: ``lookout/team-a/**``, bob:
     ``lookout/team-b/**``)."""
     return start_worker("worker-acl.json5", "team-b")

@@ -1,10 +1,13 @@
 """TLS 1.3 between learners and a worker, inside QUIC (``quic/`` endpoints; Zenoh's ``tls/``
-link is not used, ``docs/security.md`` says why), with ``docs/zenoh/worker-tls.json5`` and
+link is not used: ``docs/operations.md``, "Why not tls/"), with ``docs/zenoh/worker-tls.json5`` and
 ``learner-tls.json5`` (and their mutual-TLS variants): a learner with the CA steps; plain TCP,
 a learner without the CA, or (mutual TLS) without a certificate of its own gets no link, and
 the worker's log says why where a link reached it."""
 
 from __future__ import annotations
+
+import errno
+import socket
 
 import numpy as np
 import pytest
@@ -39,6 +42,7 @@ def test_a_learner_with_the_ca_steps_over_tls(tls_worker, learner_config, open_e
     [
         # The worker listens on UDP: a TCP connection is refused before it reaches Zenoh.
         ("plain tcp", {'["quic/': '["tcp/'}, None),
+        # The learner refuses the worker's certificate and says why as it closes the connection.
         ("no CA", {CA_LINE: ""}, "invalid peer certificate: UnknownIssuer"),
     ],
 )
@@ -57,7 +61,9 @@ def test_a_learner_without_tls_or_the_ca_gets_no_link(
         with pytest.raises(NoWorkersFound, match=tls_worker.namespace):
             open_env(config, tls_worker.namespace, finds_nothing=True)
     if worker_says is None:
-        assert "session opened" not in tls_worker.log()[mark:]
+        # The worker listens on UDP alone: no TCP listener at its port refuses the connection.
+        with socket.socket() as sock:
+            assert sock.connect_ex(("127.0.0.1", tls_worker.port)) == errno.ECONNREFUSED
         return
     line = tls_worker.wait_for_log(worker_says, since=mark)
     assert "WARN" in line and QUIC_ACCEPTOR in line, line

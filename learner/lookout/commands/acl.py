@@ -26,10 +26,8 @@ link at the router; everything else is denied (``default_permission: "deny"``).
 router's) and ``--tls-ca`` (what the clients check it with) encrypt the links, the default
 endpoint then being ``quic/0.0.0.0:7447`` (QUIC over UDP, with TLS 1.3 inside): without them a
 login is not given away (Zenoh's usrpwd answers a challenge) but the traffic, capabilities
-included, can be read on the wire. A ``tls/`` endpoint is written as asked, with a warning:
-Zenoh 1.10's TLS link reads and writes one rustls stream from two threads at once
-(eclipse-zenoh/zenoh#2557), which here dropped a link every few seconds under training traffic
-and once aborted the router with a corrupted heap (``docs/security.md``).
+included, can be read on the wire. A ``tls/`` endpoint is written as asked, with a warning
+(:data:`TLS_LINK_WARNING`).
 ``docs/zenoh/router-acl.json5`` is this command's output for the example in its first lines.
 """
 
@@ -56,8 +54,8 @@ DEFAULT_LISTEN, DEFAULT_LISTEN_ENCRYPTED = "tcp/0.0.0.0:7447", "quic/0.0.0.0:744
 #: Why a ``tls/`` endpoint gets a warning (the module docs say more).
 TLS_LINK_WARNING = (
     "Zenoh 1.10's tls/ link races its reads against its writes (eclipse-zenoh/zenoh#2557): under training "
-    "traffic it drops links (each one a lost worker to the learner) and can corrupt the router's memory; "
-    "quic/ endpoints take the same --tls-key/--tls-cert/--tls-ca (docs/security.md)"
+    "traffic it drops links (each one a lost worker to the learner) and can corrupt memory; quic/ endpoints "
+    "take the same --tls-key/--tls-cert/--tls-ca (docs/operations.md, section 4, \"Why not tls/\")"
 )
 #: Hosts of a listen endpoint that mean "every interface"; clients reach them on loopback
 #: unless ``--router`` says where.
@@ -79,7 +77,8 @@ class AclArgs:
     )
     out: str = option("acl", "directory the files go to")
     listen: list[str] = option(
-        factory=list, help=f"endpoint the router listens on (repeatable; default {DEFAULT_LISTEN})", metavar="ENDPOINT"
+        factory=list, help=f"endpoint the router listens on (repeatable; default {DEFAULT_LISTEN}, {DEFAULT_LISTEN_ENCRYPTED} with --tls-key)",
+        metavar="ENDPOINT",
     )
     router: list[str] = option(
         factory=list,
@@ -182,8 +181,8 @@ def listen_endpoints(args: AclArgs) -> list[str]:
 
 
 def tls_endpoints(args: AclArgs) -> list[str]:
-    """The ``tls/`` endpoints the router listens on or the clients connect to."""
-    return [e for e in [*listen_endpoints(args), *args.router] if e.startswith("tls/")]
+    """The ``tls/`` endpoints the router listens on or the clients connect to, each once."""
+    return [e for e in dict.fromkeys([*listen_endpoints(args), *args.router]) if e.startswith("tls/")]
 
 
 def client_endpoints(listen: Sequence[str]) -> list[str]:
@@ -323,8 +322,8 @@ def run(args: AclArgs) -> int:
         return 2
     for path in written:
         print(path)
-    if tls_endpoints(args):
-        print(f">> [acl] warning: {', '.join(tls_endpoints(args))}: {TLS_LINK_WARNING}", file=sys.stderr)
+    if tls := tls_endpoints(args):
+        print(f">> [acl] warning: {', '.join(tls)}: {TLS_LINK_WARNING}", file=sys.stderr)
     if args.credentials:
         out, ns = Path(args.out), args.namespace
         print(f"\nrouter:   lookout-router --config {out / ROUTER_FILE}", file=sys.stderr)
