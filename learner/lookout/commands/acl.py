@@ -51,7 +51,7 @@ USERS_FILE = "users.txt"
 #: What a login is called by default: ``worker-<wid>``, ``learner-<lid>``.
 WORKER_PREFIX, LEARNER_PREFIX = "worker-", "learner-"
 DEFAULT_LISTEN, DEFAULT_LISTEN_ENCRYPTED = "tcp/0.0.0.0:7447", "quic/0.0.0.0:7447"
-#: Why a ``tls/`` endpoint gets a warning (the module docs say more).
+#: What ``lookout acl`` warns of when an endpoint is ``tls/``.
 TLS_LINK_WARNING = (
     "Zenoh 1.10's tls/ link races its reads against its writes (eclipse-zenoh/zenoh#2557): under training "
     "traffic it drops links (each one a lost worker to the learner) and can corrupt memory; quic/ endpoints "
@@ -77,7 +77,8 @@ class AclArgs:
     )
     out: str = option("acl", "directory the files go to")
     listen: list[str] = option(
-        factory=list, help=f"endpoint the router listens on (repeatable; default {DEFAULT_LISTEN}, {DEFAULT_LISTEN_ENCRYPTED} with --tls-key)",
+        factory=list,
+        help=f"endpoint the router listens on (repeatable; default {DEFAULT_LISTEN}, {DEFAULT_LISTEN_ENCRYPTED} with --tls-key)",
         metavar="ENDPOINT",
     )
     router: list[str] = option(
