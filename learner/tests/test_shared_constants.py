@@ -17,7 +17,7 @@ from types import SimpleNamespace
 import pytest
 from gymnasium import spaces
 
-from lookout.client.transport import DEFAULT_LEASE_MS, local_default_config, make_config
+from lookout.client.transport import DEFAULT_LEASE_MS, RACY_LINK_PROTOCOLS, local_default_config, make_config
 from lookout.commands.evaluate import COVERAGE_CELLS_PER_M
 from lookout.commands.export import ACTION_OUTPUT, EXPORT_FORMAT, env_spec_of, onnx_metadata
 from lookout_test_support import REPO_ROOT
@@ -86,3 +86,7 @@ def test_the_profiles_and_baselines_are_the_shared_ones() -> None:
     assert list(PROFILES) == SHARED["profiles"]
     assert PROFILE_ALIASES == SHARED["profile_aliases"]
     assert list(BASELINES) == SHARED["baselines"] and EVAL_BASELINES is BASELINES
+
+
+def test_the_link_protocols_warned_of_are_the_shared_ones() -> None:
+    assert list(RACY_LINK_PROTOCOLS) == SHARED["racy_link_protocols"]

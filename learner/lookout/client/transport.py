@@ -85,6 +85,31 @@ _register(_close_open_transports)
 #: notices a hung learner after about 0.75 x this.
 DEFAULT_LEASE_MS = 1000
 
+#: Link protocols whose endpoints get a warning (as in the Rust programs): Zenoh 1.10's ``tls/``
+#: link reads and writes one rustls stream from two threads (eclipse-zenoh/zenoh#2557) and drops
+#: links under load; ``quic/`` takes the same certificates.
+RACY_LINK_PROTOCOLS = ("tls",)
+RACY_LINK_WARNING = (
+    "Zenoh 1.10's tls/ link races its reads against its writes (eclipse-zenoh/zenoh#2557): under training "
+    "traffic it drops links (each one a lost worker to the learner) and can corrupt memory; quic/ endpoints "
+    'take the same certificates (docs/operations.md, section 4, "Why not tls/")'
+)
+
+
+def racy_endpoints(endpoints: Sequence[str]) -> list[str]:
+    """Those of ``endpoints`` whose protocol is one of :data:`RACY_LINK_PROTOCOLS`, each once."""
+    return [e for e in dict.fromkeys(endpoints) if e.partition("/")[0] in RACY_LINK_PROTOCOLS]
+
+
+def config_endpoints(config: zenoh.Config) -> list[str]:
+    """The listen and connect endpoints of ``config`` (a list, or one list per mode)."""
+    endpoints: list[str] = []
+    for key in ("listen/endpoints", "connect/endpoints"):
+        value = json.loads(config.get_json(key))
+        for group in value.values() if isinstance(value, dict) else [value]:
+            endpoints += group or []
+    return endpoints
+
 
 def local_default_config() -> zenoh.Config:
     """What ``lookout-worker`` uses without ``--config``: peer mode, multicast scouting on the
@@ -131,6 +156,9 @@ def make_config(
     if multicast is not None:
         config.insert_json5("scouting/multicast/enabled", "true" if multicast else "false")
     config.insert_json5("transport/link/tx/lease", str(int(lease_ms)))
+    racy = racy_endpoints(config_endpoints(config))
+    if racy:
+        log.warning(">> [learner] %s: %s", ", ".join(racy), RACY_LINK_WARNING)
     return config
 
 

@@ -27,7 +27,7 @@ router's) and ``--tls-ca`` (what the clients check it with) encrypt the links, t
 endpoint then being ``quic/0.0.0.0:7447`` (QUIC over UDP, with TLS 1.3 inside): without them a
 login is not given away (Zenoh's usrpwd answers a challenge) but the traffic, capabilities
 included, can be read on the wire. A ``tls/`` endpoint is written as asked, with a warning
-(:data:`TLS_LINK_WARNING`).
+(:data:`lookout.client.transport.RACY_LINK_WARNING`).
 ``docs/zenoh/router-acl.json5`` is this command's output for the example in its first lines.
 """
 
@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from lookout.client.transport import RACY_LINK_WARNING, racy_endpoints
 from lookout.commands.options import Command, option
 from lookout.wire import keyexpr
 
@@ -51,12 +52,6 @@ USERS_FILE = "users.txt"
 #: What a login is called by default: ``worker-<wid>``, ``learner-<lid>``.
 WORKER_PREFIX, LEARNER_PREFIX = "worker-", "learner-"
 DEFAULT_LISTEN, DEFAULT_LISTEN_ENCRYPTED = "tcp/0.0.0.0:7447", "quic/0.0.0.0:7447"
-#: What ``lookout acl`` warns of when an endpoint is ``tls/``.
-TLS_LINK_WARNING = (
-    "Zenoh 1.10's tls/ link races its reads against its writes (eclipse-zenoh/zenoh#2557): under training "
-    "traffic it drops links (each one a lost worker to the learner) and can corrupt memory; quic/ endpoints "
-    "take the same --tls-key/--tls-cert/--tls-ca (docs/operations.md, section 4, \"Why not tls/\")"
-)
 #: Hosts of a listen endpoint that mean "every interface"; clients reach them on loopback
 #: unless ``--router`` says where.
 _ANY_HOST = ("0.0.0.0", "[::]")
@@ -182,8 +177,9 @@ def listen_endpoints(args: AclArgs) -> list[str]:
 
 
 def tls_endpoints(args: AclArgs) -> list[str]:
-    """The ``tls/`` endpoints the router listens on or the clients connect to, each once."""
-    return [e for e in dict.fromkeys([*listen_endpoints(args), *args.router]) if e.startswith("tls/")]
+    """The endpoints the router listens on or the clients connect to that
+    :data:`lookout.client.transport.RACY_LINK_PROTOCOLS` warns of, each once."""
+    return racy_endpoints([*listen_endpoints(args), *args.router])
 
 
 def client_endpoints(listen: Sequence[str]) -> list[str]:
@@ -324,7 +320,7 @@ def run(args: AclArgs) -> int:
     for path in written:
         print(path)
     if tls := tls_endpoints(args):
-        print(f">> [acl] warning: {', '.join(tls)}: {TLS_LINK_WARNING}", file=sys.stderr)
+        print(f">> [acl] warning: {', '.join(tls)}: {RACY_LINK_WARNING}", file=sys.stderr)
     if args.credentials:
         out, ns = Path(args.out), args.namespace
         print(f"\nrouter:   lookout-router --config {out / ROUTER_FILE}", file=sys.stderr)

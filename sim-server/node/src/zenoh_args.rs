@@ -14,8 +14,14 @@ use serde_json::{json, Value};
 use zenoh::Config;
 
 /// The Zenoh lease lookout programs announce, milliseconds: peers notice a hung process after
-/// about 0.75 x this (a crashed one within milliseconds, by the closed TCP connection).
+/// about 0.75 x this; a crashed one within milliseconds over TCP (the connection closes), after
+/// about this much over QUIC (nothing tells the peer).
 pub const DEFAULT_LEASE_MS: u64 = 1000;
+
+/// Link protocols whose endpoints get a warning at start: Zenoh 1.10's `tls/` link reads and
+/// writes one rustls stream from two threads (eclipse-zenoh/zenoh#2557) and drops links under
+/// load; `quic/` takes the same certificates (docs/operations.md, section 4, "Why not tls/").
+pub const RACY_LINK_PROTOCOLS: &[&str] = &["tls"];
 
 /// The leases `--lease-ms` accepts, milliseconds: from 100 ms (Zenoh sends keep-alives at a
 /// quarter of the lease; 0 would make that a busy loop) up to one hour.
@@ -153,8 +159,37 @@ impl TryFrom<&ZenohArgs> for Config {
             set(&mut config, "scouting/multicast/enabled", json!(false))?;
         }
         set(&mut config, "transport/link/tx/lease", json!(args.lease_ms))?;
+        let racy = racy_endpoints(&config);
+        if !racy.is_empty() {
+            tracing::warn!(
+                endpoints = %racy.join(", "),
+                "Zenoh 1.10's tls/ link drops links under load (eclipse-zenoh/zenoh#2557): use quic/ \
+                 endpoints, which take the same certificates (docs/operations.md, section 4)"
+            );
+        }
         Ok(config)
     }
+}
+
+/// The listen and connect endpoints of `config` (a list, or one list per mode) whose protocol
+/// is one of [`RACY_LINK_PROTOCOLS`].
+pub fn racy_endpoints(config: &Config) -> Vec<String> {
+    ["listen/endpoints", "connect/endpoints"]
+        .iter()
+        .filter_map(|key| config.get_json(key).ok())
+        .filter_map(|text| serde_json::from_str::<Value>(&text).ok())
+        .flat_map(|value| match value {
+            Value::Object(per_mode) => per_mode.into_iter().map(|(_, list)| list).collect(),
+            list => vec![list],
+        })
+        .filter_map(|list| list.as_array().cloned())
+        .flatten()
+        .filter_map(|endpoint| endpoint.as_str().map(str::to_owned))
+        .filter(|endpoint| {
+            let protocol = endpoint.split('/').next().unwrap_or_default();
+            RACY_LINK_PROTOCOLS.contains(&protocol)
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -191,6 +226,19 @@ mod tests {
             assert_eq!(&got, value, "{key}");
         }
         assert_eq!(shared["default_lease_ms"], json!(DEFAULT_LEASE_MS));
+        assert_eq!(shared["racy_link_protocols"], json!(RACY_LINK_PROTOCOLS));
+    }
+
+    #[test]
+    fn tls_endpoints_are_named_for_the_start_up_warning_and_quic_ones_are_not() {
+        let args = ZenohArgs {
+            listen: vec!["quic/0.0.0.0:7447".into(), "tls/0.0.0.0:7448".into()],
+            connect: vec!["tls/10.0.0.2:7447".into(), "tcp/10.0.0.3:7447".into()],
+            ..ZenohArgs::default()
+        };
+        let config = Config::try_from(&args).unwrap();
+        assert_eq!(racy_endpoints(&config), ["tls/0.0.0.0:7448", "tls/10.0.0.2:7447"]);
+        assert!(racy_endpoints(&Config::try_from(&ZenohArgs::default()).unwrap()).is_empty());
     }
 
     #[test]
