@@ -61,9 +61,9 @@ def test_train_writes_the_run_folder_and_resumes(worker, tmp_path):
     record = json.loads((run / "run.json").read_text())
     assert record["status"] == "done" and record["num_timesteps"] == 4096
     assert record["env_spec"]["preset"] == "pattern_base" and record["env_spec"]["obs_dim"] == 18
-    assert record["ppo"]["name"] == "fast" and record["versions"]["protocol"] >= 1
+    assert record["ppo"]["name"] == "fast" and record["provenance"]["versions"]["protocol"] >= 1
     # The Python Zenoh the run trained with: the version the Rust workers are built on.
-    assert record["versions"]["eclipse_zenoh"] == rust_zenoh_version()
+    assert record["provenance"]["versions"]["eclipse_zenoh"] == rust_zenoh_version()
     assert record["timing"]["rollout_s"] > 0 and record["timing"]["update_s"] > 0
     assert (run / "model.zip").is_file() and list((run / "checkpoints").glob("*.zip"))
     assert list((run / "tb").rglob("events.out.tfevents.*"))

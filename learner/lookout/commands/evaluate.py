@@ -20,7 +20,10 @@ camera's view (the heatmap of thesis figure 5.5; :data:`COVERAGE_CELLS_PER_M` ce
 metre) and ``field_coverage``, the mean fraction of the field's cells in view per step.
 
 The result is one JSON document per policy (format :data:`EVAL_FORMAT`; see
-:func:`result_path` for where it goes) and a markdown table. The document keeps every game's
+:func:`result_path` for where it goes) and a markdown table. The document names where it was
+made (``provenance``: commit, command, machine, versions; :mod:`lookout.commands.provenance`)
+and, for a model, the SHA-256 of the weights that played (``policy.weights_sha256``). The
+document keeps every game's
 record (``games``: the game index, its length, return, metrics and field coverage) and the env
 overrides the games were played with (``env_overrides``), so two policies' games can be paired:
 ``--paired`` adds the paired comparison of every two policies evaluated
@@ -165,6 +168,7 @@ def game_record(game: int, episode_return: float, length: int, metrics: dict, fi
 def result_document(args: EvalArgs, policy: dict, preset: str, overrides: dict, games: list[dict], coverage: np.ndarray, wall_s: float) -> dict:
     """The JSON document of one evaluated policy (format :data:`EVAL_FORMAT`); ``overrides``
     is the env override table the games were played with (:func:`env_overrides`)."""
+    from lookout.commands.provenance import provenance
     from lookout.version import __version__
 
     games = sorted(games, key=lambda g: g["game"])
@@ -188,6 +192,7 @@ def result_document(args: EvalArgs, policy: dict, preset: str, overrides: dict, 
         },
         "wall_s": wall_s,
         "lookout_version": __version__,
+        "provenance": provenance(),
     }
 
 
@@ -349,6 +354,7 @@ def evaluate_model(args: EvalArgs) -> dict:
     actions with ``args.sampled``) and returns the result."""
     from lookout.client.vec_env import ZenohVecEnv
     from lookout.commands.algos import algo
+    from lookout.commands.provenance import policy_sha256
 
     zip_path, run_dir, run_args = load_run(args.model)
     preset = args.env or run_args.get("env")
@@ -382,6 +388,7 @@ def evaluate_model(args: EvalArgs) -> dict:
     policy = {
         "kind": "model", "name": run_dir.name if run_dir else zip_path.stem, "path": str(zip_path), "run": str(run_dir) if run_dir else None,
         "actions": SAMPLED_ACTIONS if args.sampled else MEAN_ACTIONS, "action_seed": args.action_seed if args.sampled else None,
+        "weights_sha256": policy_sha256(model.policy),
     }
     return result_document(args, policy, preset, overrides, games, coverage, time.perf_counter() - started)
 

@@ -5,7 +5,8 @@ Reads top to bottom: resolve the hyperparameters (the PPO preset, or an rl-zoo3-
 :mod:`lookout.commands.algos`), find workers (or start local ones), build the model (or resume
 one), learn with checkpoints and a timing split, save the model and a run record. A run folder
 ``runs/<env>__<preset or algo>__<seed>__<timestamp>/`` holds ``run.json`` (the full
-configuration and versions), ``tb/`` (tensorboard), ``checkpoints/`` (``<algo>_<steps>_steps.zip``,
+configuration, where it ran: :mod:`lookout.commands.provenance`, and the SHA-256 of the trained
+weights, ``weights_sha256``), ``tb/`` (tensorboard), ``checkpoints/`` (``<algo>_<steps>_steps.zip``,
 and for off-policy algorithms the replay buffer beside each) and ``model.zip``.
 """
 
@@ -13,7 +14,6 @@ from __future__ import annotations
 
 import json
 import logging
-import platform
 import sys
 import time
 from dataclasses import asdict, dataclass, replace
@@ -27,6 +27,7 @@ from lookout.commands.algos import ALGOS, AlgoError, Hyperparams, algo, algo_of_
 from lookout.commands.options import Command, LearnerOptions, count, file_text, option
 from lookout.commands.ppo_presets import PpoPreset
 from lookout.commands.ppo_presets import preset as ppo_preset
+from lookout.commands.provenance import policy_sha256, provenance
 
 log = logging.getLogger(__name__)
 
@@ -145,32 +146,6 @@ def run_name(args: TrainArgs) -> str:
     return args.run_name or f"{args.env}__{label}__{args.seed}__{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def versions() -> dict:
-    """Versions of everything that shapes a run."""
-    from importlib import metadata
-
-    import gymnasium
-    import numpy
-    import stable_baselines3
-    import torch
-
-    from lookout.version import __version__
-    from lookout.wire.codec import PROTOCOL_VERSION
-
-    return {
-        "lookout": __version__,
-        "protocol": PROTOCOL_VERSION,
-        "stable_baselines3": stable_baselines3.__version__,
-        "torch": torch.__version__,
-        "gymnasium": gymnasium.__version__,
-        "numpy": numpy.__version__,
-        # The zenoh module has no __version__: the installed distribution's.
-        "eclipse_zenoh": metadata.version("eclipse-zenoh"),
-        "python": platform.python_version(),
-        "host": platform.node(),
-    }
-
-
 def replay_buffer_path(checkpoint: Path, algo_name: str) -> Path:
     """Where the replay buffer of an off-policy checkpoint lies: ``replay_buffer.pkl`` beside
     ``model.zip``, ``<algo>_replay_buffer_<n>_steps.pkl`` beside ``<algo>_<n>_steps.zip``."""
@@ -208,13 +183,14 @@ def build_model(args: TrainArgs, venv, run_dir: Path, hp: Hyperparams | None):
 
 
 def write_record(run_dir: Path, args: TrainArgs, venv, hp: Hyperparams | None, timing: TimingCallback | None, extra: dict) -> None:
-    """``run.json``: arguments, PPO preset or rl-zoo3 hyperparameters, env spec, versions, timings."""
+    """``run.json``: arguments, PPO preset or rl-zoo3 hyperparameters, env spec, provenance
+    (commit, command, machine and torch's kernels, versions: :mod:`lookout.commands.provenance`), timings."""
     hyper = {"ppo": resolved_ppo(args).record()} if hp is None else {"hyperparams": {"source": hp.source, **hp.entry}}
     record = {
         "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
         **hyper,
         "env_spec": asdict(venv.env_spec),
-        "versions": versions(),
+        "provenance": provenance(),
         "timing": timing.summary() if timing else None,
         **extra,
     }
@@ -271,7 +247,10 @@ def train(args: TrainArgs) -> Path:
             venv,
             hp,
             timing,
-            {"status": "done", "wall_s": wall_s, "num_timesteps": steps_done, "env_steps_per_s": steps_done / wall_s},
+            {
+                "status": "done", "wall_s": wall_s, "num_timesteps": steps_done, "env_steps_per_s": steps_done / wall_s,
+                "weights_sha256": policy_sha256(model.policy),
+            },
         )
         log.info(">> [train] done: %s (%.0f s, rollout %.0f%%)", run_dir, wall_s, 100 * (timing.summary()["rollout_fraction"] or 0))
         return run_dir

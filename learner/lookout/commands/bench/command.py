@@ -198,17 +198,13 @@ def ppo_split(args: BenchArgs, zenoh_kwargs: dict) -> dict:
 
 def machine_facts(binary: Path | None) -> dict:
     """Cores, CPU model, memory, OS, load and the versions of everything measured."""
-    from lookout.commands.train import versions
+    from lookout.commands.provenance import cpu_model, versions
 
-    model = "unknown"
-    cpuinfo = Path("/proc/cpuinfo")
-    if cpuinfo.is_file():
-        model = next((line.split(":", 1)[1].strip() for line in cpuinfo.read_text().splitlines() if line.startswith("model name")), model)
     mem_kb = next((int(line.split()[1]) for line in Path("/proc/meminfo").read_text().splitlines() if line.startswith("MemTotal")), 0) if Path("/proc/meminfo").is_file() else 0
     facts = {
         "cores": os.cpu_count(),
         "usable_cores": len(os.sched_getaffinity(0)),
-        "cpu_model": model,
+        "cpu_model": cpu_model(),
         "memory_gib": round(mem_kb / 2**20, 1),
         "os": f"{platform.system()} {platform.release()}",
         "load_avg_start": list(os.getloadavg()),

@@ -12,7 +12,9 @@ aggregated numbers in ``report.json``, and the figures:
 - ``episode_strip.png`` and ``episode.gif``: one episode of a policy, top-down (figure 5.4);
   needs a worker (one is started in a fresh namespace); ``--no-episode`` leaves it out.
 
-``report.md`` and ``report.json`` also hold the paired comparisons "A vs B" of every two
+``report.md`` and ``report.json`` name where the report and each input were made (commit,
+command, machine and torch's kernels: :mod:`lookout.commands.provenance`) and the weights of
+each run. They also hold the paired comparisons "A vs B" of every two
 policies (configurations, their runs as seeds, then baselines) evaluated on the same games
 (:mod:`lookout.commands.paired`); pairs on different games are listed as not paired, with why.
 """
@@ -82,6 +84,7 @@ class ReportArgs(LearnerOptions):
 
 
 def run(args: ReportArgs) -> int:
+    from lookout.commands.provenance import provenance
     from lookout.commands.report.data import configurations
     from lookout.commands.report.figures import FigureDependencyMissing
     from lookout.commands.report.inputs import collect
@@ -101,7 +104,7 @@ def run(args: ReportArgs) -> int:
         progress(f"error: --resamples must be at least 1, got {args.resamples}")
         return 1
     args.out.mkdir(parents=True, exist_ok=True)
-    report = Report(args.out, inputs, configs, best, actions=wanted_evals(args).actions)
+    report = Report(args.out, inputs, configs, best, actions=wanted_evals(args).actions, provenance=provenance())
     pair_policies(report, args)
     try:
         draw_bar_charts(report)
@@ -273,7 +276,7 @@ def run_evals(report: Report, run_dir: Path) -> list:
 
 def report_json(report: Report, args: ReportArgs) -> dict:
     """The aggregated numbers of every section."""
-    from lookout.commands.report.data import baseline_comparison, baseline_label, eval_row, run_row
+    from lookout.commands.report.data import baseline_comparison, baseline_label, eval_row, origins, run_row
     from lookout.commands.report.inputs import METRICS
 
     return {
@@ -313,6 +316,8 @@ def report_json(report: Report, args: ReportArgs) -> dict:
         "figures": report.figures,
         "notes": report.notes,
         "skipped": [asdict(s) for s in report.inputs.skipped],
+        "provenance": report.provenance,
+        "input_provenance": [asdict(origin) for origin in origins(report.inputs)],
     }
 
 

@@ -1,8 +1,8 @@
 """The numbers of ``lookout report``: runs grouped into configurations, statistics over training
 seeds and over evaluation games, learning curves from tensorboard, summed coverage counts, and
 the rows of the run and eval tables, the sides of the paired comparisons
-(:func:`paired_sides`; the statistics are :mod:`lookout.commands.paired`'s); and
-:class:`Report`, all of it for one report folder.
+(:func:`paired_sides`; the statistics are :mod:`lookout.commands.paired`'s), where the inputs
+were made (:func:`origins`); and :class:`Report`, all of it for one report folder.
 
 A configuration is the runs that share simulation preset, PPO preset and profile; its label is
 the preset, plus the PPO preset and profile where the runs in the report differ in them.
@@ -75,6 +75,8 @@ class Report:
     paired_refused: list[str] = field(default_factory=list)
     #: How the runs' models chose their actions in the evals used (``mean`` or ``sampled``).
     actions: str = MEAN_ACTIONS
+    #: Where the report itself is made (:func:`lookout.commands.provenance.provenance`).
+    provenance: dict | None = None
 
     @property
     def actions_phrase(self) -> str:
@@ -201,6 +203,7 @@ def run_row(run: Run) -> dict:
         "update_s": timing.get("update_s"),
         "rollout_fraction": timing.get("rollout_fraction"),
         "env_steps_per_s": record.get("env_steps_per_s"),
+        "weights_sha256": record.get("weights_sha256"),
     }
 
 
@@ -217,3 +220,42 @@ def eval_row(label: str, e: Eval) -> dict:
         "file": str(e.path),
         **{metric: {"mean": summary[metric]["mean"], "std": summary[metric]["std"]} for metric in METRICS},
     }
+
+
+@dataclass
+class Origin:
+    """Inputs made by one command at one commit with one set-up of torch (a line of the
+    report's provenance block): the facts of their records' ``provenance``
+    (:mod:`lookout.commands.provenance`), None for records that predate it."""
+
+    provenance: dict | None
+    #: What was made so: ``run <name>``, ``eval of <name>``, ``baseline <name>``.
+    made: list[str]
+
+    def fact(self, section: str, key: str):
+        """``provenance[section][key]``, None when missing."""
+        return ((self.provenance or {}).get(section) or {}).get(key)
+
+
+def origin_key(provenance: dict | None) -> tuple:
+    """What inputs must share to be listed as made alike (the command, code, CPU and torch set-up)."""
+    if not provenance:
+        return ()
+    origin = Origin(provenance, [])
+    return (
+        provenance.get("command"), origin.fact("code", "commit"), origin.fact("code", "diff_sha256"), origin.fact("machine", "cpu_model"),
+        origin.fact("versions", "torch"), origin.fact("machine", "torch_capability"),
+        (origin.fact("machine", "env") or {}).get("ATEN_CPU_CAPABILITY"), origin.fact("machine", "torch_threads"),
+    )
+
+
+def origins(inputs: Inputs) -> list[Origin]:
+    """The inputs (each run, its eval, each baseline eval) grouped by :func:`origin_key`, in
+    order of first appearance."""
+    made = [(f"run {run.name}", run.record.get("provenance")) for run in inputs.runs]
+    made += [(f"eval of {run.name}", run.eval.data.get("provenance")) for run in inputs.runs]
+    made += [(f"baseline {baseline_label(e, inputs.baselines)}", e.data.get("provenance")) for e in inputs.baselines]
+    groups: dict[tuple, Origin] = {}
+    for label, provenance in made:
+        groups.setdefault(origin_key(provenance), Origin(provenance, [])).made.append(label)
+    return list(groups.values())

@@ -1,5 +1,5 @@
 """``report.md`` of ``lookout report``: one section per figure, then the run and eval tables,
-the paired comparisons, notes and skipped inputs. Figures are linked by relative paths, so the folder can be moved."""
+the paired comparisons, the provenance block, notes and skipped inputs. Figures are linked by relative paths, so the folder can be moved."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import time
 
 from lookout.commands.eval_file import SAMPLED_ACTIONS
 from lookout.commands.paired import markdown_comparisons
-from lookout.commands.report.data import Report, baseline_label, eval_row, run_row
+from lookout.commands.report.data import Origin, Report, baseline_label, eval_row, origins, run_row
 from lookout.commands.report.inputs import METRICS
 
 
@@ -40,6 +40,7 @@ def markdown(report: Report) -> str:
         runs_section(report),
         evals_section(report),
         paired_section(report),
+        provenance_section(report),
         list_section("Notes", report.notes),
         list_section("Skipped inputs", [f"`{s.input}`: {s.reason}" for s in report.inputs.skipped]),
     ]
@@ -132,6 +133,41 @@ def paired_section(report: Report) -> str:
         '"no difference shown"; otherwise the side named is higher.'
     )
     return intro + "\n\n" + markdown_comparisons(report.paired, report.paired_refused)
+
+
+def provenance_section(report: Report) -> str:
+    """Who made this report and each input: command, commit, CPU, torch's kernels and threads;
+    then the weights of each run."""
+    lines = [
+        "## Provenance",
+        "",
+        "Where this report and each input were made (the `provenance` of `report.json`, of each `run.json` and "
+        "eval file): rerun a command at its commit with its torch kernels and threads to get its weights and "
+        "numbers again.",
+        "",
+        f"- This report: {origin_text(Origin(report.provenance, []))}.",
+    ]
+    for origin in origins(report.inputs):
+        lines.append(f"- {origin_text(origin)}: {', '.join(origin.made)}.")
+    weights = [f"{r['run']} `{r['weights_sha256'][:16]}`" for r in map(run_row, report.inputs.runs) if r["weights_sha256"]]
+    if weights:
+        lines += ["", "Weights (SHA-256 of each run's policy tensors, first 16 hex digits): " + ", ".join(weights) + "."]
+    return "\n".join(lines)
+
+
+def origin_text(origin: Origin) -> str:
+    """One origin in words: its command, commit (clean or dirty), CPU, torch and its kernels, threads."""
+    if not origin.provenance:
+        return "no provenance recorded (made before lookout recorded it)"
+    commit, dirty, diff = (origin.fact("code", key) for key in ("commit", "dirty", "diff_sha256"))
+    state = {True: f"dirty, differences `{(diff or '?')[:8]}`", False: "clean"}.get(dirty, "unknown state")
+    capability = origin.fact("machine", "torch_capability")
+    pinned = " (pinned)" if (origin.fact("machine", "env") or {}).get("ATEN_CPU_CAPABILITY") else ""
+    threads = origin.fact("machine", "torch_threads")
+    return (
+        f"`{origin.provenance.get('command')}` at commit `{str(commit)[:12]}` ({state}); {origin.fact('machine', 'cpu_model')}, torch "
+        f"{origin.fact('versions', 'torch')} with {capability} kernels{pinned}, {threads} thread{'s' if threads != 1 else ''}"
+    )
 
 
 def list_section(title: str, items: list[str]) -> str:
