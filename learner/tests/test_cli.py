@@ -12,8 +12,9 @@ from lookout.commands import cli
 from lookout.commands.options import arguments
 
 ZENOH = {"--namespace", "--connect", "--config"}
-#: The commands that open sessions on workers also take the learner id they do it under.
-LEARNER = {*ZENOH, "--learner-id", "--torch-threads"}
+#: The commands that open sessions on workers also take the learner id they do it under, and
+#: the pins of torch (threads, kernel width).
+LEARNER = {*ZENOH, "--learner-id", "--torch-threads", "--torch-capability"}
 
 #: Every flag of every command (positionals by name).
 FLAGS = {

@@ -22,7 +22,7 @@ import argparse
 import logging
 import sys
 
-from lookout.commands import acl, evaluate, experiment, export, status, train, workers
+from lookout.commands import acl, evaluate, experiment, export, status, torch_pin, train, workers
 from lookout.commands.bench import command as bench
 from lookout.commands.options import Command, add_command, arguments
 from lookout.commands.report import command as report
@@ -64,17 +64,12 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     command: Command = args.lookout_command
     options = arguments(command.args, args)
-    threads = getattr(options, "torch_threads", None)
-    if threads is not None:
-        limit_torch_threads(threads)
+    try:
+        torch_pin.apply_pins(getattr(options, "torch_threads", None), getattr(options, "torch_capability", None))
+    except torch_pin.TorchPinError as err:
+        print(f">> [lookout] error: {err}", file=sys.stderr)
+        return 2
     return command.run(options)
-
-
-def limit_torch_threads(threads: int) -> None:
-    """At most ``threads`` CPU threads in torch's operations (its OpenMP and MKL pools)."""
-    import torch
-
-    torch.set_num_threads(threads)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,8 @@ study, the network-size study, the earlier runs of ``docs/results.md``, and issu
     eval_seed = 1000000
     eval_sampled = false       # true: the models play actions sampled from their policy
                                # (`lookout eval --sampled`, action seed 0), not their mean
+    torch_threads = 1          # optional: torch's CPU threads (--torch-threads)
+    torch_capability = "avx2"  # optional: torch's kernel width (--torch-capability)
 
     [[config]]
     name = "position_demo"     # the cell's folder is <name>__seed<seed>
@@ -27,6 +29,11 @@ it, plus its evaluation in ``eval/``. Resuming: a cell whose ``run.json`` says `
 trained again; a cell cut short continues from its newest checkpoint to the cell's step
 budget; a trained cell without its evaluation is evaluated. So a killed grid run loses at most
 the steps since the last checkpoint.
+
+Pinned: with ``torch_threads`` and ``torch_capability`` (every shipped grid has 1 and
+``avx2``) every cell trains on that many torch threads and that width of torch's kernels
+(:mod:`lookout.commands.torch_pin`), not the widest the host has; ``--torch-threads`` /
+``--torch-capability`` on the command line win over the grid's.
 """
 
 from __future__ import annotations
@@ -42,10 +49,14 @@ from pathlib import Path
 
 from lookout.client.sim_presets import PROFILE_CHOICES, canonical_profile
 from lookout.commands.options import Command, LearnerOptions, option
+from lookout.commands.torch_pin import TorchPinError, apply_pins
 
 log = logging.getLogger(__name__)
 
-GRID_KEYS = {"name", "ppo", "steps", "seeds", "profile", "eval_episodes", "eval_seed", "eval_sampled", "config", "envs", "checkpoint_every"}
+GRID_KEYS = {
+    "name", "ppo", "steps", "seeds", "profile", "eval_episodes", "eval_seed", "eval_sampled", "config", "envs", "checkpoint_every",
+    "torch_threads", "torch_capability",
+}
 CONFIG_KEYS = {"name", "env", "net_arch", "env_overrides", "ppo", "steps"}
 CHECKPOINT_STEPS = re.compile(r"ppo_(\d+)_steps\.zip$")
 
@@ -102,6 +113,10 @@ class Grid:
     eval_sampled: bool = False
     envs: int | None = None
     checkpoint_every: int = 250_000
+    #: torch's CPU threads in every cell (None: torch's default).
+    torch_threads: int | None = None
+    #: The width of torch's kernels in every cell (None: the host's widest).
+    torch_capability: str | None = None
 
 
 #: The grid files that ship with the package (``lookout experiment thesis``).
@@ -165,6 +180,7 @@ def load_grid(path: Path) -> Grid:
     eval_sampled = table.get("eval_sampled", False)
     if not isinstance(eval_sampled, bool):
         raise GridError(f"{path}: eval_sampled must be true or false, got {eval_sampled!r}")
+    torch_threads, torch_capability = grid_pin(path, table)
     grid_name = table.get("name", path.stem)
     problem = segment_problem(grid_name)
     if problem is not None:
@@ -173,7 +189,20 @@ def load_grid(path: Path) -> Grid:
         name=grid_name, cells=cells, profile=canonical_profile(table.get("profile", "thesis")),
         eval_episodes=int(table.get("eval_episodes", 10)), eval_seed=int(table.get("eval_seed", DEFAULT_EVAL_SEED)), eval_sampled=eval_sampled,
         envs=table.get("envs"), checkpoint_every=int(table.get("checkpoint_every", 250_000)),
+        torch_threads=torch_threads, torch_capability=torch_capability,
     )
+
+
+def grid_pin(path: Path, table: dict) -> tuple[int | None, str | None]:
+    """The grid's ``torch_threads`` and ``torch_capability``, checked."""
+    from lookout.commands.torch_pin import CAPABILITIES
+
+    threads, capability = table.get("torch_threads"), table.get("torch_capability")
+    if threads is not None and (not isinstance(threads, int) or isinstance(threads, bool) or threads < 1):
+        raise GridError(f"{path}: torch_threads must be a whole number of at least 1, got {threads!r}")
+    if capability is not None and capability not in CAPABILITIES:
+        raise GridError(f"{path}: torch_capability must be one of {', '.join(CAPABILITIES)}, got {capability!r}")
+    return threads, capability
 
 
 # ----------------------------------------------------------------------------- cell state
@@ -249,7 +278,7 @@ def train_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> N
         profile=grid.profile, env_overrides=cell.env_overrides, namespace=args.namespace, connect=args.connect,
         zenoh_config=args.zenoh_config, learner_id=args.learner_id, local_workers=args.local_workers, device=args.device,
         runs_dir=run_dir.parent, run_name=run_dir.name, resume=resume, checkpoint_every=grid.checkpoint_every,
-        progress=args.progress,
+        progress=args.progress, torch_threads=args.torch_threads, torch_capability=args.torch_capability,
     ))
 
 
@@ -292,14 +321,28 @@ def run_grid(args: ExperimentArgs) -> Path:
     return grid_dir
 
 
+def pinned(args: ExperimentArgs, grid: Grid) -> ExperimentArgs:
+    """``args`` with the grid's torch pins where the command line set none, applied to this
+    process (:func:`lookout.commands.torch_pin.apply_pins`; :class:`TorchPinError` naming the grid
+    when the CPU cannot run its kernels)."""
+    threads = args.torch_threads if args.torch_threads is not None else grid.torch_threads
+    capability = args.torch_capability if args.torch_capability is not None else grid.torch_capability
+    try:
+        apply_pins(threads, capability)
+    except TorchPinError as err:
+        source = "the command line's" if args.torch_capability is not None else f"grid {grid.name!r} pins torch_capability = {capability!r};"
+        raise TorchPinError(f"{source} {err}") from None
+    return replace(args, torch_threads=threads, torch_capability=capability)
+
+
 def run(args: ExperimentArgs) -> int:
     """Runs ``lookout experiment`` on the namespace's workers, or on local ones started once
-    for the whole grid when none answers."""
+    for the whole grid when none answers, pinned as the grid or the command line says."""
     from lookout.client.local_workers import workers_or_local
 
     try:
-        load_grid(grid_file(args.grid))
-    except GridError as err:
+        args = pinned(args, load_grid(grid_file(args.grid)))
+    except (GridError, TorchPinError) as err:
         log.error(">> [experiment] %s", err)
         return 2
     workers, connect = workers_or_local(args.namespace, args.connect, args.zenoh_config, args.local_workers)

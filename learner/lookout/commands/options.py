@@ -9,7 +9,8 @@ fields of its own dataclass, and its parser is built from them.
   are; the arguments of every command that reaches workers extend it.
   :class:`LearnerOptions` adds ``--learner-id``, the id under which a command that holds
   sessions on workers (``train``, ``eval``, ``experiment``, ``bench``, ``report``) opens them,
-  and ``--torch-threads``, the CPU threads its policy may use.
+  ``--torch-threads``, the CPU threads its policy may use, and ``--torch-capability``, the
+  width of torch's kernels (:mod:`lookout.commands.torch_pin`).
 - :class:`Command`: a command's name, help, arguments dataclass and run function;
   :func:`add_command` adds its parser, :func:`arguments` turns what the parser read back
   into the dataclass.
@@ -33,6 +34,7 @@ from dataclasses import MISSING, dataclass
 from pathlib import Path
 from typing import Any
 
+from lookout.commands.torch_pin import CAPABILITIES
 from lookout.wire import keyexpr
 
 #: The ``dataclasses.field`` metadata key of an option.
@@ -122,15 +124,25 @@ class LearnerOptions(ZenohOptions):
     :func:`lookout.client.vec_env.default_learner_id`."""
     torch_threads: int | None = option(
         None,
-        "CPU threads of torch in this command (default: torch's, one per core). Learners that share a host "
-        "should split its cores: two on 2 cores with the default both ran 11x slower than with 1 each "
-        "(docs/operations.md)",
+        "CPU threads of torch in this command (default: torch's, one per core; lookout experiment: the grid's "
+        "torch_threads). Learners that share a host should split its cores: two on 2 cores with the default both "
+        "ran 11x slower than with 1 each (docs/operations.md)",
         type=positive_count,
         metavar="N",
     )
     """``torch.set_num_threads`` before the command runs (:func:`lookout.commands.cli.main`);
     ``None``: torch's default. Torch's OpenMP threads spin while they wait for work, so two
     learners with a thread per core each on one host starve each other and their workers."""
+    torch_capability: str | None = option(
+        None,
+        "pin torch's CPU kernels to this width (ATEN_CPU_CAPABILITY, ONEDNN_MAX_CPU_ISA) before torch runs an "
+        "operation, so hosts whose widest kernels differ run the same ones (docs/operations.md, Reproducible "
+        "training); refused on a CPU without it (default: the widest the CPU has; lookout experiment: the grid's "
+        "torch_capability)",
+        choices=list(CAPABILITIES),
+    )
+    """The kernel width torch runs (:func:`lookout.commands.torch_pin.pin_capability`);
+    ``None``: the widest the CPU has, or what ``ATEN_CPU_CAPABILITY`` in the environment says."""
 
 
 # --------------------------------------------------------------------------- parsers
