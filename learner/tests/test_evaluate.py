@@ -120,6 +120,47 @@ def test_sampled_actions_are_seeded_recorded_and_kept_apart_from_the_mean(worker
     assert other["games"] != sampled["games"]
 
 
+def test_one_call_evaluates_a_model_by_its_mean_and_sampled(worker, tmp_path, capsys, caplog):
+    w = worker(capacity=8)
+    run = trained_run(tmp_path, worker, w.endpoint)
+    short = tmp_path / "short.toml"
+    short.write_text(SHORT)  # the baseline's games as short as the model's, so the two pair
+    zenoh = ["--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]
+    base = ["eval", "--model", str(run), "--episodes", "3", "--seed", "5", "--profile", "thesis", "--extra-overrides", str(short), *zenoh]
+    both = [*base, "--baseline", "random", "--out", str(tmp_path / "eval"), "--actions", "mean,sampled", "--action-seed", "3"]
+
+    assert cli.main([*both, "--paired"]) == 0
+
+    out = capsys.readouterr().out
+    for row in ("| position_base__fast__0 | position_base | thesis | 3 |", "| position_base__fast__0 (sampled) | position_base | thesis | 3 |", "| random |"):
+        assert row in out, row
+    for pair in ("position_base vs position_base (sampled)", "position_base vs random", "position_base (sampled) vs random"):
+        assert f"### {pair}\n" in out, pair
+    sampled_file, mean_file = sorted((run / "eval").glob("*__ov*.json"), key=lambda path: "__sampled" not in path.name)
+    assert sampled_file.name.endswith("__sampled3.json") and "__sampled" not in mean_file.name
+    mean, sampled = json.loads(mean_file.read_text()), json.loads(sampled_file.read_text())
+    assert (mean["policy"]["actions"], sampled["policy"]["actions"], sampled["policy"]["action_seed"]) == ("mean", "sampled", 3)
+    assert sampled["games"] != mean["games"]
+    assert cli.main([*base, "--sampled", "--action-seed", "3"]) == 0
+    assert json.loads(sampled_file.read_text())["games"] == sampled["games"], "the same games as a --sampled call"
+    capsys.readouterr()
+    assert cli.main([*base, "--actions", "sampled,mean", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert [r["policy"]["actions"] for r in listed] == ["sampled", "mean"], "the modes in the order given"
+    assert listed[1]["games"] == mean["games"]
+
+    for flags, problem in [
+        (["--sampled", "--actions", "mean"], "--sampled is --actions sampled: give one of the two"),
+        (["--actions", "mean", "--action-seed", "1"], "--action-seed 1 needs --sampled (or sampled in --actions)"),
+        (["--actions", "mean,sampled", "--out", str(tmp_path / "one.json")], "names one file, but 2 evaluations were asked for"),
+    ]:
+        assert cli.main([*base, *flags]) == 2, flags
+        assert problem in caplog.text, problem
+    with pytest.raises(SystemExit):
+        cli.main([*base, "--actions", "mean,greedy"])
+    assert "'mean,greedy' has 'greedy': the action modes are 'mean' and 'sampled'" in capsys.readouterr().err
+
+
 def test_env_overrides_play_other_games_recorded_apart(worker, tmp_path, caplog):
     w = worker(capacity=4)
     harder = tmp_path / "shutter.toml"

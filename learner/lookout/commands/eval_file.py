@@ -11,6 +11,8 @@ EVAL_FORMAT = "lookout.eval/1"
 MEAN_ACTIONS = "mean"
 #: ``policy.actions`` of a model played by actions sampled from its policy's distribution.
 SAMPLED_ACTIONS = "sampled"
+#: The action modes a model can be evaluated in, in the order commands take them by default.
+ACTION_MODES = (MEAN_ACTIONS, SAMPLED_ACTIONS)
 
 
 def policy_actions(policy: dict) -> str | None:
@@ -19,3 +21,16 @@ def policy_actions(policy: dict) -> str | None:
     if policy.get("kind") == "baseline":
         return None
     return policy.get("actions", MEAN_ACTIONS)
+
+
+def action_modes_problem(modes: object) -> str | None:
+    """Why ``modes`` is not a list of action modes to evaluate a model in (None when it is): one
+    or more of :data:`ACTION_MODES`, each once."""
+    if not isinstance(modes, list) or not modes:
+        return f"must be a non-empty list of {' and '.join(map(repr, ACTION_MODES))}, got {modes!r}"
+    unknown = [m for m in modes if m not in ACTION_MODES]
+    if unknown:
+        return f"has {', '.join(map(repr, unknown))}: the action modes are {' and '.join(map(repr, ACTION_MODES))}"
+    if len(set(modes)) != len(modes):
+        return f"names a mode twice: {modes!r}"
+    return None

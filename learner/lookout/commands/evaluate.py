@@ -9,7 +9,9 @@ over the workers. With ``--sampled`` a model plays actions sampled from its poli
 distribution instead (``predict(..., deterministic=False)``: for PPO the Gaussian's sample,
 clipped to the action box), the torch generator seeded with ``--action-seed`` before the first
 step, so a sampled evaluation is reproducible too; the result records which (``policy.actions``:
-:data:`MEAN_ACTIONS` or :data:`SAMPLED_ACTIONS`, and ``policy.action_seed``).
+:data:`MEAN_ACTIONS` or :data:`SAMPLED_ACTIONS`, and ``policy.action_seed``). ``--actions
+mean,sampled`` plays each model both ways in one call: two eval files, two table rows (``name``
+and ``name (sampled)``), and both sides in the paired comparisons.
 
 Each game reports the thesis metric (mean ball and mean robot confidence over its steps) and
 its spread, the localised fractions (SPEC section 12.3: steps with the
@@ -49,7 +51,7 @@ import numpy as np
 
 from lookout.client.sim_presets import BASELINES, DEFAULT_PROFILE, PROFILE_CHOICES, canonical_profile
 from lookout.commands.eval_file import EVAL_FORMAT, MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
-from lookout.commands.options import Command, LearnerOptions, option
+from lookout.commands.options import Command, LearnerOptions, action_modes, option
 from lookout.commands.paired import BOOTSTRAP_SEED, GAME_FIELDS, RESAMPLES
 from lookout.wire.messages import METRIC_FIELDS
 
@@ -139,10 +141,21 @@ class EvalCommandArgs(LearnerOptions):
     device: str = option("cpu", choices=["auto", "cpu", "cuda"])
     sampled: bool = option(
         False,
-        "models play actions sampled from their policy's distribution (seeded by --action-seed) instead of its mean; "
-        "baselines are unaffected",
+        "models play actions sampled from their policy's distribution (seeded by --action-seed) instead of its mean "
+        "(the same as --actions sampled); baselines are unaffected",
     )
-    action_seed: int | None = option(None, "with --sampled: seed of the sampled actions, 0 to 2**64 - 1 (torch's generator, set before the first step; default 0)")
+    actions: list[str] | None = option(
+        None,
+        "how models choose their actions, comma-separated: mean, sampled, or mean,sampled to evaluate each model both "
+        "ways (an eval file and a table row per mode, the sampled one as '<name> (sampled)'; default: mean, sampled "
+        "with --sampled); baselines play once",
+        type=action_modes,
+        metavar="MODES",
+    )
+    action_seed: int | None = option(
+        None,
+        "with sampled actions: seed of the sampled actions, 0 to 2**64 - 1 (torch's generator, set before the first step; default 0)",
+    )
 
 
 # ----------------------------------------------------------------------------- results
@@ -620,11 +633,16 @@ def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespa
     if args.resamples < 1:
         log.error(">> [eval] --resamples must be at least 1, got %d", args.resamples)
         return 2
-    if args.out is not None and args.out.suffix == ".json" and len(policies) > 1:
-        log.error(">> [eval] --out %s names one file, but %d policies were given: give a folder", args.out, len(policies))
+    if args.sampled and args.actions is not None:
+        log.error(">> [eval] --sampled is --actions sampled: give one of the two")
         return 2
-    if args.action_seed is not None and not args.sampled:
-        log.error(">> [eval] --action-seed %d needs --sampled: the action mean draws no noise", args.action_seed)
+    modes = model_action_modes(args)
+    planned = evaluations(policies, modes)
+    if args.out is not None and args.out.suffix == ".json" and len(planned) > 1:
+        log.error(">> [eval] --out %s names one file, but %d evaluations were asked for: give a folder", args.out, len(planned))
+        return 2
+    if args.action_seed is not None and SAMPLED_ACTIONS not in modes:
+        log.error(">> [eval] --action-seed %d needs --sampled (or sampled in --actions): the action mean draws no noise", args.action_seed)
         return 2
     if args.action_seed is not None and not 0 <= args.action_seed < 2**64:
         log.error(">> [eval] --action-seed must be from 0 to 2**64 - 1, got %d", args.action_seed)
@@ -635,12 +653,12 @@ def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespa
         log.error(">> [eval] %s", err)
         return 2
     written: list[tuple[dict, Path]] = []
-    for kind, value in policies:
+    for kind, value, sampled in planned:
         eval_args = EvalArgs(
             model=value if kind == "model" else None, baseline=value if kind == "baseline" else None,
             env=args.env, episodes=args.episodes, seed=args.seed, profile=args.profile, game_logs=args.game_log,
             namespace=namespace, connect=connect, zenoh_config=args.zenoh_config, learner_id=args.learner_id,
-            local_workers=args.local_workers, device=args.device, sampled=args.sampled, action_seed=args.action_seed or 0,
+            local_workers=args.local_workers, device=args.device, sampled=sampled, action_seed=args.action_seed or 0,
             extra_overrides=extra_overrides,
         )
         try:
@@ -649,13 +667,30 @@ def evaluate_all(args: EvalCommandArgs, policies: list[tuple[str, Any]], namespa
             log.error(">> [eval] %s", err)
             return 2
         out = write_result(result, result_path(result, args.out))
-        log.info(">> [eval] %s -> %s (%.1f s)", result["policy"]["name"], out, result["wall_s"])
+        log.info(">> [eval] %s -> %s (%.1f s)", policy_label(result["policy"]), out, result["wall_s"])
         written.append((result, out))
     results = [result for result, _ in written]
     if not (args.paired or args.paired_out):
         print(json.dumps(results, indent=1) if args.json else markdown_table(results), end="" if not args.json else "\n")
         return 0
     return print_paired(args, written)
+
+
+def model_action_modes(args: EvalCommandArgs) -> list[str]:
+    """The action modes the models play: ``--actions``, else sampled with ``--sampled``, else the mean."""
+    if args.actions is not None:
+        return list(args.actions)
+    return [SAMPLED_ACTIONS if args.sampled else MEAN_ACTIONS]
+
+
+def evaluations(policies: list[tuple[str, Any]], modes: list[str]) -> list[tuple[str, Any, bool]]:
+    """``(kind, model or baseline, sampled)`` of every evaluation to play, in order: each model
+    once per action mode, each baseline once (it has no modes)."""
+    return [
+        (kind, value, mode == SAMPLED_ACTIONS)
+        for kind, value in policies
+        for mode in (modes if kind == "model" else [MEAN_ACTIONS])
+    ]
 
 
 def print_paired(args: EvalCommandArgs, written: list[tuple[dict, Path]]) -> int:
@@ -682,11 +717,13 @@ def print_paired(args: EvalCommandArgs, written: list[tuple[dict, Path]]) -> int
 
 def paired_sides(written: list[tuple[dict, Path]]) -> list:
     """The sides to pair, as ``lookout report`` makes them: learned runs grouped into
-    configurations (each run one seed), then each baseline."""
-    from lookout.commands.report.data import configurations, paired_sides as report_sides
+    configurations (each run one seed) per action mode, those of sampled actions labelled
+    ``<label> (sampled)``, then each baseline."""
+    from lookout.commands.report.data import actions_labelled, configurations, paired_sides as report_sides
     from lookout.commands.report.inputs import Eval, Run
 
-    runs, baselines = [], []
+    runs: dict[str | None, list] = {}
+    baselines = []
     for result, path in written:
         e = Eval(path, result, path.stat().st_mtime)
         if e.is_baseline:
@@ -694,8 +731,9 @@ def paired_sides(written: list[tuple[dict, Path]]) -> list:
         else:
             run = result["policy"].get("run")
             record = load_run_record(Path(run)) if run else {}
-            runs.append(Run(Path(run) if run else Path(result["policy"]["name"]), record, e))
-    return report_sides(configurations(runs), baselines)
+            runs.setdefault(e.actions, []).append(Run(Path(run) if run else Path(result["policy"]["name"]), record, e))
+    configs = [c for actions, mode_runs in runs.items() for c in actions_labelled(configurations(mode_runs), actions)]
+    return report_sides(configs, baselines)
 
 
 def load_run_record(run_dir: Path) -> dict:

@@ -34,6 +34,7 @@ from dataclasses import MISSING, dataclass
 from pathlib import Path
 from typing import Any
 
+from lookout.commands.eval_file import action_modes_problem
 from lookout.commands.torch_pin import CAPABILITIES
 from lookout.wire import keyexpr
 
@@ -64,6 +65,16 @@ def count(text: str) -> int:
 def comma_counts(text: str) -> list[int]:
     """``"1,8,64"`` -> ``[1, 8, 64]``."""
     return [int(n) for n in text.split(",") if n.strip()]
+
+
+def action_modes(text: str) -> list[str]:
+    """``"mean,sampled"`` -> ``["mean", "sampled"]``: the action modes to evaluate a model in,
+    each once, else an ``argparse`` error naming the value."""
+    modes = [mode.strip() for mode in text.split(",")]
+    problem = action_modes_problem(modes)
+    if problem is not None:
+        raise argparse.ArgumentTypeError(f"{text!r} {problem}")
+    return modes
 
 
 def file_text(path: str) -> str:
