@@ -282,6 +282,83 @@ def test_sampled_and_mean_evals_of_a_run_are_chosen_apart(tmp_path):
     assert reason.endswith(f"`lookout eval --model {run_dir} --sampled`")
 
 
+def sampled_eval(name: str, preset: str, **kw) -> dict:
+    """A model eval of sampled actions (action seed 0)."""
+    data = eval_data(name, preset, **kw)
+    data["policy"] |= {"actions": "sampled", "action_seed": 0}
+    return data
+
+
+def write_both_modes(tmp_path: Path) -> tuple[list[Path], Path]:
+    """Two seeds of pattern_base evaluated by their mean and sampled, a position_base run with its
+    mean eval only, and two baselines on the same games (eval seed 0)."""
+    runs = tmp_path / "runs"
+    for seed, (mean_ball, sampled_ball) in enumerate(((0.50, 0.80), (0.52, 0.82))):
+        run_dir = write_run(runs, "pattern_base", seed, ball=mean_ball)
+        write_json(run_dir / "eval" / "sampled.json", sampled_eval(run_dir.name, "pattern_base", ball=sampled_ball, run=f"runs/{run_dir.name}"))
+    mean_only = write_run(runs, "position_base", 0, ball=0.4)
+    for name, ball in (("entropy", 0.3), ("random", 0.2)):
+        write_json(tmp_path / "eval" / f"{name}.json", eval_data(name, "position_base", kind="baseline", ball=ball, robot=0.5))
+    return [runs, tmp_path / "eval"], mean_only
+
+
+def test_one_report_compares_both_action_modes_with_every_baseline(tmp_path, capsys):
+    inputs, mean_only = write_both_modes(tmp_path)
+    out = tmp_path / "report"
+
+    assert report(*inputs, "--actions", "mean,sampled", "--out", out, "--no-episode", "--resamples", "200") == 0
+
+    text = (out / "report.md").read_text()
+    assert "evaluated both by their action mean (deterministic) and by actions sampled" in text
+    mean_part, sampled_part = text.split("### Action mean: each configuration vs each baseline")[1].split("### Sampled actions: each configuration vs each baseline")
+    sampled_part, other_part = sampled_part.split("### Other pairs")
+    for part, label in ((mean_part, "pattern_base"), (sampled_part, "pattern_base (sampled)")):
+        for baseline in ("entropy", "random"):
+            assert f"#### {label} vs {baseline}\n" in part and f"| {label} vs {baseline} |" in part, (label, baseline)
+    assert "| position_base vs entropy |" in mean_part and "position_base (sampled)" not in text, "a run without a sampled eval has no sampled side"
+    assert "| pattern_base (sampled) vs entropy | +0.510 [" in sampled_part, "sampled ball 0.81 vs entropy's 0.30, over both seeds"
+    assert "| pattern_base vs entropy | +0.210 [" in mean_part
+    assert "#### pattern_base vs pattern_base (sampled)" in other_part and "#### entropy vs random" in other_part
+    assert "| pattern_base__fast__0 (sampled) | pattern_base | 0 | 3 | 0.800 ± 0.050 |" in text
+    assert "| pattern_base__fast__0 | pattern_base | 0 | 3 | 0.500 ± 0.050 |" in text
+    skipped = text.split("## Skipped inputs")[1]
+    assert f"`{mean_only}`: no eval with sampled actions: make one with `lookout eval --model {mean_only} --sampled`" in skipped
+    assert "leave out --sampled" not in skipped, "the report uses its mean evals: no hint to drop a flag"
+    numbers = json.loads((out / "report.json").read_text())
+    assert numbers["eval_filter"]["actions"] == "mean" and numbers["eval_filter"]["other_actions"] == ["sampled"]
+    (sampled,) = numbers["other_actions"]
+    assert sampled["actions"] == "sampled" and sampled["configurations"] == ["pattern_base (sampled)"]
+    assert [row["policy"] for row in sampled["runs"]] == ["pattern_base__fast__0 (sampled)", "pattern_base__fast__1 (sampled)"]
+    pairs = {(c["a"], c["b"]) for c in numbers["paired"]}
+    assert {("pattern_base", "entropy"), ("pattern_base (sampled)", "entropy"), ("pattern_base (sampled)", "random")} <= pairs
+    assert not numbers["paired_refused"]
+
+
+def test_a_one_mode_report_stays_as_it_was(tmp_path):
+    inputs, _ = write_both_modes(tmp_path)
+    for flags in (["--sampled"], ["--actions", "sampled"]):
+        out = tmp_path / f"report{len(flags)}"
+        assert report(*inputs, *flags, "--out", out, "--no-episode", "--resamples", "200") == 0
+        text = (out / "report.md").read_text()
+        assert "The learned policies play actions sampled from their policy (`lookout eval --sampled`)" in text
+        assert "### pattern_base vs entropy" in text and "(sampled)" not in text.split("## Skipped inputs")[0]
+        assert "Sampled actions: each configuration" not in text
+        numbers = json.loads((out / "report.json").read_text())
+        assert numbers["other_actions"] == [] and numbers["eval_filter"]["actions"] == "sampled"
+        assert numbers["runs"][0]["eval"]["ball_confidence"]["mean"] == pytest.approx(0.8)
+
+
+def test_contradicting_or_unknown_action_modes_are_refused(tmp_path, capsys):
+    inputs, _ = write_both_modes(tmp_path)
+    assert report(*inputs, "--sampled", "--actions", "mean", "--out", tmp_path / "r", "--no-episode") == 1
+    assert "--sampled is --actions sampled: give one of the two" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+    for bad, problem in (("greedy", "has 'greedy': the action modes are 'mean' and 'sampled'"), ("mean,mean", "names a mode twice")):
+        with pytest.raises(SystemExit):
+            report(*inputs, "--actions", bad, "--out", tmp_path / "r", "--no-episode")
+        assert problem in capsys.readouterr().err
+
+
 def test_evals_on_other_games_are_neither_a_runs_nor_a_baseline(tmp_path):
     run_dir = write_run(tmp_path / "runs", "pattern_base", 0, evaluate=False)
     harder = eval_data(run_dir.name, "pattern_base", ball=0.1) | {"eval_overrides": "[detection]\nexposure_s = 0.05\n"}

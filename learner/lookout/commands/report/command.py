@@ -17,6 +17,11 @@ command, machine and torch's kernels: :mod:`lookout.commands.provenance`) and th
 each run. They also hold the paired comparisons "A vs B" of every two
 policies (configurations, their runs as seeds, then baselines) evaluated on the same games
 (:mod:`lookout.commands.paired`); pairs on different games are listed as not paired, with why.
+
+One action mode of the models' evals is used (their mean unless ``--sampled``), or, with
+``--actions mean,sampled``, both: each run's eval of each mode, the sampled ones named
+``<label> (sampled)``; the paired comparisons then have a group of "configuration vs baseline"
+tables per mode. The figures and the episode use the first mode given.
 """
 
 from __future__ import annotations
@@ -30,7 +35,7 @@ from pathlib import Path
 
 from lookout.client.sim_presets import PROFILE_CHOICES
 from lookout.commands.eval_file import MEAN_ACTIONS, SAMPLED_ACTIONS
-from lookout.commands.options import Command, LearnerOptions, option
+from lookout.commands.options import Command, LearnerOptions, action_modes, option
 from lookout.commands.paired import BOOTSTRAP_SEED, RESAMPLES
 from lookout.commands.report.data import Report
 from lookout.wire import keyexpr
@@ -65,7 +70,15 @@ class ReportArgs(LearnerOptions):
     sampled: bool = option(
         False,
         "use the evals in which the models played actions sampled from their policy (`lookout eval --sampled`) instead "
-        "of their mean; the episode samples too",
+        "of their mean; the episode samples too (the same as --actions sampled)",
+    )
+    actions: list[str] | None = option(
+        None,
+        "the action modes whose evals to use, comma-separated: mean, sampled, or mean,sampled for both in one report "
+        "(evaluations and paired comparisons for each mode, the sampled side as '<label> (sampled)'; the figures and "
+        "the episode use the first; default: mean, sampled with --sampled)",
+        type=action_modes,
+        metavar="MODES",
     )
     episode: bool = option(
         True,
@@ -85,26 +98,32 @@ class ReportArgs(LearnerOptions):
 
 def run(args: ReportArgs) -> int:
     from lookout.commands.provenance import provenance
-    from lookout.commands.report.data import configurations
+    from lookout.commands.report.data import actions_labelled, configurations
     from lookout.commands.report.figures import FigureDependencyMissing
     from lookout.commands.report.inputs import collect
     from lookout.commands.report.markdown import markdown
 
+    if args.sampled and args.actions is not None:
+        progress("error: --sampled is --actions sampled: give one of the two")
+        return 1
     progress(f"reading {len(args.inputs)} input(s)")
     inputs = collect(args.inputs, wanted_evals(args))
+    other_actions = other_action_runs(args, inputs)
     for skipped in inputs.skipped:
         progress(f"skipped {skipped.input}: {skipped.reason}")
-    if not inputs.runs and not inputs.baselines:
+    if not inputs.runs and not inputs.baselines and not any(other.runs for other in other_actions):
         progress("error: no run with an eval and no baseline eval among the inputs; nothing to report")
         return 1
     configs = configurations(inputs.runs)
+    if other_actions:
+        configs = actions_labelled(configs, wanted_evals(args).actions)
     best = max(configs, key=lambda c: c.score) if configs else None
     progress(f"{len(inputs.runs)} run(s) in {len(configs)} configuration(s), {len(inputs.baselines)} baseline eval(s)")
     if args.resamples < 1:
         progress(f"error: --resamples must be at least 1, got {args.resamples}")
         return 1
     args.out.mkdir(parents=True, exist_ok=True)
-    report = Report(args.out, inputs, configs, best, actions=wanted_evals(args).actions, provenance=provenance())
+    report = Report(args.out, inputs, configs, best, actions=wanted_evals(args).actions, provenance=provenance(), other_actions=other_actions)
     pair_policies(report, args)
     try:
         draw_bar_charts(report)
@@ -125,11 +144,36 @@ def run(args: ReportArgs) -> int:
     return 0
 
 
-def wanted_evals(args: ReportArgs):
-    """Which eval of each run the report uses (:class:`~lookout.commands.report.inputs.Wanted`)."""
+def report_actions(args: ReportArgs) -> list[str]:
+    """The action modes of the evals used: ``--actions``, else sampled with ``--sampled``, else the mean."""
+    if args.actions is not None:
+        return list(args.actions)
+    return [SAMPLED_ACTIONS if args.sampled else MEAN_ACTIONS]
+
+
+def wanted_evals(args: ReportArgs, actions: str | None = None):
+    """Which eval of each run the report uses (:class:`~lookout.commands.report.inputs.Wanted`),
+    in the first action mode or in ``actions``."""
     from lookout.commands.report.inputs import Wanted
 
-    return Wanted(args.seed, args.profile, SAMPLED_ACTIONS if args.sampled else MEAN_ACTIONS)
+    modes = report_actions(args)
+    actions = actions or modes[0]
+    return Wanted(args.seed, args.profile, actions, also=tuple(mode for mode in modes if mode != actions))
+
+
+def other_action_runs(args: ReportArgs, inputs) -> list:
+    """The runs with their evals of each action mode after the first
+    (:class:`~lookout.commands.report.data.ActionRuns`); what they skip joins ``inputs.skipped``
+    (once: the baselines' reasons are the same in every mode)."""
+    from lookout.commands.report.data import ActionRuns, actions_labelled, configurations
+    from lookout.commands.report.inputs import collect
+
+    found = []
+    for actions in report_actions(args)[1:]:
+        other = collect(args.inputs, wanted_evals(args, actions))
+        inputs.skipped += [skipped for skipped in other.skipped if skipped not in inputs.skipped]
+        found.append(ActionRuns(actions, other.runs, actions_labelled(configurations(other.runs), actions)))
+    return found
 
 
 def pair_policies(report: Report, args: ReportArgs) -> None:
@@ -137,7 +181,7 @@ def pair_policies(report: Report, args: ReportArgs) -> None:
     from lookout.commands.paired import compare_all
     from lookout.commands.report.data import paired_sides
 
-    sides = paired_sides(report.configs, report.inputs.baselines)
+    sides = paired_sides([c for _, configs in report.configs_by_actions for c in configs], report.inputs.baselines)
     progress(f"pairing {len(sides)} policies ({args.resamples:,} bootstrap resamples, seed {args.bootstrap_seed})")
     report.paired, report.paired_refused = compare_all(sides, args.resamples, args.bootstrap_seed)
 
@@ -276,14 +320,14 @@ def run_evals(report: Report, run_dir: Path) -> list:
 
 def report_json(report: Report, args: ReportArgs) -> dict:
     """The aggregated numbers of every section."""
-    from lookout.commands.report.data import baseline_comparison, baseline_label, eval_row, origins, run_row
+    from lookout.commands.report.data import actions_name, baseline_comparison, baseline_label, eval_row, origins, run_row
     from lookout.commands.report.inputs import METRICS
 
     return {
         "format": REPORT_FORMAT,
         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "inputs": [str(path) for path in args.inputs],
-        "eval_filter": {"seed": args.seed, "profile": args.profile, "actions": wanted_evals(args).actions},
+        "eval_filter": {"seed": args.seed, "profile": args.profile, "actions": wanted_evals(args).actions, "other_actions": report_actions(args)[1:]},
         "best_configuration": report.best.label if report.best else None,
         "configurations": [
             {
@@ -309,6 +353,14 @@ def report_json(report: Report, args: ReportArgs) -> dict:
         "coverage": [
             {"label": p.label, "cells_per_m": p.cells_per_m, "steps_observed_total": float(p.counts.sum()), "cells_seen_fraction": float((p.counts > 0).mean())}
             for p in report.coverage
+        ],
+        "other_actions": [
+            {
+                "actions": other.actions,
+                "configurations": [c.label for c in other.configs],
+                "runs": [eval_row(actions_name(run.name, other.actions), run.eval) for run in other.runs],
+            }
+            for other in report.other_actions
         ],
         "paired": [asdict(c) for c in report.paired],
         "paired_refused": report.paired_refused,

@@ -11,7 +11,7 @@ the preset, plus the PPO preset and profile where the runs in the report differ 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +58,17 @@ class Configuration:
 
 
 @dataclass
+class ActionRuns:
+    """The learned runs with their evals of one more action mode than the report's first
+    (``lookout report --actions mean,sampled``), and their configurations, labelled by the mode
+    (:func:`actions_labelled`): compared with the same baselines."""
+
+    actions: str
+    runs: list[Run]
+    configs: list[Configuration]
+
+
+@dataclass
 class Report:
     """What ``report.md`` and ``report.json`` are written from: the inputs, their
     configurations and the best one, and what drawing the figures found."""
@@ -77,10 +88,23 @@ class Report:
     actions: str = MEAN_ACTIONS
     #: Where the report itself is made (:func:`lookout.commands.provenance.provenance`).
     provenance: dict | None = None
+    #: The runs' evals of the other action modes asked for (``--actions mean,sampled``), whose
+    #: configurations are paired with the baselines too; empty for a one-mode report.
+    other_actions: list[ActionRuns] = field(default_factory=list)
 
     @property
     def actions_phrase(self) -> str:
-        return "sampled actions" if self.actions == SAMPLED_ACTIONS else "action mean"
+        return actions_phrase(self.actions)
+
+    @property
+    def configs_by_actions(self) -> list[tuple[str, list[Configuration]]]:
+        """``(action mode, its configurations)``: the report's first mode, then the others."""
+        return [(self.actions, self.configs)] + [(other.actions, other.configs) for other in self.other_actions]
+
+
+def actions_phrase(actions: str | None) -> str:
+    """``sampled actions`` or ``action mean``."""
+    return "sampled actions" if actions == SAMPLED_ACTIONS else "action mean"
 
 
 def games_mean_std(evals: list[Eval], metric: str) -> dict:
@@ -107,6 +131,19 @@ def configurations(runs: list[Run]) -> list[Configuration]:
         label = name + (f" ({', '.join(parts)})" if parts else "")
         result.append(Configuration(label, *key[:4], members, env_overrides=key[4]))
     return result
+
+
+def actions_name(name: str, actions: str | None) -> str:
+    """``<name> (sampled)`` for a policy that played sampled actions (as ``lookout eval`` names
+    it), ``name`` itself for the mean or a baseline."""
+    return f"{name} (sampled)" if actions == SAMPLED_ACTIONS else name
+
+
+def actions_labelled(configs: list[Configuration], actions: str | None) -> list[Configuration]:
+    """``configs`` labelled by how their models chose their actions (:func:`actions_name`)."""
+    if actions != SAMPLED_ACTIONS:
+        return configs
+    return [replace(c, label=actions_name(c.label, actions)) for c in configs]
 
 
 def baseline_label(e: Eval, baselines: list[Eval]) -> str:

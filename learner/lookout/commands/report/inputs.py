@@ -62,6 +62,9 @@ class Wanted:
     profile: str | None = None
     actions: str | None = MEAN_ACTIONS
     """A model's action mode; None for baselines, which have none."""
+    also: tuple[str, ...] = ()
+    """The other action modes the report uses (``--actions mean,sampled``): a run's evals of
+    those need no hint that another flag would use them."""
 
     def matches(self, e: Eval) -> bool:
         """Whether the report uses ``e`` for its run (never one played with ``--extra-overrides``:
@@ -346,7 +349,7 @@ def what_it_has(candidates: list[Eval], wanted: Wanted) -> str:
     """Why the run's evals do not match, when one would with another action mode or without
     ``--extra-overrides``: ``" (it has sampled evals: pass --sampled)"`` and the like."""
     plain = [e for e in candidates if not e.data.get("eval_overrides")]
-    other_modes = {e.actions for e in plain if Wanted(wanted.seed, wanted.profile, e.actions).matches(e)} - {wanted.actions}
+    other_modes = {e.actions for e in plain if Wanted(wanted.seed, wanted.profile, e.actions).matches(e)} - {wanted.actions, *wanted.also}
     if SAMPLED_ACTIONS in other_modes:
         return " (it has sampled evals: pass --sampled)"
     if MEAN_ACTIONS in other_modes:

@@ -6,8 +6,8 @@ from __future__ import annotations
 import time
 
 from lookout.commands.eval_file import SAMPLED_ACTIONS
-from lookout.commands.paired import markdown_comparisons
-from lookout.commands.report.data import Origin, Report, baseline_label, eval_row, origins, run_row
+from lookout.commands.paired import METRIC_WORDS, Comparison, markdown_comparisons, signed
+from lookout.commands.report.data import Origin, Report, actions_name, actions_phrase, baseline_label, eval_row, origins, run_row
 from lookout.commands.report.inputs import METRICS
 
 
@@ -55,15 +55,25 @@ def header(report: Report) -> str:
         f"{len(report.inputs.baselines)} baseline evaluation(s); written {time.strftime('%Y-%m-%d %H:%M', time.gmtime())} UTC "
         "by `lookout report` (numbers in `report.json`).",
         "",
-        "The learned policies play "
-        + ("actions sampled from their policy (`lookout eval --sampled`)" if report.actions == SAMPLED_ACTIONS else "their action mean (deterministic)")
-        + " in the evaluations used.",
+        actions_sentence(report),
     ]
     if report.best is not None:
         ball = report.best.over_seeds("ball_confidence")["mean"]
         robot = report.best.over_seeds("robot_confidence")["mean"]
         lines += ["", f"Best configuration (highest mean of ball and robot confidence): **{report.best.label}** (ball {ball:.3f}, robots {robot:.3f})."]
     return "\n".join(lines)
+
+
+def actions_sentence(report: Report) -> str:
+    """How the learned policies chose their actions in the evals used."""
+    words = {SAMPLED_ACTIONS: "actions sampled from their policy (`lookout eval --sampled`)"}
+    if not report.other_actions:
+        return f"The learned policies play {words.get(report.actions, 'their action mean (deterministic)')} in the evaluations used."
+    return (
+        "The learned policies are evaluated both by their action mean (deterministic) and by actions sampled from their "
+        "policy (`lookout eval --sampled`): the evaluations and the paired comparisons show both, the sampled ones as "
+        f"`<name> (sampled)`; the figures and the episode use the {report.actions_phrase}."
+    )
 
 
 def baseline_caption(report: Report) -> str:
@@ -110,7 +120,9 @@ def runs_section(report: Report) -> str:
 
 
 def evals_section(report: Report) -> str:
-    rows = [eval_row(run.name, run.eval) for run in report.inputs.runs]
+    first = report.actions if report.other_actions else None
+    rows = [eval_row(actions_name(run.name, first), run.eval) for run in report.inputs.runs]
+    rows += [eval_row(actions_name(run.name, other.actions), run.eval) for other in report.other_actions for run in other.runs]
     rows += [eval_row(baseline_label(e, report.inputs.baselines), e) for e in report.inputs.baselines]
     header_cells = ["policy", "preset", "eval seed", "episodes", "ball confidence", "robot confidence", "ball localised", "robots localised", "ball visible", "visible robots", "field coverage"]
     cells = [
@@ -132,7 +144,48 @@ def paired_section(report: Report) -> str:
         "both sides; a configuration's training seeds resampled too). An interval containing 0 is "
         '"no difference shown"; otherwise the side named is higher.'
     )
-    return intro + "\n\n" + markdown_comparisons(report.paired, report.paired_refused)
+    if not report.other_actions:
+        return intro + "\n\n" + markdown_comparisons(report.paired, report.paired_refused)
+    return "\n\n".join([intro, *paired_groups(report)])
+
+
+#: The metrics of the summary table of a group of comparisons.
+HEADLINE_METRICS = ("ball_confidence", "robot_confidence", "ball_localised", "robots_localised")
+
+
+def paired_groups(report: Report) -> list[str]:
+    """With several action modes: for each mode its configurations vs each baseline (a summary
+    table, then each comparison), then the other pairs (a configuration's two modes, baselines
+    against each other) and the refused ones."""
+    baselines = {baseline_label(e, report.inputs.baselines) for e in report.inputs.baselines}
+    placed: set[int] = set()
+    parts = []
+    for actions, configs in report.configs_by_actions:
+        labels = {c.label for c in configs}
+        group = [c for c in report.paired if c.a in labels and c.b in baselines]
+        placed.update(id(c) for c in group)
+        title = f"### {actions_phrase(actions).capitalize()}: each configuration vs each baseline"
+        body = summary_table(group) + "\n\n" + markdown_comparisons(group, [], "####") if group else (
+            "Nothing to compare: no configuration with evals of this mode, or no baseline (see Skipped inputs)."
+        )
+        parts.append(f"{title}\n\n{body}")
+    rest = [c for c in report.paired if id(c) not in placed]
+    if rest or report.paired_refused:
+        parts.append("### Other pairs\n\n" + markdown_comparisons(rest, report.paired_refused, "####"))
+    return parts
+
+
+def summary_table(comparisons: list[Comparison]) -> str:
+    """One row per comparison: A - B and its interval for each headline metric, and on how many
+    of them A is shown higher (its interval above 0)."""
+    header_cells = ["A vs B", *(f"{METRIC_WORDS[m]}: A - B [interval]" for m in HEADLINE_METRICS), "A higher on"]
+    rows = []
+    for c in comparisons:
+        found = {r.metric: r for r in c.metrics if r.metric in HEADLINE_METRICS}
+        cells = [f"{signed(r.mean_difference)} [{signed(r.low)}, {signed(r.high)}]" if r else "-" for r in map(found.get, HEADLINE_METRICS)]
+        higher = sum(r.low > 0 for r in found.values())
+        rows.append([f"{c.a} vs {c.b}", *cells, f"{higher} of {len(found)}"])
+    return table(header_cells, rows)
 
 
 def provenance_section(report: Report) -> str:
