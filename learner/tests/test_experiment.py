@@ -57,10 +57,10 @@ def test_shipped_grids_hold_the_thesis_studies():
     assert load_grid(SHIPPED_GRIDS / "results.toml").cells[0].ppo == "fast"
     recipe = load_grid(SHIPPED_GRIDS / "recipe.toml")
     assert recipe.profile == "game" and {c.seed for c in recipe.cells} == {0, 1, 2} and recipe.eval_episodes == 20
-    assert recipe.eval_sampled, "the recipe's policies are evaluated as they are deployed: sampled"
+    assert recipe.eval_actions == ("mean", "sampled"), "the recipe's policies are evaluated both ways a team can deploy them"
     fast = load_grid(SHIPPED_GRIDS / "thesis_fast.toml")
     assert {c.config for c in fast.cells} == {c.config for c in thesis.cells} and len(fast.cells) == 24
-    assert {c.ppo for c in fast.cells} == {"fast"} and fast.eval_episodes == 20 and not fast.eval_sampled
+    assert {c.ppo for c in fast.cells} == {"fast"} and fast.eval_episodes == 20 and fast.eval_actions == ("mean",)
 
 
 def test_a_cell_counts_as_evaluated_only_in_the_grids_action_mode(tmp_path):
@@ -69,11 +69,45 @@ def test_a_cell_counts_as_evaluated_only_in_the_grids_action_mode(tmp_path):
     (run_dir / "eval").mkdir(parents=True)
     games = {"profile": grid.profile, "seed": grid.eval_seed, "game_logs": []}
     (run_dir / "eval" / "mean.json").write_text(json.dumps({**games, "policy": {"kind": "model", "name": "run"}}))
-    assert evaluated(run_dir, grid), "an eval without an action mode is one of the mean"
-    assert not evaluated(run_dir, replace(grid, eval_sampled=True))
+    assert evaluated(run_dir, grid, "mean"), "an eval without an action mode is one of the mean"
+    assert not evaluated(run_dir, grid, "sampled")
     sampled = {**games, "policy": {"kind": "model", "name": "run", "actions": "sampled", "action_seed": 0}}
     (run_dir / "eval" / "sampled.json").write_text(json.dumps(sampled))
-    assert evaluated(run_dir, replace(grid, eval_sampled=True))
+    assert evaluated(run_dir, grid, "sampled")
+    assert not evaluated(run_dir, replace(grid, eval_seed=grid.eval_seed + 1), "sampled"), "other games are another evaluation"
+
+
+def test_a_resumed_cell_gets_the_eval_of_each_mode_it_lacks(tmp_path, monkeypatch):
+    """A trained cell with its mean eval, in a grid that asks for both modes: only the sampled
+    eval is played (a faked ``evaluate``, no worker), and a second run plays nothing."""
+    from lookout.commands import evaluate as evaluate_module
+
+    grid = write_grid(tmp_path, GRID.replace("eval_episodes = 2", 'eval_episodes = 2\neval_actions = ["mean", "sampled"]'))
+    out = tmp_path / "grids"
+    played = []
+
+    def fake_evaluate(args):
+        played.append((args.model.name, args.sampled, args.seed, args.episodes))
+        policy = {"kind": "model", "name": args.model.name, "run": str(args.model), "actions": "sampled" if args.sampled else "mean"}
+        policy["action_seed"] = args.action_seed if args.sampled else None
+        return {"policy": policy, "preset": "position_base", "profile": "thesis", "seed": args.seed, "game_logs": [], "eval_overrides": None}
+
+    monkeypatch.setattr(evaluate_module, "evaluate", fake_evaluate)
+    for cell in ("quick__seed3", "long__seed3"):
+        (out / "tiny" / cell / "eval").mkdir(parents=True)
+        (out / "tiny" / cell / "run.json").write_text(json.dumps({"status": "done"}))
+    mean_only = {"profile": "thesis", "seed": 1_000_000, "game_logs": [], "policy": {"kind": "model", "name": "quick__seed3", "actions": "mean"}}
+    (out / "tiny" / "quick__seed3" / "eval" / "mean.json").write_text(json.dumps(mean_only))
+    args = ExperimentArgs(grid=grid, out=out, local_workers=0, progress=False, device="cpu")
+
+    run_grid(args)
+
+    assert played == [("quick__seed3", True, 1_000_000, 2), ("long__seed3", False, 1_000_000, 2), ("long__seed3", True, 1_000_000, 2)]
+    names = sorted(path.name for path in (out / "tiny" / "quick__seed3" / "eval").iterdir())
+    assert names == ["mean.json", "quick__seed3__position_base__thesis__seed1000000__sampled0.json"]
+    played.clear()
+    run_grid(args)
+    assert played == [], "every cell has both evals now"
 
 
 @pytest.mark.parametrize(
@@ -86,7 +120,11 @@ def test_a_cell_counts_as_evaluated_only_in_the_grids_action_mode(tmp_path):
         ("[[config]]\nenv = 'a'\n[[config]]\nenv = 'a'\n", "share a name"),
         ("seeds = []\n[[config]]\nenv = 'a'\n", "seeds must be"),
         ("[[config]\n", "not valid TOML"),
-        ("eval_sampled = 'yes'\n[[config]]\nenv = 'a'\n", "eval_sampled must be true or false"),
+        ("eval_sampled = true\n[[config]]\nenv = 'a'\n", 'eval_sampled is replaced by eval_actions: write eval_actions = ["sampled"]'),
+        ("eval_actions = 'mean'\n[[config]]\nenv = 'a'\n", "eval_actions must be a non-empty list of 'mean' and 'sampled', got 'mean'"),
+        ("eval_actions = []\n[[config]]\nenv = 'a'\n", "eval_actions must be a non-empty list"),
+        ("eval_actions = ['greedy']\n[[config]]\nenv = 'a'\n", "eval_actions has 'greedy': the action modes are 'mean' and 'sampled'"),
+        ("eval_actions = ['mean', 'mean']\n[[config]]\nenv = 'a'\n", "eval_actions names a mode twice"),
     ],
 )
 def test_bad_grid_files_name_the_problem(tmp_path, text, message):

@@ -12,8 +12,9 @@ study, the network-size study, the earlier runs of ``docs/results.md``, and issu
     profile = "thesis"
     eval_episodes = 10         # games of the evaluation after training (0: none)
     eval_seed = 1000000
-    eval_sampled = false       # true: the models play actions sampled from their policy
-                               # (`lookout eval --sampled`, action seed 0), not their mean
+    eval_actions = ["mean"]    # how the models choose actions in the evaluation: their mean,
+                               # "sampled" from their policy (`lookout eval --sampled`, action
+                               # seed 0), or ["mean", "sampled"]: both, one eval file each
     torch_threads = 1          # optional: torch's CPU threads (--torch-threads)
     torch_capability = "avx2"  # optional: torch's kernel width (--torch-capability)
 
@@ -27,8 +28,9 @@ study, the network-size study, the earlier runs of ``docs/results.md``, and issu
 Each cell is a run folder ``<out>/<grid>/<config>__seed<seed>/`` as ``lookout train`` writes
 it, plus its evaluation in ``eval/``. Resuming: a cell whose ``run.json`` says ``done`` is not
 trained again; a cell cut short continues from its newest checkpoint to the cell's step
-budget; a trained cell without its evaluation is evaluated. So a killed grid run loses at most
-the steps since the last checkpoint.
+budget; a trained cell without its evaluation is evaluated, in each of ``eval_actions`` it has
+no eval of (so a cell evaluated by its mean gets its sampled eval when the grid asks for both).
+So a killed grid run loses at most the steps since the last checkpoint.
 
 Pinned: with ``torch_threads`` and ``torch_capability`` (every shipped grid has 1 and
 ``avx2``) every cell trains on that many torch threads and that width of torch's kernels
@@ -48,13 +50,14 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from lookout.client.sim_presets import PROFILE_CHOICES, canonical_profile
+from lookout.commands.eval_file import MEAN_ACTIONS, SAMPLED_ACTIONS, action_modes_problem
 from lookout.commands.options import Command, LearnerOptions, option
 from lookout.commands.torch_pin import TorchPinError, apply_pins
 
 log = logging.getLogger(__name__)
 
 GRID_KEYS = {
-    "name", "ppo", "steps", "seeds", "profile", "eval_episodes", "eval_seed", "eval_sampled", "config", "envs", "checkpoint_every",
+    "name", "ppo", "steps", "seeds", "profile", "eval_episodes", "eval_seed", "eval_actions", "config", "envs", "checkpoint_every",
     "torch_threads", "torch_capability",
 }
 CONFIG_KEYS = {"name", "env", "net_arch", "env_overrides", "ppo", "steps"}
@@ -110,7 +113,8 @@ class Grid:
     profile: str = "thesis"
     eval_episodes: int = 10
     eval_seed: int = 1_000_000
-    eval_sampled: bool = False
+    #: The action modes each cell's model is evaluated in (``mean``, ``sampled``).
+    eval_actions: tuple[str, ...] = (MEAN_ACTIONS,)
     envs: int | None = None
     checkpoint_every: int = 250_000
     #: torch's CPU threads in every cell (None: torch's default).
@@ -145,6 +149,11 @@ def load_grid(path: Path) -> Grid:
         raise GridError(f"no grid file {path}") from None
     except tomllib.TOMLDecodeError as err:
         raise GridError(f"{path} is not valid TOML: {err}") from None
+    if "eval_sampled" in table:
+        raise GridError(
+            f"{path}: eval_sampled is replaced by eval_actions: write eval_actions = [\"sampled\"] for sampled actions, "
+            '["mean"] for the mean, or ["mean", "sampled"] for both'
+        )
     unknown = set(table) - GRID_KEYS
     if unknown:
         raise GridError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}; grid keys are {', '.join(sorted(GRID_KEYS))}")
@@ -177,9 +186,10 @@ def load_grid(path: Path) -> Grid:
     names = [c.name for c in cells]
     if len(set(names)) != len(names):
         raise GridError(f"{path}: two configs share a name; give each a distinct name")
-    eval_sampled = table.get("eval_sampled", False)
-    if not isinstance(eval_sampled, bool):
-        raise GridError(f"{path}: eval_sampled must be true or false, got {eval_sampled!r}")
+    eval_actions = table.get("eval_actions", [MEAN_ACTIONS])
+    problem = action_modes_problem(eval_actions)
+    if problem is not None:
+        raise GridError(f"{path}: eval_actions {problem}")
     torch_threads, torch_capability = grid_pin(path, table)
     grid_name = table.get("name", path.stem)
     problem = segment_problem(grid_name)
@@ -187,7 +197,7 @@ def load_grid(path: Path) -> Grid:
         raise GridError(f"{path}: grid name {grid_name!r} {problem} (it names the grid's folder under --out)")
     return Grid(
         name=grid_name, cells=cells, profile=canonical_profile(table.get("profile", "thesis")),
-        eval_episodes=int(table.get("eval_episodes", 10)), eval_seed=int(table.get("eval_seed", DEFAULT_EVAL_SEED)), eval_sampled=eval_sampled,
+        eval_episodes=int(table.get("eval_episodes", 10)), eval_seed=int(table.get("eval_seed", DEFAULT_EVAL_SEED)), eval_actions=tuple(eval_actions),
         envs=table.get("envs"), checkpoint_every=int(table.get("checkpoint_every", 250_000)),
         torch_threads=torch_threads, torch_capability=torch_capability,
     )
@@ -230,11 +240,10 @@ def newest_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
     return path, steps
 
 
-def evaluated(run_dir: Path, grid: Grid) -> bool:
-    """Whether the run has an evaluation of the grid's profile, eval seed and action mode."""
-    from lookout.commands.eval_file import MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
+def evaluated(run_dir: Path, grid: Grid, actions: str) -> bool:
+    """Whether the run has an evaluation of the grid's profile and eval seed in this action mode."""
+    from lookout.commands.eval_file import policy_actions
 
-    actions = SAMPLED_ACTIONS if grid.eval_sampled else MEAN_ACTIONS
     for path in (run_dir / "eval").glob("*.json"):
         try:
             result = json.loads(path.read_text())
@@ -282,15 +291,17 @@ def train_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> N
     ))
 
 
-def evaluate_cell(grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
+def evaluate_cell(grid: Grid, run_dir: Path, args: ExperimentArgs, actions: list[str]) -> None:
+    """Evaluates the cell's model in each of ``actions``, an eval file each."""
     from lookout.commands.evaluate import EvalArgs, evaluate, result_path, write_result
 
-    result = evaluate(EvalArgs(
-        model=run_dir, episodes=grid.eval_episodes, seed=grid.eval_seed, profile=grid.profile, sampled=grid.eval_sampled,
-        namespace=args.namespace, connect=args.connect, zenoh_config=args.zenoh_config, learner_id=args.learner_id,
-        local_workers=args.local_workers,
-    ))
-    write_result(result, result_path(result, None))
+    for mode in actions:
+        result = evaluate(EvalArgs(
+            model=run_dir, episodes=grid.eval_episodes, seed=grid.eval_seed, profile=grid.profile, sampled=mode == SAMPLED_ACTIONS,
+            namespace=args.namespace, connect=args.connect, zenoh_config=args.zenoh_config, learner_id=args.learner_id,
+            local_workers=args.local_workers,
+        ))
+        write_result(result, result_path(result, None))
 
 
 def run_grid(args: ExperimentArgs) -> Path:
@@ -314,9 +325,10 @@ def run_grid(args: ExperimentArgs) -> Path:
         else:
             log.info("%s: training %s (%s preset, %d steps)%s", prefix, cell.env, cell.ppo, cell.steps, " again" if status else "")
             train_cell(cell, grid, run_dir, args)
-        if grid.eval_episodes > 0 and not evaluated(run_dir, grid):
-            log.info("%s: evaluating on %d games", prefix, grid.eval_episodes)
-            evaluate_cell(grid, run_dir, args)
+        missing = [mode for mode in grid.eval_actions if not evaluated(run_dir, grid, mode)] if grid.eval_episodes > 0 else []
+        if missing:
+            log.info("%s: evaluating on %d games (%s actions)", prefix, grid.eval_episodes, " and ".join(missing))
+            evaluate_cell(grid, run_dir, args, missing)
     log.info(">> [experiment] %s: %d cells done in %.0f s -> %s", grid.name, len(cells), time.perf_counter() - started, grid_dir)
     return grid_dir
 
