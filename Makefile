@@ -62,12 +62,12 @@ demo:
 
 demo-run: build venv
 	@mkdir -p $(OUT)
-	@echo ">> [demo] 1/4 train and evaluate $(DEMO_CELL) of the recipe grid (game profile)"
+	@echo ">> [demo] 1/4 train $(DEMO_CELL) of the recipe grid (game profile) and evaluate it by its mean and sampled"
 	$(LOOKOUT) experiment recipe --only $(DEMO_CELL) --out $(OUT)/experiments --namespace demo
 	@echo ">> [demo] 2/4 evaluate the four baselines on the same $(DEMO_GAMES) held-out games"
 	$(LOOKOUT) eval --baseline entropy --baseline static-pattern --baseline random --baseline track-search --episodes $(DEMO_GAMES) --profile game --namespace demo --out $(OUT)/eval
-	@echo ">> [demo] 3/4 report, with the policy against every baseline game by game"
-	$(LOOKOUT) report $(DEMO_RUN) $(OUT)/eval --profile game --sampled --out $(OUT)/report
+	@echo ">> [demo] 3/4 report, with the policy by its mean and sampled against every baseline game by game"
+	$(LOOKOUT) report $(DEMO_RUN) $(OUT)/eval --profile game --actions mean,sampled --out $(OUT)/report
 	@echo ">> [demo] 4/4 export the policy to ONNX and play the same $(DEMO_GAMES) games with it in Rust (lookout-deploy)"
 	$(LOOKOUT) export $(DEMO_RUN) --out $(DEMO_RUN)/policy.onnx
 	$(PY) -c "import json, sys; print(json.load(open(sys.argv[1]))['args']['env_overrides'] or '')" $(DEMO_RUN)/run.json > $(DEMO_RUN)/env_overrides.toml
