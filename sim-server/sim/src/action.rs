@@ -3,7 +3,9 @@
 //! The policy outputs x in [-1, 1]^n, mapped to a = (x + 1) / 2. Position, Velocity and Pattern
 //! give normalised joint targets (pan_n 0.5 = straight ahead, tilt_n 0 = horizontal); Absolute
 //! gives a field point to look at, resolved to joint angles after the motion step, from the
-//! agent's current pose. Targets then pass the joint range rule and the speed limit.
+//! agent's current pose. Targets then pass the joint range rule and the joint motion model:
+//! instant, speed-limited (the thesis) or time-optimal under speed and acceleration limits
+//! (the `game` profile, [`crate::dynamics`]).
 
 use std::f64::consts::TAU;
 
@@ -12,6 +14,7 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use crate::camera::{JointLimits, LookAtMode};
+use crate::dynamics::{advance, HeadConfig, JointDynamics, JointState};
 use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M};
 
 /// How the policy's action maps to neck joint targets (SPEC section 7).
@@ -91,10 +94,13 @@ pub enum OutOfRangeTarget {
 #[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum JointMotion {
-    /// At most `max_speed_rad_s` (the URDF limit).
+    /// At most `max_speed_rad_s` (the URDF limit), with no acceleration limit (the thesis).
     SpeedLimited,
     /// Instantly (reference code).
     Instant,
+    /// The time-optimal profile under `max_speed_rad_s` and `head.max_acceleration_rad_s2`
+    /// (SPEC section 12.5, the `game` profile).
+    TimeOptimal,
 }
 
 /// Neck joint actuation.
@@ -103,7 +109,7 @@ pub enum JointMotion {
 pub struct JointConfig {
     /// Out-of-range targets. Default `clip` (reference: `ignore`).
     pub out_of_range_target: OutOfRangeTarget,
-    /// Joint motion model. Default `speed_limited` (reference: `instant`).
+    /// Joint motion model. Default `speed_limited` (reference: `instant`, game: `time_optimal`).
     pub motion: JointMotion,
     /// Joint velocity limit, rad/s. Default 8.17 (Wolfgang-OP URDF).
     pub max_speed_rad_s: f64,
@@ -194,31 +200,69 @@ fn approach(current_rad: f64, target_rad: f64, max_step_rad: f64) -> f64 {
     current_rad + (target_rad - current_rad).clamp(-max_step_rad, max_step_rad)
 }
 
+/// Per-joint speed caps `[pan, tilt]`, rad/s, that a head behaviour asks for below the joints'
+/// own limit (a servo's profile velocity). Instant joints ignore them.
+pub type SpeedCap = [f64; 2];
+
+/// No cap: the joints' own limits.
+pub const NO_SPEED_CAP: SpeedCap = [f64::INFINITY; 2];
+
+/// How the joints move, from the configuration.
+#[derive(Clone, Copy, Debug)]
+enum Actuation {
+    Instant,
+    SpeedLimited { max_speed_rad_s: f64, max_step_rad: f64 },
+    TimeOptimal { pan: JointDynamics, tilt: JointDynamics },
+}
+
 /// Neck joint state in radians, with the actuation rules of one configuration.
 #[derive(Clone, Copy, Debug)]
 pub struct Neck {
     limits: JointLimits,
     rule: OutOfRangeTarget,
-    max_step_rad: f64,
+    actuation: Actuation,
+    dt_s: f64,
     /// Pan angle, radians, positive = left.
     pub pan_rad: f64,
     /// Tilt angle, radians, positive = down.
     pub tilt_rad: f64,
+    /// Pan and tilt velocity at the end of the last step, rad/s (the mean over the step for
+    /// instant and speed-limited joints).
+    velocity_rad_s: [f64; 2],
+    /// The last target (pan, tilt), radians, inside the range.
+    target_rad: (f64, f64),
 }
 
 impl Neck {
-    /// A neck at pan 0 (straight ahead) and tilt 0 (horizontal), as the reference starts.
-    pub fn new(limits: JointLimits, cfg: &JointConfig, dt_s: f64) -> Self {
-        let max_step_rad = match cfg.motion {
-            JointMotion::SpeedLimited => cfg.max_speed_rad_s * dt_s,
-            JointMotion::Instant => f64::INFINITY,
+    /// A neck at rest at pan 0 (straight ahead) and tilt 0 (horizontal), as the reference
+    /// starts.
+    pub fn new(limits: JointLimits, cfg: &JointConfig, head: &HeadConfig, dt_s: f64) -> Self {
+        let dynamics = |min_rad, max_rad| JointDynamics {
+            max_speed_rad_s: cfg.max_speed_rad_s,
+            max_acceleration_rad_s2: head.max_acceleration_rad_s2,
+            min_rad,
+            max_rad,
+        };
+        let actuation = match cfg.motion {
+            JointMotion::Instant => Actuation::Instant,
+            JointMotion::SpeedLimited => Actuation::SpeedLimited {
+                max_speed_rad_s: cfg.max_speed_rad_s,
+                max_step_rad: cfg.max_speed_rad_s * dt_s,
+            },
+            JointMotion::TimeOptimal => Actuation::TimeOptimal {
+                pan: dynamics(limits.pan_min_rad, limits.pan_max_rad),
+                tilt: dynamics(limits.tilt_min_rad, limits.tilt_max_rad),
+            },
         };
         Neck {
             limits,
             rule: cfg.out_of_range_target,
-            max_step_rad,
+            actuation,
+            dt_s,
             pan_rad: 0.0,
             tilt_rad: 0.0,
+            velocity_rad_s: [0.0; 2],
+            target_rad: (0.0, 0.0),
         }
     }
 
@@ -231,18 +275,65 @@ impl Neck {
         )
     }
 
-    /// Moves towards normalised targets under the range rule and the speed limit.
-    pub fn drive_normalised(&mut self, pan_n: f64, tilt_n: f64) {
+    /// What the Velocity action changes, normalised: the last target. Joints without an
+    /// acceleration limit reach it within the step (the Velocity action moves it at most 0.05
+    /// per step), so for them it is the joints' position, as the thesis has it.
+    pub fn velocity_base_n(&self) -> (f64, f64) {
+        match self.actuation {
+            Actuation::TimeOptimal { .. } => (
+                self.limits.pan_n(self.target_rad.0).clamp(0.0, 1.0),
+                self.limits.tilt_n(self.target_rad.1).clamp(0.0, 1.0),
+            ),
+            _ => self.normalised(),
+        }
+    }
+
+    /// Pan and tilt velocity at the end of the last step, rad/s.
+    pub fn velocity_rad_s(&self) -> [f64; 2] {
+        self.velocity_rad_s
+    }
+
+    /// The camera's angular speed from the joints, rad/s: the norm of the joint velocities.
+    pub fn speed_rad_s(&self) -> f64 {
+        self.velocity_rad_s[0].hypot(self.velocity_rad_s[1])
+    }
+
+    /// Moves towards normalised targets under the range rule and the motion model for one
+    /// step.
+    pub fn drive_normalised(&mut self, pan_n: f64, tilt_n: f64, cap: SpeedCap) {
         let (cur_pan_n, cur_tilt_n) = self.normalised();
         let pan_rad = self.limits.pan_rad(in_range(self.rule, pan_n, cur_pan_n));
         let tilt_rad = self.limits.tilt_rad(in_range(self.rule, tilt_n, cur_tilt_n));
-        self.drive_rad(pan_rad, tilt_rad);
+        self.drive_rad(pan_rad, tilt_rad, cap);
     }
 
-    /// Moves towards joint angles already inside the range, under the speed limit.
-    pub fn drive_rad(&mut self, pan_rad: f64, tilt_rad: f64) {
-        self.pan_rad = approach(self.pan_rad, pan_rad, self.max_step_rad);
-        self.tilt_rad = approach(self.tilt_rad, tilt_rad, self.max_step_rad);
+    /// Moves towards joint angles already inside the range under the motion model for one
+    /// step.
+    pub fn drive_rad(&mut self, pan_rad: f64, tilt_rad: f64, cap: SpeedCap) {
+        let before = (self.pan_rad, self.tilt_rad);
+        self.target_rad = (pan_rad, tilt_rad);
+        match self.actuation {
+            Actuation::Instant => {
+                self.pan_rad = approach(self.pan_rad, pan_rad, f64::INFINITY);
+                self.tilt_rad = approach(self.tilt_rad, tilt_rad, f64::INFINITY);
+            }
+            Actuation::SpeedLimited { max_speed_rad_s, max_step_rad } => {
+                let step = |cap_rad_s: f64| if cap_rad_s < max_speed_rad_s { cap_rad_s * self.dt_s } else { max_step_rad };
+                self.pan_rad = approach(self.pan_rad, pan_rad, step(cap[0]));
+                self.tilt_rad = approach(self.tilt_rad, tilt_rad, step(cap[1]));
+            }
+            Actuation::TimeOptimal { pan, tilt } => {
+                let pan_state = JointState { position_rad: self.pan_rad, velocity_rad_s: self.velocity_rad_s[0] };
+                let tilt_state = JointState { position_rad: self.tilt_rad, velocity_rad_s: self.velocity_rad_s[1] };
+                let pan_state = advance(pan_state, pan_rad, self.dt_s, &pan, cap[0]);
+                let tilt_state = advance(tilt_state, tilt_rad, self.dt_s, &tilt, cap[1]);
+                self.pan_rad = pan_state.position_rad;
+                self.tilt_rad = tilt_state.position_rad;
+                self.velocity_rad_s = [pan_state.velocity_rad_s, tilt_state.velocity_rad_s];
+                return;
+            }
+        }
+        self.velocity_rad_s = [(self.pan_rad - before.0) / self.dt_s, (self.tilt_rad - before.1) / self.dt_s];
     }
 }
 
@@ -252,7 +343,7 @@ mod tests {
     use crate::camera::CameraConfig;
 
     fn neck(cfg: &JointConfig) -> Neck {
-        Neck::new(JointLimits::from_config(&CameraConfig::default()), cfg, 0.1)
+        Neck::new(JointLimits::from_config(&CameraConfig::default()), cfg, &HeadConfig::default(), 0.1)
     }
 
     fn pattern_pan(k: u32) -> f64 {
@@ -336,13 +427,13 @@ mod tests {
     #[test]
     fn joints_obey_the_speed_limit_and_the_range_rule() {
         let mut n = neck(&JointConfig::default());
-        n.drive_normalised(1.0, 1.0);
+        n.drive_normalised(1.0, 1.0, NO_SPEED_CAP);
         assert!(
             (n.pan_rad - 0.817).abs() < 1e-12,
             "one step moves 8.17 rad/s * 0.1 s"
         );
         assert!((n.tilt_rad - 0.817).abs() < 1e-12, "60 deg takes two steps");
-        n.drive_normalised(2.0, -1.0);
+        n.drive_normalised(2.0, -1.0, NO_SPEED_CAP);
         assert!(
             (n.pan_rad - 90f64.to_radians()).abs() < 1e-12,
             "clipped to +90 deg"
@@ -355,16 +446,38 @@ mod tests {
             ..JointConfig::default()
         };
         let mut r = neck(&reference);
-        r.drive_normalised(1.0, 0.5);
+        r.drive_normalised(1.0, 0.5, NO_SPEED_CAP);
         assert!((r.pan_rad - 90f64.to_radians()).abs() < 1e-12, "instant");
-        r.drive_normalised(1.2, 0.25);
+        r.drive_normalised(1.2, 0.25, [0.1, 0.1]);
         assert!(
             (r.pan_rad - 90f64.to_radians()).abs() < 1e-12,
             "out of range ignored on pan"
         );
         assert!(
             (r.tilt_rad - 15f64.to_radians()).abs() < 1e-12,
-            "tilt still moves"
+            "tilt still moves, instantly: a speed cap does not apply"
         );
+    }
+
+    #[test]
+    fn a_speed_cap_slows_speed_limited_joints() {
+        let mut n = neck(&JointConfig::default());
+        n.drive_normalised(1.0, 1.0, [3.0, 20.0]);
+        assert!((n.pan_rad - 0.3).abs() < 1e-12, "capped at 3 rad/s: {}", n.pan_rad);
+        assert!((n.tilt_rad - 0.817).abs() < 1e-12, "a cap above the limit does nothing");
+        assert!((n.velocity_rad_s()[0] - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn time_optimal_joints_accelerate_and_velocity_changes_the_target() {
+        let cfg = JointConfig { motion: JointMotion::TimeOptimal, ..JointConfig::default() };
+        let mut n = neck(&cfg);
+        n.drive_normalised(1.0, 0.5, NO_SPEED_CAP);
+        // From rest at 14 rad/s^2 for 0.1 s: 1.4 rad/s, 0.07 rad.
+        assert!((n.pan_rad - 0.07).abs() < 1e-12 && (n.velocity_rad_s()[0] - 1.4).abs() < 1e-12);
+        assert!(n.speed_rad_s() > 1.4, "tilt moves too");
+        let limits = JointLimits::from_config(&CameraConfig::default());
+        assert_eq!(n.velocity_base_n(), (1.0, 0.5), "the target, not the joints");
+        assert!((n.normalised().0 - limits.pan_n(0.07)).abs() < 1e-12);
     }
 }

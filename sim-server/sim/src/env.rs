@@ -31,9 +31,11 @@
 //! ## Step order (SPEC section 6)
 //! 1. map the action to joint targets (uses the step counter k);
 //! 2. advance every motion source and draw the pose noise;
-//! 3. drive the neck joints;
-//! 4. visibility, detections (the detection model of [`crate::detection`] when enabled) and
-//!    the world-model update;
+//! 3. drive the neck joints (speed-limited, or time-optimal under the acceleration limit of
+//!    [`crate::dynamics`] in the `game` profile);
+//! 4. visibility, detections (the detection model of [`crate::detection`] when enabled, with
+//!    the joint velocity at the frame for the blur and the pose-timing error) and the
+//!    world-model update;
 //! 5. build the observation and the histories, k += 1;
 //! 6. the reward from the state after the step (so its demonstration term uses the advanced
 //!    k, as the reference code does).
@@ -42,7 +44,7 @@ use std::sync::Arc;
 
 use nalgebra::Vector2;
 
-use crate::action::{joint_target, unit_action, JointTarget, Neck};
+use crate::action::{joint_target, unit_action, JointTarget, Neck, SpeedCap, NO_SPEED_CAP};
 use crate::camera::{BasePose, Camera, CameraPose};
 use crate::config::{ActionKind, EnvConfig, EpisodeEnd, FirstObservation};
 use crate::coverage::{CoverageCounts, EpisodeCoverage};
@@ -149,7 +151,7 @@ impl SoccerEnv {
         let detector = cfg
             .detection
             .enabled
-            .then(|| Detector::new(&cfg.detection, camera.intrinsics().fx));
+            .then(|| Detector::new(&cfg.detection));
         let layout = ObservationLayout::new(&cfg.observation);
         let needs_maps = cfg.observation.maps.enabled || cfg.reward.uses_coverage();
         let maps = needs_maps.then(|| FeatureMaps::new(&cfg.observation.maps));
@@ -185,7 +187,7 @@ impl SoccerEnv {
             let j = (rand::Rng::random::<u64>(&mut rng) % (i as u64 + 1)) as usize;
             slot_robot.swap(i, j);
         }
-        let neck = Neck::new(camera.limits(), &cfg.joints, cfg.dt_s);
+        let neck = Neck::new(camera.limits(), &cfg.joints, &cfg.head, cfg.dt_s);
         let mut episode = Episode {
             rng,
             motion,
@@ -284,6 +286,12 @@ impl SoccerEnv {
 
     /// One step with the policy output `action` (`action_dim()` values in [-1, 1]).
     pub fn step(&mut self, action: &[f32], out: ObservationOut) -> StepOutcome {
+        self.step_capped(action, NO_SPEED_CAP, out)
+    }
+
+    /// One step whose joints move at most at `cap` (a head behaviour's own speeds, below the
+    /// joints' limit; instant joints ignore it).
+    pub fn step_capped(&mut self, action: &[f32], cap: SpeedCap, out: ObservationOut) -> StepOutcome {
         debug_assert_eq!(action.len(), self.action_dim());
         let SoccerEnv {
             cfg,
@@ -298,12 +306,11 @@ impl SoccerEnv {
             ..
         } = self;
         let cfg = &**cfg;
-        let target = joint_target(&cfg.action, action, ep.k, cfg.dt_s, ep.neck.normalised());
+        let target = joint_target(&cfg.action, action, ep.k, cfg.dt_s, ep.neck.velocity_base_n());
         let (ball, robots) = ep.motion.step(&cfg.motion, cfg.dt_s, &mut ep.rng);
         ep.apply_noise(cfg, *orientation_sigma_rad, ball, &robots);
-        let neck_before_rad = (ep.neck.pan_rad, ep.neck.tilt_rad);
         match target {
-            JointTarget::Normalised { pan_n, tilt_n } => ep.neck.drive_normalised(pan_n, tilt_n),
+            JointTarget::Normalised { pan_n, tilt_n } => ep.neck.drive_normalised(pan_n, tilt_n, cap),
             JointTarget::LookAt(point_m) => {
                 let (pan, tilt) = camera.look_at(
                     &ep.robots[0],
@@ -312,12 +319,10 @@ impl SoccerEnv {
                     ep.neck.tilt_rad,
                     cfg.action.look_at,
                 );
-                ep.neck.drive_rad(pan, tilt);
+                ep.neck.drive_rad(pan, tilt, cap);
             }
         }
-        let neck_speed_rad_s =
-            Vector2::new(ep.neck.pan_rad - neck_before_rad.0, ep.neck.tilt_rad - neck_before_rad.1).norm() / cfg.dt_s;
-        ep.observe(camera, detector.as_ref(), neck_speed_rad_s, *decay_per_step);
+        ep.observe(camera, detector.as_ref(), cfg.head.pose_timing_sigma_s, *decay_per_step);
         let view_mean_std = update_view_history(maps.as_mut(), &ep.camera_pose, cfg.reward.uses_coverage());
         if let Some(coverage) = coverage {
             coverage.current.add_view(&ep.camera_pose.fov_polygon());
@@ -450,17 +455,22 @@ impl Episode {
         }
     }
 
-    /// Visibility, detections and the world-model update (SPEC sections 4-5, 12.1). Without
-    /// a detector everything in view is detected at its noisy pose and nothing is drawn; with
-    /// one, the draws follow the order of `crate::detection`.
-    fn observe(&mut self, camera: &Camera, detector: Option<&Detector>, neck_speed_rad_s: f64, decay_per_step: f64) {
+    /// Visibility, detections and the world-model update (SPEC sections 4-5, 12.1, 12.5).
+    /// Without a detector everything in view is detected at its noisy pose and nothing is
+    /// drawn; with one, the draws follow the order of `crate::detection`.
+    fn observe(&mut self, camera: &Camera, detector: Option<&Detector>, pose_timing_sigma_s: f64, decay_per_step: f64) {
         self.camera_pose = camera.pose(&self.robots[0], self.neck.pan_rad, self.neck.tilt_rad);
+        let timing_pose = match detector {
+            Some(_) if pose_timing_sigma_s > 0.0 => Some(self.timing_pose(camera, pose_timing_sigma_s)),
+            _ => None,
+        };
+        let neck_speed_rad_s = self.neck.speed_rad_s();
         let pose = &self.camera_pose;
         let rng = &mut self.rng;
         let mut detect = |visible: bool, class: ObjectClass, p_m: Vector2<f64>| match (visible, detector) {
             (false, _) => None,
             (true, None) => Some(p_m),
-            (true, Some(d)) => d.detect(pose, class, p_m, neck_speed_rad_s, rng),
+            (true, Some(d)) => d.detect(pose, timing_pose.as_ref(), class, p_m, neck_speed_rad_s, rng),
         };
         self.ball_visible = pose.is_visible(self.ball_m);
         let ball_seen = detect(self.ball_visible, ObjectClass::Ball, self.ball_m);
@@ -477,6 +487,18 @@ impl Episode {
         for (estimate, seen) in self.world_model.robots.iter_mut().zip(robots_seen) {
             estimate.update(decay_per_step, seen);
         }
+    }
+
+    /// The camera pose the joint states give at this frame's timestamp (SPEC 12.5): the joints
+    /// turned by their velocity times a delay drawn from `N(0, sigma^2)`.
+    fn timing_pose(&mut self, camera: &Camera, sigma_s: f64) -> CameraPose {
+        let delay_s = normal(&mut self.rng) * sigma_s;
+        let [pan_rad_s, tilt_rad_s] = self.neck.velocity_rad_s();
+        camera.pose(
+            &self.robots[0],
+            self.neck.pan_rad + pan_rad_s * delay_s,
+            self.neck.tilt_rad + tilt_rad_s * delay_s,
+        )
     }
 
     /// Whether the world model's ball and robot estimates are localised this step (SPEC
@@ -547,6 +569,10 @@ impl<'a> EnvView<'a> {
     /// Neck joints, radians (pan, tilt).
     pub fn neck_rad(&self) -> (f64, f64) {
         (self.env.episode.neck.pan_rad, self.env.episode.neck.tilt_rad)
+    }
+    /// Neck joint velocities at the end of the step, rad/s (pan, tilt).
+    pub fn neck_velocity_rad_s(&self) -> [f64; 2] {
+        self.env.episode.neck.velocity_rad_s()
     }
     /// The view history grid, when kept.
     pub fn maps(&self) -> Option<&'a FeatureMaps> {

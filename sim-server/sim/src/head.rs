@@ -17,11 +17,15 @@
 //! Fed the env's own state each step, the bridge writes bit for bit the env's observations
 //! (tested below for every observation variant, maps and the reference profile included).
 //!
-//! The goal is the joint *target* of the step, after the range rule but before the speed
-//! limit: on a robot the servos limit the speed (the sim's
-//! [`JointMotion::SpeedLimited`](crate::config::JointMotion) models them).
+//! The goal is the joint *target* of the step, after the range rule but before the speed and
+//! acceleration limits: on a robot the servos limit them (the sim's
+//! [`JointMotion::SpeedLimited`](crate::config::JointMotion) and `TimeOptimal` model them).
+//! With time-optimal joints the Velocity action changes the last goal, as in the env, not the
+//! measured joints, which lag behind it.
 
-use crate::action::{joint_target, unit_action, JointTarget, Neck};
+use std::cell::Cell;
+
+use crate::action::{joint_target, unit_action, JointTarget, Neck, NO_SPEED_CAP};
 use crate::camera::{BasePose, Camera, JointLimits};
 use crate::config::{ActionConfig, EnvConfig, FirstObservation, JointConfig, JointMotion, ObservationConfig};
 use crate::env::ObservationOut;
@@ -63,6 +67,12 @@ pub struct HeadBridge {
     previous_action: [f64; 2],
     /// An action was recorded since the last observation.
     acted: bool,
+    /// With time-optimal joints: the last recorded goal, normalised, which the Velocity
+    /// action changes (`None`: the measured joints are the base, as they reach their goal).
+    velocity_base_n: Option<(f64, f64)>,
+    /// The goal [`neck_goal_rad`](Self::neck_goal_rad) gave last, normalised, which
+    /// [`record_action`](Self::record_action) makes the base.
+    pending_goal_n: Cell<Option<(f64, f64)>>,
 }
 
 impl HeadBridge {
@@ -79,7 +89,7 @@ impl HeadBridge {
             first_observation: cfg.first_observation,
             dt_s: cfg.dt_s,
             layout: ObservationLayout::new(&cfg.observation),
-            goal_neck: Neck::new(camera.limits(), &instant, cfg.dt_s),
+            goal_neck: Neck::new(camera.limits(), &instant, &cfg.head, cfg.dt_s),
             camera,
             maps: cfg
                 .observation
@@ -90,6 +100,8 @@ impl HeadBridge {
             previous_neck_n: (0.0, 0.0),
             previous_action: [0.0; 2],
             acted: false,
+            velocity_base_n: (cfg.joints.motion == JointMotion::TimeOptimal).then_some((0.0, 0.0)),
+            pending_goal_n: Cell::new(None),
         };
         bridge.reset();
         bridge
@@ -101,6 +113,10 @@ impl HeadBridge {
         self.previous_neck_n = (0.5, 0.5);
         self.previous_action = [0.5, 0.5];
         self.acted = false;
+        if let Some(base) = &mut self.velocity_base_n {
+            *base = self.goal_neck.normalised();
+        }
+        self.pending_goal_n.set(None);
         if let Some(maps) = &mut self.maps {
             maps.clear();
         }
@@ -181,13 +197,13 @@ impl HeadBridge {
     /// [`action_dim`](Self::action_dim) values) implies from `snapshot`, inside the joint
     /// range: the target of the env's step before the speed limit.
     pub fn neck_goal_rad(&self, snapshot: &RobotSnapshot, action: &[f32]) -> (f64, f64) {
-        let k = self.k;
-        match joint_target(&self.action, action, k, self.dt_s, self.neck_n(snapshot)) {
+        let base_n = self.velocity_base_n.unwrap_or_else(|| self.neck_n(snapshot));
+        let goal = match joint_target(&self.action, action, self.k, self.dt_s, base_n) {
             JointTarget::Normalised { pan_n, tilt_n } => {
                 let mut neck = self.goal_neck;
                 neck.pan_rad = snapshot.neck_pan_rad;
                 neck.tilt_rad = snapshot.neck_tilt_rad;
-                neck.drive_normalised(pan_n, tilt_n);
+                neck.drive_normalised(pan_n, tilt_n, NO_SPEED_CAP);
                 (neck.pan_rad, neck.tilt_rad)
             }
             JointTarget::LookAt(point_m) => self.camera.look_at(
@@ -197,12 +213,18 @@ impl HeadBridge {
                 snapshot.neck_tilt_rad,
                 self.action.look_at,
             ),
-        }
+        };
+        let limits = self.camera.limits();
+        self.pending_goal_n.set(Some((limits.pan_n(goal.0), limits.tilt_n(goal.1))));
+        goal
     }
 
     /// Records the action the robot executes this tick (the env's step): the next
     /// observation carries it as action history, and the step counter advances.
     pub fn record_action(&mut self, action: &[f32]) {
+        if let (Some(base), Some(goal)) = (&mut self.velocity_base_n, self.pending_goal_n.take()) {
+            *base = goal;
+        }
         self.previous_action = [unit_action(action[0]), unit_action(action[1])];
         self.k += 1;
         self.acted = true;
@@ -299,6 +321,29 @@ mod tests {
                 follows_the_env(cfg);
             }
         }
+    }
+
+    #[test]
+    fn with_time_optimal_joints_the_velocity_action_moves_the_last_goal() {
+        let cfg = EnvConfig::preset("velocity_history", Profile::Game).unwrap();
+        let mut bridge = HeadBridge::new(&cfg);
+        // The joints stay at rest (the head lags): each +1 action still moves the goal by
+        // 0.05 of the pan range, from the last goal.
+        let snapshot = RobotSnapshot {
+            agent: BasePose::default(),
+            neck_pan_rad: 0.0,
+            neck_tilt_rad: 0.0,
+            world_model: WorldModel::default(),
+        };
+        let limits = bridge.limits();
+        for step in 1..=3 {
+            let (pan, _) = bridge.neck_goal_rad(&snapshot, &[1.0, 0.0]);
+            assert!((limits.pan_n(pan) - (0.5 + 0.05 * f64::from(step))).abs() < 1e-12, "step {step}: {pan}");
+            bridge.record_action(&[1.0, 0.0]);
+        }
+        bridge.reset();
+        let (pan, _) = bridge.neck_goal_rad(&snapshot, &[1.0, 0.0]);
+        assert!((limits.pan_n(pan) - 0.55).abs() < 1e-12, "a reset starts from straight ahead");
     }
 
     #[test]

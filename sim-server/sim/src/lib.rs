@@ -24,7 +24,7 @@
 //! # Inside (private modules)
 //! `field`, `rng` (frame convention, deterministic streams per (seed, env, episode)),
 //! `motion` (generators, game scenes, game-log player), `camera` (kinematic chain, projection,
-//! visibility, footprint, look-at), `detection` (the `game` profile's detection model), `world_model`, `action`, `observation`, `maps`, `reward`, `metrics`,
+//! visibility, footprint, look-at), `detection` (the `game` profile's detection model), `dynamics` (its time-optimal neck and pose timing), `world_model`, `action`, `observation`, `maps`, `reward`, `metrics`,
 //! `coverage` (the pieces of one step), `env`, `vec_env`, `head`, `baselines`, `served`, and
 //! the tools `bench`, `baseline_report`, `evaluate`.
 //!
@@ -50,6 +50,7 @@ mod camera;
 pub mod config;
 mod coverage;
 mod detection;
+mod dynamics;
 mod env;
 mod error;
 mod evaluate;

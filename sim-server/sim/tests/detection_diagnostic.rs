@@ -1,5 +1,5 @@
 //! Why a baseline scores what it scores under the detection model (issue 13): the head's
-//! angular speed per step, detection rates against blur and range, how long robots go
+//! angular speed at each frame, detection rates against blur and range, how long robots go
 //! undetected, where the robots are, and the confidence while the ball is tracked. It plays
 //! exactly the games (and policy streams) of `lookout-worker baselines --seed 1000000` and
 //! prints; it asserts nothing, so it is ignored by default:
@@ -18,10 +18,6 @@ use lookout_sim::{episode_rng, BaselineKind, EnvConfig, ObservationOut, Profile,
 const POLICY_STREAM_SALT: u64 = 0x706F_6C69_6379;
 /// The evaluation games' seed (`lookout eval`'s default).
 const SEED: u64 = 1_000_000;
-/// Ball diameter and robot width, m; exposure, s (SPEC 12.1).
-const BALL_M: f64 = 0.14;
-const ROBOT_M: f64 = 0.30;
-const EXPOSURE_S: f64 = 0.010;
 
 /// Counts in bins with upper edges `edges` (the last bin is open).
 struct Hist {
@@ -103,6 +99,7 @@ fn diagnose(kind: BaselineKind, profile: Profile, games: u64) {
     let (mut tracked_steps, mut tracked_robot_conf) = (0u64, 0.0);
     let mut conf_by_robot = [0.0; 4];
     let (mut ball_refreshes, mut phantom_refreshes) = (0u64, 0u64);
+    let detection = cfg.detection.clone();
     for game in 0..games {
         let mut env = SoccerEnv::new(Arc::clone(&cfg), Arc::from(vec![]), SEED, game).unwrap();
         let mut policy = kind.policy(episode_rng(SEED ^ POLICY_STREAM_SALT, game, 0));
@@ -112,15 +109,14 @@ fn diagnose(kind: BaselineKind, profile: Profile, games: u64) {
         let mut last_detection = [None::<u32>; 3];
         loop {
             policy.act(&env.view(), &mut action);
-            let before = env.view().neck_rad();
-            let outcome = env.step(&action, ObservationOut { vec: &mut obs, maps: None });
+            let outcome = env.step_capped(&action, policy.speed_cap_rad_s(), ObservationOut { vec: &mut obs, maps: None });
             let v = env.view();
-            let after = v.neck_rad();
-            let w = (after.0 - before.0).hypot(after.1 - before.1) / cfg.dt_s;
+            let [pan_rad_s, tilt_rad_s] = v.neck_velocity_rad_s();
+            let w = pan_rad_s.hypot(tilt_rad_s);
             speeds.push(w);
             speed_hist.add(w);
             let pose = v.camera_pose();
-            let blur_px = w * EXPOSURE_S * pose.intrinsics().fx;
+            let blur_px = w * detection.exposure_s * detection.focal_length_px;
             let centre = pose.optical_centre_m();
             let range = |x: f64, y: f64| (x - centre.x).hypot(y - centre.y).hypot(centre.z);
             let wm = v.world_model();
@@ -142,7 +138,7 @@ fn diagnose(kind: BaselineKind, profile: Profile, games: u64) {
                 robot_distance.add((p.x_m - agent.x_m).hypot(p.y_m - agent.y_m));
                 if v.robot_visible()[slot] {
                     let r = range(p.x_m, p.y_m);
-                    let size_px = pose.intrinsics().fx * ROBOT_M / r;
+                    let size_px = detection.focal_length_px * detection.robot_size_m / r;
                     robot_by_speed.add(w, hit);
                     robot_by_ratio.add(blur_px / size_px, hit);
                     robot_by_range.add(r, hit);
@@ -163,7 +159,7 @@ fn diagnose(kind: BaselineKind, profile: Profile, games: u64) {
             }
             ball_distance.add((b.x - agent.x_m).hypot(b.y - agent.y_m));
             if v.ball_visible() {
-                let size_px = pose.intrinsics().fx * BALL_M / range(b.x, b.y);
+                let size_px = detection.focal_length_px * detection.ball_size_m / range(b.x, b.y);
                 ball_by_ratio.add(blur_px / size_px, wm.ball.confidence == 1.0);
             }
             if outcome.done() {

@@ -24,6 +24,7 @@ pub use random::RandomBaseline;
 pub use static_pattern::StaticPatternBaseline;
 pub use track_search::TrackSearchBaseline;
 
+use crate::action::{SpeedCap, NO_SPEED_CAP};
 use crate::config::{ActionKind, EnvConfig};
 use crate::env::{EnvView, ObservationOut, SoccerEnv};
 use crate::error::SimError;
@@ -38,6 +39,11 @@ pub trait HeadPolicy: Send {
     fn reset(&mut self);
     /// The action for the env's current state, written to `action` (2 values in [-1, 1]).
     fn act(&mut self, env: &EnvView, action: &mut [f32]);
+    /// The joint speeds (pan, tilt) the last action asks for, rad/s, as a head behaviour
+    /// sends them to the servos with its goals; default: the joints' own limit.
+    fn speed_cap_rad_s(&self) -> SpeedCap {
+        NO_SPEED_CAP
+    }
 }
 
 /// Writes normalised joint targets (pan_n, tilt_n) in [0, 1] as the Position action's policy
@@ -138,7 +144,7 @@ fn run_episode_while(
             vec: &mut obs,
             maps: (!maps.is_empty()).then_some(&mut maps[..]),
         };
-        let outcome = env.step(&action, out);
+        let outcome = env.step_capped(&action, policy.speed_cap_rad_s(), out);
         if !go_on(env) {
             return None;
         }

@@ -21,7 +21,7 @@ pub const KEYFRAMES: [(f64, f64); 8] = [
 /// Speed along the larger axis, normalised units per step.
 const MAX_STEP_N: f64 = 0.03;
 /// A keyframe counts as reached within this distance on both axes.
-const REACHED_N: f64 = 0.1;
+pub(super) const REACHED_N: f64 = 0.1;
 
 /// Moves along straight lines between keyframes at 0.03 per step (larger axis; the other
 /// proportionally) and advances when within 0.1 of the next keyframe on both axes.
@@ -33,20 +33,19 @@ pub struct StaticPatternBaseline {
     step: u32,
 }
 
+/// The index of the keyframe nearest the head position `neck_n` (normalised pan, tilt; the
+/// first of equally near ones).
+pub(super) fn nearest_keyframe(neck_n: (f64, f64)) -> usize {
+    let distance = |k: &(f64, f64)| (k.0 - neck_n.0).hypot(k.1 - neck_n.1);
+    (0..KEYFRAMES.len())
+        .min_by(|&a, &b| distance(&KEYFRAMES[a]).total_cmp(&distance(&KEYFRAMES[b])))
+        .unwrap_or(0)
+}
+
 impl StaticPatternBaseline {
     /// At the first keyframe.
     pub fn new() -> Self {
         Self::default()
-    }
-
-    /// At the keyframe nearest the head position `neck_n` (normalised pan, tilt; the first
-    /// of equally near ones), heading to the one after it.
-    pub fn starting_nearest(neck_n: (f64, f64)) -> Self {
-        let distance = |k: &(f64, f64)| (k.0 - neck_n.0).hypot(k.1 - neck_n.1);
-        let index = (0..KEYFRAMES.len())
-            .min_by(|&a, &b| distance(&KEYFRAMES[a]).total_cmp(&distance(&KEYFRAMES[b])))
-            .unwrap_or(0);
-        Self { index, step: 0 }
     }
 
     /// The keyframe the current segment heads to.
@@ -108,10 +107,9 @@ mod tests {
     }
 
     #[test]
-    fn can_start_at_the_keyframe_nearest_the_head() {
-        let mut p = StaticPatternBaseline::starting_nearest((0.9, 0.45));
-        assert_eq!(p.next_keyframe_index(), 3, "starts at (1, 0.5), heads to (0, 0.5)");
-        assert_eq!(p.next_target(), (1.0, 0.5));
+    fn finds_the_keyframe_nearest_the_head() {
+        assert_eq!(nearest_keyframe((0.9, 0.45)), 2, "(1, 0.5)");
+        assert_eq!(nearest_keyframe((0.1, 0.1)), 4, "the first of the two (0, 0)");
     }
 
     #[test]

@@ -208,6 +208,15 @@ impl CameraPose {
         (self.centre_m + ray * t).xy()
     }
 
+    /// Where the direction `q_optical` (optical frame, e.g. another pose's
+    /// [`to_optical`](Self::to_optical) of a point) meets the ground from this pose's centre;
+    /// `None` at or above the horizon.
+    pub fn cast_optical(&self, q_optical: Vector3<f64>) -> Option<Vector2<f64>> {
+        let ray = self.optical_from_field.tr_mul(&q_optical);
+        let t = -self.centre_m.z / ray.z;
+        (t > 0.0 && t.is_finite()).then(|| (self.centre_m + ray * t).xy())
+    }
+
     /// The optical centre in the field frame, metres.
     pub fn optical_centre_m(&self) -> Vector3<f64> {
         self.centre_m

@@ -1,10 +1,10 @@
 //! Every parameter of one simulated environment, with its unit and default.
 //!
 //! [`EnvConfig`] gathers the sub-configurations (action, observation, reward, camera, joints,
-//! world model, detection, noise, motion, metrics); each is defined in the module it configures and
+//! head dynamics, world model, detection, noise, motion, metrics); each is defined in the module it configures and
 //! re-exported here, so `config::RewardConfig` and `reward::RewardConfig` are one type. Defaults follow the thesis; [`Profile::Reference`] switches the
 //! parameters where the author's reference code differs (SPEC section 11), [`Profile::Game`]
-//! adds the detection model and game scenes (SPEC section 12). Named presets for the
+//! adds the detection model, game scenes and head dynamics (SPEC section 12). Named presets for the
 //! thesis configurations ([`EnvConfig::preset`], [`preset_names`]) and overrides from TOML/YAML
 //! files ([`ConfigFile`]) live in the private submodules `presets` and `overrides`.
 
@@ -20,6 +20,7 @@ use crate::validate::{finite, non_negative, positive, require, Invalid};
 pub use crate::action::{ActionConfig, ActionKind, JointConfig, JointMotion, OutOfRangeTarget, VelocityTiltInput};
 pub use crate::camera::LookAtMode;
 pub use crate::detection::DetectionConfig;
+pub use crate::dynamics::HeadConfig;
 pub use crate::maps::MapConfig;
 pub use crate::metrics::MetricsConfig;
 pub use crate::motion::{GameSceneConfig, MotionSource};
@@ -136,6 +137,8 @@ pub struct EnvConfig {
     pub camera: CameraConfig,
     /// Neck joint actuation.
     pub joints: JointConfig,
+    /// Head dynamics: the acceleration limit of time-optimal joints, the pose-timing error.
+    pub head: HeadConfig,
     /// World model.
     pub world_model: WorldModelConfig,
     /// The detection model (off by default; on in the `game` profile).
@@ -160,6 +163,7 @@ impl Default for EnvConfig {
             reward: RewardConfig::default(),
             camera: CameraConfig::default(),
             joints: JointConfig::default(),
+            head: HeadConfig::default(),
             world_model: WorldModelConfig::default(),
             detection: DetectionConfig::default(),
             noise: NoiseConfig::default(),
@@ -237,6 +241,9 @@ impl EnvConfig {
         self.detection
             .validate()
             .map_err(|(key, problem)| (format!("detection.{key}"), problem))?;
+        self.head
+            .validate()
+            .map_err(|(key, problem)| (format!("head.{key}"), problem))?;
         self.motion
             .validate()
             .map_err(|(key, problem)| (format!("motion.{key}"), problem))

@@ -5,7 +5,7 @@
 //! (CNN study) variant: `pattern_base`, `position_demo_maps`, ... The `thesis` profile (also
 //! accepted as `default`, its name before the `game` profile existed) follows the thesis; the
 //! `reference` profile reproduces the author's code (SPEC section 11); the `game` profile is
-//! the thesis profile plus the detection model and game scenes (SPEC section 12).
+//! the thesis profile plus the detection model, game scenes and head dynamics (SPEC section 12).
 
 use serde::{Deserialize, Serialize};
 
@@ -15,6 +15,7 @@ use super::{
 };
 use crate::camera::{CameraChain, LookAtMode};
 use crate::detection::DetectionConfig;
+use crate::dynamics::HeadConfig;
 use crate::motion::MotionSource;
 
 /// Which set of behaviours the simulation follows: the thesis, the reference code where it
@@ -28,7 +29,8 @@ pub enum Profile {
     #[default]
     #[serde(alias = "default")]
     Thesis,
-    /// The thesis profile plus the detection model (SPEC 12.1) and game scenes (SPEC 12.2).
+    /// The thesis profile plus the detection model (SPEC 12.1), game scenes (SPEC 12.2) and
+    /// head dynamics (SPEC 12.5).
     Game,
     /// The author's reference implementation (point camera, instant joints, ...).
     Reference,
@@ -135,10 +137,13 @@ impl EnvConfig {
     }
 }
 
-/// SPEC section 12: the thesis profile plus the detection model and game scenes.
+/// SPEC section 12: the thesis profile plus the detection model, game scenes and the head
+/// dynamics (time-optimal joints, pose timing).
 fn apply_game_profile(cfg: &mut EnvConfig) {
     cfg.detection = DetectionConfig::game();
     cfg.motion.source = MotionSource::Game;
+    cfg.joints.motion = JointMotion::TimeOptimal;
+    cfg.head = HeadConfig::game();
 }
 
 /// The reference code's behaviour, SPEC section 11, one line per table row.
@@ -237,13 +242,17 @@ mod tests {
     }
 
     #[test]
-    fn game_profile_is_the_thesis_profile_plus_detection_and_game_scenes() {
+    fn game_profile_is_the_thesis_profile_plus_detection_game_scenes_and_head_dynamics() {
         let thesis = EnvConfig::preset("position_base", Profile::Thesis).unwrap();
         let mut game = EnvConfig::preset("position_base", Profile::Game).unwrap();
         assert!(game.detection.enabled);
         assert_eq!(game.motion.source, MotionSource::Game);
+        assert_eq!(game.joints.motion, JointMotion::TimeOptimal);
+        assert_eq!((game.head.max_acceleration_rad_s2, game.head.pose_timing_sigma_s), (14.0, 0.002));
         game.detection = thesis.detection.clone();
         game.motion.source = thesis.motion.source;
+        game.joints.motion = thesis.joints.motion;
+        game.head = thesis.head.clone();
         assert_eq!(game, thesis, "nothing else differs");
     }
 }

@@ -67,14 +67,19 @@ fn the_world_model_and_the_reward_take_objects_from_detections_only() {
 }
 
 #[test]
-fn blur_follows_the_joint_motion_of_the_step_and_each_robot_keeps_its_own_estimate() {
-    // The random head often asks for more than the speed limit allows: the blur must come
-    // from the joints' actual motion this step, not from the commanded jump, nor be absent.
-    // Detections are compared with the probabilities each hypothesis implies (4 sigma).
-    let cfg = game_config(4000, |c| c.detection.false_positive_probability = 0.0);
-    let detector = Detector::new(&cfg.detection, Camera::new(&cfg.camera).intrinsics().fx);
+fn blur_follows_the_joint_velocity_at_the_frame_and_each_robot_keeps_its_own_estimate() {
+    // The random head often asks for more than the joints can do: the blur must come from the
+    // joints' velocity at the frame (the end of the step), not from the commanded jump, nor be
+    // absent. Detections are compared with the probabilities each
+    // hypothesis implies (4 sigma).
+    // A longer exposure than the Wolfgang's, so that the random head's jitter blurs often.
+    let cfg = game_config(4000, |c| {
+        c.detection.false_positive_probability = 0.0;
+        c.detection.exposure_s = 0.010;
+    });
+    let detector = Detector::new(&cfg.detection);
     let limits = Camera::new(&cfg.camera).limits();
-    // (detections, then per hypothesis [actual, commanded, still]: sum p, sum p (1 - p)).
+    // (detections, then per hypothesis [at the frame, commanded, still]: sum p, sum p (1 - p)).
     let mut detected = 0.0;
     let mut expected = [(0.0, 0.0); 3];
     let mut add = |class: ObjectClass, range_m: f64, speeds: [f64; 3], hit: bool| {
@@ -88,12 +93,12 @@ fn blur_follows_the_joint_motion_of_the_step_and_each_robot_keeps_its_own_estima
         let mut env = SoccerEnv::new(Arc::clone(&cfg), Arc::from(vec![]), 11, game).unwrap();
         play_random(&mut env, 11 + game, |action, before, _, env| {
             let ep = &env.episode;
-            let (pan, tilt) = (ep.neck.pan_rad, ep.neck.tilt_rad);
-            let actual = (pan - before.0).hypot(tilt - before.1) / cfg.dt_s;
+            let [pan_rad_s, tilt_rad_s] = ep.neck.velocity_rad_s();
+            let at_frame = pan_rad_s.hypot(tilt_rad_s);
             let (pan_target, tilt_target) = (limits.pan_rad(unit_action(action[0])), limits.tilt_rad(unit_action(action[1])));
             let commanded = (pan_target - before.0).hypot(tilt_target - before.1) / cfg.dt_s;
-            assert!(actual <= commanded + 1e-9 && actual <= 8.17 * 2f64.sqrt() + 1e-9);
-            let speeds = [actual, commanded, 0.0];
+            assert!(pan_rad_s.abs() <= 8.17 + 1e-9 && tilt_rad_s.abs() <= 8.17 + 1e-9);
+            let speeds = [at_frame, commanded, 0.0];
             let pose = &ep.camera_pose;
             if ep.ball_visible {
                 add(ObjectClass::Ball, range_m(pose, ep.ball_m), speeds, ep.ball_detected);
@@ -115,10 +120,28 @@ fn blur_follows_the_joint_motion_of_the_step_and_each_robot_keeps_its_own_estima
         });
     }
     let z = |(sum_p, var): (f64, f64)| (detected - sum_p) / var.sqrt();
-    let [actual, commanded, still] = expected.map(z);
-    assert!(actual.abs() < 4.0, "actual joint motion: z = {actual:.1} ({detected} detections, {:.0} expected)", expected[0].0);
+    let [at_frame, commanded, still] = expected.map(z);
+    assert!(at_frame.abs() < 4.0, "joint velocity at the frame: z = {at_frame:.1} ({detected} detections, {:.0} expected)", expected[0].0);
     assert!(commanded > 10.0, "the commanded jump would blur more: z = {commanded:.1}");
     assert!(still < -10.0, "a still camera would detect more: z = {still:.1}");
+}
+
+#[test]
+fn the_joint_velocity_is_env_state_that_a_reset_clears() {
+    let cfg = game_config(50, |_| {});
+    let mut env = SoccerEnv::new(cfg, Arc::from(vec![]), 2, 0).unwrap();
+    let mut obs = vec![0.0; env.layout().dim()];
+    env.reset(ObservationOut { vec: &mut obs, maps: None }).unwrap();
+    assert_eq!(env.view().neck_velocity_rad_s(), [0.0, 0.0]);
+    env.step(&[1.0, 1.0], ObservationOut { vec: &mut obs, maps: None });
+    // From rest, 0.1 s at 14 rad/s^2 on both joints.
+    let [pan, tilt] = env.view().neck_velocity_rad_s();
+    assert!((pan - 1.4).abs() < 1e-12 && (tilt - 1.4).abs() < 1e-12, "{pan} {tilt}");
+    env.step(&[1.0, 1.0], ObservationOut { vec: &mut obs, maps: None });
+    assert!((env.view().neck_velocity_rad_s()[0] - 2.8).abs() < 1e-12);
+    env.reset(ObservationOut { vec: &mut obs, maps: None }).unwrap();
+    assert_eq!(env.view().neck_velocity_rad_s(), [0.0, 0.0]);
+    assert_eq!(env.view().neck_rad(), (0.0, 0.0));
 }
 
 #[test]

@@ -1,7 +1,9 @@
-//! The thesis profile is pinned bit for bit: observations, maps, rewards and the episode
-//! metrics of a few presets under fixed actions hash to the values measured when the camera
-//! chain was corrected (commit cc60fb9), before the detection model and game scenes existed.
-//! With those switched off (the thesis profile), nothing the learner sees may change.
+//! The thesis and reference profiles are pinned bit for bit: observations, maps, rewards and
+//! the episode metrics of a few presets under fixed actions hash to the values measured before
+//! the `game` profile's additions (the thesis profile when the camera chain was corrected, commit
+//! cc60fb9, before the detection model and game scenes; the reference profile at commit
+//! eb982e7, before the head dynamics of SPEC 12.5). Those additions are switched off in both
+//! profiles, so nothing the learner sees there may change.
 
 use std::sync::Arc;
 
@@ -21,10 +23,9 @@ impl Fnv {
     }
 }
 
-/// The hash of 1500 steps of 2 envs of `preset` (thesis profile, seed 7) under a fixed
-/// sequence of actions.
-fn trajectory_hash(preset: &str) -> u64 {
-    let mut cfg = EnvConfig::preset(preset, Profile::default()).unwrap();
+/// The hash of 1500 steps of 2 envs of `preset` (seed 7) under a fixed sequence of actions.
+fn trajectory_hash(preset: &str, profile: Profile) -> u64 {
+    let mut cfg = EnvConfig::preset(preset, profile).unwrap();
     cfg.episode_steps = 700;
     let mut envs = VecEnv::new(Arc::new(cfg), 7, &[0, 3]).unwrap();
     let mut hash = Fnv(0xcbf2_9ce4_8422_2325);
@@ -45,17 +46,33 @@ fn trajectory_hash(preset: &str) -> u64 {
     hash.0
 }
 
+fn hashes(pinned: &[(&'static str, u64)], profile: Profile) -> Vec<(&'static str, u64)> {
+    pinned.iter().map(|&(preset, _)| (preset, trajectory_hash(preset, profile))).collect()
+}
+
 #[test]
 fn the_thesis_profile_is_what_it_was_after_the_chain_fix() {
-    let got: Vec<(&str, u64)> = PINNED.iter().map(|&(preset, _)| (preset, trajectory_hash(preset))).collect();
-    assert_eq!(got, PINNED, "the thesis profile changed");
+    assert_eq!(hashes(THESIS, Profile::Thesis), THESIS, "the thesis profile changed");
+}
+
+#[test]
+fn the_reference_profile_is_what_it_was_before_the_head_dynamics() {
+    assert_eq!(hashes(REFERENCE, Profile::Reference), REFERENCE, "the reference profile changed");
 }
 
 /// Measured at commit cc60fb9 (the corrected camera chain, before the detection model and
 /// game scenes) with this file's `trajectory_hash`.
-const PINNED: &[(&str, u64)] = &[
+const THESIS: &[(&str, u64)] = &[
     ("position_base", 16897272987043322751),
     ("pattern_base", 6005776033481697291),
     ("absolute_history", 12304890570932446215),
     ("velocity_demo_maps", 6696870947950381290),
+];
+
+/// Measured at commit eb982e7 (before the head dynamics) with this file's `trajectory_hash`.
+const REFERENCE: &[(&str, u64)] = &[
+    ("position_base", 6440686633706222858),
+    ("pattern_base", 16976873214222429381),
+    ("absolute_history", 9526066220414544998),
+    ("velocity_demo_maps", 11412841931644569026),
 ];
