@@ -459,10 +459,18 @@ impl Episode {
     /// Without a detector everything in view is detected at its noisy pose and nothing is
     /// drawn; with one, the draws follow the order of `crate::detection`.
     fn observe(&mut self, camera: &Camera, detector: Option<&Detector>, pose_timing_sigma_s: f64, decay_per_step: f64) {
-        self.camera_pose = camera.pose(&self.robots[0], self.neck.pan_rad, self.neck.tilt_rad);
+        let joints_rad = (self.neck.pan_rad, self.neck.tilt_rad);
         let timing_pose = match detector {
-            Some(_) if pose_timing_sigma_s > 0.0 => Some(self.timing_pose(camera, pose_timing_sigma_s)),
-            _ => None,
+            Some(_) if pose_timing_sigma_s > 0.0 => {
+                let turn_rad = self.timing_turn_rad(pose_timing_sigma_s);
+                let (pose, timing) = camera.pose_and_turned(&self.robots[0], joints_rad, turn_rad);
+                self.camera_pose = pose;
+                Some(timing)
+            }
+            _ => {
+                self.camera_pose = camera.pose(&self.robots[0], joints_rad.0, joints_rad.1);
+                None
+            }
         };
         let neck_speed_rad_s = self.neck.speed_rad_s();
         let pose = &self.camera_pose;
@@ -489,16 +497,12 @@ impl Episode {
         }
     }
 
-    /// The camera pose the joint states give at this frame's timestamp (SPEC 12.5): the joints
-    /// turned by their velocity times a delay drawn from `N(0, sigma^2)`.
-    fn timing_pose(&mut self, camera: &Camera, sigma_s: f64) -> CameraPose {
+    /// How far the joint states at this frame's timestamp have the joints turned (SPEC 12.5):
+    /// their velocity times a delay drawn from `N(0, sigma^2)`, radians (pan, tilt).
+    fn timing_turn_rad(&mut self, sigma_s: f64) -> (f64, f64) {
         let delay_s = normal(&mut self.rng) * sigma_s;
         let [pan_rad_s, tilt_rad_s] = self.neck.velocity_rad_s();
-        camera.pose(
-            &self.robots[0],
-            self.neck.pan_rad + pan_rad_s * delay_s,
-            self.neck.tilt_rad + tilt_rad_s * delay_s,
-        )
+        (pan_rad_s * delay_s, tilt_rad_s * delay_s)
     }
 
     /// Whether the world model's ball and robot estimates are localised this step (SPEC

@@ -56,6 +56,11 @@ fn the_thesis_profile_is_what_it_was_after_the_chain_fix() {
 }
 
 #[test]
+fn the_game_profile_is_what_issue_19_revised() {
+    assert_eq!(hashes(GAME, Profile::Game), GAME, "the game profile changed");
+}
+
+#[test]
 fn the_reference_profile_is_what_it_was_before_the_head_dynamics() {
     assert_eq!(hashes(REFERENCE, Profile::Reference), REFERENCE, "the reference profile changed");
 }
@@ -75,4 +80,13 @@ const REFERENCE: &[(&str, u64)] = &[
     ("pattern_base", 16976873214222429381),
     ("absolute_history", 9526066220414544998),
     ("velocity_demo_maps", 11412841931644569026),
+];
+
+/// Measured at commit d56fe31 (SPEC 12.1 revised and 12.5, the recipe's training code) with
+/// this file's `trajectory_hash`.
+const GAME: &[(&str, u64)] = &[
+    ("position_base", 680220900818846808),
+    ("pattern_base", 11711373989715025533),
+    ("absolute_history", 64208052577078586),
+    ("velocity_demo_maps", 245866135911297021),
 ];

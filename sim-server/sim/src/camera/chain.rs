@@ -126,7 +126,27 @@ impl Camera {
     /// Full forward kinematics field -> `camera_optical_frame` for this base pose and joint
     /// angles (radians). Five `sin_cos`, a few 3-vector operations, no allocation.
     pub fn pose(&self, base: &BasePose, pan_rad: f64, tilt_rad: f64) -> CameraPose {
-        let [base_x, base_y, base_z] = base.axes();
+        self.pose_on(&base.axes(), base.origin_m(), pan_rad, tilt_rad)
+    }
+
+    /// The poses at joint angles `(pan_rad, tilt_rad)` and at the same angles turned by
+    /// `(d_pan_rad, d_tilt_rad)`, on one base pose (its axes computed once): seven `sin_cos`.
+    pub fn pose_and_turned(
+        &self,
+        base: &BasePose,
+        (pan_rad, tilt_rad): (f64, f64),
+        (d_pan_rad, d_tilt_rad): (f64, f64),
+    ) -> (CameraPose, CameraPose) {
+        let (axes, origin_m) = (base.axes(), base.origin_m());
+        (
+            self.pose_on(&axes, origin_m, pan_rad, tilt_rad),
+            self.pose_on(&axes, origin_m, pan_rad + d_pan_rad, tilt_rad + d_tilt_rad),
+        )
+    }
+
+    /// The pose on a base with field-frame `axes` (of [`BasePose::axes`]) at `origin_m`.
+    fn pose_on(&self, axes: &[Vector3<f64>; 3], origin_m: Vector3<f64>, pan_rad: f64, tilt_rad: f64) -> CameraPose {
+        let [base_x, base_y, base_z] = *axes;
         let (sp, cp) = pan_rad.sin_cos();
         let pan_x = base_x * cp + base_y * sp;
         let pan_y = base_y * cp - base_x * sp;
@@ -134,7 +154,7 @@ impl Camera {
         let link_x = pan_x * ct - base_z * st;
         let link_z = pan_x * st + base_z * ct;
         let offsets = &self.chain;
-        let centre_m = base.origin_m()
+        let centre_m = origin_m
             + in_frame([&base_x, &base_y, &base_z], &offsets.base_to_pan_m)
             + in_frame([&pan_x, &pan_y, &base_z], &offsets.pan_to_tilt_m)
             + in_frame([&link_x, &pan_y, &link_z], &offsets.tilt_to_optical_m);
