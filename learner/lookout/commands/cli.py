@@ -6,6 +6,7 @@
 - ``lookout experiment GRID.toml``: configurations x seeds, trained and evaluated, resumable.
 - ``lookout bench``: env-steps/s and step latency against SB3's vector envs, PPO time split.
 - ``lookout report RUNS/EVALS... --out DIR``: markdown report folder with the thesis' figures.
+- ``lookout results [PAGE] [--check]``: the tables of a results page made from the records its markers name.
 - ``lookout workers start --count N``: worker daemons for this host, in the foreground.
 - ``lookout workers list``: who answers in a namespace.
 - ``lookout status [--watch]``: every worker and learner of a namespace, live.
@@ -26,6 +27,7 @@ from lookout.commands import acl, evaluate, experiment, export, status, torch_pi
 from lookout.commands.bench import command as bench
 from lookout.commands.options import Command, add_command, arguments
 from lookout.commands.report import command as report
+from lookout.commands.results import command as results
 from lookout.version import __version__
 from lookout.wire.codec import PROTOCOL_VERSION
 
@@ -37,6 +39,7 @@ COMMANDS: list[Command] = [
     evaluate.COMMAND,
     experiment.COMMAND,
     report.COMMAND,
+    results.COMMAND,
     status.COMMAND,
     acl.COMMAND,
 ]
