@@ -142,7 +142,7 @@ def test_regenerating_fills_each_block_with_its_records_numbers(page, tmp_path, 
     )
     assert "at commit `0123456789` (dirty, differences `feedbeef`)" in provenance and "made baselines track-search, random." in provenance
     assert "`lookout report grids/recipe grids/baselines --actions mean,sampled`" in provenance
-    assert "- provenance not recorded (made before lookout recorded it): made the inputs of r/old/report.json; the report r/old/report.json." in provenance
+    assert "- provenance not recorded: made the inputs of r/old/report.json; the report r/old/report.json." in provenance
     assert "4 of 4 block(s) rewritten" in capsys.readouterr().err
 
     assert results(page, "--root", tmp_path, "--check") == 0, "a page just made matches its records"
@@ -238,14 +238,14 @@ def test_a_real_two_mode_report_is_read_as_lookout_report_writes_it(tmp_path, ca
 
 
 def test_a_sensitivity_row_of_eval_files_is_their_paired_comparison(tmp_path):
-    folder = tmp_path / "exposure_1ms"
+    folder = tmp_path / "sensitivity" / "exposure_1ms"
     seeds = [eval_data(f"recipe__seed{s}", "absolute_history", ball=0.8 + 0.01 * s, run=f"runs/recipe__seed{s}") for s in range(2)]
     baseline = eval_data("track-search", "position_base", kind="baseline", ball=0.7)
     for s, doc in enumerate(seeds):
         write_json(folder / f"seed{s}.json", doc)
     write_json(folder / "track-search.json", baseline)
     page = tmp_path / "page.md"
-    page.write_text("<!-- generated: sensitivity from exposure_1ms -->\n<!-- end generated -->\n")
+    page.write_text("<!-- generated: sensitivity from sensitivity/exposure_1ms -->\n<!-- end generated -->\n")
 
     assert results(page, "--root", tmp_path) == 0
 
@@ -253,6 +253,28 @@ def test_a_sensitivity_row_of_eval_files_is_their_paired_comparison(tmp_path):
     ball = next(m for m in expected.metrics if m.metric == "ball_confidence")
     assert f"| exposure_1ms | **{signed(ball.mean_difference)}** [{signed(ball.low)}, {signed(ball.high)}] |" in page.read_text()
     assert signed(ball.mean_difference) == "+0.105"
+
+
+def test_a_sensitivity_row_of_a_paired_file_reads_its_comparisons(tmp_path):
+    """``lookout eval --actions mean,sampled --paired-out``: labels ``<config>`` and ``<config> (sampled)``, no provenance."""
+    comparisons = [
+        comparison("absolute_history", "absolute_history (sampled)", same(-0.04, -0.06, -0.02)),
+        comparison("absolute_history", "track-search", same(0.0124, 0.0031, 0.0222)),
+        comparison("absolute_history (sampled)", "track-search", same(-0.0301, -0.0502, -0.0101)),
+        comparison("random", "track-search", same(0.1, 0.05, 0.15), seeds_a=1),
+    ]
+    write_json(tmp_path / "blur_half" / "paired.json", {"format": "lookout.paired/1", "comparisons": comparisons, "refused": []})
+    page = tmp_path / "page.md"
+    page.write_text(
+        "<!-- generated: sensitivity from blur ramp half = blur_half/paired.json -->\n<!-- end generated -->\n"
+        "<!-- generated: provenance from blur_half/paired.json -->\n<!-- end generated -->\n"
+    )
+
+    assert results(page, "--root", tmp_path) == 0
+
+    text = page.read_text()
+    assert "| blur ramp half | **+0.012** [+0.003, +0.022] | **+0.012** [+0.003, +0.022] | **+0.012** [+0.003, +0.022] | **+0.012** [+0.003, +0.022] | -0.030 [-0.050, -0.010] |" in text
+    assert "- provenance not recorded: made the comparisons blur_half/paired.json." in text
 
 
 # --------------------------------------------------------------------------- the committed page

@@ -10,7 +10,8 @@
   ``track-search``) with intervals, for each action mode any record has.
 - :func:`provenance`: where the records were made: each distinct command with its commit
   (short hash, clean or dirty), CPU model, torch's kernels and threads and the library
-  versions; "not recorded" for records made before lookout recorded it.
+  versions; "provenance not recorded" for a record without it (a report or eval made before
+  lookout recorded it, a ``--paired-out`` file).
 
 ``records`` is a list of ``(row label, Record)``; options are the marker's ``with`` pairs.
 Numbers are printed to 3 decimals as ``lookout report`` prints them
@@ -199,7 +200,7 @@ def origin_key(origin: dict | None):
 def origin_text(origin: dict | None) -> str:
     """Command, commit, CPU, torch kernels and threads, versions; :data:`NOT_RECORDED` for none."""
     if not origin:
-        return f"provenance {NOT_RECORDED} (made before lookout recorded it)"
+        return f"provenance {NOT_RECORDED}"
     code, machine = origin.get("code") or {}, origin.get("machine") or {}
     commit = code.get("commit") or NOT_RECORDED
     state = {True: f"dirty, differences `{str(code.get('diff_sha256'))[:8]}`", False: "clean"}.get(code.get("dirty"), "clean or dirty unknown")

@@ -43,7 +43,7 @@ class Block:
     """One generated block of a page."""
 
     kind: str
-    #: ``(label, paths)`` of each record, as the marker names them.
+    #: ``(label, paths)`` of each record, as the marker names them (label ``""``: none given).
     records: list[tuple[str, list[str]]]
     options: dict[str, str]
     #: The marker's text after ``generated:``, whitespace collapsed: the block's name in messages.
@@ -71,7 +71,7 @@ def parse_spec(spec: str) -> tuple[str, list[tuple[str, list[str]]], dict[str, s
         files = [p.strip() for p in paths.split("+") if p.strip()]
         if not files:
             raise ValueError(f"record {entry!r} names no file")
-        records.append((label.strip() or Path(files[0]).parent.name or files[0], files))
+        records.append((label.strip(), files))
     if not records:
         raise ValueError("names no record")
     options = {}
@@ -120,11 +120,18 @@ def body(block: Block, root: Path, cache: dict[tuple, Record], page: Path | str)
             key = tuple(paths)
             if key not in cache:
                 cache[key] = load(" + ".join(paths), [root / p for p in paths])
-            records.append((label, cache[key]))
+            records.append((label or default_label(root, paths), cache[key]))
         made = KINDS[block.kind](records, block.options)
     except (RecordError, BlockError) as err:
         raise PageError(f"{block.where(page)}: {err}") from None
     return "\n\n" + made.strip("\n") + "\n\n"
+
+
+def default_label(root: Path, paths: list[str]) -> str:
+    """A record's row label when the marker gives none: the folder it is (eval files), else the
+    folder its first file is in (``docs/results/exposure_1ms/report.json``: ``exposure_1ms``)."""
+    first = Path(paths[0])
+    return first.name if (root / first).is_dir() else first.parent.name or first.name
 
 
 @dataclass(frozen=True)
