@@ -25,7 +25,7 @@ FLAGS = {
     ("export",): {"run", "--out", "--samples", "--atol", "--value-rtol"},
     ("eval",): {
         "--model", "--baseline", "--env", "--episodes", "--seed", "--profile", "--game-log", "--out", "--json",
-        "--paired", "--paired-out", "--resamples", "--bootstrap-seed", "--local-workers", "--device", "--sampled", "--action-seed",
+        "--paired", "--paired-out", "--resamples", "--bootstrap-seed", "--local-workers", "--device", "--sampled", "--actions", "--action-seed",
         "--extra-overrides",
         *LEARNER,
     },
@@ -36,7 +36,7 @@ FLAGS = {
     },
     ("report",): {
         "inputs", "--out", "--seed", "--profile", "--no-episode", "--episode-run", "--episode-s", "--strip-frames",
-        "--gif-every", "--resamples", "--bootstrap-seed", "--sampled", *LEARNER,
+        "--gif-every", "--resamples", "--bootstrap-seed", "--sampled", "--actions", *LEARNER,
     },
     ("status",): {"--watch", "--json", "--timeout-s", "--wait-s", *ZENOH},
     ("workers", "list"): {"--wait-s", *ZENOH},
