@@ -4,6 +4,9 @@
 //!   [--action-seed A]] [--json]`
 //! - `lookout-deploy serve --model policy.onnx [--namespace NS] [--robot-id R] [--rate-hz 10]
 //!   [--stale-after-s 0.5] [--on-update] [--sampled [--action-seed A]] [Zenoh flags]`
+//! - `lookout-deploy ros2 --model policy.onnx --profile bitbots|ros2-control [--rmw dds|zenoh]
+//!   [--sampled [--action-seed A]] [Zenoh flags] [--ros-args ...]` ([`Ros2Args`]; the ROS
+//!   arguments are split off before clap sees the line, [`crate::ros2::ros_args`])
 //!
 //! Both run the model in the preset and profile it records unless `--env` / `--profile` say
 //! otherwise; a model that does not fit is refused with the differences. Both play the
@@ -29,6 +32,7 @@ use crate::eval::ActionMode;
 use crate::metadata::ModelSpec;
 use crate::node::{NodeSettings, RATE_HZ_RANGE};
 use crate::policy::SharedPolicy;
+use crate::ros2::interface::Ros2Profile;
 use crate::spec::EnvSpecLike;
 
 /// `lookout-deploy`: runs exported lookout policies in Rust.
@@ -50,6 +54,65 @@ pub enum Command {
     Eval(EvalArgs),
     /// Run the head-behaviour node over Zenoh.
     Serve(ServeArgs),
+    /// Run the head-behaviour node as a ROS 2 node (DDS, or rmw_zenoh's key space).
+    #[command(after_help = ROS2_AFTER_HELP)]
+    Ros2(Ros2Args),
+}
+
+/// What `ros2 --help` adds after the flags.
+const ROS2_AFTER_HELP: &str = "ROS arguments follow --ros-args (up to --): -r from:=to (topics, __ns, __node), \
+-p name:=value, --params-file FILE (ROS 2 YAML). ROS_DOMAIN_ID selects the domain. \
+Topics, parameters and frames: docs/ros2.md.";
+
+/// The middleware of `lookout-deploy ros2`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Rmw {
+    /// DDS through ros2-client (RustDDS), as rmw_fastrtps / rmw_cyclonedds peers speak it.
+    Dds,
+    /// rmw_zenoh's keys, liveliness tokens and payloads over this build's Zenoh.
+    Zenoh,
+}
+
+/// `lookout-deploy ros2`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Ros2Args {
+    /// The ONNX policy written by `lookout export`.
+    #[arg(long, value_name = "FILE")]
+    pub model: PathBuf,
+    /// Which robot stack: the Bit-Bots' topics, or a ros2_control robot's.
+    #[arg(long, value_enum)]
+    pub profile: Ros2Profile,
+    /// The middleware.
+    #[arg(long, value_enum, default_value = "dds")]
+    pub rmw: Rmw,
+    /// Simulation preset [default: the model's].
+    #[arg(long, value_name = "PRESET")]
+    pub env: Option<String>,
+    /// Simulation profile (`thesis`, `game`, `reference`) [default: the model's].
+    #[arg(long, value_name = "PROFILE")]
+    pub sim_profile: Option<Profile>,
+    /// The TOML/YAML overrides the training run used.
+    #[arg(long, value_name = "FILE")]
+    pub env_overrides: Option<PathBuf>,
+    /// The policy's mean or, as deployed, its sampled actions.
+    #[command(flatten)]
+    pub actions: ActionArgs,
+    /// With `--rmw zenoh`: where and how to join the robot's Zenoh (rmw_zenoh's router is
+    /// usually `--connect tcp/127.0.0.1:7447`).
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+}
+
+impl Ros2Args {
+    /// The model's arguments, as `eval` and `serve` take them.
+    pub fn model_args(&self) -> ModelArgs {
+        ModelArgs {
+            model: self.model.clone(),
+            env: self.env.clone(),
+            profile: self.sim_profile,
+            env_overrides: self.env_overrides.clone(),
+        }
+    }
 }
 
 /// Which model, in which simulation configuration.
@@ -103,6 +166,10 @@ pub struct EvalArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Also write game 0, step by step, to FILE as JSON lines: what a robot's stack would
+    /// publish and the goal the policy picks (the ROS 2 parity test replays it).
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
 }
 
 /// `--sampled [--action-seed A]`, of `eval` and `serve`.
@@ -388,13 +455,37 @@ mod tests {
     }
 
     #[test]
+    fn ros2_takes_both_profiles_and_both_middlewares() {
+        let parse = |extra: &[&str]| {
+            let args = Args::try_parse_from(["lookout-deploy", "ros2", "--model", "p"].iter().chain(extra))?;
+            match args.command {
+                Command::Ros2(ros2) => Ok::<_, clap::Error>(ros2),
+                other => panic!("{other:?}"),
+            }
+        };
+        let ros2 = parse(&["--profile", "ros2-control", "--sim-profile", "game"]).unwrap();
+        assert_eq!((ros2.profile, ros2.rmw, ros2.sim_profile), (Ros2Profile::Ros2Control, Rmw::Dds, Some(Profile::Game)));
+        let ros2 = parse(&["--profile", "bitbots", "--rmw", "zenoh", "--connect", "tcp/127.0.0.1:7447"]).unwrap();
+        assert_eq!((ros2.profile, ros2.rmw, ros2.zenoh.connect.len()), (Ros2Profile::Bitbots, Rmw::Zenoh, 1));
+        assert_eq!(ros2.model_args().profile, None);
+        assert!(parse(&[]).is_err(), "--profile is required");
+        assert!(parse(&["--profile", "nao"]).unwrap_err().to_string().contains("ros2-control"));
+        let help = parse(&["--help"]).unwrap_err().to_string();
+        for word in ["bitbots", "ros2-control", "--rmw", "zenoh", "--ros-args"] {
+            assert!(help.contains(word), "{word} missing from:\n{help}");
+        }
+    }
+
+    #[test]
     fn sampled_actions_take_an_action_seed_and_the_seed_needs_sampled() {
-        for subcommand in ["eval", "serve"] {
+        for subcommand in ["eval", "serve", "ros2"] {
             let parse = |extra: &[&str]| {
-                Args::try_parse_from(["lookout-deploy", subcommand, "--model", "p"].iter().chain(extra)).map(
+                let profile: &[&str] = if subcommand == "ros2" { &["--profile", "bitbots"] } else { &[] };
+                Args::try_parse_from(["lookout-deploy", subcommand, "--model", "p"].iter().chain(profile).chain(extra)).map(
                     |args| match args.command {
                         Command::Eval(eval) => eval.actions.mode(),
                         Command::Serve(serve) => serve.actions.mode(),
+                        Command::Ros2(ros2) => ros2.actions.mode(),
                     },
                 )
             };

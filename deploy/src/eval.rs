@@ -191,7 +191,7 @@ pub fn play_episode(
 }
 
 /// Where one observation goes: the vector, and the maps when there are any.
-fn out<'a>(vec: &'a mut [f32], maps: &'a mut [u8]) -> ObservationOut<'a> {
+pub(crate) fn out<'a>(vec: &'a mut [f32], maps: &'a mut [u8]) -> ObservationOut<'a> {
     ObservationOut {
         vec,
         maps: (!maps.is_empty()).then_some(maps),

@@ -18,6 +18,9 @@
 //!   [`EvalReport`].
 //! - [`node`]: the head-behaviour node: [`HeadNode`] (decisions; the mean's or sampled actions)
 //!   and [`node::serve`] (Zenoh).
+//! - [`ros2`]: the same policy as a ROS 2 node (`lookout-deploy ros2`): its world model from
+//!   detections, the Bit-Bots and ros2_control profiles, DDS and `rmw_zenoh` transports.
+//! - [`trace`]: one game step by step (`eval --trace`), what the ROS 2 parity test replays.
 //! - [`cli`]: the `lookout-deploy` command line; [`error`]: [`DeployError`].
 //!
 //! # Example
@@ -41,7 +44,9 @@ pub mod eval;
 pub mod metadata;
 pub mod node;
 pub mod policy;
+pub mod ros2;
 pub mod spec;
+pub mod trace;
 
 pub use crate::{
     error::DeployError,

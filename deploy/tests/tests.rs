@@ -10,9 +10,15 @@
 //! - `refusal`: models that do not fit the preset, of another export format or with a damaged
 //!   action std are refused, naming the difference (a newer format: update lookout-deploy); a
 //!   model without a std refuses sampling, in `eval` and in a `serve --sampled` node at start.
+//! - `ros2_dds`: the `bitbots` profile over DDS against a Rust robot stub replaying a traced
+//!   game: every goal equals eval's.
+//! - `ros2_golden`: the ROS 2 messages' CDR bytes and type hashes against `rosbags` on the
+//!   pinned definitions.
 
 mod eval;
 mod node;
 mod parity;
 mod refusal;
+mod ros2_dds;
+mod ros2_golden;
 mod support;

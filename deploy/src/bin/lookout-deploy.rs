@@ -1,26 +1,41 @@
 //! `lookout-deploy`: evaluates an exported policy in the Rust simulation (`eval`) or runs it as
-//! the head-behaviour node over Zenoh (`serve`). The command line lives in
+//! the head-behaviour node over Zenoh (`serve`) or ROS 2 (`ros2`). The command line lives in
 //! `lookout_deploy::cli`.
 
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
-use lookout_deploy::cli::{Args, Command, EvalArgs, ServeArgs};
+use lookout_deploy::cli::{Args, Command, EvalArgs, Ros2Args, ServeArgs};
 use lookout_deploy::eval::{evaluate, EvalReport};
 use lookout_deploy::node::{self, HeadNode};
+use lookout_deploy::ros2::{launch, ros_args::split_ros_args};
 
 fn main() -> Result<()> {
-    let args = Args::parse();
+    let (own, ros_args) = split_ros_args(std::env::args().collect());
+    let args = Args::parse_from(own);
     args.log.init()?;
     match &args.command {
         Command::Eval(eval) => run_eval(eval),
         Command::Serve(serve) => run_serve(serve),
+        Command::Ros2(ros2) => run_ros2(ros2, &ros_args),
     }
+}
+
+#[tokio::main]
+async fn run_ros2(args: &Ros2Args, ros_args: &[String]) -> Result<()> {
+    launch::serve(args, ros_args, async {
+        tracing::info!(signal = lookout_node::shutdown_signal().await, "shutting down");
+    })
+    .await?;
+    Ok(())
 }
 
 fn run_eval(args: &EvalArgs) -> Result<()> {
     let (policy, spec) = args.model.load()?;
     let actions = args.actions.mode();
     let episodes = evaluate(&policy, &spec, args.seed, args.episodes, actions)?;
+    if let Some(path) = &args.trace {
+        lookout_deploy::trace::trace_game(&policy, &spec, args.seed, actions, path)?;
+    }
     let report = EvalReport::new(
         &args.model.model.display().to_string(),
         &spec,
