@@ -333,18 +333,19 @@ impl SoccerEnv {
         ep.k += 1;
         let visible_robots = ep.robot_visible.iter().filter(|&&v| v).count();
         let detected_robots = ep.robot_detected.iter().filter(|&&v| v).count();
+        let localised = ep.localised(&cfg.metrics);
         let r = reward(
             &cfg.reward,
             &RewardInputs {
                 ball_visible: ep.ball_detected,
                 visible_robots: detected_robots,
                 world_model: &ep.world_model,
+                localised,
                 view_mean_std,
                 pan_n: ep.neck.normalised().0,
                 t_s: f64::from(ep.k) * cfg.dt_s,
             },
         );
-        let localised = ep.localised(&cfg.metrics);
         ep.metrics
             .add(r, &ep.world_model, ep.ball_visible, visible_robots, localised);
         let over = ep.k >= cfg.episode_steps;
