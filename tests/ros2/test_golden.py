@@ -10,11 +10,9 @@ import json
 import sys
 from pathlib import Path
 
-import pytest
+from zenoh import ext
 
 from .ros_types import CASES, GOLDEN, golden
-
-pytest.importorskip("rosbags", reason="rosbags (learner[test]) is not installed")
 
 
 def test_the_committed_golden_file_is_what_rosbags_writes():
@@ -36,7 +34,6 @@ def test_rosbags_hashes_equal_the_ros2_wheels():
 
 
 def test_the_attachment_layout_is_zenoh_exts():
-    zenoh_ext = pytest.importorskip("zenoh.ext")
     gid = bytes([0xAB] * 16)
     ours = (7).to_bytes(8, "little", signed=True) + (0x0102030405060708).to_bytes(8, "little", signed=True) + bytes([16]) + gid
-    assert zenoh_ext.z_serialize((zenoh_ext.Int64(7), zenoh_ext.Int64(0x0102030405060708), gid)).to_bytes() == ours
+    assert ext.z_serialize((ext.Int64(7), ext.Int64(0x0102030405060708), gid)).to_bytes() == ours
