@@ -51,7 +51,7 @@ $(ZENOHD):
 # actions too (its own seeded generator, so the numbers are close to Python's, not equal), then
 # by its mean (the same actions as torch's to 2.4e-7), so every run proves the deploy path.
 # Every command starts a local worker when none answers.
-DEMO_CELL ?= absolute_history_confidence__seed0
+DEMO_CELL ?= absolute_history_phase__seed0
 DEMO_GAMES := 20
 LOOKOUT := $(VENV)/bin/lookout
 DEMO_RUN := $(OUT)/experiments/recipe/$(DEMO_CELL)

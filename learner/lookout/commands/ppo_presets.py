@@ -4,7 +4,10 @@
 machine one update takes about 43 s (1.8 h per 5 M steps, the learner's update dominates).
 ``fast``: the same network and discounting with 64 envs x 512 steps per rollout (the same
 32768-sample rollout), batch 2048 and 5 epochs, which cuts update time by ~30x on a small CPU.
-Both use separate 64-64 policy and value MLPs with ReLU, as the thesis does.
+``deploy``: ``fast`` with the policy's Gaussian started narrow (std 0.37 in action units, not 1)
+and no entropy bonus, so that training cannot lean on the noise: the action mean, which
+``lookout-deploy`` plays, is what it learns to make good.
+All use separate 64-64 policy and value MLPs with ReLU, as the thesis does.
 """
 
 from __future__ import annotations
@@ -30,12 +33,17 @@ class PpoPreset:
     ent_coef: float = 0.001
     net_arch: tuple[int, ...] = (64, 64)
     activation: str = "relu"
+    #: The policy's initial log standard deviation (SB3's default, 0: std 1).
+    log_std_init: float = 0.0
     extra: dict = field(default_factory=dict)
 
     def ppo_kwargs(self) -> dict:
         """Keyword arguments for ``stable_baselines3.PPO``."""
         activation = {"relu": torch.nn.ReLU, "tanh": torch.nn.Tanh}[self.activation]
         layers = list(self.net_arch)
+        policy_kwargs = dict(net_arch=dict(pi=layers, vf=layers), activation_fn=activation)
+        if self.log_std_init != 0.0:
+            policy_kwargs["log_std_init"] = self.log_std_init
         return dict(
             n_steps=self.n_steps,
             batch_size=self.batch_size,
@@ -45,7 +53,7 @@ class PpoPreset:
             gamma=self.gamma,
             gae_lambda=self.gae_lambda,
             ent_coef=self.ent_coef,
-            policy_kwargs=dict(net_arch=dict(pi=layers, vf=layers), activation_fn=activation),
+            policy_kwargs=policy_kwargs,
             **self.extra,
         )
 
@@ -57,6 +65,9 @@ class PpoPreset:
 PRESETS = {
     "thesis": PpoPreset(name="thesis", num_envs=8, n_steps=4096, batch_size=32, n_epochs=20),
     "fast": PpoPreset(name="fast", num_envs=64, n_steps=512, batch_size=2048, n_epochs=5, learning_rate=3e-4),
+    "deploy": PpoPreset(
+        name="deploy", num_envs=64, n_steps=512, batch_size=2048, n_epochs=5, learning_rate=3e-4, ent_coef=0.0, log_std_init=-1.0,
+    ),
 }
 
 

@@ -25,7 +25,7 @@ from lookout.client.local_workers import open_vec_env
 from lookout.client.sim_presets import DEFAULT_PROFILE, PROFILE_CHOICES, gym_id
 from lookout.commands.algos import ALGOS, AlgoError, Hyperparams, algo, algo_of_record, hyperparams
 from lookout.commands.options import Command, LearnerOptions, count, file_text, option
-from lookout.commands.ppo_presets import PpoPreset
+from lookout.commands.ppo_presets import PRESETS, PpoPreset
 from lookout.commands.ppo_presets import preset as ppo_preset
 from lookout.commands.provenance import policy_sha256, provenance
 
@@ -43,7 +43,7 @@ class TrainArgs(LearnerOptions):
     envs: int | None = option(None, "number of envs (default: the PPO preset's, or the hyperparameter file's n_envs)")
     seed: int = option(0)
     """Run seed: PPO's and the simulation's."""
-    preset: str = option("thesis", "PPO hyperparameters", choices=["thesis", "fast"])
+    preset: str = option("thesis", "PPO hyperparameters", choices=list(PRESETS))
     """PPO preset: ``thesis`` (table 5.3) or ``fast`` (wall time on a small CPU)."""
     algo: str = option("ppo", "learning algorithm (rl-zoo3's names; ppo_lstm is RecurrentPPO)", choices=list(ALGOS))
     """Learning algorithm, one of :data:`lookout.commands.algos.ALGOS`."""
