@@ -473,7 +473,8 @@ impl Episode {
                 None
             }
         };
-        let neck_speed_rad_s = self.neck.speed_rad_s();
+        // The blur's angular speed, only for the detection model (the thesis profile has none).
+        let neck_speed_rad_s = if detector.is_some() { self.neck.speed_rad_s() } else { 0.0 };
         let pose = &self.camera_pose;
         let rng = &mut self.rng;
         let mut detect = |visible: bool, class: ObjectClass, p_m: Vector2<f64>| match (visible, detector) {
