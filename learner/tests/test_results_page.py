@@ -255,6 +255,24 @@ def test_a_sensitivity_row_of_eval_files_is_their_paired_comparison(tmp_path):
     assert signed(ball.mean_difference) == "+0.105"
 
 
+def test_levels_of_eval_files_are_a_models_seeds_and_each_baselines_games(tmp_path):
+    folder = tmp_path / "baselines_and_recipe"
+    seeds = [eval_data(f"recipe__seed{s}", "absolute_history", ball=0.8 + 0.02 * s, run=f"runs/recipe__seed{s}") for s in range(2)]
+    for s, doc in enumerate(seeds):
+        write_json(folder / f"seed{s}.json", doc)
+    write_json(folder / "random.json", eval_data("random", "position_base", kind="baseline", ball=0.7))
+    page = tmp_path / "page.md"
+    page.write_text("<!-- generated: levels from baselines_and_recipe -->\n<!-- end generated -->\n")
+
+    assert results(page, "--root", tmp_path) == 0
+
+    text = page.read_text()
+    # Two seeds: the mean of their means (0.80, 0.82) and the std over the two.
+    assert "| recipe | action mean | 0.810 ± 0.010 |" in text and "2 training seeds |" in text
+    random = seeds[0]["summary"] | eval_data("random", "position_base", kind="baseline", ball=0.7)["summary"]
+    assert f"| random | - | 0.700 ± {random['ball_confidence']['std']:.3f} |" in text
+
+
 def test_a_sensitivity_row_of_a_paired_file_reads_its_comparisons(tmp_path):
     """``lookout eval --actions mean,sampled --paired-out``: labels ``<config>`` and ``<config> (sampled)``, no provenance."""
     comparisons = [

@@ -103,13 +103,15 @@ def headline(records: list[tuple[str, Record]], options: dict) -> str:
 def levels(records: list[tuple[str, Record]], options: dict) -> str:
     """Each configuration's (per action mode) and baseline's mean ± std per metric."""
     record = one_record("levels", records)
-    if record.kind != "report":
-        raise BlockError(f"a levels block reads a report.json, {record.name} is a {record.kind} record")
-    data = record.data
+    if record.kind not in ("report", "evals"):
+        raise BlockError(f"a levels block reads a report.json or eval files, {record.name} is a {record.kind} record")
     metrics = words_list(options, "metrics", list(HEADLINE_METRICS))
     unknown = [m for m in metrics if m not in METRIC_WORDS]
     if unknown:
         raise BlockError(f"unknown metric {', '.join(map(repr, unknown))} (the metrics: {', '.join(METRIC_WORDS)})")
+    if record.kind == "evals":
+        return eval_file_levels(record, metrics, options)
+    data = record.data
     wanted = options.get("configuration")
     rows = []
     for mode, label, runs, over_seeds in configuration_levels(record):
@@ -120,6 +122,18 @@ def levels(records: list[tuple[str, Record]], options: dict) -> str:
             rows.append([baseline["policy"], "-", *(level(baseline, m, record, baseline["policy"]) for m in metrics), f"{baseline.get('episodes', '?')} games"])
     header = ["policy", "actions", *(METRIC_WORDS[m] for m in metrics), "± std over"]
     return "Mean ± std (over training seeds of each seed's mean for a policy, over games for a baseline).\n\n" + table(header, rows)
+
+
+def eval_file_levels(record: Record, metrics: list[str], options: dict) -> str:
+    """The levels of eval files: each model mode's and baseline's mean ± std."""
+    wanted = words_list(options, "baselines", record.baselines)
+    rows = [
+        [label, MODE_WORDS[mode] if mode else "-", *(level(numbers, m, record, label) for m in metrics), over]
+        for label, mode, numbers, over in record.data["levels"]
+        if mode is not None or label in wanted
+    ]
+    header = ["policy", "actions", *(METRIC_WORDS[m] for m in metrics), "± std over"]
+    return "Mean ± std (over training seeds of each seed's mean for a policy of several seeds, else over games).\n\n" + table(header, rows)
 
 
 def level(numbers: dict, metric: str, record: Record, label: str) -> str:

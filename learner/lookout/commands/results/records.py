@@ -198,6 +198,7 @@ def eval_group(name: str, docs: list[tuple[Path, dict]]) -> Record:
     runs = {re.sub(r"__seed\d+$", "", Path(doc["policy"].get("run") or doc["policy"]["name"]).name) for evals in models.values() for doc in evals}
     base = runs.pop() if len(runs) == 1 else "policy"
     record = Record(name, "evals", ordered_modes(models), None, list(baselines), [], [(doc.get("provenance"), [eval_made(doc)]) for _, doc in docs])
+    record.data = {"levels": eval_levels(record, base, models, baselines)}
     for mode in record.modes:
         side = Side(record.label(base, mode), models[mode])
         for label, doc in baselines.items():
@@ -206,6 +207,26 @@ def eval_group(name: str, docs: list[tuple[Path, dict]]) -> Record:
             except PairingError as err:
                 raise RecordError(f"{name}: {err}") from None
     return record
+
+
+def eval_levels(record: Record, base: str, models: dict[str, list[dict]], baselines: dict[str, dict]) -> list[tuple[str, str, dict, str]]:
+    """``(label, mode, {metric: {mean, std}}, what the std is over)`` of each policy of eval
+    files: a model of one seed and a baseline over their games, a model of several seeds over
+    its seeds' means."""
+    import numpy as np
+
+    rows = []
+    for mode in record.modes:
+        seeds = [doc["summary"] for doc in models[mode]]
+        if len(seeds) == 1:
+            rows.append((record.label(base, mode), mode, seeds[0], f"{models[mode][0].get('episodes', '?')} games"))
+            continue
+        metrics = [m for m in seeds[0] if all(m in seed for seed in seeds)]
+        over = {m: {"mean": float(np.mean([s[m]["mean"] for s in seeds])), "std": float(np.std([s[m]["mean"] for s in seeds]))} for m in metrics}
+        rows.append((record.label(base, mode), mode, over, f"{len(seeds)} training seeds"))
+    for label, doc in baselines.items():
+        rows.append((label, None, doc["summary"], f"{doc.get('episodes', '?')} games"))
+    return rows
 
 
 def eval_made(doc: dict) -> str:
