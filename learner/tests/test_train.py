@@ -71,6 +71,23 @@ def test_train_writes_the_run_folder_and_resumes(worker, tmp_path):
     assert json.loads((resumed / "run.json").read_text())["num_timesteps"] == 8192
 
 
+def test_run_json_names_the_code_as_it_was_when_training_started(worker, tmp_path, monkeypatch):
+    """A commit that lands while a run trains is not the run's code: the provenance is taken once,
+    at the start, and the finished record keeps it."""
+    import lookout.commands.train as train_module
+
+    taken = iter(range(100))
+    monkeypatch.setattr(train_module, "provenance", lambda: {"taken": next(taken)})
+    w = worker(capacity=8)
+    run = train(TrainArgs(
+        env="pattern_base", steps=2048, envs=8, preset="fast", namespace=worker.namespace, connect=[w.endpoint],
+        local_workers=0, runs_dir=tmp_path, run_name="origin", checkpoint_every=2048, progress=False,
+        env_overrides="episode_steps = 100",
+    ))
+    record = json.loads((run / "run.json").read_text())
+    assert record["status"] == "done" and record["provenance"] == {"taken": 0}
+
+
 def test_train_starts_a_local_worker_when_none_answers(tmp_path):
     from lookout_test_support import skip_reason, unique_namespace
 

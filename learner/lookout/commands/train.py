@@ -182,15 +182,16 @@ def build_model(args: TrainArgs, venv, run_dir: Path, hp: Hyperparams | None):
     return cls(policy, venv, **common, **resolved_ppo(args).ppo_kwargs())
 
 
-def write_record(run_dir: Path, args: TrainArgs, venv, hp: Hyperparams | None, timing: TimingCallback | None, extra: dict) -> None:
+def write_record(run_dir: Path, args: TrainArgs, venv, hp: Hyperparams | None, timing: TimingCallback | None, origin: dict, extra: dict) -> None:
     """``run.json``: arguments, PPO preset or rl-zoo3 hyperparameters, env spec, provenance
-    (commit, command, machine and torch's kernels, versions: :mod:`lookout.commands.provenance`), timings."""
+    (``origin``: commit, command, machine and torch's kernels, versions, taken when the training
+    started: :mod:`lookout.commands.provenance`), timings."""
     hyper = {"ppo": resolved_ppo(args).record()} if hp is None else {"hyperparams": {"source": hp.source, **hp.entry}}
     record = {
         "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
         **hyper,
         "env_spec": asdict(venv.env_spec),
-        "provenance": provenance(),
+        "provenance": origin,
         "timing": timing.summary() if timing else None,
         **extra,
     }
@@ -221,7 +222,9 @@ def train(args: TrainArgs) -> Path:
         model = build_model(args, venv, run_dir, hp)
         off_policy = algo(args.algo).off_policy
         timing = TimingCallback()
-        write_record(run_dir, args, venv, hp, None, {"status": "running"})
+        # The code as it was when the training started (a commit landing during it is not its code).
+        origin = provenance()
+        write_record(run_dir, args, venv, hp, None, origin, {"status": "running"})
         checkpoints = CheckpointCallback(
             save_freq=max(1, args.checkpoint_every // num_envs),
             save_path=str(run_dir / "checkpoints"),
@@ -247,6 +250,7 @@ def train(args: TrainArgs) -> Path:
             venv,
             hp,
             timing,
+            origin,
             {
                 "status": "done", "wall_s": wall_s, "num_timesteps": steps_done, "env_steps_per_s": steps_done / wall_s,
                 "weights_sha256": policy_sha256(model.policy),
