@@ -116,7 +116,8 @@ def levels(records: list[tuple[str, Record]], options: dict) -> str:
     rows = []
     for mode, label, runs, over_seeds in configuration_levels(record):
         if wanted is None or base_name(label) == base_name(wanted):
-            rows.append([label, MODE_WORDS[mode], *(level(over_seeds, m, record, label) for m in metrics), f"{runs} training seed{'s' if runs != 1 else ''}"])
+            cells = [level(over_seeds, m, record, label, spread=runs > 1) for m in metrics]
+            rows.append([label, MODE_WORDS[mode], *cells, f"{runs} training seeds" if runs > 1 else "(one training seed: no std)"])
     for baseline in data["baselines"]:
         if baseline["policy"] in words_list(options, "baselines", record.baselines):
             rows.append([baseline["policy"], "-", *(level(baseline, m, record, baseline["policy"]) for m in metrics), f"{baseline.get('episodes', '?')} games"])
@@ -136,11 +137,12 @@ def eval_file_levels(record: Record, metrics: list[str], options: dict) -> str:
     return "Mean ± std (over training seeds of each seed's mean for a policy of several seeds, else over games).\n\n" + table(header, rows)
 
 
-def level(numbers: dict, metric: str, record: Record, label: str) -> str:
+def level(numbers: dict, metric: str, record: Record, label: str, spread: bool = True) -> str:
+    """``mean ± std`` of one metric (the mean alone without ``spread``)."""
     if metric not in numbers:
         raise RecordError(f"{record.name}: no {metric} for {label!r}")
     value, decimals = numbers[metric], LEVEL_DECIMALS.get(metric, 3)
-    return f"{value['mean']:.{decimals}f} ± {value['std']:.{decimals}f}"
+    return f"{value['mean']:.{decimals}f} ± {value['std']:.{decimals}f}" if spread else f"{value['mean']:.{decimals}f}"
 
 
 def configuration_levels(record: Record) -> list[tuple[str, str, int, dict]]:
