@@ -41,11 +41,12 @@ $(ZENOHD):
 	$(CARGO) install zenohd --version =1.10.2 --locked --root .tools
 
 # The main job on one machine: train and evaluate seed 0 of the recipe grid
-# (learner/lookout/commands/grids/recipe.toml: absolute_history with the confidence reward,
-# fast PPO preset, 10 M steps, game profile, 20 held-out games, played as deployed: actions
-# sampled from the policy; about 6 minutes here on 2 cores once built, 333 s of it training),
-# evaluate the four baselines on the same games, and write the report (figures 5.1, 5.2, 5.4,
-# 5.5, learning curve, GIF, paired "A vs B" tables with 95 % intervals). Then export the policy
+# (learner/lookout/commands/grids/recipe.toml: absolute_history with the phase input, the
+# 2 x ball + robot confidence reward, the deploy PPO preset, 10 M steps, the revised game
+# profile, 20 held-out games, played by its action mean and sampled; pinned, so it trains the
+# weights docs/results.md's seed 0 has), evaluate the four baselines on the same games, and
+# write the report (figures 5.1, 5.2, 5.4, 5.5, learning curve, GIF, paired "A vs B" tables
+# with 95 % intervals for both action modes: the numbers docs/results.md documents). Then export the policy
 # (parity-checked against torch) and play the same games with lookout-deploy, with the run's
 # simulation overrides (which lookout-deploy checks against the model's record): sampling its
 # actions too (its own seeded generator, so the numbers are close to Python's, not equal), then

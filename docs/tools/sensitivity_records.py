@@ -1,6 +1,7 @@
 """The records of docs/results.md's sensitivity table: for every row (config) of a sensitivity
-grid, its trained cell's eval files and track-search's evaluation on the same games under the
-same change, in one folder per row (`lookout results` reads each folder as one record).
+grid, its trained cell and track-search evaluated on the same games under the row's change
+(`lookout eval --extra-overrides`, so both evals name it and pair), in one folder per row
+(`lookout results` reads each folder as one record).
 
 The change of a row is its config's `env_overrides` without the tables that shape the policy
 rather than the games (`[observation]`, `[reward]`), which `lookout eval --extra-overrides`
@@ -13,6 +14,7 @@ refuses; those tables are the same in every row.
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import subprocess
 import sys
@@ -49,20 +51,22 @@ def game_overrides(env_overrides: str | None) -> str:
 
 
 def row_record(cell_dir: Path, overrides: str, out: Path, episodes: int, seed: int, profile: str) -> None:
-    """The row's folder: the cell's eval files and track-search's eval under the same change."""
-    evals = sorted((cell_dir / "eval").glob("*.json"))
-    if not evals:
-        raise SystemExit(f"{cell_dir} has no eval files: run `lookout experiment` to the end first")
+    """The row's folder: the cell's and track-search's evals, both under the row's change."""
+    if not (cell_dir / "model.zip").is_file():
+        raise SystemExit(f"{cell_dir} has no model.zip: run `lookout experiment` to the end first")
     out.mkdir(parents=True, exist_ok=True)
-    for path in evals:
-        shutil.copy(path, out / path.name)
-    change = out / "overrides.toml"
-    change.write_text(overrides)
     command = [
-        str(Path(sys.executable).with_name("lookout")), "eval", "--baseline", "track-search", "--episodes", str(episodes),
-        "--seed", str(seed), "--profile", profile, "--extra-overrides", str(change), "--out", str(out),
+        str(Path(sys.executable).with_name("lookout")), "eval", "--model", str(cell_dir), "--baseline", "track-search",
+        "--episodes", str(episodes), "--seed", str(seed), "--profile", profile, "--actions", "mean,sampled", "--out", str(out),
     ]
+    if overrides.strip():
+        change = out / "overrides.toml"
+        change.write_text(overrides)
+        command += ["--extra-overrides", str(change)]
     subprocess.run(command, check=True)
+    for path in sorted((cell_dir / "eval").glob("*.json")):
+        if json.loads(path.read_text()).get("eval_overrides") == (overrides if overrides.strip() else None):
+            shutil.copy(path, out / path.name)
 
 
 def main() -> int:
