@@ -129,3 +129,15 @@ def test_the_client_does_not_import_the_commands() -> None:
 def test_every_module_says_what_it_is_for() -> None:
     undocumented = [name for name, path in modules().items() if not ast.get_docstring(ast.parse(path.read_text()))]
     assert undocumented == []
+
+
+def test_every_subpackage_ships_in_the_wheel():
+    """A subpackage missing from pyproject's list installs from a checkout but not from the
+    wheel, where the commands that import it fail."""
+    import tomllib
+
+    root = Path(lookout.__file__).parent
+    pyproject = tomllib.loads((root.parents[0] / "pyproject.toml").read_text())
+    listed = set(pyproject["tool"]["setuptools"]["packages"])
+    found = {".".join(("lookout", *p.parent.relative_to(root).parts)) for p in root.rglob("__init__.py")}
+    assert found <= listed, f"not in learner/pyproject.toml's packages: {sorted(found - listed)}"
