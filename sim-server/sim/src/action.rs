@@ -277,7 +277,9 @@ impl Neck {
 
     /// What the Velocity action changes, normalised: the last target. Joints without an
     /// acceleration limit reach it within the step (the Velocity action moves it at most 0.05
-    /// per step), so for them it is the joints' position, as the thesis has it.
+    /// per step, which takes 1.6 rad/s on the pan: true unless a head behaviour caps them
+    /// lower, and only the Position-action baselines cap), so for them it is the joints'
+    /// position, as the thesis has it.
     pub fn velocity_base_n(&self) -> (f64, f64) {
         match self.actuation {
             Actuation::TimeOptimal { .. } => (

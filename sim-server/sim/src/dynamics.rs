@@ -9,7 +9,8 @@
 //! reaches `V` first, then brakes along the curve and stops at the target: at most three
 //! phases of constant acceleration (`-A`, `0`, `+A` in the frame mirrored so that the first
 //! phase accelerates towards negative `y`). [`advance`] evaluates that plan at the end of the
-//! step, exactly: no substeps, no overshoot of the target.
+//! step, exactly, with no substeps. A joint at rest, or moving towards its target slowly enough
+//! to stop there, never passes it; one too fast to stop brakes past it and comes back.
 //!
 //! # The joint range
 //! Only the first phase can leave the range: it is where a joint moving away from its target,
@@ -88,19 +89,21 @@ pub struct JointDynamics {
     pub max_rad: f64,
 }
 
-/// Joint limit stops re-planned within one step before the rest of the step is given up
-/// (a joint stops at a limit at most once per step in practice: it then moves towards a
-/// target inside the range).
-const MAX_LIMIT_STOPS: usize = 2;
+/// Plans tried within one step: the first, and one after each joint-limit stop (a joint stops at
+/// a limit at most once per step: from rest there it moves towards a target inside the range).
+const MAX_PLANS: usize = 3;
 
 /// The state of a joint `duration_s` after `state`, driven time-optimally towards `target_rad`
-/// (inside the range) under `dynamics` and a speed cap `cap_rad_s` (use
-/// `f64::INFINITY` for none).
+/// (inside the range) under `dynamics` and a speed cap `cap_rad_s` (use `f64::INFINITY` for
+/// none; a cap of 0 or below brakes the joint to rest and holds it there).
 pub fn advance(state: JointState, target_rad: f64, duration_s: f64, dynamics: &JointDynamics, cap_rad_s: f64) -> JointState {
-    let speed_rad_s = dynamics.max_speed_rad_s.min(cap_rad_s);
+    let speed_rad_s = dynamics.max_speed_rad_s.min(cap_rad_s).max(0.0);
     let accel = dynamics.max_acceleration_rad_s2;
     let (mut state, mut left_s) = brake_to_speed(state, speed_rad_s, duration_s, dynamics);
-    for _ in 0..=MAX_LIMIT_STOPS {
+    if speed_rad_s == 0.0 {
+        return state;
+    }
+    for _ in 0..MAX_PLANS {
         if left_s <= 0.0 {
             break;
         }
@@ -298,7 +301,7 @@ mod tests {
         let stop_s: f64 = 8.17 / 14.0;
         assert!((stop_s - 0.5836).abs() < 1e-4);
         // Asked to go back where it came from, it brakes at 14 rad/s^2 and is at rest after
-        // 8.17 / 14 s, 8.17^2 / 28 = 2.38 rad further on (here: against the +90 deg end stop).
+        // 8.17 / 14 s, 8.17^2 / 28 = 2.38 rad further on (limits out of reach here).
         let wide = JointDynamics { min_rad: -10.0, max_rad: 10.0, ..WOLFGANG };
         let stopped = advance(full, -2.0, stop_s, &wide, f64::INFINITY);
         assert!(stopped.velocity_rad_s.abs() < 1e-9, "{stopped:?}");
@@ -368,6 +371,18 @@ mod tests {
         assert!((next.velocity_rad_s - 4.6).abs() < 1e-9, "brakes at 14 rad/s^2: {next:?}");
         let (t, _, _) = run(fast, 1.5, 0.1, 3.0);
         assert!(t < 1.5, "arrives: {t}");
+    }
+
+    #[test]
+    fn a_zero_or_negative_cap_brakes_to_rest_and_holds() {
+        let rest = JointState { position_rad: 0.0, velocity_rad_s: 0.0 };
+        assert_eq!(advance(rest, 1.0, 0.1, &WOLFGANG, 0.0), rest, "no speed: no move");
+        assert_eq!(advance(rest, 1.0, 0.1, &WOLFGANG, -3.0), rest);
+        let moving = JointState { position_rad: 0.0, velocity_rad_s: 1.0 };
+        let held = advance(moving, 0.0, 0.1, &WOLFGANG, 0.0);
+        // Brakes from 1 rad/s at 14 rad/s^2: at rest after 1/14 s, 1/28 rad on.
+        assert_eq!(held.velocity_rad_s, 0.0);
+        assert!((held.position_rad - 1.0 / 28.0).abs() < 1e-12, "{held:?}");
     }
 
     #[test]

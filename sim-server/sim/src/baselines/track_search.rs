@@ -4,9 +4,11 @@
 //! Absolute action) at [`LOOK_AT_SPEED_RAD_S`]; otherwise search: the scan pattern's keyframes
 //! as goals at [`SEARCH_SPEED_RAD_S`], starting from the keyframe nearest the current head
 //! position. As the head mover does, the axis with the shorter way is slowed so that both
-//! arrive together, and the speeds go to the joints with the goals (the env's joint dynamics
-//! apply on top). Like the entropy baseline it plans on the world model and the agent's pose as
-//! the observation gives them (position and heading, no sway).
+//! would arrive together at their cruise speeds (the acceleration limit makes it approximate),
+//! and the speeds go to the joints with the goals (the env's joint dynamics apply on top).
+//! Like the entropy baseline it plans on the world model and the agent's pose as the
+//! observation gives them (position and heading, no sway). Instant joints (the `reference`
+//! profile) take no speeds, so there the search jumps from keyframe to keyframe, one a step.
 
 use super::static_pattern::{nearest_keyframe, KEYFRAMES, REACHED_N};
 use super::{write_position_action, HeadPolicy};
