@@ -21,33 +21,17 @@ import sys
 import tomllib
 from pathlib import Path
 
+from lookout.client.overrides import to_toml
 from lookout.commands.experiment import grid_file, load_grid
 
 #: Tables of a row's overrides that shape the policy, not the games.
 POLICY_TABLES = ("observation", "reward")
 
 
-def toml_value(value) -> str:
-    """A TOML literal of a plain override value."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    return repr(value)
-
-
 def game_overrides(env_overrides: str | None) -> str:
     """The row's overrides of the games: its TOML without the policy's tables."""
     tables = tomllib.loads(env_overrides or "")
-    lines = []
-    for table, values in tables.items():
-        if table in POLICY_TABLES:
-            continue
-        if not isinstance(values, dict):
-            raise SystemExit(f"a sensitivity row sets the top-level key {table!r}; only tables are supported")
-        lines.append(f"[{table}]")
-        lines.extend(f"{key} = {toml_value(value)}" for key, value in values.items())
-    return "\n".join(lines) + "\n"
+    return to_toml({table: values for table, values in tables.items() if table not in POLICY_TABLES})
 
 
 def row_record(cell_dir: Path, overrides: str, out: Path, episodes: int, seed: int, profile: str) -> None:
@@ -59,13 +43,13 @@ def row_record(cell_dir: Path, overrides: str, out: Path, episodes: int, seed: i
         str(Path(sys.executable).with_name("lookout")), "eval", "--model", str(cell_dir), "--baseline", "track-search",
         "--episodes", str(episodes), "--seed", str(seed), "--profile", profile, "--actions", "mean,sampled", "--out", str(out),
     ]
-    if overrides.strip():
+    if overrides:
         change = out / "overrides.toml"
         change.write_text(overrides)
         command += ["--extra-overrides", str(change)]
     subprocess.run(command, check=True)
     for path in sorted((cell_dir / "eval").glob("*.json")):
-        if json.loads(path.read_text()).get("eval_overrides") == (overrides if overrides.strip() else None):
+        if json.loads(path.read_text()).get("eval_overrides") == (overrides or None):
             shutil.copy(path, out / path.name)
 
 
