@@ -269,10 +269,7 @@ impl Neck {
     /// Normalised (pan_n, tilt_n) in [0, 1] (clamped: the joints stay in range, but the
     /// radian round trip can leave a rounding residue of 1e-16 outside it).
     pub fn normalised(&self) -> (f64, f64) {
-        (
-            self.limits.pan_n(self.pan_rad).clamp(0.0, 1.0),
-            self.limits.tilt_n(self.tilt_rad).clamp(0.0, 1.0),
-        )
+        self.limits.joints_n((self.pan_rad, self.tilt_rad))
     }
 
     /// What the Velocity action changes, normalised: the last target. Joints without an
@@ -282,10 +279,7 @@ impl Neck {
     /// position, as the thesis has it.
     pub fn velocity_base_n(&self) -> (f64, f64) {
         match self.actuation {
-            Actuation::TimeOptimal { .. } => (
-                self.limits.pan_n(self.target_rad.0).clamp(0.0, 1.0),
-                self.limits.tilt_n(self.target_rad.1).clamp(0.0, 1.0),
-            ),
+            Actuation::TimeOptimal { .. } => self.limits.joints_n(self.target_rad),
             _ => self.normalised(),
         }
     }

@@ -97,11 +97,7 @@ impl HeadPolicy for TrackSearchBaseline {
             ((limits.pan_rad(pan_n), limits.tilt_rad(tilt_n)), SEARCH_SPEED_RAD_S)
         };
         self.cap = synchronised(neck_rad, goal_rad, speed_rad_s);
-        let goal_n = (
-            limits.pan_n(goal_rad.0).clamp(0.0, 1.0),
-            limits.tilt_n(goal_rad.1).clamp(0.0, 1.0),
-        );
-        write_position_action(goal_n, action);
+        write_position_action(limits.joints_n(goal_rad), action);
     }
 
     fn speed_cap_rad_s(&self) -> SpeedCap {

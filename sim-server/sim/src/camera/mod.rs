@@ -200,6 +200,12 @@ impl JointLimits {
         (tilt_rad - self.tilt_min_rad) / (self.tilt_max_rad - self.tilt_min_rad)
     }
 
+    /// Normalised (pan_n, tilt_n) of joint angles `(pan_rad, tilt_rad)`, clamped into [0, 1]
+    /// (angles inside the range can leave a rounding residue of 1e-16 outside it).
+    pub fn joints_n(&self, (pan_rad, tilt_rad): (f64, f64)) -> (f64, f64) {
+        (self.pan_n(pan_rad).clamp(0.0, 1.0), self.tilt_n(tilt_rad).clamp(0.0, 1.0))
+    }
+
     /// A pan angle, radians, clipped into the range.
     pub fn clamp_pan_rad(&self, pan_rad: f64) -> f64 {
         pan_rad.clamp(self.pan_min_rad, self.pan_max_rad)
