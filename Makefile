@@ -22,17 +22,25 @@ all: build venv
 build:
 	$(CARGO) build --release --workspace --all-targets --locked
 
-# The Python learner in a virtual environment, reinstalled when its dependencies change.
-venv: $(STAMP)
+# The Python learner in a virtual environment, reinstalled when its dependencies change. pip
+# builds it with maturin (learner/pyproject.toml): the codec extension lookout._wire, compiled
+# from proto/ (proto/python, its own target dir), is rebuilt when the wire's Rust changes.
+WIRE_EXT := learner/lookout/_wire.abi3.so
+WIRE_SOURCES := $(wildcard proto/src/*.rs proto/python/src/*.rs) proto/Cargo.toml proto/python/Cargo.toml proto/python/Cargo.lock
+venv: $(STAMP) $(WIRE_EXT)
 $(STAMP): learner/pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e 'learner[report,export,test]'
-	touch $(STAMP)
+	$(PY) -m pip install --quiet -e './learner[report,export,test]'
+	touch $(STAMP) $(WIRE_EXT)
+$(WIRE_EXT): $(WIRE_SOURCES) | $(STAMP)
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e ./learner
+	touch $(WIRE_EXT)
 
-# Wheels into dist/: the learner (lookout), and the release binaries as platform wheels
-# (lookout-worker with lookout-router, lookout-deploy) assembled from target/release by
-# learner/tools/build_wheels.py, so a worker host needs no Rust: no compile beyond `build`.
+# Wheels into dist/: the learner (lookout, with its codec extension; built by maturin, abi3,
+# one per platform), and the release binaries as platform wheels (lookout-worker with
+# lookout-router, lookout-deploy) assembled from target/release by learner/tools/build_wheels.py,
+# so a worker host needs no Rust.
 wheels: build venv
 	$(PY) learner/tools/build_wheels.py --target target/release --out dist
 

@@ -2,8 +2,9 @@
 workers reached over Zenoh.
 
 # Layout, in layers (each imports only from the ones above it)
-- :mod:`lookout.wire`: the wire format of ``proto/`` in Python (codec, messages, key
-  expressions) and every exception, each naming what to do. No I/O.
+- :mod:`lookout.wire`: the wire format of ``proto/`` (the messages and their codec, compiled
+  from the Rust crate as :mod:`lookout._wire`; key expressions) and every exception, each
+  naming what to do. No I/O.
 - :mod:`lookout.client`: the learner's side of the workers: :class:`ZenohVecEnv`
   (:mod:`lookout.client.vec_env`, the SB3 ``VecEnv``: spaces from the workers, auto-reset
   infos, placement, fault tolerance), its sessions across workers (:mod:`lookout.client.fleet`),
@@ -24,7 +25,7 @@ PPO("MlpPolicy", env).learn(10_000)
 env.close()
 ```
 
-``ZenohVecEnv`` is imported lazily, so ``import lookout`` (and ``import lookout.wire.codec``)
+``ZenohVecEnv`` is imported lazily, so ``import lookout`` (and ``import lookout.wire``)
 does not pull in torch.
 
 # gymnasium ids
@@ -40,7 +41,7 @@ from typing import TYPE_CHECKING, Any
 
 from lookout.client.gym_env import register_envs
 from lookout.version import __version__
-from lookout.wire.codec import PROTOCOL_VERSION
+from lookout.wire import PROTOCOL_VERSION
 from lookout.wire.errors import (
     CapacityShort,
     DecodeError,

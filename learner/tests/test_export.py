@@ -22,7 +22,7 @@ onnx = pytest.importorskip("onnx")
 PPO = pytest.importorskip("stable_baselines3").PPO
 
 from lookout.commands.export import ExportArgs, ExportError, export, random_observations, run_export, torch_outputs  # noqa: E402
-from lookout.wire import codec  # noqa: E402
+from lookout import wire  # noqa: E402
 
 #: ``pattern_base``'s observation parts (``sim-server/sim/src/observation.rs``).
 PATTERN_BASE_PARTS = [
@@ -100,7 +100,7 @@ def test_export_matches_predict_and_records_the_metadata(vec_run: Path, tmp_path
     assert json.loads(meta["lookout.obs_parts"]) == PATTERN_BASE_PARTS
     assert json.loads(meta["lookout.map_shape"]) is None
     assert (meta["lookout.action_dim"], meta["lookout.action_low"], meta["lookout.action_high"]) == ("4", "-1.0", "1.0")
-    assert meta["lookout.protocol_version"] == str(codec.PROTOCOL_VERSION)
+    assert meta["lookout.protocol_version"] == str(wire.PROTOCOL_VERSION)
     assert meta["lookout.dt_s"] == "0.1"
     assert json.loads(meta["lookout.inputs"]) == ["obs"]
     assert json.loads(meta["lookout.outputs"]) == [o.name for o in graph.graph.output] == ["action", "value", "action_mean"]

@@ -15,10 +15,9 @@ from collections.abc import Callable, Iterator
 import pytest
 import zenoh
 
-from fake_worker import encode_control_reply, encode_worker_info
 from lookout.client.transport import Transport, make_config
-from lookout.wire import codec, keyexpr
-from lookout.wire import messages as m
+from lookout import wire
+from lookout.wire import keyexpr
 from lookout_test_support import free_port, loopback_config
 
 #: What the impostor claims: a worker with more free slots than any.
@@ -28,9 +27,9 @@ TIMEOUT_S = 2.0
 PROPAGATION_S = 5.0
 
 
-def info(worker_id: str, free_slots: int) -> m.WorkerInfo:
-    return m.WorkerInfo(
-        worker_id, "0.0.0-test", codec.PROTOCOL_VERSION, "host", 1, 1000, free_slots, ["pattern_base"], 0, 0, 0.0, 0, 0, 0, 1.0
+def info(worker_id: str, free_slots: int) -> wire.WorkerInfo:
+    return wire.WorkerInfo(
+        worker_id, "0.0.0-test", wire.PROTOCOL_VERSION, "host", 1, 1000, free_slots, ["pattern_base"], 0, 0, 0.0, 0, 0, 0, 1.0
     )
 
 
@@ -109,13 +108,13 @@ def heard(impostor: Peer, ask: Callable[[], list], expected: list[tuple[str, int
 
 
 def infos(answers: list) -> list[tuple[str, int]]:
-    return sorted((a.worker_id, a.free_slots) for a in answers if isinstance(a, m.WorkerInfo))
+    return sorted((a.worker_id, a.free_slots) for a in answers if isinstance(a, wire.WorkerInfo))
 
 
 def test_an_impostor_answering_as_a_known_worker_is_not_counted(peers) -> None:
     worker, impostor, transport = peers
     ns = transport.namespace
-    fake = encode_worker_info(info("w0", IMPOSTOR_FREE_SLOTS))
+    fake = wire.encode(info("w0", IMPOSTOR_FREE_SLOTS))
     impostor.answer(keyexpr.worker_infos(ns), fake)
     impostor.answer(keyexpr.worker_info(ns, "w0"), fake, reply_key=keyexpr.worker_info(ns, "w0"))
     real = [("w0", worker.free_slots())]
@@ -128,15 +127,15 @@ def test_an_impostor_answering_as_a_known_worker_is_not_counted(peers) -> None:
 def test_the_pin_of_an_info_reply_holds_for_control_replies(peers) -> None:
     _, impostor, transport = peers
     ns = transport.namespace
-    impostor.answer(keyexpr.worker_control(ns, "w0"), encode_control_reply(m.ErrorReply(m.ErrorCode.Internal, "impostor")))
-    close = [("w0", m.CloseRequest("l1", 1, bytes(16)))]
+    impostor.answer(keyexpr.worker_control(ns, "w0"), wire.encode(wire.ErrorReply(wire.ErrorCode.Internal, "impostor")))
+    close = [("w0", wire.CloseRequest("l1", 1, bytes(16)))]
     before = transport.foreign_messages
 
     def once() -> bool:
         """Always the real worker's answer; true once the impostor's came first (and was
         counted): the learner takes the first acceptable reply and looks at no later one."""
         (reply,) = transport.control_many(close, TIMEOUT_S)
-        assert isinstance(reply, m.ErrorReply) and reply.code == m.ErrorCode.UnknownSession, reply
+        assert isinstance(reply, wire.ErrorReply) and reply.code == wire.ErrorCode.UnknownSession, reply
         return transport.foreign_messages > before
 
     wait_for(once, "impostor's control reply arriving first")
@@ -147,8 +146,8 @@ def test_an_info_naming_another_worker_than_its_key_is_not_counted(peers) -> Non
     worker, impostor, transport = peers
     ns = transport.namespace
     # On w9's key, naming w0 (pinned to the real one) and, on a wildcard, naming a bad id.
-    impostor.answer(keyexpr.worker_info(ns, "w9"), encode_worker_info(info("w0", IMPOSTOR_FREE_SLOTS)))
-    impostor.answer(keyexpr.worker_infos(ns), encode_worker_info(info("w9/../x", IMPOSTOR_FREE_SLOTS)))
+    impostor.answer(keyexpr.worker_info(ns, "w9"), wire.encode(info("w0", IMPOSTOR_FREE_SLOTS)))
+    impostor.answer(keyexpr.worker_infos(ns), wire.encode(info("w9/../x", IMPOSTOR_FREE_SLOTS)))
     before = transport.foreign_messages
     heard(impostor, lambda: transport.worker_infos(TIMEOUT_S, "w9"), [])
     heard(impostor, lambda: transport.worker_infos(TIMEOUT_S), [("w0", worker.free_slots())])
@@ -158,7 +157,7 @@ def test_an_info_naming_another_worker_than_its_key_is_not_counted(peers) -> Non
 def test_an_unpinned_worker_is_pinned_by_its_first_info_reply(peers) -> None:
     _, impostor, transport = peers
     ns = transport.namespace
-    impostor.answer(keyexpr.worker_info(ns, "w7"), encode_worker_info(info("w7", 3)))
+    impostor.answer(keyexpr.worker_info(ns, "w7"), wire.encode(info("w7", 3)))
     wait_for(lambda: infos(transport.worker_infos(TIMEOUT_S, "w7")) == [("w7", 3)], "w7's info")
     assert transport._worker_zids["w7"] == str(impostor.session.info.zid())
 
@@ -169,7 +168,7 @@ def test_a_worker_answering_only_on_its_own_key_is_found(peers) -> None:
     worker, impostor, transport = peers
     ns = transport.namespace
     own = keyexpr.worker_info(ns, "w5")
-    impostor.answer(own, encode_worker_info(info("w5", 4)), reply_key=own, only_on=own)
+    impostor.answer(own, wire.encode(info("w5", 4)), reply_key=own, only_on=own)
     impostor.token(keyexpr.worker_token(ns, "w5"))
     wait_for(lambda: "w5" in transport.alive(), "w5's token")
 

@@ -5,15 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 from lookout.client import infos
-from lookout.wire import codec
-from lookout.wire import messages as m
+from lookout import wire
 
 from lookout_test_support import GOLDEN_DIR
 from test_codec import SPEC, ramp
 
 
-def golden_reply() -> m.StepReply:
-    return codec.decode_step_reply((GOLDEN_DIR / "step_reply.bin").read_bytes())
+def golden_reply(**changes) -> wire.StepReplyView:
+    """The golden step reply as the learner sees it, with some fields changed."""
+    full = wire.decode((GOLDEN_DIR / "step_reply.bin").read_bytes(), wire.MessageKind.StepReply)
+    return wire.decode_step_reply(wire.encode(wire.replace(full, **changes)))
 
 
 def test_ended_episode_gets_terminal_obs_episode_and_metrics() -> None:
@@ -44,18 +45,15 @@ def test_ended_episode_gets_terminal_obs_episode_and_metrics() -> None:
 
 
 def test_truncation_sets_time_limit_truncated() -> None:
-    reply = golden_reply()
-    reply.terminated = np.array([0, 0, 0], np.uint8)
-    reply.truncated = np.array([0, 1, 0], np.uint8)
+    reply = golden_reply(terminated=bytes([0, 0, 0]), truncated=bytes([0, 1, 0]))
     out = infos.new_infos(3)
     infos.fill_episode_ends(out, reply, np.arange(3), SPEC, 0.0)
     assert out[1]["TimeLimit.truncated"] is True
 
 
 def test_box_spec_gives_array_terminal_observation() -> None:
-    reply = golden_reply()
-    box = m.EnvSpec(**{**SPEC.__dict__, "map_shape": None})
-    reply.terminal_maps = np.zeros(0, np.uint8)
+    reply = golden_reply(terminal_maps=b"")
+    box = wire.replace(SPEC, map_shape=None)
     out = infos.new_infos(3)
     infos.fill_episode_ends(out, reply, np.arange(3), box, 0.0)
     np.testing.assert_array_equal(out[1]["terminal_observation"], ramp(4, 10.0, 0.5))

@@ -23,7 +23,7 @@ from stable_baselines3.common.vec_env import (
 )
 
 from lookout.client.vec_env import ZenohVecEnv
-from lookout.wire import messages as m
+from lookout import wire
 
 pytestmark = pytest.mark.worker
 
@@ -59,7 +59,7 @@ def test_spec_is_gymnasiums_and_env_spec_the_workers(open_env) -> None:
     venv = open_env()
     assert isinstance(venv.spec, gym.envs.registration.EnvSpec)
     assert venv.spec.id == "lookout/PatternBase-v0"
-    assert isinstance(venv.env_spec, m.EnvSpec) and venv.env_spec.obs_dim == 18
+    assert isinstance(venv.env_spec, wire.EnvSpec) and venv.env_spec.obs_dim == 18
     assert venv.metadata["render_fps"] == round(1 / venv.env_spec.dt_s)
 
 

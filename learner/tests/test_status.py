@@ -15,8 +15,8 @@ import zenoh
 from lookout import ZenohVecEnv
 from lookout.client.meter import RATE_WINDOW_S, SAMPLE_PERIOD_S, StepMeter
 from lookout.commands import cli, status
-from lookout.wire import codec, keyexpr
-from lookout.wire import messages as m
+from lookout import wire
+from lookout.wire import keyexpr
 
 from lookout_test_support import free_port, loopback_config, unique_namespace
 
@@ -101,10 +101,10 @@ def test_workers_list_prints_the_status_workers_table(worker, capsys) -> None:
 # --------------------------------------------------------------------------- fake workers
 def test_a_worker_of_another_protocol_version_is_a_row_not_hidden(fake_workers, capsys) -> None:
     fake_workers(worker_id="w-new", capacity=4)
-    fake_workers(worker_id="w-old", protocol_version=codec.PROTOCOL_VERSION + 1)
+    fake_workers(worker_id="w-old", protocol_version=wire.PROTOCOL_VERSION + 1)
     snapshot = status_json(capsys, fake_workers.namespace, fake_workers.endpoints)
     rows = {w["worker_id"]: w for w in snapshot["workers"]}
-    theirs, ours = codec.PROTOCOL_VERSION + 1, codec.PROTOCOL_VERSION
+    theirs, ours = wire.PROTOCOL_VERSION + 1, wire.PROTOCOL_VERSION
     problem = f"protocol v{theirs} (ours v{ours})"
     assert rows["w-old"] == {"worker_id": "w-old", "problem": problem, "protocol_version": theirs}
     assert rows["w-new"]["problem"] is None and rows["w-new"]["capacity"] == 4
@@ -124,9 +124,9 @@ def test_learners_without_a_readable_info_reply_are_rows(fake_workers, capsys) -
     ns, endpoint = fake_workers.namespace, f"tcp/127.0.0.1:{free_port()}"
     config = zenoh.Config.from_json5(json.dumps({"mode": "peer", "scouting": {"multicast": {"enabled": False}}, "listen": {"endpoints": [endpoint]}}))
     session = zenoh.open(config)
-    info = m.LearnerInfo("l-v2", "9.0.0", 2, "h", 1, "pattern_base", 1, [], 0, 0.0, 0, 0, 0, 1.0)
-    payload = bytearray(codec.encode_learner_info(info))
-    theirs = codec.PROTOCOL_VERSION + 1
+    info = wire.LearnerInfo("l-v2", "9.0.0", 2, "h", 1, "pattern_base", 1, [], 0, 0.0, 0, 0, 0, 1.0)
+    payload = bytearray(wire.encode(info))
+    theirs = wire.PROTOCOL_VERSION + 1
     payload[4:6] = theirs.to_bytes(2, "little")
     entities = [
         session.declare_queryable(keyexpr.learner_info(ns, "l-v2"), lambda q: q.reply(q.key_expr, bytes(payload))),
@@ -137,7 +137,7 @@ def test_learners_without_a_readable_info_reply_are_rows(fake_workers, capsys) -
         snapshot = status_json(capsys, ns, [*fake_workers.endpoints, endpoint])
         rows = {lr["learner_id"]: lr for lr in snapshot["learners"]}
         assert set(rows) == {"l-v2", "l-old"}
-        problem = f"protocol v{theirs} (ours v{codec.PROTOCOL_VERSION})"
+        problem = f"protocol v{theirs} (ours v{wire.PROTOCOL_VERSION})"
         assert rows["l-v2"] == {"learner_id": "l-v2", "problem": problem, "protocol_version": theirs}
         assert rows["l-old"]["problem"].startswith("liveliness token, but no info reply")
     finally:
@@ -158,7 +158,7 @@ def test_json_shape_and_the_learner_leaving(fake_workers, capsys) -> None:
     finally:
         env.close()
     assert set(snapshot) == {"namespace", "time_unix_s", "protocol_version", "workers", "learners"}
-    assert snapshot["namespace"] == fake_workers.namespace and snapshot["protocol_version"] == codec.PROTOCOL_VERSION
+    assert snapshot["namespace"] == fake_workers.namespace and snapshot["protocol_version"] == wire.PROTOCOL_VERSION
     assert abs(snapshot["time_unix_s"] - time.time()) < 60
     assert [w["worker_id"] for w in snapshot["workers"]] == ["w0", "w1"]
     assert all(set(w) == WORKER_KEYS for w in snapshot["workers"])
@@ -219,8 +219,8 @@ def test_the_meter_reports_the_rate_over_the_last_window() -> None:
 
 
 def test_plain_tables_align_columns_and_keep_note_rows_whole() -> None:
-    ours = codec.PROTOCOL_VERSION
-    info = m.WorkerInfo("w-long-name", "0.1.0", ours, "h", 2, 64, 60, [], 1, 10, 12345.6, 0, 0, 0, 3700.0)
+    ours = wire.PROTOCOL_VERSION
+    info = wire.WorkerInfo("w-long-name", "0.1.0", ours, "h", 2, 64, 60, [], 1, 10, 12345.6, 0, 0, 0, 3700.0)
     text = status.plain(status.workers_table([info, status.Unreadable("w9", "protocol v3 (ours v1)", 3)]))
     lines = text.splitlines()
     assert lines[0] == "workers (2)"
@@ -230,12 +230,11 @@ def test_plain_tables_align_columns_and_keep_note_rows_whole() -> None:
 
 
 def _info(cls, **given):
-    """A ``cls`` (a wire info dataclass) with ``given`` fields and blanks for the rest."""
-    import dataclasses
+    """A ``cls`` (a wire info message) with ``given`` fields and the golden message's others."""
+    from lookout_test_support import GOLDEN_DIR
 
-    blank = {"str": "", "int": 0, "float": 0.0, "bytes": b""}
-    values = {f.name: blank.get(str(f.type), []) for f in dataclasses.fields(cls)}
-    return cls(**(values | given))
+    golden = {wire.WorkerInfo: "worker_info", wire.LearnerInfo: "learner_info"}[cls]
+    return wire.replace(wire.decode((GOLDEN_DIR / f"{golden}.bin").read_bytes()), **given)
 
 
 def test_wire_strings_are_shown_literally_never_as_rich_markup() -> None:
@@ -246,10 +245,10 @@ def test_wire_strings_are_shown_literally_never_as_rich_markup() -> None:
     from rich.console import Console
 
     evil = "[bold red]x[/]"
-    worker = _info(m.WorkerInfo, worker_id=f"w{evil}", host=f"h{evil}", version=f"v{evil}", capacity=4)
+    worker = _info(wire.WorkerInfo, worker_id=f"w{evil}", host=f"h{evil}", version=f"v{evil}", capacity=4)
     learner = _info(
-        m.LearnerInfo, learner_id=f"l{evil}", host=f"lh{evil}", version=f"lv{evil}", preset=f"p{evil}",
-        sessions=[_info(m.LearnerSession, worker_id=f"s{evil}", envs=2)],
+        wire.LearnerInfo, learner_id=f"l{evil}", host=f"lh{evil}", version=f"lv{evil}", preset=f"p{evil}",
+        sessions=[wire.LearnerSession(f"s{evil}", 0, 2)],
     )
     snapshot = status.Snapshot(
         "ns", time.time(), [worker, status.Unreadable(f"u{evil}", f"why{evil}")], [learner, status.Unreadable(f"ul{evil}", "silent")]

@@ -18,11 +18,10 @@ from lookout import (
     StepRefused,
     ZenohVecEnv,
 )
-from lookout.wire import codec, keyexpr
-from lookout.wire import messages as m
+from lookout import wire
+from lookout.wire import keyexpr
 
 from lookout_test_support import free_port, loopback_config, unique_namespace
-from fake_worker import encode_step_error
 from toy_env import EPISODE_STEPS, toy_map, toy_obs
 
 def make_env(fakes, num_envs: int, **kwargs) -> ZenohVecEnv:
@@ -264,10 +263,10 @@ def test_no_workers_found_names_the_namespace() -> None:
 
 
 def test_a_worker_of_another_protocol_version_is_named(fake_workers) -> None:
-    fake_workers(protocol_version=codec.PROTOCOL_VERSION + 1)
-    with pytest.raises(ProtocolVersionMismatch, match=rf"speaks v{codec.PROTOCOL_VERSION}, the message \(.*\) is v{codec.PROTOCOL_VERSION + 1}") as caught:
+    fake_workers(protocol_version=wire.PROTOCOL_VERSION + 1)
+    with pytest.raises(ProtocolVersionMismatch, match=rf"speaks v{wire.PROTOCOL_VERSION}, the message \(.*\) is v{wire.PROTOCOL_VERSION + 1}") as caught:
         make_env(fake_workers, 2, discover_timeout_s=0.5)
-    assert (caught.value.ours, caught.value.theirs) == (codec.PROTOCOL_VERSION, codec.PROTOCOL_VERSION + 1)
+    assert (caught.value.ours, caught.value.theirs) == (wire.PROTOCOL_VERSION, wire.PROTOCOL_VERSION + 1)
 
 
 def test_an_unknown_preset_lists_the_offered_ones(fake_workers) -> None:
@@ -285,7 +284,7 @@ def test_a_refused_step_raises_at_once(fake_workers) -> None:
 
         class ShortEncoder:  # sends one action too few
             def encode(self, seq: int, actions: np.ndarray) -> bytes:
-                return codec.encode_step_request(session.session_id, seq, actions.ravel()[:3], session.capability)
+                return wire.encode(wire.StepRequest(session.session_id, seq, session.capability, actions.ravel()[:3]))
 
         session.encoder = ShortEncoder()
         t0 = time.monotonic()
@@ -303,8 +302,8 @@ def test_a_step_error_about_another_step_is_ignored(fake_workers) -> None:
         env.reset()
         env.step(zeros(2))
         session = env._fleet.sessions[0]
-        forged = m.StepError(session.session_id, session.seq + 100, m.ErrorCode.BadRequest, "not about our step")
-        a.session.put(keyexpr.step_errors(a.ns, a.wid, env.learner_id, session.session_id), encode_step_error(forged))
+        forged = wire.StepError(session.session_id, session.seq + 100, wire.ErrorCode.BadRequest, "not about our step")
+        a.session.put(keyexpr.step_errors(a.ns, a.wid, env.learner_id, session.session_id), wire.encode(forged))
         deadline = time.monotonic() + 5.0
         while env._fleet.foreign_step_errors == 0:
             assert time.monotonic() < deadline, "the learner never took the step error"

@@ -1,7 +1,9 @@
-"""Builds the wheels of ``make wheels`` into ``dist/`` from the workspace's release build, with
-no compile of its own.
+"""Builds the wheels of ``make wheels`` into ``dist/``: the binaries from the workspace's release
+build, with no compile of their own, and the learner by maturin.
 
-- ``lookout-<v>-py3-none-any.whl``: the learner (``pip wheel --no-deps --no-build-isolation``);
+- ``lookout-<v>-cp311-abi3-manylinux_2_<N>_<arch>.whl``: the learner with its codec extension
+  ``lookout._wire`` (``maturin build --release``, which compiles ``proto/python`` and tags the
+  wheel with the newest glibc it needs; abi3: one wheel for every CPython from 3.11);
 - ``lookout_worker-<v>-py3-none-<platform>.whl``: ``lookout-worker`` and ``lookout-router``;
 - ``lookout_deploy-<v>-py3-none-<platform>.whl``: ``lookout-deploy``.
 
@@ -130,17 +132,13 @@ def write_wheel(out_dir: Path, wheel: BinaryWheel, target: Path, plain_linux: bo
 
 
 def learner_wheel(out_dir: Path) -> Path:
-    """The pure-Python ``lookout`` wheel, built by pip without fetching anything, from a copy of
-    ``learner/`` (setuptools leaves ``build/`` and ``*.egg-info`` where it builds)."""
+    """The ``lookout`` wheel, built by maturin from ``learner/`` (it leaves nothing there; the
+    extension compiles into ``proto/python/target``)."""
     for old in out_dir.glob("lookout-*.whl"):
         old.unlink()
-    with tempfile.TemporaryDirectory() as tmp:
-        source = Path(tmp) / "learner"
-        shutil.copytree(REPO / "learner", source, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__", "tests", "tools"))
-        subprocess.run(
-            [sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation", "-w", str(out_dir), str(source)],
-            check=True,
-        )
+    subprocess.run(
+        [sys.executable, "-m", "maturin", "build", "--quiet", "--release", "--out", str(out_dir)], cwd=REPO / "learner", check=True
+    )
     (built,) = out_dir.glob("lookout-*.whl")
     return built
 

@@ -87,7 +87,11 @@ impl Capability {
 
     /// Whether `other` is this capability, in time independent of where they differ.
     pub fn matches(&self, other: &Capability) -> bool {
-        self.0.iter().zip(other.0.iter()).fold(0u8, |acc, (a, b)| acc | (a ^ b)) == 0
+        self.0
+            .iter()
+            .zip(other.0.iter())
+            .fold(0u8, |acc, (a, b)| acc | (a ^ b))
+            == 0
     }
 }
 
@@ -100,6 +104,17 @@ impl std::fmt::Debug for Capability {
 /// Open a session of `env_indices.len()` env slots on the worker. The envs are not reset: the
 /// learner sends a [`ResetRequest`] next.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct OpenRequest {
     /// The learner's id (a valid key segment, the `<id>` of its liveliness token). The worker
     /// frees the session when that token disappears.
@@ -130,6 +145,17 @@ pub struct OpenRequest {
 
 /// Reset every env of a session; the reply carries the first observations.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct ResetRequest {
     /// The learner that owns the session (the `learner_id` it was opened with).
     #[serde(deserialize_with = "text::string")]
@@ -149,6 +175,17 @@ pub struct ResetRequest {
 /// Close a session and free its slots. Closing an unknown session is an
 /// `ErrorCode::UnknownSession` error.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct CloseRequest {
     /// The learner that owns the session (the `learner_id` it was opened with).
     #[serde(deserialize_with = "text::string")]
@@ -161,6 +198,17 @@ pub struct CloseRequest {
 
 /// Read an attribute of some envs of a session (SB3 `get_attr`).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct GetAttrRequest {
     /// The learner that owns the session (the `learner_id` it was opened with).
     #[serde(deserialize_with = "text::string")]
@@ -178,6 +226,17 @@ pub struct GetAttrRequest {
 
 /// Write one value to an attribute of some envs of a session (SB3 `set_attr`).
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct SetAttrRequest {
     /// The learner that owns the session (the `learner_id` it was opened with).
     #[serde(deserialize_with = "text::string")]
@@ -198,6 +257,17 @@ pub struct SetAttrRequest {
 
 /// Render some envs of a session to RGB images.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct RenderRequest {
     /// The learner that owns the session (the `learner_id` it was opened with).
     #[serde(deserialize_with = "text::string")]
@@ -221,6 +291,17 @@ pub const MAX_EVALUATE_GAMES: usize = 64;
 /// same game a learner's env `j` plays first, so baselines and learned policies meet the same
 /// games. Opens no session and holds no slots once answered.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct EvaluateRequest {
     /// The asking learner's id.
     #[serde(deserialize_with = "text::string")]

@@ -72,6 +72,12 @@ impl DecodeError {
         match err {
             B::UnexpectedEnd { .. } => DecodeError::Truncated,
             B::LimitExceeded | B::OutsideUsizeRange(_) => DecodeError::TooLarge,
+            // serde's own complaints (an enum index out of range, ...) without bincode's wrapper
+            B::OtherString(text) => DecodeError::Malformed(text),
+            B::Utf8 { inner } => DecodeError::Malformed(format!("a string is not valid UTF-8 ({inner})")),
+            B::InvalidBooleanValue(value) => {
+                DecodeError::Malformed(format!("invalid bool value {value} (expected 0 or 1)"))
+            }
             other => DecodeError::Malformed(other.to_string()),
         }
     }

@@ -12,6 +12,17 @@ use serde::{Deserialize, Serialize};
 
 /// The robot's base pose in the field frame, from its localisation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct BasePose {
     /// Position x, metres.
     pub x_m: f64,
@@ -27,6 +38,17 @@ pub struct BasePose {
 
 /// One world-model estimate of an object on the field.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct ObjectEstimate {
     /// Estimated position x, metres.
     pub x_m: f64,
@@ -42,6 +64,17 @@ pub struct ObjectEstimate {
 /// `neck_tilt_rad` at 63, `ball` at 71 (3 x f64), then `robots` (`u64` count at 95, 24 bytes
 /// each).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct RobotState {
     /// When the state was measured, sender's clock, seconds.
     pub stamp_s: f64,
@@ -59,7 +92,11 @@ pub struct RobotState {
 }
 
 /// What a [`NeckGoal`] means.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(module = "lookout._wire", frozen, eq, eq_int, hash, from_py_object)
+)]
 pub enum GoalStatus {
     /// The policy's goal for the latest robot state.
     Active,
@@ -76,6 +113,17 @@ pub enum GoalStatus {
 /// Wire: `stamp_s` at offset 7, `state_stamp_s` at 15, `pan_rad` at 23, `tilt_rad` at 31,
 /// `status` (`u32`) at 39; 43 bytes in all.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct NeckGoal {
     /// When the goal was computed, the node's wall clock (UNIX time), seconds.
     pub stamp_s: f64,

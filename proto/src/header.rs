@@ -17,6 +17,10 @@ pub const HEADER_LEN: usize = 7;
 
 /// Which message a payload carries: byte 6 of the header.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(module = "lookout._wire", frozen, eq, eq_int, hash, from_py_object)
+)]
 #[repr(u8)]
 pub enum MessageKind {
     /// [`WorkerInfo`](crate::WorkerInfo), the reply of the info queryable.

@@ -9,6 +9,17 @@ use crate::text;
 /// ([`keyexpr::worker_info`](crate::keyexpr::worker_info)). The learner places env slots by
 /// `free_slots` and checks `protocol_version` before opening sessions.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct WorkerInfo {
     /// The worker's id, the `<id>` of its keys (a valid key segment).
     #[serde(deserialize_with = "text::string")]
@@ -52,6 +63,17 @@ pub struct WorkerInfo {
 /// ([`keyexpr::learner_info`](crate::keyexpr::learner_info)), which `lookout status` shows.
 /// Nothing depends on it for correctness; a learner of an older release has no such queryable.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct LearnerInfo {
     /// The learner's id, the `<lid>` of its keys (a valid key segment).
     #[serde(deserialize_with = "text::string")]
@@ -90,6 +112,17 @@ pub struct LearnerInfo {
 
 /// One open session of a learner, as its [`LearnerInfo`] lists it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct LearnerSession {
     /// The worker hosting the session.
     #[serde(deserialize_with = "text::string")]
@@ -104,6 +137,17 @@ pub struct LearnerSession {
 /// [`keyexpr::worker_goodbye`](crate::keyexpr::worker_goodbye) before its liveliness token is
 /// withdrawn, so learners reopen its sessions elsewhere without waiting for a timeout.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct Goodbye {
     /// The departing worker's id.
     #[serde(deserialize_with = "text::string")]

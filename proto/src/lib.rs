@@ -1,7 +1,9 @@
 //! The wire contract of lookout: every message a learner and a worker exchange, their byte
 //! encoding, the protocol version, and every Zenoh key expression. This crate does not talk to
 //! the network (it does not depend on `zenoh`); it only says what the bytes mean, so the Rust
-//! worker, the Rust client and the Python codec all agree on one definition.
+//! worker, the Rust client and the Python learner all agree on one definition: the learner's
+//! codec is this crate, compiled as the `lookout._wire` extension module (feature `python`,
+//! module [`python`]; built by `proto/python`).
 //!
 //! # Layout
 //!
@@ -18,6 +20,8 @@
 //! - `head`: the head-behaviour node's [`RobotState`] (input) and [`NeckGoal`] (output).
 //! - [`keyexpr`] (public): every key expression as a function, and [`validate_segment`].
 //! - `text`: allocation-safe string decoding used by the message types.
+//! - [`python`] (feature `python`): the messages as Python classes and the functions of the
+//!   `lookout._wire` extension.
 //!
 //! # Example
 //!
@@ -75,7 +79,8 @@
 //!
 //! Decoding is total: any byte string gives a message or a [`DecodeError`], never a panic, and
 //! never allocates much more than the input's own size. `proto/golden/*.bin` hold one encoded
-//! instance of every message (`proto/golden/README.md` lists their values) for the Python codec.
+//! instance of every message (`proto/golden/README.md` lists their values): the contract's
+//! test, in Rust and through the extension in Python.
 #![deny(missing_docs)]
 
 mod codec;
@@ -90,11 +95,14 @@ mod spec;
 mod step;
 mod text;
 
+#[cfg(feature = "python")]
+pub mod python;
+
 pub use crate::{
     codec::{decode, encode, encode_into, peek_header, Message, MAX_MESSAGE_BYTES},
     control::{
-        Capability, CloseRequest, ControlRequest, EvaluateRequest, GetAttrRequest, OpenRequest, RenderRequest,
-        ResetRequest, SetAttrRequest, MAX_EVALUATE_GAMES,
+        Capability, CloseRequest, ControlRequest, EvaluateRequest, GetAttrRequest, OpenRequest,
+        RenderRequest, ResetRequest, SetAttrRequest, MAX_EVALUATE_GAMES,
     },
     error::DecodeError,
     head::{BasePose, GoalStatus, NeckGoal, ObjectEstimate, RobotState},
@@ -106,7 +114,7 @@ pub use crate::{
     },
     spec::{EnvSpec, ObsPart, ObservationBatch},
     step::{
-        check_actions, peek_step_seq, ActionError, EpisodeEnd, EpisodeMetrics, StepError, StepReply, StepRequest,
-        STEP_SEQ_OFFSET,
+        check_actions, peek_step_seq, ActionError, EpisodeEnd, EpisodeMetrics, StepError, StepReply,
+        StepReplyLayout, StepRequest, STEP_SEQ_OFFSET,
     },
 };

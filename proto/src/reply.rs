@@ -35,6 +35,17 @@ pub enum ControlReply {
 
 /// Payload of `ControlReply::Opened`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct OpenReply {
     /// The session id of the request, echoed.
     pub session_id: u64,
@@ -46,6 +57,17 @@ pub struct OpenReply {
 
 /// Payload of `ControlReply::Attr`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct AttrReply {
     /// One JSON value per requested slot, in the order of the request's `slots`.
     #[serde(deserialize_with = "text::strings")]
@@ -54,6 +76,17 @@ pub struct AttrReply {
 
 /// Payload of `ControlReply::Rendered`: one RGB image per requested slot.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct RenderReply {
     /// Image width, pixels.
     pub width_px: u32,
@@ -66,6 +99,17 @@ pub struct RenderReply {
 
 /// Payload of `ControlReply::Evaluated`: one result per requested game, in request order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct EvaluateReply {
     /// Rows (along y) of every game's coverage grid; 0 when coverage was not counted.
     pub coverage_rows: u32,
@@ -77,6 +121,17 @@ pub struct EvaluateReply {
 
 /// The metrics of one evaluated game (one full episode).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct GameResult {
     /// The game (env index of episode 0).
     pub game: u64,
@@ -96,6 +151,17 @@ pub struct GameResult {
 
 /// Payload of `ControlReply::Error`.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct ErrorReply {
     /// What kind of failure, for programs.
     pub code: ErrorCode,
@@ -107,6 +173,10 @@ pub struct ErrorReply {
 /// Why a worker refused a request. Wire: `u32` in declaration order (BadRequest 0 ..
 /// Internal 7, Busy 8).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(module = "lookout._wire", frozen, eq, eq_int, hash, from_py_object)
+)]
 pub enum ErrorCode {
     /// The request could not be decoded, or its contents are inconsistent (e.g. the wrong
     /// number of actions, a slot index out of range).

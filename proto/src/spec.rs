@@ -2,7 +2,12 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::DecodeError;
 use crate::text;
+
+fn malformed(what: String) -> DecodeError {
+    DecodeError::Malformed(format!("EnvSpec with {what}"))
+}
 
 /// Observation and action spaces of a session, and the resolved configuration: the payload of
 /// `ControlReply::Opened`. The learner builds its gymnasium spaces from this.
@@ -12,6 +17,17 @@ use crate::text;
 /// columns, row-major) and the gymnasium space is a `Dict` of both. Actions are `action_dim`
 /// `f32`s per env in `[action_low, action_high]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct EnvSpec {
     /// The preset the session runs.
     #[serde(deserialize_with = "text::string")]
@@ -42,6 +58,50 @@ pub struct EnvSpec {
 }
 
 impl EnvSpec {
+    /// The largest observation a learner accepts from a worker, floats per env.
+    pub const MAX_OBS_DIM: u32 = 1 << 16;
+    /// The largest action a learner accepts from a worker, floats per env.
+    pub const MAX_ACTION_DIM: u32 = 1 << 10;
+    /// The largest map observation a learner accepts from a worker, bytes per env.
+    pub const MAX_MAP_BYTES: u64 = 1 << 24;
+
+    /// Checks the spaces a worker sent before a learner allocates anything for them (a
+    /// 100-byte reply claiming `obs_dim = 2^31` is refused instead of costing tens of GB): an
+    /// observation of 1 to [`MAX_OBS_DIM`](Self::MAX_OBS_DIM) floats that its parts add up
+    /// to, an action of 1 to [`MAX_ACTION_DIM`](Self::MAX_ACTION_DIM) floats with finite
+    /// bounds `low < high`, maps of 1 to [`MAX_MAP_BYTES`](Self::MAX_MAP_BYTES) bytes.
+    pub fn check_bounds(&self) -> Result<(), DecodeError> {
+        let parts: u64 = self.obs_parts.iter().map(|p| u64::from(p.dims)).sum();
+        if !(1..=Self::MAX_OBS_DIM).contains(&self.obs_dim) || parts != u64::from(self.obs_dim) {
+            return Err(malformed(format!(
+                "obs_dim {} (parts {parts}; at most {})",
+                self.obs_dim,
+                Self::MAX_OBS_DIM
+            )));
+        }
+        if !(1..=Self::MAX_ACTION_DIM).contains(&self.action_dim) {
+            return Err(malformed(format!(
+                "action_dim {} (1 to {})",
+                self.action_dim,
+                Self::MAX_ACTION_DIM
+            )));
+        }
+        if let Some(shape) = self.map_shape {
+            let bytes = shape.iter().map(|&d| u64::from(d)).product::<u64>();
+            if !(1..=Self::MAX_MAP_BYTES).contains(&bytes) {
+                return Err(malformed(format!(
+                    "map_shape {shape:?} (at most {} bytes)",
+                    Self::MAX_MAP_BYTES
+                )));
+            }
+        }
+        let (low, high) = (self.action_low, self.action_high);
+        if !(low.is_finite() && high.is_finite() && low < high) {
+            return Err(malformed(format!("action bounds [{low}, {high}]")));
+        }
+        Ok(())
+    }
+
     /// Bytes of one env's map observation (`c * r * w`), 0 without maps.
     pub fn map_len(&self) -> usize {
         self.map_shape
@@ -51,6 +111,17 @@ impl EnvSpec {
 
 /// A named slice of the observation vector.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct ObsPart {
     /// Name of the part, e.g. `"ball"` (its meaning and units are documented by the sim env).
     #[serde(deserialize_with = "text::string")]
@@ -64,6 +135,17 @@ pub struct ObsPart {
 /// Wire, after the header and the reply's `u32` variant index (1): `session_id` at offset 11,
 /// `num_envs` at 19, then `obs` (its `u64` count at 23, data at 31) and `maps`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct ObservationBatch {
     /// The session.
     pub session_id: u64,
@@ -97,6 +179,73 @@ mod tests {
         assert_eq!(&bytes[39..47], &1u64.to_le_bytes());
         assert_eq!(bytes[47], 7);
         assert_eq!(decode::<ControlReply>(&bytes), Ok(ControlReply::Reset(batch)));
+    }
+
+    #[test]
+    fn spaces_out_of_bounds_are_refused_before_anything_is_allocated() {
+        let good = EnvSpec {
+            preset: "p".into(),
+            profile: "game".into(),
+            obs_dim: 3,
+            obs_parts: vec![ObsPart {
+                name: "x".into(),
+                dims: 3,
+            }],
+            map_shape: Some([1, 2, 3]),
+            action_dim: 2,
+            action_low: -1.0,
+            action_high: 1.0,
+            episode_steps: 10,
+            dt_s: 0.1,
+            config_toml: String::new(),
+        };
+        assert_eq!(good.check_bounds(), Ok(()));
+        let refused = |spec: EnvSpec, what: &str| match spec.check_bounds() {
+            Err(DecodeError::Malformed(text)) => assert!(text.contains(what), "{text}"),
+            other => panic!("{what}: {other:?}"),
+        };
+        refused(
+            EnvSpec {
+                obs_dim: 1 << 31,
+                ..good.clone()
+            },
+            "obs_dim 2147483648",
+        );
+        refused(
+            EnvSpec {
+                obs_dim: 4,
+                ..good.clone()
+            },
+            "parts 3",
+        );
+        refused(
+            EnvSpec {
+                action_dim: 0,
+                ..good.clone()
+            },
+            "action_dim 0",
+        );
+        refused(
+            EnvSpec {
+                map_shape: Some([u32::MAX; 3]),
+                ..good.clone()
+            },
+            "map_shape",
+        );
+        refused(
+            EnvSpec {
+                action_low: f32::NAN,
+                ..good.clone()
+            },
+            "action bounds",
+        );
+        refused(
+            EnvSpec {
+                action_high: -1.0,
+                ..good
+            },
+            "action bounds [-1, -1]",
+        );
     }
 
     #[test]

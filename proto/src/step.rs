@@ -5,6 +5,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::Capability;
+use crate::error::DecodeError;
+use crate::header::MessageKind;
 use crate::reply::ErrorCode;
 use crate::text;
 
@@ -14,6 +16,17 @@ use crate::text;
 /// Wire: `session_id` at offset 7, `seq` at 15, `capability` at 23, `actions` count at 39,
 /// data at 47.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct StepRequest {
     /// The session.
     pub session_id: u64,
@@ -38,6 +51,17 @@ pub struct StepRequest {
 /// the arrays in field order from offset 31 (`rewards` count at 31, data at 39), each a `u64`
 /// count and its elements; `episodes` elements are [`EpisodeEnd::WIRE_LEN`] bytes each.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct StepReply {
     /// The session.
     pub session_id: u64,
@@ -76,6 +100,17 @@ pub struct StepReply {
 /// ("ball_visible_fraction", "<f8"), ("mean_visible_robots", "<f8"),
 /// ("ball_localised_fraction", "<f8"), ("robots_localised_fraction", "<f8"), ("worker_lost", "u1")]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct EpisodeEnd {
     /// Session-local slot (0 ..< K) of the env.
     pub slot: u32,
@@ -100,6 +135,17 @@ impl EpisodeEnd {
 /// these are eight `f64` in order, inline in the message that holds them (a struct adds no
 /// bytes).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct EpisodeMetrics {
     /// Mean over the episode's steps of the ball-belief confidence, in [0, 1].
     pub mean_ball_confidence: f64,
@@ -118,6 +164,109 @@ pub struct EpisodeMetrics {
     pub ball_localised_fraction: f64,
     /// Mean over steps of the fraction of robot estimates localised, in [0, 1].
     pub robots_localised_fraction: f64,
+}
+
+impl EpisodeEnd {
+    /// The fields of one encoded `EpisodeEnd` in wire order, with their numpy type codes (the
+    /// metrics inline, by their own names): what a reader that views a [`StepReply`]'s
+    /// `episodes` in place (a numpy structured array) lays over the bytes.
+    pub const WIRE_FIELDS: [(&'static str, &'static str); 12] = [
+        ("slot", "<u4"),
+        ("length", "<u4"),
+        ("episode_return", "<f8"),
+        ("mean_ball_confidence", "<f8"),
+        ("std_ball_confidence", "<f8"),
+        ("mean_robot_confidence", "<f8"),
+        ("std_robot_confidence", "<f8"),
+        ("ball_visible_fraction", "<f8"),
+        ("mean_visible_robots", "<f8"),
+        ("ball_localised_fraction", "<f8"),
+        ("robots_localised_fraction", "<f8"),
+        ("worker_lost", "u1"),
+    ];
+}
+
+/// Where the arrays of an encoded [`StepReply`] lie, found without decoding it: the fixed
+/// fields and, for each array in field order, the offset of its first element and its element
+/// count. A reader hands these to `numpy.frombuffer` to view the payload in place.
+///
+/// [`StepReplyLayout::read`] accepts exactly the byte strings [`decode::<StepReply>`](crate::decode)
+/// accepts and fails with the same [`DecodeError`] otherwise (a test holds it to that).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StepReplyLayout {
+    /// `StepReply::session_id`.
+    pub session_id: u64,
+    /// `StepReply::seq`.
+    pub seq: u64,
+    /// `StepReply::num_envs`.
+    pub num_envs: u32,
+    /// `StepReply::step_time_us`.
+    pub step_time_us: u32,
+    /// (offset of the first element, element count) of `rewards`, `terminated`, `truncated`,
+    /// `episodes`, `terminal_obs`, `terminal_maps`, `obs`, `maps`, in that order.
+    pub arrays: [(usize, usize); 8],
+}
+
+impl StepReplyLayout {
+    /// Offset of the first array's count.
+    pub const ARRAYS_AT: usize = 31;
+    /// Bytes per element of each array, in field order.
+    pub const ELEMENT_BYTES: [usize; 8] = [4, 1, 1, EpisodeEnd::WIRE_LEN, 4, 1, 4, 1];
+
+    /// The layout of `bytes`, an encoded `StepReply`, checked as `decode` checks it: header
+    /// (and the size limit), every array inside the payload, no trailing bytes, `worker_lost`
+    /// 0 or 1.
+    pub fn read(bytes: &[u8]) -> Result<StepReplyLayout, DecodeError> {
+        let header = crate::peek_header(bytes)?;
+        if header.kind != MessageKind::StepReply {
+            return Err(DecodeError::WrongKind {
+                expected: MessageKind::StepReply,
+                found: header.kind,
+            });
+        }
+        let fixed = bytes.get(..Self::ARRAYS_AT).ok_or(DecodeError::Truncated)?;
+        let mut arrays = [(0, 0); 8];
+        let mut at = Self::ARRAYS_AT;
+        for (span, size) in arrays.iter_mut().zip(Self::ELEMENT_BYTES) {
+            let count = le_u64(bytes, at).ok_or(DecodeError::Truncated)?;
+            let start = at + 8;
+            // A count the rest of the payload cannot hold is a truncation, as decode reads it.
+            let len = usize::try_from(count)
+                .ok()
+                .and_then(|n| n.checked_mul(size))
+                .filter(|&len| len <= bytes.len() - start)
+                .ok_or(DecodeError::Truncated)?;
+            *span = (start, len / size);
+            at = start + len;
+        }
+        if at != bytes.len() {
+            return Err(DecodeError::TrailingBytes {
+                extra: bytes.len() - at,
+            });
+        }
+        let (episodes_at, episodes) = arrays[3];
+        let worker_lost = (0..episodes).map(|k| bytes[episodes_at + (k + 1) * EpisodeEnd::WIRE_LEN - 1]);
+        if let Some(bad) = worker_lost.into_iter().find(|&b| b > 1) {
+            return Err(DecodeError::Malformed(format!(
+                "invalid bool value in EpisodeEnd.worker_lost: {bad} (expected 0 or 1)"
+            )));
+        }
+        Ok(StepReplyLayout {
+            session_id: le_u64(fixed, 7).expect("within the fixed prefix"),
+            seq: le_u64(fixed, 15).expect("within the fixed prefix"),
+            num_envs: u32::from_le_bytes(fixed[23..27].try_into().expect("4 bytes")),
+            step_time_us: u32::from_le_bytes(fixed[27..31].try_into().expect("4 bytes")),
+            arrays,
+        })
+    }
+}
+
+fn le_u64(bytes: &[u8], at: usize) -> Option<u64> {
+    bytes
+        .get(at..at.checked_add(8)?)?
+        .try_into()
+        .ok()
+        .map(u64::from_le_bytes)
 }
 
 /// Offset of `seq` in an encoded [`StepRequest`] (header 7 + `session_id` 8).
@@ -182,6 +331,17 @@ pub fn check_actions(actions: &[f32], envs: usize, dims: usize) -> Result<(), Ac
 /// published on [`keyexpr::step_errors`](crate::keyexpr::step_errors) so the learner fails
 /// fast instead of timing out.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
 pub struct StepError {
     /// The session the request named.
     pub session_id: u64,
@@ -277,7 +437,7 @@ mod tests {
             maps: vec![],
         };
         let bytes = encode(&reply);
-        // Walk the arrays as the Python codec does: (element size, expected count).
+        // Walk the arrays as a numpy reader does: (element size, expected count).
         let arrays = [
             (4, 2),
             (1, 2),
@@ -297,6 +457,61 @@ mod tests {
         // the last byte of the one EpisodeEnd is worker_lost
         assert_eq!(bytes[31 + 16 + 10 + 10 + 8 + EpisodeEnd::WIRE_LEN - 1], 1);
         assert_eq!(decode::<StepReply>(&bytes), Ok(reply));
+    }
+
+    #[test]
+    fn the_episode_fields_lie_where_the_encoding_puts_them() {
+        let size = |code: &str| code[code.len() - 1..].parse::<usize>().unwrap();
+        let sizes: Vec<usize> = EpisodeEnd::WIRE_FIELDS
+            .iter()
+            .map(|(_, code)| size(code))
+            .collect();
+        assert_eq!(sizes.iter().sum::<usize>(), EpisodeEnd::WIRE_LEN);
+        let end = EpisodeEnd {
+            slot: 3,
+            length: 4,
+            episode_return: 5.0,
+            metrics: EpisodeMetrics {
+                mean_ball_confidence: 6.0,
+                std_ball_confidence: 7.0,
+                mean_robot_confidence: 8.0,
+                std_robot_confidence: 9.0,
+                ball_visible_fraction: 10.0,
+                mean_visible_robots: 11.0,
+                ball_localised_fraction: 12.0,
+                robots_localised_fraction: 13.0,
+            },
+            worker_lost: true,
+        };
+        let reply = StepReply {
+            session_id: 1,
+            seq: 2,
+            num_envs: 1,
+            step_time_us: 0,
+            rewards: vec![],
+            terminated: vec![],
+            truncated: vec![],
+            episodes: vec![end],
+            terminal_obs: vec![],
+            terminal_maps: vec![],
+            obs: vec![],
+            maps: vec![],
+        };
+        let bytes = encode(&reply);
+        let layout = StepReplyLayout::read(&bytes).unwrap();
+        let (mut at, count) = layout.arrays[3];
+        assert_eq!(count, 1);
+        for ((name, code), value) in EpisodeEnd::WIRE_FIELDS.iter().zip(3..) {
+            let field = &bytes[at..at + size(code)];
+            let read = match *code {
+                "<u4" => u32::from_le_bytes(field.try_into().unwrap()) as u64,
+                "<f8" => f64::from_le_bytes(field.try_into().unwrap()) as u64,
+                _ => field[0] as u64,
+            };
+            let want = if *name == "worker_lost" { 1 } else { value };
+            assert_eq!(read, want, "{name} at offset {at}");
+            at += size(code);
+        }
     }
 
     #[test]

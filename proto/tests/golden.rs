@@ -37,7 +37,7 @@ fn samples_match_the_golden_files() {
     assert!(
         stale.is_empty(),
         "encoding changed for {stale:?}: if intended, bump PROTOCOL_VERSION, rerun with LOOKOUT_BLESS=1 \
-         and update proto/golden/README.md (and the Python codec)"
+         and update proto/golden/README.md (and learner/tests/test_codec.py)"
     );
 }
 

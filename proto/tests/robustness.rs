@@ -309,3 +309,67 @@ fn bad_enum_bool_and_utf8_are_malformed() {
         Err(DecodeError::Malformed(_))
     ));
 }
+
+/// Reads the spans of a layout back as the decoded arrays' lengths and values.
+fn layout_matches(layout: &StepReplyLayout, reply: &StepReply) -> bool {
+    let counts = [
+        reply.rewards.len(),
+        reply.terminated.len(),
+        reply.truncated.len(),
+        reply.episodes.len(),
+        reply.terminal_obs.len(),
+        reply.terminal_maps.len(),
+        reply.obs.len(),
+        reply.maps.len(),
+    ];
+    layout.arrays.iter().map(|&(_, n)| n).eq(counts)
+        && (
+            layout.session_id,
+            layout.seq,
+            layout.num_envs,
+            layout.step_time_us,
+        ) == (reply.session_id, reply.seq, reply.num_envs, reply.step_time_us)
+}
+
+#[test]
+fn the_step_reply_layout_accepts_what_decode_accepts() {
+    let mut rng = XorShift(0xD1B5_4A32_D192_ED03);
+    let replies: Vec<_> = samples::all()
+        .into_iter()
+        .filter(|s| s.kind == MessageKind::StepReply)
+        .collect();
+    assert!(!replies.is_empty());
+    let mut agreed = 0;
+    for sample in replies {
+        // (bytes, whether they are a cut-off valid reply)
+        let mut cases = vec![(sample.bytes.clone(), false)];
+        cases.extend((0..sample.bytes.len()).map(|len| (sample.bytes[..len].to_vec(), true)));
+        for _ in 0..5_000 {
+            let mut bytes = sample.bytes.clone();
+            let at = rng.below(bytes.len());
+            match rng.below(4) {
+                0 => bytes[at] ^= 1 << rng.below(8),
+                1 => bytes[at] = rng.byte(),
+                2 => {
+                    let at = samples_body_offset(&mut rng, bytes.len(), 8);
+                    let value = [rng.next() % 64, rng.next(), u64::MAX - rng.next() % 16][rng.below(3)];
+                    bytes[at..at + 8].copy_from_slice(&value.to_le_bytes());
+                }
+                _ => bytes.extend((0..1 + rng.below(8)).map(|_| rng.byte())),
+            }
+            cases.push((bytes, false));
+        }
+        for (bytes, cut) in cases {
+            match (StepReplyLayout::read(&bytes), decode::<StepReply>(&bytes)) {
+                (Ok(layout), Ok(reply)) => assert!(layout_matches(&layout, &reply), "{bytes:?}"),
+                (Err(a), Err(b)) if cut => {
+                    assert_eq!((a, b), (DecodeError::Truncated, DecodeError::Truncated))
+                }
+                (Err(_), Err(_)) => {}
+                (layout, decoded) => panic!("layout {layout:?} but decode {decoded:?} for {bytes:?}"),
+            }
+            agreed += 1;
+        }
+    }
+    assert!(agreed > 5_000);
+}

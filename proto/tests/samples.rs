@@ -1,5 +1,5 @@
 //! One deterministic instance of every message; `proto/golden/README.md` lists the same values
-//! for the Python codec. Floats are exact binary fractions so every language rebuilds them
+//! for the Python tests of the codec extension. Floats are exact binary fractions so every language rebuilds them
 //! bit for bit.
 
 use lookout_proto::*;

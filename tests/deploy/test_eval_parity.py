@@ -4,7 +4,6 @@ exported ONNX through tract, no Python) play the same seeded games to the same n
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import subprocess
 from pathlib import Path
@@ -13,6 +12,7 @@ import pytest
 import torch
 from stable_baselines3 import PPO
 
+from lookout import wire
 from lookout.client.vec_env import ZenohVecEnv
 from lookout.commands.evaluate import EvalArgs, evaluate
 from lookout.commands.export import export
@@ -37,7 +37,7 @@ def make_run(folder: Path, worker) -> Path:
             model.policy.action_net.weight.mul_(20.0)
         folder.mkdir(parents=True)
         model.save(folder / "model.zip")
-        record = {"args": {"env": "position_history", "env_overrides": OVERRIDES, "profile": "default", "seed": 0}, "env_spec": dataclasses.asdict(venv.env_spec)}
+        record = {"args": {"env": "position_history", "env_overrides": OVERRIDES, "profile": "default", "seed": 0}, "env_spec": wire.as_dict(venv.env_spec)}
         (folder / "run.json").write_text(json.dumps(record))
     finally:
         venv.close()

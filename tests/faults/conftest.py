@@ -35,7 +35,7 @@ from lookout_test_support import loopback_config
 from .fault_table import TABLE_ENV_VAR, FaultTable, markdown
 from lookout import ZenohVecEnv
 from lookout.client.transport import Transport, make_config
-from lookout.wire.messages import WorkerInfo
+from lookout.wire import WorkerInfo
 
 _TABLE = FaultTable()
 

@@ -27,8 +27,8 @@ from .fault_support import wait_for
 from lookout_test_support import loopback_config
 from .fault_ledger import LedgerCallback, StepLedger
 from lookout.client.transport import make_config
-from lookout.wire import codec, keyexpr
-from lookout.wire import messages as m
+from lookout import wire
+from lookout.wire import keyexpr
 from lookout.wire.errors import DecodeError
 
 pytestmark = pytest.mark.worker
@@ -97,12 +97,12 @@ def refused_steps(session_id: int, action_count: int) -> list[bytes]:
     dropped, whatever else is wrong with it (a seq far ahead of the learner's included)."""
     actions = np.zeros(action_count, np.float32)
     return [
-        codec.encode_step_request(session_id, 0, actions, FORGED),  # stale
-        codec.encode_step_request(session_id, FAR_SEQ, np.full(action_count, np.nan, np.float32), FORGED),
-        codec.encode_step_request(session_id, FAR_SEQ + 1, actions[:-1], FORGED),  # one action short
-        codec.encode_step_request(session_id + 1000, FAR_SEQ + 2, actions, FORGED),  # body names another session
-        codec.encode_step_request(session_id, FAR_SEQ + 3, actions, FORGED)[:20],  # truncated
-        codec.encode_step_request(session_id, FAR_SEQ + 4, actions, FORGED),  # a valid step, but forged
+        wire.encode(wire.StepRequest(session_id, 0, FORGED, actions)),  # stale
+        wire.encode(wire.StepRequest(session_id, FAR_SEQ, FORGED, np.full(action_count, np.nan, np.float32))),
+        wire.encode(wire.StepRequest(session_id, FAR_SEQ + 1, FORGED, actions[:-1])),  # one action short
+        wire.encode(wire.StepRequest(session_id + 1000, FAR_SEQ + 2, FORGED, actions)),  # body names another session
+        wire.encode(wire.StepRequest(session_id, FAR_SEQ + 3, FORGED, actions))[:20],  # truncated
+        wire.encode(wire.StepRequest(session_id, FAR_SEQ + 4, FORGED, actions)),  # a valid step, but forged
     ]
 
 
@@ -114,7 +114,7 @@ def answered_with_a_step_error(payload: bytes) -> bool:
     """Whether the worker answers a refused step on the owner's key with a ``StepError``: one
     that does not decode is; a whole request with the wrong capability is dropped silently."""
     try:
-        codec.decode_step_request(payload)
+        wire.decode(payload, wire.MessageKind.StepRequest)
     except DecodeError:
         return True
     return False
@@ -122,8 +122,7 @@ def answered_with_a_step_error(payload: bytes) -> bool:
 
 def step_error(session_id: int, seq: int) -> bytes:
     """A well-formed ``StepError`` as a worker would publish it."""
-    w = codec.Writer(codec.Kind.StepError).u64(session_id).u64(seq)
-    return w.u32(int(m.ErrorCode.BadRequest)).string("forged by the garbage burst").bytes()
+    return wire.encode(wire.StepError(session_id, seq, wire.ErrorCode.BadRequest, "forged by the garbage burst"))
 
 
 @dataclass
@@ -201,7 +200,7 @@ class Burst:
                 replies = list(handler)
                 if not replies or replies[0].ok is None:
                     self.control_unanswered += 1
-                elif isinstance(codec.decode_control_reply(replies[0].ok.payload.to_bytes()), m.ErrorReply):
+                elif isinstance(wire.decode(replies[0].ok.payload.to_bytes(), wire.MessageKind.ControlReply), wire.ErrorReply):
                     self.control_errors += 1
             self.info_replies += sum(reply.ok is not None for handler in info for reply in handler)
         for wid, sid, _ in self.sessions:

@@ -21,7 +21,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from lookout import ZenohVecEnv
 from lookout.client.transport import Transport, make_config
-from lookout.wire import messages as m
+from lookout import wire
 
 PROGRESS_EVERY_S = 0.25
 
@@ -36,7 +36,7 @@ def wait_for_workers(namespace: str, connect: list[str], count: int, timeout_s: 
     try:
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            if sum(isinstance(i, m.WorkerInfo) for i in probe.worker_infos(1.0)) >= count:
+            if sum(isinstance(i, wire.WorkerInfo) for i in probe.worker_infos(1.0)) >= count:
                 return
             time.sleep(0.1)
         raise SystemExit(f"fewer than {count} workers answered within {timeout_s} s")
@@ -106,7 +106,7 @@ def main() -> None:
     try:
         model = PPO("MlpPolicy", env, n_steps=32, batch_size=128, n_epochs=1, seed=a.seed, device="cpu")
         model.learn(10**9, callback=recorder)
-        infos = [i for i in env.transport.worker_infos(2.0) if isinstance(i, m.WorkerInfo)]
+        infos = [i for i in env.transport.worker_infos(2.0) if isinstance(i, wire.WorkerInfo)]
         result = {
             "env_steps": model.num_timesteps,
             "lost_env_steps": recorder.lost_env_steps,

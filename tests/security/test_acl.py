@@ -10,8 +10,8 @@ import time
 import numpy as np
 import zenoh
 
-from lookout.wire import codec, keyexpr
-from lookout.wire import messages as m
+from lookout import wire
+from lookout.wire import keyexpr
 
 BOB = 'usrpwd: { user: "bob", password: "change-me-bob" },'
 ALICE = 'usrpwd: { user: "alice", password: "change-me-alice" },'
@@ -21,7 +21,7 @@ SESSION = 1
 
 
 def dropped_messages(env) -> int:
-    (info,) = [i for i in env.transport.worker_infos(2.0) if isinstance(i, m.WorkerInfo)]
+    (info,) = [i for i in env.transport.worker_infos(2.0) if isinstance(i, wire.WorkerInfo)]
     return info.dropped_messages
 
 
@@ -31,10 +31,8 @@ def test_a_user_cannot_touch_another_namespaces_sessions(lab_worker, learner_con
     dropped = dropped_messages(env)
     actions_key = keyexpr.step_actions("team-b", lab_worker.worker_id, LEARNER, SESSION)
     # Both carry a capability nobody was given: the worker drops the step (counted) and refuses the close.
-    stale_step = codec.encode_step_request(
-        SESSION, 1, np.zeros(env.num_envs * env.action_space.shape[0], np.float32), bytes(16)
-    )
-    close = codec.encode_control_request(m.CloseRequest(LEARNER, SESSION, bytes(16)))
+    stale_step = wire.encode(wire.StepRequest(SESSION, 1, bytes(16), np.zeros(env.num_envs * env.action_space.shape[0], np.float32)))
+    close = wire.encode(wire.CloseRequest(LEARNER, SESSION, bytes(16)))
     mark = lab_worker.log_mark()
 
     alice = zenoh.open(zenoh.Config.from_file(str(learner_config("learner-usrpwd.json5", lab_worker, {BOB: ALICE}))))
@@ -61,7 +59,7 @@ def test_a_user_cannot_touch_another_namespaces_sessions(lab_worker, learner_con
     finally:
         bob.close()
     assert dropped_messages(env) == dropped + 1, "the forged step did not reach the worker even with bob's login"
-    (info,) = [i for i in env.transport.worker_infos(2.0) if isinstance(i, m.WorkerInfo)]
+    (info,) = [i for i in env.transport.worker_infos(2.0) if isinstance(i, wire.WorkerInfo)]
     assert info.forged_messages == 1, "the worker counts the step without the session's capability as forged"
     # ...and answers it with nothing: the owner's training goes on undisturbed.
     step_zeros(env, 2)

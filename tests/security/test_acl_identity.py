@@ -40,11 +40,10 @@ import numpy as np
 import pytest
 import zenoh
 
-from fake_worker import encode_goodbye
 from lookout import ZenohVecEnv
 from lookout.commands import cli
-from lookout.wire import codec, keyexpr
-from lookout.wire import messages as m
+from lookout import wire
+from lookout.wire import keyexpr
 from lookout_test_support import free_udp_port, skip_reason, stop_process, unique_namespace, worker_binary
 
 pytestmark = pytest.mark.worker
@@ -220,17 +219,17 @@ class Heard:
             self.tokens.append((str(sample.key_expr), str(sample.kind)))
 
 
-def control(session: zenoh.Session, ns: str, request: m.ControlRequest, timeout_s: float = QUERY_TIMEOUT_S) -> list[m.ControlReply]:
+def control(session: zenoh.Session, ns: str, request: wire.ControlRequest, timeout_s: float = QUERY_TIMEOUT_S) -> list[wire.ControlReply]:
     """The decoded replies of ``request`` to w0's control queryable."""
-    payload = codec.encode_control_request(request)
+    payload = wire.encode(request)
     replies = session.get(keyexpr.worker_control(ns, WORKER), payload=payload, timeout=timeout_s)
-    return [codec.decode_control_reply(r.ok.payload.to_bytes()) for r in replies if r.ok is not None]
+    return [wire.decode(r.ok.payload.to_bytes(), wire.MessageKind.ControlReply) for r in replies if r.ok is not None]
 
 
-def worker_info(session: zenoh.Session, ns: str) -> m.WorkerInfo:
+def worker_info(session: zenoh.Session, ns: str) -> wire.WorkerInfo:
     for reply in session.get(keyexpr.worker_info(ns, WORKER), timeout=QUERY_TIMEOUT_S):
         if reply.ok is not None:
-            return codec.decode_worker_info(reply.ok.payload.to_bytes())
+            return wire.decode(reply.ok.payload.to_bytes(), wire.MessageKind.WorkerInfo)
     raise AssertionError("w0's info queryable did not answer")
 
 
@@ -242,8 +241,8 @@ class Attack:
         self.observer = Heard()
         self.spies = {who: Heard() for who in (MALLORY, OTHER_WORKER)}
         self.forged: dict[str, list[tuple[str, bytes]]] = {}
-        self.control_replies: dict[str, list[m.ControlReply]] = {}
-        self.squat: list[m.ControlReply] = []
+        self.control_replies: dict[str, list[wire.ControlReply]] = {}
+        self.squat: list[wire.ControlReply] = []
         self.sessions: list[zenoh.Session] = []
         self.entities: list = []
 
@@ -287,22 +286,22 @@ class Attack:
         forged = [
             (keyexpr.step_results(ns, WORKER, VICTIM, SESSION), f"forged step reply from {who}".encode()),
             (keyexpr.step_errors(ns, WORKER, VICTIM, SESSION), f"forged step error from {who}".encode()),
-            (keyexpr.worker_goodbye(ns, WORKER), encode_goodbye(m.Goodbye(WORKER, f"forged by {who}"))),
-            (keyexpr.step_actions(ns, WORKER, VICTIM, SESSION), codec.encode_step_request(SESSION, 2**64 - 1, actions, bytes(16))),
+            (keyexpr.worker_goodbye(ns, WORKER), wire.encode(wire.Goodbye(WORKER, f"forged by {who}"))),
+            (keyexpr.step_actions(ns, WORKER, VICTIM, SESSION), wire.encode(wire.StepRequest(SESSION, 2**64 - 1, bytes(16), actions))),
         ]
         for key, payload in forged:
             session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
         # A control request naming the victim's session: a learner may ask any worker's
         # control queryable (it must, to open its own sessions); a worker may not. (A query
         # the router drops gets no final reply: the short timeout bounds w1's wait.)
-        close = m.CloseRequest(VICTIM, SESSION, bytes(16))
+        close = wire.CloseRequest(VICTIM, SESSION, bytes(16))
         self.control_replies[who] = control(session, ns, close, DROPPED_QUERY_TIMEOUT_S)
         if who == MALLORY:
             # ...nor can it tell whose name a learner opens a session in: mallory opens one as
             # the victim (it holds its capability, but can neither step it nor hear its replies).
-            opened = control(session, ns, m.OpenRequest(VICTIM, 99, PRESET, "", "default", 1, [0]))
-            self.squat = opened + [r for o in opened if isinstance(o, m.Opened)
-                                   for r in control(session, ns, m.CloseRequest(VICTIM, 99, o.capability))]
+            opened = control(session, ns, wire.OpenRequest(VICTIM, 99, PRESET, "", "default", 1, [0], []))
+            self.squat = opened + [r for o in opened if isinstance(o, wire.OpenReply)
+                                   for r in control(session, ns, wire.CloseRequest(VICTIM, 99, o.capability))]
         return forged
 
     def check(self, env: ZenohVecEnv) -> None:
@@ -326,9 +325,9 @@ class Attack:
         # The ACL sees keys, not payloads: mallory's close reached w0 and was refused for want
         # of the capability; w1's was not let through at all.
         (refusal,) = self.control_replies[MALLORY]
-        assert isinstance(refusal, m.ErrorReply) and refusal.code == m.ErrorCode.UnknownSession, refusal
+        assert isinstance(refusal, wire.ErrorReply) and refusal.code == wire.ErrorCode.UnknownSession, refusal
         assert self.control_replies[OTHER_WORKER] == []
-        assert [type(r) for r in self.squat] == [m.Opened, m.Closed], self.squat
+        assert [type(r) for r in self.squat] == [wire.OpenReply, wire.Closed], self.squat
         after = worker_info(observer, ns)
         assert (after.forged_messages, after.dropped_messages) == (self.before.forged_messages, self.before.dropped_messages)
         assert after.refused_requests == self.before.refused_requests + 1

@@ -55,8 +55,8 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from lookout import ZenohVecEnv
 from lookout.client.transport import make_config
-from lookout.wire import codec, keyexpr
-from lookout.wire import messages as m
+from lookout import wire
+from lookout.wire import keyexpr
 from lookout.wire.errors import Malformed
 from lookout_test_support import free_port, loopback_config, skip_reason, stop_process, unique_namespace, worker_binary
 from tests.faults.fault_table import FaultTable, markdown
@@ -201,33 +201,33 @@ class Hostile:
     def drop_learner(self, lid: str) -> None:
         self.tokens.pop(lid).undeclare()
 
-    def ask(self, request: m.ControlRequest | bytes, timeout_s: float = QUERY_TIMEOUT_S):
+    def ask(self, request: wire.ControlRequest | bytes, timeout_s: float = QUERY_TIMEOUT_S):
         """A control query to the worker; returns the handler (iterate it for the reply)."""
-        payload = request if isinstance(request, bytes) else codec.encode_control_request(request)
+        payload = request if isinstance(request, bytes) else wire.encode(request)
         return self.session.get(keyexpr.worker_control(self.ns, self.wid), payload=payload, timeout=timeout_s)
 
-    def control(self, request: m.ControlRequest | bytes, timeout_s: float = QUERY_TIMEOUT_S) -> m.ControlReply:
+    def control(self, request: wire.ControlRequest | bytes, timeout_s: float = QUERY_TIMEOUT_S) -> wire.ControlReply:
         return first_reply(self.ask(request, timeout_s))
 
-    def info(self) -> m.WorkerInfo:
+    def info(self) -> wire.WorkerInfo:
         for reply in self.session.get(keyexpr.worker_info(self.ns, self.wid), timeout=QUERY_TIMEOUT_S):
             if reply.ok is not None:
-                return codec.decode_worker_info(reply.ok.payload.to_bytes())
+                return wire.decode(reply.ok.payload.to_bytes(), wire.MessageKind.WorkerInfo)
         raise AssertionError("the worker's info queryable did not answer")
 
     def put(self, key: str, payload: bytes) -> None:
         self.session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
 
-def first_reply(handler) -> m.ControlReply:
+def first_reply(handler) -> wire.ControlReply:
     for reply in handler:
         assert reply.ok is not None, reply.err.payload.to_bytes()
-        return codec.decode_control_reply(reply.ok.payload.to_bytes())
+        return wire.decode(reply.ok.payload.to_bytes(), wire.MessageKind.ControlReply)
     raise AssertionError("the control query got no reply")
 
 
-def refused(reply: m.ControlReply, code: m.ErrorCode, needle: str = "") -> m.ErrorReply:
-    assert isinstance(reply, m.ErrorReply) and reply.code == code, reply
+def refused(reply: wire.ControlReply, code: wire.ErrorCode, needle: str = "") -> wire.ErrorReply:
+    assert isinstance(reply, wire.ErrorReply) and reply.code == code, reply
     assert needle in reply.message, reply.message
     assert len(reply.message) <= 512, f"an error reply of {len(reply.message)} bytes"
     return reply
@@ -240,7 +240,7 @@ def wait_until(condition: Callable[[], bool], what: str, timeout_s: float = COUN
         time.sleep(0.02)
 
 
-def counters(info: m.WorkerInfo) -> dict[str, int]:
+def counters(info: wire.WorkerInfo) -> dict[str, int]:
     return {"forged": info.forged_messages, "dropped": info.dropped_messages, "refused": info.refused_requests}
 
 
@@ -443,7 +443,7 @@ def wrong_capabilities() -> list[bytes]:
 def close_forged(ctx: Ctx) -> None:
     before = counters(ctx.hostile.info())
     for cap in wrong_capabilities():
-        refused(ctx.hostile.control(m.CloseRequest(ctx.victim, SESSION, cap)), m.ErrorCode.UnknownSession,
+        refused(ctx.hostile.control(wire.CloseRequest(ctx.victim, SESSION, cap)), wire.ErrorCode.UnknownSession,
                 "is not named by this capability")
     after = counters(ctx.hostile.info())
     assert delta(after, before) == {"forged": 0, "dropped": 0, "refused": 3}
@@ -453,8 +453,8 @@ def close_forged(ctx: Ctx) -> None:
 
 def reset_forged(ctx: Ctx) -> None:
     before = counters(ctx.hostile.info())
-    reply = ctx.hostile.control(m.ResetRequest(ctx.victim, SESSION, os.urandom(16), 12345, "{}"))
-    refused(reply, m.ErrorCode.UnknownSession, "is not named by this capability")
+    reply = ctx.hostile.control(wire.ResetRequest(ctx.victim, SESSION, os.urandom(16), 12345, "{}"))
+    refused(reply, wire.ErrorCode.UnknownSession, "is not named by this capability")
     assert delta(counters(ctx.hostile.info()), before)["refused"] == 1
     ctx.notes["counted"] = "refused_requests +1"
 
@@ -464,7 +464,7 @@ def seq_trap(ctx: Ctx) -> None:
     actions = np.zeros(NUM_ENVS * ctx.env.action_space.shape[0], np.float32)
     key = keyexpr.step_actions(ctx.hostile.ns, ctx.hostile.wid, ctx.victim, SESSION)
     for cap in wrong_capabilities():
-        ctx.hostile.put(key, codec.encode_step_request(SESSION, 2**64 - 1, actions, cap))
+        ctx.hostile.put(key, wire.encode(wire.StepRequest(SESSION, 2**64 - 1, cap, actions)))
     wait_until(lambda: ctx.hostile.info().forged_messages >= before["forged"] + 3, "the worker counts 3 forged steps")
     d = delta(counters(ctx.hostile.info()), before)
     assert d["forged"] == 3 and d["dropped"] == 3, d
@@ -480,8 +480,8 @@ def goodbyes(ctx: Ctx) -> None:
     ns, wid = ctx.hostile.ns, ctx.hostile.wid
     before = ctx.env.transport.foreign_messages
     # Naming the victim's worker, on another worker's key; naming another worker, on w0's key.
-    ctx.hostile.put(keyexpr.worker_goodbye(ns, "w1"), codec.Writer(codec.Kind.Goodbye).string(wid).string("forged").bytes())
-    ctx.hostile.put(keyexpr.worker_goodbye(ns, wid), codec.Writer(codec.Kind.Goodbye).string("w1").string("forged").bytes())
+    ctx.hostile.put(keyexpr.worker_goodbye(ns, "w1"), wire.encode(wire.Goodbye(wid, "forged")))
+    ctx.hostile.put(keyexpr.worker_goodbye(ns, wid), wire.encode(wire.Goodbye("w1", "forged")))
     wait_until(lambda: ctx.env.transport.foreign_messages >= before + 2, "the victim ignores both goodbyes")
     ctx.notes["counted"] = "victim's foreign_messages +2 (the worker never sees goodbyes)"
 
@@ -490,25 +490,25 @@ def attrs(ctx: Ctx) -> None:
     h = ctx.hostile
     h.declare_learner("mallory")
     before = counters(h.info())
-    opened = h.control(m.OpenRequest("mallory", 1, PRESET, f"episode_steps = {EPISODE_STEPS}", "default", 1, [0, 1]))
-    assert isinstance(opened, m.Opened), opened
+    opened = h.control(wire.OpenRequest("mallory", 1, PRESET, f"episode_steps = {EPISODE_STEPS}", "default", 1, [0, 1], []))
+    assert isinstance(opened, wire.OpenReply), opened
     cap = opened.capability
     big = json.dumps("x" * 200_000)
     t0 = time.monotonic()
-    assert isinstance(h.control(m.SetAttrRequest("mallory", 1, cap, "junk", big, [0])), m.AttrSet)
-    refused(h.control(m.GetAttrRequest("mallory", 1, cap, "junk", [0] * 5000)), m.ErrorCode.BadRequest)
-    refused(h.control(m.GetAttrRequest("mallory", 1, cap, "junk", [0, 0])), m.ErrorCode.BadRequest)
-    one = h.control(m.GetAttrRequest("mallory", 1, cap, "junk", [0]))
-    assert isinstance(one, m.Attr) and one.values_json == [big]
+    assert isinstance(h.control(wire.SetAttrRequest("mallory", 1, cap, "junk", big, [0])), wire.AttrSet)
+    refused(h.control(wire.GetAttrRequest("mallory", 1, cap, "junk", [0] * 5000)), wire.ErrorCode.BadRequest)
+    refused(h.control(wire.GetAttrRequest("mallory", 1, cap, "junk", [0, 0])), wire.ErrorCode.BadRequest)
+    one = h.control(wire.GetAttrRequest("mallory", 1, cap, "junk", [0]))
+    assert isinstance(one, wire.AttrReply) and one.values_json == [big]
     # Over the 1 MiB value cap: refused before it is parsed, quoting a prefix only.
     huge = json.dumps("y" * (2 << 20))
-    refused(h.control(m.SetAttrRequest("mallory", 1, cap, "junk", huge, [0])), m.ErrorCode.BadRequest, "limit")
+    refused(h.control(wire.SetAttrRequest("mallory", 1, cap, "junk", huge, [0])), wire.ErrorCode.BadRequest, "limit")
     # The same on the victim's session, without its capability.
-    for req in (m.SetAttrRequest(ctx.victim, SESSION, os.urandom(16), "junk", big, [0]),
-                m.GetAttrRequest(ctx.victim, SESSION, os.urandom(16), "junk", [0] * 5000)):
-        refused(h.control(req), m.ErrorCode.UnknownSession, "is not named by this capability")
+    for req in (wire.SetAttrRequest(ctx.victim, SESSION, os.urandom(16), "junk", big, [0]),
+                wire.GetAttrRequest(ctx.victim, SESSION, os.urandom(16), "junk", [0] * 5000)):
+        refused(h.control(req), wire.ErrorCode.UnknownSession, "is not named by this capability")
     ctx.notes["wall_s"] = round(time.monotonic() - t0, 3)
-    assert isinstance(h.control(m.CloseRequest("mallory", 1, cap)), m.Closed)
+    assert isinstance(h.control(wire.CloseRequest("mallory", 1, cap)), wire.Closed)
     h.drop_learner("mallory")
     d = delta(counters(h.info()), before)
     assert d["refused"] == 5, d
@@ -519,11 +519,11 @@ def evaluate_huge(ctx: Ctx) -> None:
     h = ctx.hostile
     before = counters(h.info())
     t0 = time.monotonic()
-    reply = h.control(m.EvaluateRequest("mallory", 1, EVAL_PRESET, "episode_steps = 4294967295", "default", 0,
+    reply = h.control(wire.EvaluateRequest("mallory", 1, EVAL_PRESET, "episode_steps = 4294967295", "default", 0,
                                         list(range(64)), "random"))
-    refused(reply, m.ErrorCode.InvalidConfig)
-    refused(h.control(m.EvaluateRequest("mallory", 2, EVAL_PRESET, "", "default", 0, list(range(65)), "random")),
-            m.ErrorCode.BadRequest)
+    refused(reply, wire.ErrorCode.InvalidConfig)
+    refused(h.control(wire.EvaluateRequest("mallory", 2, EVAL_PRESET, "", "default", 0, list(range(65)), "random")),
+            wire.ErrorCode.BadRequest)
     ctx.notes["wall_s"] = round(time.monotonic() - t0, 3)
     ctx.notes["worker_said"] = reply.message[:160]
     assert delta(counters(h.info()), before)["refused"] == 2
@@ -536,7 +536,7 @@ def evaluate_cancel_start(ctx: Ctx) -> None:
     h = ctx.hostile
     h.declare_learner("mallory-eval")
     time.sleep(0.2)  # the worker sees the token before the request
-    request = m.EvaluateRequest("mallory-eval", 1, EVAL_PRESET, "episode_steps = 40000", "default", 0,
+    request = wire.EvaluateRequest("mallory-eval", 1, EVAL_PRESET, "episode_steps = 40000", "default", 0,
                                 list(range(64)), "random")
     ctx.state["before"] = counters(h.info())
     ctx.state["log0"] = len(ctx.lab.log())
@@ -553,7 +553,7 @@ def evaluate_cancel_finish(ctx: Ctx) -> None:
     h.drop_learner("mallory-eval")
     reply = first_reply(ctx.state.pop("handler"))
     ctx.notes["reply_after_token_gone_s"] = round(time.monotonic() - t0, 3)
-    assert isinstance(reply, m.ErrorReply), reply
+    assert isinstance(reply, wire.ErrorReply), reply
     ctx.notes["worker_said"] = f"{reply.code.name}: {reply.message[:160]}"
     wait_until(lambda: "its evaluations cancelled" in ctx.lab.log()[ctx.state["log0"]:], "the worker logs the cancel")
     # After the cancel the worker's CPU use is the victim's stepping only.
@@ -573,14 +573,14 @@ def control_flood_start(ctx: Ctx) -> None:
     ctx.state["before"] = counters(h.info())
     h.declare_learner("mallory-flood")
     time.sleep(0.2)  # the worker sees the token before the requests
-    slow = m.EvaluateRequest("mallory-flood", 1, EVAL_PRESET, "episode_steps = 40000", "default", 0,
+    slow = wire.EvaluateRequest("mallory-flood", 1, EVAL_PRESET, "episode_steps = 40000", "default", 0,
                              list(range(64)), "random")
     ctx.state["slow"] = [h.ask(slow, timeout_s=30.0) for _ in range(4)]
     time.sleep(0.3)
-    junk = m.GetAttrRequest(ctx.victim, SESSION, bytes(16), "preset", [0])
+    junk = wire.GetAttrRequest(ctx.victim, SESSION, bytes(16), "preset", [0])
     replies = [first_reply(x) for x in [h.ask(junk) for _ in range(200)]]
-    busy = sum(isinstance(r, m.ErrorReply) and r.code == m.ErrorCode.Busy for r in replies)
-    other = sum(isinstance(r, m.ErrorReply) and r.code == m.ErrorCode.UnknownSession for r in replies)
+    busy = sum(isinstance(r, wire.ErrorReply) and r.code == wire.ErrorCode.Busy for r in replies)
+    other = sum(isinstance(r, wire.ErrorReply) and r.code == wire.ErrorCode.UnknownSession for r in replies)
     assert busy + other == 200 and busy > 0, (busy, other)
     ctx.notes["busy"], ctx.notes["unknown_session"] = busy, other
     timer = threading.Timer(FLOOD_HOLD_S, h.drop_learner, ("mallory-flood",))
@@ -591,7 +591,7 @@ def control_flood_start(ctx: Ctx) -> None:
 def control_flood_finish(ctx: Ctx) -> None:
     ctx.state.pop("timer").join(5.0)
     slow = [first_reply(x) for x in ctx.state.pop("slow")]
-    assert all(isinstance(r, m.ErrorReply) and "cancelled" in r.message for r in slow), slow
+    assert all(isinstance(r, wire.ErrorReply) and "cancelled" in r.message for r in slow), slow
     d = delta(counters(ctx.hostile.info()), ctx.state["before"])
     victim_busy = d["refused"] - 200 - len(slow)
     # Busy answers to the victim's own reset, which it retried until a permit was free.
@@ -614,27 +614,24 @@ def forged_replies(ctx: Ctx) -> None:
     (s,) = env._fleet.sessions
     k, spec = s.k, s.spec
     nan_obs = np.full(k * spec.obs_dim, np.nan, np.float32)
-    import fake_worker  # learner/tests: the worker-side encoders
-
-    reply = m.StepReply(SESSION, s.seq + 1, k, 0, np.zeros(k, np.float32), np.zeros(k, np.uint8),
-                        np.zeros(k, np.uint8), np.zeros(0, m.EPISODE_DTYPE), np.zeros(0, np.float32),
-                        np.zeros(0, np.uint8), nan_obs, np.zeros(k * spec.map_len, np.uint8))
-    h.put(keyexpr.step_results(ns, "w9", ctx.victim, SESSION), fake_worker.encode_step_reply(reply))
-    err = m.StepError(SESSION, s.seq + 1, m.ErrorCode.BadRequest, "forged")
-    h.put(keyexpr.step_errors(ns, "w9", ctx.victim, SESSION), fake_worker.encode_step_error(err))
-    h.put(keyexpr.step_errors(ns, wid, ctx.victim, SESSION + 1), fake_worker.encode_step_error(err))
-    forged_spec = m.EnvSpec(PRESET, "default", FORGED_OPENED_OBS_DIM, [m.ObsPart("x", FORGED_OPENED_OBS_DIM)],
+    reply = wire.StepReply(SESSION, s.seq + 1, k, 0, np.zeros(k, np.float32), bytes(k), bytes(k), [], [], b"",
+                           nan_obs, bytes(k * spec.map_len))
+    h.put(keyexpr.step_results(ns, "w9", ctx.victim, SESSION), wire.encode(reply))
+    err = wire.StepError(SESSION, s.seq + 1, wire.ErrorCode.BadRequest, "forged")
+    h.put(keyexpr.step_errors(ns, "w9", ctx.victim, SESSION), wire.encode(err))
+    h.put(keyexpr.step_errors(ns, wid, ctx.victim, SESSION + 1), wire.encode(err))
+    forged_spec = wire.EnvSpec(PRESET, "default", FORGED_OPENED_OBS_DIM, [wire.ObsPart("x", FORGED_OPENED_OBS_DIM)],
                             None, 2, -1.0, 1.0, 40, 0.1, "")
-    opened = fake_worker.encode_control_reply(m.Opened(SESSION, bytes(16), forged_spec))
+    opened = wire.encode(wire.OpenReply(SESSION, bytes(16), forged_spec))
     ctx.notes["forged_opened_bytes"] = len(opened)
     # Were it read (it answers first, before the learner knows the worker), it is refused at
     # decode, before anything of that size is allocated.
     with pytest.raises(Malformed, match="obs_dim"):
-        codec.decode_control_reply(opened)
+        wire.decode(opened, wire.MessageKind.ControlReply)
 
     def answer(query: zenoh.Query) -> None:
         ctx.state["answered"] = ctx.state.get("answered", 0) + 1
-        request = codec.decode_control_request(query.payload.to_bytes()) if query.payload is not None else None
+        request = wire.decode(query.payload.to_bytes(), wire.MessageKind.ControlRequest) if query.payload is not None else None
         ctx.state.setdefault("heard", []).append(request)
         query.reply(keyexpr.worker_control(ns, wid), opened)
 
@@ -659,7 +656,7 @@ def forged_replies_finish(ctx: Ctx) -> None:
     # The known gap (docs/security.md): a queryable on the worker's key hears the victim's
     # control requests, capability included; only access control keeps it from declaring one.
     (s,) = env._fleet.sessions
-    heard = [r for r in ctx.state["heard"] if isinstance(r, m.ResetRequest)]
+    heard = [r for r in ctx.state["heard"] if isinstance(r, wire.ResetRequest)]
     assert heard and heard[0].capability == s.capability
     ctx.notes["known_gap"] = "the forged queryable heard the victim's ResetRequest, capability included"
     ctx.notes["counted"] = (
@@ -673,8 +670,8 @@ def quota(ctx: Ctx) -> None:
     h = ctx.hostile
     h.declare_learner("mallory-q")
     before = counters(h.info())
-    reply = h.control(m.OpenRequest("mallory-q", 1, PRESET, "", "default", 1, list(range(QUOTA + 1))))
-    refused(reply, m.ErrorCode.CapacityExhausted, "--max-slots-per-learner")
+    reply = h.control(wire.OpenRequest("mallory-q", 1, PRESET, "", "default", 1, list(range(QUOTA + 1)), []))
+    refused(reply, wire.ErrorCode.CapacityExhausted, "--max-slots-per-learner")
     ctx.notes["worker_said"] = reply.message[:200]
     h.drop_learner("mallory-q")
     assert delta(counters(h.info()), before)["refused"] == 1
@@ -700,8 +697,8 @@ def eavesdrop(ctx: Ctx) -> None:
 def eavesdrop_finish(ctx: Ctx) -> None:
     ctx.state.pop("sub").undeclare()
     (s,) = ctx.env._fleet.sessions
-    steps = [p for p in ctx.state["seen"] if p[6:7] == bytes([codec.Kind.StepRequest])]
-    assert steps and all(codec.decode_step_request(p).capability == s.capability for p in steps)
+    steps = [p for p in ctx.state["seen"] if p[6:7] == bytes([wire.MessageKind.StepRequest.value])]
+    assert steps and all(wire.decode(p, wire.MessageKind.StepRequest).capability == s.capability for p in steps)
     ctx.notes["known_gap"] = f"read the victim's capability off {len(steps)} step requests"
     ctx.notes["counted"] = "nothing (a subscriber is invisible to the others)"
 

@@ -73,7 +73,9 @@ def fresh(tmp_path_factory):
 def test_the_wheels_are_tagged_and_carry_the_binaries(fresh) -> None:
     _, venv, wheels = fresh
     names = sorted(w.name for w in wheels)
-    assert names[0] == "lookout-0.1.0-py3-none-any.whl"
+    assert names[0].startswith("lookout-0.1.0-cp311-abi3-manylinux_2_") and names[0].endswith(".whl")
+    with zipfile.ZipFile(next(w for w in wheels if w.name.startswith("lookout-"))) as zf:
+        assert "lookout/_wire.abi3.so" in zf.namelist(), "the codec extension ships in the learner's wheel"
     assert names[1].startswith("lookout_deploy-0.1.0-py3-none-manylinux_2_") and names[2].startswith("lookout_worker-0.1.0-py3-none-manylinux_2_")
     with zipfile.ZipFile(next(w for w in wheels if w.name.startswith("lookout_worker"))) as zf:
         assert {"lookout_worker-0.1.0.data/scripts/lookout-worker", "lookout_worker-0.1.0.data/scripts/lookout-router"} <= set(zf.namelist())

@@ -27,8 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from lookout.wire import codec
-from lookout.wire import messages as m
+from lookout import wire
 from lookout.wire.errors import (
     CapacityShort,
     LookoutError,
@@ -81,7 +80,7 @@ class Fleet:
         #: The run seed new sessions are opened with (``ZenohVecEnv.seed`` changes it).
         self.run_seed = run_seed
         self.sessions: list[Session] = []
-        self.spec: m.EnvSpec | None = None
+        self.spec: wire.EnvSpec | None = None
         #: Workers with open sessions that were lost, with why (until the sessions are dropped).
         self.lost_workers: dict[str, str] = {}
         #: Times a worker hosting sessions of ours was lost (``LearnerInfo.lost_workers``).
@@ -150,13 +149,13 @@ class Fleet:
         lost (called between steps, never while a step's deadline runs)."""
         lid = self.transport.learner_id
         requests = [
-            (wid, m.CloseRequest(lid, sid, capability))
+            (wid, wire.CloseRequest(lid, sid, capability))
             for wid in self.returned
             for sid, capability in self._stale.pop(wid, [])
         ]
         self.returned.clear()
         for (wid, req), res in zip(requests, self.transport.control_many(requests, CLOSE_TIMEOUT_S), strict=True):
-            if isinstance(res, m.Closed):
+            if isinstance(res, wire.Closed):
                 log.info(">> [learner] worker %s is back; closed session %d it still held", wid, req.session_id)
 
     def close_stale_of_alive(self) -> None:
@@ -168,10 +167,10 @@ class Fleet:
             self.close_stale()
 
     # ----------------------------------------------------------------- opening
-    def _open_request(self, indices: list[int], first_episodes: np.ndarray | None) -> m.OpenRequest:
+    def _open_request(self, indices: list[int], first_episodes: np.ndarray | None) -> wire.OpenRequest:
         s_ = self.settings
         firsts = [] if first_episodes is None else [int(first_episodes[i]) for i in indices]
-        return m.OpenRequest(
+        return wire.OpenRequest(
             self.transport.learner_id, next(self._session_ids), s_.env_name, s_.overrides_toml,
             s_.profile, self.run_seed, indices, firsts,
         )
@@ -190,9 +189,9 @@ class Fleet:
                 requests.append((wid, self._open_request(idx, first_episodes)))
             remaining = []
             for (wid, req), res in zip(requests, self.control(requests), strict=True):
-                if isinstance(res, m.Opened):
+                if isinstance(res, wire.OpenReply):
                     opened.append(self._add_session(wid, req, res))
-                elif isinstance(res, m.ErrorReply) and res.code == m.ErrorCode.CapacityExhausted:
+                elif isinstance(res, wire.ErrorReply) and res.code == wire.ErrorCode.CapacityExhausted:
                     log.info(">> [learner] worker %s is full (%s); placing its envs again", wid, res.message)
                     remaining += req.env_indices
                 elif isinstance(res, WorkerTimeout):
@@ -210,12 +209,12 @@ class Fleet:
         requests = [(wid, self._open_request(idx, first_episodes)) for wid, idx in plan]
         out: list[Session | None] = []
         for (wid, req), res in zip(requests, self.control(requests), strict=True):
-            if isinstance(res, m.Opened):
+            if isinstance(res, wire.OpenReply):
                 out.append(self._add_session(wid, req, res))
                 continue
             if isinstance(res, WorkerTimeout):
                 self.exclude(wid, "it did not answer an Open request")
-            elif not (isinstance(res, m.ErrorReply) and res.code == m.ErrorCode.CapacityExhausted):
+            elif not (isinstance(res, wire.ErrorReply) and res.code == wire.ErrorCode.CapacityExhausted):
                 raise reply_error(wid, "Open", res)
             log.info(">> [learner] worker %s cannot take envs %s now: %s", wid, req.env_indices, res)
             out.append(None)
@@ -225,9 +224,9 @@ class Fleet:
     def close_sessions(self, sessions: list[Session]) -> None:
         """Closes ``sessions`` on their workers (best effort) and forgets them."""
         lid = self.transport.learner_id
-        requests = [(s.worker_id, m.CloseRequest(lid, s.session_id, s.capability)) for s in sessions]
+        requests = [(s.worker_id, wire.CloseRequest(lid, s.session_id, s.capability)) for s in sessions]
         for (wid, req), res in zip(requests, self.control(requests), strict=True):
-            if not isinstance(res, m.Closed):
+            if not isinstance(res, wire.Closed):
                 log.warning(">> [learner] closing session %d on worker %s failed: %s", req.session_id, wid, res)
         for s in sessions:
             self.sessions.remove(s)
@@ -250,9 +249,9 @@ class Fleet:
                 for slot, i in enumerate(s.env_indices.tolist()):
                     if i in values:
                         by_value.setdefault(values[i], []).append(slot)
-                requests += [(s.worker_id, m.SetAttrRequest(lid, s.session_id, s.capability, name, v, slots)) for v, slots in by_value.items()]
+                requests += [(s.worker_id, wire.SetAttrRequest(lid, s.session_id, s.capability, name, v, slots)) for v, slots in by_value.items()]
         for (wid, req), res in zip(requests, self.control(requests) if requests else [], strict=True):
-            if not isinstance(res, m.AttrSet):
+            if not isinstance(res, wire.AttrSet):
                 raise reply_error(wid, f"SetAttr {req.name!r}", res)
 
     def reopen(self, dead: list[tuple[Session, str]], target: np.ndarray) -> list[Session]:
@@ -286,14 +285,14 @@ class Fleet:
         if not sessions:
             return []
         lid = self.transport.learner_id
-        requests = [(s.worker_id, m.ResetRequest(lid, s.session_id, s.capability, reseed, options_json)) for s in sessions]
+        requests = [(s.worker_id, wire.ResetRequest(lid, s.session_id, s.capability, reseed, options_json)) for s in sessions]
         failed: list[tuple[Session, str]] = []
         for s, res in zip(sessions, self.control(requests), strict=True):
-            if isinstance(res, m.ObservationBatch):
-                spec = s.spec
-                if res.num_envs != s.k or res.obs.size != s.k * spec.obs_dim or res.maps.size != s.k * spec.map_len:
+            if isinstance(res, wire.ObservationBatch):
+                spec, obs, maps = s.spec, np.asarray(res.obs, np.float32), np.frombuffer(res.maps, np.uint8)
+                if res.num_envs != s.k or obs.size != s.k * spec.obs_dim or maps.size != s.k * spec.map_len:
                     raise Malformed(f"reset reply of worker {s.worker_id} does not match its {s.k} envs")
-                write(s, res.obs, res.maps)
+                write(s, obs, maps)
             elif isinstance(res, WorkerTimeout):
                 self.exclude(s.worker_id, "it did not answer a Reset request")
                 failed.append((s, "it did not answer a Reset request"))
@@ -301,17 +300,17 @@ class Fleet:
                 raise reply_error(s.worker_id, "Reset", res)
         return failed
 
-    def usable(self, answers: list[Any]) -> list[m.WorkerInfo]:
+    def usable(self, answers: list[Any]) -> list[wire.WorkerInfo]:
         """The worker info ``answers`` of our protocol version offering the preset, without
         the workers that are lost, departed or excluded."""
         gone = self.transport.departed() | self.excluded() | self.lost_workers.keys()
         return [
             w for w in answers
-            if isinstance(w, m.WorkerInfo) and w.protocol_version == codec.PROTOCOL_VERSION
+            if isinstance(w, wire.WorkerInfo) and w.protocol_version == wire.PROTOCOL_VERSION
             and w.worker_id not in gone and self.settings.env_name in w.presets
         ]
 
-    def find_workers(self, needed: int, no_worker_timeout_s: float, t0: float) -> list[m.WorkerInfo]:
+    def find_workers(self, needed: int, no_worker_timeout_s: float, t0: float) -> list[wire.WorkerInfo]:
         """Workers offering the preset with at least ``needed`` free slots in total; polls
         until they exist, raising NoWorkersFound / CapacityShort / the version mismatch."""
         s_ = self.settings
@@ -320,12 +319,12 @@ class Fleet:
         while True:
             self.close_stale_of_alive()
             answers = self.transport.worker_infos(min(2.0, s_.control_timeout_s))
-            ours = codec.PROTOCOL_VERSION
-            infos = [a for a in answers if isinstance(a, m.WorkerInfo) and a.protocol_version == ours]
+            ours = wire.PROTOCOL_VERSION
+            infos = [a for a in answers if isinstance(a, wire.WorkerInfo) and a.protocol_version == ours]
             mismatched = [a for a in answers if isinstance(a, ProtocolVersionMismatch)] + [
                 ProtocolVersionMismatch(ours, a.protocol_version, f"worker {a.worker_id}")
                 for a in answers
-                if isinstance(a, m.WorkerInfo) and a.protocol_version != ours
+                if isinstance(a, wire.WorkerInfo) and a.protocol_version != ours
             ]
             if infos and not any(s_.env_name in w.presets for w in infos):
                 offered = ", ".join(sorted({p for w in infos for p in w.presets}))
@@ -351,7 +350,7 @@ class Fleet:
                 )
             time.sleep(POLL_S)
 
-    def _add_session(self, wid: str, req: m.OpenRequest, opened: m.Opened) -> Session:
+    def _add_session(self, wid: str, req: wire.OpenRequest, opened: wire.OpenReply) -> Session:
         spec = opened.spec
         if self.spec is None:
             self.spec = spec
@@ -372,7 +371,7 @@ class Fleet:
             self.lost_workers.pop(s.worker_id, None)
 
     # ----------------------------------------------------------------- requests on env subsets
-    def control(self, requests: list[tuple[str, m.ControlRequest]]) -> list[Any]:
+    def control(self, requests: list[tuple[str, wire.ControlRequest]]) -> list[Any]:
         return self.transport.control_many(requests, self.settings.control_timeout_s)
 
     def group(self, targets: list[int]) -> list[tuple[Session, list[int], list[list[int]]]]:
@@ -401,7 +400,7 @@ class Fleet:
         alive = self.transport.alive()
         lid = self.transport.learner_id
         closable = [
-            (s.worker_id, m.CloseRequest(lid, s.session_id, s.capability)) for s in self.sessions if s.worker_id in alive
+            (s.worker_id, wire.CloseRequest(lid, s.session_id, s.capability)) for s in self.sessions if s.worker_id in alive
         ]
         if closable:
             self.transport.control_many(closable, timeout_s)
@@ -412,17 +411,17 @@ class Fleet:
 
 def reply_error(wid: str, what: str, res: Any) -> Exception:
     """The exception for a reply that is not the expected one."""
-    if isinstance(res, m.ErrorReply):
-        if res.code == m.ErrorCode.VersionMismatch:
+    if isinstance(res, wire.ErrorReply):
+        if res.code == wire.ErrorCode.VersionMismatch:
             found = re.search(r"speaks v(\d+)", res.message)
             theirs = int(found.group(1)) if found else -1
-            return ProtocolVersionMismatch(codec.PROTOCOL_VERSION, theirs, f"worker {wid}")
+            return ProtocolVersionMismatch(wire.PROTOCOL_VERSION, theirs, f"worker {wid}")
         return WorkerErrorReply(wid, what, res.code.name, res.message)
     if isinstance(res, Exception):
         return res
     return LookoutError(f"worker {wid} answered {what} with an unexpected {type(res).__name__}")
 
 
-def space_key(spec: m.EnvSpec) -> tuple:
+def space_key(spec: wire.EnvSpec) -> tuple:
     """What must agree between the sessions of one VecEnv."""
     return (spec.obs_dim, spec.map_shape, spec.action_dim, spec.action_low, spec.action_high)

@@ -9,7 +9,7 @@ already reset it, so the step's observation is the new episode's first):
 - ``info["episode"] = {"r": return, "l": length, "t": seconds since the VecEnv started}``,
   what SB3's ``Monitor`` writes, so ``ep_rew_mean`` / ``ep_len_mean`` are logged without one;
 - ``info["lookout.metrics"]``: the episode's metrics, a dict of floats keyed by
-  :data:`lookout.wire.messages.METRIC_FIELDS` (``mean_ball_confidence``, ``std_ball_confidence``,
+  :data:`lookout.wire.METRIC_FIELDS` (``mean_ball_confidence``, ``std_ball_confidence``,
   ``mean_robot_confidence``, ``std_robot_confidence``, ``ball_visible_fraction``,
   ``mean_visible_robots``, ``ball_localised_fraction``, ``robots_localised_fraction``).
 
@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from lookout.wire.messages import METRIC_FIELDS, EnvSpec, StepReply
+from lookout.wire import METRIC_FIELDS, EnvSpec, StepReplyView
 
 TERMINAL_OBSERVATION = "terminal_observation"
 TIME_LIMIT_TRUNCATED = "TimeLimit.truncated"
@@ -41,7 +41,7 @@ def new_infos(num_envs: int) -> list[dict[str, Any]]:
     return [{TIME_LIMIT_TRUNCATED: False} for _ in range(num_envs)]
 
 
-def terminal_rows(reply: StepReply, spec: EnvSpec) -> list[Any]:
+def terminal_rows(reply: StepReplyView, spec: EnvSpec) -> list[Any]:
     """The terminal observations of ``reply``'s ended episodes, one per ``EpisodeEnd`` row, as
     rows of one copied block (owned, writable arrays; a dict per row with maps)."""
     n = reply.episodes.shape[0]
@@ -54,7 +54,7 @@ def terminal_rows(reply: StepReply, spec: EnvSpec) -> list[Any]:
 
 def fill_episode_ends(
     infos: list[dict[str, Any]],
-    reply: StepReply,
+    reply: StepReplyView,
     env_indices: np.ndarray,
     spec: EnvSpec,
     elapsed_s: float,

@@ -10,8 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lookout.wire.codec import StepRequestEncoder
-from lookout.wire.messages import EnvSpec, Opened
+from lookout.wire import EnvSpec, OpenReply, StepRequestEncoder
 
 if TYPE_CHECKING:
     from lookout.client.transport import Transport
@@ -47,9 +46,9 @@ class Session:
 
     @classmethod
     def open(
-        cls, transport: Transport, worker_id: str, opened: Opened, env_indices: np.ndarray, spec: EnvSpec
+        cls, transport: Transport, worker_id: str, opened: OpenReply, env_indices: np.ndarray, spec: EnvSpec
     ) -> Session:
-        """The learner side of a session the worker just opened (its ``Opened`` reply)."""
+        """The learner side of a session the worker just opened (its ``OpenReply`` reply)."""
         return cls(
             worker_id=worker_id,
             session_id=opened.session_id,

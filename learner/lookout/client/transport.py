@@ -39,8 +39,8 @@ from typing import Any, TypeVar
 import zenoh
 
 from lookout.client.meter import StepMeter
-from lookout.wire import codec, keyexpr
-from lookout.wire import messages as m
+from lookout import wire
+from lookout.wire import keyexpr
 from lookout.wire.errors import DecodeError, ProtocolVersionMismatch, WorkerErrorReply, WorkerTimeout
 
 log = logging.getLogger("lookout.transport")
@@ -171,7 +171,7 @@ class Transport:
         learner_id: str,
         config: zenoh.Config,
         *,
-        info: Callable[[], m.LearnerInfo] | None = None,
+        info: Callable[[], wire.LearnerInfo] | None = None,
         meter: StepMeter | None = None,
         announce: bool = True,
     ) -> None:
@@ -183,7 +183,7 @@ class Transport:
         self._departed: set[str] = set()  # said goodbye or lost their token, not back since
         self._joined: set[str] = set()  # declared a token since the last take_joined()
         # Bounded: a flood of step errors (from a broken or hostile peer) cannot grow memory.
-        self._step_errors: deque[tuple[str, m.StepError]] = deque(maxlen=MAX_QUEUED_STEP_ERRORS)
+        self._step_errors: deque[tuple[str, wire.StepError]] = deque(maxlen=MAX_QUEUED_STEP_ERRORS)
         #: Messages on our keys whose payload disagrees with the key they came on, or replies
         #: from a peer other than the worker they name: counted and ignored.
         self.foreign_messages = 0
@@ -247,7 +247,7 @@ class Transport:
 
     def _on_goodbye(self, sample: zenoh.Sample) -> None:
         try:
-            bye = codec.decode_goodbye(sample.payload.to_bytes())
+            bye = wire.decode(sample.payload.to_bytes(), wire.MessageKind.Goodbye)
         except DecodeError as err:
             log.warning("ignoring a malformed goodbye on %s: %s", sample.key_expr, err)
             return
@@ -269,7 +269,7 @@ class Transport:
             return
         wid, _, key_sid, _ = parts
         try:
-            err = codec.decode_step_error(sample.payload.to_bytes())
+            err = wire.decode(sample.payload.to_bytes(), wire.MessageKind.StepError)
         except DecodeError as decode_err:
             log.warning("ignoring a malformed step error from worker %s: %s", wid, decode_err)
             return
@@ -282,7 +282,7 @@ class Transport:
     def _on_info(self, query: zenoh.Query) -> None:
         assert self._info is not None
         try:
-            payload = codec.encode_learner_info(self._info())
+            payload = wire.encode(self._info())
         except Exception as err:  # noqa: BLE001 - a status query must never break the learner
             log.warning("could not describe this learner for an info query: %s", err)
             query.reply_err(f"learner {self.learner_id} could not describe itself: {err}")
@@ -322,7 +322,7 @@ class Transport:
         with self._lock:
             return set(self._departed)
 
-    def take_step_errors(self) -> list[tuple[str, m.StepError]]:
+    def take_step_errors(self) -> list[tuple[str, wire.StepError]]:
         """Step errors received since the last call, as ``(worker_id, error)``."""
         out = []
         while self._step_errors:
@@ -360,7 +360,7 @@ class Transport:
         """Worker ids with a liveliness token, by a liveliness query."""
         return self._query_tokens(keyexpr.worker_tokens(self.namespace), keyexpr.parse_worker_token, timeout_s)
 
-    def worker_infos(self, timeout_s: float, worker_id: str | None = None) -> list[m.WorkerInfo | DecodeError]:
+    def worker_infos(self, timeout_s: float, worker_id: str | None = None) -> list[wire.WorkerInfo | DecodeError]:
         """Every worker's ``WorkerInfo`` (or why its reply did not decode), or only
         ``worker_id``'s (workers answer on the key queried, so only then is an undecodable
         reply known to be that worker's).
@@ -383,13 +383,13 @@ class Transport:
         replies = list(self.session.get(key, timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE))
         out = [info for reply in replies if (info := self._worker_info(key, None, reply)) is not None]
         alive = self.alive()
-        silent = alive - {i.worker_id for i in out if isinstance(i, m.WorkerInfo)}
+        silent = alive - {i.worker_id for i in out if isinstance(i, wire.WorkerInfo)}
         left = deadline - time.monotonic()
         if silent and sum(r.ok is not None for r in replies) < len(alive) and left >= MIN_INFO_FALLBACK_S:
             out += self._worker_infos_of(sorted(silent), left)
         return out
 
-    def _worker_infos_of(self, worker_ids: Sequence[str], timeout_s: float) -> list[m.WorkerInfo | DecodeError]:
+    def _worker_infos_of(self, worker_ids: Sequence[str], timeout_s: float) -> list[wire.WorkerInfo | DecodeError]:
         """The info replies of ``worker_ids``, each asked on its own key, all at once."""
         ns = self.namespace
         asked = [
@@ -399,7 +399,7 @@ class Transport:
         ]
         return [info for wid, key, replies in asked for reply in replies if (info := self._worker_info(key, wid, reply)) is not None]
 
-    def _worker_info(self, key: str, worker_id: str | None, reply: zenoh.Reply) -> m.WorkerInfo | DecodeError | None:
+    def _worker_info(self, key: str, worker_id: str | None, reply: zenoh.Reply) -> wire.WorkerInfo | DecodeError | None:
         """What an info reply to a query on ``key`` (asked of ``worker_id``, or of all) counts
         as: the info, why it did not decode, or ``None`` (an error reply, or not from the
         worker it names: counted in :attr:`foreign_messages`)."""
@@ -408,7 +408,7 @@ class Transport:
             return None
         reply_key = str(reply.ok.key_expr)
         try:
-            info = codec.decode_worker_info(reply.ok.payload.to_bytes())
+            info = wire.decode(reply.ok.payload.to_bytes(), wire.MessageKind.WorkerInfo)
         except DecodeError as err:
             if worker_id is not None and not (reply_key == key and self._pinned(worker_id, reply)):
                 return None
@@ -429,12 +429,12 @@ class Transport:
         """Learner ids with a liveliness token, by a liveliness query."""
         return self._query_tokens(keyexpr.learner_tokens(self.namespace), keyexpr.parse_learner_token, timeout_s)
 
-    def learner_infos(self, timeout_s: float, learner_id: str | None = None) -> list[m.LearnerInfo | DecodeError]:
+    def learner_infos(self, timeout_s: float, learner_id: str | None = None) -> list[wire.LearnerInfo | DecodeError]:
         """Every learner's ``LearnerInfo`` (or why its reply did not decode), one query, or
         only ``learner_id``'s; learners of releases without the info queryable do not answer."""
         ns = self.namespace
         key = keyexpr.learner_info(ns, learner_id) if learner_id else keyexpr.learner_infos(ns)
-        return self._query_infos(key, codec.decode_learner_info, "learner", timeout_s)
+        return self._query_infos(key, lambda payload: wire.decode(payload, wire.MessageKind.LearnerInfo), "learner", timeout_s)
 
     def _query_tokens(self, key: str, parse: Callable[[str, str], str | None], timeout_s: float) -> set[str]:
         """The ids ``parse`` finds in the liveliness tokens under ``key``."""
@@ -461,8 +461,8 @@ class Transport:
         return out
 
     def control_many(
-        self, requests: Sequence[tuple[str, m.ControlRequest]], timeout_s: float
-    ) -> list[m.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError]:
+        self, requests: Sequence[tuple[str, wire.ControlRequest]], timeout_s: float
+    ) -> list[wire.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError]:
         """Sends every ``(worker_id, request)`` at once, then collects the replies in order.
 
         A reply that is a Zenoh error becomes a :class:`WorkerErrorReply`, no reply a
@@ -474,7 +474,7 @@ class Transport:
         results = self._control_once(requests, timeout_s)
         deadline, pause_s = time.monotonic() + timeout_s, BUSY_RETRY_FIRST_S
         while True:
-            busy = [i for i, r in enumerate(results) if isinstance(r, m.ErrorReply) and r.code == m.ErrorCode.Busy]
+            busy = [i for i, r in enumerate(results) if isinstance(r, wire.ErrorReply) and r.code == wire.ErrorCode.Busy]
             if not busy or time.monotonic() + pause_s >= deadline:
                 return results
             time.sleep(pause_s)
@@ -484,19 +484,19 @@ class Transport:
                 results[i] = result
 
     def _control_once(
-        self, requests: Sequence[tuple[str, m.ControlRequest]], timeout_s: float
-    ) -> list[m.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError]:
+        self, requests: Sequence[tuple[str, wire.ControlRequest]], timeout_s: float
+    ) -> list[wire.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError]:
         handlers = []
         for wid, req in requests:
             key = keyexpr.worker_control(self.namespace, wid)
-            payload = codec.encode_control_request(req)
+            payload = wire.encode(req)
             handlers.append(
                 self.session.get(key, payload=payload, timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE)
             )
-        results: list[m.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError] = []
+        results: list[wire.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError] = []
         for (wid, req), handler in zip(requests, handlers, strict=True):
             what = type(req).__name__
-            result: m.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError
+            result: wire.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError
             result = WorkerTimeout(wid, what, timeout_s)
             for reply in handler:
                 if not self._from_worker(wid, keyexpr.worker_control(self.namespace, wid), reply):
@@ -505,7 +505,7 @@ class Transport:
                     result = WorkerErrorReply(wid, what, "zenoh", _err_text(reply))
                 else:
                     try:
-                        result = codec.decode_control_reply(reply.ok.payload.to_bytes())
+                        result = wire.decode(reply.ok.payload.to_bytes(), wire.MessageKind.ControlReply)
                     except DecodeError as err:
                         result = with_peer(err, f"worker {wid}")
                 break

@@ -104,14 +104,14 @@ from lookout.client.session import Session
 from lookout.client.sim_presets import gym_id
 from lookout.client.transport import Transport, make_config
 from lookout.version import __version__
-from lookout.wire import codec, keyexpr
-from lookout.wire import messages as m
+from lookout import wire
+from lookout.wire import keyexpr
 from lookout.wire.errors import DecodeError, LookoutError, Malformed
 
 log = logging.getLogger("lookout.vec_env")
 
 
-def spaces_from_spec(spec: m.EnvSpec) -> tuple[spaces.Space, spaces.Box]:
+def spaces_from_spec(spec: wire.EnvSpec) -> tuple[spaces.Space, spaces.Box]:
     """The gymnasium observation and action spaces of a session's ``EnvSpec``."""
     vec = spaces.Box(0.0, 1.0, (spec.obs_dim,), np.float32)
     obs: spaces.Space = vec
@@ -245,7 +245,7 @@ class ZenohVecEnv(VecEnv):
         if self.waiting:
             raise RuntimeError("step_async() called twice without step_wait()")
         action_dim = self.env_spec.action_dim
-        actions = np.asarray(actions)
+        actions = np.ascontiguousarray(actions, np.float32)
         if actions.size != self._n * action_dim:
             raise ValueError(f"expected {self._n} x {action_dim} actions, got shape {actions.shape}")
         actions = actions.reshape(self._n, action_dim)
@@ -338,9 +338,9 @@ class ZenohVecEnv(VecEnv):
         out: list[Any] = [None] * len(targets)
         groups = fleet.group(targets)
         lid = self.learner_id
-        requests = [(s.worker_id, m.GetAttrRequest(lid, s.session_id, s.capability, attr_name, slots)) for s, slots, _ in groups]
+        requests = [(s.worker_id, wire.GetAttrRequest(lid, s.session_id, s.capability, attr_name, slots)) for s, slots, _ in groups]
         for (s, slots, positions), res in zip(groups, fleet.control(requests), strict=True):
-            if not isinstance(res, m.Attr) or len(res.values_json) != len(slots):
+            if not isinstance(res, wire.AttrReply) or len(res.values_json) != len(slots):
                 raise _attr_error(s, f"GetAttr {attr_name!r}", res)
             for where, text in zip(positions, res.values_json, strict=True):
                 try:
@@ -358,10 +358,10 @@ class ZenohVecEnv(VecEnv):
         groups = fleet.group(targets)
         lid = self.learner_id
         requests = [
-            (s.worker_id, m.SetAttrRequest(lid, s.session_id, s.capability, attr_name, value_json, slots)) for s, slots, _ in groups
+            (s.worker_id, wire.SetAttrRequest(lid, s.session_id, s.capability, attr_name, value_json, slots)) for s, slots, _ in groups
         ]
         for (s, _, _), res in zip(groups, fleet.control(requests), strict=True):
-            if not isinstance(res, m.AttrSet):
+            if not isinstance(res, wire.AttrSet):
                 raise _attr_error(s, f"SetAttr {attr_name!r}", res)
         fleet.record_attr(attr_name, targets, value_json)
 
@@ -392,7 +392,7 @@ class ZenohVecEnv(VecEnv):
 
     # ================================================================= public extras
     @property
-    def env_spec(self) -> m.EnvSpec:
+    def env_spec(self) -> wire.EnvSpec:
         """The wire ``EnvSpec`` the workers sent (spaces, episode length, resolved config TOML)."""
         assert self._fleet is not None and self._fleet.spec is not None
         return self._fleet.spec
@@ -416,14 +416,14 @@ class ZenohVecEnv(VecEnv):
         """Envs moved to another worker by rebalancing so far."""
         return 0 if self._rebalancer is None else self._rebalancer.moved_envs
 
-    def learner_info(self) -> m.LearnerInfo:
+    def learner_info(self) -> wire.LearnerInfo:
         """What this learner's info queryable answers (``lookout status`` shows it). Called on
         a Zenoh thread at any time, also while the envs are still being placed."""
         fleet, now = self._fleet, time.monotonic()
         sessions = [] if fleet is None else list(fleet.sessions)
-        return m.LearnerInfo(
-            self.learner_id, __version__, codec.PROTOCOL_VERSION, socket.gethostname(), os.getpid(),
-            self.env_name, self._n, [m.LearnerSession(s.worker_id, s.session_id, s.k) for s in sessions],
+        return wire.LearnerInfo(
+            self.learner_id, __version__, wire.PROTOCOL_VERSION, socket.gethostname(), os.getpid(),
+            self.env_name, self._n, [wire.LearnerSession(s.worker_id, s.session_id, s.k) for s in sessions],
             self.meter.env_steps_total, self.meter.env_steps_per_s(now), self.dropped_messages,
             0 if fleet is None else fleet.worker_losses, self.moved_envs, now - self._t0,
         )
@@ -433,13 +433,13 @@ class ZenohVecEnv(VecEnv):
         return [(s.worker_id, s.env_indices.tolist()) for s in self._open_fleet().sessions]
 
     # ================================================================= data plane internals
-    def _collect(self) -> tuple[dict[Session, m.StepReply], list[tuple[Session, str]]]:
+    def _collect(self) -> tuple[dict[Session, wire.StepReplyView], list[tuple[Session, str]]]:
         """Receives one reply per live session until all arrived, their worker is lost, or the
         deadline passes; late, duplicate and undecodable messages are counted and dropped."""
         assert self.transport is not None and self._fleet is not None
         transport, fleet = self.transport, self._fleet
         lost = fleet.lost_workers
-        replies: dict[Session, m.StepReply] = {}
+        replies: dict[Session, wire.StepReplyView] = {}
         # Sessions of workers lost before step_async were sent nothing.
         dead = [(s, lost[s.worker_id]) for s in fleet.sessions if s.worker_id in lost]
         pending = {s.session_id: s for s in fleet.sessions if s.worker_id not in lost}
@@ -462,7 +462,7 @@ class ZenohVecEnv(VecEnv):
                 if not payload:
                     continue  # a wake-up: re-check events and the deadline
                 try:
-                    reply = codec.decode_step_reply(payload)
+                    reply = wire.decode_step_reply(payload)
                 except DecodeError as err:
                     self.dropped_messages += 1
                     log.debug("dropped a step message: %s", err)
@@ -512,11 +512,11 @@ class ZenohVecEnv(VecEnv):
         out: list[Any] = [None] * len(targets)
         groups = fleet.group(targets)
         lid, px = self.learner_id, self.render_px_per_m
-        requests = [(s.worker_id, m.RenderRequest(lid, s.session_id, s.capability, slots, px)) for s, slots, _ in groups]
+        requests = [(s.worker_id, wire.RenderRequest(lid, s.session_id, s.capability, slots, px)) for s, slots, _ in groups]
         for (s, slots, positions), res in zip(groups, fleet.control(requests), strict=True):
-            if not isinstance(res, m.Rendered):
+            if not isinstance(res, wire.RenderReply):
                 raise reply_error(s.worker_id, "Render", res)
-            images = res.images().copy()
+            images = np.frombuffer(res.frames, np.uint8).reshape(-1, res.height_px, res.width_px, 3).copy()
             if images.shape[0] != len(slots):
                 raise Malformed(f"worker {s.worker_id} rendered {images.shape[0]} frames for {len(slots)} envs")
             for where, image in zip(positions, images, strict=True):
@@ -545,7 +545,7 @@ def _sent_by_its_worker(namespace: str, key: str, s: Session) -> bool:
     return parts is not None and parts[0] == s.worker_id and parts[2] == s.session_id
 
 
-def _step_reply_problem(s: Session, r: m.StepReply) -> str | None:
+def _step_reply_problem(s: Session, r: wire.StepReplyView) -> str | None:
     """Why a step reply of session ``s`` cannot be used (its sizes do not match the session's
     envs, or it holds a NaN or infinite observation or reward), or ``None``. Such a reply
     makes its worker faulty: its envs end as for a lost worker, the numbers never reach PPO."""
@@ -561,7 +561,7 @@ def _step_reply_problem(s: Session, r: m.StepReply) -> str | None:
 
 
 def _attr_error(s: Session, what: str, res: Any) -> Exception:
-    if isinstance(res, m.ErrorReply) and res.code == m.ErrorCode.UnknownAttribute:
+    if isinstance(res, wire.ErrorReply) and res.code == wire.ErrorCode.UnknownAttribute:
         return AttributeError(f"worker {s.worker_id}: {res.message}")
     return reply_error(s.worker_id, what, res)
 

@@ -29,7 +29,7 @@ from lookout.commands.options import Command, add_command, arguments
 from lookout.commands.report import command as report
 from lookout.commands.results import command as results
 from lookout.version import __version__
-from lookout.wire.codec import PROTOCOL_VERSION
+from lookout.wire import PROTOCOL_VERSION
 
 #: The subcommands after ``version`` and ``workers``, in the order ``lookout --help`` lists them.
 COMMANDS: list[Command] = [

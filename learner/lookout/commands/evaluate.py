@@ -53,7 +53,7 @@ from lookout.client.sim_presets import BASELINES, DEFAULT_PROFILE, PROFILE_CHOIC
 from lookout.commands.eval_file import EVAL_FORMAT, MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
 from lookout.commands.options import Command, LearnerOptions, action_modes, option
 from lookout.commands.paired import BOOTSTRAP_SEED, GAME_FIELDS, RESAMPLES
-from lookout.wire.messages import METRIC_FIELDS
+from lookout.wire import METRIC_FIELDS
 
 log = logging.getLogger(__name__)
 
@@ -511,24 +511,23 @@ class BaselineGames:
 
     def _workers(self, transport) -> list:
         """Workers of our protocol version offering the preset, polled for a few seconds."""
-        from lookout.wire import codec
-        from lookout.wire import messages as m
+        from lookout import wire
 
         deadline = time.monotonic() + self.args.discover_timeout_s
         while True:
-            infos = [a for a in transport.worker_infos(1.0) if isinstance(a, m.WorkerInfo)]
-            usable = [w for w in infos if w.protocol_version == codec.PROTOCOL_VERSION and self.preset in w.presets]
+            infos = [a for a in transport.worker_infos(1.0) if isinstance(a, wire.WorkerInfo)]
+            usable = [w for w in infos if w.protocol_version == wire.PROTOCOL_VERSION and self.preset in w.presets]
             if usable or time.monotonic() >= deadline:
                 return usable
             time.sleep(0.1)
 
     def _play_on(self, transport, workers: list) -> tuple[list[dict], np.ndarray]:
-        from lookout.wire import messages as m
+        from lookout import wire
 
         games = list(range(self.args.episodes))
         chunks = [games[k : k + GAMES_PER_REQUEST] for k in range(0, len(games), GAMES_PER_REQUEST)]
         weights = [max(1, w.cores) for w in workers]
-        results: list[m.GameResult] = []
+        results: list[tuple[wire.GameResult, np.ndarray]] = []
         alive = [w.worker_id for w in workers]
         attempt = 0
         while chunks:
@@ -539,9 +538,9 @@ class BaselineGames:
             replies = transport.control_many(requests, EVALUATE_TIMEOUT_S)
             failed = []
             for (wid, chunk), reply in zip(plan, replies, strict=True):
-                if isinstance(reply, m.Evaluated):
+                if isinstance(reply, wire.EvaluateReply):
                     results.extend(self._checked(reply, chunk, wid))
-                elif isinstance(reply, m.ErrorReply):
+                elif isinstance(reply, wire.ErrorReply):
                     raise EvaluationError(f"worker {wid} refused the evaluation ({reply.code.name}): {reply.message}")
                 else:
                     log.warning(">> [eval] worker %s failed %d games (%s); retrying them elsewhere", wid, len(chunk), reply)
@@ -551,26 +550,30 @@ class BaselineGames:
         return self._records(results)
 
     def _request(self, games: list[int], request_id: int):
-        from lookout.wire import messages as m
+        from lookout import wire
 
         lid = "eval-" + uuid.uuid4().hex[:8]
-        return m.EvaluateRequest(lid, request_id, self.preset, self.overrides_toml, self.args.profile, self.args.seed, games, self.args.baseline)
+        return wire.EvaluateRequest(lid, request_id, self.preset, self.overrides_toml, self.args.profile, self.args.seed, games, self.args.baseline)
 
     @staticmethod
-    def _checked(reply, chunk: list[int], wid: str) -> list:
-        if [g.game for g in reply.games] != chunk:
-            raise EvaluationError(f"worker {wid} answered games {[g.game for g in reply.games]} for {chunk}")
-        for g in reply.games:
-            g.coverage_counts = g.coverage_counts.reshape(reply.coverage_rows, reply.coverage_cols)
-        return reply.games
+    def _checked(reply, chunk: list[int], wid: str) -> list[tuple]:
+        """The reply's games, each with its coverage counts as a ``rows x cols`` array."""
+        games = reply.games
+        if [g.game for g in games] != chunk:
+            raise EvaluationError(f"worker {wid} answered games {[g.game for g in games]} for {chunk}")
+        shape = (reply.coverage_rows, reply.coverage_cols)
+        counts = [np.asarray(g.coverage_counts, np.int64) for g in games]
+        if any(c.size != shape[0] * shape[1] for c in counts):
+            raise EvaluationError(f"worker {wid} sent coverage counts that are not {shape[0]} x {shape[1]}")
+        return [(g, c.reshape(shape)) for g, c in zip(games, counts, strict=True)]
 
     @staticmethod
-    def _records(results: list) -> tuple[list[dict], np.ndarray]:
+    def _records(results: list[tuple]) -> tuple[list[dict], np.ndarray]:
         records = [
-            game_record(g.game, g.episode_return, g.length, {k: getattr(g, k) for k in METRIC_FIELDS}, g.field_coverage)
-            for g in results
+            game_record(g.game, g.episode_return, g.length, {k: getattr(g.metrics, k) for k in METRIC_FIELDS}, g.field_coverage)
+            for g, _ in results
         ]
-        coverage = np.sum([g.coverage_counts.astype(np.int64) for g in results], axis=0)
+        coverage = np.sum([counts for _, counts in results], axis=0)
         return records, coverage
 
 

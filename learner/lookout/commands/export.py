@@ -335,7 +335,7 @@ def onnx_metadata(
     import torch
 
     from lookout.version import __version__
-    from lookout.wire.codec import PROTOCOL_VERSION
+    from lookout.wire import PROTOCOL_VERSION
 
     space = model.action_space
     algorithm = algo_of_record(record)

@@ -162,7 +162,7 @@ def versions() -> dict:
     import torch
 
     from lookout.version import __version__
-    from lookout.wire.codec import PROTOCOL_VERSION
+    from lookout.wire import PROTOCOL_VERSION
 
     return {
         "lookout": __version__,

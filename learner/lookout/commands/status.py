@@ -32,8 +32,8 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from lookout.commands.options import Command, ZenohOptions, option
-from lookout.wire import messages as m
-from lookout.wire.codec import PROTOCOL_VERSION
+from lookout import wire
+from lookout.wire import PROTOCOL_VERSION
 from lookout.wire.errors import DecodeError, ProtocolVersionMismatch
 
 if TYPE_CHECKING:
@@ -64,8 +64,8 @@ class Snapshot:
 
     namespace: str
     time_unix_s: float
-    workers: list[m.WorkerInfo | Unreadable]
-    learners: list[m.LearnerInfo | Unreadable]
+    workers: list[wire.WorkerInfo | Unreadable]
+    learners: list[wire.LearnerInfo | Unreadable]
 
     def is_empty(self) -> bool:
         return not (self.workers or self.learners)
@@ -172,7 +172,7 @@ def _protocol(version: int) -> str:
     return f"v{version}" if version == PROTOCOL_VERSION else f"v{version} (ours v{PROTOCOL_VERSION})"
 
 
-def workers_table(workers: list[m.WorkerInfo | Unreadable]) -> Table:
+def workers_table(workers: list[wire.WorkerInfo | Unreadable]) -> Table:
     """The workers table (also ``lookout workers list``)."""
     columns = [
         ("worker", "left"), ("host", "left"), ("version", "left"), ("protocol", "left"), ("cores", "right"),
@@ -192,7 +192,7 @@ def workers_table(workers: list[m.WorkerInfo | Unreadable]) -> Table:
     return Table("workers", columns, rows)
 
 
-def _placement(sessions: list[m.LearnerSession]) -> str:
+def _placement(sessions: list[wire.LearnerSession]) -> str:
     envs: dict[str, int] = {}
     for s in sessions:
         envs[s.worker_id] = envs.get(s.worker_id, 0) + s.envs
@@ -203,7 +203,7 @@ def _placement(sessions: list[m.LearnerSession]) -> str:
 PLACEMENT_COLUMN = "on workers"
 
 
-def learners_table(learners: list[m.LearnerInfo | Unreadable]) -> Table:
+def learners_table(learners: list[wire.LearnerInfo | Unreadable]) -> Table:
     """The learners table: ``lost`` counts workers lost, ``moved`` envs moved by rebalancing."""
     columns = [
         ("learner", "left"), ("host", "left"), ("pid", "right"), ("version", "left"), ("preset", "left"),
@@ -272,8 +272,8 @@ def as_json(snapshot: Snapshot) -> dict[str, Any]:
     def row(item: Any, id_key: str) -> dict[str, Any]:
         if isinstance(item, Unreadable):
             return {id_key: item.peer_id, "problem": item.problem, "protocol_version": item.protocol_version}
-        out = dataclasses.asdict(item)
-        if isinstance(item, m.WorkerInfo):
+        out = wire.as_dict(item)
+        if isinstance(item, wire.WorkerInfo):
             out["slots_in_use"] = item.capacity - item.free_slots
         return out | {"problem": None}
 

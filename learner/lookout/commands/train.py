@@ -21,6 +21,7 @@ from pathlib import Path
 
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
+from lookout import wire
 from lookout.client.local_workers import open_vec_env
 from lookout.client.sim_presets import DEFAULT_PROFILE, PROFILE_CHOICES, gym_id
 from lookout.commands.algos import ALGOS, AlgoError, Hyperparams, algo, algo_of_record, hyperparams
@@ -190,7 +191,7 @@ def write_record(run_dir: Path, args: TrainArgs, venv, hp: Hyperparams | None, t
     record = {
         "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
         **hyper,
-        "env_spec": asdict(venv.env_spec),
+        "env_spec": wire.as_dict(venv.env_spec),
         "provenance": origin,
         "timing": timing.summary() if timing else None,
         **extra,

@@ -1,11 +1,121 @@
-"""The wire layer: the lookout protocol of ``proto/`` in Python, with no I/O.
+"""The wire layer: the lookout protocol of ``proto/``, with no I/O.
 
-- :mod:`lookout.wire.messages`: the messages as dataclasses (the Rust structs, field for field);
-- :mod:`lookout.wire.codec`: their bytes (encode what the learner sends, decode what it
-  receives; total on hostile input);
+- The messages and their bytes come from the Rust ``lookout-proto`` crate itself, compiled into
+  this package as :mod:`lookout._wire` (``proto/src/python.rs`` says what it holds): every
+  message struct is a class of the same name and fields (``OpenRequest``, ``OpenReply``,
+  ``StepReply``, ...; the unit replies are ``Closed`` and ``AttrSet``), :func:`encode` takes
+  any message, :func:`decode` gives one back (``decode(payload, MessageKind.ControlReply)``
+  refuses another kind), :func:`decode_step_reply` views a step reply's arrays in the payload
+  (numpy, no copy) and :class:`StepRequestEncoder` writes a session's step requests. Decoding is
+  total: any byte string gives a message or a :class:`lookout.wire.errors.DecodeError`.
 - :mod:`lookout.wire.keyexpr`: every Zenoh key expression, as a function;
 - :mod:`lookout.wire.errors`: every exception the learner raises.
 
 Nothing here imports Zenoh, the client (:mod:`lookout.client`) or the commands
 (:mod:`lookout.commands`).
 """
+
+from __future__ import annotations
+
+import enum
+import inspect
+from functools import cache
+from typing import Any
+
+import numpy as np
+
+from lookout._wire import (
+    CAPABILITY_LEN,
+    EPISODE_FIELDS,
+    HEADER_LEN,
+    MAGIC,
+    MAX_EVALUATE_GAMES,
+    MAX_MESSAGE_BYTES,
+    METRIC_FIELDS,
+    PROTOCOL_VERSION,
+    STEP_SEQ_OFFSET,
+    AttrReply,
+    AttrSet,
+    BasePose,
+    Closed,
+    CloseRequest,
+    EnvSpec,
+    EpisodeEnd,
+    EpisodeMetrics,
+    ErrorCode,
+    ErrorReply,
+    EvaluateReply,
+    EvaluateRequest,
+    GameResult,
+    GetAttrRequest,
+    GoalStatus,
+    Goodbye,
+    LearnerInfo,
+    LearnerSession,
+    MessageKind,
+    NeckGoal,
+    ObjectEstimate,
+    ObservationBatch,
+    ObsPart,
+    OpenReply,
+    OpenRequest,
+    RenderReply,
+    RenderRequest,
+    ResetRequest,
+    RobotState,
+    SetAttrRequest,
+    StepError,
+    StepReply,
+    StepReplyView,
+    StepRequest,
+    StepRequestEncoder,
+    WorkerInfo,
+    decode,
+    decode_step_reply,
+    encode,
+    peek_kind,
+)
+
+#: One ``EpisodeEnd`` row of a step reply's ``episodes`` (packed, no padding; the metrics
+#: inline by name), as numpy lays it over the payload.
+EPISODE_DTYPE = np.dtype(EPISODE_FIELDS)
+
+#: A control request: the struct of one ``ControlRequest`` variant.
+ControlRequest = OpenRequest | ResetRequest | CloseRequest | GetAttrRequest | SetAttrRequest | RenderRequest | EvaluateRequest
+#: A control reply: the struct of one ``ControlReply`` variant.
+ControlReply = OpenReply | ObservationBatch | Closed | AttrReply | AttrSet | RenderReply | ErrorReply | EvaluateReply
+
+
+
+@cache
+def field_names(message_type: type) -> tuple[str, ...]:
+    """The fields of a message class, in wire order (its constructor's parameters, which the
+    Rust struct's fields make)."""
+    return tuple(inspect.signature(message_type).parameters)
+
+
+def replace(message: Any, **changes: Any) -> Any:
+    """A copy of ``message`` with some fields changed (messages are frozen), as
+    ``dataclasses.replace`` does for a dataclass."""
+    fields = {name: getattr(message, name) for name in field_names(type(message))}
+    return type(message)(**{**fields, **changes})
+
+
+def as_dict(message: Any) -> dict[str, Any]:
+    """``message`` as plain data for JSON: nested messages as dicts, enums by name."""
+    return {name: _plain(getattr(message, name)) for name in field_names(type(message))}
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, list):
+        return [_plain(v) for v in value]
+    if isinstance(value, ErrorCode | GoalStatus | MessageKind | enum.Enum):
+        return value.name
+    if type(value).__module__ == "lookout._wire":
+        return as_dict(value)
+    return value
+
+
+__all__ = [
+    name for name in dir() if not name.startswith("_") and name not in ("annotations", "enum", "inspect", "cache", "Any", "np")
+]

@@ -3,8 +3,8 @@
 Two families:
 
 - :class:`DecodeError` and its subclasses: bytes from the network that are not the expected
-  lookout message. They mirror ``lookout_proto::DecodeError`` variant for variant (same names,
-  same texts), so a log line reads the same on both sides.
+  lookout message, one per ``lookout_proto::DecodeError`` variant (same names); the codec
+  raises them with the Rust texts.
 - :class:`LookoutError` subclasses for the distributed system: no workers, too little capacity,
   a worker's error reply, a refused or timed-out step.
 """
@@ -18,28 +18,21 @@ class LookoutError(Exception):
 
 # --------------------------------------------------------------------------- wire decoding
 class DecodeError(LookoutError, ValueError):
-    """Bytes that are not the expected lookout message (``lookout_proto::DecodeError``)."""
+    """Bytes that are not the expected lookout message. The codec (``lookout._wire``, the Rust
+    ``lookout_proto``) raises the subclass named after the ``lookout_proto::DecodeError``
+    variant, with that variant's text, so a log line reads the same on both sides."""
 
 
 class Truncated(DecodeError):
     """The payload ends before the message does."""
 
-    def __init__(self) -> None:
-        super().__init__("message truncated: the payload ends before the message does")
-
 
 class BadMagic(DecodeError):
     """The payload does not start with ``b"LKT\\0"``."""
 
-    def __init__(self) -> None:
-        super().__init__(
-            'not a lookout message: the payload does not start with the magic bytes "LKT\\0" '
-            "(is something else publishing under the lookout/ keys?)"
-        )
-
 
 class ProtocolVersionMismatch(DecodeError):
-    """The peer speaks another protocol version; names both."""
+    """The peer speaks another protocol version; names both, and the peer when known."""
 
     def __init__(self, ours: int, theirs: int, peer: str | None = None) -> None:
         self.ours = ours
@@ -55,24 +48,14 @@ class ProtocolVersionMismatch(DecodeError):
 class UnknownKind(DecodeError):
     """The header's kind byte names no message."""
 
-    def __init__(self, byte: int, last_known: int) -> None:
-        self.byte = byte
-        super().__init__(f"unknown message kind byte {byte} (this peer knows kinds 1 to {last_known})")
-
 
 class WrongKind(DecodeError):
     """The payload holds another message than the one asked for."""
 
-    def __init__(self, expected: str, found: str) -> None:
-        self.expected = expected
-        self.found = found
-        super().__init__(
-            f"wrong message kind: expected {expected}, found {found} (is it on the right key?)"
-        )
-
 
 class Malformed(DecodeError):
-    """The body is not a valid encoding of the message (bad enum index, bool, UTF-8, ...)."""
+    """The body is not a valid encoding of the message (bad enum index, bool, UTF-8, ...), or
+    its values cannot be used (spaces out of bounds, sizes that do not match)."""
 
     def __init__(self, what: str) -> None:
         super().__init__(f"malformed message body: {what}")
@@ -81,21 +64,9 @@ class Malformed(DecodeError):
 class TooLarge(DecodeError):
     """The payload, or a length inside it, exceeds ``MAX_MESSAGE_BYTES``."""
 
-    def __init__(self, limit: int) -> None:
-        super().__init__(
-            f"message too large: the payload or a length inside it exceeds the {limit}-byte limit"
-        )
-
 
 class TrailingBytes(DecodeError):
     """A complete message was decoded but bytes remain."""
-
-    def __init__(self, extra: int) -> None:
-        self.extra = extra
-        super().__init__(
-            f"{extra} trailing bytes after a complete message "
-            "(sender and receiver disagree on the layout)"
-        )
 
 
 # --------------------------------------------------------------------------- the system

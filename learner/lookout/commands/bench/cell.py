@@ -87,13 +87,13 @@ def wait_for_workers(namespace: str, connect: list[str], count: int | None, zeno
     """Waits until ``count`` workers answer the info query (``None``: at least one, then
     counts who answers); returns how many answered."""
     from lookout.client.transport import Transport, make_config
-    from lookout.wire import messages as m
+    from lookout import wire
 
     probe = Transport(namespace, f"bench-probe-{os.getpid()}", make_config(zenoh_config, connect, multicast=multicast))
     try:
         deadline = time.monotonic() + WORKERS_WAIT_S
         while True:
-            found = sum(isinstance(i, m.WorkerInfo) for i in probe.worker_infos(1.0))
+            found = sum(isinstance(i, wire.WorkerInfo) for i in probe.worker_infos(1.0))
             if found >= (count or 1):
                 return found
             if time.monotonic() > deadline:
