@@ -77,6 +77,7 @@ import numpy as np
 
 from lookout.commands.algos import Algo, algo_of_record
 from lookout.commands.options import Command, option
+from lookout.commands.extras import ExtraMissing, optional_import
 from lookout.wire.errors import LookoutError
 
 log = logging.getLogger("lookout.export")
@@ -503,9 +504,9 @@ def export(
     an unsupported policy, an action std that is not finite and positive, or a parity failure
     (the file is then removed).
     """
-    import onnx
     import torch
 
+    onnx = optional_import("onnx", "lookout export")
     checkpoint, record = resolve_checkpoint(run_or_checkpoint)
     spec = env_spec_of(record, env_spec)
     algorithm = algo_of_record(record)
@@ -552,7 +553,7 @@ def run_export(args: ExportArgs) -> int:
     """``lookout export RUN --out FILE``: exports, prints a summary, returns the exit code."""
     try:
         result = export(args.run, args.out, samples=args.samples, atol=args.atol, value_rtol=args.value_rtol, seed=args.seed)
-    except ExportError as err:
+    except (ExportError, ExtraMissing) as err:
         print(f">> [export] error: {err}", file=sys.stderr)
         return 1
     meta = result.metadata

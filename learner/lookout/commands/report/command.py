@@ -99,7 +99,7 @@ class ReportArgs(LearnerOptions):
 def run(args: ReportArgs) -> int:
     from lookout.commands.provenance import provenance
     from lookout.commands.report.data import actions_labelled, configurations
-    from lookout.commands.report.figures import FigureDependencyMissing
+    from lookout.commands.extras import ExtraMissing
     from lookout.commands.report.inputs import collect
     from lookout.commands.report.markdown import markdown
 
@@ -131,7 +131,7 @@ def run(args: ReportArgs) -> int:
         draw_coverage(report)
         if args.episode:
             draw_episode(report, args)
-    except FigureDependencyMissing as err:
+    except ExtraMissing as err:
         progress(f"error: {err}")
         return 1
     remove_stale_figures(report)

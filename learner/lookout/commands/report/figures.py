@@ -15,16 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
+from lookout.commands.extras import optional_import
+
 BALL_COLOUR = "tab:orange"
 ROBOT_COLOUR = "tab:blue"
 #: Centre circle of the RoboCup humanoid KidSize field (1.5 m diameter), m.
 CENTRE_CIRCLE_RADIUS_M = 0.75
 DPI = 120
-INSTALL_HINT = "install the report extra: pip install 'lookout[report]' (matplotlib, imageio)"
-
-
-class FigureDependencyMissing(ImportError):
-    """matplotlib or imageio is not installed."""
 
 
 @dataclass
@@ -61,10 +58,7 @@ class CoveragePanel:
 
 def pyplot():
     """``matplotlib.pyplot`` on the Agg backend."""
-    try:
-        import matplotlib
-    except ImportError as err:
-        raise FigureDependencyMissing(f"matplotlib is missing: {INSTALL_HINT}") from err
+    matplotlib = optional_import("matplotlib", "lookout report")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -159,9 +153,6 @@ def episode_strip(frames: list[np.ndarray], times_s: list[float], path: Path, ti
 
 def episode_gif(frames: list[np.ndarray], frame_interval_s: float, path: Path) -> Path:
     """An animated GIF that plays the frames in game time, looping."""
-    try:
-        import imageio.v3 as iio
-    except ImportError as err:
-        raise FigureDependencyMissing(f"imageio is missing: {INSTALL_HINT}") from err
+    iio = optional_import("imageio.v3", "lookout report")
     iio.imwrite(path, np.stack(frames), extension=".gif", duration=frame_interval_s * 1000.0, loop=0)
     return path
