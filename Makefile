@@ -34,7 +34,7 @@ $(STAMP): learner/pyproject.toml
 	$(PY) -m pip install --quiet -e './learner[report,export,test]'
 	touch $(STAMP) $(WIRE_EXT)
 $(WIRE_EXT): $(WIRE_SOURCES) | $(STAMP)
-	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e ./learner
+	PATH="$(abspath $(VENV))/bin:$$PATH" $(PY) -m pip install --quiet --no-deps --no-build-isolation -e ./learner
 	touch $(WIRE_EXT)
 
 # Wheels into dist/: the learner (lookout, with its codec extension; built by maturin, abi3,

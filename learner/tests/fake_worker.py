@@ -92,7 +92,7 @@ class FakeWorker:
     def _on_info(self, query: zenoh.Query) -> None:
         info = wire.WorkerInfo(
             self.wid, "0.0.0-fake", self.protocol_version, "fakehost", 1, self.capacity,
-            self.free_slots(), self.presets, len(self.sessions), 0, 0.0, 0, 0, 0, 1.0,
+            self.free_slots(), self.presets, ["default"], "default", [], len(self.sessions), 0, 0.0, 0, 0, 0, 1.0,
         )
         query.reply(query.key_expr, self._versioned(wire.encode(info)))
 

@@ -115,7 +115,8 @@ def test_learner_info() -> None:
 def test_worker_info() -> None:
     info = wire.decode(golden("worker_info"), wire.MessageKind.WorkerInfo)
     assert info == wire.WorkerInfo(
-        "w-0", "0.1.0", 1, "host-a", 2, 64, 61, ["pattern_base", "fast"], 1, 123456789, 500000.5, 3, 2, 5, 12.25
+        "w-0", "0.1.0", 1, "host-a", 2, 64, 61, ["pattern_base", "fast"], ["thesis", "game"], "game", ["entropy"],
+        1, 123456789, 500000.5, 3, 2, 5, 12.25
     )
     assert wire.encode(info) == golden("worker_info")
 
@@ -248,11 +249,11 @@ def test_trailing_bytes_are_refused(name: str) -> None:
 
 def test_another_protocol_version_names_both_versions() -> None:
     data = bytearray(golden("step_reply"))
-    data[4:6] = (3).to_bytes(2, "little")
+    data[4:6] = (4).to_bytes(2, "little")
     with pytest.raises(errors.ProtocolVersionMismatch) as caught:
         wire.decode_step_reply(bytes(data))
-    assert (caught.value.ours, caught.value.theirs) == (2, 3)
-    assert "this peer speaks v2, the message is v3" in str(caught.value)
+    assert (caught.value.ours, caught.value.theirs) == (3, 4)
+    assert "this peer speaks v3, the message is v4" in str(caught.value)
 
 
 def test_wrong_and_unknown_kinds_are_named() -> None:
@@ -273,8 +274,8 @@ def test_garbage_is_not_a_lookout_message() -> None:
 
 def test_hostile_lengths_are_refused_before_use() -> None:
     data = bytearray(golden("step_reply"))
-    data[31:39] = (2**62).to_bytes(8, "little")  # rewards count
-    with pytest.raises(errors.TooLarge):
+    data[31:39] = (2**62).to_bytes(8, "little")  # rewards count: more than the payload holds
+    with pytest.raises(errors.Truncated):
         wire.decode_step_reply(bytes(data))
     data[31:39] = (1000).to_bytes(8, "little")
     with pytest.raises(errors.Truncated):
@@ -306,7 +307,7 @@ def test_bad_enum_bool_and_utf8_are_malformed() -> None:
 
 def test_oversized_payload_is_refused() -> None:
     with pytest.raises(errors.TooLarge):
-        wire.decode_step_reply(b"LKT\0\x02\x00\x05" + bytes(wire.MAX_MESSAGE_BYTES))
+        wire.decode_step_reply(b"LKT\0\x03\x00\x05" + bytes(wire.MAX_MESSAGE_BYTES))
 
 
 @pytest.mark.parametrize("name", sorted(DECODERS))

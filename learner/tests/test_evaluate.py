@@ -254,3 +254,12 @@ def test_sampled_play_is_refused_for_a_policy_without_a_fixed_gaussian(tmp_path)
         check_samples_a_gaussian(SAC("MlpPolicy", env, buffer_size=100), algo("sac"), tmp_path / "sac.zip")
     with pytest.raises(EvaluationError, match="no state-independent Gaussian"):
         check_samples_a_gaussian(PPO("MlpPolicy", env, n_steps=64, batch_size=64, use_sde=True), algo("ppo"), tmp_path / "sde.zip")
+
+
+def test_a_baseline_plays_the_profile_the_workers_advertise_and_only_their_policies(worker):
+    w = worker(capacity=4)
+    result = evaluate(baseline_args(worker, [w.endpoint]))
+    assert result["profile"] == "game", "no --profile: the workers' advertised default"
+    assert evaluate(baseline_args(worker, [w.endpoint], profile="default"))["profile"] == "thesis"
+    with pytest.raises(EvaluationError, match=r"no worker offers the scripted policy 'spin'.*they offer: entropy, random, static-pattern, track-search"):
+        evaluate(baseline_args(worker, [w.endpoint], name="spin"))

@@ -81,11 +81,10 @@ def test_the_onnx_metadata_has_the_optional_keys_when_the_spec_does() -> None:
 
 def test_the_profiles_and_baselines_are_the_shared_ones() -> None:
     from lookout.client.sim_presets import BASELINES, PROFILE_ALIASES, PROFILES
-    from lookout.commands.evaluate import BASELINES as EVAL_BASELINES
 
     assert list(PROFILES) == SHARED["profiles"]
     assert PROFILE_ALIASES == SHARED["profile_aliases"]
-    assert list(BASELINES) == SHARED["baselines"] and EVAL_BASELINES is BASELINES
+    assert list(BASELINES) == SHARED["baselines"]
 
 
 def test_the_link_protocols_warned_of_are_the_shared_ones() -> None:

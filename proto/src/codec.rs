@@ -129,7 +129,7 @@ mod tests {
     #[test]
     fn body_follows_the_header() {
         let bytes = encode(&goodbye());
-        assert_eq!(&bytes[..HEADER_LEN], b"LKT\0\x02\x00\x07");
+        assert_eq!(&bytes[..HEADER_LEN], b"LKT\0\x03\x00\x07");
         // u64 length + "w", u64 length + "bye"
         assert_eq!(&bytes[HEADER_LEN..], b"\x01\0\0\0\0\0\0\0w\x03\0\0\0\0\0\0\0bye");
         assert_eq!(decode::<Goodbye>(&bytes), Ok(goodbye()));

@@ -10,7 +10,7 @@ pub const MAGIC: [u8; 4] = *b"LKT\0";
 /// The protocol version this build speaks. Bumped on any change to a message's bytes; peers
 /// with different versions refuse each other's messages with
 /// [`DecodeError::VersionMismatch`].
-pub const PROTOCOL_VERSION: u16 = 2;
+pub const PROTOCOL_VERSION: u16 = 3;
 
 /// Length of the [`Header`] in bytes: 4 (magic) + 2 (version) + 1 (kind).
 pub const HEADER_LEN: usize = 7;
@@ -154,7 +154,7 @@ mod tests {
     #[test]
     fn header_bytes_are_magic_version_kind() {
         let bytes = Header::new(MessageKind::StepReply).to_bytes();
-        assert_eq!(bytes, [0x4C, 0x4B, 0x54, 0x00, 0x02, 0x00, 0x05]);
+        assert_eq!(bytes, [0x4C, 0x4B, 0x54, 0x00, 0x03, 0x00, 0x05]);
         assert_eq!(Header::parse(&bytes), Ok(Header::new(MessageKind::StepReply)));
     }
 
@@ -178,11 +178,11 @@ mod tests {
     #[test]
     fn parse_reports_version_then_kind() {
         assert_eq!(
-            Header::parse(b"LKT\0\x03\x00\x05"),
-            Err(DecodeError::VersionMismatch { ours: 2, theirs: 3 })
+            Header::parse(b"LKT\0\x04\x00\x05"),
+            Err(DecodeError::VersionMismatch { ours: 3, theirs: 4 })
         );
         assert_eq!(
-            Header::parse(b"LKT\0\x02\x00\x0b"),
+            Header::parse(b"LKT\0\x03\x00\x0b"),
             Err(DecodeError::UnknownKind(11))
         );
     }

@@ -41,6 +41,18 @@ pub struct WorkerInfo {
     /// Names of the presets an [`OpenRequest`](crate::OpenRequest) may ask for.
     #[serde(deserialize_with = "text::strings")]
     pub presets: Vec<String>,
+    /// Names of the profiles an `OpenRequest` or `EvaluateRequest` may ask for (empty: the
+    /// environment has no profiles).
+    #[serde(deserialize_with = "text::strings")]
+    pub profiles: Vec<String>,
+    /// The profile a request with an empty `profile` gets: the one rule of which profile a
+    /// learner trains and evaluates on unless told.
+    #[serde(deserialize_with = "text::string")]
+    pub default_profile: String,
+    /// Names of the scripted policies an [`EvaluateRequest`](crate::EvaluateRequest) may play
+    /// (empty: the environment has none).
+    #[serde(deserialize_with = "text::strings")]
+    pub scripted_policies: Vec<String>,
     /// Open sessions.
     pub sessions: u32,
     /// Env steps taken since the worker started (one vector step of K envs counts K).
@@ -173,6 +185,9 @@ mod tests {
             capacity: 8,
             free_slots: 3,
             presets: vec!["a".into(), "b".into()],
+            profiles: vec!["p".into()],
+            default_profile: "p".into(),
+            scripted_policies: vec![],
             sessions: 1,
             env_steps_total: 10,
             env_steps_per_s: 2.5,

@@ -204,7 +204,7 @@ fn a_huge_length_prefix_is_too_large_or_truncated() {
 #[test]
 fn version_mismatch_names_both_versions() {
     for sample in samples::all() {
-        for theirs in [0u16, 1, 3, 0xFFFF] {
+        for theirs in [0u16, 1, 2, 4, 0xFFFF] {
             let mut bytes = sample.bytes.clone();
             bytes[4..6].copy_from_slice(&theirs.to_le_bytes());
             let err = reencode_as(sample.kind, &bytes).unwrap_err();
@@ -253,11 +253,11 @@ fn foreign_and_damaged_headers_are_named() {
         Err(DecodeError::BadMagic)
     );
     assert_eq!(
-        decode::<StepReply>(b"LKT\0\x02\x00\x00"),
+        decode::<StepReply>(b"LKT\0\x03\x00\x00"),
         Err(DecodeError::UnknownKind(0))
     );
     assert_eq!(
-        decode::<StepReply>(b"LKT\0\x02\x00\xFF"),
+        decode::<StepReply>(b"LKT\0\x03\x00\xFF"),
         Err(DecodeError::UnknownKind(255))
     );
 }
@@ -279,14 +279,14 @@ fn trailing_bytes_are_counted() {
 #[test]
 fn bad_enum_bool_and_utf8_are_malformed() {
     // ControlRequest variant index 7 does not exist.
-    let bytes = [b"LKT\0\x02\x00\x02".as_slice(), &[7, 0, 0, 0]].concat();
+    let bytes = [b"LKT\0\x03\x00\x02".as_slice(), &[7, 0, 0, 0]].concat();
     assert!(matches!(
         decode::<ControlRequest>(&bytes),
         Err(DecodeError::Malformed(_))
     ));
     // Goodbye with a worker id that is not UTF-8.
     let bytes = [
-        b"LKT\0\x02\x00\x07".as_slice(),
+        b"LKT\0\x03\x00\x07".as_slice(),
         &[1, 0, 0, 0, 0, 0, 0, 0, 0xFF],
         &[0; 8],
     ]

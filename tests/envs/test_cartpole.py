@@ -29,12 +29,17 @@ def cartpole() -> Iterator[dict]:
     namespace, endpoint = unique_namespace("cartpole"), f"tcp/127.0.0.1:{free_port()}"
     proc = WorkerProcess(CARTPOLE_WORKER, namespace, endpoint, "cartpole-0", 16, 1)
     wait_listening(endpoint, proc)
-    yield {"namespace": namespace, "zenoh_config": loopback_config([endpoint])}
+    yield {"namespace": namespace, "zenoh_config": loopback_config([endpoint]), "endpoint": endpoint}
     proc.stop()
 
 
+def reach(cartpole: dict) -> dict:
+    """The ``ZenohVecEnv`` keywords of the fixture."""
+    return {"namespace": cartpole["namespace"], "zenoh_config": cartpole["zenoh_config"]}
+
+
 def test_the_vec_env_contract_holds_for_another_environment(cartpole: dict) -> None:
-    env = ZenohVecEnv(4, "cartpole", seed=3, **cartpole)
+    env = ZenohVecEnv(4, "cartpole", seed=3, **reach(cartpole))
     try:
         assert env.observation_space == spaces.Box(0.0, 1.0, (4,), np.float32)
         assert env.action_space == spaces.Box(-1.0, 1.0, (1,), np.float32)
@@ -51,7 +56,7 @@ def test_the_vec_env_contract_holds_for_another_environment(cartpole: dict) -> N
                     assert info["TimeLimit.truncated"] is False, "an unpushed pole falls: a termination"
                     episodes.append(info["episode"]["l"])
         assert len(episodes) >= 4 and all(length < 500 for length in episodes)
-        again = ZenohVecEnv(4, "cartpole", seed=3, **cartpole)
+        again = ZenohVecEnv(4, "cartpole", seed=3, **reach(cartpole))
         try:
             np.testing.assert_array_equal(again.reset(), first, "the same seed gives the same episodes")
         finally:
@@ -61,7 +66,7 @@ def test_the_vec_env_contract_holds_for_another_environment(cartpole: dict) -> N
 
 
 def test_the_single_env_passes_sb3_check_env(cartpole: dict) -> None:
-    env = LookoutEnv("cartpole", local_workers=0, **cartpole)
+    env = LookoutEnv("cartpole", local_workers=0, **reach(cartpole))
     try:
         check_env(env, warn=True)
     finally:
@@ -69,7 +74,7 @@ def test_the_single_env_passes_sb3_check_env(cartpole: dict) -> None:
 
 
 def test_ppo_learns_to_balance_the_pole(cartpole: dict) -> None:
-    env = ZenohVecEnv(8, "cartpole", seed=0, **cartpole)
+    env = ZenohVecEnv(8, "cartpole", seed=0, **reach(cartpole))
     try:
         model = PPO("MlpPolicy", env, n_steps=256, batch_size=256, learning_rate=1e-3, seed=0, verbose=0)
         model.learn(40_000)
@@ -79,3 +84,18 @@ def test_ppo_learns_to_balance_the_pole(cartpole: dict) -> None:
     # An unpushed or randomly pushed pole falls within about 20-40 steps; a policy that
     # balances it lasts several times longer.
     assert np.mean(lengths) > 150, f"mean episode length {np.mean(lengths):.0f} after 40k steps"
+
+
+def test_lookout_train_needs_no_profile_flag_for_cartpole(cartpole: dict, tmp_path) -> None:
+    """The profile a learner names none of is the workers' advertised default: for the CartPole
+    worker its one profile, not the soccer worker's ``game``; the run records it."""
+    import json
+
+    from lookout.commands import cli
+
+    argv = ["train", "--env", "cartpole", "--algo", "a2c", "--steps", "64", "--envs", "2", "--local-workers", "0",
+            "--no-progress", "--namespace", cartpole["namespace"], "--connect", cartpole["endpoint"],
+            "--runs-dir", str(tmp_path), "--run-name", "pole"]
+    assert cli.main(argv) == 0
+    record = json.loads((tmp_path / "pole" / "run.json").read_text())
+    assert record["args"]["profile"] == record["env_spec"]["profile"] == "default"

@@ -65,7 +65,7 @@ per worker per step. See :mod:`lookout.client.rebalance`.
 | `multicast`          | force multicast scouting on/off (None: as the config says)            | None             |
 | `step_timeout_s`     | a worker that does not answer a step within this is dropped, s        | 5.0              |
 | `env_overrides`      | TOML text or nested dict merged over the preset                       | None             |
-| `profile`            | simulation profile, `"thesis"` (alias `"default"`), `"game"`, `"reference"` | `"default"` (thesis) |
+| `profile`            | the env's profile, one the workers list in `WorkerInfo.profiles` (soccer: `"thesis"`, alias `"default"`, `"game"`, `"reference"`); `""`: the workers' `default_profile` | `""` (soccer: `game`) |
 | `discover_timeout_s` | how long to look for a first worker, s                                | 10.0             |
 | `capacity_wait_s`    | how long to wait for enough free slots, s                             | 60.0             |
 | `control_timeout_s`  | timeout of one control request (open, reset, attributes, render), s   | 10.0             |
@@ -142,7 +142,7 @@ class ZenohVecEnv(VecEnv):
         multicast: bool | None = None,
         step_timeout_s: float = 5.0,
         env_overrides: None | str | Mapping[str, Any] = None,
-        profile: str = "default",
+        profile: str = "",
         discover_timeout_s: float = 10.0,
         capacity_wait_s: float = 60.0,
         control_timeout_s: float = 10.0,

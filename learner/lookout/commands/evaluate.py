@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-from lookout.client.sim_presets import BASELINES, DEFAULT_PROFILE, PROFILE_CHOICES, canonical_profile
+from lookout.client.sim_presets import canonical_profile
 from lookout.commands.eval_file import EVAL_FORMAT, MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
 from lookout.commands.options import Command, LearnerOptions, action_modes, option
 from lookout.commands.paired import BOOTSTRAP_SEED, GAME_FIELDS, RESAMPLES
@@ -79,7 +79,7 @@ class EvaluationError(RuntimeError):
 @dataclass
 class EvalArgs(LearnerOptions):
     """Arguments of one policy's evaluation: ``model`` (a run folder or a ``.zip``) or
-    ``baseline`` (one of :data:`BASELINES`)."""
+    ``baseline`` (a scripted policy the workers advertise, e.g. ``track-search``)."""
 
     model: Path | None = None
     baseline: str | None = None
@@ -88,7 +88,7 @@ class EvalArgs(LearnerOptions):
     episodes: int = 10
     seed: int = DEFAULT_EVAL_SEED
     profile: str | None = None
-    """Simulation profile; default: the run's (model) or :data:`DEFAULT_PROFILE` (baseline)."""
+    """Simulation profile; default: the run's (model) or the workers' advertised default (baseline)."""
     game_logs: list[Path] = field(default_factory=list)
     """Recorded games (base paths of ``<name>.x3d`` + ``<name>.json``) instead of generators."""
     out: Path | None = None
@@ -112,11 +112,11 @@ class EvalCommandArgs(LearnerOptions):
     its :class:`EvalArgs`, one table at the end."""
 
     model: list[Path] = option(factory=list, help="run folder or model .zip (repeatable)")
-    baseline: list[str] = option(factory=list, help="baseline (repeatable)", choices=BASELINES)
+    baseline: list[str] = option(factory=list, help="a scripted policy the workers offer, e.g. track-search (repeatable)")
     env: str | None = option(None, f"preset (default: the run's; {BASELINE_PRESET} for baselines)")
     episodes: int = option(10, "number of games")
     seed: int = option(DEFAULT_EVAL_SEED, "seed of the games (held out from training)")
-    profile: str | None = option(None, f"simulation profile (default: the run's; {DEFAULT_PROFILE} for baselines)", choices=list(PROFILE_CHOICES))
+    profile: str | None = option(None, "the env's profile (default: the run's; for baselines the workers' advertised default, soccer: game)")
     game_log: list[Path] = option(factory=list, help="recorded game (base path of .x3d + .json; repeatable)")
     extra_overrides: Path | None = option(
         None,
@@ -468,18 +468,16 @@ def finished_coverage(venv, indices: list[int]) -> list[tuple[np.ndarray, float]
 # ----------------------------------------------------------------------------- baselines
 def evaluate_baseline(args: EvalArgs) -> dict:
     """Plays the games with a baseline on the workers of the namespace (or local ones)."""
-    if args.baseline not in BASELINES:
-        raise EvaluationError(f"unknown baseline {args.baseline!r}; available: {', '.join(BASELINES)}")
     preset = args.env or BASELINE_PRESET
     overrides = env_overrides(None, args.game_logs, args.extra_overrides)
-    log.info(">> [eval] baseline %s: %d games of %s (%s profile, seed %d)", args.baseline, args.episodes, preset, args.profile, args.seed)
     started = time.perf_counter()
     workers, namespace, connect = evaluation_workers(args)
     try:
-        games, coverage = BaselineGames(args, preset, overrides, namespace, connect).play()
+        profile, games, coverage = BaselineGames(args, preset, overrides, namespace, connect).play()
     finally:
         if workers is not None:
             workers.stop()
+    args = dataclasses.replace(args, profile=profile)
     return result_document(args, {"kind": "baseline", "name": args.baseline}, preset, overrides, games, coverage, time.perf_counter() - started)
 
 
@@ -493,8 +491,11 @@ class BaselineGames:
 
         self.args, self.preset, self.overrides_toml = args, preset, to_toml(overrides)
         self.namespace, self.connect = namespace, connect
+        self.profile = ""
 
-    def play(self) -> tuple[list[dict], np.ndarray]:
+    def play(self) -> tuple[str, list[dict], np.ndarray]:
+        """``(profile, game records, coverage counts)``: the profile the games were played in
+        (``--profile``, or the default the workers advertise)."""
         from lookout.client.transport import Transport, make_config
         from lookout.client.vec_env import default_learner_id
         from lookout.wire.errors import NoWorkersFound
@@ -505,9 +506,32 @@ class BaselineGames:
             workers = self._workers(transport)
             if not workers:
                 raise NoWorkersFound(self.namespace, self.args.discover_timeout_s)
-            return self._play_on(transport, workers)
+            workers = self._offering_the_policy(workers)
+            self.profile = self._profile(workers)
+            a = self.args
+            log.info(">> [eval] baseline %s: %d games of %s (%s profile, seed %d)", a.baseline, a.episodes, self.preset, self.profile, a.seed)
+            return self.profile, *self._play_on(transport, workers)
         finally:
             transport.close()
+
+    def _offering_the_policy(self, workers: list) -> list:
+        """The workers that advertise the scripted policy, or an error naming the ones they do."""
+        offering = [w for w in workers if self.args.baseline in w.scripted_policies]
+        if not offering:
+            offered = sorted({p for w in workers for p in w.scripted_policies})
+            raise EvaluationError(
+                f"no worker offers the scripted policy {self.args.baseline!r} for {self.preset}; they offer: {', '.join(offered) or 'none'}"
+            )
+        return offering
+
+    def _profile(self, workers: list) -> str:
+        """``--profile`` by its own name, else the default profile the workers advertise."""
+        if self.args.profile:
+            return canonical_profile(self.args.profile)
+        defaults = sorted({w.default_profile for w in workers})
+        if len(defaults) != 1:
+            raise EvaluationError(f"the workers advertise different default profiles ({', '.join(defaults)}); name one with --profile")
+        return defaults[0]
 
     def _workers(self, transport) -> list:
         """Workers of our protocol version offering the preset, polled for a few seconds."""
@@ -553,7 +577,7 @@ class BaselineGames:
         from lookout import wire
 
         lid = "eval-" + uuid.uuid4().hex[:8]
-        return wire.EvaluateRequest(lid, request_id, self.preset, self.overrides_toml, self.args.profile, self.args.seed, games, self.args.baseline)
+        return wire.EvaluateRequest(lid, request_id, self.preset, self.overrides_toml, self.profile, self.args.seed, games, self.args.baseline)
 
     @staticmethod
     def _checked(reply, chunk: list[int], wid: str) -> list[tuple]:
@@ -593,18 +617,20 @@ def evaluate(args: EvalArgs) -> dict:
     if args.episodes < 1:
         raise EvaluationError(f"--episodes must be at least 1, got {args.episodes}")
     check_game_logs(args.game_logs)
-    args = dataclasses.replace(args, profile=canonical_profile(args.profile or default_profile(args)))
-    result = evaluate_model(args) if args.model is not None else evaluate_baseline(args)
+    if args.model is not None:
+        args = dataclasses.replace(args, profile=canonical_profile(args.profile or run_profile(args.model)))
+        result = evaluate_model(args)
+    else:
+        result = evaluate_baseline(args)
     if not all(math.isfinite(g["mean_ball_confidence"]) for g in result["games"]):
         raise EvaluationError("the evaluation produced non-finite confidences")
     return result
 
 
-def default_profile(args: EvalArgs) -> str:
-    """The profile a policy plays unless told: a model its run's, a baseline :data:`DEFAULT_PROFILE`."""
-    if args.model is None:
-        return DEFAULT_PROFILE
-    return load_run(args.model)[2].get("profile") or "thesis"
+def run_profile(model: Path) -> str:
+    """The profile a model plays unless told: its run's (``thesis`` for runs recorded before
+    profiles existed)."""
+    return load_run(model)[2].get("profile") or "thesis"
 
 
 def write_result(result: dict, path: Path) -> Path:

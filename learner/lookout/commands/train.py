@@ -23,7 +23,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList, Check
 
 from lookout import wire
 from lookout.client.local_workers import open_vec_env
-from lookout.client.sim_presets import DEFAULT_PROFILE, PROFILE_CHOICES, gym_id
+from lookout.client.sim_presets import gym_id
 from lookout.commands.algos import ALGOS, AlgoError, Hyperparams, algo, algo_of_record, hyperparams
 from lookout.commands.options import Command, LearnerOptions, count, file_text, option
 from lookout.commands.ppo_presets import PRESETS, PpoPreset
@@ -52,9 +52,10 @@ class TrainArgs(LearnerOptions):
     """rl-zoo3-format hyperparameter file (default: the shipped one; ``ppo`` without it: ``preset``)."""
     net_arch: list[int] | None = None
     """Hidden layer sizes of the policy and of the value MLP (default: the preset's 64-64; PPO presets only)."""
-    profile: str = option(DEFAULT_PROFILE, "simulation profile", choices=list(PROFILE_CHOICES))
-    """Simulation profile: ``game`` (the thesis plus detection model and game scenes, SPEC 12),
-    ``thesis`` (alias ``default``) or ``reference`` (the author's code)."""
+    profile: str | None = option(None, "the env's profile (default: the one the workers advertise; soccer: game)")
+    """The env's profile, one the workers list (soccer: ``game``, the thesis plus the robot's
+    camera, neck and game scenes, SPEC 12; ``thesis``, alias ``default``; ``reference``, the
+    author's code); ``None``: the workers' advertised default. The run records the one used."""
     env_overrides: str | None = option(None, "TOML/YAML file of simulation overrides", type=file_text)
     """TOML/YAML text of simulation parameter overrides (on the command line: a file)."""
     local_workers: int = option(1, "local workers to start when none answer (0: never)")
@@ -215,10 +216,11 @@ def train(args: TrainArgs) -> Path:
         namespace=args.namespace,
         step_timeout_s=args.step_timeout_s,
         env_overrides=args.env_overrides,
-        profile=args.profile,
+        profile=args.profile or "",
         discover_timeout_s=args.discover_timeout_s,
         learner_id=args.learner_id,
     )
+    args = replace(args, profile=venv.env_spec.profile)
     try:
         model = build_model(args, venv, run_dir, hp)
         off_policy = algo(args.algo).off_policy

@@ -21,6 +21,8 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// The one preset this server opens.
 pub const PRESET: &str = "cartpole";
+/// Its one profile (a request naming none gets it too).
+pub const PROFILE: &str = "default";
 /// Control period, seconds.
 pub const DT_S: f64 = 0.02;
 /// Steps after which an episode is truncated.
@@ -48,6 +50,14 @@ impl EnvServer for CartPoleServer {
         vec![PRESET.to_owned()]
     }
 
+    fn profiles(&self) -> Vec<String> {
+        vec![PROFILE.to_owned()]
+    }
+
+    fn default_profile(&self) -> String {
+        PROFILE.to_owned()
+    }
+
     fn open(&self, request: &OpenRequest, _threads: &StepThreads) -> Result<Box<dyn ServedEnvs>, EnvError> {
         if request.preset != PRESET {
             return Err(EnvError::new(
@@ -55,7 +65,7 @@ impl EnvServer for CartPoleServer {
                 format!("unknown preset `{}`; this worker serves `{PRESET}`", request.preset),
             ));
         }
-        if !request.config_overrides.trim().is_empty() || !matches!(request.profile.as_str(), "" | "default") {
+        if !request.config_overrides.trim().is_empty() || !matches!(request.profile.as_str(), "" | PROFILE) {
             return Err(EnvError::new(
                 ErrorCode::InvalidConfig,
                 "invalid configuration: cartpole takes no overrides and only the `default` profile",
@@ -163,7 +173,7 @@ fn spec() -> EnvSpec {
     };
     EnvSpec {
         preset: PRESET.to_owned(),
-        profile: "default".to_owned(),
+        profile: PROFILE.to_owned(),
         obs_dim: OBS_DIM as u32,
         obs_parts: vec![part("cart_position_velocity"), part("pole_angle_velocity")],
         map_shape: None,

@@ -79,6 +79,24 @@ pub trait EnvServer: Send + Sync + 'static {
     /// The names a learner may open (listed in the worker's `WorkerInfo`).
     fn presets(&self) -> Vec<String>;
 
+    /// The profiles a request may name (listed in the worker's `WorkerInfo`); none by default.
+    fn profiles(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// The profile a request with an empty `profile` gets (listed in the worker's
+    /// `WorkerInfo`, so a learner need not know it); empty for an environment without
+    /// profiles.
+    fn default_profile(&self) -> String {
+        String::new()
+    }
+
+    /// The scripted policies [`evaluate`](Self::evaluate) plays (listed in the worker's
+    /// `WorkerInfo`); none by default.
+    fn scripted_policies(&self) -> Vec<String> {
+        Vec::new()
+    }
+
     /// Builds the envs of `request` (`request.env_indices.len() >= 1`, checked by the worker),
     /// not yet reset. Env `i` of the session is env index `request.env_indices[i]` of run
     /// `request.run_seed`: the same (seed, index, episode) must give the same episode on any

@@ -35,6 +35,11 @@ pub const MAX_EVALUATE_STEPS: u64 = 64 * 40_000;
 /// The soccer attributes of every env, after the worker's own (`preset`, `profile`, ...).
 const ATTRIBUTES: &[&str] = &["episode_index", "episode_summary", "coverage"];
 
+/// The profile a learner gets when it names none: the `game` profile, what a team trains a
+/// head policy on (the simulation library's own default, [`Profile::default`], stays the
+/// thesis'). Workers advertise it in their `WorkerInfo`.
+pub const SERVED_DEFAULT_PROFILE: Profile = Profile::Game;
+
 /// What a worker serves of the soccer world.
 #[derive(Debug, Clone, Default)]
 pub struct SoccerServer {
@@ -50,10 +55,10 @@ impl SoccerServer {
     }
 
     /// The resolved configuration and profile of a preset, its TOML overrides and a profile
-    /// name (empty: the default profile).
+    /// name (empty: [`SERVED_DEFAULT_PROFILE`]).
     fn resolve(&self, preset: &str, overrides: &str, profile: &str) -> Result<(EnvConfig, Profile), EnvError> {
         let profile: Profile = match profile {
-            "" => Profile::default(),
+            "" => SERVED_DEFAULT_PROFILE,
             name => name.parse().map_err(config_error)?,
         };
         let file = ConfigFile::parse(overrides, ConfigFormat::Toml, "config_overrides").map_err(config_error)?;
@@ -68,6 +73,18 @@ impl SoccerServer {
 impl EnvServer for SoccerServer {
     fn presets(&self) -> Vec<String> {
         preset_names()
+    }
+
+    fn profiles(&self) -> Vec<String> {
+        Profile::ALL.iter().map(|p| p.name().to_owned()).collect()
+    }
+
+    fn default_profile(&self) -> String {
+        SERVED_DEFAULT_PROFILE.name().to_owned()
+    }
+
+    fn scripted_policies(&self) -> Vec<String> {
+        BaselineKind::ALL.iter().map(|k| k.name().to_owned()).collect()
     }
 
     fn open(&self, request: &OpenRequest, threads: &StepThreads) -> Result<Box<dyn ServedEnvs>, EnvError> {
@@ -372,6 +389,16 @@ mod tests {
         assert_eq!(spec.profile, "thesis");
         let back: EnvConfig = toml::from_str(&spec.config_toml).unwrap();
         assert_eq!(&back, envs.config());
+    }
+
+    #[test]
+    fn a_request_naming_no_profile_gets_the_advertised_default() {
+        let server = SoccerServer::default();
+        let (_, profile) = resolve(&server, &OpenRequest { profile: String::new(), ..open_request("") }).unwrap();
+        assert_eq!(profile.name(), server.default_profile());
+        assert_eq!(profile, Profile::Game);
+        assert!(server.profiles().contains(&server.default_profile()));
+        assert_eq!(server.scripted_policies(), ["entropy", "static-pattern", "random", "track-search"]);
     }
 
     #[test]
