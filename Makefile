@@ -49,7 +49,7 @@ $(ZENOHD):
 	$(CARGO) install zenohd --version =1.10.2 --locked --root .tools
 
 # The main job on one machine: train and evaluate seed 0 of the recipe grid
-# (learner/lookout/commands/grids/recipe.toml: absolute_history with the phase input, the
+# (learner/lookout/commands/grids/recipe.toml: absolute_history with a 2 s phase input, the
 # 2 x ball + robot confidence reward, the deploy PPO preset, 10 M steps, the revised game
 # profile, 20 held-out games, played by its action mean and sampled; pinned, so it trains the
 # weights docs/results.md's seed 0 has), evaluate the four baselines on the same games, and
@@ -60,7 +60,7 @@ $(ZENOHD):
 # actions too (its own seeded generator, so the numbers are close to Python's, not equal), then
 # by its mean (the same actions as torch's to 2.4e-7), so every run proves the deploy path.
 # Every command starts a local worker when none answers.
-DEMO_CELL ?= absolute_history_phase__seed0
+DEMO_CELL ?= absolute_history_phase2s__seed0
 DEMO_GAMES := 20
 LOOKOUT := $(VENV)/bin/lookout
 DEMO_RUN := $(OUT)/experiments/recipe/$(DEMO_CELL)
