@@ -99,3 +99,25 @@ def test_lookout_train_needs_no_profile_flag_for_cartpole(cartpole: dict, tmp_pa
     assert cli.main(argv) == 0
     record = json.loads((tmp_path / "pole" / "run.json").read_text())
     assert record["args"]["profile"] == record["env_spec"]["profile"] == "default"
+
+
+def test_lookout_train_into_a_log_file_prints_progress_lines(cartpole: dict, tmp_path) -> None:
+    """A training whose output goes to a file (no terminal, no bar) says every few seconds how
+    far it is, how fast, the workers in use and the latest episodes."""
+    import os
+    import re
+    import subprocess
+    import sys
+
+    log = tmp_path / "train.log"
+    argv = [sys.executable, "-m", "lookout.commands.cli", "train", "--env", "cartpole", "--algo", "a2c", "--steps", "6000",
+            "--envs", "4", "--local-workers", "0", "--namespace", cartpole["namespace"], "--connect", cartpole["endpoint"],
+            "--runs-dir", str(tmp_path), "--run-name", "logged"]
+    with log.open("w") as out:
+        done = subprocess.run(argv, stdout=out, stderr=subprocess.STDOUT, env={**os.environ, "LOOKOUT_PROGRESS_EVERY_S": "0.2"}, timeout=300)
+    text = log.read_text()
+    assert done.returncode == 0, text[-3000:]
+    lines = re.findall(r">> \[train\] ([\d,]+) / 6,000 env steps \(\d+ %\), [\d,]+ env steps/s, .*; 1 worker\(s\), 4 envs; (.*)", text)
+    assert len(lines) >= 2, text[-3000:]
+    assert int(lines[-1][0].replace(",", "")) >= 6000, "the last line is the end of the run"
+    assert any(summary.startswith("last ") and "return" in summary for _, summary in lines), lines

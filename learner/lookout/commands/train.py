@@ -22,12 +22,14 @@ from pathlib import Path
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
 from lookout import wire
+from lookout.client.infos import EPISODE, METRICS
 from lookout.client.local_workers import open_vec_env
 from lookout.client.sim_presets import gym_id
 from lookout.commands.algos import ALGOS, AlgoError, Hyperparams, algo, algo_of_record, hyperparams
 from lookout.commands.options import Command, LearnerOptions, count, file_text, option
 from lookout.commands.ppo_presets import PRESETS, PpoPreset
 from lookout.commands.ppo_presets import preset as ppo_preset
+from lookout.commands.progress import ProgressLog, episodes_summary, on_terminal
 from lookout.commands.provenance import policy_sha256, provenance
 
 log = logging.getLogger(__name__)
@@ -70,12 +72,43 @@ class TrainArgs(LearnerOptions):
     """A checkpoint (``.zip``) or run folder to continue training from, trained with the same ``algo``."""
     checkpoint_every: int = option(250_000, "env steps between checkpoints", type=count)
     """Save a checkpoint every this many env steps."""
-    progress: bool = option(True, "no progress bar")
-    """Show a progress bar with steps/s."""
+    progress: bool = option(True, "no progress bar (a log, file or pipe, gets a progress line every 10 s either way)")
+    """Show a progress bar with steps/s on a terminal (elsewhere: a progress line every 10 s)."""
     step_timeout_s: float = option(5.0)
     """A worker that does not answer a step within this is dropped."""
     discover_timeout_s: float = 3.0
     """How long to look for workers in the namespace before starting local ones, s."""
+
+
+class ProgressLogCallback(BaseCallback):
+    """A progress line every few seconds (:mod:`lookout.commands.progress`) where no bar
+    redraws: env steps, rate, ETA, the workers in use, the latest episodes' return and metrics."""
+
+    def __init__(self, venv, total_steps: int) -> None:
+        super().__init__()
+        self.venv, self.total_steps = venv, total_steps
+        self.returns: list[float] = []
+        self.metrics: list[dict] = []
+
+    def _on_training_start(self) -> None:
+        self.log = ProgressLog("train", self.total_steps, "env steps", self._extras)
+
+    def _on_step(self) -> bool:
+        for info in self.locals.get("infos", ()):
+            if EPISODE in info:
+                self.returns.append(info[EPISODE]["r"])
+                self.metrics.append(info.get(METRICS, {}))
+        self.log.update(self.num_timesteps)
+        return True
+
+    def _on_training_end(self) -> None:
+        self.log.finish()
+
+    def _extras(self) -> str:
+        workers = len({worker for worker, _ in self.venv.placement()})
+        text = f"{workers} worker(s), {self.venv.num_envs} envs; " + episodes_summary(self.returns, self.metrics)
+        self.returns, self.metrics = [], []
+        return text
 
 
 class TimingCallback(BaseCallback):
@@ -235,10 +268,12 @@ def train(args: TrainArgs) -> Path:
             save_replay_buffer=off_policy,
         )
         started = time.perf_counter()
+        bar = args.progress and on_terminal()
+        callbacks = [timing, checkpoints] + ([] if bar else [ProgressLogCallback(venv, args.steps)])
         model.learn(
             total_timesteps=args.steps,
-            callback=CallbackList([timing, checkpoints]),
-            progress_bar=args.progress,
+            callback=CallbackList(callbacks),
+            progress_bar=bar,
             reset_num_timesteps=args.resume is None,
             tb_log_name=args.algo,
         )
