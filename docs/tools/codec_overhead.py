@@ -5,6 +5,7 @@ the sizes of a ``ZenohVecEnv`` step of ``absolute_history`` (23 floats per obser
 action) with 8 and 64 envs and one episode ending.
 
     git worktree add /tmp/lookout-5fb3006 5fb3006   # the last commit with learner/lookout/wire/codec.py
+    # (its protocol version is older; the step messages' bodies are the same)
     .venv/bin/python docs/tools/codec_overhead.py --old-learner /tmp/lookout-5fb3006/learner
 """
 
@@ -69,12 +70,14 @@ def main() -> int:
     print("|---|---|---|---|---|")
     for envs in (8, 64):
         payload = step_reply(envs)
+        # the same message in the old protocol version's header (the bodies are the same)
+        old_payload = payload[:4] + old.PROTOCOL_VERSION.to_bytes(2, "little") + payload[6:]
         actions = np.linspace(-1, 1, envs * ACTION_DIM, dtype=np.float32).reshape(envs, ACTION_DIM)
         old_encoder = old.StepRequestEncoder(1, capability, actions.size)
         new_encoder = wire.StepRequestEncoder(1, capability, actions.size)
-        assert bytes(old_encoder.encode(3, actions)) == new_encoder.encode(3, actions)
+        assert bytes(old_encoder.encode(3, actions))[6:] == new_encoder.encode(3, actions)[6:]
         calls = {
-            "decode_step_reply": (lambda: old.decode_step_reply(payload), lambda: wire.decode_step_reply(payload)),
+            "decode_step_reply": (lambda: old.decode_step_reply(old_payload), lambda: wire.decode_step_reply(payload)),
             "StepRequestEncoder.encode": (lambda: old_encoder.encode(3, actions), lambda: new_encoder.encode(3, actions)),
         }
         for name, (old_call, new_call) in calls.items():
