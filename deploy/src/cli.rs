@@ -33,6 +33,7 @@ use crate::metadata::ModelSpec;
 use crate::node::{NodeSettings, RATE_HZ_RANGE};
 use crate::policy::SharedPolicy;
 use crate::ros2::interface::Ros2Profile;
+use crate::ros2::launch::{Launch, Rmw};
 use crate::spec::EnvSpecLike;
 
 /// `lookout-deploy`: runs exported lookout policies in Rust.
@@ -63,15 +64,6 @@ pub enum Command {
 const ROS2_AFTER_HELP: &str = "ROS arguments follow --ros-args (up to --): -r from:=to (topics, __ns, __node), \
 -p name:=value, --params-file FILE (ROS 2 YAML). ROS_DOMAIN_ID selects the domain. \
 Topics, parameters and frames: docs/ros2.md.";
-
-/// The middleware of `lookout-deploy ros2`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Rmw {
-    /// DDS through ros2-client (RustDDS), as rmw_fastrtps / rmw_cyclonedds peers speak it.
-    Dds,
-    /// rmw_zenoh's keys, liveliness tokens and payloads over this build's Zenoh.
-    Zenoh,
-}
 
 /// `lookout-deploy ros2`.
 #[derive(clap::Args, Debug, Clone)]
@@ -104,6 +96,16 @@ pub struct Ros2Args {
 }
 
 impl Ros2Args {
+    /// The node's launch settings (the Zenoh flags as a Zenoh configuration).
+    pub fn launch(&self) -> Result<Launch, DeployError> {
+        Ok(Launch {
+            profile: self.profile,
+            rmw: self.rmw,
+            zenoh: zenoh::Config::try_from(&self.zenoh).map_err(|e| DeployError::Settings(e.to_string()))?,
+            actions: self.actions.mode(),
+        })
+    }
+
     /// The model's arguments, as `eval` and `serve` take them.
     pub fn model_args(&self) -> ModelArgs {
         ModelArgs {

@@ -2,13 +2,10 @@
 
 use serde::{de::DeserializeOwned, Serialize};
 
-use crate::error::DecodeError;
-use crate::header::{Header, MessageKind, HEADER_LEN};
+use crate::error::{DecodeError, MAX_MESSAGE_BYTES};
+use crate::header::{Header, HEADER_LEN};
+use crate::kind::MessageKind;
 
-/// The largest payload [`decode`] accepts, in bytes (64 MiB), and the largest length any field
-/// may claim. A hostile length prefix is refused, or runs into the end of the input, before
-/// anything of that size is allocated.
-pub const MAX_MESSAGE_BYTES: usize = 64 * 1024 * 1024;
 
 /// The bincode configuration of the body: fixed-width little-endian integers, size-limited.
 fn wire_config() -> impl bincode::config::Config {

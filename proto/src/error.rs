@@ -1,7 +1,15 @@
 //! [`DecodeError`]: everything that can be wrong with bytes received from the network.
 
-use crate::codec::MAX_MESSAGE_BYTES;
-use crate::header::MessageKind;
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+use crate::kind::MessageKind;
+
+/// The largest payload (and the largest length inside one) a peer accepts, bytes (64 MiB).
+/// A message longer than this encodes, but its receiver refuses it with
+/// [`DecodeError::TooLarge`].
+pub const MAX_MESSAGE_BYTES: usize = 64 * 1024 * 1024;
 
 /// Why a byte string is not the expected lookout message.
 ///
@@ -79,6 +87,68 @@ impl DecodeError {
                 DecodeError::Malformed(format!("invalid bool value {value} (expected 0 or 1)"))
             }
             other => DecodeError::Malformed(other.to_string()),
+        }
+    }
+}
+
+/// Why a worker refused a request. Wire: `u32` in declaration order (BadRequest 0 ..
+/// Internal 7, Busy 8).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(module = "lookout._wire", frozen, eq, eq_int, hash, from_py_object)
+)]
+pub enum ErrorCode {
+    /// The request could not be decoded, or its contents are inconsistent (e.g. the wrong
+    /// number of actions, a slot index out of range).
+    BadRequest,
+    /// The request was written for another protocol version.
+    VersionMismatch,
+    /// No session with this id is open for this learner.
+    UnknownSession,
+    /// The worker has fewer free slots than the session needs.
+    CapacityExhausted,
+    /// The worker does not offer the requested preset.
+    UnknownPreset,
+    /// The configuration overrides or the profile do not resolve to a valid configuration.
+    InvalidConfig,
+    /// The env has no attribute of that name (or it cannot be set to that value).
+    UnknownAttribute,
+    /// The worker failed on its side; the message says how.
+    Internal,
+    /// The worker has as many control requests in flight as it allows; retry shortly.
+    Busy,
+}
+
+impl ErrorCode {
+    /// The code's name, e.g. `"UnknownSession"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ErrorCode::BadRequest => "BadRequest",
+            ErrorCode::VersionMismatch => "VersionMismatch",
+            ErrorCode::UnknownSession => "UnknownSession",
+            ErrorCode::CapacityExhausted => "CapacityExhausted",
+            ErrorCode::UnknownPreset => "UnknownPreset",
+            ErrorCode::InvalidConfig => "InvalidConfig",
+            ErrorCode::UnknownAttribute => "UnknownAttribute",
+            ErrorCode::Busy => "Busy",
+            ErrorCode::Internal => "Internal",
+        }
+    }
+}
+
+impl fmt::Display for ErrorCode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl From<&DecodeError> for ErrorCode {
+    /// The code a worker replies with when a request does not decode.
+    fn from(err: &DecodeError) -> ErrorCode {
+        match err {
+            DecodeError::VersionMismatch { .. } => ErrorCode::VersionMismatch,
+            _ => ErrorCode::BadRequest,
         }
     }
 }

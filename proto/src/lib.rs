@@ -7,14 +7,18 @@
 //!
 //! # Layout
 //!
-//! - `header`: the 7-byte [`Header`] (magic, [`PROTOCOL_VERSION`], [`MessageKind`]).
-//! - `codec`: [`encode`], [`encode_into`], [`decode`], [`peek_header`], the [`Message`] trait
-//!   and [`MAX_MESSAGE_BYTES`].
-//! - `error`: [`DecodeError`], what can go wrong reading bytes from the network.
+//! The modules in layers, each using only those above it:
+//!
+//! - `kind`: [`MessageKind`], the header's byte 6.
+//! - `error`: [`DecodeError`], what can go wrong reading bytes from the network,
+//!   [`MAX_MESSAGE_BYTES`], and [`ErrorCode`], why a worker refused a request.
+//! - `header`: the 7-byte [`Header`] (magic, [`PROTOCOL_VERSION`], kind).
+//! - `codec`: [`encode`], [`encode_into`], [`decode`], [`peek_header`] and the [`Message`]
+//!   trait.
 //! - `info`: presence messages, [`WorkerInfo`], [`LearnerInfo`] (with [`LearnerSession`]) and
 //!   [`Goodbye`].
 //! - `control`: control-plane requests, [`ControlRequest`] and its request structs.
-//! - `reply`: control-plane replies, [`ControlReply`], [`ErrorReply`] and [`ErrorCode`].
+//! - `reply`: control-plane replies, [`ControlReply`] and [`ErrorReply`].
 //! - `spec`: [`EnvSpec`] (spaces of a session) and [`ObservationBatch`].
 //! - `step`: the data plane, [`StepRequest`], [`StepReply`], [`EpisodeEnd`], [`StepError`].
 //! - `head`: the head-behaviour node's [`RobotState`] (input) and [`NeckGoal`] (output).
@@ -89,6 +93,7 @@ mod error;
 mod head;
 mod header;
 mod info;
+mod kind;
 pub mod keyexpr;
 mod reply;
 mod spec;
@@ -99,18 +104,19 @@ mod text;
 pub mod python;
 
 pub use crate::{
-    codec::{decode, encode, encode_into, peek_header, Message, MAX_MESSAGE_BYTES},
+    codec::{decode, encode, encode_into, peek_header, Message},
     control::{
         Capability, CloseRequest, ControlRequest, EvaluateRequest, GetAttrRequest, OpenRequest,
         RenderRequest, ResetRequest, SetAttrRequest, MAX_EVALUATE_GAMES,
     },
-    error::DecodeError,
+    error::{DecodeError, ErrorCode, MAX_MESSAGE_BYTES},
     head::{BasePose, GoalStatus, NeckGoal, ObjectEstimate, RobotState},
-    header::{Header, MessageKind, HEADER_LEN, MAGIC, PROTOCOL_VERSION},
+    header::{Header, HEADER_LEN, MAGIC, PROTOCOL_VERSION},
+    kind::MessageKind,
     info::{Goodbye, LearnerInfo, LearnerSession, WorkerInfo},
     keyexpr::{validate_segment, KeyError},
     reply::{
-        AttrReply, ControlReply, ErrorCode, ErrorReply, EvaluateReply, GameResult, OpenReply, RenderReply,
+        AttrReply, ControlReply, ErrorReply, EvaluateReply, GameResult, OpenReply, RenderReply,
     },
     spec::{EnvSpec, ObsPart, ObservationBatch},
     step::{

@@ -5,9 +5,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::control::Capability;
-use crate::error::DecodeError;
-use crate::header::MessageKind;
-use crate::reply::ErrorCode;
+use crate::error::{DecodeError, ErrorCode};
+use crate::kind::MessageKind;
 use crate::text;
 
 /// The actions of every env of a session for one vector step, published on

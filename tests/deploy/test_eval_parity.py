@@ -30,7 +30,7 @@ def make_run(folder: Path, worker) -> Path:
     """A run folder of a PPO policy for ``position_history`` with scaled-up action weights (so
     the policy moves the head decisively and the clip at [-1, 1] matters)."""
     w = worker(capacity=4)
-    venv = ZenohVecEnv(2, "position_history", seed=0, namespace=worker.namespace, connect=[w.endpoint], multicast=False, env_overrides=OVERRIDES)
+    venv = ZenohVecEnv(2, "position_history", seed=0, namespace=worker.namespace, connect=[w.endpoint], multicast=False, env_overrides=OVERRIDES, profile="default")
     try:
         model = PPO("MlpPolicy", venv, seed=3, n_steps=64, batch_size=64, device="cpu")
         with torch.no_grad():

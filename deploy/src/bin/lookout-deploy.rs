@@ -22,7 +22,8 @@ fn main() -> Result<()> {
 
 #[tokio::main]
 async fn run_ros2(args: &Ros2Args, ros_args: &[String]) -> Result<()> {
-    launch::serve(args, ros_args, async {
+    let (policy, spec) = args.model_args().load()?;
+    launch::serve(args.launch()?, policy, spec, ros_args, async {
         tracing::info!(signal = lookout_node::shutdown_signal().await, "shutting down");
     })
     .await?;

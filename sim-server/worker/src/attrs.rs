@@ -8,8 +8,6 @@
 //! stores a JSON value, `get_attr` returns it. The store is bounded so a learner cannot
 //! exhaust the worker's memory.
 
-use std::collections::HashMap;
-
 use lookout_env_api::ServedEnvs;
 use lookout_proto::{RenderReply, MAX_MESSAGE_BYTES};
 use serde_json::json;
@@ -18,45 +16,10 @@ use crate::error::RequestError;
 use crate::limits::MAX_NAME_BYTES;
 use crate::session::Session;
 
-/// Most bytes of user attribute names and values a session may hold (4 MiB).
-const MAX_STORE_BYTES: usize = 4 << 20;
 /// Largest render scale, pixels per metre (a 1040 x 740 frame of the soccer field).
 pub(crate) const MAX_PX_PER_M: u32 = 100;
 /// The worker's own built-in attributes.
 const WORKER_ATTRIBUTES: [&str; 5] = ["preset", "profile", "config", "spec", "render_mode"];
-
-/// The per-slot user attributes of a session.
-#[derive(Debug)]
-pub(crate) struct UserAttributes {
-    slots: Vec<HashMap<String, String>>,
-    bytes: usize,
-}
-
-impl UserAttributes {
-    /// No attributes on any of `num_envs` slots.
-    pub(crate) fn new(num_envs: usize) -> UserAttributes {
-        UserAttributes {
-            slots: vec![HashMap::new(); num_envs],
-            bytes: 0,
-        }
-    }
-
-    fn set(&mut self, slot: usize, name: &str, value_json: &str) -> Result<(), RequestError> {
-        let added = name.len() + value_json.len();
-        let map = &mut self.slots[slot];
-        let removed = map.get(name).map_or(0, |old| name.len() + old.len());
-        let bytes = self.bytes - removed + added;
-        if bytes > MAX_STORE_BYTES {
-            return Err(RequestError::AttributeLimit(format!(
-                "user attributes of this session would take {bytes} bytes, over the {MAX_STORE_BYTES} byte \
-                 limit; store less, or fewer attributes"
-            )));
-        }
-        map.insert(name.to_owned(), value_json.to_owned());
-        self.bytes = bytes;
-        Ok(())
-    }
-}
 
 /// Every built-in attribute of `envs`, comma-separated, in order.
 fn built_ins(envs: &dyn ServedEnvs) -> String {
@@ -207,6 +170,7 @@ impl Session {
 #[cfg(test)]
 mod tests {
     use crate::session::tests::session;
+    use crate::session::MAX_STORE_BYTES;
     use super::*;
 
     #[test]

@@ -3,6 +3,7 @@
 //! `StepRequest` payload into an encoded `StepReply` without allocating on the way (the reply
 //! and its buffer are reused).
 
+use std::collections::HashMap;
 use std::time::Instant;
 
 use lookout_env_api::{EnvServer, ResetStart, ServedEnvs, StepThreads};
@@ -11,8 +12,45 @@ use lookout_proto::{
     StepReply, StepRequest,
 };
 
-use crate::attrs::UserAttributes;
 use crate::error::{RequestError, StepRejection};
+
+/// Most bytes of user attribute names and values a session may hold (4 MiB).
+pub(crate) const MAX_STORE_BYTES: usize = 4 << 20;
+
+/// The per-slot user attributes of a session.
+#[derive(Debug)]
+pub(crate) struct UserAttributes {
+    /// One map of name to JSON value per slot.
+    pub(crate) slots: Vec<HashMap<String, String>>,
+    bytes: usize,
+}
+
+impl UserAttributes {
+    /// No attributes on any of `num_envs` slots.
+    pub(crate) fn new(num_envs: usize) -> UserAttributes {
+        UserAttributes {
+            slots: vec![HashMap::new(); num_envs],
+            bytes: 0,
+        }
+    }
+
+    /// Stores `value_json` as attribute `name` of `slot`, refused over the store limit.
+    pub(crate) fn set(&mut self, slot: usize, name: &str, value_json: &str) -> Result<(), RequestError> {
+        let added = name.len() + value_json.len();
+        let map = &mut self.slots[slot];
+        let removed = map.get(name).map_or(0, |old| name.len() + old.len());
+        let bytes = self.bytes - removed + added;
+        if bytes > MAX_STORE_BYTES {
+            return Err(RequestError::AttributeLimit(format!(
+                "user attributes of this session would take {bytes} bytes, over the {MAX_STORE_BYTES} byte \
+                 limit; store less, or fewer attributes"
+            )));
+        }
+        map.insert(name.to_owned(), value_json.to_owned());
+        self.bytes = bytes;
+        Ok(())
+    }
+}
 
 /// An open session.
 pub(crate) struct Session {
