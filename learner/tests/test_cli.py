@@ -70,7 +70,7 @@ def test_each_command_takes_its_documented_flags(words: tuple[str, ...]) -> None
 
 def test_the_defaults_are_the_documented_ones() -> None:
     train = parsed("train")
-    assert (train.env, train.steps, train.envs, train.seed, train.preset, train.profile) == ("pattern_base", 5_000_000, None, 0, "thesis", "game")
+    assert (train.env, train.steps, train.envs, train.seed, train.preset, train.profile) == ("pattern_base", 5_000_000, None, 0, "thesis", None)
     assert (train.local_workers, train.device, train.runs_dir, train.checkpoint_every, train.progress) == (1, "auto", Path("runs"), 250_000, True)
     assert (train.namespace, train.connect, train.zenoh_config, train.step_timeout_s) == ("default", [], None, 5.0)
     # No learner id: each env picks its own <host>-<pid>-<random>.
@@ -104,7 +104,9 @@ def test_flags_read_their_values(tmp_path: Path) -> None:
     assert (parsed("status", "--watch").watch, parsed("status", "--watch", "5").watch) == (2.0, 5.0)
     assert parsed("report", "a", "b", "--no-episode").episode is False
     with pytest.raises(SystemExit):
-        parsed("eval", "--baseline", "nobody")
+        parsed("train", "--preset", "nobody")
+    # A scripted policy or profile is the workers' to offer: the parser takes any name.
+    assert (parsed("eval", "--baseline", "spin").baseline, parsed("train", "--profile", "mine").profile) == (["spin"], "mine")
 
 
 def test_the_learner_id_is_one_key_segment(capsys) -> None:
