@@ -17,7 +17,6 @@ Nothing here imports Zenoh, the client (:mod:`lookout.client`) or the commands
 
 from __future__ import annotations
 
-import enum
 import inspect
 from functools import cache
 from typing import Any
@@ -86,7 +85,6 @@ ControlRequest = OpenRequest | ResetRequest | CloseRequest | GetAttrRequest | Se
 ControlReply = OpenReply | ObservationBatch | Closed | AttrReply | AttrSet | RenderReply | ErrorReply | EvaluateReply
 
 
-
 @cache
 def field_names(message_type: type) -> tuple[str, ...]:
     """The fields of a message class, in wire order (its constructor's parameters, which the
@@ -109,7 +107,7 @@ def as_dict(message: Any) -> dict[str, Any]:
 def _plain(value: Any) -> Any:
     if isinstance(value, list):
         return [_plain(v) for v in value]
-    if isinstance(value, ErrorCode | GoalStatus | MessageKind | enum.Enum):
+    if isinstance(value, ErrorCode | GoalStatus | MessageKind):
         return value.name
     if type(value).__module__ == "lookout._wire":
         return as_dict(value)
@@ -117,5 +115,5 @@ def _plain(value: Any) -> Any:
 
 
 __all__ = [
-    name for name in dir() if not name.startswith("_") and name not in ("annotations", "enum", "inspect", "cache", "Any", "np")
+    name for name in dir() if not name.startswith("_") and name not in ("annotations", "inspect", "cache", "Any", "np")
 ]
