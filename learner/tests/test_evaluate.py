@@ -263,3 +263,15 @@ def test_a_baseline_plays_the_profile_the_workers_advertise_and_only_their_polic
     assert evaluate(baseline_args(worker, [w.endpoint], profile="default"))["profile"] == "thesis"
     with pytest.raises(EvaluationError, match=r"no worker offers the scripted policy 'spin'.*they offer: entropy, random, static-pattern, track-search"):
         evaluate(baseline_args(worker, [w.endpoint], name="spin"))
+
+
+def test_a_model_evaluation_reports_its_progress(worker, tmp_path, capsys, monkeypatch):
+    from lookout.commands import progress
+
+    monkeypatch.setattr(progress, "EVERY_S", 0.0)  # a line at every step of this short run
+    w = worker(capacity=8)
+    run = trained_run(tmp_path, worker, w.endpoint)
+    argv = ["eval", "--model", str(run), "--episodes", "2", "--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]
+    assert cli.main(argv) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith(">> [eval]") and "env steps" in line]
+    assert lines and lines[-1].endswith("2 of 2 games ended") and " / " in lines[0], lines[-3:]

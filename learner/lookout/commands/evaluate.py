@@ -53,6 +53,7 @@ from lookout.client.sim_presets import canonical_profile
 from lookout.commands.eval_file import EVAL_FORMAT, MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
 from lookout.commands.options import Command, LearnerOptions, action_modes, option
 from lookout.commands.paired import BOOTSTRAP_SEED, GAME_FIELDS, RESAMPLES
+from lookout.commands.progress import ProgressLog
 from lookout.wire import METRIC_FIELDS
 
 log = logging.getLogger(__name__)
@@ -436,7 +437,11 @@ def play_first_episodes(venv, model, action_seed: int | None = None) -> tuple[li
     coverage: np.ndarray | None = None
     obs = venv.reset()
     state, starts = None, np.ones(n, bool)
+    steps = 0
+    progress = ProgressLog("eval", n * venv.env_spec.episode_steps, "env steps", lambda: f"{len(games)} of {n} games ended")
     while len(games) < n:
+        steps += 1
+        progress.update(steps * n)
         actions, state = model.predict(obs, state=state, episode_start=starts, deterministic=action_seed is None)
         obs, _, dones, infos = venv.step(actions)
         starts = dones
@@ -448,6 +453,7 @@ def play_first_episodes(venv, model, action_seed: int | None = None) -> tuple[li
             episode = infos[i][EPISODE]
             games[i] = game_record(i, episode["r"], episode["l"], infos[i][METRICS], field_coverage)
             coverage = counts if coverage is None else coverage + counts
+    progress.finish()
     return list(games.values()), coverage
 
 
