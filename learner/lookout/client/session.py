@@ -48,7 +48,7 @@ class Session:
     def open(
         cls, transport: Transport, worker_id: str, opened: OpenReply, env_indices: np.ndarray, spec: EnvSpec
     ) -> Session:
-        """The learner side of a session the worker just opened (its ``OpenReply`` reply)."""
+        """The learner side of a session the worker just opened (its ``OpenReply``)."""
         return cls(
             worker_id=worker_id,
             session_id=opened.session_id,
