@@ -132,7 +132,8 @@ def test_control_reply_reset() -> None:
     reply = wire.decode(golden("control_reply_reset"), wire.MessageKind.ControlReply)
     assert isinstance(reply, wire.ObservationBatch)
     assert (reply.session_id, reply.num_envs) == (SESSION, 3)
-    np.testing.assert_array_equal(np.asarray(reply.obs, np.float32), ramp(12, 0.0, 0.25))
+    assert reply.obs.dtype == np.float32 and not reply.obs.flags.writeable, "a numpy array, not a list of floats"
+    np.testing.assert_array_equal(reply.obs, ramp(12, 0.0, 0.25))
     assert reply.maps == byte_run(72, 0).tobytes()
     assert wire.encode(reply) == golden("control_reply_reset")
 
@@ -168,6 +169,7 @@ def test_control_reply_evaluated() -> None:
     reply = wire.decode(golden("control_reply_evaluated"), wire.MessageKind.ControlReply)
     metrics = wire.EpisodeMetrics(0.75, 0.125, 0.5, 0.25, 0.375, 1.5, 0.3125, 0.1875)
     assert reply == wire.EvaluateReply(1, 2, [wire.GameResult(5, 12.5, 400, metrics, 0.0625, [7, 0])])
+    assert reply.games[0].coverage_counts.dtype == np.uint32 and reply.games[0].coverage_counts.tolist() == [7, 0]
     assert wire.encode(reply) == golden("control_reply_evaluated")
 
 
@@ -303,6 +305,15 @@ def test_bad_enum_bool_and_utf8_are_malformed() -> None:
     bye[15] = 0xFF  # first byte of worker_id
     with pytest.raises(errors.Malformed, match="UTF-8"):
         wire.decode(bytes(bye), wire.MessageKind.Goodbye)
+
+
+def test_spaces_out_of_bounds_are_refused_at_decode() -> None:
+    """An ``OpenReply`` whose map shape multiplies past 2^64 (to 4 when it wraps) or whose
+    observation is 2^31 floats is refused before the learner sizes anything by it."""
+    for map_shape, obs_dim in (([968973220, 49477, 384773], 4), (None, 2**31)):
+        spec = wire.replace(SPEC, map_shape=map_shape, obs_dim=obs_dim, obs_parts=[wire.ObsPart("x", obs_dim)])
+        with pytest.raises(errors.Malformed, match="map_shape|obs_dim"):
+            wire.decode(wire.encode(wire.OpenReply(SESSION, CAPABILITY, spec)), wire.MessageKind.ControlReply)
 
 
 def test_oversized_payload_is_refused() -> None:

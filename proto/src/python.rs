@@ -117,7 +117,6 @@ reprs!(
     AttrReply,
     ErrorReply,
     EvaluateReply,
-    GameResult,
     EpisodeMetrics,
     EpisodeEnd,
     StepError,
@@ -143,9 +142,97 @@ impl EnvSpec {
     }
 }
 
+/// `values` as a new read-only numpy array of `dtype` (`"<f4"`, `"<u4"`): one copy into bytes,
+/// which the array views, so a long array costs its own size and not a Python object per value.
+fn numpy_of<'py, T: Copy>(
+    py: Python<'py>,
+    values: &[T],
+    to_le: fn(T) -> [u8; 4],
+    dtype: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    let bytes = PyBytes::new_with(py, values.len() * 4, |buf| {
+        for (chunk, &v) in buf.chunks_exact_mut(4).zip(values) {
+            chunk.copy_from_slice(&to_le(v));
+        }
+        Ok(())
+    })?;
+    py.import("numpy")?.getattr("frombuffer")?.call1((bytes, dtype))
+}
+
+// These two keep their arrays out of `get_all` (a list of Python numbers per access would cost
+// a hostile reply's size several times over): each field has its getter here.
+#[pymethods]
+impl GameResult {
+    #[getter]
+    fn game(&self) -> u64 {
+        self.game
+    }
+
+    #[getter]
+    fn episode_return(&self) -> f64 {
+        self.episode_return
+    }
+
+    #[getter]
+    fn length(&self) -> u32 {
+        self.length
+    }
+
+    #[getter]
+    fn metrics(&self) -> EpisodeMetrics {
+        self.metrics
+    }
+
+    #[getter]
+    fn field_coverage(&self) -> f64 {
+        self.field_coverage
+    }
+
+    /// Steps each cell spent in view, `coverage_rows x coverage_cols` uint32, row-major (a
+    /// read-only numpy array; empty when coverage was not counted).
+    #[getter]
+    fn coverage_counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        numpy_of(py, &self.coverage_counts, u32::to_le_bytes, "<u4")
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "GameResult(game={}, episode_return={}, length={}, metrics={:?}, field_coverage={}, coverage_counts=<{} counts>)",
+            self.game,
+            self.episode_return,
+            self.length,
+            self.metrics,
+            self.field_coverage,
+            self.coverage_counts.len()
+        )
+    }
+}
+
 // The arrays of these are long: their repr names the sizes, not the values.
 #[pymethods]
 impl ObservationBatch {
+    #[getter]
+    fn session_id(&self) -> u64 {
+        self.session_id
+    }
+
+    #[getter]
+    fn num_envs(&self) -> u32 {
+        self.num_envs
+    }
+
+    /// Observations, `num_envs x obs_dim` float32, row-major (a read-only numpy array).
+    #[getter]
+    fn obs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        numpy_of(py, &self.obs, f32::to_le_bytes, "<f4")
+    }
+
+    /// Map observations, `num_envs x channels x rows x cols` bytes, row-major.
+    #[getter]
+    fn maps<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.maps)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "ObservationBatch(session_id={}, num_envs={}, obs=<{} floats>, maps=<{} bytes>)",

@@ -118,18 +118,17 @@ pub struct EvaluateReply {
 }
 
 /// The metrics of one evaluated game (one full episode).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(
     feature = "python",
     pyo3::pyclass(
         module = "lookout._wire",
         frozen,
         eq,
-        get_all,
         new = "from_fields",
         from_py_object
     )
 )]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GameResult {
     /// The game (env index of episode 0).
     pub game: u64,

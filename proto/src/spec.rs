@@ -87,8 +87,9 @@ impl EnvSpec {
             )));
         }
         if let Some(shape) = self.map_shape {
-            let bytes = shape.iter().map(|&d| u64::from(d)).product::<u64>();
-            if !(1..=Self::MAX_MAP_BYTES).contains(&bytes) {
+            // checked: three u32 can multiply past u64 and wrap to a small number
+            let bytes = shape.iter().try_fold(1u64, |acc, &d| acc.checked_mul(u64::from(d)));
+            if !bytes.is_some_and(|b| (1..=Self::MAX_MAP_BYTES).contains(&b)) {
                 return Err(malformed(format!(
                     "map_shape {shape:?} (at most {} bytes)",
                     Self::MAX_MAP_BYTES
@@ -104,8 +105,11 @@ impl EnvSpec {
 
     /// Bytes of one env's map observation (`c * r * w`), 0 without maps.
     pub fn map_len(&self) -> usize {
-        self.map_shape
-            .map_or(0, |[c, r, w]| c as usize * r as usize * w as usize)
+        self.map_shape.map_or(0, |[c, r, w]| {
+            (c as usize)
+                .saturating_mul(r as usize)
+                .saturating_mul(w as usize)
+        })
     }
 }
 
@@ -134,18 +138,17 @@ pub struct ObsPart {
 ///
 /// Wire, after the header and the reply's `u32` variant index (1): `session_id` at offset 11,
 /// `num_envs` at 19, then `obs` (its `u64` count at 23, data at 31) and `maps`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(
     feature = "python",
     pyo3::pyclass(
         module = "lookout._wire",
         frozen,
         eq,
-        get_all,
         new = "from_fields",
         from_py_object
     )
 )]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ObservationBatch {
     /// The session.
     pub session_id: u64,
@@ -232,6 +235,13 @@ mod tests {
             },
             "map_shape",
         );
+        // 968973220 x 49477 x 384773 = 2^64 + 4: a wrapping product would read 4 bytes
+        let wrapping = EnvSpec {
+            map_shape: Some([968_973_220, 49_477, 384_773]),
+            ..good.clone()
+        };
+        assert_eq!(wrapping.map_len(), usize::MAX);
+        refused(wrapping, "map_shape");
         refused(
             EnvSpec {
                 action_low: f32::NAN,

@@ -190,7 +190,8 @@ impl EpisodeEnd {
 /// count. A reader hands these to `numpy.frombuffer` to view the payload in place.
 ///
 /// [`StepReplyLayout::read`] accepts exactly the byte strings [`decode::<StepReply>`](crate::decode)
-/// accepts and fails with the same [`DecodeError`] otherwise (a test holds it to that).
+/// accepts (a test holds it to that); a cut-off reply is `Truncated` for both, and bytes wrong in
+/// two ways may be named by the other of the two.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct StepReplyLayout {
     /// `StepReply::session_id`.

@@ -289,7 +289,7 @@ class Fleet:
         failed: list[tuple[Session, str]] = []
         for s, res in zip(sessions, self.control(requests), strict=True):
             if isinstance(res, wire.ObservationBatch):
-                spec, obs, maps = s.spec, np.asarray(res.obs, np.float32), np.frombuffer(res.maps, np.uint8)
+                spec, obs, maps = s.spec, res.obs, np.frombuffer(res.maps, np.uint8)
                 if res.num_envs != s.k or obs.size != s.k * spec.obs_dim or maps.size != s.k * spec.map_len:
                     raise Malformed(f"reset reply of worker {s.worker_id} does not match its {s.k} envs")
                 write(s, obs, maps)

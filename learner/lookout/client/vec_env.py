@@ -516,9 +516,12 @@ class ZenohVecEnv(VecEnv):
         for (s, slots, positions), res in zip(groups, fleet.control(requests), strict=True):
             if not isinstance(res, wire.RenderReply):
                 raise reply_error(s.worker_id, "Render", res)
+            frame_bytes = res.height_px * res.width_px * 3
+            if frame_bytes == 0 or len(res.frames) != len(slots) * frame_bytes:
+                raise Malformed(
+                    f"worker {s.worker_id} rendered {len(res.frames)} bytes for {len(slots)} frames of {res.width_px} x {res.height_px}"
+                )
             images = np.frombuffer(res.frames, np.uint8).reshape(-1, res.height_px, res.width_px, 3).copy()
-            if images.shape[0] != len(slots):
-                raise Malformed(f"worker {s.worker_id} rendered {images.shape[0]} frames for {len(slots)} envs")
             for where, image in zip(positions, images, strict=True):
                 for pos in where:
                     out[pos] = image
