@@ -156,7 +156,7 @@ fn numpy_of<'py, T: Copy>(
         }
         Ok(())
     })?;
-    py.import("numpy")?.getattr("frombuffer")?.call1((bytes, dtype))
+    array_maker(py)?.frombuffer.bind(py).call1((bytes, dtype))
 }
 
 // These two keep their arrays out of `get_all` (a list of Python numbers per access would cost
