@@ -20,8 +20,12 @@ from lookout.wire.errors import DecodeError
 from toy_env import ACTION_DIM, EPISODE_STEPS, OBS_DIM, toy_map, toy_obs, toy_reward
 
 
-#: The metrics of every episode a fake worker ends.
-FAKE_METRICS = wire.EpisodeMetrics(0.5, 0.125, 0.25, 0.0625, 0.75, 1.5, 0.5, 0.25)
+#: The metrics a fake worker names, and their values in every episode it ends.
+FAKE_METRICS = [
+    wire.MetricSpec("mean_score", "score", "1", wire.Better.Higher, True),
+    wire.MetricSpec("score_spread", "score spread", "1", wire.Better.Neither, False),
+]
+FAKE_METRIC_VALUES = [0.5, 0.125]
 
 
 def fake_capability(session_id: int) -> bytes:
@@ -92,13 +96,15 @@ class FakeWorker:
     def _on_info(self, query: zenoh.Query) -> None:
         info = wire.WorkerInfo(
             self.wid, "0.0.0-fake", self.protocol_version, "fakehost", 1, self.capacity,
-            self.free_slots(), self.presets, ["default"], "default", [], len(self.sessions), 0, 0.0, 0, 0, 0, 1.0,
+            self.free_slots(), self.presets, ["default"], "default", [], "", len(self.sessions), 0, 0.0, 0, 0, 0, 1.0,
         )
         query.reply(query.key_expr, self._versioned(wire.encode(info)))
 
     def _spec(self) -> wire.EnvSpec:
         parts = [wire.ObsPart("index", 1), wire.ObsPart("episode", 1), wire.ObsPart("step", 1), wire.ObsPart("mix", 1)]
-        return wire.EnvSpec("pattern_base", "default", OBS_DIM, parts, self.map_shape, ACTION_DIM, -1.0, 1.0, self.episode_steps, 0.1, "")
+        return wire.EnvSpec(
+            "pattern_base", "default", OBS_DIM, parts, self.map_shape, ACTION_DIM, -1.0, 1.0, self.episode_steps, 0.1, FAKE_METRICS, ""
+        )
 
     def _on_control(self, query: zenoh.Query) -> None:
         try:
@@ -188,7 +194,7 @@ class FakeWorker:
                 vec, maps = self._obs(s)
                 d, ml = OBS_DIM, 0 if self.map_shape is None else int(np.prod(self.map_shape))
                 for slot in np.flatnonzero(trunc):
-                    ended.append(wire.EpisodeEnd(int(slot), s.step[slot], s.ret[slot], FAKE_METRICS, False))
+                    ended.append(wire.EpisodeEnd(int(slot), s.step[slot], s.ret[slot], False))
                     term_vec.append(vec[slot * d : (slot + 1) * d])
                     term_maps.append(maps[slot * ml : (slot + 1) * ml])
                     s.episode[slot] += 1
@@ -198,6 +204,7 @@ class FakeWorker:
             reply = wire.StepReply(
                 sid, req.seq, k, 7, rewards, bytes(k), trunc.tobytes(),
                 ended,
+                FAKE_METRIC_VALUES * len(ended),
                 np.concatenate(term_vec) if term_vec else np.zeros(0, np.float32),
                 np.concatenate(term_maps).tobytes() if term_maps else b"",
                 vec, maps.tobytes(),

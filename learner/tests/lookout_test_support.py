@@ -87,3 +87,23 @@ def skip_reason() -> str | None:
     if not has_daemon_mode(binary):
         return f"{binary} has no daemon mode yet (`lookout-worker --help` lists no --namespace)"
     return None
+
+
+#: The metrics the soccer workers name in their eval files (``sim-server/sim/src/served.rs``'s
+#: ``SOCCER_METRICS``, then the field coverage and return every evaluation adds), as records:
+#: what synthetic eval files of the report and results tests carry.
+SOCCER_EVAL_METRICS = [
+    {"name": name, "label": label, "unit": unit, "better": better, "headline": headline}
+    for name, label, unit, better, headline in (
+        ("mean_ball_confidence", "ball confidence", "1", "Higher", True),
+        ("mean_robot_confidence", "robot confidence", "1", "Higher", True),
+        ("ball_localised_fraction", "ball localised", "1", "Higher", True),
+        ("robots_localised_fraction", "robots localised", "1", "Higher", True),
+        ("ball_visible_fraction", "ball visible fraction", "1", "Higher", False),
+        ("mean_visible_robots", "visible robots", "robots", "Higher", False),
+        ("std_ball_confidence", "ball confidence spread", "1", "Neither", False),
+        ("std_robot_confidence", "robot confidence spread", "1", "Neither", False),
+        ("field_coverage", "field coverage", "1", "Higher", False),
+        ("episode_return", "episode return", "1", "Higher", False),
+    )
+]

@@ -148,8 +148,8 @@ class Opened(Exception):
 
 
 def test_the_learner_id_reaches_every_env_and_transport_the_commands_open(monkeypatch, tmp_path: Path) -> None:
-    """``--learner-id`` is the id of the ``ZenohVecEnv`` of ``train`` and of ``eval --model``,
-    of the ``Transport`` of ``eval --baseline``, and of both steps of an ``experiment`` cell;
+    """``--learner-id`` is the id of the ``ZenohVecEnv`` of ``train``, of the ``Transport`` that
+    asks the workers of ``eval --model`` and of ``eval --baseline`` what they advertise, and of both steps of an ``experiment`` cell;
     the look for workers before (``workers_or_local``) declares no learner token."""
     from lookout.client import local_workers, transport, vec_env
     from lookout.commands import evaluate, experiment, train
@@ -177,7 +177,7 @@ def test_the_learner_id_reaches_every_env_and_transport_the_commands_open(monkey
         evaluate.evaluate(evaluate.EvalArgs(model=tmp_path / "run", learner_id="alice", connect=["tcp/127.0.0.1:9"]))
     with pytest.raises(Opened):
         evaluate.evaluate(evaluate.EvalArgs(baseline="random", learner_id="alice", connect=["tcp/127.0.0.1:9"]))
-    assert seen == [("env", "alice"), ("env", "alice"), ("transport", "alice")]
+    assert seen == [("env", "alice"), ("transport", "alice"), ("transport", "alice")]
 
     cell_args: list[object] = []
     monkeypatch.setattr(train, "train", cell_args.append)

@@ -30,18 +30,25 @@ def byte_run(n: int, start: int) -> np.ndarray:
     return ((start + np.arange(n)) % 256).astype(np.uint8)
 
 
+#: The two metrics of the golden messages, one of each direction.
+METRICS = [
+    wire.MetricSpec("upright_fraction", "upright", "1", wire.Better.Higher, True),
+    wire.MetricSpec("mean_offset_m", "offset", "m", wire.Better.Lower, False),
+]
+
 SPEC = wire.EnvSpec(
-    preset="pattern_base",
+    preset="balance",
     profile="default",
     obs_dim=4,
-    obs_parts=[wire.ObsPart("ball", 2), wire.ObsPart("robots", 2)],
+    obs_parts=[wire.ObsPart("cart", 2), wire.ObsPart("pole", 2)],
     map_shape=(2, 3, 4),
     action_dim=2,
     action_low=-1.0,
     action_high=1.0,
     episode_steps=500,
     dt_s=0.0625,
-    config_toml='preset = "pattern_base"\n',
+    metrics=METRICS,
+    config_toml='preset = "balance"\n',
 )
 
 #: The capability of every golden message: the bytes 0xA0 ... 0xAF.
@@ -116,7 +123,7 @@ def test_worker_info() -> None:
     info = wire.decode(golden("worker_info"), wire.MessageKind.WorkerInfo)
     assert info == wire.WorkerInfo(
         "w-0", "0.1.0", 1, "host-a", 2, 64, 61, ["pattern_base", "fast"], ["thesis", "game"], "game", ["entropy"],
-        1, 123456789, 500000.5, 3, 2, 5, 12.25
+        "[metrics]\ncoverage_cells_per_m = 4\n", 1, 123456789, 500000.5, 3, 2, 5, 12.25
     )
     assert wire.encode(info) == golden("worker_info")
 
@@ -167,10 +174,20 @@ def test_control_reply_rendered() -> None:
 
 def test_control_reply_evaluated() -> None:
     reply = wire.decode(golden("control_reply_evaluated"), wire.MessageKind.ControlReply)
-    metrics = wire.EpisodeMetrics(0.75, 0.125, 0.5, 0.25, 0.375, 1.5, 0.3125, 0.1875)
-    assert reply == wire.EvaluateReply(1, 2, [wire.GameResult(5, 12.5, 400, metrics, 0.0625, [7, 0])])
+    assert reply == wire.EvaluateReply("balance", "default", 4, 1, 2, METRICS, [wire.GameResult(5, 12.5, 400, [0.75, 0.125], 0.0625, [7, 0])])
     assert reply.games[0].coverage_counts.dtype == np.uint32 and reply.games[0].coverage_counts.tolist() == [7, 0]
+    assert reply.games[0].metrics.dtype == np.float64 and reply.games[0].metrics.tolist() == [0.75, 0.125]
+    assert [m.better for m in reply.metrics] == [wire.Better.Higher, wire.Better.Lower]
     assert wire.encode(reply) == golden("control_reply_evaluated")
+
+
+def test_a_reply_whose_metrics_do_not_add_up_is_malformed() -> None:
+    short = wire.EvaluateReply("balance", "default", 0, 0, 0, METRICS, [wire.GameResult(5, 1.0, 4, [0.75], 0.0, [])])
+    with pytest.raises(errors.Malformed, match="game 5 of 1 metric values .2 metrics named."):
+        wire.decode(wire.encode(short), wire.MessageKind.ControlReply)
+    bad_name = wire.replace(SPEC, metrics=[wire.MetricSpec("Upright", "upright", "1", wire.Better.Higher, True)])
+    with pytest.raises(errors.Malformed, match='metric name "Upright"'):
+        wire.decode(wire.encode(wire.OpenReply(SESSION, CAPABILITY, bad_name)), wire.MessageKind.ControlReply)
 
 
 def test_step_reply() -> None:
@@ -180,7 +197,9 @@ def test_step_reply() -> None:
     np.testing.assert_array_equal(r.terminated, [0, 1, 0])
     np.testing.assert_array_equal(r.truncated, [0, 0, 0])
     assert r.episodes.dtype == wire.EPISODE_DTYPE and r.episodes.shape == (1,)
-    assert r.episodes[0].tolist() == (1, 17, 3.5, 0.75, 0.125, 0.5, 0.25, 0.875, 1.5, 0.625, 0.4375, 0)
+    assert r.episodes[0].tolist() == (1, 17, 3.5, 0)
+    np.testing.assert_array_equal(r.episode_metrics, [0.875, 0.4375])
+    assert r.episode_metrics.dtype == np.float64
     np.testing.assert_array_equal(r.terminal_obs, ramp(4, 10.0, 0.5))
     np.testing.assert_array_equal(r.terminal_maps, byte_run(24, 200))
     np.testing.assert_array_equal(r.obs, ramp(12, -1.0, 0.25))
@@ -202,8 +221,7 @@ def test_episode_rows_are_the_rust_fields() -> None:
     text = (REPO_ROOT / "proto" / "src" / "step.rs").read_text()
     doc = text[text.index("numpy dtype") : text.index("pub struct EpisodeEnd")]
     assert re.findall(r'\("(\w+)", "([<u]\w+)"\)', doc) == wire.EPISODE_FIELDS
-    assert wire.EPISODE_DTYPE.itemsize == 81
-    assert wire.METRIC_FIELDS == wire.EPISODE_DTYPE.names[3:-1]
+    assert wire.EPISODE_DTYPE.itemsize == 17
 
 
 # --------------------------------------------------------------------------- bad input
@@ -251,11 +269,12 @@ def test_trailing_bytes_are_refused(name: str) -> None:
 
 def test_another_protocol_version_names_both_versions() -> None:
     data = bytearray(golden("step_reply"))
-    data[4:6] = (4).to_bytes(2, "little")
+    ours = wire.PROTOCOL_VERSION
+    data[4:6] = (ours + 1).to_bytes(2, "little")
     with pytest.raises(errors.ProtocolVersionMismatch) as caught:
         wire.decode_step_reply(bytes(data))
-    assert (caught.value.ours, caught.value.theirs) == (3, 4)
-    assert "this peer speaks v3, the message is v4" in str(caught.value)
+    assert (caught.value.ours, caught.value.theirs) == (ours, ours + 1)
+    assert f"this peer speaks v{ours}, the message is v{ours + 1}" in str(caught.value)
 
 
 def test_wrong_and_unknown_kinds_are_named() -> None:

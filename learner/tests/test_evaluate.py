@@ -13,7 +13,7 @@ from stable_baselines3 import PPO
 
 from lookout.client.vec_env import ZenohVecEnv
 from lookout.commands import cli
-from lookout.commands.evaluate import COVERAGE_CELLS_PER_M, EVAL_FORMAT, EvalArgs, EvaluationError, evaluate, markdown_table
+from lookout.commands.evaluate import EVAL_FORMAT, EvalArgs, EvaluationError, evaluate, markdown_table
 
 pytestmark = pytest.mark.worker
 
@@ -41,21 +41,26 @@ def test_baseline_results_repeat_and_do_not_depend_on_the_worker_count(worker):
     assert other_seed["games"] != one["games"]
 
 
-def test_a_result_holds_the_thesis_metrics_and_the_coverage_heatmap(worker):
+def test_a_result_holds_the_metrics_the_workers_name_and_the_coverage_heatmap(worker):
     w = worker(capacity=4)
     result = evaluate(baseline_args(worker, [w.endpoint], name="static-pattern"))
     assert result["format"] == EVAL_FORMAT and result["policy"] == {"kind": "baseline", "name": "static-pattern"}
     assert (result["preset"], result["episodes"], [g["game"] for g in result["games"]]) == ("position_base", 4, [0, 1, 2, 3])
     assert all(g["length"] == 4000 for g in result["games"])
-    game_keys = {
-        "ball_confidence": "mean_ball_confidence", "robot_confidence": "mean_robot_confidence", "visible_robots": "mean_visible_robots",
-        "ball_localised": "ball_localised_fraction", "robots_localised": "robots_localised_fraction",
-    }
-    for key in ("ball_confidence", "robot_confidence", "ball_localised", "robots_localised", "ball_visible_fraction", "visible_robots", "field_coverage"):
-        values = [g[game_keys.get(key, key)] for g in result["games"]]
-        assert math.isclose(result["summary"][key]["mean"], float(np.mean(values)), rel_tol=1e-12)
+    metrics = result["metrics"]
+    assert [m["name"] for m in metrics if m["headline"]] == [
+        "mean_ball_confidence", "mean_robot_confidence", "ball_localised_fraction", "robots_localised_fraction",
+    ], "the soccer workers' headline"
+    assert [m["name"] for m in metrics[-2:]] == ["field_coverage", "episode_return"], "and what every evaluation adds"
+    compared = [m for m in metrics if m["better"] != "Neither"]
+    assert list(result["summary"]) == [m["label"].replace(" ", "_") for m in compared]
+    for m in compared:
+        values = [g[m["name"]] for g in result["games"]]
+        assert math.isclose(result["summary"][m["label"].replace(" ", "_")]["mean"], float(np.mean(values)), rel_tol=1e-12)
+    assert all("std_ball_confidence" in g for g in result["games"]), "a descriptive metric is kept per game"
     counts = np.array(result["coverage"]["counts"])
-    assert counts.shape == (6 * COVERAGE_CELLS_PER_M, 9 * COVERAGE_CELLS_PER_M)
+    cells = result["coverage"]["cells_per_m"]
+    assert (cells, counts.shape) == (4, (6 * 4, 9 * 4)), "the coverage the workers advertise for evaluations"
     per_game_in_view = sum(g["field_coverage"] * counts.size * g["length"] for g in result["games"])
     assert math.isclose(counts.sum(), per_game_in_view, rel_tol=1e-9)
     assert 0 < counts.max() <= 4 * 4000
@@ -77,7 +82,7 @@ def trained_run(tmp_path, worker, endpoint) -> "Path":  # noqa: F821
         PPO("MlpPolicy", venv, seed=0, n_steps=64, batch_size=64).save(run / "model.zip")
     finally:
         venv.close()
-    (run / "run.json").write_text(json.dumps({"args": {"env": "position_base", "env_overrides": SHORT, "seed": 0}}))
+    (run / "run.json").write_text(json.dumps({"args": {"env": "position_base", "env_overrides": SHORT, "seed": 0, "profile": "thesis"}}))
     return run
 
 
@@ -86,7 +91,7 @@ def test_a_model_plays_the_games_deterministically_and_writes_its_result(worker,
     run = trained_run(tmp_path, worker, w.endpoint)
     argv = ["eval", "--model", str(run), "--episodes", "3", "--seed", "5", "--namespace", worker.namespace, "--connect", w.endpoint, "--local-workers", "0"]
     assert cli.main(argv) == 0
-    assert "| position_base__fast__0 | position_base | thesis | 3 |" in capsys.readouterr().out, "a run without a recorded profile is a thesis run"
+    assert "| position_base__fast__0 | position_base | thesis | 3 |" in capsys.readouterr().out, "a model plays its run's profile"
     written = run / "eval" / "position_base__fast__0__position_base__thesis__seed5.json"
     first = json.loads(written.read_text())
     assert cli.main(argv) == 0
@@ -260,7 +265,9 @@ def test_a_baseline_plays_the_profile_the_workers_advertise_and_only_their_polic
     w = worker(capacity=4)
     result = evaluate(baseline_args(worker, [w.endpoint]))
     assert result["profile"] == "game", "no --profile: the workers' advertised default"
-    assert evaluate(baseline_args(worker, [w.endpoint], profile="default"))["profile"] == "thesis"
+    assert evaluate(baseline_args(worker, [w.endpoint], profile="thesis"))["profile"] == "thesis"
+    with pytest.raises(EvaluationError, match=r"no profile 'gaem'; they offer: thesis, game, reference"):
+        evaluate(baseline_args(worker, [w.endpoint], profile="gaem"))
     with pytest.raises(EvaluationError, match=r"no worker offers the scripted policy 'spin'.*they offer: entropy, random, static-pattern, track-search"):
         evaluate(baseline_args(worker, [w.endpoint], name="spin"))
 

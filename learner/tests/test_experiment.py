@@ -21,6 +21,7 @@ from lookout.commands.experiment import SHIPPED_GRIDS, ExperimentArgs, GridError
 GRID = """
 name = "tiny"
 ppo = "fast"
+profile = "thesis"
 envs = 8
 seeds = [3]
 eval_episodes = 2

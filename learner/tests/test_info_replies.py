@@ -29,7 +29,7 @@ PROPAGATION_S = 5.0
 
 def info(worker_id: str, free_slots: int) -> wire.WorkerInfo:
     return wire.WorkerInfo(
-        worker_id, "0.0.0-test", wire.PROTOCOL_VERSION, "host", 1, 1000, free_slots, ["pattern_base"], [], "", [], 0, 0, 0.0, 0, 0, 0, 1.0
+        worker_id, "0.0.0-test", wire.PROTOCOL_VERSION, "host", 1, 1000, free_slots, ["pattern_base"], [], "", [], "", 0, 0, 0.0, 0, 0, 0, 1.0
     )
 
 

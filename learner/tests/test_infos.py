@@ -29,16 +29,7 @@ def test_ended_episode_gets_terminal_obs_episode_and_metrics() -> None:
     assert term["map"].ravel()[0] == 200
     assert term["vec"].flags.writeable and term["vec"].flags.owndata is False  # rows of one owned copy
     assert ended["episode"] == {"r": 3.5, "l": 17, "t": 1.234568}
-    assert ended["lookout.metrics"] == {
-        "mean_ball_confidence": 0.75,
-        "std_ball_confidence": 0.125,
-        "mean_robot_confidence": 0.5,
-        "std_robot_confidence": 0.25,
-        "ball_visible_fraction": 0.875,
-        "mean_visible_robots": 1.5,
-        "ball_localised_fraction": 0.625,
-        "robots_localised_fraction": 0.4375,
-    }
+    assert ended["lookout.metrics"] == {"upright_fraction": 0.875, "mean_offset_m": 0.4375}, "named by the spec"
     assert "lookout.worker_lost" not in ended
     for i in (0, 1, 2, 4):
         assert out[i] == {"TimeLimit.truncated": False}

@@ -14,28 +14,42 @@ import pytest
 
 from lookout.commands import cli
 from lookout.commands import evaluate as evaluate_module
+from lookout.commands.eval_file import EVAL_FORMAT
 from lookout.commands.evaluate import EvalCommandArgs, evaluate_all, summarise
-from lookout.commands.paired import GAME_FIELDS, NO_DIFFERENCE, PairingError, Side, compare, compare_all, markdown_comparison, signed
+from lookout.commands.metrics import Metric
+from lookout.commands.paired import NO_DIFFERENCE, PairingError, Side, compare, compare_all, markdown_comparison, signed
 
 ROWS, COLS = 24, 36
+#: The compared metrics of these eval files (the soccer workers', then what evaluations add), and two descriptive ones.
+COMPARED = [
+    Metric("mean_ball_confidence", "ball confidence", "1", "Higher", True),
+    Metric("mean_robot_confidence", "robot confidence", "1", "Higher", True),
+    Metric("ball_localised_fraction", "ball localised", "1", "Higher", True),
+    Metric("robots_localised_fraction", "robots localised", "1", "Higher", True),
+    Metric("ball_visible_fraction", "ball visible fraction", "1", "Higher", False),
+    Metric("mean_visible_robots", "visible robots", "robots", "Higher", False),
+    Metric("field_coverage", "field coverage", "1", "Higher", False),
+    Metric("episode_return", "episode return", "1", "Higher", False),
+]
+METRICS = [*COMPARED, Metric("std_ball_confidence", "ball confidence spread", "1", "Neither", False)]
 OFFSETS = (0.0, 0.1, -0.05, 0.2, 0.05, -0.1, 0.15, 0.0)
 
 
 def eval_doc(name: str, values: list[float] | np.ndarray, *, kind: str = "baseline", seed: int = 1_000_000, profile: str = "game", preset: str = "position_base", lengths: list[int] | None = None, indices: list[int] | None = None, overrides: dict | None = None, run: str | None = None) -> dict:
-    """An eval document in the ``lookout.eval/1`` shape whose every metric of game ``j`` is
+    """An eval document in the ``lookout.eval/2`` shape whose every compared metric of game ``j`` is
     ``values[j]`` (plus a fixed offset per metric, the same for every policy)."""
     indices = list(range(len(values))) if indices is None else indices
     lengths = [4000] * len(values) if lengths is None else lengths
     games = []
     for j, value in zip(indices, values, strict=True):
-        game = {"game": j, "length": lengths[len(games)], "std_ball_confidence": 0.1, "std_robot_confidence": 0.1}
-        game |= {field: float(value) + offset for field, offset in zip(GAME_FIELDS.values(), OFFSETS, strict=True)}
+        game = {"game": j, "length": lengths[len(games)], "std_ball_confidence": 0.1}
+        game |= {m.name: float(value) + offset for m, offset in zip(COMPARED, OFFSETS, strict=True)}
         games.append(game)
     policy = {"kind": kind, "name": name} | ({"path": f"{run}/model.zip", "run": run} if kind == "model" else {})
     return {
-        "format": "lookout.eval/1", "policy": policy, "preset": preset, "profile": profile, "seed": seed,
+        "format": EVAL_FORMAT, "metrics": [m.as_record() for m in METRICS], "policy": policy, "preset": preset, "profile": profile, "seed": seed,
         "episodes": len(games), "game_logs": [], "env_overrides": {"metrics": {"coverage_cells_per_m": 4}} if overrides is None else overrides,
-        "summary": summarise(games), "games": games,
+        "summary": summarise(games, METRICS), "games": games,
         "coverage": {"cells_per_m": 4, "rows": ROWS, "cols": COLS, "counts": np.zeros((ROWS, COLS), int).tolist()},
         "wall_s": 1.0,
     }
@@ -51,7 +65,8 @@ BASE = np.linspace(0.2, 0.6, 10) + np.array([0.03, -0.02, 0.05, 0.0, -0.04, 0.02
 # --------------------------------------------------------------------------- known answers
 def test_a_constant_per_game_difference_gives_a_zero_width_interval_at_that_value():
     comparison = compare(side("A", BASE + 0.125), side("B", BASE))
-    assert [row.metric for row in comparison.metrics] == list(GAME_FIELDS)
+    assert [row.metric for row in comparison.metrics] == [m.key for m in COMPARED], "the compared metrics, by key"
+    assert comparison.headline == ["ball_confidence", "robot_confidence", "ball_localised", "robots_localised"]
     for row in comparison.metrics:
         assert row.mean_difference == pytest.approx(0.125, abs=1e-12)
         assert row.low == pytest.approx(0.125, abs=1e-12) and row.high == pytest.approx(0.125, abs=1e-12)
@@ -130,7 +145,6 @@ def test_the_interval_covers_the_true_difference_about_95_percent_of_the_time():
         ({"seed": 7}, "game seed 1000000 vs 7"),
         ({"profile": "thesis"}, "profile 'game' vs 'thesis'"),
         ({"indices": [0, 1, 2, 3, 4, 5, 6, 7, 8, 11]}, "game indices 9 vs 11 at position 9"),
-        ({"lengths": [4000] * 9 + [120]}, "game lengths (steps) 4000 vs 120 at position 9"),
         ({"overrides": {"motion": {"ball_speed_m_per_s": 2.0}}}, "game-shaping env overrides"),
     ],
 )
@@ -138,6 +152,16 @@ def test_evaluations_on_other_games_are_refused_naming_what_differs(change, name
     with pytest.raises(PairingError, match="not evaluated on the same games") as refused:
         compare(side("A", BASE), side("B", BASE, **change))
     assert named in str(refused.value) and "cannot pair A with B" in str(refused.value)
+
+
+def test_game_lengths_decide_only_for_files_without_their_overrides():
+    """A policy may end a game before its time limit (a pole falls): with the overrides recorded,
+    other lengths are the same games; without them, lengths are all that says the time limit."""
+    early = side("B", BASE, lengths=[4000] * 9 + [120])
+    assert compare(side("A", BASE), early).games == 10
+    old = [Side(s.label, [{k: v for k, v in s.evals[0].items() if k != "env_overrides"}]) for s in (side("A", BASE), early)]
+    with pytest.raises(PairingError, match=r"game lengths \(steps\) 4000 vs 120 at position 9"):
+        compare(*old)
 
 
 def test_another_episode_count_is_refused():
@@ -179,8 +203,19 @@ def test_a_metric_some_game_lacks_is_left_out_and_said_so():
     for game in old.evals[0]["games"]:
         del game["field_coverage"]
     comparison = compare(side("A", BASE), old)
-    assert "field_coverage" not in [row.metric for row in comparison.metrics] and comparison.not_compared == ["field_coverage"]
-    assert "Not compared (a game without the field): field coverage." in markdown_comparison(comparison)
+    assert "field_coverage" not in [row.metric for row in comparison.metrics] and comparison.not_compared == ["field coverage"]
+    assert "Not compared (not named by every eval, or a game without the field): field coverage." in markdown_comparison(comparison)
+
+
+def test_only_the_metrics_both_sides_name_are_compared_and_a_file_naming_none_is_refused():
+    other = side("B", BASE)
+    other.evals[0]["metrics"] = [m.as_record() for m in COMPARED[:2]]
+    comparison = compare(side("A", BASE), other)
+    assert [row.metric for row in comparison.metrics] == ["ball_confidence", "robot_confidence"]
+    assert "ball localised" in comparison.not_compared
+    del other.evals[0]["metrics"]
+    with pytest.raises(PairingError, match="names no metrics"):
+        compare(side("A", BASE), other)
 
 
 def test_compare_all_pairs_every_two_sides_and_lists_the_refused():

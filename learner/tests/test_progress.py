@@ -28,8 +28,8 @@ def test_a_line_is_printed_when_due_and_at_the_end() -> None:
 
 def test_durations_and_episode_summaries_read_as_words() -> None:
     assert [duration(s) for s in (5, 75, 3725)] == ["5 s", "1 min 15 s", "1 h 02 min"]
-    summary = episodes_summary([1.0, 3.0], [{"mean_ball_confidence": 0.5, "std_ball_confidence": 0.1}, {"mean_ball_confidence": 0.7, "std_ball_confidence": 0.2}])
-    assert summary == "last 2 episode(s): return 2.0, mean_ball_confidence 0.600"
+    summary = episodes_summary([1.0, 3.0], [{"upright": 0.5, "offset_m": 0.1, "x": 1.0}, {"upright": 0.7, "offset_m": 0.2}], shown=2)
+    assert summary == "last 2 episode(s): return 2.0, upright 0.600, offset_m 0.150"
     assert episodes_summary([], []) == "no episode ended yet"
 
 

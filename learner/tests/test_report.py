@@ -19,6 +19,7 @@ from lookout.commands.report import figures
 from lookout.commands.report.command import FIGURE_FILES
 from lookout.commands.report.data import combine_curves, configurations, read_learning_curve, summed_coverage
 from lookout.commands.report.inputs import Wanted, collect
+from lookout_test_support import SOCCER_EVAL_METRICS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 ROWS, COLS, CELLS_PER_M = 24, 36, 4
@@ -33,7 +34,7 @@ def coverage_counts(hot_cells: list[tuple[int, int]], steps: int = 10) -> list[l
 
 
 def eval_data(name: str, preset: str, *, kind: str = "model", ball: float = 0.7, robot: float = 0.6, seed: int = 0, profile: str = "default", run: str | None = None, hot_cells=((0, 0),)) -> dict:
-    """An eval file in the ``lookout.eval/1`` shape; three games at ball/robot -+ 0.05."""
+    """An eval file in the ``lookout.eval/2`` shape; three games at ball/robot -+ 0.05."""
     games = [
         {
             "game": g, "episode_return": 100.0 + g, "length": 4000,
@@ -49,7 +50,7 @@ def eval_data(name: str, preset: str, *, kind: str = "model", ball: float = 0.7,
         policy |= {"path": f"{run or 'runs/' + name}/model.zip", "run": run or f"runs/{name}"}
     spread = {"mean": 0.5, "std": 0.1}
     return {
-        "format": "lookout.eval/1", "policy": policy, "preset": preset, "profile": profile, "seed": seed,
+        "format": "lookout.eval/2", "metrics": SOCCER_EVAL_METRICS, "policy": policy, "preset": preset, "profile": profile, "seed": seed,
         "episodes": len(games), "game_logs": [],
         "summary": {
             "ball_confidence": {"mean": ball, "std": 0.05}, "robot_confidence": {"mean": robot, "std": 0.05},
@@ -141,9 +142,9 @@ def test_report_draws_every_figure_and_links_it(tmp_path, capsys):
     assert pattern["seeds"] == [0, 1]
     assert pattern["over_seeds"]["ball_confidence"]["mean"] == pytest.approx(0.7)
     assert pattern["over_seeds"]["ball_confidence"]["std"] == pytest.approx(0.1)
-    assert [bars["label"] for bars in numbers["baseline_comparison"]] == ["learned: pattern_base", "entropy", "static-pattern", "random"]
-    assert numbers["baseline_comparison"][1]["ball_std"] == pytest.approx(np.std([-0.05, 0.0, 0.05]))
-    assert [p["label"] for p in numbers["coverage"]] == ["pattern_base", "position_base", "entropy", "static-pattern", "random"]
+    assert [bars["label"] for bars in numbers["baseline_comparison"]] == ["learned: pattern_base", "entropy", "random", "static-pattern"]
+    assert numbers["baseline_comparison"][1]["stds"][0] == pytest.approx(np.std([-0.05, 0.0, 0.05])), "ball confidence, the first headline metric"
+    assert [p["label"] for p in numbers["coverage"]] == ["pattern_base", "position_base", "entropy", "random", "static-pattern"]
     assert numbers["coverage"][0]["steps_observed_total"] == 20
     assert "| pattern_base__fast__1 | pattern_base | fast | 1 | 3,000 | 10 | 6 / 4 | 60 % | 300 |" in text
     assert "| entropy | position_base | 1000000 | 3 | 0.300 ± 0.050 |" in text
@@ -420,7 +421,7 @@ def test_report_of_a_tiny_trained_and_evaluated_run_has_every_figure(worker, tmp
     for link in [link for link in links if link.endswith(".png")]:
         assert_png(out / link)
     numbers = json.loads((out / "report.json").read_text())
-    assert [b["label"] for b in numbers["baseline_comparison"]] == ["learned: pattern_base", "entropy", "static-pattern", "random"]
+    assert [b["label"] for b in numbers["baseline_comparison"]] == ["learned: pattern_base", "entropy", "random", "static-pattern"]
     assert numbers["runs"][0]["eval"]["eval_seed"] == 7 and numbers["runs"][0]["eval"]["episodes"] == 2
     assert all(panel["steps_observed_total"] > 0 for panel in numbers["coverage"])
     episode = numbers["episode"]

@@ -13,7 +13,7 @@ import pytest
 from lookout.commands import cli
 from lookout.commands.paired import Side, compare, signed
 from lookout.commands.results.page import PageError, blocks
-from lookout_test_support import REPO_ROOT
+from lookout_test_support import REPO_ROOT, SOCCER_EVAL_METRICS
 from test_report import eval_data, write_both_modes, write_json
 
 METRICS = ("ball_confidence", "robot_confidence", "ball_localised", "robots_localised")
@@ -62,6 +62,7 @@ def report_record(*, modes=("mean", "sampled"), provenance: bool = True) -> dict
     runs = [f"recipe__seed{s}" for s in range(3)]
     return {
         "format": "lookout.report/1",
+        "metrics": [m for m in SOCCER_EVAL_METRICS if m["better"] != "Neither"],
         "eval_filter": {"seed": None, "profile": "game", "actions": modes[0], "other_actions": list(modes[1:])},
         "best_configuration": label,
         "configurations": [{"label": label, "runs": runs, "seeds": [0, 1, 2], "over_seeds": {m: level(0.8, 0.0052) for m in METRICS}}],
@@ -281,7 +282,9 @@ def test_a_sensitivity_row_of_a_paired_file_reads_its_comparisons(tmp_path):
         comparison("absolute_history (sampled)", "track-search", same(-0.0301, -0.0502, -0.0101)),
         comparison("random", "track-search", same(0.1, 0.05, 0.15), seeds_a=1),
     ]
-    write_json(tmp_path / "blur_half" / "paired.json", {"format": "lookout.paired/1", "comparisons": comparisons, "refused": []})
+    metrics = [m for m in SOCCER_EVAL_METRICS if m["better"] != "Neither"]
+    paired = {"format": "lookout.paired/1", "metrics": metrics, "baselines": ["random", "track-search"], "comparisons": comparisons, "refused": []}
+    write_json(tmp_path / "blur_half" / "paired.json", paired)
     page = tmp_path / "page.md"
     page.write_text(
         "<!-- generated: sensitivity from blur ramp half = blur_half/paired.json -->\n<!-- end generated -->\n"

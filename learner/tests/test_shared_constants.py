@@ -18,7 +18,6 @@ import pytest
 from gymnasium import spaces
 
 from lookout.client.transport import DEFAULT_LEASE_MS, RACY_LINK_PROTOCOLS, local_default_config, make_config
-from lookout.commands.evaluate import COVERAGE_CELLS_PER_M
 from lookout.commands.export import ACTION_OUTPUT, EXPORT_FORMAT, env_spec_of, onnx_metadata
 from lookout_test_support import REPO_ROOT
 
@@ -42,10 +41,6 @@ def test_the_learner_builds_the_local_default_with_the_shared_lease(monkeypatch)
         assert config_value(config, key) == value, key
     assert DEFAULT_LEASE_MS == SHARED["default_lease_ms"]
     assert config_value(config, LEASE_KEY) == SHARED["default_lease_ms"]
-
-
-def test_the_coverage_resolution_is_the_shared_one() -> None:
-    assert COVERAGE_CELLS_PER_M == SHARED["evaluation_coverage_cells_per_m"]
 
 
 def tiny_spec(**extra) -> dict:
@@ -77,14 +72,6 @@ def test_the_onnx_metadata_has_every_required_key() -> None:
 def test_the_onnx_metadata_has_the_optional_keys_when_the_spec_does() -> None:
     meta = metadata_of(tiny_spec(config_toml='preset = "pattern_base"\n'))
     assert [key for key in SHARED["onnx_metadata"]["optional_keys"] if key not in meta] == []
-
-
-def test_the_profiles_and_baselines_are_the_shared_ones() -> None:
-    from lookout.client.sim_presets import BASELINES, PROFILE_ALIASES, PROFILES
-
-    assert list(PROFILES) == SHARED["profiles"]
-    assert PROFILE_ALIASES == SHARED["profile_aliases"]
-    assert list(BASELINES) == SHARED["baselines"]
 
 
 def test_the_link_protocols_warned_of_are_the_shared_ones() -> None:

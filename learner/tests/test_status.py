@@ -21,7 +21,8 @@ from lookout.wire import keyexpr
 from lookout_test_support import free_port, loopback_config, unique_namespace
 
 WORKER_KEYS = {
-    "worker_id", "version", "protocol_version", "host", "cores", "capacity", "free_slots", "presets", "profiles", "default_profile", "scripted_policies", "sessions",
+    "worker_id", "version", "protocol_version", "host", "cores", "capacity", "free_slots", "presets", "profiles", "default_profile", "scripted_policies",
+    "evaluation_overrides", "sessions",
     "env_steps_total", "env_steps_per_s", "dropped_messages", "forged_messages", "refused_requests", "uptime_s",
     "slots_in_use", "problem",
 }
@@ -220,7 +221,7 @@ def test_the_meter_reports_the_rate_over_the_last_window() -> None:
 
 def test_plain_tables_align_columns_and_keep_note_rows_whole() -> None:
     ours = wire.PROTOCOL_VERSION
-    info = wire.WorkerInfo("w-long-name", "0.1.0", ours, "h", 2, 64, 60, [], [], "", [], 1, 10, 12345.6, 0, 0, 0, 3700.0)
+    info = wire.WorkerInfo("w-long-name", "0.1.0", ours, "h", 2, 64, 60, [], [], "", [], "", 1, 10, 12345.6, 0, 0, 0, 3700.0)
     text = status.plain(status.workers_table([info, status.Unreadable("w9", "protocol v3 (ours v1)", 3)]))
     lines = text.splitlines()
     assert lines[0] == "workers (2)"

@@ -71,7 +71,7 @@ def test_auto_reset_fills_terminal_observation_and_episode(fake_workers) -> None
             np.testing.assert_array_equal(obs[i], toy_obs(3, i, 1, 0))
             assert info["TimeLimit.truncated"] is True
             assert info["episode"]["l"] == EPISODE_STEPS and info["episode"]["r"] == pytest.approx(2.5)
-            assert info["lookout.metrics"]["mean_ball_confidence"] == 0.5
+            assert info["lookout.metrics"] == {"mean_score": 0.5, "score_spread": 0.125}
         del prev, prev_step
     finally:
         env.close()

@@ -114,7 +114,7 @@ pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{ControlReply, Goodbye, StepRequest};
+    use crate::{ControlReply, Goodbye, StepRequest, PROTOCOL_VERSION};
 
     fn goodbye() -> Goodbye {
         Goodbye {
@@ -126,7 +126,8 @@ mod tests {
     #[test]
     fn body_follows_the_header() {
         let bytes = encode(&goodbye());
-        assert_eq!(&bytes[..HEADER_LEN], b"LKT\0\x03\x00\x07");
+        assert_eq!(&bytes[..4], b"LKT\0");
+        assert_eq!(&bytes[4..HEADER_LEN], &[PROTOCOL_VERSION.to_le_bytes()[0], 0, 7]);
         // u64 length + "w", u64 length + "bye"
         assert_eq!(&bytes[HEADER_LEN..], b"\x01\0\0\0\0\0\0\0w\x03\0\0\0\0\0\0\0bye");
         assert_eq!(decode::<Goodbye>(&bytes), Ok(goodbye()));

@@ -27,7 +27,7 @@ pub enum ControlRequest {
     SetAttr(SetAttrRequest),
     /// Render some envs; answered by `ControlReply::Rendered`.
     Render(RenderRequest),
-    /// Play seeded games with a scripted head policy on the worker; answered by
+    /// Play seeded games with one of the env's scripted policies on the worker; answered by
     /// `ControlReply::Evaluated`.
     Evaluate(EvaluateRequest),
 }
@@ -286,7 +286,7 @@ pub struct RenderRequest {
 /// (20 cells per metre, 86 KiB each) stay well inside one message.
 pub const MAX_EVALUATE_GAMES: usize = 64;
 
-/// Play games with one of the worker's scripted head policies (the thesis' baselines) and
+/// Play games with one of the worker's scripted policies (`WorkerInfo::scripted_policies`) and
 /// return their metrics. Game `j` is episode 0 of env index `j` of a run seeded `run_seed`: the
 /// same game a learner's env `j` plays first, so baselines and learned policies meet the same
 /// games. Opens no session and holds no slots once answered.
@@ -308,7 +308,8 @@ pub struct EvaluateRequest {
     pub learner_id: String,
     /// A request id chosen by the learner (it names the request in the worker's log).
     pub session_id: u64,
-    /// Preset name; the policies act through the `position` action space, so a position preset.
+    /// Preset name, one the scripted policies can act through; empty: the env's default for
+    /// its scripted policies (the reply names the one played).
     #[serde(deserialize_with = "text::string")]
     pub preset: String,
     /// TOML text merged over the preset's configuration; empty for none. Per-game field

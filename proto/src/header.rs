@@ -9,7 +9,7 @@ pub const MAGIC: [u8; 4] = *b"LKT\0";
 /// The protocol version this build speaks. Bumped on any change to a message's bytes; peers
 /// with different versions refuse each other's messages with
 /// [`DecodeError::VersionMismatch`].
-pub const PROTOCOL_VERSION: u16 = 3;
+pub const PROTOCOL_VERSION: u16 = 4;
 
 /// Length of the [`Header`] in bytes: 4 (magic) + 2 (version) + 1 (kind).
 pub const HEADER_LEN: usize = 7;
@@ -76,7 +76,8 @@ mod tests {
     #[test]
     fn header_bytes_are_magic_version_kind() {
         let bytes = Header::new(MessageKind::StepReply).to_bytes();
-        assert_eq!(bytes, [0x4C, 0x4B, 0x54, 0x00, 0x03, 0x00, 0x05]);
+        let [v0, v1] = PROTOCOL_VERSION.to_le_bytes();
+        assert_eq!(bytes, [0x4C, 0x4B, 0x54, 0x00, v0, v1, 0x05]);
         assert_eq!(Header::parse(&bytes), Ok(Header::new(MessageKind::StepReply)));
     }
 
@@ -99,12 +100,16 @@ mod tests {
 
     #[test]
     fn parse_reports_version_then_kind() {
+        let [v0, v1] = PROTOCOL_VERSION.to_le_bytes();
         assert_eq!(
-            Header::parse(b"LKT\0\x04\x00\x05"),
-            Err(DecodeError::VersionMismatch { ours: 3, theirs: 4 })
+            Header::parse(&[b'L', b'K', b'T', 0, v0 + 1, v1, 5]),
+            Err(DecodeError::VersionMismatch {
+                ours: PROTOCOL_VERSION,
+                theirs: PROTOCOL_VERSION + 1
+            })
         );
         assert_eq!(
-            Header::parse(b"LKT\0\x03\x00\x0b"),
+            Header::parse(&[b'L', b'K', b'T', 0, v0, v1, 11]),
             Err(DecodeError::UnknownKind(11))
         );
     }

@@ -53,6 +53,10 @@ pub struct WorkerInfo {
     /// (empty: the environment has none).
     #[serde(deserialize_with = "text::strings")]
     pub scripted_policies: Vec<String>,
+    /// Configuration overrides (TOML) a learner adds to the sessions and evaluate requests of
+    /// an evaluation, so the environment measures what only evaluations need (empty: none).
+    #[serde(deserialize_with = "text::string")]
+    pub evaluation_overrides: String,
     /// Open sessions.
     pub sessions: u32,
     /// Env steps taken since the worker started (one vector step of K envs counts K).
@@ -188,6 +192,7 @@ mod tests {
             profiles: vec!["p".into()],
             default_profile: "p".into(),
             scripted_policies: vec![],
+            evaluation_overrides: String::new(),
             sessions: 1,
             env_steps_total: 10,
             env_steps_per_s: 2.5,

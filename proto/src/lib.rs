@@ -48,7 +48,7 @@
 //! | offset | size | field              | value                                         |
 //! |--------|------|--------------------|-----------------------------------------------|
 //! | 0      | 4    | magic              | `4C 4B 54 00` (`b"LKT\0"`, [`MAGIC`])          |
-//! | 4      | 2    | `protocol_version` | `u16` little-endian, [`PROTOCOL_VERSION`] = 1 |
+//! | 4      | 2    | `protocol_version` | `u16` little-endian, [`PROTOCOL_VERSION`] = 4 |
 //! | 6      | 1    | `kind`             | `u8`, [`MessageKind`] (1 ..= 10, table below) |
 //! | 7      | ...  | body               | the message, encoded as described next        |
 //!
@@ -78,8 +78,8 @@
 //! after the 16-byte [`Capability`]), at offset 23 (data at 31) in a `ControlReply::Reset`
 //! (`obs`, after the reply's 4-byte variant index), and at offset 31 (data at 39) in a
 //! [`StepReply`] (`rewards`).
-//! [`EpisodeEnd`] is fixed-size (65 bytes), so `StepReply::episodes` is a packed numpy
-//! structured array. Offsets are not aligned to the element size; numpy reads unaligned data.
+//! [`EpisodeEnd`] is fixed-size (17 bytes), so `StepReply::episodes` is a packed numpy
+//! structured array, and `StepReply::episode_metrics` a flat `f64` array (episodes x metrics). Offsets are not aligned to the element size; numpy reads unaligned data.
 //!
 //! Decoding is total: any byte string gives a message or a [`DecodeError`], never a panic, and
 //! never allocates much more than the input's own size. `proto/golden/*.bin` hold one encoded
@@ -118,9 +118,9 @@ pub use crate::{
     reply::{
         AttrReply, ControlReply, ErrorReply, EvaluateReply, GameResult, OpenReply, RenderReply,
     },
-    spec::{EnvSpec, ObsPart, ObservationBatch},
+    spec::{Better, EnvSpec, MetricSpec, ObsPart, ObservationBatch},
     step::{
-        check_actions, peek_step_seq, ActionError, EpisodeEnd, EpisodeMetrics, StepError, StepReply,
+        check_actions, peek_step_seq, ActionError, EpisodeEnd, StepError, StepReply,
         StepReplyLayout, StepRequest, STEP_SEQ_OFFSET,
     },
 };

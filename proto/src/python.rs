@@ -20,12 +20,12 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::pybacked::PyBackedBytes;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::{PyBytes, PyList, PyTuple};
+use pyo3::types::{PyBytes, PyList};
 use pyo3::IntoPyObjectExt;
 
 use crate::{
     AttrReply, BasePose, Capability, CloseRequest, ControlReply, ControlRequest, DecodeError, EnvSpec,
-    EpisodeEnd, EpisodeMetrics, ErrorCode, ErrorReply, EvaluateReply, EvaluateRequest, GameResult,
+    EpisodeEnd, ErrorCode, ErrorReply, EvaluateReply, EvaluateRequest, GameResult, MetricSpec, Better,
     GetAttrRequest, GoalStatus, Goodbye, LearnerInfo, LearnerSession, Message, MessageKind, NeckGoal,
     ObjectEstimate, ObsPart, ObservationBatch, OpenReply, OpenRequest, RenderReply, RenderRequest,
     ResetRequest, RobotState, SetAttrRequest, StepError, StepReply, StepReplyLayout, StepRequest, WorkerInfo,
@@ -76,6 +76,15 @@ impl ErrorCode {
 }
 
 #[pymethods]
+impl Better {
+    /// `"Higher"`, `"Lower"` or `"Neither"`.
+    #[getter(name)]
+    fn py_name(&self) -> &'static str {
+        self.name()
+    }
+}
+
+#[pymethods]
 impl MessageKind {
     /// The kind's name, e.g. `"StepReply"`.
     #[getter(name)]
@@ -117,7 +126,7 @@ reprs!(
     AttrReply,
     ErrorReply,
     EvaluateReply,
-    EpisodeMetrics,
+    MetricSpec,
     EpisodeEnd,
     StepError,
     BasePose,
@@ -142,16 +151,17 @@ impl EnvSpec {
     }
 }
 
-/// `values` as a new read-only numpy array of `dtype` (`"<f4"`, `"<u4"`): one copy into bytes,
-/// which the array views, so a long array costs its own size and not a Python object per value.
-fn numpy_of<'py, T: Copy>(
+/// `values` as a new read-only numpy array of `dtype` (`"<f4"`, `"<u4"`, `"<f8"`): one copy
+/// into bytes, which the array views, so a long array costs its own size and not a Python
+/// object per value.
+fn numpy_of<'py, T: Copy, const N: usize>(
     py: Python<'py>,
     values: &[T],
-    to_le: fn(T) -> [u8; 4],
+    to_le: fn(T) -> [u8; N],
     dtype: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let bytes = PyBytes::new_with(py, values.len() * 4, |buf| {
-        for (chunk, &v) in buf.chunks_exact_mut(4).zip(values) {
+    let bytes = PyBytes::new_with(py, values.len() * N, |buf| {
+        for (chunk, &v) in buf.chunks_exact_mut(N).zip(values) {
             chunk.copy_from_slice(&to_le(v));
         }
         Ok(())
@@ -178,9 +188,11 @@ impl GameResult {
         self.length
     }
 
+    /// The game's metric values, float64, one per entry of its reply's `metrics` (a read-only
+    /// numpy array).
     #[getter]
-    fn metrics(&self) -> EpisodeMetrics {
-        self.metrics
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        numpy_of(py, &self.metrics, f64::to_le_bytes, "<f8")
     }
 
     #[getter]
@@ -197,11 +209,11 @@ impl GameResult {
 
     fn __repr__(&self) -> String {
         format!(
-            "GameResult(game={}, episode_return={}, length={}, metrics={:?}, field_coverage={}, coverage_counts=<{} counts>)",
+            "GameResult(game={}, episode_return={}, length={}, metrics=<{} values>, field_coverage={}, coverage_counts=<{} counts>)",
             self.game,
             self.episode_return,
             self.length,
-            self.metrics,
+            self.metrics.len(),
             self.field_coverage,
             self.coverage_counts.len()
         )
@@ -407,7 +419,7 @@ pub fn peek_kind(py: Python<'_>, payload: PyBackedBytes) -> PyResult<MessageKind
 /// Decodes `payload` into its message; with `kind`, a message of another kind is a `WrongKind`
 /// error. A `ControlRequest` or `ControlReply` comes back as its variant's struct (`Closed`
 /// and `AttrSet` for the unit replies); an `OpenReply`'s spec is checked by
-/// [`EnvSpec::check_bounds`].
+/// [`EnvSpec::check_bounds`], an `EvaluateReply` by [`EvaluateReply::check_metrics`].
 #[pyfunction]
 #[pyo3(signature = (payload, kind = None))]
 pub fn decode(py: Python<'_>, payload: PyBackedBytes, kind: Option<MessageKind>) -> PyResult<Py<PyAny>> {
@@ -457,7 +469,10 @@ fn decoded(py: Python<'_>, payload: &[u8], kind: MessageKind) -> PyResult<Py<PyA
             ControlReply::AttrSet => object(py, AttrSet),
             ControlReply::Rendered(r) => object(py, r),
             ControlReply::Error(r) => object(py, r),
-            ControlReply::Evaluated(r) => object(py, r),
+            ControlReply::Evaluated(r) => {
+                r.check_metrics().map_err(|err| decode_error(py, err))?;
+                object(py, r)
+            }
         },
     }
 }
@@ -474,6 +489,7 @@ pub struct StepReplyView {
     terminated: Py<PyAny>,
     truncated: Py<PyAny>,
     episodes: Py<PyAny>,
+    episode_metrics: Py<PyAny>,
     terminal_obs: Py<PyAny>,
     terminal_maps: Py<PyAny>,
     obs: Py<PyAny>,
@@ -493,8 +509,8 @@ impl StepReplyView {
 /// numpy's `frombuffer`, the dtype of each `StepReply` array and an empty array of each.
 struct ArrayMaker {
     frombuffer: Py<PyAny>,
-    dtypes: [Py<PyAny>; 8],
-    empty: [Py<PyAny>; 8],
+    dtypes: [Py<PyAny>; 9],
+    empty: [Py<PyAny>; 9],
 }
 
 static ARRAY_MAKER: PyOnceLock<ArrayMaker> = PyOnceLock::new();
@@ -503,19 +519,20 @@ fn array_maker(py: Python<'_>) -> PyResult<&ArrayMaker> {
     ARRAY_MAKER.get_or_try_init(py, || {
         let numpy = py.import("numpy")?;
         let dtype = numpy.getattr("dtype")?;
-        let (f32_, u8_) = (dtype.call1(("<f4",))?, dtype.call1(("u1",))?);
+        let (f32_, f64_, u8_) = (dtype.call1(("<f4",))?, dtype.call1(("<f8",))?, dtype.call1(("u1",))?);
         let episode = dtype.call1((PyList::new(py, EpisodeEnd::WIRE_FIELDS)?,))?;
-        let dtypes = [&f32_, &u8_, &u8_, &episode, &f32_, &u8_, &f32_, &u8_].map(|d| d.clone().unbind());
+        let dtypes =
+            [&f32_, &u8_, &u8_, &episode, &f64_, &f32_, &u8_, &f32_, &u8_].map(|d| d.clone().unbind());
         let frombuffer = numpy.getattr("frombuffer")?;
         let empty_bytes = PyBytes::new(py, b"");
-        let mut empty = Vec::with_capacity(8);
+        let mut empty = Vec::with_capacity(dtypes.len());
         for dtype in &dtypes {
             empty.push(frombuffer.call1((&empty_bytes, dtype))?.unbind());
         }
         Ok(ArrayMaker {
             frombuffer: frombuffer.unbind(),
             dtypes,
-            empty: empty.try_into().expect("eight arrays"),
+            empty: empty.try_into().expect("one per dtype"),
         })
     })
 }
@@ -528,7 +545,7 @@ pub fn decode_step_reply(payload: &Bound<'_, PyBytes>) -> PyResult<StepReplyView
     let py = payload.py();
     let layout = StepReplyLayout::read(payload.as_bytes()).map_err(|err| decode_error(py, err))?;
     let maker = array_maker(py)?;
-    let mut arrays = Vec::with_capacity(8);
+    let mut arrays = Vec::with_capacity(layout.arrays.len());
     for (k, &(offset, count)) in layout.arrays.iter().enumerate() {
         arrays.push(if count == 0 {
             maker.empty[k].clone_ref(py)
@@ -538,8 +555,8 @@ pub fn decode_step_reply(payload: &Bound<'_, PyBytes>) -> PyResult<StepReplyView
                 .call1(py, (payload, &maker.dtypes[k], count, offset))?
         });
     }
-    let [rewards, terminated, truncated, episodes, terminal_obs, terminal_maps, obs, maps] =
-        <[Py<PyAny>; 8]>::try_from(arrays).expect("eight arrays");
+    let [rewards, terminated, truncated, episodes, episode_metrics, terminal_obs, terminal_maps, obs, maps] =
+        <[Py<PyAny>; 9]>::try_from(arrays).expect("one per array of the layout");
     Ok(StepReplyView {
         session_id: layout.session_id,
         seq: layout.seq,
@@ -549,6 +566,7 @@ pub fn decode_step_reply(payload: &Bound<'_, PyBytes>) -> PyResult<StepReplyView
         terminated,
         truncated,
         episodes,
+        episode_metrics,
         terminal_obs,
         terminal_maps,
         obs,
@@ -635,7 +653,8 @@ pub fn register(module: &Bound<'_, PyModule>) -> PyResult<()> {
         StepRequest,
         StepReply,
         EpisodeEnd,
-        EpisodeMetrics,
+        MetricSpec,
+        Better,
         StepError,
         BasePose,
         ObjectEstimate,
@@ -659,9 +678,5 @@ pub fn register(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add("CAPABILITY_LEN", Capability::LEN)?;
     module.add("STEP_SEQ_OFFSET", STEP_SEQ_OFFSET)?;
     module.add("EPISODE_FIELDS", PyList::new(py, EpisodeEnd::WIRE_FIELDS)?)?;
-    module.add(
-        "METRIC_FIELDS",
-        PyTuple::new(py, EpisodeEnd::WIRE_FIELDS[3..11].iter().map(|f| f.0))?,
-    )?;
     Ok(())
 }

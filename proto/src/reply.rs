@@ -5,8 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::control::Capability;
 use crate::error::{DecodeError, ErrorCode};
-use crate::spec::{EnvSpec, ObservationBatch};
-use crate::step::EpisodeMetrics;
+use crate::spec::{EnvSpec, MetricSpec, ObservationBatch};
 use crate::text;
 
 /// The answer to a control request. Wire: `u32` variant index (Opened 0, Reset 1, Closed 2,
@@ -109,10 +108,23 @@ pub struct RenderReply {
     )
 )]
 pub struct EvaluateReply {
+    /// The preset the games were played with (the request's, or the env's default for its
+    /// scripted policies when the request named none).
+    #[serde(deserialize_with = "text::string")]
+    pub preset: String,
+    /// The profile they were played in, by its own name (the request's, resolved, or the
+    /// env's default).
+    #[serde(deserialize_with = "text::string")]
+    pub profile: String,
+    /// Resolution of every game's coverage grid, cells per metre; 0 when coverage was not
+    /// counted.
+    pub coverage_cells_per_m: u32,
     /// Rows (along y) of every game's coverage grid; 0 when coverage was not counted.
     pub coverage_rows: u32,
     /// Columns (along x) of every game's coverage grid; 0 when coverage was not counted.
     pub coverage_cols: u32,
+    /// What each game's `metrics` are, in order.
+    pub metrics: Vec<MetricSpec>,
     /// The games.
     pub games: Vec<GameResult>,
 }
@@ -136,8 +148,8 @@ pub struct GameResult {
     pub episode_return: f64,
     /// Steps played.
     pub length: u32,
-    /// The game's thesis metrics.
-    pub metrics: EpisodeMetrics,
+    /// The game's metric values, one per entry of the reply's `metrics`, in order.
+    pub metrics: Vec<f64>,
     /// Mean over steps of the fraction of the field's cells in view; 0 when coverage was not
     /// counted.
     pub field_coverage: f64,
@@ -167,6 +179,23 @@ pub struct ErrorReply {
     pub message: String,
 }
 
+impl EvaluateReply {
+    /// Checks what a decoded reply says of its metrics: a valid list
+    /// ([`MetricSpec::check_all`]) and one value per metric in every game.
+    pub fn check_metrics(&self) -> Result<(), DecodeError> {
+        let malformed = |what: String| DecodeError::Malformed(format!("EvaluateReply with {what}"));
+        MetricSpec::check_all(&self.metrics).map_err(malformed)?;
+        match self.games.iter().find(|g| g.metrics.len() != self.metrics.len()) {
+            Some(g) => Err(malformed(format!(
+                "game {} of {} metric values ({} metrics named)",
+                g.game,
+                g.metrics.len(),
+                self.metrics.len()
+            ))),
+            None => Ok(()),
+        }
+    }
+}
 
 impl From<&DecodeError> for ErrorReply {
     /// The reply a worker sends when a request does not decode: the code and the error text.

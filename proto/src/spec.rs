@@ -32,7 +32,8 @@ pub struct EnvSpec {
     /// The preset the session runs.
     #[serde(deserialize_with = "text::string")]
     pub preset: String,
-    /// The simulation profile, `"thesis"`, `"game"` or `"reference"`.
+    /// The profile the session runs (one of the worker's `profiles`; empty for an environment
+    /// without profiles).
     #[serde(deserialize_with = "text::string")]
     pub profile: String,
     /// Length of one env's observation vector (`f32`s); the sum of `obs_parts[..].dims`.
@@ -52,6 +53,10 @@ pub struct EnvSpec {
     pub episode_steps: u32,
     /// Simulated time per env step, seconds.
     pub dt_s: f64,
+    /// The per-episode metrics the environment reports, in the order of each ended
+    /// episode's values in [`StepReply::episode_metrics`](crate::StepReply::episode_metrics);
+    /// empty for an environment that reports none.
+    pub metrics: Vec<MetricSpec>,
     /// The full resolved configuration (preset + overrides) as TOML, for run records.
     #[serde(deserialize_with = "text::string")]
     pub config_toml: String,
@@ -100,7 +105,7 @@ impl EnvSpec {
         if !(low.is_finite() && high.is_finite() && low < high) {
             return Err(malformed(format!("action bounds [{low}, {high}]")));
         }
-        Ok(())
+        MetricSpec::check_all(&self.metrics).map_err(|e| malformed(e))
     }
 
     /// Bytes of one env's map observation (`c * r * w`), 0 without maps.
@@ -127,11 +132,106 @@ impl EnvSpec {
     )
 )]
 pub struct ObsPart {
-    /// Name of the part, e.g. `"ball"` (its meaning and units are documented by the sim env).
+    /// Name of the part, e.g. `"pole"` (its meaning and units are documented by the env).
     #[serde(deserialize_with = "text::string")]
     pub name: String,
     /// Number of `f32`s the part takes.
     pub dims: u32,
+}
+
+/// One per-episode metric an environment reports: its name, what it means and its unit. The
+/// learner keys episode infos and evaluation files by `name`; summaries and comparisons key a
+/// metric by its `label` with `_` for spaces and show the label itself; nothing outside the
+/// environment knows what a metric measures.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
+pub struct MetricSpec {
+    /// Identifier, lower-case ASCII letters, digits and `_`, starting with a letter (e.g.
+    /// `"pole_upright_fraction"`): the key in infos, evaluation files and reports.
+    #[serde(deserialize_with = "text::string")]
+    pub name: String,
+    /// A few lower-case words for a table column, e.g. `"upright fraction"`.
+    #[serde(deserialize_with = "text::string")]
+    pub label: String,
+    /// The unit of the value, e.g. `"1"` for a fraction or `"m"`.
+    #[serde(deserialize_with = "text::string")]
+    pub unit: String,
+    /// Which way is better; a metric with [`Better::Neither`] describes an episode and is not
+    /// compared or summarised.
+    pub better: Better,
+    /// True for the metrics a comparison shows first (its headline).
+    pub headline: bool,
+}
+
+/// Which values of a [`MetricSpec`] are the better outcome (what "A beats B" compares).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(module = "lookout._wire", frozen, eq, eq_int, hash, from_py_object)
+)]
+pub enum Better {
+    /// Larger values are better.
+    Higher,
+    /// Smaller values are better.
+    Lower,
+    /// A description of the episode, neither better nor worse (e.g. a spread).
+    Neither,
+}
+
+impl Better {
+    /// `"Higher"`, `"Lower"` or `"Neither"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Better::Higher => "Higher",
+            Better::Lower => "Lower",
+            Better::Neither => "Neither",
+        }
+    }
+}
+
+impl MetricSpec {
+    /// The most metrics an environment may report.
+    pub const MAX_METRICS: usize = 64;
+    /// The longest metric name, label or unit, bytes.
+    pub const MAX_TEXT_BYTES: usize = 64;
+
+    /// Checks a list of metrics a worker sent: at most [`MAX_METRICS`](Self::MAX_METRICS),
+    /// names that are identifiers and distinct, texts of at most
+    /// [`MAX_TEXT_BYTES`](Self::MAX_TEXT_BYTES).
+    pub fn check_all(metrics: &[MetricSpec]) -> Result<(), String> {
+        if metrics.len() > Self::MAX_METRICS {
+            return Err(format!("{} metrics (at most {})", metrics.len(), Self::MAX_METRICS));
+        }
+        for (i, m) in metrics.iter().enumerate() {
+            let identifier = m.name.as_bytes().first().is_some_and(u8::is_ascii_lowercase)
+                && m.name.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_');
+            let words = !m.label.is_empty()
+                && m.label.split(' ').all(|w| !w.is_empty() && w.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit()));
+            if !identifier {
+                return Err(format!("metric name {:?} (lower-case letters, digits and _, from a letter)", m.name));
+            }
+            if !words {
+                return Err(format!("metric label {:?} (lower-case words, one space apart)", m.label));
+            }
+            if [&m.name, &m.label, &m.unit].iter().any(|t| t.len() > Self::MAX_TEXT_BYTES) {
+                return Err(format!("metric {:?} with a text over {} bytes", m.name, Self::MAX_TEXT_BYTES));
+            }
+            if metrics[..i].iter().any(|o| o.name == m.name || o.label == m.label) {
+                return Err(format!("metric {:?} (or its label) listed twice", m.name));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The observations of every env of a session: the payload of `ControlReply::Reset`.
@@ -200,6 +300,13 @@ mod tests {
             action_high: 1.0,
             episode_steps: 10,
             dt_s: 0.1,
+            metrics: vec![MetricSpec {
+                name: "upright_fraction".into(),
+                label: "upright".into(),
+                unit: "1".into(),
+                better: Better::Higher,
+                headline: true,
+            }],
             config_toml: String::new(),
         };
         assert_eq!(good.check_bounds(), Ok(()));
@@ -252,9 +359,42 @@ mod tests {
         refused(
             EnvSpec {
                 action_high: -1.0,
-                ..good
+                ..good.clone()
             },
             "action bounds [-1, -1]",
+        );
+        let metric = |name: &str, label: &str| MetricSpec {
+            name: name.into(),
+            label: label.into(),
+            ..good.metrics[0].clone()
+        };
+        refused(
+            EnvSpec {
+                metrics: vec![metric("Upright", "upright")],
+                ..good.clone()
+            },
+            "metric name \"Upright\"",
+        );
+        refused(
+            EnvSpec {
+                metrics: vec![metric("upright", "up  right")],
+                ..good.clone()
+            },
+            "metric label",
+        );
+        refused(
+            EnvSpec {
+                metrics: vec![metric("a", "x"), metric("b", "x")],
+                ..good.clone()
+            },
+            "listed twice",
+        );
+        refused(
+            EnvSpec {
+                metrics: (0..65).map(|i| metric(&format!("m{i}"), &format!("m{i}"))).collect(),
+                ..good
+            },
+            "65 metrics",
         );
     }
 
@@ -265,7 +405,7 @@ mod tests {
             profile: "default".into(),
             obs_dim: 2,
             obs_parts: vec![ObsPart {
-                name: "ball".into(),
+                name: "x".into(),
                 dims: 2,
             }],
             map_shape: Some([2, 3, 4]),
@@ -274,6 +414,7 @@ mod tests {
             action_high: 1.0,
             episode_steps: 10,
             dt_s: 0.05,
+            metrics: Vec::new(),
             config_toml: String::new(),
         };
         assert_eq!(spec.map_len(), 24);

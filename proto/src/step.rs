@@ -48,7 +48,8 @@ pub struct StepRequest {
 ///
 /// Wire: `session_id` at offset 7, `seq` at 15, `num_envs` at 23, `step_time_us` at 27, then
 /// the arrays in field order from offset 31 (`rewards` count at 31, data at 39), each a `u64`
-/// count and its elements; `episodes` elements are [`EpisodeEnd::WIRE_LEN`] bytes each.
+/// count and its elements; `episodes` elements are [`EpisodeEnd::WIRE_LEN`] bytes each,
+/// `episode_metrics` elements 8.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(
     feature = "python",
@@ -79,6 +80,10 @@ pub struct StepReply {
     pub truncated: Vec<u8>,
     /// One entry per env whose episode ended this step (terminated or truncated), by slot.
     pub episodes: Vec<EpisodeEnd>,
+    /// The metric values of each ended episode, `episodes.len() x metrics`, same order, where
+    /// `metrics` is the length of the session's [`EnvSpec::metrics`](crate::EnvSpec::metrics)
+    /// (which names them).
+    pub episode_metrics: Vec<f64>,
     /// The last observation of each ended episode, `episodes.len() x obs_dim`, same order.
     pub terminal_obs: Vec<f32>,
     /// The last map of each ended episode, `episodes.len() x C x R x W`; empty without maps.
@@ -90,14 +95,12 @@ pub struct StepReply {
     pub maps: Vec<u8>,
 }
 
-/// Statistics of an episode that ended (SB3 `infos[i]["episode"]` and lookout's extras).
+/// Statistics of an episode that ended (SB3 `infos[i]["episode"]`); its metric values travel
+/// beside it, in [`StepReply::episode_metrics`].
 ///
-/// Fixed-size on the wire ([`EpisodeEnd::WIRE_LEN`] = 81 bytes, fields in order, no padding):
+/// Fixed-size on the wire ([`EpisodeEnd::WIRE_LEN`] = 17 bytes, fields in order, no padding):
 /// numpy dtype `[("slot", "<u4"), ("length", "<u4"), ("episode_return", "<f8"),
-/// ("mean_ball_confidence", "<f8"), ("std_ball_confidence", "<f8"),
-/// ("mean_robot_confidence", "<f8"), ("std_robot_confidence", "<f8"),
-/// ("ball_visible_fraction", "<f8"), ("mean_visible_robots", "<f8"),
-/// ("ball_localised_fraction", "<f8"), ("robots_localised_fraction", "<f8"), ("worker_lost", "u1")]`.
+/// ("worker_lost", "u1")]` ([`EpisodeEnd::WIRE_FIELDS`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(
     feature = "python",
@@ -117,70 +120,22 @@ pub struct EpisodeEnd {
     pub length: u32,
     /// Sum of the episode's rewards (undiscounted).
     pub episode_return: f64,
-    /// The episode's soccer metrics (all 0 for environments without them).
-    pub metrics: EpisodeMetrics,
     /// True when the episode was cut short because its worker was lost (set by the learner
     /// side when it synthesises the ending; a worker always sends false).
     pub worker_lost: bool,
 }
 
 impl EpisodeEnd {
-    /// Encoded size of one `EpisodeEnd`, bytes: 2 x 4 + 9 x 8 + 1.
-    pub const WIRE_LEN: usize = 81;
-}
+    /// Encoded size of one `EpisodeEnd`, bytes: 2 x 4 + 8 + 1.
+    pub const WIRE_LEN: usize = 17;
 
-/// The evaluation metrics of one episode (the thesis' six and the localised fractions of SPEC
-/// section 12.3), in [`EpisodeEnd`] and [`GameResult`](crate::GameResult) alike. On the wire
-/// these are eight `f64` in order, inline in the message that holds them (a struct adds no
-/// bytes).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(
-    feature = "python",
-    pyo3::pyclass(
-        module = "lookout._wire",
-        frozen,
-        eq,
-        get_all,
-        new = "from_fields",
-        from_py_object
-    )
-)]
-pub struct EpisodeMetrics {
-    /// Mean over the episode's steps of the ball-belief confidence, in [0, 1].
-    pub mean_ball_confidence: f64,
-    /// Standard deviation of the same, in [0, 1].
-    pub std_ball_confidence: f64,
-    /// Mean over steps and robots of the robot-belief confidence, in [0, 1].
-    pub mean_robot_confidence: f64,
-    /// Standard deviation of the same, in [0, 1].
-    pub std_robot_confidence: f64,
-    /// Fraction of the episode's steps in which the ball was in view, in [0, 1].
-    pub ball_visible_fraction: f64,
-    /// Mean number of robots in view per step.
-    pub mean_visible_robots: f64,
-    /// Fraction of the steps in which the ball's estimate was localised (within 0.5 m of the
-    /// true ball, confidence at least 0.5), in [0, 1].
-    pub ball_localised_fraction: f64,
-    /// Mean over steps of the fraction of robot estimates localised, in [0, 1].
-    pub robots_localised_fraction: f64,
-}
-
-impl EpisodeEnd {
-    /// The fields of one encoded `EpisodeEnd` in wire order, with their numpy type codes (the
-    /// metrics inline, by their own names): what a reader that views a [`StepReply`]'s
-    /// `episodes` in place (a numpy structured array) lays over the bytes.
-    pub const WIRE_FIELDS: [(&'static str, &'static str); 12] = [
+    /// The fields of one encoded `EpisodeEnd` in wire order, with their numpy type codes: what
+    /// a reader that views a [`StepReply`]'s `episodes` in place (a numpy structured array)
+    /// lays over the bytes.
+    pub const WIRE_FIELDS: [(&'static str, &'static str); 4] = [
         ("slot", "<u4"),
         ("length", "<u4"),
         ("episode_return", "<f8"),
-        ("mean_ball_confidence", "<f8"),
-        ("std_ball_confidence", "<f8"),
-        ("mean_robot_confidence", "<f8"),
-        ("std_robot_confidence", "<f8"),
-        ("ball_visible_fraction", "<f8"),
-        ("mean_visible_robots", "<f8"),
-        ("ball_localised_fraction", "<f8"),
-        ("robots_localised_fraction", "<f8"),
         ("worker_lost", "u1"),
     ];
 }
@@ -203,15 +158,16 @@ pub struct StepReplyLayout {
     /// `StepReply::step_time_us`.
     pub step_time_us: u32,
     /// (offset of the first element, element count) of `rewards`, `terminated`, `truncated`,
-    /// `episodes`, `terminal_obs`, `terminal_maps`, `obs`, `maps`, in that order.
-    pub arrays: [(usize, usize); 8],
+    /// `episodes`, `episode_metrics`, `terminal_obs`, `terminal_maps`, `obs`, `maps`, in that
+    /// order.
+    pub arrays: [(usize, usize); 9],
 }
 
 impl StepReplyLayout {
     /// Offset of the first array's count.
     pub const ARRAYS_AT: usize = 31;
     /// Bytes per element of each array, in field order.
-    pub const ELEMENT_BYTES: [usize; 8] = [4, 1, 1, EpisodeEnd::WIRE_LEN, 4, 1, 4, 1];
+    pub const ELEMENT_BYTES: [usize; 9] = [4, 1, 1, EpisodeEnd::WIRE_LEN, 8, 4, 1, 4, 1];
 
     /// The layout of `bytes`, an encoded `StepReply`, checked as `decode` checks it: header
     /// (and the size limit), every array inside the payload, no trailing bytes, `worker_lost`
@@ -225,7 +181,7 @@ impl StepReplyLayout {
             });
         }
         let fixed = bytes.get(..Self::ARRAYS_AT).ok_or(DecodeError::Truncated)?;
-        let mut arrays = [(0, 0); 8];
+        let mut arrays = [(0, 0); 9];
         let mut at = Self::ARRAYS_AT;
         for (span, size) in arrays.iter_mut().zip(Self::ELEMENT_BYTES) {
             let count = le_u64(bytes, at).ok_or(DecodeError::Truncated)?;
@@ -410,16 +366,6 @@ mod tests {
             slot: 1,
             length: 2,
             episode_return: 0.5,
-            metrics: EpisodeMetrics {
-                mean_ball_confidence: 0.0,
-                std_ball_confidence: 0.0,
-                mean_robot_confidence: 0.0,
-                std_robot_confidence: 0.0,
-                ball_visible_fraction: 0.0,
-                mean_visible_robots: 0.0,
-                ball_localised_fraction: 0.0,
-                robots_localised_fraction: 0.0,
-            },
             worker_lost: true,
         };
         let reply = StepReply {
@@ -431,6 +377,7 @@ mod tests {
             terminated: vec![0, 1],
             truncated: vec![0, 0],
             episodes: vec![end],
+            episode_metrics: vec![0.25, 0.75],
             terminal_obs: vec![9.0],
             terminal_maps: vec![],
             obs: vec![4.0, 5.0],
@@ -443,6 +390,7 @@ mod tests {
             (1, 2),
             (1, 2),
             (EpisodeEnd::WIRE_LEN, 1),
+            (8, 2),
             (4, 1),
             (1, 0),
             (4, 2),
@@ -471,16 +419,6 @@ mod tests {
             slot: 3,
             length: 4,
             episode_return: 5.0,
-            metrics: EpisodeMetrics {
-                mean_ball_confidence: 6.0,
-                std_ball_confidence: 7.0,
-                mean_robot_confidence: 8.0,
-                std_robot_confidence: 9.0,
-                ball_visible_fraction: 10.0,
-                mean_visible_robots: 11.0,
-                ball_localised_fraction: 12.0,
-                robots_localised_fraction: 13.0,
-            },
             worker_lost: true,
         };
         let reply = StepReply {
@@ -492,6 +430,7 @@ mod tests {
             terminated: vec![],
             truncated: vec![],
             episodes: vec![end],
+            episode_metrics: vec![],
             terminal_obs: vec![],
             terminal_maps: vec![],
             obs: vec![],

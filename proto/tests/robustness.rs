@@ -204,7 +204,7 @@ fn a_huge_length_prefix_is_too_large_or_truncated() {
 #[test]
 fn version_mismatch_names_both_versions() {
     for sample in samples::all() {
-        for theirs in [0u16, 1, 2, 4, 0xFFFF] {
+        for theirs in [0u16, PROTOCOL_VERSION - 1, PROTOCOL_VERSION + 1, 0xFFFF] {
             let mut bytes = sample.bytes.clone();
             bytes[4..6].copy_from_slice(&theirs.to_le_bytes());
             let err = reencode_as(sample.kind, &bytes).unwrap_err();
@@ -245,6 +245,11 @@ fn wrong_kind_is_reported() {
     }
 }
 
+/// A header of this build's version with kind byte `kind`.
+fn header(kind: u8) -> Vec<u8> {
+    [b"LKT\0".as_slice(), &PROTOCOL_VERSION.to_le_bytes(), &[kind]].concat()
+}
+
 #[test]
 fn foreign_and_damaged_headers_are_named() {
     assert_eq!(peek_header(b"{\"seq\": 1}"), Err(DecodeError::BadMagic));
@@ -253,11 +258,11 @@ fn foreign_and_damaged_headers_are_named() {
         Err(DecodeError::BadMagic)
     );
     assert_eq!(
-        decode::<StepReply>(b"LKT\0\x03\x00\x00"),
+        decode::<StepReply>(&header(0)),
         Err(DecodeError::UnknownKind(0))
     );
     assert_eq!(
-        decode::<StepReply>(b"LKT\0\x03\x00\xFF"),
+        decode::<StepReply>(&header(0xFF)),
         Err(DecodeError::UnknownKind(255))
     );
 }
@@ -279,14 +284,14 @@ fn trailing_bytes_are_counted() {
 #[test]
 fn bad_enum_bool_and_utf8_are_malformed() {
     // ControlRequest variant index 7 does not exist.
-    let bytes = [b"LKT\0\x03\x00\x02".as_slice(), &[7, 0, 0, 0]].concat();
+    let bytes = [header(2).as_slice(), &[7, 0, 0, 0]].concat();
     assert!(matches!(
         decode::<ControlRequest>(&bytes),
         Err(DecodeError::Malformed(_))
     ));
     // Goodbye with a worker id that is not UTF-8.
     let bytes = [
-        b"LKT\0\x03\x00\x07".as_slice(),
+        header(7).as_slice(),
         &[1, 0, 0, 0, 0, 0, 0, 0, 0xFF],
         &[0; 8],
     ]
@@ -317,6 +322,7 @@ fn layout_matches(layout: &StepReplyLayout, reply: &StepReply) -> bool {
         reply.terminated.len(),
         reply.truncated.len(),
         reply.episodes.len(),
+        reply.episode_metrics.len(),
         reply.terminal_obs.len(),
         reply.terminal_maps.len(),
         reply.obs.len(),

@@ -64,18 +64,38 @@ fn bytes_from(count: usize, start: u8) -> Vec<u8> {
     (0..count).map(|i| start.wrapping_add(i as u8)).collect()
 }
 
+/// Two metrics, one of each direction.
+fn metrics() -> Vec<MetricSpec> {
+    vec![
+        MetricSpec {
+            name: "upright_fraction".into(),
+            label: "upright".into(),
+            unit: "1".into(),
+            better: Better::Higher,
+            headline: true,
+        },
+        MetricSpec {
+            name: "mean_offset_m".into(),
+            label: "offset".into(),
+            unit: "m".into(),
+            better: Better::Lower,
+            headline: false,
+        },
+    ]
+}
+
 fn spec() -> EnvSpec {
     EnvSpec {
-        preset: "pattern_base".into(),
+        preset: "balance".into(),
         profile: "default".into(),
         obs_dim: 4,
         obs_parts: vec![
             ObsPart {
-                name: "ball".into(),
+                name: "cart".into(),
                 dims: 2,
             },
             ObsPart {
-                name: "robots".into(),
+                name: "pole".into(),
                 dims: 2,
             },
         ],
@@ -85,7 +105,8 @@ fn spec() -> EnvSpec {
         action_high: 1.0,
         episode_steps: 500,
         dt_s: 0.0625,
-        config_toml: "preset = \"pattern_base\"\n".into(),
+        metrics: metrics(),
+        config_toml: "preset = \"balance\"\n".into(),
     }
 }
 
@@ -128,6 +149,7 @@ pub fn all() -> Vec<Sample> {
                 profiles: vec!["thesis".into(), "game".into()],
                 default_profile: "game".into(),
                 scripted_policies: vec!["entropy".into()],
+                evaluation_overrides: "[metrics]\ncoverage_cells_per_m = 4\n".into(),
                 sessions: 1,
                 env_steps_total: 123_456_789,
                 env_steps_per_s: 500_000.5,
@@ -255,22 +277,17 @@ pub fn all() -> Vec<Sample> {
         sample(
             "control_reply_evaluated",
             ControlReply::Evaluated(EvaluateReply {
+                preset: "balance".into(),
+                profile: "default".into(),
+                coverage_cells_per_m: 4,
                 coverage_rows: 1,
                 coverage_cols: 2,
+                metrics: metrics(),
                 games: vec![GameResult {
                     game: 5,
                     episode_return: 12.5,
                     length: 400,
-                    metrics: EpisodeMetrics {
-                        mean_ball_confidence: 0.75,
-                        std_ball_confidence: 0.125,
-                        mean_robot_confidence: 0.5,
-                        std_robot_confidence: 0.25,
-                        ball_visible_fraction: 0.375,
-                        mean_visible_robots: 1.5,
-                        ball_localised_fraction: 0.3125,
-                        robots_localised_fraction: 0.1875,
-                    },
+                    metrics: vec![0.75, 0.125],
                     field_coverage: 0.0625,
                     coverage_counts: vec![7, 0],
                 }],
@@ -299,18 +316,9 @@ pub fn all() -> Vec<Sample> {
                     slot: 1,
                     length: 17,
                     episode_return: 3.5,
-                    metrics: EpisodeMetrics {
-                        mean_ball_confidence: 0.75,
-                        std_ball_confidence: 0.125,
-                        mean_robot_confidence: 0.5,
-                        std_robot_confidence: 0.25,
-                        ball_visible_fraction: 0.875,
-                        mean_visible_robots: 1.5,
-                        ball_localised_fraction: 0.625,
-                        robots_localised_fraction: 0.4375,
-                    },
                     worker_lost: false,
                 }],
+                episode_metrics: vec![0.875, 0.4375],
                 terminal_obs: ramp(4, 10.0, 0.5),
                 terminal_maps: bytes_from(24, 200),
                 obs: ramp(12, -1.0, 0.25),

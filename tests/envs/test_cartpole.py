@@ -121,3 +121,39 @@ def test_lookout_train_into_a_log_file_prints_progress_lines(cartpole: dict, tmp
     assert len(lines) >= 2, text[-3000:]
     assert int(lines[-1][0].replace(",", "")) >= 6000, "the last line is the end of the run"
     assert any(summary.startswith("last ") and "return" in summary for _, summary in lines), lines
+
+
+def test_cartpole_end_to_end_with_no_profile_flag(cartpole: dict, tmp_path) -> None:
+    """Another env from training to ONNX with the generic commands: train, evaluate the model
+    and the env's own scripted policy (named as the CartPole worker names its metrics and
+    policies, no soccer in sight), pair them, export the policy."""
+    import json
+
+    from lookout.commands import cli
+
+    reach_flags = ["--namespace", cartpole["namespace"], "--connect", cartpole["endpoint"], "--local-workers", "0"]
+    train = ["train", "--env", "cartpole", "--algo", "ppo", "--preset", "fast", "--steps", "2048", "--envs", "4",
+             "--no-progress", "--runs-dir", str(tmp_path), "--run-name", "pole", *reach_flags]
+    assert cli.main(train) == 0
+    run = tmp_path / "pole"
+    out = tmp_path / "eval"
+    evaluate = ["eval", "--model", str(run), "--baseline", "balance", "--episodes", "4", "--out", str(out),
+                "--paired-out", str(tmp_path / "paired.json"), *reach_flags]
+    assert cli.main(evaluate) == 0
+    model = json.loads(next((run / "eval").glob("*.json")).read_text())
+    balance = json.loads((out / "balance__cartpole__default__seed1000000.json").read_text())
+    for result in (model, balance):
+        assert result["profile"] == "default", "the CartPole worker's advertised default"
+        assert [m["name"] for m in result["metrics"]] == ["mean_abs_pole_angle_rad", "mean_abs_cart_position_m", "episode_return"]
+        assert result["coverage"] is None and "field_coverage" not in result["games"][0], "CartPole counts no coverage"
+    assert all(g["length"] == 500 for g in balance["games"]), "the scripted controller balances every game"
+    assert list(balance["summary"]) == ["pole_angle", "cart_offset", "episode_return"]
+    paired = json.loads((tmp_path / "paired.json").read_text())
+    assert paired["baselines"] == ["balance"]
+    (comparison,) = paired["comparisons"]
+    assert [m["metric"] for m in comparison["metrics"]] == ["pole_angle", "cart_offset", "episode_return"]
+    assert comparison["headline"] == ["pole_angle"]
+    assert cli.main(["eval", "--baseline", "entropy", "--episodes", "2", "--out", str(out), *reach_flags]) == 2, "another env's policy"
+    onnx = tmp_path / "pole.onnx"
+    assert cli.main(["export", str(run), "--out", str(onnx)]) == 0
+    assert onnx.stat().st_size > 0

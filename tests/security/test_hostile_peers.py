@@ -614,14 +614,14 @@ def forged_replies(ctx: Ctx) -> None:
     (s,) = env._fleet.sessions
     k, spec = s.k, s.spec
     nan_obs = np.full(k * spec.obs_dim, np.nan, np.float32)
-    reply = wire.StepReply(SESSION, s.seq + 1, k, 0, np.zeros(k, np.float32), bytes(k), bytes(k), [], [], b"",
+    reply = wire.StepReply(SESSION, s.seq + 1, k, 0, np.zeros(k, np.float32), bytes(k), bytes(k), [], [], [], b"",
                            nan_obs, bytes(k * spec.map_len))
     h.put(keyexpr.step_results(ns, "w9", ctx.victim, SESSION), wire.encode(reply))
     err = wire.StepError(SESSION, s.seq + 1, wire.ErrorCode.BadRequest, "forged")
     h.put(keyexpr.step_errors(ns, "w9", ctx.victim, SESSION), wire.encode(err))
     h.put(keyexpr.step_errors(ns, wid, ctx.victim, SESSION + 1), wire.encode(err))
     forged_spec = wire.EnvSpec(PRESET, "default", FORGED_OPENED_OBS_DIM, [wire.ObsPart("x", FORGED_OPENED_OBS_DIM)],
-                            None, 2, -1.0, 1.0, 40, 0.1, "")
+                            None, 2, -1.0, 1.0, 40, 0.1, [], "")
     opened = wire.encode(wire.OpenReply(SESSION, bytes(16), forged_spec))
     ctx.notes["forged_opened_bytes"] = len(opened)
     # Were it read (it answers first, before the learner knows the worker), it is refused at

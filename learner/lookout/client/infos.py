@@ -8,10 +8,8 @@ already reset it, so the step's observation is the new episode's first):
   ``{"vec", "map"}`` with maps);
 - ``info["episode"] = {"r": return, "l": length, "t": seconds since the VecEnv started}``,
   what SB3's ``Monitor`` writes, so ``ep_rew_mean`` / ``ep_len_mean`` are logged without one;
-- ``info["lookout.metrics"]``: the episode's metrics, a dict of floats keyed by
-  :data:`lookout.wire.METRIC_FIELDS` (``mean_ball_confidence``, ``std_ball_confidence``,
-  ``mean_robot_confidence``, ``std_robot_confidence``, ``ball_visible_fraction``,
-  ``mean_visible_robots``, ``ball_localised_fraction``, ``robots_localised_fraction``).
+- ``info["lookout.metrics"]``: the episode's metrics, a dict of floats keyed by the names of
+  the session's ``EnvSpec.metrics`` (what the env reports; empty when it reports none).
 
 An env whose worker was lost gets ``info["lookout.worker_lost"] = True``, a truncation
 (``TimeLimit.truncated = True``, so SB3 bootstraps from the value of ``terminal_observation``,
@@ -27,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from lookout.wire import METRIC_FIELDS, EnvSpec, StepReplyView
+from lookout.wire import EnvSpec, StepReplyView
 
 TERMINAL_OBSERVATION = "terminal_observation"
 TIME_LIMIT_TRUNCATED = "TimeLimit.truncated"
@@ -65,15 +63,16 @@ def fill_episode_ends(
     """
     rows = reply.episodes
     terminal = terminal_rows(reply, spec)
+    names = [m.name for m in spec.metrics]
+    values = reply.episode_metrics.reshape(rows.shape[0], len(names)).tolist()
     t = round(elapsed_s, 6)
-    for k, row in enumerate(rows.tolist()):
-        slot, length, ret = row[0], row[1], row[2]
+    for k, (slot, length, ret, worker_lost) in enumerate(rows.tolist()):
         info = infos[int(env_indices[slot])]
         info[TIME_LIMIT_TRUNCATED] = bool(reply.truncated[slot]) and not bool(reply.terminated[slot])
         info[TERMINAL_OBSERVATION] = terminal[k]
         info[EPISODE] = {"r": float(ret), "l": int(length), "t": t}
-        info[METRICS] = dict(zip(METRIC_FIELDS, row[3:-1], strict=True))
-        if row[-1]:
+        info[METRICS] = dict(zip(names, values[k], strict=True))
+        if worker_lost:
             info[WORKER_LOST] = True
 
 

@@ -1,7 +1,7 @@
 """Env configuration overrides as the TOML text a worker merges over a preset.
 
 ``OpenRequest.config_overrides`` is TOML; the learner accepts ``None``, a TOML string (passed
-through, checked to parse), or a nested ``dict`` (``{"reward": {"ball_visible": 2.0},
+through, checked to parse), or a nested ``dict`` (``{"reward": {"scale": 2.0},
 "episode_steps": 50}``) written out here. The worker validates keys and values against the
 simulation's configuration and answers ``InvalidConfig`` naming the dotted key.
 """

@@ -18,22 +18,3 @@ PRESETS = tuple(f"{a}_{o}{m}" for a in ACTIONS for o in OBSERVATIONS for m in ("
 def gym_id(preset: str) -> str:
     """``pattern_base`` -> ``lookout/PatternBase-v0``."""
     return "lookout/" + "".join(part.capitalize() for part in preset.split("_")) + "-v0"
-
-
-#: The simulation profiles (``sim-server/sim/src/config/presets.rs``): ``thesis`` follows the
-#: thesis, ``game`` adds the detection model and game scenes (SPEC section 12), ``reference``
-#: reproduces the author's code. Pinned by ``proto/constants/shared.json``.
-PROFILES = ("thesis", "game", "reference")
-#: Other names the simulation accepts for a profile: ``default`` was the thesis profile's name.
-PROFILE_ALIASES = {"default": "thesis"}
-#: What ``--profile`` accepts.
-PROFILE_CHOICES = PROFILES + tuple(PROFILE_ALIASES)
-#: The profile ``lookout train`` and the baselines' evaluation use unless told.
-DEFAULT_PROFILE = "game"
-#: The Rust baselines (``sim-server/sim/src/baselines/``) by name, pinned by ``shared.json``.
-BASELINES = ("entropy", "static-pattern", "random", "track-search")
-
-
-def canonical_profile(name: str) -> str:
-    """A profile's own name: ``default`` -> ``thesis``; other names unchanged."""
-    return PROFILE_ALIASES.get(name, name)

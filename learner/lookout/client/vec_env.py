@@ -2,46 +2,33 @@
 processes on any number of hosts, reached over Zenoh.
 
 ## Description
-The active-vision head-control problem of the thesis: four robots and a ball move on a
-9 m x 6 m field; robot 0 carries a camera on a pan/tilt neck, and the policy moves the neck
-to keep a world model of the ball and the other robots confident. The simulation, the
-observation layout, its normalisation and the action mapping live in the Rust sim library
-(``sim-server/sim/src/env.rs``) and nowhere else: this class builds its spaces from the
-``EnvSpec`` the worker sends.
+Whatever environment the workers serve (``lookout-env-api``): the simulation of
+``sim-server/sim`` (its observation layout, normalisation, action mapping and rewards are
+documented there, ``cargo doc -p lookout-sim``, and nowhere else), the CartPole example, or a
+user's own. This class knows none of them: it builds its spaces from the ``EnvSpec`` the
+workers send, and names the episode metrics as the spec does.
 
 ## Action Space
-``Box(action_low, action_high, (action_dim,), float32)`` from the spec: ``Box(-1, 1, (4,))``
-for the ``pattern_*`` presets, ``Box(-1, 1, (2,))`` for ``position_*``, ``velocity_*`` and
-``absolute_*``. Component x maps to a = (x + 1) / 2 on the worker (``sim-server/sim/src/action.rs``).
+``Box(action_low, action_high, (action_dim,), float32)`` from the spec.
 
 ## Observation Space
-``Box(0, 1, (obs_dim,), float32)``, the concatenation of ``spec.obs_parts``; with a ``*_maps``
-preset a ``Dict({"vec": that Box, "map": Box(0, 255, (2, rows, cols), uint8)})``. For
-``pattern_base`` (18 floats; source of truth ``sim-server/sim/src/observation.rs``):
-
-| Idx   | Field                                   | Unit                       | Min | Max |
-|-------|-----------------------------------------|----------------------------|-----|-----|
-| 0-1   | agent position x/9, y/6                 | field fraction (of m)      | 0   | 1   |
-| 2-3   | agent heading (sin yaw+1)/2, (cos yaw+1)/2 | -                       | 0   | 1   |
-| 4-5   | neck pan, tilt (normalised joint range) | joint-range fraction (rad) | 0   | 1   |
-| 6-8   | ball estimate x/9, y/6, confidence      | field fraction, -          | 0   | 1   |
-| 9-17  | 3 robot estimates x/9, y/6, confidence  | field fraction, -          | 0   | 1   |
+``Box(0, 1, (obs_dim,), float32)``, the concatenation of ``spec.obs_parts``; with a
+``spec.map_shape`` a ``Dict({"vec": that Box, "map": Box(0, 255, map_shape, uint8)})``.
 
 ## Rewards
-Computed by the worker (``sim-server/sim/src/reward.rs``): visibility of the ball and the robots,
-plus the demonstration term in the ``*_demo`` presets.
+Computed by the worker's environment.
 
 ## Starting State
-Motion sources drawn from the episode's random stream, neck at pan 0 and tilt 0, world model
-empty. Env ``i`` of a run seeded ``s`` draws episode ``e`` from the stream (s, i, e) only, so
-the same seed gives the same trajectories on one worker or ten, whichever worker hosts env i.
+Drawn by the environment from the episode's stream: env ``i`` of a run seeded ``s`` draws
+episode ``e`` from (s, i, e) only, so the same seed gives the same trajectories on one worker
+or ten, whichever worker hosts env i.
 
 ## Episode End
-Truncation after ``spec.episode_steps`` steps (4000 = 400 s by default); the ``reference``
-profile terminates instead. Auto-reset happens on the worker in the same step:
+Termination or truncation as the environment decides (the time limit is
+``spec.episode_steps`` steps). Auto-reset happens on the worker in the same step:
 ``infos[i]["terminal_observation"]`` holds the last observation, ``infos[i]["TimeLimit.truncated"]``
 is ``truncated and not terminated``, and ``infos[i]["episode"] = {"r", "l", "t"}`` plus
-``infos[i]["lookout.metrics"]`` (the confidence metrics; see :mod:`lookout.client.infos`). An env whose
+``infos[i]["lookout.metrics"]`` (the env's metrics, named by its spec; see :mod:`lookout.client.infos`). An env whose
 worker is lost (liveliness token gone, goodbye, or no reply within ``step_timeout_s``) returns
 a truncated step with its last observation as ``terminal_observation`` and
 ``infos[i]["lookout.worker_lost"] = True``; its slot is reopened on the remaining workers
@@ -65,16 +52,17 @@ per worker per step. See :mod:`lookout.client.rebalance`.
 | `multicast`          | force multicast scouting on/off (None: as the config says)            | None             |
 | `step_timeout_s`     | a worker that does not answer a step within this is dropped, s        | 5.0              |
 | `env_overrides`      | TOML text or nested dict merged over the preset                       | None             |
-| `profile`            | the env's profile, one the workers list in `WorkerInfo.profiles` (soccer: `"thesis"`, alias `"default"`, `"game"`, `"reference"`); `""`: the workers' `default_profile` | `""` (soccer: `game`) |
+| `profile`            | the env's profile, one the workers list in `WorkerInfo.profiles`; `""`: the workers' `default_profile` | `""` |
 | `discover_timeout_s` | how long to look for a first worker, s                                | 10.0             |
 | `capacity_wait_s`    | how long to wait for enough free slots, s                             | 60.0             |
 | `control_timeout_s`  | timeout of one control request (open, reset, attributes, render), s   | 10.0             |
-| `render_px_per_m`    | scale of `render()` images, pixels per meter of field                 | 40               |
+| `render_px_per_m`    | scale of `render()` images, pixels per metre of the scene             | 40               |
 | `rebalance`          | move envs to joining workers at episode boundaries                    | True             |
 | `rebalance_min_envs` | move only when at least this many envs are above their fair share    | None: max(1, N // 8) |
 
 ## Version History
 * v0: protocol version 1.
+* v1: protocol version 4, metrics named by the spec.
 """
 
 from __future__ import annotations
@@ -556,9 +544,11 @@ def _step_reply_problem(s: Session, r: wire.StepReplyView) -> str | None:
     ok = (r.num_envs, r.rewards.size, r.terminated.size, r.truncated.size) == (k, k, k, k)
     ok = ok and r.obs.size == k * spec.obs_dim and r.maps.size == k * spec.map_len
     ok = ok and r.terminal_obs.size == e * spec.obs_dim and r.terminal_maps.size == e * spec.map_len
+    ok = ok and (e == 0 or r.episode_metrics.size == e * len(spec.metrics))
     if not ok or (e and int(r.episodes["slot"].max()) >= k):
         return f"its step reply for session {s.session_id} does not match the session's {k} envs"
-    if not (np.isfinite(r.obs).all() and np.isfinite(r.rewards).all() and np.isfinite(r.terminal_obs).all()):
+    if not (np.isfinite(r.obs).all() and np.isfinite(r.rewards).all() and np.isfinite(r.terminal_obs).all()
+            and np.isfinite(r.episode_metrics).all()):
         return f"its step reply for session {s.session_id} holds a NaN or infinite observation or reward"
     return None
 

@@ -4,8 +4,8 @@
 
 from __future__ import annotations
 
-#: ``format`` of an eval file.
-EVAL_FORMAT = "lookout.eval/1"
+#: ``format`` of an eval file (2: it names its metrics, :mod:`lookout.commands.metrics`).
+EVAL_FORMAT = "lookout.eval/2"
 #: ``policy.actions`` of a model played by its action mean (``deterministic=True``; also what an
 #: eval file without the key means).
 MEAN_ACTIONS = "mean"

@@ -1,4 +1,5 @@
-"""``lookout eval``: the thesis' evaluation of trained policies and of the baselines.
+"""``lookout eval``: the evaluation of trained policies and of an env's scripted policies (its
+baselines) on seeded games.
 
 Every policy meets the same fixed set of seeded games: game ``j`` is episode 0 of env index
 ``j`` in a run seeded ``seed`` (the default seed, :data:`DEFAULT_EVAL_SEED`, is far from the
@@ -13,13 +14,11 @@ step, so a sampled evaluation is reproducible too; the result records which (``p
 mean,sampled`` plays each model both ways in one call: two eval files, two table rows (``name``
 and ``name (sampled)``), and both sides in the paired comparisons.
 
-Each game reports the thesis metric (mean ball and mean robot confidence over its steps) and
-its spread, the localised fractions (SPEC section 12.3: steps with the
-ball's estimate, and the mean fraction of robot estimates, within 0.5 m of the truth at
-confidence >= 0.5), the fraction of steps with the ball in view, the mean number of robots in
-view, its return, and the field coverage: the steps every field cell spent in the
-camera's view (the heatmap of thesis figure 5.5; :data:`COVERAGE_CELLS_PER_M` cells per
-metre) and ``field_coverage``, the mean fraction of the field's cells in view per step.
+Each game reports the env's metrics, which its workers name (``EnvSpec.metrics``; recorded in the
+result as ``metrics``, see :mod:`lookout.commands.metrics`), its return, and, for an env that
+counts coverage under the overrides its workers advertise for evaluations
+(``WorkerInfo.evaluation_overrides``), the coverage: the steps every cell of its grid spent in
+view, and ``field_coverage``, the mean fraction of the cells in view per step.
 
 The result is one JSON document per policy (format :data:`EVAL_FORMAT`; see
 :func:`result_path` for where it goes) and a markdown table. The document names where it was
@@ -49,12 +48,12 @@ from typing import Any
 
 import numpy as np
 
-from lookout.client.sim_presets import canonical_profile
+from lookout.commands import metrics as record_metrics
 from lookout.commands.eval_file import EVAL_FORMAT, MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
+from lookout.commands.metrics import Metric
 from lookout.commands.options import Command, LearnerOptions, action_modes, option
-from lookout.commands.paired import BOOTSTRAP_SEED, GAME_FIELDS, RESAMPLES
+from lookout.commands.paired import BOOTSTRAP_SEED, RESAMPLES
 from lookout.commands.progress import ProgressLog
-from lookout.wire import METRIC_FIELDS
 
 log = logging.getLogger(__name__)
 
@@ -62,11 +61,6 @@ log = logging.getLogger(__name__)
 PAIRED_FORMAT = "lookout.paired/1"
 #: Seed of the evaluation games unless one is given: training runs use small seeds (0, 1, 2).
 DEFAULT_EVAL_SEED = 1_000_000
-#: Resolution of the coverage counts, cells per metre (a 24 x 36 grid on the 6 m x 9 m field);
-#: the same as the Rust ``coverage::EVALUATION_CELLS_PER_M`` that ``lookout-deploy eval`` uses.
-COVERAGE_CELLS_PER_M = 4
-#: Baselines act through the Position action space; they play this preset unless told.
-BASELINE_PRESET = "position_base"
 #: Most games one evaluate request asks a worker for (the worker's own limit is 64).
 GAMES_PER_REQUEST = 16
 #: How long one worker may take for one evaluate request, s.
@@ -85,7 +79,7 @@ class EvalArgs(LearnerOptions):
     model: Path | None = None
     baseline: str | None = None
     env: str | None = None
-    """Preset; default: the run's (model) or :data:`BASELINE_PRESET` (baseline)."""
+    """Preset; default: the run's (model) or the env's default for its scripted policies (baseline)."""
     episodes: int = 10
     seed: int = DEFAULT_EVAL_SEED
     profile: str | None = None
@@ -114,10 +108,10 @@ class EvalCommandArgs(LearnerOptions):
 
     model: list[Path] = option(factory=list, help="run folder or model .zip (repeatable)")
     baseline: list[str] = option(factory=list, help="a scripted policy the workers offer, e.g. track-search (repeatable)")
-    env: str | None = option(None, f"preset (default: the run's; {BASELINE_PRESET} for baselines)")
+    env: str | None = option(None, "preset (default: the run's; for baselines the one the env plays its scripted policies with)")
     episodes: int = option(10, "number of games")
     seed: int = option(DEFAULT_EVAL_SEED, "seed of the games (held out from training)")
-    profile: str | None = option(None, "the env's profile (default: the run's; for baselines the workers' advertised default, soccer: game)")
+    profile: str | None = option(None, "the env's profile (default: the run's; for baselines the workers' advertised default)")
     game_log: list[Path] = option(factory=list, help="recorded game (base path of .x3d + .json; repeatable)")
     extra_overrides: Path | None = option(
         None,
@@ -160,32 +154,47 @@ class EvalCommandArgs(LearnerOptions):
 
 
 # ----------------------------------------------------------------------------- results
-def summarise(games: list[dict]) -> dict:
-    """Mean and (population) std over games of each reported metric (:data:`GAME_FIELDS`)."""
+def summarise(games: list[dict], metrics: list[Metric]) -> dict:
+    """Mean and (population) std over games of each compared metric, by its key."""
 
-    def mean_std(key: str) -> dict:
-        values = np.array([g[key] for g in games], dtype=np.float64)
+    def mean_std(name: str) -> dict:
+        values = np.array([g[name] for g in games], dtype=np.float64)
         return {"mean": float(values.mean()), "std": float(values.std())}
 
-    return {metric: mean_std(game_field) for metric, game_field in GAME_FIELDS.items()}
+    return {m.key: mean_std(m.name) for m in record_metrics.compared(metrics)}
 
 
-def game_record(game: int, episode_return: float, length: int, metrics: dict, field_coverage: float) -> dict:
-    """One game's entry of the result: its metrics, and its field coverage as the simulation
-    computes it (``CoverageCounts::field_coverage``)."""
+def game_record(game: int, episode_return: float, length: int, values: dict[str, float], field_coverage: float | None) -> dict:
+    """One game's entry of the result: its metric values by name, and its field coverage as
+    the env computes it (None: the env counts none)."""
     record = {"game": game, "episode_return": float(episode_return), "length": int(length)}
-    record.update({k: float(metrics[k]) for k in METRIC_FIELDS})
-    record["field_coverage"] = float(field_coverage)
+    record.update({name: float(value) for name, value in values.items()})
+    if field_coverage is not None:
+        record["field_coverage"] = float(field_coverage)
     return record
 
 
-def result_document(args: EvalArgs, policy: dict, preset: str, overrides: dict, games: list[dict], coverage: np.ndarray, wall_s: float) -> dict:
+@dataclass(frozen=True)
+class Coverage:
+    """The summed coverage counts of an evaluation's games (``rows x cols``) and their scale."""
+
+    counts: np.ndarray
+    cells_per_m: float
+
+    def record(self) -> dict:
+        return {"cells_per_m": self.cells_per_m, "rows": int(self.counts.shape[0]), "cols": int(self.counts.shape[1]), "counts": self.counts.astype(int).tolist()}
+
+
+def result_document(
+    args: EvalArgs, policy: dict, preset: str, overrides: dict, played: "PlayedGames", wall_s: float
+) -> dict:
     """The JSON document of one evaluated policy (format :data:`EVAL_FORMAT`); ``overrides``
     is the env override table the games were played with (:func:`env_overrides`)."""
     from lookout.commands.provenance import provenance
     from lookout.version import __version__
 
-    games = sorted(games, key=lambda g: g["game"])
+    games = sorted(played.games, key=lambda g: g["game"])
+    metrics = record_metrics.evaluation_metrics(played.env_metrics, played.coverage is not None)
     return {
         "format": EVAL_FORMAT,
         "policy": policy,
@@ -196,14 +205,10 @@ def result_document(args: EvalArgs, policy: dict, preset: str, overrides: dict, 
         "game_logs": [str(p) for p in args.game_logs],
         "env_overrides": overrides,
         "eval_overrides": args.extra_overrides,
-        "summary": summarise(games),
+        "metrics": [m.as_record() for m in metrics],
+        "summary": summarise(games, metrics),
         "games": games,
-        "coverage": {
-            "cells_per_m": COVERAGE_CELLS_PER_M,
-            "rows": int(coverage.shape[0]),
-            "cols": int(coverage.shape[1]),
-            "counts": coverage.astype(int).tolist(),
-        },
+        "coverage": None if played.coverage is None else played.coverage.record(),
         "wall_s": wall_s,
         "lookout_version": __version__,
         "provenance": provenance(),
@@ -211,20 +216,20 @@ def result_document(args: EvalArgs, policy: dict, preset: str, overrides: dict, 
 
 
 def markdown_table(results: list[dict]) -> str:
-    """One row per result: the thesis metrics as mean ± std over games."""
+    """One row per result: every compared metric the results share but the return, the
+    headline ones as mean ± std over games, the others as the mean."""
+    shown = [
+        m for m in record_metrics.compared(record_metrics.common([record_metrics.record_metrics(r, "a result") for r in results]))
+        if m != record_metrics.EPISODE_RETURN
+    ]
     lines = [
-        "| policy | preset | profile | games | ball confidence | robot confidence | ball localised | robots localised | ball visible | visible robots | field coverage |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| policy | preset | profile | games | " + " | ".join(m.label for m in shown) + " |",
+        "|---|---|---|---|" + "---|" * len(shown),
     ]
     for r in results:
         s = r["summary"]
-        pm = lambda k: f"{s[k]['mean']:.3f} ± {s[k]['std']:.3f}"  # noqa: E731
-        lines.append(
-            f"| {policy_label(r['policy'])} | {r['preset']} | {r['profile']} | {r['episodes']} | {pm('ball_confidence')} | "
-            f"{pm('robot_confidence')} | {s['ball_localised']['mean']:.3f} | {s['robots_localised']['mean']:.3f} | "
-            f"{s['ball_visible_fraction']['mean']:.3f} | "
-            f"{s['visible_robots']['mean']:.2f} | {s['field_coverage']['mean']:.3f} |"
-        )
+        cells = [f"{s[m.key]['mean']:.3f} ± {s[m.key]['std']:.3f}" if m.headline else f"{s[m.key]['mean']:.3f}" for m in shown]
+        lines.append(f"| {policy_label(r['policy'])} | {r['preset']} | {r['profile']} | {r['episodes']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -255,10 +260,20 @@ def result_path(result: dict, out: Path | None) -> Path:
     return folder / result_name(result)
 
 
+@dataclass(frozen=True)
+class PlayedGames:
+    """What one policy's games gave: their records, the env's metrics (as its workers name
+    them) and the summed coverage (None for an env that counts none)."""
+
+    games: list[dict]
+    env_metrics: list[Metric]
+    coverage: Coverage | None
+
+
 # ----------------------------------------------------------------------------- configuration
-def env_overrides(base: str | None, game_logs: list[Path], extra: str | None = None) -> dict:
-    """The run's own overrides (TOML or YAML text), then ``extra`` (TOML) over them, plus
-    coverage counting and game logs."""
+def env_overrides(base: str | None, game_logs: list[Path], extra: str | None = None, evaluation: str = "") -> dict:
+    """The run's own overrides (TOML or YAML text), then ``extra`` (TOML) over them, then the
+    ``evaluation`` overrides the workers advertise (TOML), plus the game logs."""
     table: dict[str, Any] = {}
     if base:
         try:
@@ -269,7 +284,8 @@ def env_overrides(base: str | None, game_logs: list[Path], extra: str | None = N
             table = yaml.safe_load(base) or {}
     if extra:
         merge_tables(table, tomllib.loads(extra))
-    table.setdefault("metrics", {})["coverage_cells_per_m"] = COVERAGE_CELLS_PER_M
+    if evaluation:
+        merge_tables(table, tomllib.loads(evaluation))
     if game_logs:
         table.setdefault("motion", {})["game_logs"] = [str(p.resolve()) for p in game_logs]
     return table
@@ -285,7 +301,7 @@ def merge_tables(into: dict, over: dict) -> None:
 
 
 #: Tables an ``--extra-overrides`` file may not set: the policy's spaces (a model could not play
-#: them) and what the evaluation itself sets (coverage counting, ``--game-log``).
+#: them) and what the evaluation itself sets (the workers' evaluation overrides, ``--game-log``).
 FIXED_OVERRIDE_KEYS = {"observation": "the observation a model was trained on", "action": "the action space a model was trained on", "metrics": "the evaluation's own coverage counting"}
 
 
@@ -349,6 +365,44 @@ def load_run(model: Path) -> tuple[Path, Path | None, dict]:
 
 
 # ----------------------------------------------------------------------------- workers
+def offering_workers(transport, preset: str, timeout_s: float) -> list:
+    """Workers of our protocol version offering ``preset`` (any, for an empty one), polled for
+    up to ``timeout_s``."""
+    from lookout import wire
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        infos = [a for a in transport.worker_infos(1.0) if isinstance(a, wire.WorkerInfo)]
+        usable = [w for w in infos if w.protocol_version == wire.PROTOCOL_VERSION and (not preset or preset in w.presets)]
+        if usable or time.monotonic() >= deadline:
+            return usable
+        time.sleep(0.1)
+
+
+def one_advertised(workers: list, what: str, value) -> Any:
+    """The one value of ``value(worker)`` the workers advertise, or an error naming them all."""
+    values = sorted({value(w) for w in workers})
+    if len(values) != 1:
+        raise EvaluationError(f"the workers advertise different {what} ({'; '.join(map(repr, values))}): run one kind of worker")
+    return values[0]
+
+
+def evaluation_overrides(args: EvalArgs, namespace: str, connect: list[str], preset: str) -> str:
+    """The overrides the workers offering ``preset`` advertise for evaluations."""
+    from lookout.client.transport import Transport, make_config
+    from lookout.client.vec_env import default_learner_id
+    from lookout.wire.errors import NoWorkersFound
+
+    transport = Transport(namespace, args.learner_id or default_learner_id(), make_config(args.zenoh_config, connect or None))
+    try:
+        workers = offering_workers(transport, preset, args.discover_timeout_s)
+    finally:
+        transport.close()
+    if not workers:
+        raise NoWorkersFound(namespace, args.discover_timeout_s)
+    return one_advertised(workers, "evaluation overrides", lambda w: w.evaluation_overrides)
+
+
 def evaluation_workers(args: EvalArgs):
     """The workers one evaluation plays on: ``(local workers to stop or None, namespace,
     endpoints)``. With game logs (and no ``--connect``) a private local worker allowed to read
@@ -374,16 +428,17 @@ def evaluate_model(args: EvalArgs) -> dict:
     preset = args.env or run_args.get("env")
     if not preset:
         raise EvaluationError(f"{zip_path} has no run.json next to it naming its preset: pass --env")
-    overrides = env_overrides(run_args.get("env_overrides"), args.game_logs, args.extra_overrides)
-    # No rebalancing: a moved env would report the coverage of its new session, not its game's.
-    kwargs = dict(
-        env=preset, seed=args.seed, namespace=args.namespace, env_overrides=overrides, profile=args.profile, rebalance=False,
-    )
-    log.info(">> [eval] %s: %d games of %s (%s profile, seed %d)", zip_path, args.episodes, preset, args.profile, args.seed)
+    log.info(">> [eval] %s: %d games of %s (%s profile, seed %d)", zip_path, args.episodes, preset, args.profile or "default", args.seed)
     started = time.perf_counter()
     workers, namespace, connect = evaluation_workers(args)
-    kwargs.update(namespace=namespace, connect=connect or None, multicast=False if workers else None)
     try:
+        evaluation = evaluation_overrides(args, namespace, connect, preset)
+        overrides = env_overrides(run_args.get("env_overrides"), args.game_logs, args.extra_overrides, evaluation)
+        # No rebalancing: a moved env would report the coverage of its new session, not its game's.
+        kwargs = dict(
+            env=preset, seed=args.seed, env_overrides=overrides, profile=args.profile or "", rebalance=False,
+            namespace=namespace, connect=connect or None, multicast=False if workers else None,
+        )
         venv = ZenohVecEnv(
             args.episodes, zenoh_config=args.zenoh_config, discover_timeout_s=args.discover_timeout_s,
             learner_id=args.learner_id, **kwargs,
@@ -393,7 +448,8 @@ def evaluate_model(args: EvalArgs) -> dict:
             model = algorithm.load_class().load(zip_path, device=args.device)
             if args.sampled:
                 check_samples_a_gaussian(model, algorithm, zip_path)
-            games, coverage = play_first_episodes(venv, model, args.action_seed if args.sampled else None)
+            played = play_first_episodes(venv, model, args.action_seed if args.sampled else None)
+            args = dataclasses.replace(args, profile=venv.env_spec.profile)
         finally:
             venv.close()
     finally:
@@ -404,7 +460,7 @@ def evaluate_model(args: EvalArgs) -> dict:
         "actions": SAMPLED_ACTIONS if args.sampled else MEAN_ACTIONS, "action_seed": args.action_seed if args.sampled else None,
         "weights_sha256": policy_sha256(model.policy),
     }
-    return result_document(args, policy, preset, overrides, games, coverage, time.perf_counter() - started)
+    return result_document(args, policy, preset, overrides, played, time.perf_counter() - started)
 
 
 def check_samples_a_gaussian(model, algorithm, zip_path: Path) -> None:
@@ -420,7 +476,7 @@ def check_samples_a_gaussian(model, algorithm, zip_path: Path) -> None:
         )
 
 
-def play_first_episodes(venv, model, action_seed: int | None = None) -> tuple[list[dict], np.ndarray]:
+def play_first_episodes(venv, model, action_seed: int | None = None) -> PlayedGames:
     """Steps every env until its first episode has ended; the games and summed coverage.
     The policy plays its mean, or, with an ``action_seed``, actions sampled from its
     distribution after seeding torch's generator with it. A recurrent policy's state is
@@ -434,7 +490,8 @@ def play_first_episodes(venv, model, action_seed: int | None = None) -> tuple[li
 
     n = venv.num_envs
     games: dict[int, dict] = {}
-    coverage: np.ndarray | None = None
+    coverage: Coverage | None = None
+    counts_coverage = True
     obs = venv.reset()
     state, starts = None, np.ones(n, bool)
     steps = 0
@@ -449,42 +506,49 @@ def play_first_episodes(venv, model, action_seed: int | None = None) -> tuple[li
         lost = [i for i in ended if infos[i].get(WORKER_LOST)]
         if lost:
             raise EvaluationError(f"a worker was lost during the evaluation: games {lost} were cut short; evaluate again")
-        for i, (counts, field_coverage) in zip(ended, finished_coverage(venv, ended), strict=True):
+        finished = finished_coverage(venv, ended) if counts_coverage and ended else None
+        counts_coverage = counts_coverage and (finished is not None or not ended)
+        for k, i in enumerate(ended):
             episode = infos[i][EPISODE]
+            if finished is None:
+                games[i] = game_record(i, episode["r"], episode["l"], infos[i][METRICS], None)
+                continue
+            counts, field_coverage = finished[k]
             games[i] = game_record(i, episode["r"], episode["l"], infos[i][METRICS], field_coverage)
-            coverage = counts if coverage is None else coverage + counts
+            coverage = counts if coverage is None else Coverage(coverage.counts + counts.counts, coverage.cells_per_m)
     progress.finish()
-    return list(games.values()), coverage
+    return PlayedGames(list(games.values()), record_metrics.from_wire(venv.env_spec.metrics), coverage if counts_coverage else None)
 
 
-def finished_coverage(venv, indices: list[int]) -> list[tuple[np.ndarray, float]]:
-    """The coverage of the episode 0 each env just finished: ``(rows x cols counts, field
-    coverage)``."""
-    if not indices:
-        return []
+def finished_coverage(venv, indices: list[int]) -> list[tuple[Coverage, float]] | None:
+    """The coverage of the episode 0 each env just finished, ``(its counts, field coverage)``;
+    None for an env without a ``coverage`` attribute (it counts none)."""
+    try:
+        values = venv.get_attr("coverage", indices=indices)
+    except AttributeError:
+        return None
     out = []
-    for i, value in zip(indices, venv.get_attr("coverage", indices=indices), strict=True):
+    for i, value in zip(indices, values, strict=True):
         if not value or value["episode_index"] != 0:
             raise EvaluationError(f"env {i} reports no coverage counts for its first episode: {value!r}")
         counts = np.asarray(value["counts"], dtype=np.int64).reshape(value["rows"], value["cols"])
-        out.append((counts, value["field_coverage"]))
+        out.append((Coverage(counts, float(value["cells_per_m"])), value["field_coverage"]))
     return out
 
 
 # ----------------------------------------------------------------------------- baselines
 def evaluate_baseline(args: EvalArgs) -> dict:
     """Plays the games with a baseline on the workers of the namespace (or local ones)."""
-    preset = args.env or BASELINE_PRESET
-    overrides = env_overrides(None, args.game_logs, args.extra_overrides)
     started = time.perf_counter()
     workers, namespace, connect = evaluation_workers(args)
     try:
-        profile, games, coverage = BaselineGames(args, preset, overrides, namespace, connect).play()
+        games = BaselineGames(args, args.env or "", namespace, connect)
+        played = games.play()
     finally:
         if workers is not None:
             workers.stop()
-    args = dataclasses.replace(args, profile=profile)
-    return result_document(args, {"kind": "baseline", "name": args.baseline}, preset, overrides, games, coverage, time.perf_counter() - started)
+    args = dataclasses.replace(args, profile=games.profile)
+    return result_document(args, {"kind": "baseline", "name": args.baseline}, games.preset, games.overrides, played, time.perf_counter() - started)
 
 
 class BaselineGames:
@@ -492,16 +556,19 @@ class BaselineGames:
     requests of at most :data:`GAMES_PER_REQUEST` games; a request whose worker fails is
     retried on another."""
 
-    def __init__(self, args: EvalArgs, preset: str, overrides: dict, namespace: str, connect: list[str]) -> None:
-        from lookout.client.overrides import to_toml
-
-        self.args, self.preset, self.overrides_toml = args, preset, to_toml(overrides)
+    def __init__(self, args: EvalArgs, preset: str, namespace: str, connect: list[str]) -> None:
+        self.args, self.preset = args, preset
         self.namespace, self.connect = namespace, connect
         self.profile = ""
+        self.overrides: dict = {}
+        self._played: tuple[str, str] | None = None
 
-    def play(self) -> tuple[str, list[dict], np.ndarray]:
-        """``(profile, game records, coverage counts)``: the profile the games were played in
-        (``--profile``, or the default the workers advertise)."""
+    def play(self) -> PlayedGames:
+        """The games, played with ``--env`` (or the env's default preset for its scripted
+        policies) in ``--profile`` (or the workers' default) with the workers' evaluation
+        overrides; ``preset``, ``profile`` and ``overrides`` then name what was played, as the
+        workers' replies say."""
+        from lookout.client.overrides import to_toml
         from lookout.client.transport import Transport, make_config
         from lookout.client.vec_env import default_learner_id
         from lookout.wire.errors import NoWorkersFound
@@ -509,14 +576,17 @@ class BaselineGames:
         lid = self.args.learner_id or default_learner_id()
         transport = Transport(self.namespace, lid, make_config(self.args.zenoh_config, self.connect or None))
         try:
-            workers = self._workers(transport)
+            workers = offering_workers(transport, self.preset, self.args.discover_timeout_s)
             if not workers:
                 raise NoWorkersFound(self.namespace, self.args.discover_timeout_s)
             workers = self._offering_the_policy(workers)
             self.profile = self._profile(workers)
+            evaluation = one_advertised(workers, "evaluation overrides", lambda w: w.evaluation_overrides)
+            self.overrides = env_overrides(None, self.args.game_logs, self.args.extra_overrides, evaluation)
+            self.overrides_toml = to_toml(self.overrides)
             a = self.args
-            log.info(">> [eval] baseline %s: %d games of %s (%s profile, seed %d)", a.baseline, a.episodes, self.preset, self.profile, a.seed)
-            return self.profile, *self._play_on(transport, workers)
+            log.info(">> [eval] baseline %s: %d games of %s (%s profile, seed %d)", a.baseline, a.episodes, self.preset or "the default preset", self.profile, a.seed)
+            return self._play_on(transport, workers)
         finally:
             transport.close()
 
@@ -526,38 +596,27 @@ class BaselineGames:
         if not offering:
             offered = sorted({p for w in workers for p in w.scripted_policies})
             raise EvaluationError(
-                f"no worker offers the scripted policy {self.args.baseline!r} for {self.preset}; they offer: {', '.join(offered) or 'none'}"
+                f"no worker offers the scripted policy {self.args.baseline!r}{f' for {self.preset}' if self.preset else ''}; "
+                f"they offer: {', '.join(offered) or 'none'}"
             )
         return offering
 
     def _profile(self, workers: list) -> str:
-        """``--profile`` by its own name, else the default profile the workers advertise."""
+        """``--profile``, one of the profiles the workers list, else their default profile."""
         if self.args.profile:
-            return canonical_profile(self.args.profile)
-        defaults = sorted({w.default_profile for w in workers})
-        if len(defaults) != 1:
-            raise EvaluationError(f"the workers advertise different default profiles ({', '.join(defaults)}); name one with --profile")
-        return defaults[0]
+            offered = one_advertised(workers, "profiles", lambda w: tuple(w.profiles))
+            if self.args.profile not in offered:
+                raise EvaluationError(f"the workers offer no profile {self.args.profile!r}; they offer: {', '.join(offered) or 'none'}")
+            return self.args.profile
+        return one_advertised(workers, "default profiles", lambda w: w.default_profile)
 
-    def _workers(self, transport) -> list:
-        """Workers of our protocol version offering the preset, polled for a few seconds."""
-        from lookout import wire
-
-        deadline = time.monotonic() + self.args.discover_timeout_s
-        while True:
-            infos = [a for a in transport.worker_infos(1.0) if isinstance(a, wire.WorkerInfo)]
-            usable = [w for w in infos if w.protocol_version == wire.PROTOCOL_VERSION and self.preset in w.presets]
-            if usable or time.monotonic() >= deadline:
-                return usable
-            time.sleep(0.1)
-
-    def _play_on(self, transport, workers: list) -> tuple[list[dict], np.ndarray]:
+    def _play_on(self, transport, workers: list) -> PlayedGames:
         from lookout import wire
 
         games = list(range(self.args.episodes))
         chunks = [games[k : k + GAMES_PER_REQUEST] for k in range(0, len(games), GAMES_PER_REQUEST)]
         weights = [max(1, w.cores) for w in workers]
-        results: list[tuple[wire.GameResult, np.ndarray]] = []
+        results: list[tuple] = []
         alive = [w.worker_id for w in workers]
         attempt = 0
         while chunks:
@@ -570,6 +629,7 @@ class BaselineGames:
             for (wid, chunk), reply in zip(plan, replies, strict=True):
                 if isinstance(reply, wire.EvaluateReply):
                     results.extend(self._checked(reply, chunk, wid))
+                    self._played_as(reply, wid)
                 elif isinstance(reply, wire.ErrorReply):
                     raise EvaluationError(f"worker {wid} refused the evaluation ({reply.code.name}): {reply.message}")
                 else:
@@ -579,6 +639,15 @@ class BaselineGames:
             chunks, attempt = failed, attempt + 1
         return self._records(results)
 
+    def _played_as(self, reply, wid: str) -> None:
+        """Takes the preset and profile the first reply played; a later one that differs is an error."""
+        played = (reply.preset, reply.profile)
+        if self._played is None:
+            self._played = played
+            self.preset, self.profile = played
+        elif played != self._played:
+            raise EvaluationError(f"worker {wid} played {played[0]} ({played[1]}), another {self._played[0]} ({self._played[1]}): run one kind of worker")
+
     def _request(self, games: list[int], request_id: int):
         from lookout import wire
 
@@ -587,24 +656,34 @@ class BaselineGames:
 
     @staticmethod
     def _checked(reply, chunk: list[int], wid: str) -> list[tuple]:
-        """The reply's games, each with its coverage counts as a ``rows x cols`` array."""
+        """The reply's games, each with the metric names of the reply and its coverage counts
+        (a ``rows x cols`` array, None when the env counts none)."""
         games = reply.games
         if [g.game for g in games] != chunk:
             raise EvaluationError(f"worker {wid} answered games {[g.game for g in games]} for {chunk}")
+        metrics = record_metrics.from_wire(reply.metrics)
+        if not reply.coverage_cells_per_m:
+            return [(g, metrics, None) for g in games]
         shape = (reply.coverage_rows, reply.coverage_cols)
         counts = [np.asarray(g.coverage_counts, np.int64) for g in games]
         if any(c.size != shape[0] * shape[1] for c in counts):
             raise EvaluationError(f"worker {wid} sent coverage counts that are not {shape[0]} x {shape[1]}")
-        return [(g, c.reshape(shape)) for g, c in zip(games, counts, strict=True)]
+        return [(g, metrics, Coverage(c.reshape(shape), float(reply.coverage_cells_per_m))) for g, c in zip(games, counts, strict=True)]
 
     @staticmethod
-    def _records(results: list[tuple]) -> tuple[list[dict], np.ndarray]:
+    def _records(results: list[tuple]) -> PlayedGames:
+        metrics = results[0][1]
+        if any(m != metrics for _, m, _ in results):
+            raise EvaluationError("the workers name different metrics for the same games: run one kind of worker")
+        names = [m.name for m in metrics]
+        counted = all(c is not None for _, _, c in results)
         records = [
-            game_record(g.game, g.episode_return, g.length, {k: getattr(g.metrics, k) for k in METRIC_FIELDS}, g.field_coverage)
-            for g, _ in results
+            game_record(g.game, g.episode_return, g.length, dict(zip(names, g.metrics.tolist(), strict=True)), g.field_coverage if counted else None)
+            for g, _, _ in results
         ]
-        coverage = np.sum([counts for _, counts in results], axis=0)
-        return records, coverage
+        coverages = [c for _, _, c in results]
+        coverage = Coverage(np.sum([c.counts for c in coverages], axis=0), coverages[0].cells_per_m) if counted else None
+        return PlayedGames(records, metrics, coverage)
 
 
 def assign_worker(chunk_index: int, workers: list[str], weights: list[int]) -> str:
@@ -624,19 +703,21 @@ def evaluate(args: EvalArgs) -> dict:
         raise EvaluationError(f"--episodes must be at least 1, got {args.episodes}")
     check_game_logs(args.game_logs)
     if args.model is not None:
-        args = dataclasses.replace(args, profile=canonical_profile(args.profile or run_profile(args.model)))
+        args = dataclasses.replace(args, profile=args.profile or run_profile(args.model))
         result = evaluate_model(args)
     else:
         result = evaluate_baseline(args)
-    if not all(math.isfinite(g["mean_ball_confidence"]) for g in result["games"]):
-        raise EvaluationError("the evaluation produced non-finite confidences")
+    names = [m["name"] for m in result["metrics"]]
+    bad = next(((g["game"], n) for g in result["games"] for n in names if not math.isfinite(g[n])), None)
+    if bad is not None:
+        raise EvaluationError(f"the evaluation produced a non-finite {bad[1]} in game {bad[0]}")
     return result
 
 
 def run_profile(model: Path) -> str:
-    """The profile a model plays unless told: its run's (``thesis`` for runs recorded before
-    profiles existed)."""
-    return load_run(model)[2].get("profile") or "thesis"
+    """The profile a model plays unless told: its run's (empty, the workers' default, for a
+    run that recorded none)."""
+    return load_run(model)[2].get("profile") or ""
 
 
 def write_result(result: dict, path: Path) -> Path:
@@ -735,12 +816,18 @@ def print_paired(args: EvalCommandArgs, written: list[tuple[dict, Path]]) -> int
 
     from lookout.commands.paired import compare_all, markdown_comparisons
 
-    comparisons, refused = compare_all(paired_sides(written), args.resamples, args.bootstrap_seed)
-    document = {"format": PAIRED_FORMAT, "comparisons": [asdict(c) for c in comparisons], "refused": refused}
+    sides = paired_sides(written)
+    comparisons, refused = compare_all(sides, args.resamples, args.bootstrap_seed)
+    results = [result for result, _ in written]
+    metrics = record_metrics.compared(record_metrics.common([record_metrics.record_metrics(r, "a result") for r in results]))
+    baselines = [side.label for side in sides if all(doc["policy"].get("kind") == "baseline" for doc in side.evals)]
+    document = {
+        "format": PAIRED_FORMAT, "metrics": [m.as_record() for m in metrics], "baselines": baselines,
+        "comparisons": [asdict(c) for c in comparisons], "refused": refused,
+    }
     if args.paired_out is not None:
         write_result(document, args.paired_out)
         log.info(">> [eval] paired comparisons -> %s", args.paired_out)
-    results = [result for result, _ in written]
     if args.json:
         print(json.dumps({"results": results, "paired": document}, indent=1))
     else:

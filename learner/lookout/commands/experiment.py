@@ -49,7 +49,6 @@ import unicodedata
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from lookout.client.sim_presets import PROFILE_CHOICES, canonical_profile
 from lookout.commands.eval_file import MEAN_ACTIONS, SAMPLED_ACTIONS, action_modes_problem
 from lookout.commands.options import Command, LearnerOptions, option
 from lookout.commands.torch_pin import TorchPinError, apply_pins
@@ -110,7 +109,7 @@ class Grid:
 
     name: str
     cells: list[Cell]
-    profile: str = "thesis"
+    profile: str = ""
     eval_episodes: int = 10
     eval_seed: int = 1_000_000
     #: The action modes each cell's model is evaluated in (``mean``, ``sampled``).
@@ -196,7 +195,7 @@ def load_grid(path: Path) -> Grid:
     if problem is not None:
         raise GridError(f"{path}: grid name {grid_name!r} {problem} (it names the grid's folder under --out)")
     return Grid(
-        name=grid_name, cells=cells, profile=canonical_profile(table.get("profile", "thesis")),
+        name=grid_name, cells=cells, profile=table.get("profile", ""),
         eval_episodes=int(table.get("eval_episodes", 10)), eval_seed=int(table.get("eval_seed", DEFAULT_EVAL_SEED)), eval_actions=tuple(eval_actions),
         envs=table.get("envs"), checkpoint_every=int(table.get("checkpoint_every", 250_000)),
         torch_threads=torch_threads, torch_capability=torch_capability,
@@ -269,7 +268,7 @@ class ExperimentArgs(LearnerOptions):
     local_workers: int = option(1, "local workers to start when none answer (0: never)")
     device: str = option("auto", choices=["auto", "cpu", "cuda"])
     progress: bool = option(True, "no progress bars")
-    profile: str | None = option(None, "simulation profile of every cell (default: the grid's `profile`, thesis when it names none)", choices=list(PROFILE_CHOICES))
+    profile: str | None = option(None, "the env's profile for every cell (default: the grid's `profile`, the workers' default when it names none)")
 
 
 def train_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:
@@ -310,7 +309,7 @@ def run_grid(args: ExperimentArgs) -> Path:
     grid = load_grid(path)
     if args.profile is not None:
         # Its own folder: the grid's runs under another profile are other runs.
-        grid = replace(grid, name=f"{grid.name}__{canonical_profile(args.profile)}", profile=canonical_profile(args.profile))
+        grid = replace(grid, name=f"{grid.name}__{args.profile}", profile=args.profile)
     grid_dir = args.out / grid.name
     grid_dir.mkdir(parents=True, exist_ok=True)
     (grid_dir / "grid.toml").write_text(path.read_text())

@@ -3,8 +3,8 @@
 Every policy ``lookout eval`` evaluates plays the same held-out games (game ``j`` is episode 0
 of env ``j`` of a run seeded ``seed``), and its eval file keeps each game's metrics (``games``,
 one record per game index). So two policies can be compared game by game: the per-game
-difference ``A - B`` of each metric of :data:`GAME_FIELDS`, its mean over games and a
-:data:`CONFIDENCE` interval of that mean.
+difference ``A - B`` of each compared metric the evals record (:mod:`lookout.commands.metrics`),
+its mean over games and a :data:`CONFIDENCE` interval of that mean.
 
 **A side** (:class:`Side`) is one policy: a baseline (one eval file), or one configuration of
 learned runs, one eval file per training seed. Its value at game ``g`` is the mean over its
@@ -28,16 +28,16 @@ drawn as multinomial counts, so a comparison costs two small matrix products per
 above 0 is "A higher" and one wholly below "B higher", with the sides' labels for A and B.
 
 **Same games.** Two evals pair only when their games are the same (:func:`same_games_problems`):
-profile, game seed, episode count, game indices, game logs, each game's length in steps and
-the env overrides that shape the games (every table but :data:`POLICY_OVERRIDE_TABLES`, when
+profile, game seed, episode count, game indices, game logs and the env overrides that shape the
+games (or, for files that do not record those, each game's length in steps) (every table but :data:`POLICY_OVERRIDE_TABLES`, when
 both files record ``env_overrides``). Anything else is refused with :class:`PairingError`
 naming what differs. The simulation preset may differ: it sets the policy's action and
 observation spaces, not the game (the world is drawn from the seed stream alone), and the
 headline comparison is a learned ``pattern_*`` policy against the baselines, which act through
 ``position_*``.
 
-The metric definitions live in the Rust simulation; this module only reads the named per-game
-fields ``lookout eval`` writes.
+The metric definitions live in the env; this module only reads the per-game fields the eval
+files name.
 """
 
 from __future__ import annotations
@@ -47,31 +47,9 @@ from itertools import combinations
 
 import numpy as np
 
-from lookout.client.sim_presets import canonical_profile
+from lookout.commands import metrics as record_metrics
+from lookout.commands.metrics import Metric
 
-#: The per-game field of each metric of an eval file (summary name -> field of a ``games``
-#: record), in the order of the summary; ``lookout eval``'s summary is made from these too.
-GAME_FIELDS: dict[str, str] = {
-    "ball_confidence": "mean_ball_confidence",
-    "robot_confidence": "mean_robot_confidence",
-    "ball_localised": "ball_localised_fraction",
-    "robots_localised": "robots_localised_fraction",
-    "ball_visible_fraction": "ball_visible_fraction",
-    "visible_robots": "mean_visible_robots",
-    "field_coverage": "field_coverage",
-    "episode_return": "episode_return",
-}
-#: Each metric in words, for tables and verdicts.
-METRIC_WORDS: dict[str, str] = {
-    "ball_confidence": "ball confidence",
-    "robot_confidence": "robot confidence",
-    "ball_localised": "ball localised",
-    "robots_localised": "robots localised",
-    "ball_visible_fraction": "ball visible fraction",
-    "visible_robots": "visible robots",
-    "field_coverage": "field coverage",
-    "episode_return": "episode return",
-}
 RESAMPLES = 10_000
 BOOTSTRAP_SEED = 0
 CONFIDENCE = 0.95
@@ -99,6 +77,8 @@ class MetricDifference:
     interval and the verdict in words."""
 
     metric: str
+    """The metric's key (:attr:`lookout.commands.metrics.Metric.key`)."""
+    label: str
     mean_a: float
     mean_b: float
     mean_difference: float
@@ -121,7 +101,9 @@ class Comparison:
     confidence: float
     metrics: list[MetricDifference]
     not_compared: list[str] = field(default_factory=list)
-    """Metrics left out because some game of some eval lacks their field."""
+    """Labels of the metrics left out because some eval does not name them or some game lacks their field."""
+    headline: list[str] = field(default_factory=list)
+    """Keys of the compared metrics a comparison shows first."""
 
 
 # ----------------------------------------------------------------------------- same games
@@ -146,7 +128,7 @@ def game_identity(doc: dict) -> dict[str, object]:
     """What makes an eval's games what they are, each under the name an error uses."""
     games = sorted_games(doc)
     return {
-        "profile": canonical_profile(doc.get("profile") or "thesis"),
+        "profile": doc.get("profile") or "",
         "game seed": doc.get("seed"),
         "episode count": doc.get("episodes", len(games)),
         "game indices": [game["game"] for game in games],
@@ -179,6 +161,8 @@ def same_games_problems(first: dict, second: dict) -> list[str]:
         other = b[name]
         if name == "game-shaping env overrides" and (value is None or other is None):
             continue  # an older eval file without env_overrides: its lengths still say episode_steps
+        if name == "game lengths (steps)" and a["game-shaping env overrides"] is not None and b["game-shaping env overrides"] is not None:
+            continue  # the overrides say the time limit; a policy may end a game before it
         if value != other:
             problems.append(f"{name} {describe_difference(value, other)}")
     return problems
@@ -257,11 +241,17 @@ def verdict(low: float, high: float, a_label: str, b_label: str) -> str:
     return NO_DIFFERENCE
 
 
-def metric_difference(metric: str, a: Side, b: Side, draws: Draws, confidence: float) -> MetricDifference:
-    values_a, values_b = seed_game_values(a, GAME_FIELDS[metric]), seed_game_values(b, GAME_FIELDS[metric])
+def metric_difference(metric: Metric, a: Side, b: Side, draws: Draws, confidence: float) -> MetricDifference:
+    values_a, values_b = seed_game_values(a, metric.name), seed_game_values(b, metric.name)
     low, high = percentile_interval(bootstrap_differences(values_a, values_b, draws), confidence)
     mean_a, mean_b = float(values_a.mean()), float(values_b.mean())
-    return MetricDifference(metric, mean_a, mean_b, float((values_a.mean(axis=0) - values_b.mean(axis=0)).mean()), low, high, verdict(low, high, a.label, b.label))
+    difference = float((values_a.mean(axis=0) - values_b.mean(axis=0)).mean())
+    return MetricDifference(metric.key, metric.label, mean_a, mean_b, difference, low, high, verdict(low, high, a.label, b.label))
+
+
+def side_metrics(side: Side) -> list[list[Metric]]:
+    """The compared metrics each eval of ``side`` names."""
+    return [record_metrics.compared(record_metrics.record_metrics(doc, f"the eval of {eval_name(doc)}")) for doc in side.evals]
 
 
 def compare(a: Side, b: Side, resamples: int = RESAMPLES, bootstrap_seed: int = BOOTSTRAP_SEED, confidence: float = CONFIDENCE) -> Comparison:
@@ -273,11 +263,18 @@ def compare(a: Side, b: Side, resamples: int = RESAMPLES, bootstrap_seed: int = 
     check_same_games(a, b)
     games = len(a.evals[0]["games"])
     draws = draw(np.random.default_rng(bootstrap_seed), games, len(a.evals), len(b.evals), resamples)
-    present = [m for m, f in GAME_FIELDS.items() if has_field(a, f) and has_field(b, f)]
+    try:
+        listed = side_metrics(a) + side_metrics(b)
+    except record_metrics.MetricsMissing as err:
+        raise PairingError(f"cannot pair {a.label} with {b.label}: {err}") from None
+    shared = record_metrics.common(listed)
+    present = [m for m in shared if has_field(a, m.name) and has_field(b, m.name)]
+    named = {m.key: m for ms in listed for m in ms}
     return Comparison(
         a.label, b.label, len(a.evals), len(b.evals), games, resamples, bootstrap_seed, confidence,
         [metric_difference(metric, a, b, draws, confidence) for metric in present],
-        [metric for metric in GAME_FIELDS if metric not in present],
+        [m.label for key, m in named.items() if key not in {p.key for p in present}],
+        [m.key for m in present if m.headline],
     )
 
 
@@ -308,7 +305,7 @@ def comparison_summary(c: Comparison) -> str:
     """One sentence per verdict: which metrics each side is higher on, and where no difference is shown."""
     by_verdict: dict[str, list[str]] = {}
     for row in c.metrics:
-        by_verdict.setdefault(row.verdict, []).append(METRIC_WORDS[row.metric])
+        by_verdict.setdefault(row.verdict, []).append(row.label)
     order = [f"{c.a} higher", f"{c.b} higher", NO_DIFFERENCE]
     parts = [f"{v}: {', '.join(by_verdict[v])}" for v in order if v in by_verdict]
     return "; ".join(parts) + "." if parts else "no metric in common."
@@ -323,7 +320,7 @@ def signed(value: float) -> str:
 def markdown_comparison(c: Comparison, heading: str = "###") -> str:
     """``A vs B``: a header line, one row per metric, the summary in words."""
     rows = [
-        f"| {METRIC_WORDS[r.metric]} | {r.mean_a:.3f} | {r.mean_b:.3f} | {signed(r.mean_difference)} | [{signed(r.low)}, {signed(r.high)}] | {r.verdict} |"
+        f"| {r.label} | {r.mean_a:.3f} | {r.mean_b:.3f} | {signed(r.mean_difference)} | [{signed(r.low)}, {signed(r.high)}] | {r.verdict} |"
         for r in c.metrics
     ]
     lines = [
@@ -338,7 +335,7 @@ def markdown_comparison(c: Comparison, heading: str = "###") -> str:
         comparison_summary(c),
     ]
     if c.not_compared:
-        lines += ["", f"Not compared (a game without the field): {', '.join(METRIC_WORDS[m] for m in c.not_compared)}."]
+        lines += ["", f"Not compared (not named by every eval, or a game without the field): {', '.join(c.not_compared)}."]
     return "\n".join(lines)
 
 

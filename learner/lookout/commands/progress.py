@@ -82,13 +82,13 @@ class ProgressLog:
 
 
 def episodes_summary(returns: list[float], metrics: list[dict[str, Any]], shown: int = 3) -> str:
-    """``last 12 episode(s): return 8,310.2, mean_ball_confidence 0.840, ...`` (means over the
+    """``last 12 episode(s): return 8,310.2, upright_fraction 0.840, ...`` (means over the
     episodes that ended since the previous line; the first ``shown`` metrics every episode
-    reports, standard deviations left out)."""
+    reports, in the env's order, which lists its headline metrics first)."""
     if not returns:
         return "no episode ended yet"
     parts = [f"return {sum(returns) / len(returns):,.1f}"]
     common = [name for name in (metrics[0] if metrics else {}) if all(name in m for m in metrics)]
-    names = [name for name in common if not name.startswith("std_")][:shown]
+    names = common[:shown]
     parts += [f"{name} {sum(float(m[name]) for m in metrics) / len(metrics):.3f}" for name in names]
     return f"last {len(returns)} episode(s): " + ", ".join(parts)

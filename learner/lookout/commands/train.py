@@ -54,10 +54,9 @@ class TrainArgs(LearnerOptions):
     """rl-zoo3-format hyperparameter file (default: the shipped one; ``ppo`` without it: ``preset``)."""
     net_arch: list[int] | None = None
     """Hidden layer sizes of the policy and of the value MLP (default: the preset's 64-64; PPO presets only)."""
-    profile: str | None = option(None, "the env's profile (default: the one the workers advertise; soccer: game)")
-    """The env's profile, one the workers list (soccer: ``game``, the thesis plus the robot's
-    camera, neck and game scenes, SPEC 12; ``thesis``, alias ``default``; ``reference``, the
-    author's code); ``None``: the workers' advertised default. The run records the one used."""
+    profile: str | None = option(None, "the env's profile (default: the one the workers advertise)")
+    """The env's profile, one the workers list (``WorkerInfo.profiles``); ``None``: the workers'
+    advertised default. The run records the one used."""
     env_overrides: str | None = option(None, "TOML/YAML file of simulation overrides", type=file_text)
     """TOML/YAML text of simulation parameter overrides (on the command line: a file)."""
     local_workers: int = option(1, "local workers to start when none answer (0: never)")
@@ -312,4 +311,4 @@ def run(args: TrainArgs) -> int:
     return 0
 
 
-COMMAND = Command("train", "train a head policy with PPO (or --algo) on the workers", TrainArgs, run)
+COMMAND = Command("train", "train a policy with PPO (or --algo) on the workers", TrainArgs, run)

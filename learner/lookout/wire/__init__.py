@@ -30,17 +30,16 @@ from lookout._wire import (
     MAGIC,
     MAX_EVALUATE_GAMES,
     MAX_MESSAGE_BYTES,
-    METRIC_FIELDS,
     PROTOCOL_VERSION,
     STEP_SEQ_OFFSET,
     AttrReply,
     AttrSet,
     BasePose,
+    Better,
     Closed,
     CloseRequest,
     EnvSpec,
     EpisodeEnd,
-    EpisodeMetrics,
     ErrorCode,
     ErrorReply,
     EvaluateReply,
@@ -52,6 +51,7 @@ from lookout._wire import (
     LearnerInfo,
     LearnerSession,
     MessageKind,
+    MetricSpec,
     NeckGoal,
     ObjectEstimate,
     ObservationBatch,
@@ -75,8 +75,9 @@ from lookout._wire import (
     peek_kind,
 )
 
-#: One ``EpisodeEnd`` row of a step reply's ``episodes`` (packed, no padding; the metrics
-#: inline by name), as numpy lays it over the payload.
+#: One ``EpisodeEnd`` row of a step reply's ``episodes`` (packed, no padding), as numpy lays
+#: it over the payload; the ended episodes' metric values are the reply's ``episode_metrics``
+#: (episodes x ``len(spec.metrics)`` float64, named by the session's ``EnvSpec.metrics``).
 EPISODE_DTYPE = np.dtype(EPISODE_FIELDS)
 
 #: A control request: the struct of one ``ControlRequest`` variant.
@@ -107,7 +108,7 @@ def as_dict(message: Any) -> dict[str, Any]:
 def _plain(value: Any) -> Any:
     if isinstance(value, list):
         return [_plain(v) for v in value]
-    if isinstance(value, ErrorCode | GoalStatus | MessageKind):
+    if isinstance(value, Better | ErrorCode | GoalStatus | MessageKind):
         return value.name
     if type(value).__module__ == "lookout._wire":
         return as_dict(value)

@@ -13,9 +13,20 @@
 //! space is `Box(0, 1)`), so each state variable is mapped linearly from its range
 //! ([`OBS_RANGES`]) and clipped. Env `i` of run `seed` starts episode `e` from a state drawn
 //! from its own stream keyed by (`seed`, `i`, `e`), so episodes do not depend on the worker.
+//!
+//! Each episode reports two metrics ([`METRICS`]: the mean absolute pole angle and cart
+//! offset), and the server plays two scripted policies ([`SCRIPTED_POLICIES`]: `balance`, a
+//! linear state feedback that keeps the pole up, and `still`, no force) on evaluation games,
+//! what `lookout eval --env cartpole --baseline balance` compares a learned policy with.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use lookout_env_api::rayon::ThreadPool;
 use lookout_env_api::{serde_json, EnvError, EnvServer, ResetStart, ServedEnvs, StepOutputs, StepThreads};
-use lookout_proto::{EnvSpec, EpisodeEnd, EpisodeMetrics, ErrorCode, ObsPart, OpenRequest};
+use lookout_proto::{
+    Better, EnvSpec, EpisodeEnd, ErrorCode, EvaluateReply, EvaluateRequest, GameResult, MetricSpec, ObsPart,
+    OpenRequest,
+};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -41,6 +52,21 @@ const MAX_ANGLE_RAD: f64 = 12.0 * std::f64::consts::PI / 180.0;
 const MAX_POSITION_M: f64 = 2.4;
 const OBS_DIM: usize = 4;
 
+/// The metrics of every episode, in wire order: (name, label, unit); smaller is better for
+/// both, and the pole angle is the headline.
+pub const METRICS: [(&str, &str, &str); 2] = [
+    ("mean_abs_pole_angle_rad", "pole angle", "rad"),
+    ("mean_abs_cart_position_m", "cart offset", "m"),
+];
+
+/// The scripted policies [`CartPoleServer`] evaluates: `balance` pushes with
+/// [`BALANCE_GAINS`] `. state` (clipped), `still` never pushes.
+pub const SCRIPTED_POLICIES: [&str; 2] = ["balance", "still"];
+
+/// The gains of the `balance` policy on (cart position, cart velocity, pole angle, angular
+/// velocity), action per unit.
+pub const BALANCE_GAINS: [f64; 4] = [0.1, 0.3, 8.0, 1.2];
+
 /// Opens CartPole sessions.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CartPoleServer;
@@ -58,20 +84,49 @@ impl EnvServer for CartPoleServer {
         PROFILE.to_owned()
     }
 
+    fn scripted_policies(&self) -> Vec<String> {
+        SCRIPTED_POLICIES.iter().map(|&p| p.to_owned()).collect()
+    }
+
     fn open(&self, request: &OpenRequest, _threads: &StepThreads) -> Result<Box<dyn ServedEnvs>, EnvError> {
-        if request.preset != PRESET {
-            return Err(EnvError::new(
-                ErrorCode::UnknownPreset,
-                format!("unknown preset `{}`; this worker serves `{PRESET}`", request.preset),
-            ));
-        }
-        if !request.config_overrides.trim().is_empty() || !matches!(request.profile.as_str(), "" | PROFILE) {
-            return Err(EnvError::new(
-                ErrorCode::InvalidConfig,
-                "invalid configuration: cartpole takes no overrides and only the `default` profile",
-            ));
-        }
+        check_configuration(&request.preset, &request.config_overrides, &request.profile)?;
         Ok(Box::new(CartPoleEnvs::new(request)))
+    }
+
+    fn evaluate(
+        &self,
+        request: &EvaluateRequest,
+        _pool: &ThreadPool,
+        cancel: &AtomicBool,
+    ) -> Result<EvaluateReply, EnvError> {
+        let preset = if request.preset.is_empty() { PRESET } else { &request.preset };
+        check_configuration(preset, &request.config_overrides, &request.profile)?;
+        let policy: fn(&State) -> f64 = match request.policy.as_str() {
+            "balance" => |s| BALANCE_GAINS.iter().zip(s).map(|(k, x)| k * x).sum(),
+            "still" => |_| 0.0,
+            other => {
+                return Err(EnvError::new(
+                    ErrorCode::BadRequest,
+                    format!("unknown scripted policy `{other}`; cartpole plays {}", SCRIPTED_POLICIES.join(", ")),
+                ))
+            }
+        };
+        let mut games = Vec::with_capacity(request.games.len());
+        for &game in &request.games {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(EnvError::new(ErrorCode::Internal, "evaluation cancelled: its learner is gone"));
+            }
+            games.push(play_game(request.run_seed, game, policy));
+        }
+        Ok(EvaluateReply {
+            preset: PRESET.to_owned(),
+            profile: PROFILE.to_owned(),
+            coverage_cells_per_m: 0,
+            coverage_rows: 0,
+            coverage_cols: 0,
+            metrics: metric_specs(),
+            games,
+        })
     }
 
     fn name(&self) -> String {
@@ -79,8 +134,113 @@ impl EnvServer for CartPoleServer {
     }
 }
 
+/// The preset, overrides and profile of a request: `cartpole`, none and `default` (or none).
+fn check_configuration(preset: &str, overrides: &str, profile: &str) -> Result<(), EnvError> {
+    if preset != PRESET {
+        return Err(EnvError::new(
+            ErrorCode::UnknownPreset,
+            format!("unknown preset `{preset}`; this worker serves `{PRESET}`"),
+        ));
+    }
+    if !overrides.trim().is_empty() || !matches!(profile, "" | PROFILE) {
+        return Err(EnvError::new(
+            ErrorCode::InvalidConfig,
+            "invalid configuration: cartpole takes no overrides and only the `default` profile",
+        ));
+    }
+    Ok(())
+}
+
+/// The wire descriptions of [`METRICS`].
+fn metric_specs() -> Vec<MetricSpec> {
+    METRICS
+        .iter()
+        .enumerate()
+        .map(|(i, &(name, label, unit))| MetricSpec {
+            name: name.to_owned(),
+            label: label.to_owned(),
+            unit: unit.to_owned(),
+            better: Better::Lower,
+            headline: i == 0,
+        })
+        .collect()
+}
+
+/// Game `game` of run `seed` (episode 0 of env index `game`) played to its end by `policy`
+/// (action from state, clipped to [-1, 1]).
+fn play_game(seed: u64, game: u64, policy: fn(&State) -> f64) -> GameResult {
+    let mut episode = Episode::start(initial_state(seed, game, 0));
+    loop {
+        let action = policy(&episode.state).clamp(-1.0, 1.0);
+        if episode.step(action) != Ending::Running {
+            break;
+        }
+    }
+    GameResult {
+        game,
+        episode_return: episode.episode_return,
+        length: episode.steps,
+        metrics: episode.metric_values().to_vec(),
+        field_coverage: 0.0,
+        coverage_counts: Vec::new(),
+    }
+}
+
 /// Cart position m, cart velocity m/s, pole angle rad (0 upright), angular velocity rad/s.
 type State = [f64; 4];
+
+/// How a step left an episode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Ending {
+    Running,
+    Terminated,
+    Truncated,
+}
+
+/// One episode in progress: its state and what it has accumulated.
+#[derive(Debug, Clone, Copy)]
+struct Episode {
+    state: State,
+    steps: u32,
+    episode_return: f64,
+    /// Sums over steps of |pole angle| rad and |cart position| m.
+    sum_abs_angle_rad: f64,
+    sum_abs_position_m: f64,
+}
+
+impl Episode {
+    fn start(state: State) -> Episode {
+        Episode {
+            state,
+            steps: 0,
+            episode_return: 0.0,
+            sum_abs_angle_rad: 0.0,
+            sum_abs_position_m: 0.0,
+        }
+    }
+
+    /// One step with `action` in [-1, 1]: reward 1, then whether the episode ended.
+    fn step(&mut self, action: f64) -> Ending {
+        self.state = dynamics(self.state, FORCE_N * action);
+        self.steps += 1;
+        self.episode_return += 1.0;
+        self.sum_abs_angle_rad += self.state[2].abs();
+        self.sum_abs_position_m += self.state[0].abs();
+        if fallen(&self.state) {
+            Ending::Terminated
+        } else if self.steps >= EPISODE_STEPS {
+            Ending::Truncated
+        } else {
+            Ending::Running
+        }
+    }
+
+    /// The values of [`METRICS`] so far (0 before the first step).
+    fn metric_values(&self) -> [f64; 2] {
+        let steps = f64::from(self.steps.max(1));
+        [self.sum_abs_angle_rad / steps, self.sum_abs_position_m / steps]
+    }
+}
 
 /// One Euler step of the dynamics under `force_n`.
 fn dynamics(s: State, force_n: f64) -> State {
@@ -124,16 +284,16 @@ struct CartPoleEnvs {
     spec: EnvSpec,
     seed: u64,
     indices: Vec<u64>,
+    /// The episode index each env plays.
     episodes: Vec<u64>,
-    states: Vec<State>,
-    steps: Vec<u32>,
-    returns: Vec<f64>,
+    running: Vec<Episode>,
     obs: Vec<f32>,
     rewards: Vec<f32>,
     terminated: Vec<bool>,
     truncated: Vec<bool>,
     terminal_obs: Vec<f32>,
     finished: Vec<EpisodeEnd>,
+    finished_metrics: Vec<f64>,
 }
 
 impl CartPoleEnvs {
@@ -144,25 +304,22 @@ impl CartPoleEnvs {
             seed: request.run_seed,
             indices: request.env_indices.iter().map(|&i| u64::from(i)).collect(),
             episodes: vec![0; n],
-            states: vec![[0.0; 4]; n],
-            steps: vec![0; n],
-            returns: vec![0.0; n],
+            running: vec![Episode::start([0.0; 4]); n],
             obs: vec![0.0; n * OBS_DIM],
             rewards: vec![0.0; n],
             terminated: vec![false; n],
             truncated: vec![false; n],
             terminal_obs: Vec::new(),
             finished: Vec::new(),
+            finished_metrics: Vec::new(),
         }
     }
 
     /// Env `slot` starts its episode `episode`.
     fn start(&mut self, slot: usize, episode: u64) {
         self.episodes[slot] = episode;
-        self.states[slot] = initial_state(self.seed, self.indices[slot], episode);
-        self.steps[slot] = 0;
-        self.returns[slot] = 0.0;
-        normalise(&self.states[slot], &mut self.obs[slot * OBS_DIM..(slot + 1) * OBS_DIM]);
+        self.running[slot] = Episode::start(initial_state(self.seed, self.indices[slot], episode));
+        normalise(&self.running[slot].state, &mut self.obs[slot * OBS_DIM..(slot + 1) * OBS_DIM]);
     }
 }
 
@@ -182,6 +339,7 @@ fn spec() -> EnvSpec {
         action_high: 1.0,
         episode_steps: EPISODE_STEPS,
         dt_s: DT_S,
+        metrics: metric_specs(),
         config_toml: format!("episode_steps = {EPISODE_STEPS}\nforce_n = {FORCE_N:?}\ndt_s = {DT_S:?}\n"),
     }
 }
@@ -192,7 +350,7 @@ impl ServedEnvs for CartPoleEnvs {
     }
 
     fn num_envs(&self) -> usize {
-        self.states.len()
+        self.running.len()
     }
 
     fn reset(&mut self, start: ResetStart<'_>) -> Result<(), EnvError> {
@@ -212,31 +370,31 @@ impl ServedEnvs for CartPoleEnvs {
         self.truncated.fill(false);
         self.terminal_obs.clear();
         self.finished.clear();
+        self.finished_metrics.clear();
         Ok(())
     }
 
     fn step(&mut self, actions: &[f32]) -> Result<(), EnvError> {
         self.terminal_obs.clear();
         self.finished.clear();
+        self.finished_metrics.clear();
         for slot in 0..self.num_envs() {
-            let force_n = FORCE_N * f64::from(actions[slot].clamp(-1.0, 1.0));
-            self.states[slot] = dynamics(self.states[slot], force_n);
-            self.steps[slot] += 1;
-            self.returns[slot] += 1.0;
+            let episode = &mut self.running[slot];
+            let ending = episode.step(f64::from(actions[slot].clamp(-1.0, 1.0)));
             self.rewards[slot] = 1.0;
             let row = slot * OBS_DIM..(slot + 1) * OBS_DIM;
-            normalise(&self.states[slot], &mut self.obs[row.clone()]);
-            self.terminated[slot] = fallen(&self.states[slot]);
-            self.truncated[slot] = !self.terminated[slot] && self.steps[slot] >= EPISODE_STEPS;
-            if self.terminated[slot] || self.truncated[slot] {
+            normalise(&episode.state, &mut self.obs[row.clone()]);
+            self.terminated[slot] = ending == Ending::Terminated;
+            self.truncated[slot] = ending == Ending::Truncated;
+            if ending != Ending::Running {
                 self.terminal_obs.extend_from_slice(&self.obs[row]);
                 self.finished.push(EpisodeEnd {
                     slot: slot as u32,
-                    length: self.steps[slot],
-                    episode_return: self.returns[slot],
-                    metrics: EpisodeMetrics::default(),
+                    length: episode.steps,
+                    episode_return: episode.episode_return,
                     worker_lost: false,
                 });
+                self.finished_metrics.extend(episode.metric_values());
                 self.start(slot, self.episodes[slot] + 1);
             }
         }
@@ -255,8 +413,9 @@ impl ServedEnvs for CartPoleEnvs {
         }
     }
 
-    fn finished_episodes(&self, out: &mut Vec<EpisodeEnd>) {
-        out.extend_from_slice(&self.finished);
+    fn finished_episodes(&self, ends: &mut Vec<EpisodeEnd>, metrics: &mut Vec<f64>) {
+        ends.extend_from_slice(&self.finished);
+        metrics.extend_from_slice(&self.finished_metrics);
     }
 
     fn attribute_names(&self) -> &'static [&'static str] {
@@ -300,10 +459,10 @@ mod tests {
     fn an_unpushed_pole_falls_and_the_env_resets_itself() {
         let mut envs = open(1, 3);
         envs.reset(ResetStart::Next).unwrap();
-        let mut ends = Vec::new();
+        let (mut ends, mut metrics) = (Vec::new(), Vec::new());
         for _ in 0..EPISODE_STEPS {
             envs.step(&[0.0]).unwrap();
-            envs.finished_episodes(&mut ends);
+            envs.finished_episodes(&mut ends, &mut metrics);
             if !ends.is_empty() {
                 break;
             }
@@ -311,6 +470,8 @@ mod tests {
         assert_eq!(ends.len(), 1, "a pole left alone falls within an episode");
         assert!(envs.outputs().terminated[0] && ends[0].length < EPISODE_STEPS);
         assert_eq!(ends[0].episode_return, f64::from(ends[0].length));
+        assert_eq!(metrics.len(), envs.spec().metrics.len());
+        assert!(metrics[0] > 0.0 && metrics[0] < MAX_ANGLE_RAD, "{metrics:?}");
         assert_eq!(envs.attribute("episode_index", 0), Some(2.into()), "reset at 1, then the next");
     }
 
@@ -326,6 +487,42 @@ mod tests {
         a.reset(ResetStart::Reseed(8)).unwrap();
         assert_ne!(a.outputs().obs, &first[..]);
         assert!(a.outputs().obs.iter().all(|x| (0.0..=1.0).contains(x)));
+    }
+
+    fn evaluate(policy: &str, games: Vec<u64>) -> Result<EvaluateReply, EnvError> {
+        let request = EvaluateRequest {
+            learner_id: "l".into(),
+            session_id: 1,
+            preset: PRESET.into(),
+            config_overrides: String::new(),
+            profile: String::new(),
+            run_seed: 5,
+            games,
+            policy: policy.into(),
+        };
+        CartPoleServer.evaluate(&request, &rayon_pool(), &AtomicBool::new(false))
+    }
+
+    #[test]
+    fn the_balance_policy_keeps_the_pole_up_and_standing_still_drops_it() {
+        let balance = evaluate("balance", vec![0, 1, 2]).unwrap();
+        let still = evaluate("still", vec![0, 1, 2]).unwrap();
+        assert_eq!(balance.metrics, metric_specs());
+        assert_eq!(lookout_proto::MetricSpec::check_all(&balance.metrics), Ok(()));
+        for (b, s) in balance.games.iter().zip(&still.games) {
+            assert_eq!(b.length, EPISODE_STEPS, "balanced to the time limit");
+            assert!(s.length < EPISODE_STEPS / 4, "fell: {}", s.length);
+            assert!(b.metrics[0] < s.metrics[0], "{:?} vs {:?}", b.metrics, s.metrics);
+        }
+        assert_eq!(evaluate("balance", vec![1]).unwrap().games[0], balance.games[1], "game 1 is game 1");
+    }
+
+    #[test]
+    fn an_unknown_scripted_policy_is_named_with_the_offered_ones() {
+        let err = evaluate("entropy", vec![0]).unwrap_err();
+        assert_eq!(err.code, ErrorCode::BadRequest);
+        assert!(err.message.contains("`entropy`") && err.message.contains("balance, still"), "{err}");
+        assert_eq!(CartPoleServer.scripted_policies(), SCRIPTED_POLICIES);
     }
 
     #[test]

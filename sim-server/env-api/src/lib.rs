@@ -1,11 +1,11 @@
 //! The contract between a `lookout-worker` and the environments it serves.
 //!
-//! A worker knows nothing of soccer: it serves whatever implements [`EnvServer`] (which opens
+//! A worker knows no environment of its own: it serves whatever implements [`EnvServer`] (which opens
 //! sessions of envs from an `OpenRequest`) and [`ServedEnvs`] (one session's vector of envs:
 //! spaces, reset, step, outputs, attributes, frames). Discovery, sessions, ownership, step
 //! sequencing, fault tolerance and the wire format are the worker's; the spaces and the
-//! numbers inside them are the environment's. `lookout_sim` implements these traits for the
-//! soccer world, `lookout-cartpole` for a CartPole, and a user's own Rust environment
+//! numbers inside them are the environment's. `lookout-soccer-worker` implements these traits for
+//! the simulation of `lookout-sim`, `lookout-cartpole` for a CartPole, and a user's own Rust environment
 //! implements them to get the same worker and the same Python `ZenohVecEnv`
 //! (`lookout_worker::serve`).
 //!
@@ -118,7 +118,13 @@ pub trait EnvServer: Send + Sync + 'static {
         Err(EnvError::unsupported("scripted-policy evaluation", &self.name()))
     }
 
-    /// What this environment is called in messages (e.g. `soccer`, `cartpole`).
+    /// Configuration overrides (TOML) a learner adds to an evaluation's sessions and requests
+    /// (listed in the worker's `WorkerInfo`): what only evaluations measure; none by default.
+    fn evaluation_overrides(&self) -> String {
+        String::new()
+    }
+
+    /// What this environment is called in messages (e.g. `cartpole`).
     fn name(&self) -> String;
 }
 
@@ -175,8 +181,10 @@ pub trait ServedEnvs: Send + 'static {
     /// The outputs of the last reset or step.
     fn outputs(&self) -> StepOutputs<'_>;
 
-    /// Appends the wire summaries of the episodes the last step ended, in slot order.
-    fn finished_episodes(&self, out: &mut Vec<EpisodeEnd>);
+    /// Appends the wire summaries of the episodes the last step ended to `ends`, in slot
+    /// order, and their metric values to `metrics`: for each, one value per entry of
+    /// `spec().metrics`, in that order.
+    fn finished_episodes(&self, ends: &mut Vec<EpisodeEnd>, metrics: &mut Vec<f64>);
 
     /// The environment's own read-only attributes, in the order error messages list them
     /// (the worker adds `preset`, `profile`, `config`, `spec` and `render_mode`).

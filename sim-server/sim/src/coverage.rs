@@ -6,9 +6,9 @@ use nalgebra::Vector2;
 
 use crate::maps::Grid;
 
-/// The resolution evaluations count coverage at, cells per metre (a 24 x 36 grid); `lookout
-/// eval` asks the workers for the same (`lookout.commands.evaluate.COVERAGE_CELLS_PER_M`; both
-/// pinned by `proto/constants/shared.json`).
+/// The resolution evaluations count coverage at, cells per metre (a 24 x 36 grid): what the
+/// soccer workers advertise as their evaluation overrides to `lookout eval`, and what
+/// `lookout-deploy eval` counts.
 pub const EVALUATION_CELLS_PER_M: u32 = 4;
 
 /// Steps in view per field cell over one episode. Counting allocates nothing.
@@ -100,13 +100,6 @@ impl EpisodeCoverage {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_evaluation_grid_matches_the_shared_table() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../proto/constants/shared.json");
-        let table: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-        assert_eq!(table["evaluation_coverage_cells_per_m"], EVALUATION_CELLS_PER_M);
-    }
 
     fn square(x0: f64, y0: f64, side_m: f64) -> [Vector2<f64>; 4] {
         [

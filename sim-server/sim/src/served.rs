@@ -1,8 +1,9 @@
 //! How a `lookout-worker` serves the soccer world: [`SoccerServer`] implements the worker's
 //! [`EnvServer`] (configurations from open and evaluate requests, game logs only from allowed
 //! directories, baseline games) and `SoccerEnvs` its [`ServedEnvs`] (a [`VecEnv`] with its
-//! [`EnvSpec`], attributes and frames). The wire form of the soccer metrics
-//! ([`episode_metrics`]) is defined here, once.
+//! [`EnvSpec`], attributes and frames). The soccer metrics a worker reports
+//! ([`SOCCER_METRICS`], their names, labels and units, and each episode's values) are defined
+//! here, once.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -10,7 +11,7 @@ use std::sync::Arc;
 
 use lookout_env_api::{EnvError, EnvServer, ResetStart, ServedEnvs, StepOutputs, StepThreads};
 use lookout_proto::{
-    EnvSpec, EpisodeEnd, EpisodeMetrics, ErrorCode, EvaluateReply, EvaluateRequest, GameResult, ObsPart,
+    Better, EnvSpec, EpisodeEnd, ErrorCode, EvaluateReply, EvaluateRequest, GameResult, MetricSpec, ObsPart,
     OpenRequest,
 };
 use rayon::ThreadPool;
@@ -19,7 +20,7 @@ use serde_json::json;
 use crate::action::{ACTION_HIGH, ACTION_LOW};
 use crate::baselines::{evaluate_games, BaselineKind};
 use crate::config::{preset_names, ConfigError, ConfigFile, ConfigFormat, EnvConfig, Profile};
-use crate::coverage::CoverageCounts;
+use crate::coverage::{CoverageCounts, EVALUATION_CELLS_PER_M};
 use crate::error::SimError;
 use crate::evaluate::EvaluatedGame;
 use crate::maps::map_shape;
@@ -34,6 +35,10 @@ pub const MAX_EVALUATE_STEPS: u64 = 64 * 40_000;
 
 /// The soccer attributes of every env, after the worker's own (`preset`, `profile`, ...).
 const ATTRIBUTES: &[&str] = &["episode_index", "episode_summary", "coverage"];
+
+/// The preset an evaluate request naming none plays: the baselines act through the `position`
+/// action space.
+pub const SCRIPTED_POLICY_PRESET: &str = "position_base";
 
 /// The profile a learner gets when it names none: the `game` profile, what a team trains a
 /// head policy on (the simulation library's own default, [`Profile::default`], stays the
@@ -87,6 +92,12 @@ impl EnvServer for SoccerServer {
         BaselineKind::ALL.iter().map(|k| k.name().to_owned()).collect()
     }
 
+    /// Field coverage counts at [`EVALUATION_CELLS_PER_M`], as `lookout-deploy eval` counts
+    /// them.
+    fn evaluation_overrides(&self) -> String {
+        format!("[metrics]\ncoverage_cells_per_m = {EVALUATION_CELLS_PER_M}\n")
+    }
+
     fn open(&self, request: &OpenRequest, threads: &StepThreads) -> Result<Box<dyn ServedEnvs>, EnvError> {
         let (cfg, profile) = self.resolve(&request.preset, &request.config_overrides, &request.profile)?;
         let indices: Vec<u64> = request.env_indices.iter().map(|&i| u64::from(i)).collect();
@@ -109,7 +120,11 @@ impl EnvServer for SoccerServer {
         pool: &ThreadPool,
         cancel: &AtomicBool,
     ) -> Result<EvaluateReply, EnvError> {
-        let (cfg, _) = self.resolve(&request.preset, &request.config_overrides, &request.profile)?;
+        let preset = match request.preset.as_str() {
+            "" => SCRIPTED_POLICY_PRESET,
+            named => named,
+        };
+        let (cfg, profile) = self.resolve(preset, &request.config_overrides, &request.profile)?;
         let steps = u64::from(cfg.episode_steps).saturating_mul(request.games.len() as u64);
         if steps > MAX_EVALUATE_STEPS {
             return Err(EnvError::new(
@@ -129,7 +144,7 @@ impl EnvServer for SoccerServer {
         let games = pool
             .install(|| evaluate_games(Arc::new(cfg), kind, request.run_seed, &request.games, cancel))
             .map_err(sim_error)?;
-        Ok(evaluate_reply(&games))
+        Ok(evaluate_reply(&games, preset, profile))
     }
 
     fn name(&self) -> String {
@@ -215,37 +230,96 @@ fn env_spec(envs: &VecEnv, preset: &str, profile: Profile) -> EnvSpec {
         action_high: ACTION_HIGH,
         episode_steps: cfg.episode_steps,
         dt_s: cfg.dt_s,
+        metrics: metric_specs(),
         config_toml: cfg.to_toml(),
     }
 }
 
-/// The wire form of an episode's thesis metrics.
-pub(crate) fn episode_metrics(s: &EpisodeSummary) -> EpisodeMetrics {
-    EpisodeMetrics {
-        mean_ball_confidence: s.mean_ball_confidence,
-        std_ball_confidence: s.std_ball_confidence,
-        mean_robot_confidence: s.mean_robot_confidence,
-        std_robot_confidence: s.std_robot_confidence,
-        ball_visible_fraction: s.ball_visible_fraction,
-        mean_visible_robots: s.mean_visible_robots,
-        ball_localised_fraction: s.ball_localised_fraction,
-        robots_localised_fraction: s.robots_localised_fraction,
+/// One soccer metric: its wire description and how an episode's summary gives its value.
+pub struct SoccerMetric {
+    /// The metric's name (the key of infos, evaluation files and reports).
+    pub name: &'static str,
+    /// Its label in tables (its summary key with `_` for spaces).
+    pub label: &'static str,
+    /// Which way is better.
+    pub better: Better,
+    /// A headline metric of comparisons.
+    pub headline: bool,
+    /// Its value for a finished episode.
+    pub value: fn(&EpisodeSummary) -> f64,
+}
+
+/// The metrics a soccer worker reports for every episode, in wire order: the thesis' four
+/// (ball and robot confidence, ball in view, robots in view), the localised fractions of SPEC
+/// section 12.3, then the two spreads, which describe an episode and are not compared.
+pub const SOCCER_METRICS: [SoccerMetric; 8] = [
+    metric("mean_ball_confidence", "ball confidence", Better::Higher, true, |s| s.mean_ball_confidence),
+    metric("mean_robot_confidence", "robot confidence", Better::Higher, true, |s| s.mean_robot_confidence),
+    metric("ball_localised_fraction", "ball localised", Better::Higher, true, |s| s.ball_localised_fraction),
+    metric("robots_localised_fraction", "robots localised", Better::Higher, true, |s| s.robots_localised_fraction),
+    metric("ball_visible_fraction", "ball visible fraction", Better::Higher, false, |s| s.ball_visible_fraction),
+    metric("mean_visible_robots", "visible robots", Better::Higher, false, |s| s.mean_visible_robots),
+    metric("std_ball_confidence", "ball confidence spread", Better::Neither, false, |s| s.std_ball_confidence),
+    metric("std_robot_confidence", "robot confidence spread", Better::Neither, false, |s| s.std_robot_confidence),
+];
+
+const fn metric(
+    name: &'static str,
+    label: &'static str,
+    better: Better,
+    headline: bool,
+    value: fn(&EpisodeSummary) -> f64,
+) -> SoccerMetric {
+    SoccerMetric {
+        name,
+        label,
+        better,
+        headline,
+        value,
     }
 }
 
+/// The wire descriptions of [`SOCCER_METRICS`] (every value is a fraction or a mean count, so
+/// the unit is `"1"` but for the robots in view).
+pub fn metric_specs() -> Vec<MetricSpec> {
+    SOCCER_METRICS
+        .iter()
+        .map(|m| MetricSpec {
+            name: m.name.to_owned(),
+            label: m.label.to_owned(),
+            unit: if m.name == "mean_visible_robots" { "robots" } else { "1" }.to_owned(),
+            better: m.better,
+            headline: m.headline,
+        })
+        .collect()
+}
+
+/// Appends the values of [`SOCCER_METRICS`] for one episode.
+fn push_metric_values(summary: &EpisodeSummary, out: &mut Vec<f64>) {
+    out.extend(SOCCER_METRICS.iter().map(|m| (m.value)(summary)));
+}
+
 /// The wire form of evaluated games.
-fn evaluate_reply(games: &[EvaluatedGame]) -> EvaluateReply {
+fn evaluate_reply(games: &[EvaluatedGame], preset: &str, profile: Profile) -> EvaluateReply {
     let grid = games.iter().find_map(|g| g.coverage.as_ref()).map(|c| c.grid());
     EvaluateReply {
+        preset: preset.to_owned(),
+        profile: profile.name().to_owned(),
+        coverage_cells_per_m: grid.map_or(0, |g| g.cells_per_m),
         coverage_rows: grid.map_or(0, |g| to_u32(g.rows)),
         coverage_cols: grid.map_or(0, |g| to_u32(g.cols)),
+        metrics: metric_specs(),
         games: games
             .iter()
             .map(|g| GameResult {
                 game: g.game,
                 episode_return: g.summary.episode_return,
                 length: g.summary.length,
-                metrics: episode_metrics(&g.summary),
+                metrics: {
+                    let mut values = Vec::with_capacity(SOCCER_METRICS.len());
+                    push_metric_values(&g.summary, &mut values);
+                    values
+                },
                 field_coverage: g.coverage.as_ref().map_or(0.0, CoverageCounts::field_coverage),
                 coverage_counts: g.coverage.as_ref().map_or_else(Vec::new, |c| c.counts().to_vec()),
             })
@@ -298,14 +372,16 @@ impl ServedEnvs for SoccerEnvs {
         }
     }
 
-    fn finished_episodes(&self, out: &mut Vec<EpisodeEnd>) {
-        out.extend(self.envs.finished().iter().map(|finished| EpisodeEnd {
-            slot: to_u32(finished.slot),
-            length: finished.summary.length,
-            episode_return: finished.summary.episode_return,
-            metrics: episode_metrics(&finished.summary),
-            worker_lost: false,
-        }));
+    fn finished_episodes(&self, ends: &mut Vec<EpisodeEnd>, metrics: &mut Vec<f64>) {
+        for finished in self.envs.finished() {
+            ends.push(EpisodeEnd {
+                slot: to_u32(finished.slot),
+                length: finished.summary.length,
+                episode_return: finished.summary.episode_return,
+                worker_lost: false,
+            });
+            push_metric_values(&finished.summary, metrics);
+        }
     }
 
     fn attribute_names(&self) -> &'static [&'static str] {
@@ -453,14 +529,29 @@ mod tests {
             .open(&open_request("episode_steps = 2\n"), &threads)
             .unwrap();
         envs.reset(ResetStart::Next).unwrap();
-        let mut ends = Vec::new();
+        let (mut ends, mut metrics) = (Vec::new(), Vec::new());
         for _ in 0..2 {
             envs.step(&[0.0; 4]).unwrap();
             ends.clear();
-            envs.finished_episodes(&mut ends);
+            metrics.clear();
+            envs.finished_episodes(&mut ends, &mut metrics);
         }
         assert_eq!(ends.len(), 1);
         assert_eq!((ends[0].slot, ends[0].length, ends[0].worker_lost), (0, 2, false));
-        assert!((0.0..=1.0).contains(&ends[0].metrics.mean_ball_confidence));
+        let summary = envs.attribute("episode_summary", 0).unwrap();
+        for (spec, value) in envs.spec().metrics.iter().zip(&metrics) {
+            assert_eq!(summary[&spec.name].as_f64(), Some(*value), "{}", spec.name);
+        }
+        assert_eq!(metrics.len(), SOCCER_METRICS.len());
+    }
+
+    #[test]
+    fn the_soccer_metrics_are_a_valid_list_with_four_headlines() {
+        assert_eq!(lookout_proto::MetricSpec::check_all(&metric_specs()), Ok(()));
+        let headlines: Vec<_> = SOCCER_METRICS.iter().filter(|m| m.headline).map(|m| m.label).collect();
+        assert_eq!(
+            headlines,
+            ["ball confidence", "robot confidence", "ball localised", "robots localised"]
+        );
     }
 }

@@ -3,8 +3,7 @@
 //! Built-in attributes are read-only: the worker's `preset`, `profile`, `config` (the
 //! resolved configuration), `spec` (the `EnvSpec` as JSON) and `render_mode` (`"rgb_array"`,
 //! or `null` for envs that do not render), then the environment's own
-//! ([`ServedEnvs::attribute_names`]; the soccer world's are `episode_index`,
-//! `episode_summary` and `coverage`). Any other name is a per-slot user attribute: `set_attr`
+//! ([`ServedEnvs::attribute_names`]). Any other name is a per-slot user attribute: `set_attr`
 //! stores a JSON value, `get_attr` returns it. The store is bounded so a learner cannot
 //! exhaust the worker's memory.
 
@@ -16,7 +15,7 @@ use crate::error::RequestError;
 use crate::limits::MAX_NAME_BYTES;
 use crate::session::Session;
 
-/// Largest render scale, pixels per metre (a 1040 x 740 frame of the soccer field).
+/// Largest render scale, pixels per metre of the scene.
 pub(crate) const MAX_PX_PER_M: u32 = 100;
 /// The worker's own built-in attributes.
 const WORKER_ATTRIBUTES: [&str; 5] = ["preset", "profile", "config", "spec", "render_mode"];

@@ -1,8 +1,8 @@
 //! The lookout rollout worker: hosts env slots of any environment for any number of learners
 //! over Zenoh. What it serves comes in through the [`EnvServer`] and [`ServedEnvs`] traits of
-//! `lookout_env_api` (re-exported here); the worker knows nothing of soccer. The
-//! `lookout-worker` binary (crate `lookout-soccer-worker`) serves the soccer world,
-//! `lookout-cartpole-worker` a CartPole.
+//! `lookout_env_api` (re-exported here); the worker knows no environment of its own. The
+//! `lookout-worker` binary (crate `lookout-soccer-worker`) serves the simulation of
+//! `lookout-sim`, `lookout-cartpole-worker` a CartPole.
 //!
 //! # Serve your own environment
 //! Implement [`EnvServer`] and [`ServedEnvs`] for it, then call [`serve`] from `main`: you get

@@ -101,6 +101,7 @@ impl<T: Transport> Service<T> {
             profiles: self.server.profiles(),
             default_profile: self.server.default_profile(),
             scripted_policies: self.server.scripted_policies(),
+            evaluation_overrides: self.server.evaluation_overrides(),
             sessions,
             env_steps_total: self.stats.env_steps(),
             env_steps_per_s: self.stats.env_steps_per_s(),

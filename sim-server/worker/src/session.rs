@@ -185,7 +185,13 @@ impl Session {
         reply.truncated.clear();
         reply.truncated.extend(out.truncated.iter().map(|&t| u8::from(t)));
         reply.episodes.clear();
-        self.envs.finished_episodes(&mut reply.episodes);
+        reply.episode_metrics.clear();
+        self.envs.finished_episodes(&mut reply.episodes, &mut reply.episode_metrics);
+        debug_assert_eq!(
+            reply.episode_metrics.len(),
+            reply.episodes.len() * self.envs.spec().metrics.len(),
+            "an env reports one value per metric of its spec"
+        );
         refill(&mut reply.terminal_obs, out.terminal_obs);
         refill(&mut reply.terminal_maps, out.terminal_maps);
         refill(&mut reply.obs, out.obs);
@@ -215,6 +221,7 @@ fn empty_reply(session_id: u64, num_envs: usize) -> StepReply {
         terminated: Vec::new(),
         truncated: Vec::new(),
         episodes: Vec::<EpisodeEnd>::new(),
+        episode_metrics: Vec::new(),
         terminal_obs: Vec::new(),
         terminal_maps: Vec::new(),
         obs: Vec::new(),

@@ -11,7 +11,7 @@ use lookout_proto::{validate_segment, KeyError};
 pub const SLOTS_PER_CORE: u32 = 64;
 
 /// Sessions with fewer envs step on the thread that received the request, without waking the
-/// pool (the soccer world's `VecEnv::with_parallel_min_envs` measured why).
+/// pool (measured on the simulation's `VecEnv::with_parallel_min_envs`).
 pub const DEFAULT_PARALLEL_MIN_ENVS: usize = 128;
 
 /// How long a learner may hold sessions without a liveliness token before they are freed.

@@ -5,8 +5,8 @@ Inputs are run folders, eval JSON files, or folders holding either (see
 aggregated numbers in ``report.json``, and the figures:
 
 - ``baseline_comparison.png``: the best configuration against the baselines (thesis figure 5.1);
-- ``classwise_confidence.png``: ball and robot confidence per configuration, error bars over
-  training seeds (figure 5.2);
+- ``classwise_confidence.png``: the first two headline metrics per configuration, error bars
+  over training seeds (figure 5.2);
 - ``learning_curves.png``: ``rollout/ep_rew_mean`` per configuration, min-max band over seeds;
 - ``coverage.png``: steps each field cell was in view, per configuration and baseline (figure 5.5);
 - ``episode_strip.png`` and ``episode.gif``: one episode of a policy, top-down (figure 5.4);
@@ -33,7 +33,6 @@ import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from lookout.client.sim_presets import PROFILE_CHOICES
 from lookout.commands.eval_file import MEAN_ACTIONS, SAMPLED_ACTIONS
 from lookout.commands.options import Command, LearnerOptions, action_modes, option
 from lookout.commands.paired import BOOTSTRAP_SEED, RESAMPLES
@@ -66,7 +65,7 @@ class ReportArgs(LearnerOptions):
         None,
         "use the evals of this eval seed (default: each run's newest); also the episode's env seed (default: its run's eval seed)",
     )
-    profile: str | None = option(None, "use the evals of this simulation profile", choices=list(PROFILE_CHOICES))
+    profile: str | None = option(None, "use the evals of this profile (as the evals record it)")
     sampled: bool = option(
         False,
         "use the evals in which the models played actions sampled from their policy (`lookout eval --sampled`) instead "
@@ -98,7 +97,8 @@ class ReportArgs(LearnerOptions):
 
 def run(args: ReportArgs) -> int:
     from lookout.commands.provenance import provenance
-    from lookout.commands.report.data import actions_labelled, configurations
+    from lookout.commands.metrics import MetricsMissing
+    from lookout.commands.report.data import actions_labelled, bar_metrics, configurations, report_metrics
     from lookout.commands.extras import ExtraMissing
     from lookout.commands.report.inputs import collect
     from lookout.commands.report.markdown import markdown
@@ -117,13 +117,21 @@ def run(args: ReportArgs) -> int:
     configs = configurations(inputs.runs)
     if other_actions:
         configs = actions_labelled(configs, wanted_evals(args).actions)
-    best = max(configs, key=lambda c: c.score) if configs else None
+    evals = [run.eval for run in inputs.runs] + [run.eval for other in other_actions for run in other.runs] + inputs.baselines
+    try:
+        metrics = report_metrics(evals)
+    except MetricsMissing as err:
+        progress(f"error: {err}")
+        return 1
+    best = max(configs, key=lambda c: c.score(bar_metrics(metrics))) if configs else None
     progress(f"{len(inputs.runs)} run(s) in {len(configs)} configuration(s), {len(inputs.baselines)} baseline eval(s)")
     if args.resamples < 1:
         progress(f"error: --resamples must be at least 1, got {args.resamples}")
         return 1
     args.out.mkdir(parents=True, exist_ok=True)
-    report = Report(args.out, inputs, configs, best, actions=wanted_evals(args).actions, provenance=provenance(), other_actions=other_actions)
+    report = Report(
+        args.out, inputs, configs, best, actions=wanted_evals(args).actions, provenance=provenance(), other_actions=other_actions, metrics=metrics
+    )
     pair_policies(report, args)
     try:
         draw_bar_charts(report)
@@ -204,13 +212,18 @@ def draw_bar_charts(report: Report) -> None:
     from lookout.commands.report import figures
     from lookout.commands.report.data import baseline_comparison, classwise
 
-    bars = baseline_comparison(report.best, report.inputs.baselines)
-    figures.class_bar_chart(bars, figure(report, "baseline_comparison"), "Best learned configuration vs baselines", "std over evaluation games")
+    metrics = report.bar_metrics
+    if not metrics:
+        report.notes.append("no bar figures: the inputs name no headline metric")
+        return
+    labels = [m.label for m in metrics]
+    bars = baseline_comparison(report.best, report.inputs.baselines, metrics)
+    figures.class_bar_chart(bars, labels, figure(report, "baseline_comparison"), "Best learned configuration vs baselines", "std over evaluation games")
     if report.configs:
         path = figure(report, "classwise_confidence")
-        figures.class_bar_chart(classwise(report.configs), path, "Class-wise confidence per configuration", "std over training seeds")
+        figures.class_bar_chart(classwise(report.configs, metrics), labels, path, "Class-wise metrics per configuration", "std over training seeds")
     else:
-        report.notes.append("no class-wise confidence figure: no learned run with an eval among the inputs")
+        report.notes.append("no class-wise figure: no learned run with an eval among the inputs")
 
 
 def draw_learning_curves(report: Report) -> None:
@@ -321,13 +334,15 @@ def run_evals(report: Report, run_dir: Path) -> list:
 def report_json(report: Report, args: ReportArgs) -> dict:
     """The aggregated numbers of every section."""
     from lookout.commands.report.data import actions_name, baseline_comparison, baseline_label, eval_row, origins, run_row
-    from lookout.commands.report.inputs import METRICS
+
+    metrics = report.metrics
 
     return {
         "format": REPORT_FORMAT,
         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "inputs": [str(path) for path in args.inputs],
         "eval_filter": {"seed": args.seed, "profile": args.profile, "actions": wanted_evals(args).actions, "other_actions": report_actions(args)[1:]},
+        "metrics": [m.as_record() for m in metrics],
         "best_configuration": report.best.label if report.best else None,
         "configurations": [
             {
@@ -338,14 +353,14 @@ def report_json(report: Report, args: ReportArgs) -> dict:
                 "net_arch": c.net_arch,
                 "runs": [run.name for run in c.runs],
                 "seeds": [run.seed for run in c.runs],
-                "over_seeds": {metric: c.over_seeds(metric) for metric in METRICS},
-                "over_games": {metric: c.over_games(metric) for metric in ("ball_confidence", "robot_confidence")},
+                "over_seeds": {m.key: c.over_seeds(m.key) for m in metrics},
+                "over_games": {m.key: c.over_games(m) for m in report.bar_metrics},
             }
             for c in report.configs
         ],
-        "baseline_comparison": [asdict(bars) for bars in baseline_comparison(report.best, report.inputs.baselines)],
-        "runs": [run_row(run) | {"eval": eval_row(run.name, run.eval)} for run in report.inputs.runs],
-        "baselines": [eval_row(baseline_label(e, report.inputs.baselines), e) for e in report.inputs.baselines],
+        "baseline_comparison": [asdict(bars) for bars in baseline_comparison(report.best, report.inputs.baselines, report.bar_metrics)],
+        "runs": [run_row(run) | {"eval": eval_row(run.name, run.eval, metrics)} for run in report.inputs.runs],
+        "baselines": [eval_row(baseline_label(e, report.inputs.baselines), e, metrics) for e in report.inputs.baselines],
         "learning_curves": [
             {"label": c.label, "seeds": c.seeds, "last_timesteps": float(c.timesteps[-1]), "last_mean": float(c.mean[-1]), "last_min": float(c.low[-1]), "last_max": float(c.high[-1])}
             for c in report.curves
@@ -358,7 +373,7 @@ def report_json(report: Report, args: ReportArgs) -> dict:
             {
                 "actions": other.actions,
                 "configurations": [c.label for c in other.configs],
-                "runs": [eval_row(actions_name(run.name, other.actions), run.eval) for run in other.runs],
+                "runs": [eval_row(actions_name(run.name, other.actions), run.eval, metrics) for run in other.runs],
             }
             for other in report.other_actions
         ],

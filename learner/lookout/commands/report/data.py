@@ -6,6 +6,10 @@ were made (:func:`origins`); and :class:`Report`, all of it for one report folde
 
 A configuration is the runs that share simulation preset, PPO preset and profile; its label is
 the preset, plus the PPO preset and profile where the runs in the report differ in them.
+
+The metrics are the evals' own (:mod:`lookout.commands.metrics`): the tables show every compared
+metric all inputs name, the bar figures (thesis figures 5.1 and 5.2) the first two headline
+metrics (:func:`bar_metrics`), and "best" means the highest mean of those.
 """
 
 from __future__ import annotations
@@ -16,10 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
+from lookout.commands import metrics as record_metrics
 from lookout.commands.eval_file import MEAN_ACTIONS, SAMPLED_ACTIONS
+from lookout.commands.metrics import Metric
 from lookout.commands.paired import Comparison, Side
-from lookout.commands.report.figures import ClassBars, CoveragePanel, Curve
-from lookout.commands.report.inputs import GAME_CONFIDENCE, METRICS, Eval, Inputs, Run
+from lookout.commands.report.figures import Bars, CoveragePanel, Curve
+from lookout.commands.report.inputs import Eval, Inputs, Run
 
 LEARNING_CURVE_TAG = "rollout/ep_rew_mean"
 
@@ -47,14 +53,13 @@ class Configuration:
         """Mean and std over the runs of each run's eval mean (figure 5.2)."""
         return mean_std([run.eval.data["summary"][metric]["mean"] for run in self.runs])
 
-    def over_games(self, metric: str) -> dict:
+    def over_games(self, metric: Metric) -> dict:
         """Mean and std over every evaluation game of every run (figure 5.1)."""
         return games_mean_std([run.eval for run in self.runs], metric)
 
-    @property
-    def score(self) -> float:
-        """Mean of ball and robot confidence over seeds: what "best" means here."""
-        return (self.over_seeds("ball_confidence")["mean"] + self.over_seeds("robot_confidence")["mean"]) / 2
+    def score(self, bars: list[Metric]) -> float:
+        """Mean over the ``bars`` metrics of their means over seeds: what "best" means here."""
+        return float(np.mean([self.over_seeds(m.key)["mean"] for m in bars])) if bars else 0.0
 
 
 @dataclass
@@ -91,6 +96,12 @@ class Report:
     #: The runs' evals of the other action modes asked for (``--actions mean,sampled``), whose
     #: configurations are paired with the baselines too; empty for a one-mode report.
     other_actions: list[ActionRuns] = field(default_factory=list)
+    #: The compared metrics every input names (:func:`report_metrics`).
+    metrics: list[Metric] = field(default_factory=list)
+
+    @property
+    def bar_metrics(self) -> list[Metric]:
+        return bar_metrics(self.metrics)
 
     @property
     def actions_phrase(self) -> str:
@@ -107,9 +118,19 @@ def actions_phrase(actions: str | None) -> str:
     return "sampled actions" if actions == SAMPLED_ACTIONS else "action mean"
 
 
-def games_mean_std(evals: list[Eval], metric: str) -> dict:
-    """Mean and std over the games of ``evals`` of one class confidence."""
-    return mean_std([game[GAME_CONFIDENCE[metric]] for e in evals for game in e.data["games"]])
+def games_mean_std(evals: list[Eval], metric: Metric) -> dict:
+    """Mean and std over the games of ``evals`` of one metric."""
+    return mean_std([game[metric.name] for e in evals for game in e.data["games"]])
+
+
+def report_metrics(evals: list[Eval]) -> list[Metric]:
+    """The compared metrics every eval names, in the first one's order."""
+    return record_metrics.compared(record_metrics.common([record_metrics.record_metrics(e.data, str(e.path)) for e in evals]))
+
+
+def bar_metrics(metrics: list[Metric]) -> list[Metric]:
+    """The metrics of the bar figures: the first two headline metrics."""
+    return record_metrics.headline(metrics)[:2]
 
 
 def configurations(runs: list[Run]) -> list[Configuration]:
@@ -160,23 +181,23 @@ def paired_sides(configs: list[Configuration], baselines: list[Eval]) -> list[Si
     return sides + [Side(baseline_label(e, baselines), [e.data]) for e in baselines]
 
 
-def baseline_comparison(best: Configuration | None, baselines: list[Eval]) -> list[ClassBars]:
+def baseline_comparison(best: Configuration | None, baselines: list[Eval], metrics: list[Metric]) -> list[Bars]:
     """Figure 5.1: the best configuration, then each baseline, std over evaluation games."""
     bars = []
     if best is not None:
-        bars.append(class_bars(f"learned: {best.label}", best.over_games("ball_confidence"), best.over_games("robot_confidence")))
+        bars.append(group_bars(f"learned: {best.label}", [best.over_games(m) for m in metrics]))
     for e in baselines:
-        bars.append(class_bars(baseline_label(e, baselines), games_mean_std([e], "ball_confidence"), games_mean_std([e], "robot_confidence")))
+        bars.append(group_bars(baseline_label(e, baselines), [games_mean_std([e], m) for m in metrics]))
     return bars
 
 
-def class_bars(label: str, ball: dict, robot: dict) -> ClassBars:
-    return ClassBars(label, ball["mean"], ball["std"], robot["mean"], robot["std"])
+def group_bars(label: str, numbers: list[dict]) -> Bars:
+    return Bars(label, [n["mean"] for n in numbers], [n["std"] for n in numbers])
 
 
-def classwise(configs: list[Configuration]) -> list[ClassBars]:
+def classwise(configs: list[Configuration], metrics: list[Metric]) -> list[Bars]:
     """Figure 5.2: each configuration, mean and std over training seeds."""
-    return [class_bars(c.label, c.over_seeds("ball_confidence"), c.over_seeds("robot_confidence")) for c in configs]
+    return [group_bars(c.label, [c.over_seeds(m.key) for m in metrics]) for c in configs]
 
 
 def read_learning_curve(run_dir: Path) -> tuple[np.ndarray, np.ndarray] | None:
@@ -212,6 +233,8 @@ def summed_coverage(label: str, evals: list[Eval], notes: list[str]) -> Coverage
     total, cells_per_m = None, None
     for e in evals:
         coverage = e.data["coverage"]
+        if coverage is None:
+            continue
         counts = np.asarray(coverage["counts"], dtype=float)
         if counts.shape != (coverage["rows"], coverage["cols"]):
             notes.append(f"coverage of {e.path} left out: counts are {counts.shape}, rows x cols say {coverage['rows']} x {coverage['cols']}")
@@ -244,7 +267,7 @@ def run_row(run: Run) -> dict:
     }
 
 
-def eval_row(label: str, e: Eval) -> dict:
+def eval_row(label: str, e: Eval, metrics: list[Metric]) -> dict:
     """The eval table's numbers of one eval file."""
     summary = e.data["summary"]
     return {
@@ -255,7 +278,7 @@ def eval_row(label: str, e: Eval) -> dict:
         "eval_seed": e.data.get("seed"),
         "episodes": e.data.get("episodes", len(e.data["games"])),
         "file": str(e.path),
-        **{metric: {"mean": summary[metric]["mean"], "std": summary[metric]["std"]} for metric in METRICS},
+        **{m.key: {"mean": summary[m.key]["mean"], "std": summary[m.key]["std"]} for m in metrics},
     }
 
 

@@ -4,7 +4,7 @@ Each function takes plain numbers and writes one file; none reads run folders or
 so the figures depend only on what :mod:`lookout.commands.report.command` aggregates. The thesis figures they
 reproduce: 5.1 and 5.2 (:func:`class_bar_chart`), 5.4 (:func:`episode_strip`,
 :func:`episode_gif`) and 5.5 (:func:`coverage_heatmaps`); plus :func:`learning_curves`.
-Colours follow the thesis: ball orange, robot blue.
+Colours follow the thesis: the first metric of a bar group orange, the second blue.
 """
 
 from __future__ import annotations
@@ -17,22 +17,20 @@ import numpy as np
 
 from lookout.commands.extras import optional_import
 
-BALL_COLOUR = "tab:orange"
-ROBOT_COLOUR = "tab:blue"
+#: The colour of each metric of a bar group, in order.
+BAR_COLOURS = ("tab:orange", "tab:blue", "tab:green", "tab:red")
 #: Centre circle of the RoboCup humanoid KidSize field (1.5 m diameter), m.
 CENTRE_CIRCLE_RADIUS_M = 0.75
 DPI = 120
 
 
 @dataclass
-class ClassBars:
-    """Mean ball and robot confidence of one bar group, with its error bars."""
+class Bars:
+    """The means of one bar group, one per metric, with their error bars."""
 
     label: str
-    ball_mean: float
-    ball_std: float
-    robot_mean: float
-    robot_std: float
+    means: list[float]
+    stds: list[float]
 
 
 @dataclass
@@ -71,19 +69,21 @@ def save(fig, path: Path) -> Path:
     return path
 
 
-def class_bar_chart(groups: list[ClassBars], path: Path, title: str, error_bars: str) -> Path:
-    """Ball (orange) and robot (blue) bars per group with black error bars (figures 5.1, 5.2)."""
+def class_bar_chart(groups: list[Bars], labels: list[str], path: Path, title: str, error_bars: str) -> Path:
+    """One bar per metric (``labels``, coloured by :data:`BAR_COLOURS`) per group with black
+    error bars (figures 5.1, 5.2)."""
     plt = pyplot()
     x = np.arange(len(groups))
-    width_bars = 0.38
+    width_bars = 0.76 / max(1, len(labels))
     fig, ax = plt.subplots(figsize=(max(4.5, 1.4 * len(groups) + 1.5), 4.0))
     error_style = {"capsize": 4, "ecolor": "black"}
-    ax.bar(x - width_bars / 2, [g.ball_mean for g in groups], width_bars, yerr=[g.ball_std for g in groups], color=BALL_COLOUR, label="ball", **error_style)
-    ax.bar(x + width_bars / 2, [g.robot_mean for g in groups], width_bars, yerr=[g.robot_std for g in groups], color=ROBOT_COLOUR, label="robot", **error_style)
+    for k, (label, colour) in enumerate(zip(labels, BAR_COLOURS, strict=False)):
+        offset = (k - (len(labels) - 1) / 2) * width_bars
+        ax.bar(x + offset, [g.means[k] for g in groups], width_bars, yerr=[g.stds[k] for g in groups], color=colour, label=label, **error_style)
     ax.set_xticks(x, [g.label for g in groups], rotation=20 if len(groups) > 3 else 0, ha="right" if len(groups) > 3 else "center")
-    tops = [max(g.ball_mean + g.ball_std, g.robot_mean + g.robot_std) for g in groups]
+    tops = [mean + std for g in groups for mean, std in zip(g.means, g.stds, strict=True)]
     ax.set_ylim(0.0, max(1.0, *tops) * 1.02)
-    ax.set_ylabel("mean world-model confidence")
+    ax.set_ylabel("mean over the episode")
     ax.set_title(f"{title}\n(error bars: {error_bars})", fontsize=10)
     ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
     ax.grid(axis="y", alpha=0.3)

@@ -19,16 +19,10 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from lookout.client.sim_presets import canonical_profile
+from lookout.commands import metrics as record_metrics
 from lookout.commands.eval_file import EVAL_FORMAT, MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
 
 RUN_RECORD = "run.json"
-#: Summary metrics of an eval file, each ``{"mean", "std"}``.
-METRICS = ("ball_confidence", "robot_confidence", "ball_localised", "robots_localised", "ball_visible_fraction", "visible_robots", "field_coverage")
-#: The per-game field of each class confidence.
-GAME_CONFIDENCE = {"ball_confidence": "mean_ball_confidence", "robot_confidence": "mean_robot_confidence"}
-#: Baselines in the thesis' order (figure 5.1); others follow by name.
-BASELINE_ORDER = ("entropy", "static-pattern", "random")
 
 
 @dataclass
@@ -71,7 +65,7 @@ class Wanted:
         those are other games)."""
         if e.data.get("eval_overrides"):
             return False
-        same_profile = self.profile is None or canonical_profile(e.data.get("profile", "thesis")) == canonical_profile(self.profile)
+        same_profile = self.profile is None or e.data.get("profile", "") == self.profile
         return (self.seed is None or e.data.get("seed") == self.seed) and same_profile and e.actions == self.actions
 
     def describe(self) -> str:
@@ -114,7 +108,7 @@ class Run:
 
     @property
     def profile(self) -> str:
-        return canonical_profile(self.record.get("args", {}).get("profile") or self.eval.data.get("profile", "thesis"))
+        return self.record.get("args", {}).get("profile") or self.eval.data.get("profile", "")
 
     @property
     def net_arch(self) -> str:
@@ -176,11 +170,17 @@ def shape_problems(data: dict) -> list[str]:
     missing = [key for key in ("policy", "preset", "summary", "games", "coverage") if key not in data]
     if missing:
         return [f"no {key}" for key in missing]
+    try:
+        compared = record_metrics.compared(record_metrics.record_metrics(data, "it"))
+    except record_metrics.MetricsMissing as err:
+        return [str(err)]
     problems = [] if {"kind", "name"} <= set(data["policy"]) else ["policy without kind and name"]
-    problems += [f"summary.{metric} is not {{mean, std}}" for metric in METRICS if not {"mean", "std"} <= set(data["summary"].get(metric) or {})]
-    problems += [f"a game without {key}" for key in GAME_CONFIDENCE.values() if not all(key in game for game in data["games"])]
+    problems += [f"summary.{m.key} is not {{mean, std}}" for m in compared if not {"mean", "std"} <= set(data["summary"].get(m.key) or {})]
+    problems += [f"a game without {m.name}" for m in compared if not all(m.name in game for game in data["games"])]
     problems += [] if data["games"] else ["no games"]
-    problems += [f"coverage without {key}" for key in ("cells_per_m", "rows", "cols", "counts") if key not in data["coverage"]]
+    coverage = data["coverage"]
+    if coverage is not None:
+        problems += [f"coverage without {key}" for key in ("cells_per_m", "rows", "cols", "counts") if key not in coverage]
     policy = data["policy"]
     if policy.get("actions", MEAN_ACTIONS) not in (MEAN_ACTIONS, SAMPLED_ACTIONS):
         problems.append(f"policy.actions is {policy.get('actions')!r}, not {MEAN_ACTIONS!r} or {SAMPLED_ACTIONS!r}")
@@ -242,8 +242,7 @@ def wanted_baselines(baselines: list[Eval], wanted: Wanted, skipped: list[Skippe
 
 
 def baseline_sort_key(e: Eval) -> tuple:
-    name = e.policy.get("name", "")
-    return (BASELINE_ORDER.index(name) if name in BASELINE_ORDER else len(BASELINE_ORDER), name, e.data["preset"])
+    return (e.policy.get("name", ""), e.data["preset"])
 
 
 def scan_folder(folder: Path) -> tuple[list[Path], list[Path]]:

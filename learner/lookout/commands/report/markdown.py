@@ -6,9 +6,8 @@ from __future__ import annotations
 import time
 
 from lookout.commands.eval_file import SAMPLED_ACTIONS
-from lookout.commands.paired import METRIC_WORDS, Comparison, markdown_comparisons, signed
+from lookout.commands.paired import Comparison, markdown_comparisons, signed
 from lookout.commands.report.data import Origin, Report, actions_name, actions_phrase, baseline_label, eval_row, origins, run_row
-from lookout.commands.report.inputs import METRICS
 
 
 def markdown(report: Report) -> str:
@@ -18,9 +17,9 @@ def markdown(report: Report) -> str:
         figure_section(
             report,
             "classwise_confidence",
-            "Class-wise confidence per configuration (thesis figure 5.2)",
-            "Bars: mean over training seeds of each run's mean evaluation confidence, ball orange, robots "
-            "blue; error bars: std over the seeds (0 with one seed).",
+            "Class-wise metrics per configuration (thesis figure 5.2)",
+            f"Bars: mean over training seeds of each run's mean {bars_words(report)}; error bars: std over the seeds "
+            "(0 with one seed).",
         ),
         figure_section(
             report,
@@ -57,11 +56,17 @@ def header(report: Report) -> str:
         "",
         actions_sentence(report),
     ]
-    if report.best is not None:
-        ball = report.best.over_seeds("ball_confidence")["mean"]
-        robot = report.best.over_seeds("robot_confidence")["mean"]
-        lines += ["", f"Best configuration (highest mean of ball and robot confidence): **{report.best.label}** (ball {ball:.3f}, robots {robot:.3f})."]
+    if report.best is not None and report.bar_metrics:
+        means = ", ".join(f"{m.label} {report.best.over_seeds(m.key)['mean']:.3f}" for m in report.bar_metrics)
+        lines += ["", f"Best configuration (highest mean of {' and '.join(m.label for m in report.bar_metrics)}): **{report.best.label}** ({means})."]
     return "\n".join(lines)
+
+
+def bars_words(report: Report) -> str:
+    """``upright (orange) and offset (blue)``: the bar figures' metrics and colours."""
+    from lookout.commands.report.figures import BAR_COLOURS
+
+    return " and ".join(f"{m.label} ({colour.removeprefix('tab:')})" for m, colour in zip(report.bar_metrics, BAR_COLOURS, strict=False))
 
 
 def actions_sentence(report: Report) -> str:
@@ -79,8 +84,8 @@ def actions_sentence(report: Report) -> str:
 def baseline_caption(report: Report) -> str:
     learned = f"the best learned configuration ({report.best.label}, all its seeds' games pooled) and " if report.best else ""
     return (
-        f"Mean world-model confidence of the ball (orange) and the robots (blue) for {learned}each baseline; "
-        "error bars: std over evaluation games of each game's mean confidence."
+        f"Mean {bars_words(report)} for {learned}each baseline; "
+        "error bars: std over evaluation games of each game's value."
     )
 
 
@@ -121,13 +126,14 @@ def runs_section(report: Report) -> str:
 
 def evals_section(report: Report) -> str:
     first = report.actions if report.other_actions else None
-    rows = [eval_row(actions_name(run.name, first), run.eval) for run in report.inputs.runs]
-    rows += [eval_row(actions_name(run.name, other.actions), run.eval) for other in report.other_actions for run in other.runs]
-    rows += [eval_row(baseline_label(e, report.inputs.baselines), e) for e in report.inputs.baselines]
-    header_cells = ["policy", "preset", "eval seed", "episodes", "ball confidence", "robot confidence", "ball localised", "robots localised", "ball visible", "visible robots", "field coverage"]
+    shown = [m for m in report.metrics if m.name != "episode_return"]
+    rows = [eval_row(actions_name(run.name, first), run.eval, shown) for run in report.inputs.runs]
+    rows += [eval_row(actions_name(run.name, other.actions), run.eval, shown) for other in report.other_actions for run in other.runs]
+    rows += [eval_row(baseline_label(e, report.inputs.baselines), e, shown) for e in report.inputs.baselines]
+    header_cells = ["policy", "preset", "eval seed", "episodes", *(m.label for m in shown)]
     cells = [
         [r["policy"], r["preset"], plain(r["eval_seed"]), number(r["episodes"])]
-        + [f"{r[metric]['mean']:.3f} ± {r[metric]['std']:.3f}" for metric in METRICS]
+        + [f"{r[m.key]['mean']:.3f} ± {r[m.key]['std']:.3f}" for m in shown]
         for r in rows
     ]
     return "## Evaluations\n\nMean ± std as `lookout eval` reports them.\n\n" + table(header_cells, cells)
@@ -149,10 +155,6 @@ def paired_section(report: Report) -> str:
     return "\n\n".join([intro, *paired_groups(report)])
 
 
-#: The metrics of the summary table of a group of comparisons.
-HEADLINE_METRICS = ("ball_confidence", "robot_confidence", "ball_localised", "robots_localised")
-
-
 def paired_groups(report: Report) -> list[str]:
     """With several action modes: for each mode its configurations vs each baseline (a summary
     table, then each comparison), then the other pairs (a configuration's two modes, baselines
@@ -165,7 +167,7 @@ def paired_groups(report: Report) -> list[str]:
         group = [c for c in report.paired if c.a in labels and c.b in baselines]
         placed.update(id(c) for c in group)
         title = f"### {actions_phrase(actions).capitalize()}: each configuration vs each baseline"
-        body = summary_table(group) + "\n\n" + markdown_comparisons(group, [], "####") if group else (
+        body = summary_table(group, report) + "\n\n" + markdown_comparisons(group, [], "####") if group else (
             "Nothing to compare: no configuration with evals of this mode, or no baseline (see Skipped inputs)."
         )
         parts.append(f"{title}\n\n{body}")
@@ -175,14 +177,15 @@ def paired_groups(report: Report) -> list[str]:
     return parts
 
 
-def summary_table(comparisons: list[Comparison]) -> str:
+def summary_table(comparisons: list[Comparison], report: Report) -> str:
     """One row per comparison: A - B and its interval for each headline metric, and on how many
     of them A is shown higher (its interval above 0)."""
-    header_cells = ["A vs B", *(f"{METRIC_WORDS[m]}: A - B [interval]" for m in HEADLINE_METRICS), "A higher on"]
+    headline = [m for m in report.metrics if m.headline]
+    header_cells = ["A vs B", *(f"{m.label}: A - B [interval]" for m in headline), "A higher on"]
     rows = []
     for c in comparisons:
-        found = {r.metric: r for r in c.metrics if r.metric in HEADLINE_METRICS}
-        cells = [f"{signed(r.mean_difference)} [{signed(r.low)}, {signed(r.high)}]" if r else "-" for r in map(found.get, HEADLINE_METRICS)]
+        found = {r.metric: r for r in c.metrics if r.metric in {m.key for m in headline}}
+        cells = [f"{signed(r.mean_difference)} [{signed(r.low)}, {signed(r.high)}]" if r else "-" for r in (found.get(m.key) for m in headline)]
         higher = sum(r.low > 0 for r in found.values())
         rows.append([f"{c.a} vs {c.b}", *cells, f"{higher} of {len(found)}"])
     return table(header_cells, rows)

@@ -2,7 +2,7 @@
 
 - :func:`headline`: one report's policy (its best configuration, or ``configuration=NAME``),
   all its seeds x games, minus every baseline: per action mode, one row per baseline, the
-  four :data:`HEADLINE_METRICS` as ``mean [95 % paired interval]``, bold when the interval
+  record's headline metrics as ``mean [95 % paired interval]``, bold when the interval
   lies above zero (the report's ``paired`` entries).
 - :func:`levels`: each policy's and baseline's mean ± std per metric (the report's
   ``configurations``, ``other_actions`` and ``baselines``); ``metrics=`` picks the metrics.
@@ -14,8 +14,10 @@
   lookout recorded it, a ``--paired-out`` file).
 
 ``records`` is a list of ``(row label, Record)``; options are the marker's ``with`` pairs.
-Numbers are printed to 3 decimals as ``lookout report`` prints them
-(:func:`lookout.commands.paired.signed`).
+Differences are printed to 3 decimals as ``lookout report`` prints them
+(:func:`lookout.commands.paired.signed`); levels to 3 decimals, 2 for a metric counted in a
+unit other than ``1``. Metric keys and words come from the record
+(:mod:`lookout.commands.metrics`).
 """
 
 from __future__ import annotations
@@ -23,16 +25,12 @@ from __future__ import annotations
 import json
 
 from lookout.commands.eval_file import MEAN_ACTIONS, SAMPLED_ACTIONS
-from lookout.commands.paired import METRIC_WORDS, signed
+from lookout.commands.paired import signed
 from lookout.commands.results.records import Record, RecordError, base_name
 
-#: The metrics of the headline and sensitivity tables.
-HEADLINE_METRICS = ("ball_confidence", "robot_confidence", "ball_localised", "robots_localised")
 #: Each action mode as the tables name it (``lookout report``'s group titles).
 MODE_WORDS = {MEAN_ACTIONS: "action mean", SAMPLED_ACTIONS: "sampled actions"}
 DEFAULT_BASELINE = "track-search"
-#: Decimals of a level (the rest: 3), as ``lookout eval`` prints them.
-LEVEL_DECIMALS = {"visible_robots": 2}
 
 
 class BlockError(ValueError):
@@ -52,7 +50,7 @@ def interval_cell(metric: dict | None) -> str:
     return f"{f'**{mean}**' if metric['low'] > 0 else mean} [{signed(metric['low'])}, {signed(metric['high'])}]"
 
 
-def metric_row(comparison: dict, metrics=HEADLINE_METRICS) -> list[str]:
+def metric_row(comparison: dict, metrics: list[str]) -> list[str]:
     found = {m["metric"]: m for m in comparison["metrics"]}
     return [interval_cell(found.get(metric)) for metric in metrics]
 
@@ -89,14 +87,14 @@ def headline(records: list[tuple[str, Record]], options: dict) -> str:
         for baseline in baselines:
             comparison = record.comparison(record.label(policy, mode), baseline)
             first = first or comparison
-            rows.append([MODE_WORDS[mode], baseline, *metric_row(comparison)])
+            rows.append([MODE_WORDS[mode], baseline, *metric_row(comparison, record.headline)])
     if first is None:
         raise RecordError(f"{record.name}: no baseline to compare {policy!r} with")
     caption = (
         f"`{policy}` ({first['seeds_a']} seed{'s' if first['seeds_a'] != 1 else ''} x {first['games']} games) minus each baseline: "
         f"{intervals_caption(first)}."
     )
-    return caption + "\n\n" + table(["actions", "baseline", *(METRIC_WORDS[m] for m in HEADLINE_METRICS)], rows)
+    return caption + "\n\n" + table(["actions", "baseline", *(record.metric(m).label for m in record.headline)], rows)
 
 
 # --------------------------------------------------------------------------- levels
@@ -105,10 +103,9 @@ def levels(records: list[tuple[str, Record]], options: dict) -> str:
     record = one_record("levels", records)
     if record.kind not in ("report", "evals"):
         raise BlockError(f"a levels block reads a report.json or eval files, {record.name} is a {record.kind} record")
-    metrics = words_list(options, "metrics", list(HEADLINE_METRICS))
-    unknown = [m for m in metrics if m not in METRIC_WORDS]
-    if unknown:
-        raise BlockError(f"unknown metric {', '.join(map(repr, unknown))} (the metrics: {', '.join(METRIC_WORDS)})")
+    metrics = words_list(options, "metrics", record.headline)
+    for m in metrics:
+        record.metric(m)
     if record.kind == "evals":
         return eval_file_levels(record, metrics, options)
     data = record.data
@@ -121,7 +118,7 @@ def levels(records: list[tuple[str, Record]], options: dict) -> str:
     for baseline in data["baselines"]:
         if baseline["policy"] in words_list(options, "baselines", record.baselines):
             rows.append([baseline["policy"], "-", *(level(baseline, m, record, baseline["policy"]) for m in metrics), f"{baseline.get('episodes', '?')} games"])
-    header = ["policy", "actions", *(METRIC_WORDS[m] for m in metrics), "± std over"]
+    header = ["policy", "actions", *(record.metric(m).label for m in metrics), "± std over"]
     return "Mean ± std (over training seeds of each seed's mean for a policy, over games for a baseline).\n\n" + table(header, rows)
 
 
@@ -133,7 +130,7 @@ def eval_file_levels(record: Record, metrics: list[str], options: dict) -> str:
         for label, mode, numbers, over in record.data["levels"]
         if mode is not None or label in wanted
     ]
-    header = ["policy", "actions", *(METRIC_WORDS[m] for m in metrics), "± std over"]
+    header = ["policy", "actions", *(record.metric(m).label for m in metrics), "± std over"]
     return "Mean ± std (over training seeds of each seed's mean for a policy of several seeds, else over games).\n\n" + table(header, rows)
 
 
@@ -141,7 +138,7 @@ def level(numbers: dict, metric: str, record: Record, label: str, spread: bool =
     """``mean ± std`` of one metric (the mean alone without ``spread``)."""
     if metric not in numbers:
         raise RecordError(f"{record.name}: no {metric} for {label!r}")
-    value, decimals = numbers[metric], LEVEL_DECIMALS.get(metric, 3)
+    value, decimals = numbers[metric], 3 if record.metric(metric).unit == "1" else 2
     return f"{value['mean']:.{decimals}f} ± {value['std']:.{decimals}f}" if spread else f"{value['mean']:.{decimals}f}"
 
 
@@ -182,11 +179,12 @@ def sensitivity(records: list[tuple[str, Record]], options: dict) -> str:
             if mode in record.modes:
                 comparison = record.comparison(record.label(policy, mode), baseline)
                 first = first or comparison
-                cells += metric_row(comparison)
+                cells += metric_row(comparison, records[0][1].headline)
             else:
-                cells += ["-"] * len(HEADLINE_METRICS)
+                cells += ["-"] * len(records[0][1].headline)
         rows.append([label, *cells])
-    header = ["record", *(f"{MODE_WORDS[mode]}: {METRIC_WORDS[m]}" for mode in modes for m in HEADLINE_METRICS)]
+    first_record = records[0][1]
+    header = ["record", *(f"{MODE_WORDS[mode]}: {first_record.metric(m).label}" for mode in modes for m in first_record.headline)]
     caption = f"The policy minus {baseline}: {intervals_caption(first)}; -: not evaluated in that mode." if first else ""
     return caption + "\n\n" + table(header, rows)
 

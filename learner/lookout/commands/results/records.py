@@ -23,8 +23,9 @@ import re
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from lookout.client.sim_presets import BASELINES
+from lookout.commands import metrics as record_metrics
 from lookout.commands.eval_file import ACTION_MODES, EVAL_FORMAT, MEAN_ACTIONS, SAMPLED_ACTIONS, policy_actions
+from lookout.commands.metrics import Metric
 
 REPORT_FORMAT = "lookout.report/1"
 PAIRED_FORMAT = "lookout.paired/1"
@@ -53,11 +54,26 @@ class Record:
     comparisons: list[dict]
     #: ``(provenance or None, what it made)`` of each input and of the record itself.
     origins: list[tuple[dict | None, list[str]]]
+    #: The metrics its numbers are of (:mod:`lookout.commands.metrics`), in the record's order.
+    metrics: list[Metric]
     #: The report's JSON (empty for other records).
     data: dict = field(default_factory=dict)
     #: Whether labels carry ``(sampled)`` in every mode (False: a one-mode report, whose labels
     #: are plain whatever the mode).
     suffixed: bool = True
+
+    @property
+    def headline(self) -> list[str]:
+        """Keys of the metrics its headline and sensitivity tables show."""
+        return [m.key for m in record_metrics.headline(self.metrics)]
+
+    def metric(self, key: str) -> Metric:
+        """The compared metric of ``key``, else :class:`RecordError` naming the ones it has."""
+        for m in record_metrics.compared(self.metrics):
+            if m.key == key:
+                return m
+        keys = ", ".join(m.key for m in record_metrics.compared(self.metrics))
+        raise RecordError(f"{self.name}: no metric {key!r} (it has {keys or 'none'})")
 
     def label(self, base: str, mode: str) -> str:
         """The label of policy ``base`` played in ``mode``."""
@@ -148,8 +164,16 @@ def ordered_modes(modes) -> list[str]:
     return [mode for mode in ACTION_MODES if mode in set(modes)]
 
 
+def named_metrics(name: str, data: dict) -> list[Metric]:
+    try:
+        return record_metrics.record_metrics(data, name)
+    except record_metrics.MetricsMissing as err:
+        raise RecordError(str(err)) from None
+
+
 def report(name: str, data: dict) -> Record:
     """A ``report.json``: its first action mode (``eval_filter.actions``) and the others."""
+    metrics = named_metrics(name, data)
     try:
         first = (data.get("eval_filter") or {}).get("actions") or MEAN_ACTIONS
         others = (data.get("eval_filter") or {}).get("other_actions") or []
@@ -164,19 +188,19 @@ def report(name: str, data: dict) -> Record:
     best = data.get("best_configuration")
     return Record(
         name, "report", ordered_modes([first, *others]), base_name(best) if best else None, baselines, comparisons,
-        origins, data, suffixed=bool(others),
+        origins, metrics, data, suffixed=bool(others),
     )
 
 
 def paired_file(name: str, data: dict) -> Record:
-    """A ``lookout eval --paired-out`` file; its baselines are the labels that name one."""
-    comparisons = data.get("comparisons")
-    if not isinstance(comparisons, list):
-        raise RecordError(f"{name}: not a paired file of {PAIRED_FORMAT} (no comparisons)")
+    """A ``lookout eval --paired-out`` file; its baselines are the labels it lists as such."""
+    comparisons, baselines = data.get("comparisons"), data.get("baselines")
+    if not isinstance(comparisons, list) or not isinstance(baselines, list):
+        raise RecordError(f"{name}: not a paired file of {PAIRED_FORMAT} (no comparisons or no baselines)")
     labels = {label for c in comparisons for label in (c["a"], c["b"])}
-    baselines = [b for b in BASELINES if b in labels] + sorted(label for label in labels if re.sub(r" \(.*\)$", "", label) in BASELINES and label not in BASELINES)
     modes = [SAMPLED_ACTIONS if label.endswith(SAMPLED_SUFFIX) else MEAN_ACTIONS for label in labels if label not in baselines]
-    return Record(name, "paired", ordered_modes(modes), None, baselines, comparisons, [(None, [f"the comparisons {name}"])])
+    origins = [(None, [f"the comparisons {name}"])]
+    return Record(name, "paired", ordered_modes(modes), None, baselines, comparisons, origins, named_metrics(name, data))
 
 
 def eval_group(name: str, docs: list[tuple[Path, dict]]) -> Record:
@@ -197,7 +221,9 @@ def eval_group(name: str, docs: list[tuple[Path, dict]]) -> Record:
             models.setdefault(actions, []).append(doc)
     runs = {re.sub(r"__seed\d+$", "", Path(doc["policy"].get("run") or doc["policy"]["name"]).name) for evals in models.values() for doc in evals}
     base = runs.pop() if len(runs) == 1 else "policy"
-    record = Record(name, "evals", ordered_modes(models), None, list(baselines), [], [(doc.get("provenance"), [eval_made(doc)]) for _, doc in docs])
+    metrics = record_metrics.common([named_metrics(f"{name}: {path}", doc) for path, doc in docs])
+    origins = [(doc.get("provenance"), [eval_made(doc)]) for _, doc in docs]
+    record = Record(name, "evals", ordered_modes(models), None, list(baselines), [], origins, metrics)
     record.data = {"levels": eval_levels(record, base, models, baselines)}
     for mode in record.modes:
         side = Side(record.label(base, mode), models[mode])

@@ -278,12 +278,4 @@ mod tests {
         }
         assert!("entropi".parse::<BaselineKind>().is_err());
     }
-
-    #[test]
-    fn names_match_the_shared_table() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../proto/constants/shared.json");
-        let table: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-        let names: Vec<&str> = BaselineKind::ALL.iter().map(|k| k.name()).collect();
-        assert_eq!(table["baselines"], serde_json::json!(names));
-    }
 }

@@ -232,11 +232,6 @@ mod tests {
         assert_eq!("default".parse::<Profile>().unwrap(), Profile::Thesis);
         assert_eq!(serde_json::from_str::<Profile>(r#""default""#).unwrap(), Profile::Thesis);
         assert_eq!(Profile::default(), Profile::Thesis);
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../proto/constants/shared.json");
-        let table: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-        let names: Vec<&str> = Profile::ALL.iter().map(|p| p.name()).collect();
-        assert_eq!(table["profiles"], serde_json::json!(names));
-        assert_eq!(table["profile_aliases"], serde_json::json!({"default": "thesis"}));
         let err = "gaem".parse::<Profile>().unwrap_err().to_string();
         assert!(err.contains("thesis") && err.contains("game") && err.contains("reference"), "{err}");
     }
