@@ -7,8 +7,9 @@
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
+use lookout_client::cli::LoadgenArgs;
 use lookout_node::LogArgs;
-use lookout_worker::cli::{LoadgenArgs, ServeArgs};
+use lookout_worker::cli::ServeArgs;
 
 use crate::tools::{BaselinesArgs, BenchArgs};
 

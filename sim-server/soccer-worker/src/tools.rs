@@ -1,5 +1,5 @@
 //! The soccer tools of `lookout-worker`: `bench` and `baselines`, each printing a human line
-//! (prefixed `>> [tool]`) or JSON to stdout. (`loadgen` is the generic worker's.)
+//! (prefixed `>> [tool]`) or JSON to stdout. (`loadgen` is `lookout_client`'s.)
 
 use std::path::PathBuf;
 
@@ -33,7 +33,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 64, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub envs: u32,
     /// Measurement time, seconds.
-    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true, value_parser = lookout_worker::cli::seconds)]
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true, value_parser = lookout_node::seconds)]
     pub seconds: f64,
     /// Worker threads [default: all cores].
     #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u16).range(1..))]

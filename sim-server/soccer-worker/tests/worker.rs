@@ -1,5 +1,5 @@
 //! Wire tests of `lookout-worker`: real worker processes on loopback (each in its own
-//! namespace, on its own port, multicast off), driven by `lookout_worker::client`. Groups:
+//! namespace, on its own port, multicast off), driven by `lookout_client`. Groups:
 //!
 //! - `helpers`: starting workers (killed on drop), connecting clients, polling with a deadline.
 //! - `session`: open / reset / step / close over the wire; auto-reset and terminal

@@ -49,8 +49,8 @@
 //! - `session`, `attrs`: one session's envs, attributes and renders.
 //! - [`Settings`] (`settings`), [`RequestError`]/[`StepRejection`]/[`WorkerError`] (`error`),
 //!   `stats` (counters, log rate limit), `shutdown` (the tasks' shutdown listener).
-//! - [`cli`]: the daemon's flags and `loadgen`, shared by every worker binary;
-//!   [`client`]: the Rust learner-side client and the load generator.
+//! - [`cli`]: the daemon's flags, shared by every worker binary. (The Rust learner-side
+//!   client and the load generator are the `lookout-client` crate.)
 //!
 //! # Example
 //! ```no_run
@@ -74,7 +74,6 @@
 
 mod attrs;
 pub mod cli;
-pub mod client;
 mod error;
 mod evaluations;
 mod limits;

@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
 use lookout_node::ZenohArgs;
-use lookout_worker::client::Client;
+use lookout_client::Client;
 
 /// How long a worker may take to start listening and show its token.
 pub const START_TIMEOUT: Duration = Duration::from_secs(20);

@@ -3,7 +3,7 @@
 use std::time::Duration;
 
 use lookout_proto::{Capability, ControlReply, ControlRequest, ErrorCode, ResetRequest};
-use lookout_worker::client::{ClientError, OpenParams};
+use lookout_client::{ClientError, OpenParams};
 
 use crate::helpers::{actions, bits, Worker};
 

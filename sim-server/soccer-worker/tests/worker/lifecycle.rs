@@ -5,7 +5,7 @@ use std::time::Duration;
 
 use lookout_proto::{decode, keyexpr, Goodbye};
 use lookout_node::ZenohArgs;
-use lookout_worker::client::Client;
+use lookout_client::Client;
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 

@@ -8,7 +8,7 @@ use std::time::Duration;
 use lookout_proto::{
     decode, encode, keyexpr, ControlReply, ErrorCode, StepError, StepRequest, WorkerInfo, PROTOCOL_VERSION,
 };
-use lookout_worker::client::{Client, OpenParams};
+use lookout_client::{Client, OpenParams};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use zenoh::qos::CongestionControl;

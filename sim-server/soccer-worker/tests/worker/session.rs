@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use lookout_proto::ErrorCode;
-use lookout_worker::client::{ClientError, OpenParams};
+use lookout_client::{ClientError, OpenParams};
 use lookout_sim::{ConfigFile, ConfigFormat, Profile};
 use lookout_sim::VecEnv;
 

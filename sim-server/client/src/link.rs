@@ -8,7 +8,7 @@ use zenoh::handlers::FifoChannelHandler;
 use zenoh::query::{ConsolidationMode, Reply};
 use zenoh::{Session, Wait};
 
-use super::error::ClientError;
+use crate::error::ClientError;
 
 /// What every request of one learner needs: the Zenoh session, namespace, learner id, timeout.
 #[derive(Clone)]

@@ -18,8 +18,8 @@ use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::sample::Sample;
 use zenoh::Wait;
 
-use super::error::ClientError;
-use super::link::{reply_name, Link};
+use crate::error::ClientError;
+use crate::link::{reply_name, Link};
 
 /// A message on one of the session's reply keys.
 enum Incoming {

@@ -1,6 +1,7 @@
-//! A Rust learner-side client of `lookout-worker`s: discover workers, open sessions, step
-//! them. Used by the wire tests and by `lookout-worker loadgen`; the Python learner speaks the
-//! same protocol.
+//! `lookout-client`: a Rust learner-side client of `lookout-worker`s (discover workers, open
+//! sessions, step them) and the load generator built on it. It is for tests and tools that
+//! drive workers from Rust: the wire tests and `lookout-worker loadgen`; the Python learner
+//! speaks the same protocol (`lookout_proto`). The worker daemon itself is `lookout-worker`.
 //!
 //! A [`Client`] is one learner: it declares the learner's liveliness token (workers free its
 //! sessions when the token goes), finds workers by their tokens and info queryables, and opens
@@ -10,11 +11,12 @@
 //! # Layout
 //! - [`Client`], [`OpenParams`] (this file); `link`: the Zenoh queries behind them.
 //! - [`RemoteSession`] (`remote`): reset, step (pub/sub with `seq`), attributes, render, close.
-//! - [`ClientError`] (`error`); [`loadgen`]: the load generator.
+//! - [`ClientError`] (`error`); [`loadgen`]: the load generator; [`cli`]: its command line
+//!   ([`LoadgenArgs`](cli::LoadgenArgs)), which worker binaries add as their `loadgen` tool.
 //!
 //! # Example
 //! ```no_run
-//! use lookout_worker::client::{Client, OpenParams};
+//! use lookout_client::{Client, OpenParams};
 //!
 //! let client = Client::connect(zenoh::Config::default(), "default", "learner-1")?;
 //! let workers = client.wait_for_workers(1, std::time::Duration::from_secs(5))?;
@@ -25,7 +27,9 @@
 //! session.close()?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+#![deny(missing_docs)]
 
+pub mod cli;
 mod error;
 mod link;
 pub mod loadgen;

@@ -13,7 +13,7 @@ use serde::Serialize;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-use super::{Client, ClientError, OpenParams, RemoteSession};
+use crate::{Client, ClientError, OpenParams, RemoteSession};
 
 /// Distinct random action batches cycled through.
 const ACTION_BATCHES: usize = 16;
