@@ -176,11 +176,9 @@ mod tests {
     #[test]
     fn built_ins_are_readable_and_read_only() {
         let mut s = session(2, "");
-        assert_eq!(s.get_attr("preset", &[]).unwrap(), ["\"pattern_base\""; 2]);
+        assert_eq!(s.get_attr("preset", &[]).unwrap(), ["\"count\""; 2]);
         assert_eq!(s.get_attr("episode_index", &[1]).unwrap(), ["0"]);
-        let summary: serde_json::Value =
-            serde_json::from_str(&s.get_attr("episode_summary", &[0]).unwrap()[0]).unwrap();
-        assert_eq!(summary["length"], 0);
+        assert_eq!(s.get_attr("render_mode", &[0]).unwrap(), ["\"rgb_array\""]);
         let spec: serde_json::Value = serde_json::from_str(&s.get_attr("spec", &[0]).unwrap()[0]).unwrap();
         assert_eq!(spec["action_dim"], 4);
         let err = s.set_attr("preset", "1", &[]).unwrap_err();
@@ -188,10 +186,10 @@ mod tests {
     }
 
     #[test]
-    fn coverage_is_the_last_finished_episode() {
-        let mut s = session(1, "episode_steps = 3\n[metrics]\ncoverage_cells_per_m = 1\n");
+    fn an_env_attribute_follows_the_env() {
+        let mut s = session(1, "episode_steps = 3\n");
         s.reset(None, "").unwrap();
-        assert_eq!(s.get_attr("coverage", &[]).unwrap(), ["null"]);
+        assert_eq!(s.get_attr("last_episode", &[]).unwrap(), ["null"]);
         for seq in 1..=4 {
             let request = lookout_proto::StepRequest {
                 session_id: 1,
@@ -201,18 +199,14 @@ mod tests {
             };
             s.step(1, &lookout_proto::encode(&request)).unwrap();
         }
-        let coverage: serde_json::Value =
-            serde_json::from_str(&s.get_attr("coverage", &[0]).unwrap()[0]).unwrap();
+        let last: serde_json::Value =
+            serde_json::from_str(&s.get_attr("last_episode", &[0]).unwrap()[0]).unwrap();
         assert_eq!(
-            (coverage["episode_index"].as_u64(), coverage["rows"].as_u64()),
-            (Some(0), Some(6))
+            (last["episode_index"].as_u64(), last["length"].as_u64()),
+            (Some(0), Some(3)),
+            "the episode that ended at step 3"
         );
-        let counts = coverage["counts"].as_array().unwrap();
-        assert_eq!(counts.len(), 54);
-        assert!(
-            counts.iter().all(|c| c.as_u64().unwrap() <= 3),
-            "3 steps at most per cell"
-        );
+        assert_eq!(s.get_attr("episode_index", &[0]).unwrap(), ["1"]);
     }
 
     #[test]

@@ -49,6 +49,8 @@
 //! - `session`, `attrs`: one session's envs, attributes and renders.
 //! - [`Settings`] (`settings`), [`RequestError`]/[`StepRejection`]/[`WorkerError`] (`error`),
 //!   `stats` (counters, log rate limit), `shutdown` (the tasks' shutdown listener).
+//! - `test_env` (tests only): a tiny environment the unit tests serve, so they need no real
+//!   simulation.
 //! - [`cli`]: the daemon's flags, shared by every worker binary. (The Rust learner-side
 //!   client and the load generator are the `lookout-client` crate.)
 //!
@@ -84,6 +86,8 @@ mod shutdown;
 mod stats;
 mod steps;
 mod table;
+#[cfg(test)]
+mod test_env;
 mod zenoh_io;
 
 use std::sync::Arc;

@@ -262,6 +262,7 @@ pub(crate) mod tests {
 
     use super::*;
     use crate::session::tests::{open_request, threads};
+    use crate::test_env::{TestServer, PRESET};
 
     /// Records what the service publishes: (key or outbox id, bytes).
     #[derive(Default)]
@@ -291,7 +292,7 @@ pub(crate) mod tests {
         settings.capacity = capacity;
         settings.learner_grace = Duration::ZERO;
         settings.learner_return_grace = Duration::ZERO;
-        let server = Arc::new(lookout_sim::SoccerServer::default());
+        let server = Arc::new(TestServer);
         let t = threads();
         let eval_pool = Arc::clone(&t.pool);
         Service::new(settings, Recorder::default(), server, t, eval_pool)
@@ -419,12 +420,12 @@ pub(crate) mod tests {
         );
     }
 
-    fn evaluate_request(preset: &str, policy: &str, games: Vec<u64>) -> ControlRequest {
+    fn evaluate_request(overrides: &str, policy: &str, games: Vec<u64>) -> ControlRequest {
         ControlRequest::Evaluate(EvaluateRequest {
             learner_id: "a".into(),
             session_id: 3,
-            preset: preset.into(),
-            config_overrides: "episode_steps = 50\n[metrics]\ncoverage_cells_per_m = 1\n".into(),
+            preset: PRESET.into(),
+            config_overrides: overrides.into(),
             profile: "default".into(),
             run_seed: 4,
             games,
@@ -433,31 +434,25 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn baseline_games_are_played_on_request_and_refused_clearly() {
+    fn scripted_games_are_played_on_request_and_refused_clearly() {
         let s = service(8);
-        let ControlReply::Evaluated(reply) =
-            control(&s, evaluate_request("position_base", "entropy", vec![1, 0]))
+        let ControlReply::Evaluated(reply) = control(&s, evaluate_request("episode_steps = 50\n", "push", vec![1, 0]))
         else {
             panic!("expected Evaluated")
         };
-        assert_eq!((reply.coverage_rows, reply.coverage_cols), (6, 9));
         assert_eq!(reply.games.iter().map(|g| g.game).collect::<Vec<_>>(), [1, 0]);
-        assert!(reply
-            .games
-            .iter()
-            .all(|g| g.length == 50 && g.coverage_counts.len() == 54));
+        assert!(reply.games.iter().all(|g| g.length == 50 && g.episode_return == 200.0));
         assert_eq!(s.info().free_slots, 8, "an evaluation holds no slots");
-        let ControlReply::Error(unknown) = control(&s, evaluate_request("position_base", "greedy", vec![0]))
-        else {
+        let ControlReply::Error(unknown) = control(&s, evaluate_request("", "greedy", vec![0])) else {
             panic!()
         };
-        assert!(unknown.message.contains("static-pattern"), "{}", unknown.message);
+        assert!(unknown.message.contains("still, push"), "{}", unknown.message);
         assert_eq!(
-            error_code(control(&s, evaluate_request("pattern_base", "random", vec![0]))),
+            error_code(control(&s, evaluate_request("episode_stepz = 5\n", "push", vec![0]))),
             ErrorCode::InvalidConfig
         );
         assert_eq!(
-            error_code(control(&s, evaluate_request("position_base", "random", vec![]))),
+            error_code(control(&s, evaluate_request("", "push", vec![]))),
             ErrorCode::BadRequest
         );
     }

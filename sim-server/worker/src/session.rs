@@ -242,14 +242,14 @@ pub(crate) mod tests {
     use std::sync::Arc;
 
     use super::*;
+    use crate::test_env::{TestServer, PRESET};
     use lookout_proto::{encode, ActionError, ErrorCode};
-    use lookout_sim::{Profile, SoccerServer, VecEnv};
 
     pub(crate) fn open_request(session_id: u64, envs: u32, overrides: &str) -> OpenRequest {
         OpenRequest {
             learner_id: "l".into(),
             session_id,
-            preset: "pattern_base".into(),
+            preset: PRESET.into(),
             config_overrides: overrides.into(),
             profile: "default".into(),
             run_seed: 5,
@@ -266,17 +266,15 @@ pub(crate) mod tests {
     }
 
     pub(crate) fn session(envs: u32, overrides: &str) -> Session {
-        Session::new(&open_request(1, envs, overrides), &SoccerServer::default(), &threads()).unwrap()
+        Session::new(&open_request(1, envs, overrides), &TestServer, &threads()).unwrap()
     }
 
-    /// The in-process soccer envs a session of `open_request(1, envs, overrides)` holds.
-    fn local_envs(envs: u32, overrides: &str) -> VecEnv {
-        let cfg = lookout_sim::ConfigFile::parse(overrides, lookout_sim::ConfigFormat::Toml, "overrides")
-            .unwrap()
-            .resolve(Some("pattern_base"), Some(Profile::Thesis))
-            .unwrap();
-        let indices: Vec<u64> = (0..u64::from(envs)).collect();
-        VecEnv::new(Arc::new(cfg), 5, &indices).unwrap()
+    /// The envs a session of `open_request(1, envs, overrides)` holds, opened in-process and
+    /// reset as a session's first reset does.
+    fn local_envs(envs: u32, overrides: &str) -> Box<dyn ServedEnvs> {
+        let mut local = TestServer.open(&open_request(1, envs, overrides), &threads()).unwrap();
+        local.reset(ResetStart::Episodes(&vec![0; envs as usize])).unwrap();
+        local
     }
 
     fn step_bytes_for(s: &Session, seq: u64, actions: Vec<f32>) -> Vec<u8> {
@@ -289,19 +287,21 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn a_step_reply_matches_an_in_process_vec_env() {
+    fn a_step_reply_matches_the_envs_stepped_in_process() {
         let mut s = session(2, "episode_steps = 3\n");
         let first = s.reset(None, "{}").unwrap();
         let mut local = local_envs(2, "episode_steps = 3\n");
-        assert_eq!(first.obs, local.obs());
+        assert_eq!(first.obs, local.outputs().obs);
         for seq in 1..=3 {
             let bytes = s.step(1, &step_bytes_for(&s, seq, vec![0.25; 8])).unwrap().to_vec();
             local.step(&[0.25; 8]).unwrap();
             let reply: StepReply = decode(&bytes).unwrap();
-            assert_eq!((reply.seq, reply.obs.as_slice()), (seq, local.obs()));
-            assert_eq!(reply.rewards, local.rewards());
-            assert_eq!(reply.episodes.len(), local.finished().len());
-            assert_eq!(reply.terminal_obs, local.terminal_obs());
+            let out = local.outputs();
+            assert_eq!((reply.seq, reply.obs.as_slice()), (seq, out.obs));
+            assert_eq!(reply.rewards, out.rewards);
+            assert_eq!(reply.episodes.len(), out.truncated.iter().filter(|&&t| t).count());
+            assert_eq!(reply.episodes.len(), if seq == 3 { 2 } else { 0 }, "episodes of 3 steps");
+            assert_eq!(reply.terminal_obs, out.terminal_obs);
         }
     }
 
@@ -350,8 +350,7 @@ pub(crate) mod tests {
     fn first_reset_starts_the_requested_episodes() {
         let mut request = open_request(1, 2, "");
         request.first_episodes = vec![3, 0];
-        let server = SoccerServer::default();
-        let mut s = Session::new(&request, &server, &threads()).unwrap();
+        let mut s = Session::new(&request, &TestServer, &threads()).unwrap();
         let episode = |s: &Session| s.envs().attribute("episode_index", 0).unwrap();
         s.reset(None, "").unwrap();
         assert_eq!(episode(&s), 3);
@@ -361,7 +360,7 @@ pub(crate) mod tests {
         assert_eq!(episode(&s), 0);
         request.first_episodes = vec![1];
         assert!(matches!(
-            Session::new(&request, &server, &threads()),
+            Session::new(&request, &TestServer, &threads()),
             Err(RequestError::FirstEpisodes { got: 1, envs: 2 })
         ));
     }
