@@ -6,7 +6,7 @@ protocol says it is: the workers' ``dropped_messages`` (step payloads), error re
 
 The burst comes from a Zenoh session of its own, in a thread that runs while ``model.learn``
 steps; it is built from ``proto/golden/`` (mutated, truncated) and random bytes with a fixed
-seed, like the worker's own garbage test (``sim-server/tests/worker/robustness.rs``), but aimed
+seed, like the worker's own garbage test (``sim-server/soccer-worker/tests/worker/robustness.rs``), but aimed
 at a live training run: the learner's own session keys included, with payloads that name its
 session but not the step it is waiting for.
 """

@@ -4,8 +4,8 @@
 //! sessions of envs from an `OpenRequest`) and [`ServedEnvs`] (one session's vector of envs:
 //! spaces, reset, step, outputs, attributes, frames). Discovery, sessions, ownership, step
 //! sequencing, fault tolerance and the wire format are the worker's; the spaces and the
-//! numbers inside them are the environment's. `lookout_sim` implements these traits for the
-//! soccer world, `lookout-cartpole` for a CartPole, and a user's own Rust environment
+//! numbers inside them are the environment's. `lookout-soccer-worker` implements these traits
+//! for the soccer world, `lookout-cartpole` for a CartPole, and a user's own Rust environment
 //! implements them to get the same worker and the same Python `ZenohVecEnv`
 //! (`lookout_worker::serve`).
 //!

@@ -1,7 +1,7 @@
 //! The lookout soccer-world simulation: a faithful re-implementation of the thesis'
 //! lightweight 2-D RoboCup simulation in which a humanoid's head policy learns where to look.
-//! A library without networking: `lookout-worker` serves it over Zenoh ([`SoccerServer`]
-//! implements the worker's `lookout_env_api` traits), `lookout-deploy` runs policies on it.
+//! A library without networking: `lookout-worker` serves it over Zenoh (the worker's adapter
+//! is `lookout-soccer-worker`'s `SoccerServer`), `lookout-deploy` runs policies on it.
 //!
 //! Four robots and a ball move on a 9 m x 6 m field, driven by procedural generators or by
 //! replayed Webots game logs. Robot 0 carries a Wolfgang-OP camera on a pan/tilt neck; the
@@ -19,14 +19,13 @@
 //!   [`RobotSnapshot`]s (the deployed head-behaviour node).
 //! - [`Renderer`] and the [`render`] scene types: top-down pictures.
 //! - [`EvaluationSummary`], [`EpisodeSummary`], [`CoverageCounts`]: the metrics, defined once.
-//! - [`SoccerServer`]: what a worker serves.
 //!
 //! # Inside (private modules)
 //! `field`, `rng` (frame convention, deterministic streams per (seed, env, episode)),
 //! `motion` (generators, game scenes, game-log player), `camera` (kinematic chain, projection,
 //! visibility, footprint, look-at), `detection` (the `game` profile's detection model), `dynamics` (its time-optimal neck and pose timing), `world_model`, `action`, `observation`, `maps`, `reward`, `metrics`,
-//! `coverage` (the pieces of one step), `env`, `vec_env`, `head`, `baselines`, `served`, and
-//! the tools `bench`, `baseline_report`, `evaluate`.
+//! `coverage` (the pieces of one step), `env`, `vec_env`, `head`, `baselines`, and `evaluate`
+//! (aggregates over games).
 //!
 //! # Example
 //! ```
@@ -43,9 +42,7 @@
 #![deny(missing_docs)]
 
 mod action;
-mod baseline_report;
 mod baselines;
-mod bench;
 mod camera;
 pub mod config;
 mod coverage;
@@ -63,16 +60,13 @@ mod observation;
 pub mod render;
 mod reward;
 mod rng;
-mod served;
 mod validate;
 mod vec_env;
 mod world_model;
 
 pub use crate::{
     action::{ACTION_HIGH, ACTION_LOW},
-    baseline_report::{evaluate_all as evaluate_all_baselines, render_frame, table as baseline_table, BaselineResult},
     baselines::{evaluate_baseline, evaluate_games, run_episode, BaselineKind, HeadPolicy},
-    bench::{run as bench, BenchOptions, BenchReport},
     camera::{BasePose, Camera, CameraConfig, CameraPose},
     config::{preset_names, ConfigError, ConfigFile, ConfigFormat, EnvConfig, Profile},
     coverage::{CoverageCounts, EVALUATION_CELLS_PER_M},
@@ -87,7 +81,6 @@ pub use crate::{
     observation::ObservationLayout,
     render::{RenderError, Renderer},
     rng::{episode_rng, uniform, SimRng},
-    served::SoccerServer,
     vec_env::{load_game_logs, FinishedEpisode, VecEnv},
     world_model::{Estimate, WorldModel},
 };

@@ -65,7 +65,7 @@ pub struct GameLogDirError {
 
 impl SoccerServeArgs {
     /// The soccer server these flags describe (game-log directories made canonical).
-    pub fn server(&self) -> Result<lookout_sim::SoccerServer, GameLogDirError> {
+    pub fn server(&self) -> Result<crate::SoccerServer, GameLogDirError> {
         let dirs = self
             .game_log_dir
             .iter()
@@ -76,7 +76,7 @@ impl SoccerServeArgs {
                 })
             })
             .collect::<Result<_, _>>()?;
-        Ok(lookout_sim::SoccerServer::new(dirs))
+        Ok(crate::SoccerServer::new(dirs))
     }
 }
 

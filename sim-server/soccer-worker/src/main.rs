@@ -1,17 +1,13 @@
 //! `lookout-worker`: serves lookout soccer-simulation env slots over Zenoh until SIGINT/SIGTERM
 //! (no subcommand), or runs a tool (`bench`, `baselines`, `loadgen`). The worker machinery is
-//! `lookout_worker`'s, the simulation `lookout_sim`'s; this binary joins them. `--help` lists
-//! the flags.
-
-mod cli;
-mod tools;
+//! `lookout_worker`'s, the simulation `lookout_sim`'s, the soccer adapter and the tools
+//! `lookout_soccer_worker`'s; this binary joins them. `--help` lists the flags.
 
 use std::sync::Arc;
 
 use anyhow::Result;
 use clap::Parser;
-
-use crate::cli::{Args, Command};
+use lookout_soccer_worker::cli::{Args, Command};
 
 fn main() -> Result<()> {
     let args = Args::parse();

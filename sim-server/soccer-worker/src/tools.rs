@@ -46,7 +46,7 @@ pub struct BenchArgs {
 impl BenchArgs {
     /// Runs the benchmark and prints its report.
     pub fn run(&self) -> Result<(), ToolError> {
-        let report = lookout_sim::bench(&lookout_sim::BenchOptions {
+        let report = crate::bench(&crate::BenchOptions {
             preset: self.env.clone(),
             profile: self.profile.parse()?,
             envs: self.envs as usize,
@@ -99,14 +99,14 @@ impl BaselinesArgs {
     pub fn run(&self) -> Result<(), ToolError> {
         let profile: Profile = self.profile.parse()?;
         let results =
-            lookout_sim::evaluate_all_baselines(&self.env, profile, &BaselineKind::ALL, self.seed, self.episodes)?;
+            crate::evaluate_all_baselines(&self.env, profile, &BaselineKind::ALL, self.seed, self.episodes)?;
         if self.json {
             println!("{}", serde_json::to_string_pretty(&results)?);
         } else {
-            print!("{}", lookout_sim::baseline_table(&results));
+            print!("{}", crate::baseline_table(&results));
         }
         if let Some(path) = &self.png {
-            lookout_sim::render_frame(
+            crate::render_frame(
                 &self.env,
                 profile,
                 BaselineKind::StaticPattern,

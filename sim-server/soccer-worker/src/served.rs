@@ -16,17 +16,17 @@ use lookout_proto::{
 use rayon::ThreadPool;
 use serde_json::json;
 
-use crate::action::{ACTION_HIGH, ACTION_LOW};
-use crate::baselines::{evaluate_games, BaselineKind};
-use crate::config::{preset_names, ConfigError, ConfigFile, ConfigFormat, EnvConfig, Profile};
-use crate::coverage::CoverageCounts;
-use crate::error::SimError;
-use crate::evaluate::EvaluatedGame;
-use crate::maps::map_shape;
-use crate::metrics::EpisodeSummary;
-use crate::motion::GameLog;
-use crate::render::Renderer;
-use crate::vec_env::VecEnv;
+use lookout_sim::{ACTION_HIGH, ACTION_LOW};
+use lookout_sim::{evaluate_games, BaselineKind};
+use lookout_sim::{preset_names, ConfigError, ConfigFile, ConfigFormat, EnvConfig, Profile};
+use lookout_sim::CoverageCounts;
+use lookout_sim::SimError;
+use lookout_sim::EvaluatedGame;
+use lookout_sim::map_shape;
+use lookout_sim::EpisodeSummary;
+use lookout_sim::GameLog;
+use lookout_sim::Renderer;
+use lookout_sim::VecEnv;
 
 /// Most env steps one evaluate request plays (games x episode steps): 64 games of 40,000
 /// steps (10 x the thesis episode), a few seconds of one core.

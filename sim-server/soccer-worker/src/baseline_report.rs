@@ -6,13 +6,13 @@ use std::sync::Arc;
 
 use serde::Serialize;
 
-use crate::baselines::{evaluate_baseline, run_episode, BaselineKind};
-use crate::config::{EnvConfig, Profile};
-use crate::env::SoccerEnv;
-use crate::error::SimError;
-use crate::evaluate::{markdown_table, EvaluationSummary};
-use crate::render::{RenderError, Renderer};
-use crate::rng::episode_rng;
+use lookout_sim::{evaluate_baseline, run_episode, BaselineKind};
+use lookout_sim::{EnvConfig, Profile};
+use lookout_sim::SoccerEnv;
+use lookout_sim::SimError;
+use lookout_sim::{markdown_table, EvaluationSummary};
+use lookout_sim::{RenderError, Renderer};
+use lookout_sim::episode_rng;
 
 /// One baseline's result.
 #[derive(Clone, Debug, Serialize)]

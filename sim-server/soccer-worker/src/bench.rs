@@ -10,10 +10,10 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::config::{EnvConfig, Profile};
-use crate::error::SimError;
-use crate::rng::{episode_rng, uniform};
-use crate::vec_env::VecEnv;
+use lookout_sim::{EnvConfig, Profile};
+use lookout_sim::SimError;
+use lookout_sim::{episode_rng, uniform};
+use lookout_sim::VecEnv;
 
 /// What to benchmark.
 #[derive(Clone, Debug)]
