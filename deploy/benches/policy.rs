@@ -3,8 +3,7 @@
 //! observation from a snapshot, policy, neck goal.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use lookout_deploy::policy::Policy;
-use lookout_deploy::spec::EnvSpecLike;
+use lookout_deploy::{EnvSpecLike, Policy};
 use lookout_sim::BasePose;
 use lookout_sim::Profile;
 use lookout_sim::ObservationOut;

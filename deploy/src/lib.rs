@@ -6,22 +6,28 @@
 //! layout, action space, protocol version and (when recorded) the whole simulation
 //! configuration of the training run must match what the sim library builds for that preset,
 //! or loading fails with every difference named. Observations are built by the sim library
-//! itself ([`lookout_sim::env`] in evaluation, [`lookout_sim::HeadBridge`] on the robot),
+//! itself ([`lookout_sim::SoccerEnv`] in evaluation, [`lookout_sim::HeadBridge`] on the robot),
 //! so the deployed policy sees exactly what it was trained on.
 //!
 //! # Layout
-//! - [`spec`]: [`EnvSpecLike`], what a preset's observation and action spaces are.
-//! - [`metadata`]: [`ModelSpec`], what a model records, and how it differs from a spec.
-//! - [`policy`]: [`Policy`] (load, check, act at batch 1: the mean, or a sample of the
+//! The crate root holds the API (below); three modules are public as namespaces of their own:
+//! [`node`] (the head-behaviour node over Zenoh: [`node::serve`]), [`ros2`] (the same policy as
+//! a ROS 2 node, `lookout-deploy ros2`) and [`cli`] (the `lookout-deploy` command line). The
+//! rest are private:
+//! - `spec`: [`EnvSpecLike`], what a preset's observation and action spaces are.
+//! - `metadata`: [`ModelSpec`] (with [`PartRecord`]), what a model records, and how it differs
+//!   from a spec.
+//! - `policy`: [`Policy`] (load, check, act at batch 1: the mean, or a sample of the
 //!   Gaussian) and [`SharedPolicy`] (one model, many threads).
-//! - [`eval`]: seeded games in the simulation, the mean's or sampled ([`ActionMode`]),
-//!   [`EvalReport`].
+//! - `eval`: seeded games in the simulation ([`evaluate`]), the mean's or sampled
+//!   ([`ActionMode`], [`action_rng`]), [`EvalReport`].
 //! - [`node`]: the head-behaviour node: [`HeadNode`] (decisions; the mean's or sampled actions)
 //!   and [`node::serve`] (Zenoh).
-//! - [`ros2`]: the same policy as a ROS 2 node (`lookout-deploy ros2`): its world model from
-//!   detections, the Bit-Bots and ros2_control profiles, DDS and `rmw_zenoh` transports.
-//! - [`trace`]: one game step by step (`eval --trace`), what the ROS 2 parity test replays.
-//! - [`cli`]: the `lookout-deploy` command line; [`error`]: [`DeployError`].
+//! - [`ros2`]: its world model from detections, the Bit-Bots and ros2_control profiles, DDS and
+//!   `rmw_zenoh` transports.
+//! - `trace`: one game step by step ([`trace_game`], `eval --trace`), what the ROS 2 parity test
+//!   replays.
+//! - [`cli`]: the command line; `error`: [`DeployError`].
 //!
 //! # Example
 //! ```
@@ -39,20 +45,21 @@
 #![deny(missing_docs)]
 
 pub mod cli;
-pub mod error;
-pub mod eval;
-pub mod metadata;
+mod error;
+mod eval;
+mod metadata;
 pub mod node;
-pub mod policy;
+mod policy;
 pub mod ros2;
-pub mod spec;
-pub mod trace;
+mod spec;
+mod trace;
 
 pub use crate::{
     error::DeployError,
-    eval::{evaluate, ActionMode, EvalReport},
-    metadata::ModelSpec,
+    eval::{action_rng, evaluate, play_episode, ActionMode, ActionRng, EvalReport},
+    metadata::{ModelSpec, PartRecord, ACTION_OUTPUT, EXPORT_FORMAT},
     node::{HeadNode, NodeSettings, NodeStats},
     policy::{Policy, SharedPolicy},
     spec::EnvSpecLike,
+    trace::{trace_game, TraceStep},
 };

@@ -6,8 +6,7 @@
 use std::process::Command;
 use std::sync::Arc;
 
-use lookout_deploy::eval::{evaluate, ActionMode};
-use lookout_deploy::policy::SharedPolicy;
+use lookout_deploy::{evaluate, ActionMode, SharedPolicy};
 use lookout_sim::EpisodeSummary;
 use lookout_sim::EvaluationSummary;
 use lookout_sim::VecEnv;

@@ -9,9 +9,8 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
-use lookout_deploy::eval::{action_rng, ActionMode, ActionRng};
-use lookout_deploy::node::{self, HeadNode, NodeSettings};
-use lookout_deploy::policy::Policy;
+use lookout_deploy::node;
+use lookout_deploy::{action_rng, ActionMode, ActionRng, HeadNode, NodeSettings, Policy};
 use lookout_node::ZenohArgs;
 use lookout_proto::{decode, encode, keyexpr, BasePose, GoalStatus, NeckGoal, ObjectEstimate, RobotState};
 use lookout_sim::BasePose as SimPose;

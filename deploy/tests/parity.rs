@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use lookout_deploy::policy::Policy;
+use lookout_deploy::Policy;
 use serde_json::{json, Value};
 
 use crate::support;

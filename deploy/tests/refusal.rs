@@ -6,10 +6,7 @@ use std::net::TcpListener;
 use std::process::Command;
 use std::time::Duration;
 
-use lookout_deploy::error::DeployError;
-use lookout_deploy::eval::{evaluate, ActionMode};
-use lookout_deploy::node::HeadNode;
-use lookout_deploy::policy::{Policy, SharedPolicy};
+use lookout_deploy::{evaluate, ActionMode, DeployError, HeadNode, Policy, SharedPolicy};
 
 use crate::support;
 
@@ -107,7 +104,7 @@ fn a_run_with_other_simulation_parameters_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let overrides = dir.path().join("o.toml");
     std::fs::write(&overrides, "[reward]\nball_visible = 2.0\n").unwrap();
-    let spec = lookout_deploy::spec::EnvSpecLike::with_overrides(
+    let spec = lookout_deploy::EnvSpecLike::with_overrides(
         "position_base",
         lookout_sim::Profile::Thesis,
         Some(&overrides),
@@ -252,7 +249,7 @@ fn a_model_without_an_action_std_plays_its_mean_and_refuses_sampling() {
     let mut policy = loaded.unwrap();
     assert_eq!(policy.spec().action_std, None);
     let mean = policy.act(&[0.5; 22]).unwrap().to_vec();
-    let mut rng = lookout_deploy::eval::action_rng(0, 0);
+    let mut rng = lookout_deploy::action_rng(0, 0);
     let err = policy.act_sampled(&[0.5; 22], &[], &mut rng).unwrap_err();
     assert!(
         matches!(err, DeployError::NoActionStd { ref algo } if algo == "sac"),

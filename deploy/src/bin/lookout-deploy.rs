@@ -5,9 +5,9 @@
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use lookout_deploy::cli::{Args, Command, EvalArgs, Ros2Args, ServeArgs};
-use lookout_deploy::eval::{evaluate, EvalReport};
-use lookout_deploy::node::{self, HeadNode};
+use lookout_deploy::node;
 use lookout_deploy::ros2::{launch, ros_args::split_ros_args};
+use lookout_deploy::{evaluate, EvalReport, HeadNode};
 
 fn main() -> Result<()> {
     let (own, ros_args) = split_ros_args(std::env::args().collect());
@@ -35,7 +35,7 @@ fn run_eval(args: &EvalArgs) -> Result<()> {
     let actions = args.actions.mode();
     let episodes = evaluate(&policy, &spec, args.seed, args.episodes, actions)?;
     if let Some(path) = &args.trace {
-        lookout_deploy::trace::trace_game(&policy, &spec, args.seed, actions, path)?;
+        lookout_deploy::trace_game(&policy, &spec, args.seed, actions, path)?;
     }
     let report = EvalReport::new(
         &args.model.model.display().to_string(),

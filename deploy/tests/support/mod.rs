@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::OnceLock;
 
-use lookout_deploy::spec::EnvSpecLike;
+use lookout_deploy::EnvSpecLike;
 use lookout_sim::Profile;
 use prost::Message;
 use serde_json::{json, Value};

@@ -11,13 +11,15 @@
 //!
 //! # What a user needs
 //! - [`SoccerEnv`], [`VecEnv`]: one environment; N of them on all cores with auto-reset.
-//! - [`config`]: every parameter with unit and default, [`EnvConfig::preset`], [`Profile`]s,
-//!   TOML/YAML overrides ([`ConfigFile`]).
+//! - [`config`], the one public module (the namespace of the sub-configurations,
+//!   `config::RewardConfig` and the rest): every parameter with unit and default;
+//!   [`EnvConfig::preset`], [`Profile`]s, TOML/YAML overrides ([`ConfigFile`]).
 //! - [`BaselineKind`] and [`evaluate_games`]: entropy sampling, the static scan, random,
 //!   track-search.
 //! - [`HeadBridge`]: the same observation and action mapping outside an env, from
 //!   [`RobotSnapshot`]s (the deployed head-behaviour node).
-//! - [`Renderer`] and the [`render`] scene types: top-down pictures.
+//! - [`Renderer`] and the [`Scene`] it paints ([`RobotMark`], [`BallMark`], [`EstimateMark`],
+//!   [`ViewHistory`]): top-down pictures.
 //! - [`EvaluationSummary`], [`EpisodeSummary`], [`CoverageCounts`]: the metrics, defined once.
 //!
 //! # Inside (private modules)
@@ -57,7 +59,7 @@ mod maps;
 mod metrics;
 mod motion;
 mod observation;
-pub mod render;
+mod render;
 mod reward;
 mod rng;
 mod validate;
@@ -79,7 +81,7 @@ pub use crate::{
     metrics::EpisodeSummary,
     motion::{GameLog, GameLogError},
     observation::ObservationLayout,
-    render::{RenderError, Renderer},
+    render::{BallMark, EstimateMark, RenderError, Renderer, RobotMark, Scene, ViewHistory},
     rng::{episode_rng, uniform, SimRng},
     vec_env::{load_game_logs, FinishedEpisode, VecEnv},
     world_model::{Estimate, WorldModel},

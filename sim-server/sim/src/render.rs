@@ -6,21 +6,10 @@
 //! yellow polygon with a yellow V from the agent towards its far corners, each world-model
 //! estimate as a hollow light-blue diamond whose opacity is its confidence (the ball's smaller),
 //! observed robots and the ball green when visible and red when unseen, the agent white, and an
-//! optional caption in the top margin.
-//!
-//! # Image conventions
-//! * Scale: `px_per_m` image pixels per field metre (callers use 50).
-//! * A margin of [`MARGIN_M`] (0.7 m) surrounds the field on every side so the goals and the
-//!   markers at the touch lines stay in the picture: the image is
-//!   `(9 + 2 * 0.7) * px_per_m` x `(6 + 2 * 0.7) * px_per_m` pixels, 520 x 370 at 50 px/m.
-//! * Pixel (0, 0) is the top-left corner; columns grow to the right, rows grow downwards.
-//! * Field +x points right and field **+y points up** (y is flipped): field point (x, y) metres
-//!   lands at column `(x + 0.7) * px_per_m`, row `(6 + 0.7 - y) * px_per_m`. A positive yaw
-//!   turns counter-clockwise in the picture.
-//! * View-history cells: row = y, column = x, row 0 at y = 0 (the bottom of the picture).
+//! optional caption in the top margin. [`Renderer`]'s doc gives the image conventions.
 //!
 //! ```
-//! use lookout_sim::render::{BallMark, Renderer, RobotMark, Scene};
+//! use lookout_sim::{BallMark, Renderer, RobotMark, Scene};
 //! use nalgebra::Vector2;
 //!
 //! let agent = RobotMark { position_m: Vector2::new(2.0, 3.0), yaw_rad: 0.0, visible: true };
@@ -48,7 +37,7 @@ use std::path::{Path, PathBuf};
 use tiny_skia::Pixmap;
 
 use canvas::Canvas;
-pub use scene::{BallMark, Estimate, RobotMark, Scene, ViewHistory};
+pub use scene::{BallMark, EstimateMark, RobotMark, Scene, ViewHistory};
 
 /// Width of the border drawn around the field on every side, metres (holds the 0.6 m goals).
 pub const MARGIN_M: f64 = 0.7;
@@ -77,12 +66,23 @@ pub enum RenderError {
 
 /// Paints [`Scene`]s. Keeps its pixmap, overlay and path buffers between frames, so rendering
 /// one frame per step reuses them instead of allocating new images.
+///
+/// # Image conventions
+/// * Scale: `px_per_m` image pixels per field metre (callers use 50).
+/// * A margin of 0.7 m surrounds the field on every side so the goals and the
+///   markers at the touch lines stay in the picture: the image is
+///   `(9 + 2 * 0.7) * px_per_m` x `(6 + 2 * 0.7) * px_per_m` pixels, 520 x 370 at 50 px/m.
+/// * Pixel (0, 0) is the top-left corner; columns grow to the right, rows grow downwards.
+/// * Field +x points right and field **+y points up** (y is flipped): field point (x, y) metres
+///   lands at column `(x + 0.7) * px_per_m`, row `(6 + 0.7 - y) * px_per_m`. A positive yaw
+///   turns counter-clockwise in the picture.
+/// * View-history cells: row = y, column = x, row 0 at y = 0 (the bottom of the picture).
 pub struct Renderer {
     canvas: Canvas,
 }
 
 impl Renderer {
-    /// A renderer at `px_per_m` image pixels per metre (see the module doc for the image size).
+    /// A renderer at `px_per_m` image pixels per metre (the image size is in the type's doc).
     ///
     /// # Panics
     /// If `px_per_m` is 0 or so large that the image cannot be allocated.
@@ -177,7 +177,7 @@ mod tests {
         ]
     }
 
-    fn scene<'a>(robots: &'a [RobotMark], estimates: &'a [Estimate], cells: &'a [u8]) -> Scene<'a> {
+    fn scene<'a>(robots: &'a [RobotMark], estimates: &'a [EstimateMark], cells: &'a [u8]) -> Scene<'a> {
         Scene {
             agent: robot([2.0, 2.5], 0.3, true),
             robots,
@@ -196,8 +196,8 @@ mod tests {
         }
     }
 
-    fn estimates() -> [Estimate; 3] {
-        [(5.2, 2.2, 0.9), (6.1, 1.3, 0.6), (7.5, 4.5, 0.2)].map(|(x, y, confidence)| Estimate {
+    fn estimates() -> [EstimateMark; 3] {
+        [(5.2, 2.2, 0.9), (6.1, 1.3, 0.6), (7.5, 4.5, 0.2)].map(|(x, y, confidence)| EstimateMark {
             position_m: Vector2::new(x, y),
             confidence,
         })

@@ -8,7 +8,7 @@ use super::brush::{fill, polygon_path, seen_color, stroke, with_opacity};
 use super::brush::{AGENT_WHITE, ESTIMATE_BLUE, FIELD_GREEN, FOV_FILL, FOV_YELLOW};
 use super::brush::{GOAL_FILL, HEAT_BLUE, LINE_WHITE, OUTLINE_DARK};
 use super::field_lines::{FieldPaths, LINE_WIDTH_M};
-use super::{clip, font, Estimate, RobotMark, Scene, ViewHistory, MARGIN_M};
+use super::{clip, font, EstimateMark, RobotMark, Scene, ViewHistory, MARGIN_M};
 use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M};
 
 /// How far beyond the picture the field-of-view polygon is kept, metres, so that its outline
@@ -201,7 +201,7 @@ impl Canvas {
     }
 
     /// A hollow diamond whose opacity is the estimate's confidence (smaller for the ball).
-    fn paint_estimate(&mut self, estimate: &Estimate, is_ball: bool) {
+    fn paint_estimate(&mut self, estimate: &EstimateMark, is_ball: bool) {
         let half_size_m = if is_ball {
             BALL_ESTIMATE_HALF_SIZE_M
         } else {

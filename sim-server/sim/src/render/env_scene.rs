@@ -4,7 +4,7 @@
 
 use nalgebra::Vector2;
 
-use super::scene::{BallMark, Estimate, RobotMark, Scene, ViewHistory};
+use super::scene::{BallMark, EstimateMark, RobotMark, Scene, ViewHistory};
 use crate::camera::BasePose;
 use crate::env::EnvView;
 use crate::field::NUM_OBSERVED_ROBOTS;
@@ -21,7 +21,7 @@ impl EnvView<'_> {
         let robots: [RobotMark; NUM_OBSERVED_ROBOTS] =
             std::array::from_fn(|slot| mark(&poses[slot_robot[slot]], robot_visible[slot]));
         let wm = self.world_model();
-        let estimate = |e: &crate::world_model::Estimate| Estimate {
+        let estimate = |e: &crate::world_model::Estimate| EstimateMark {
             position_m: e.position_m,
             confidence: e.confidence,
         };

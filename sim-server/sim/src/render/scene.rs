@@ -16,7 +16,7 @@ pub struct Scene<'a> {
     /// clipped to the picture).
     pub fov_polygon_m: [Vector2<f64>; 4],
     /// World-model estimates, ball first, then the robots.
-    pub estimates: &'a [Estimate],
+    pub estimates: &'a [EstimateMark],
     /// Optional view-history overlay.
     pub view_history: Option<ViewHistory<'a>>,
     /// Optional one-line caption drawn in the top margin, e.g. `"step 120  ball 0.83"`.
@@ -43,9 +43,9 @@ pub struct BallMark {
     pub visible: bool,
 }
 
-/// One world-model estimate.
+/// The marker of one world-model estimate ([`Estimate`](crate::Estimate)).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Estimate {
+pub struct EstimateMark {
     /// Last-seen position, metres, field frame.
     pub position_m: Vector2<f64>,
     /// Confidence in [0, 1]; the marker's opacity (0 draws nothing).
