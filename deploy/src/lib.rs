@@ -21,7 +21,8 @@
 //!   Gaussian) and [`SharedPolicy`] (one model, many threads).
 //! - `eval`: seeded games in the simulation ([`evaluate`]), the mean's or sampled
 //!   ([`ActionMode`], [`action_rng`]), [`EvalReport`].
-//! - [`node`]: the head-behaviour node: [`HeadNode`] (decisions; the mean's or sampled actions)
+//! - [`node`]: the head-behaviour node: its messages ([`RobotState`] in, [`NeckGoal`] out, on
+//!   the keys of [`node::keyexpr`]), [`HeadNode`] (decisions; the mean's or sampled actions)
 //!   and [`node::serve`] (Zenoh).
 //! - [`ros2`]: its world model from detections, the Bit-Bots and ros2_control profiles, DDS and
 //!   `rmw_zenoh` transports.
@@ -58,7 +59,7 @@ pub use crate::{
     error::DeployError,
     eval::{action_rng, evaluate, play_episode, ActionMode, ActionRng, EvalReport},
     metadata::{ModelSpec, PartRecord, ACTION_OUTPUT, EXPORT_FORMAT},
-    node::{HeadNode, NodeSettings, NodeStats},
+    node::{GoalStatus, HeadNode, LocalisedPose, NeckGoal, NodeSettings, NodeStats, ObjectEstimate, RobotState},
     policy::{Policy, SharedPolicy},
     spec::EnvSpecLike,
     trace::{trace_game, TraceStep},

@@ -9,11 +9,14 @@ use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
-use lookout_deploy::node;
-use lookout_deploy::{action_rng, ActionMode, ActionRng, HeadNode, NodeSettings, Policy};
+use lookout_deploy::node::{self, keyexpr};
+use lookout_deploy::{
+    action_rng, ActionMode, ActionRng, GoalStatus, HeadNode, LocalisedPose, NeckGoal, NodeSettings,
+    ObjectEstimate, Policy, RobotState,
+};
 use lookout_node::ZenohArgs;
-use lookout_proto::{decode, encode, keyexpr, BasePose, GoalStatus, NeckGoal, ObjectEstimate, RobotState};
-use lookout_sim::BasePose as SimPose;
+use lookout_proto::{decode, encode};
+use lookout_sim::BasePose;
 use lookout_sim::ObservationOut;
 use lookout_sim::{Estimate, WorldModel};
 use lookout_sim::{HeadBridge, RobotSnapshot};
@@ -57,7 +60,7 @@ fn state(i: u32, neck_rad: (f64, f64)) -> RobotState {
     };
     RobotState {
         stamp_s: 50.0 + 0.1 * f,
-        base: BasePose {
+        base: LocalisedPose {
             x_m: 3.0 + 0.25 * f,
             y_m: 2.5,
             yaw_rad: 0.3 * f,
@@ -75,7 +78,7 @@ fn state(i: u32, neck_rad: (f64, f64)) -> RobotState {
 fn snapshot(s: &RobotState) -> RobotSnapshot {
     let est = |e: &ObjectEstimate| Estimate::reported(Vector2::new(e.x_m, e.y_m), e.confidence);
     RobotSnapshot {
-        agent: SimPose {
+        agent: BasePose {
             x_m: s.base.x_m,
             y_m: s.base.y_m,
             roll_rad: s.base.roll_rad,

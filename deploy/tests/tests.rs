@@ -4,6 +4,8 @@
 //!   Python exporter makes (`support/make_models.py`, skipped without a suitable Python).
 //! - `eval`: `lookout-deploy eval` equals an evaluation of the same games through `VecEnv`;
 //!   `--sampled` records its mode and is reproducible per action seed.
+//! - `messages`: the node's messages against their golden bytes (`tests/golden/`), and
+//!   refused when truncated, followed by trailing bytes or of another kind.
 //! - `node`: the head-behaviour node over Zenoh, fed a scripted robot: goals, garbage, holds;
 //!   a sampled node's goals (its seed's, not the mean's) and the mode in `serve`'s start-up log.
 //! - `parity`: tract against onnxruntime and torch within 1e-5 (vector and map policies).
@@ -16,6 +18,7 @@
 //!   pinned definitions.
 
 mod eval;
+mod messages;
 mod node;
 mod parity;
 mod refusal;

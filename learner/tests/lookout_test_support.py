@@ -83,7 +83,7 @@ def has_daemon_mode(binary: Path) -> bool:
 def skip_reason() -> str | None:
     binary = worker_binary()
     if binary is None:
-        return "no lookout-worker binary: run `cargo build --release -p lookout-sim` (or set $LOOKOUT_WORKER)"
+        return "no lookout-worker binary: run `cargo build --release -p lookout-soccer-worker` (or set $LOOKOUT_WORKER)"
     if not has_daemon_mode(binary):
         return f"{binary} has no daemon mode yet (`lookout-worker --help` lists no --namespace)"
     return None

@@ -226,8 +226,6 @@ DECODERS = {
     "goodbye": _decoder(wire.MessageKind.Goodbye),
     "control_request_open": _decoder(wire.MessageKind.ControlRequest),
     "step_request": _decoder(wire.MessageKind.StepRequest),
-    "robot_state": _decoder(wire.MessageKind.RobotState),
-    "neck_goal": _decoder(wire.MessageKind.NeckGoal),
 }
 
 
@@ -266,6 +264,15 @@ def test_wrong_and_unknown_kinds_are_named() -> None:
         data[6] = bad
         with pytest.raises(errors.UnknownKind, match=f"byte {bad} \\(this peer knows kinds 1 to 10\\)"):
             wire.decode(bytes(data), wire.MessageKind.Goodbye)
+
+
+def test_a_deployment_node_message_is_not_the_learners() -> None:
+    for kind in (wire.MessageKind.NodeInput, wire.MessageKind.NodeOutput):
+        data = bytearray(golden("goodbye"))
+        data[6] = kind.value
+        assert wire.peek_kind(bytes(data)) == kind
+        with pytest.raises(errors.UnknownKind, match=f"{kind.name} \\(kind {kind.value}\\) is a deployment node's message"):
+            wire.decode(bytes(data))
 
 
 def test_garbage_is_not_a_lookout_message() -> None:

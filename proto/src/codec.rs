@@ -15,27 +15,24 @@ fn wire_config() -> impl bincode::config::Config {
         .with_limit::<MAX_MESSAGE_BYTES>()
 }
 
-mod sealed {
-    /// Only this crate's messages implement [`Message`](super::Message).
-    pub trait Sealed {}
-}
-
 /// A top-level message: something that travels on its own, behind a [`Header`].
 ///
-/// Implemented by [`WorkerInfo`](crate::WorkerInfo), [`ControlRequest`](crate::ControlRequest),
-/// [`ControlReply`](crate::ControlReply), [`StepRequest`](crate::StepRequest),
-/// [`StepReply`](crate::StepReply), [`StepError`](crate::StepError),
-/// [`Goodbye`](crate::Goodbye), [`RobotState`](crate::RobotState),
-/// [`NeckGoal`](crate::NeckGoal) and [`LearnerInfo`](crate::LearnerInfo); sealed, because the
-/// set is the protocol.
-pub trait Message: Serialize + DeserializeOwned + sealed::Sealed {
+/// Implemented by this crate's messages, [`WorkerInfo`](crate::WorkerInfo),
+/// [`ControlRequest`](crate::ControlRequest), [`ControlReply`](crate::ControlReply),
+/// [`StepRequest`](crate::StepRequest), [`StepReply`](crate::StepReply),
+/// [`StepError`](crate::StepError), [`Goodbye`](crate::Goodbye) and
+/// [`LearnerInfo`](crate::LearnerInfo), each with its own kind. Another crate's message
+/// implements it with one of the kinds kept for it, [`MessageKind::NodeInput`] or
+/// [`MessageKind::NodeOutput`] (as `lookout-deploy`'s node messages do), and then encodes and
+/// decodes with [`encode`] and [`decode`] like any other: one kind, one type, so a payload of
+/// another kind is a [`DecodeError::WrongKind`].
+pub trait Message: Serialize + DeserializeOwned {
     /// The kind byte this message carries in its header.
     const KIND: MessageKind;
 }
 
 macro_rules! messages {
     ($($ty:ident),* $(,)?) => {$(
-        impl sealed::Sealed for crate::$ty {}
         impl Message for crate::$ty {
             const KIND: MessageKind = MessageKind::$ty;
         }
@@ -49,8 +46,6 @@ messages!(
     StepReply,
     StepError,
     Goodbye,
-    RobotState,
-    NeckGoal,
     LearnerInfo
 );
 

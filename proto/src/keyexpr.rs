@@ -1,6 +1,7 @@
-//! Every Zenoh key expression of lookout, as a function; no other code in the project spells a
-//! key. All keys live under `lookout/<ns>/`, so runs in different namespaces never see each
-//! other:
+//! Every Zenoh key expression of the protocol, as a function; no other code in the project
+//! spells one of these keys (a deployment node's keys are its crate's, `lookout-deploy`'s
+//! `node::keyexpr`, under the same [`ROOT`]). All keys live under `lookout/<ns>/`, so runs in
+//! different namespaces never see each other:
 //!
 //! | function                 | key expression                                          |
 //! |--------------------------|---------------------------------------------------------|
@@ -22,8 +23,6 @@
 //! | [`learner_tokens`]       | `lookout/<ns>/learner/*`                                |
 //! | [`learner_info`]         | `lookout/<ns>/learner/<lid>/info` (queryable)           |
 //! | [`learner_infos`]        | `lookout/<ns>/learner/*/info`                           |
-//! | [`robot_state`]          | `lookout/<ns>/robot/<rid>/state` (pub/sub)              |
-//! | [`neck_goal`]            | `lookout/<ns>/robot/<rid>/neck_goal` (pub/sub)          |
 //!
 //! [`parse_worker_token`] and [`parse_learner_token`] read the id back out of a token key (a
 //! liveliness sample's key), [`parse_session_key`] the parts of a step key.
@@ -202,18 +201,6 @@ pub fn learner_infos(ns: &str) -> String {
     key(ns, &["learner", "*", "info"])
 }
 
-/// `lookout/<ns>/robot/<rid>/state`: where a robot publishes its
-/// [`RobotState`](crate::RobotState) for the head-behaviour node; `<rid>` is the robot's id.
-pub fn robot_state(ns: &str, robot_id: &str) -> String {
-    key(ns, &["robot", robot_id, "state"])
-}
-
-/// `lookout/<ns>/robot/<rid>/neck_goal`: where the head-behaviour node publishes its
-/// [`NeckGoal`](crate::NeckGoal)s for robot `<rid>`.
-pub fn neck_goal(ns: &str, robot_id: &str) -> String {
-    key(ns, &["robot", robot_id, "neck_goal"])
-}
-
 /// The `<id>` of a token key `lookout/<ns>/<kind>/<id>`, when the key has exactly that shape.
 fn parse_token<'a>(ns: &str, kind: &str, key: &'a str) -> Option<&'a str> {
     let mut chunks = key.split('/');
@@ -346,8 +333,6 @@ mod tests {
             (learner_tokens("ns"), "lookout/ns/learner/*"),
             (learner_info("ns", "l1"), "lookout/ns/learner/l1/info"),
             (learner_infos("ns"), "lookout/ns/learner/*/info"),
-            (robot_state("ns", "r1"), "lookout/ns/robot/r1/state"),
-            (neck_goal("ns", "r1"), "lookout/ns/robot/r1/neck_goal"),
         ];
         for (got, want) in cases {
             assert_eq!(got, want);

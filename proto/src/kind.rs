@@ -24,10 +24,12 @@ pub enum MessageKind {
     StepError = 6,
     /// [`Goodbye`](crate::Goodbye), a worker shutting down.
     Goodbye = 7,
-    /// [`RobotState`](crate::RobotState), the input of the head-behaviour node.
-    RobotState = 8,
-    /// [`NeckGoal`](crate::NeckGoal), the output of the head-behaviour node.
-    NeckGoal = 9,
+    /// The input of a deployment node, a message of the crate that runs the node
+    /// (`lookout-deploy`).
+    NodeInput = 8,
+    /// The output of a deployment node, a message of the crate that runs the node
+    /// (`lookout-deploy`).
+    NodeOutput = 9,
     /// [`LearnerInfo`](crate::LearnerInfo), the reply of a learner's info queryable.
     LearnerInfo = 10,
 }
@@ -42,8 +44,8 @@ impl MessageKind {
         MessageKind::StepReply,
         MessageKind::StepError,
         MessageKind::Goodbye,
-        MessageKind::RobotState,
-        MessageKind::NeckGoal,
+        MessageKind::NodeInput,
+        MessageKind::NodeOutput,
         MessageKind::LearnerInfo,
     ];
 
@@ -57,7 +59,8 @@ impl MessageKind {
         self as u8
     }
 
-    /// The Rust type name of the message, e.g. `"StepReply"`.
+    /// The Rust type name of the message, e.g. `"StepReply"`; the kind's own name for the two
+    /// deployment-node kinds, whose messages another crate defines.
     pub fn name(self) -> &'static str {
         match self {
             MessageKind::WorkerInfo => "WorkerInfo",
@@ -67,8 +70,8 @@ impl MessageKind {
             MessageKind::StepReply => "StepReply",
             MessageKind::StepError => "StepError",
             MessageKind::Goodbye => "Goodbye",
-            MessageKind::RobotState => "RobotState",
-            MessageKind::NeckGoal => "NeckGoal",
+            MessageKind::NodeInput => "NodeInput",
+            MessageKind::NodeOutput => "NodeOutput",
             MessageKind::LearnerInfo => "LearnerInfo",
         }
     }

@@ -1,5 +1,5 @@
 //! The wire contract of lookout: every message a learner and a worker exchange, their byte
-//! encoding, the protocol version, and every Zenoh key expression. This crate does not talk to
+//! encoding, the protocol version, and their Zenoh key expressions. This crate does not talk to
 //! the network (it does not depend on `zenoh`); it only says what the bytes mean, so the Rust
 //! worker, the Rust client and the Python learner all agree on one definition: the learner's
 //! codec is this crate, compiled as the `lookout._wire` extension module (feature `python`,
@@ -21,7 +21,6 @@
 //! - `reply`: control-plane replies, [`ControlReply`] and [`ErrorReply`].
 //! - `spec`: [`EnvSpec`] (spaces of a session) and [`ObservationBatch`].
 //! - `step`: the data plane, [`StepRequest`], [`StepReply`], [`EpisodeEnd`], [`StepError`].
-//! - `head`: the head-behaviour node's [`RobotState`] (input) and [`NeckGoal`] (output).
 //! - [`keyexpr`] (public): every key expression as a function, and [`validate_segment`].
 //! - `text`: allocation-safe string decoding used by the message types.
 //! - [`python`] (feature `python`): the messages as Python classes and the functions of the
@@ -53,8 +52,10 @@
 //! | 7      | ...  | body               | the message, encoded as described next        |
 //!
 //! Kinds: 1 [`WorkerInfo`], 2 [`ControlRequest`], 3 [`ControlReply`], 4 [`StepRequest`],
-//! 5 [`StepReply`], 6 [`StepError`], 7 [`Goodbye`], 8 [`RobotState`], 9 [`NeckGoal`],
-//! 10 [`LearnerInfo`]; 0 is never used.
+//! 5 [`StepReply`], 6 [`StepError`], 7 [`Goodbye`], 10 [`LearnerInfo`]; 0 is never used. Kinds
+//! 8 and 9 ([`MessageKind::NodeInput`], [`MessageKind::NodeOutput`]) carry the input and output
+//! of a deployment node, messages another crate defines (`lookout-deploy`'s node messages) and
+//! encodes with this crate's [`Message`] trait.
 //!
 //! The body is bincode 2 (serde) with fixed-width little-endian integers and no padding:
 //! the fields of a struct in declaration order, each encoded as
@@ -90,7 +91,6 @@
 mod codec;
 mod control;
 mod error;
-mod head;
 mod header;
 mod info;
 mod kind;
@@ -110,7 +110,6 @@ pub use crate::{
         RenderRequest, ResetRequest, SetAttrRequest, MAX_EVALUATE_GAMES,
     },
     error::{DecodeError, ErrorCode, MAX_MESSAGE_BYTES},
-    head::{BasePose, GoalStatus, NeckGoal, ObjectEstimate, RobotState},
     header::{Header, HEADER_LEN, MAGIC, PROTOCOL_VERSION},
     kind::MessageKind,
     info::{Goodbye, LearnerInfo, LearnerSession, WorkerInfo},

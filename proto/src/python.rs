@@ -4,7 +4,7 @@
 //!
 //! - Every message struct of this crate is a Python class of the same name and fields
 //!   (`#[pyclass]` on the struct itself: frozen, compared by value, constructed from its fields
-//!   in order or by keyword). Fieldless enums ([`ErrorCode`], [`GoalStatus`], [`MessageKind`])
+//!   in order or by keyword). Fieldless enums ([`ErrorCode`], [`MessageKind`])
 //!   are Python enums; a [`Capability`] is 16 `bytes`; the unit replies `ControlReply::Closed`
 //!   and `ControlReply::AttrSet` are the classes [`Closed`] and [`AttrSet`].
 //! - [`encode`] takes any message (a request or reply struct stands for its enum variant) and
@@ -24,12 +24,12 @@ use pyo3::types::{PyBytes, PyList, PyTuple};
 use pyo3::IntoPyObjectExt;
 
 use crate::{
-    AttrReply, BasePose, Capability, CloseRequest, ControlReply, ControlRequest, DecodeError, EnvSpec,
-    EpisodeEnd, EpisodeMetrics, ErrorCode, ErrorReply, EvaluateReply, EvaluateRequest, GameResult,
-    GetAttrRequest, GoalStatus, Goodbye, LearnerInfo, LearnerSession, Message, MessageKind, NeckGoal,
-    ObjectEstimate, ObsPart, ObservationBatch, OpenReply, OpenRequest, RenderReply, RenderRequest,
-    ResetRequest, RobotState, SetAttrRequest, StepError, StepReply, StepReplyLayout, StepRequest, WorkerInfo,
-    HEADER_LEN, MAGIC, MAX_EVALUATE_GAMES, MAX_MESSAGE_BYTES, PROTOCOL_VERSION, STEP_SEQ_OFFSET,
+    AttrReply, Capability, CloseRequest, ControlReply, ControlRequest, DecodeError, EnvSpec, EpisodeEnd,
+    EpisodeMetrics, ErrorCode, ErrorReply, EvaluateReply, EvaluateRequest, GameResult, GetAttrRequest,
+    Goodbye, LearnerInfo, LearnerSession, Message, MessageKind, ObsPart, ObservationBatch, OpenReply,
+    OpenRequest, RenderReply, RenderRequest, ResetRequest, SetAttrRequest, StepError, StepReply,
+    StepReplyLayout, StepRequest, WorkerInfo, HEADER_LEN, MAGIC, MAX_EVALUATE_GAMES, MAX_MESSAGE_BYTES,
+    PROTOCOL_VERSION, STEP_SEQ_OFFSET,
 };
 
 /// `ControlReply::Closed` in Python: the session is closed and its slots are free.
@@ -120,10 +120,6 @@ reprs!(
     EpisodeMetrics,
     EpisodeEnd,
     StepError,
-    BasePose,
-    ObjectEstimate,
-    RobotState,
-    NeckGoal,
 );
 
 #[pymethods]
@@ -340,6 +336,21 @@ fn decode_error(py: Python<'_>, err: DecodeError) -> PyErr {
     raised.unwrap_or_else(|import_failed| import_failed)
 }
 
+/// The `lookout.wire.errors.UnknownKind` of a deployment node's message (kinds 8 and 9): its type
+/// is another crate's (`lookout-deploy`'s), so this module does not decode it.
+fn node_message(py: Python<'_>, kind: MessageKind) -> PyErr {
+    let text =
+        format!("{kind} is a deployment node's message (lookout-deploy's), which this codec does not decode");
+    let raised = (|| -> PyResult<PyErr> {
+        let exception = py
+            .import("lookout.wire.errors")?
+            .getattr("UnknownKind")?
+            .call1((text,))?;
+        Ok(PyErr::from_value(exception))
+    })();
+    raised.unwrap_or_else(|import_failed| import_failed)
+}
+
 /// Encodes `message`, any lookout message (a request or reply struct stands for its
 /// `ControlRequest` / `ControlReply` variant), header included.
 #[pyfunction]
@@ -384,8 +395,6 @@ fn encoded(message: &Bound<'_, PyAny>) -> PyResult<Option<Vec<u8>>> {
         WorkerInfo => std::convert::identity,
         LearnerInfo => std::convert::identity,
         Goodbye => std::convert::identity,
-        RobotState => std::convert::identity,
-        NeckGoal => std::convert::identity,
     );
     if message.is_instance_of::<Closed>() {
         return Ok(Some(crate::encode(&ControlReply::Closed)));
@@ -435,8 +444,7 @@ fn decoded(py: Python<'_>, payload: &[u8], kind: MessageKind) -> PyResult<Py<PyA
         MessageKind::StepRequest => object(py, body::<StepRequest>(py, payload)?),
         MessageKind::StepReply => object(py, body::<StepReply>(py, payload)?),
         MessageKind::StepError => object(py, body::<StepError>(py, payload)?),
-        MessageKind::RobotState => object(py, body::<RobotState>(py, payload)?),
-        MessageKind::NeckGoal => object(py, body::<NeckGoal>(py, payload)?),
+        MessageKind::NodeInput | MessageKind::NodeOutput => Err(node_message(py, kind)),
         MessageKind::ControlRequest => match body::<ControlRequest>(py, payload)? {
             ControlRequest::Open(r) => object(py, r),
             ControlRequest::Reset(r) => object(py, r),
@@ -637,11 +645,6 @@ pub fn register(module: &Bound<'_, PyModule>) -> PyResult<()> {
         EpisodeEnd,
         EpisodeMetrics,
         StepError,
-        BasePose,
-        ObjectEstimate,
-        RobotState,
-        GoalStatus,
-        NeckGoal,
         MessageKind,
         StepReplyView,
         StepRequestEncoder,

@@ -3,6 +3,7 @@
 //! bit for bit.
 
 use lookout_proto::*;
+use serde::{Deserialize, Serialize};
 
 /// Whether some bytes decode to exactly a sample's message.
 type DecodesTo = Box<dyn Fn(&[u8]) -> bool>;
@@ -28,6 +29,34 @@ fn sample<M: Message + PartialEq + 'static>(name: &'static str, message: M) -> S
     }
 }
 
+/// A message of another crate on the kind kept for a deployment node's input, as
+/// `lookout-deploy`'s node input is: the `Message` trait lets it use this codec. Its golden
+/// file, like `lookout-deploy`'s, is its own crate's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NodeInput {
+    /// When it was measured, seconds.
+    pub stamp_s: f64,
+    /// What was measured.
+    pub values: Vec<f64>,
+}
+
+impl Message for NodeInput {
+    const KIND: MessageKind = MessageKind::NodeInput;
+}
+
+/// The same on the kind kept for a deployment node's output.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NodeOutput {
+    /// When it was computed, seconds.
+    pub stamp_s: f64,
+    /// The goal.
+    pub goal: [f64; 2],
+}
+
+impl Message for NodeOutput {
+    const KIND: MessageKind = MessageKind::NodeOutput;
+}
+
 /// Decodes `bytes` as the message of `kind` and encodes the result again.
 pub fn reencode_as(kind: MessageKind, bytes: &[u8]) -> Result<Vec<u8>, DecodeError> {
     fn re<M: Message>(bytes: &[u8]) -> Result<Vec<u8>, DecodeError> {
@@ -41,8 +70,8 @@ pub fn reencode_as(kind: MessageKind, bytes: &[u8]) -> Result<Vec<u8>, DecodeErr
         MessageKind::StepReply => re::<StepReply>(bytes),
         MessageKind::StepError => re::<StepError>(bytes),
         MessageKind::Goodbye => re::<Goodbye>(bytes),
-        MessageKind::RobotState => re::<RobotState>(bytes),
-        MessageKind::NeckGoal => re::<NeckGoal>(bytes),
+        MessageKind::NodeInput => re::<NodeInput>(bytes),
+        MessageKind::NodeOutput => re::<NodeOutput>(bytes),
         MessageKind::LearnerInfo => re::<LearnerInfo>(bytes),
     }
 }
@@ -86,28 +115,6 @@ fn spec() -> EnvSpec {
         episode_steps: 500,
         dt_s: 0.0625,
         config_toml: "preset = \"pattern_base\"\n".into(),
-    }
-}
-
-fn robot_state() -> RobotState {
-    let estimate = |x_m, y_m, confidence| ObjectEstimate { x_m, y_m, confidence };
-    RobotState {
-        stamp_s: 1000.25,
-        base: BasePose {
-            x_m: 4.5,
-            y_m: 3.0,
-            yaw_rad: 0.5,
-            roll_rad: 0.0,
-            pitch_rad: -0.125,
-        },
-        neck_pan_rad: 0.25,
-        neck_tilt_rad: 0.75,
-        ball: estimate(1.5, 2.5, 0.875),
-        robots: vec![
-            estimate(6.0, 1.0, 1.0),
-            estimate(2.0, 5.0, 0.5),
-            estimate(0.0, 0.0, 0.0),
-        ],
     }
 }
 
@@ -331,17 +338,6 @@ pub fn all() -> Vec<Sample> {
             Goodbye {
                 worker_id: "w-0".into(),
                 reason: "SIGTERM".into(),
-            },
-        ),
-        sample("robot_state", robot_state()),
-        sample(
-            "neck_goal",
-            NeckGoal {
-                stamp_s: 1000.5,
-                state_stamp_s: 1000.25,
-                pan_rad: 0.5,
-                tilt_rad: -0.25,
-                status: GoalStatus::Active,
             },
         ),
         sample(

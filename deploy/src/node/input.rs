@@ -3,12 +3,13 @@
 //! than the trained one. Positions outside the field are clipped onto it, as the simulation
 //! clips its noisy positions.
 
-use lookout_proto::{ObjectEstimate, RobotState};
 use lookout_sim::BasePose;
 use lookout_sim::{clip_to_field, NUM_OBSERVED_ROBOTS};
 use lookout_sim::RobotSnapshot;
 use lookout_sim::{Estimate, WorldModel};
 use nalgebra::Vector2;
+
+use crate::node::messages::{ObjectEstimate, RobotState};
 
 /// Why a robot state was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -92,9 +93,8 @@ pub fn snapshot(state: &RobotState) -> Result<RobotSnapshot, InputError> {
 
 #[cfg(test)]
 mod tests {
-    use lookout_proto::BasePose as WirePose;
-
     use super::*;
+    use crate::node::messages::LocalisedPose;
 
     fn state() -> RobotState {
         let e = ObjectEstimate {
@@ -104,7 +104,7 @@ mod tests {
         };
         RobotState {
             stamp_s: 1.0,
-            base: WirePose {
+            base: LocalisedPose {
                 x_m: 4.5,
                 y_m: 3.0,
                 yaw_rad: 0.5,

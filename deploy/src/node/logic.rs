@@ -23,7 +23,6 @@
 
 use std::time::{Duration, Instant};
 
-use lookout_proto::{GoalStatus, NeckGoal, RobotState};
 use lookout_sim::ObservationOut;
 use lookout_sim::{HeadBridge, RobotSnapshot};
 use tracing::{error, info, warn};
@@ -31,6 +30,7 @@ use tracing::{error, info, warn};
 use crate::error::DeployError;
 use crate::eval::{action_rng, ActionMode, ActionRng};
 use crate::node::input::{snapshot, InputError};
+use crate::node::messages::{GoalStatus, NeckGoal, RobotState};
 use crate::policy::Policy;
 use crate::spec::EnvSpecLike;
 
@@ -252,9 +252,8 @@ impl HeadNode {
 
 #[cfg(test)]
 mod tests {
-    use lookout_proto::{BasePose, ObjectEstimate};
-
     use super::*;
+    use crate::node::messages::{LocalisedPose, ObjectEstimate};
 
     const STALE: Duration = Duration::from_millis(300);
 
@@ -284,7 +283,7 @@ mod tests {
         };
         RobotState {
             stamp_s: 100.0 + 0.1 * f,
-            base: BasePose {
+            base: LocalisedPose {
                 x_m: 2.0 + 0.3 * f,
                 y_m: 3.0,
                 yaw_rad: 0.4 * f,

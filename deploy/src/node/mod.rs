@@ -1,4 +1,4 @@
-//! `lookout-deploy serve`: the head-behaviour node over Zenoh.
+//! `lookout-deploy serve`: the head-behaviour node over Zenoh, and its messages.
 //!
 //! It subscribes to [`keyexpr::robot_state`] (`lookout/<ns>/robot/<rid>/state`), where the
 //! robot publishes [`RobotState`]s, and publishes [`NeckGoal`]s on [`keyexpr::neck_goal`]
@@ -14,19 +14,28 @@
 //! --action-seed N`), chosen when the [`HeadNode`] is made: a model without an action std is
 //! refused then, before [`serve`] declares anything. The start-up log line names the mode
 //! (`actions=mean`, or `actions=sampled action_seed=N`).
+//!
+//! # Layout
+//! - `messages`: [`RobotState`] (with [`LocalisedPose`] and [`ObjectEstimate`]) and
+//!   [`NeckGoal`] (with [`GoalStatus`]), the node's wire messages; [`keyexpr`]: their keys.
+//! - `input`: a state to the simulation's snapshot ([`InputError`]); `logic`: [`HeadNode`].
+//! - This file: [`NodeSettings`] and [`serve`], the Zenoh loop.
 
 mod input;
+pub mod keyexpr;
 mod logic;
+mod messages;
 
 use std::future::Future;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use lookout_proto::{decode, encode_into, keyexpr, validate_segment, KeyError, NeckGoal, RobotState};
+use lookout_proto::{decode, encode_into, validate_segment, KeyError};
 use tokio::time::MissedTickBehavior;
 use tracing::{info, warn};
 
 pub use self::input::InputError;
 pub use self::logic::{HeadNode, NodeStats};
+pub use self::messages::{GoalStatus, LocalisedPose, NeckGoal, ObjectEstimate, RobotState};
 use crate::error::DeployError;
 
 /// Log a refused or malformed input once per this many.

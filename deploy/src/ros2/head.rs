@@ -27,13 +27,13 @@
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
-use lookout_proto::GoalStatus;
 use lookout_sim::{BasePose, HeadBridge, ObservationOut, RobotSnapshot};
 use nalgebra::{Rotation2, Vector2};
 use tracing::warn;
 
 use crate::error::DeployError;
 use crate::eval::{action_rng, ActionMode, ActionRng};
+use crate::node::GoalStatus;
 use crate::policy::Policy;
 use crate::ros2::world::{DetectionWorldModel, FrameDetections, RobotDetection};
 use crate::spec::EnvSpecLike;

@@ -249,9 +249,8 @@ pub fn trajectory(goal: &HeadGoal, layout: JointLayout, limits: GoalLimits) -> J
 
 #[cfg(test)]
 mod tests {
-    use lookout_proto::GoalStatus;
-
     use super::*;
+    use crate::node::GoalStatus;
     use crate::ros2::msgs::{Ball, Confidence, Point, PoseWithCovariance, Quaternion, Robot, RobotAttributes, TEAM_OPPONENT};
 
     fn header(frame: &str) -> Header {

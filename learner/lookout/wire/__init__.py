@@ -35,7 +35,6 @@ from lookout._wire import (
     STEP_SEQ_OFFSET,
     AttrReply,
     AttrSet,
-    BasePose,
     Closed,
     CloseRequest,
     EnvSpec,
@@ -47,13 +46,10 @@ from lookout._wire import (
     EvaluateRequest,
     GameResult,
     GetAttrRequest,
-    GoalStatus,
     Goodbye,
     LearnerInfo,
     LearnerSession,
     MessageKind,
-    NeckGoal,
-    ObjectEstimate,
     ObservationBatch,
     ObsPart,
     OpenReply,
@@ -61,7 +57,6 @@ from lookout._wire import (
     RenderReply,
     RenderRequest,
     ResetRequest,
-    RobotState,
     SetAttrRequest,
     StepError,
     StepReply,
@@ -107,7 +102,7 @@ def as_dict(message: Any) -> dict[str, Any]:
 def _plain(value: Any) -> Any:
     if isinstance(value, list):
         return [_plain(v) for v in value]
-    if isinstance(value, ErrorCode | GoalStatus | MessageKind):
+    if isinstance(value, ErrorCode | MessageKind):
         return value.name
     if type(value).__module__ == "lookout._wire":
         return as_dict(value)

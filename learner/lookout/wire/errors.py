@@ -46,7 +46,8 @@ class ProtocolVersionMismatch(DecodeError):
 
 
 class UnknownKind(DecodeError):
-    """The header's kind byte names no message."""
+    """The header's kind byte names no message, or one this codec does not decode (kinds 8 and
+    9, a deployment node's input and output, are ``lookout-deploy``'s)."""
 
 
 class WrongKind(DecodeError):

@@ -130,16 +130,6 @@ def learner_infos(ns: str) -> str:
     return _key(ns, "learner", "*", "info")
 
 
-def robot_state(ns: str, robot_id: str) -> str:
-    """``lookout/<ns>/robot/<rid>/state``: a robot's world-model state (the deploy node reads it)."""
-    return _key(ns, "robot", robot_id, "state")
-
-
-def neck_goal(ns: str, robot_id: str) -> str:
-    """``lookout/<ns>/robot/<rid>/neck_goal``: the head-behaviour node's neck joint goals."""
-    return _key(ns, "robot", robot_id, "neck_goal")
-
-
 def parse_worker_goodbye(ns: str, key: str) -> str | None:
     """The worker id of a :func:`worker_goodbye` key of namespace ``ns``; ``None`` otherwise."""
     chunks = key.split("/")

@@ -1,29 +1,22 @@
 //! The head-behaviour node's messages: the robot state it reads ([`RobotState`], on
-//! [`keyexpr::robot_state`](crate::keyexpr::robot_state)) and the neck joint goals it publishes
-//! ([`NeckGoal`], on [`keyexpr::neck_goal`](crate::keyexpr::neck_goal)).
+//! [`keyexpr::robot_state`](super::keyexpr::robot_state)) and the neck joint goals it publishes
+//! ([`NeckGoal`], on [`keyexpr::neck_goal`](super::keyexpr::neck_goal)). They travel as
+//! `lookout_proto` messages (the same header and encoding) of the kinds that protocol keeps
+//! for a deployment node: [`MessageKind::NodeInput`] and [`MessageKind::NodeOutput`].
 //!
-//! Frames and units follow the simulation (`sim-server/src/field.rs`): field frame with the
+//! Frames and units follow the simulation (`sim-server/sim/src/field.rs`): field frame with the
 //! origin in a corner, x along the 9 m length, y along the 6 m width, metres; yaw about +z,
 //! radians, 0 = facing +x; pan positive to the left, tilt positive down, radians. Timestamps
 //! are the sender's clock in seconds; the node judges staleness by its own receive time, so
 //! the clocks need not agree.
 
+use lookout_proto::{Message, MessageKind};
 use serde::{Deserialize, Serialize};
 
-/// The robot's base pose in the field frame, from its localisation.
+/// The robot's base pose in the field frame, from its localisation (the simulation's
+/// `lookout_sim::BasePose` once the node has checked it).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(
-    feature = "python",
-    pyo3::pyclass(
-        module = "lookout._wire",
-        frozen,
-        eq,
-        get_all,
-        new = "from_fields",
-        from_py_object
-    )
-)]
-pub struct BasePose {
+pub struct LocalisedPose {
     /// Position x, metres.
     pub x_m: f64,
     /// Position y, metres.
@@ -38,17 +31,6 @@ pub struct BasePose {
 
 /// One world-model estimate of an object on the field.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(
-    feature = "python",
-    pyo3::pyclass(
-        module = "lookout._wire",
-        frozen,
-        eq,
-        get_all,
-        new = "from_fields",
-        from_py_object
-    )
-)]
 pub struct ObjectEstimate {
     /// Estimated position x, metres.
     pub x_m: f64,
@@ -64,22 +46,11 @@ pub struct ObjectEstimate {
 /// `neck_tilt_rad` at 63, `ball` at 71 (3 x f64), then `robots` (`u64` count at 95, 24 bytes
 /// each).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(
-    feature = "python",
-    pyo3::pyclass(
-        module = "lookout._wire",
-        frozen,
-        eq,
-        get_all,
-        new = "from_fields",
-        from_py_object
-    )
-)]
 pub struct RobotState {
     /// When the state was measured, sender's clock, seconds.
     pub stamp_s: f64,
     /// The robot's base pose.
-    pub base: BasePose,
+    pub base: LocalisedPose,
     /// Measured neck pan joint position, radians (positive = left).
     pub neck_pan_rad: f64,
     /// Measured neck tilt joint position, radians (positive = down).
@@ -93,10 +64,6 @@ pub struct RobotState {
 
 /// What a [`NeckGoal`] means.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[cfg_attr(
-    feature = "python",
-    pyo3::pyclass(module = "lookout._wire", frozen, eq, eq_int, hash, from_py_object)
-)]
 pub enum GoalStatus {
     /// The policy's goal for the latest robot state.
     Active,
@@ -113,17 +80,6 @@ pub enum GoalStatus {
 /// Wire: `stamp_s` at offset 7, `state_stamp_s` at 15, `pan_rad` at 23, `tilt_rad` at 31,
 /// `status` (`u32`) at 39; 43 bytes in all.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(
-    feature = "python",
-    pyo3::pyclass(
-        module = "lookout._wire",
-        frozen,
-        eq,
-        get_all,
-        new = "from_fields",
-        from_py_object
-    )
-)]
 pub struct NeckGoal {
     /// When the goal was computed, the node's wall clock (UNIX time), seconds.
     pub stamp_s: f64,
@@ -137,10 +93,19 @@ pub struct NeckGoal {
     pub status: GoalStatus,
 }
 
+impl Message for RobotState {
+    const KIND: MessageKind = MessageKind::NodeInput;
+}
+
+impl Message for NeckGoal {
+    const KIND: MessageKind = MessageKind::NodeOutput;
+}
+
 #[cfg(test)]
 mod tests {
+    use lookout_proto::{decode, encode};
+
     use super::*;
-    use crate::{decode, encode};
 
     fn estimate(x_m: f64) -> ObjectEstimate {
         ObjectEstimate {
@@ -154,7 +119,7 @@ mod tests {
     fn robot_state_fields_sit_at_the_documented_offsets() {
         let state = RobotState {
             stamp_s: 1.5,
-            base: BasePose {
+            base: LocalisedPose {
                 x_m: 4.5,
                 y_m: 3.0,
                 yaw_rad: 0.25,
