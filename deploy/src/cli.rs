@@ -1,7 +1,7 @@
 //! The command line of `lookout-deploy` (clap), so the binary stays a few lines.
 //!
 //! - `lookout-deploy eval --model policy.onnx [--episodes N] [--seed S] [--sampled
-//!   [--action-seed A]] [--json]`
+//!   [--action-seed A]] [--json] [--on-workers [--namespace NS] [Zenoh flags]]`
 //! - `lookout-deploy serve --model policy.onnx [--namespace NS] [--robot-id R] [--rate-hz 10]
 //!   [--stale-after-s 0.5] [--on-update] [--sampled [--action-seed A]] [Zenoh flags]`
 //! - `lookout-deploy ros2 --model policy.onnx --profile bitbots|ros2-control [--rmw dds|zenoh]
@@ -170,8 +170,19 @@ pub struct EvalArgs {
     pub json: bool,
     /// Also write game 0, step by step, to FILE as JSON lines: what a robot's stack would
     /// publish and the goal the policy picks (the ROS 2 parity test replays it).
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "on_workers")]
     pub trace: Option<PathBuf>,
+    /// Play the games on a worker of `--namespace` instead of the simulation built into this
+    /// binary: any env a worker serves (the model is checked against the worker's spec), its
+    /// results named as the worker names its metrics.
+    #[arg(long)]
+    pub on_workers: bool,
+    /// With `--on-workers`: the workers' key namespace, `lookout/<ns>/...`.
+    #[arg(long, default_value = DEFAULT_NAMESPACE, requires = "on_workers")]
+    pub namespace: String,
+    /// With `--on-workers`: how to reach them.
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
 }
 
 /// `--sampled [--action-seed A]`, of `eval` and `serve`.

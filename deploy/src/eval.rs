@@ -21,6 +21,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::spec::ExpectedEnv;
 use crate::error::DeployError;
 use crate::policy::{Policy, SharedPolicy};
 use crate::spec::EnvSpecLike;

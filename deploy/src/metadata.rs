@@ -1,6 +1,7 @@
 //! [`ModelSpec`]: what a `lookout export` file says about itself (its `metadata_props`, keys
 //! listed in `learner/lookout/commands/export.py` and pinned for both languages by
-//! `proto/constants/shared.json`), and how it differs from an [`EnvSpecLike`].
+//! `proto/constants/shared.json`), and how it differs from the env it is to run in
+//! ([`ExpectedEnv`]).
 //!
 //! Only [`EXPORT_FORMAT`] is read: another is refused with [`DeployError::ExportFormat`], which
 //! says to export an older file again and to update `lookout-deploy` for a newer one. The recorded action std is validated when read (one finite
@@ -10,14 +11,13 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use lookout_proto::PROTOCOL_VERSION;
-use lookout_sim::{ConfigFile, ConfigFormat, Profile};
 use serde::Deserialize;
 use serde_json::Value;
 use tract_onnx::pb::ModelProto;
 use tract_onnx::prelude::Framework;
 
 use crate::error::DeployError;
-use crate::spec::EnvSpecLike;
+use crate::spec::ExpectedEnv;
 
 /// The version of the metadata table this build reads (`lookout.export_format`). Format 2 added
 /// the unclipped `action_mean` output and `lookout.action_std`; format 1 files are refused, and so
@@ -199,17 +199,16 @@ impl ModelSpec {
     }
 
     /// Every way the model differs from `expected`, in words; empty when it fits.
-    pub fn differences(&self, expected: &EnvSpecLike) -> Result<Vec<String>, DeployError> {
+    pub fn differences(&self, expected: &dyn ExpectedEnv) -> Result<Vec<String>, DeployError> {
         let mut out = Vec::new();
-        let (preset, profile) = (expected.preset(), expected.profile().name());
+        let (preset, profile) = (expected.preset(), expected.profile_name());
         if self.preset != preset {
             out.push(format!(
                 "model was trained on preset {}, not {preset}",
                 self.preset
             ));
         }
-        // A profile name the sim accepts names that profile (`default` is `thesis`).
-        if self.profile.parse::<Profile>().ok() != Some(expected.profile()) {
+        if !expected.is_profile(&self.profile) {
             out.push(format!(
                 "model was trained with profile {}, not {profile}",
                 self.profile
@@ -231,14 +230,7 @@ impl ModelSpec {
                 .join(", ")
         };
         let ours = parts(self.obs_parts.iter().map(|p| (p.name.clone(), p.dims)).collect());
-        let theirs = parts(
-            expected
-                .layout()
-                .parts()
-                .iter()
-                .map(|p| (p.name().to_owned(), p.dims()))
-                .collect(),
-        );
+        let theirs = parts(expected.obs_parts());
         if ours != theirs {
             out.push(format!(
                 "observation parts differ: model [{ours}], preset [{theirs}]"
@@ -253,10 +245,9 @@ impl ModelSpec {
         }
         if self.action_dim != expected.action_dim() {
             out.push(format!(
-                "model outputs {} action values, preset {preset} takes {} ({:?})",
+                "model outputs {} action values, preset {preset} takes {}",
                 self.action_dim,
                 expected.action_dim(),
-                expected.config().action.kind
             ));
         }
         if (self.action_low, self.action_high) != expected.action_bounds() {
@@ -280,19 +271,13 @@ impl ModelSpec {
     }
 
     /// The configuration keys whose values differ between the run's config and `expected`'s.
-    fn config_differences(&self, toml: &str, expected: &EnvSpecLike) -> Result<Vec<String>, DeployError> {
-        let bad = |problem: String| DeployError::Metadata {
+    fn config_differences(&self, toml: &str, expected: &dyn ExpectedEnv) -> Result<Vec<String>, DeployError> {
+        let (run, deployment) = expected.configs(toml).map_err(|problem| DeployError::Metadata {
             key: "lookout.config_toml".into(),
             problem,
-        };
-        let file = ConfigFile::parse(toml, ConfigFormat::Toml, "lookout.config_toml")
-            .map_err(|e| bad(e.to_string()))?;
-        let run = file
-            .resolve(Some(expected.preset()), Some(expected.profile()))
-            .map_err(|e| bad(e.to_string()))?;
-        let to_value = |cfg| serde_json::to_value(cfg).expect("EnvConfig serialises to JSON");
+        })?;
         let mut keys = Vec::new();
-        diff_leaves(&to_value(&run), &to_value(&**expected.config()), "", &mut keys);
+        diff_leaves(&run, &deployment, "", &mut keys);
         if keys.is_empty() {
             return Ok(Vec::new());
         }
@@ -332,6 +317,8 @@ fn diff_leaves(a: &Value, b: &Value, prefix: &str, out: &mut Vec<String>) {
 #[cfg(test)]
 mod tests {
     use lookout_sim::Profile;
+
+    use crate::spec::EnvSpecLike;
 
     use super::*;
 
@@ -411,6 +398,35 @@ mod tests {
         let spec = EnvSpecLike::for_preset("position_history", Profile::Thesis).unwrap();
         let model = ModelSpec::from_metadata(&props(&spec, "position_history")).unwrap();
         assert_eq!(model.differences(&spec).unwrap(), Vec::<String>::new());
+    }
+
+    #[test]
+    fn a_worker_spec_of_another_env_is_named_as_a_preset_is() {
+        let trained = EnvSpecLike::for_preset("position_history", Profile::Thesis).unwrap();
+        let model = ModelSpec::from_metadata(&props(&trained, "position_history")).unwrap();
+        let cartpole = lookout_proto::EnvSpec {
+            preset: "cartpole".into(),
+            profile: "default".into(),
+            obs_dim: 4,
+            obs_parts: vec![lookout_proto::ObsPart { name: "cart".into(), dims: 4 }],
+            map_shape: None,
+            action_dim: 1,
+            action_low: -1.0,
+            action_high: 1.0,
+            episode_steps: 500,
+            dt_s: 0.02,
+            metrics: Vec::new(),
+            config_toml: "episode_steps = 500\n".into(),
+        };
+        let text = model.differences(&cartpole).unwrap().join("; ");
+        for said in [
+            "model was trained on preset position_history, not cartpole",
+            "episode_steps (model 4000, deployment 500)",
+            "model expects 22 observation values (position_history), preset cartpole has 4",
+            "model outputs 2 action values, preset cartpole takes 1",
+        ] {
+            assert!(text.contains(said), "{said}: {text}");
+        }
     }
 
     #[test]

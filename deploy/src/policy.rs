@@ -2,7 +2,7 @@
 //! tract at batch 1.
 //!
 //! Loading reads the model's metadata ([`ModelSpec`]) and graph signature, compares both with
-//! the [`EnvSpecLike`] of the preset it is to run in, and refuses any difference with a
+//! the env it is to run in ([`ExpectedEnv`]: a preset of the simulation or a worker's spec), and refuses any difference with a
 //! [`DeployError::Mismatch`] that lists them. The graph is then typed with fixed input shapes
 //! (batch 1), optimised and planned once; [`Policy::act`] copies the observation into an input
 //! tensor and runs the plan. tract allocates the intermediate tensors of every run (its plan
@@ -26,7 +26,7 @@ use tract_onnx::prelude::*;
 
 use crate::error::DeployError;
 use crate::metadata::{read_proto, ModelSpec};
-use crate::spec::EnvSpecLike;
+use crate::spec::ExpectedEnv;
 
 /// The optimised, planned graph.
 type Plan = TypedSimplePlan<TypedModel>;
@@ -74,7 +74,7 @@ pub struct Policy {
 impl Policy {
     /// Loads `path` for the preset `expected` describes; refuses a model whose metadata, inputs
     /// or outputs differ from it (the error lists every difference).
-    pub fn load(path: impl AsRef<Path>, expected: &EnvSpecLike) -> Result<Policy, DeployError> {
+    pub fn load(path: impl AsRef<Path>, expected: &dyn ExpectedEnv) -> Result<Policy, DeployError> {
         SharedPolicy::load(path.as_ref(), expected)?.instance()
     }
 
@@ -147,7 +147,7 @@ impl Policy {
 
 impl SharedPolicy {
     /// Loads and checks `path` (see [`Policy::load`]).
-    pub fn load(path: &Path, expected: &EnvSpecLike) -> Result<SharedPolicy, DeployError> {
+    pub fn load(path: &Path, expected: &dyn ExpectedEnv) -> Result<SharedPolicy, DeployError> {
         let proto = read_proto(path)?;
         let spec = ModelSpec::of_proto(&proto)?;
         let graph = proto.graph.as_ref().ok_or_else(|| DeployError::Read {
@@ -159,7 +159,7 @@ impl SharedPolicy {
         let mismatch = |differences| DeployError::Mismatch {
             path: path.to_owned(),
             preset: expected.preset().to_owned(),
-            profile: expected.profile().name().to_owned(),
+            profile: expected.profile_name().to_owned(),
             differences,
         };
         if !differences.is_empty() {
@@ -304,7 +304,7 @@ fn signature(info: &ValueInfoProto) -> (i32, Vec<Option<i64>>) {
 }
 
 /// How the graph's inputs and outputs differ from a lookout export for `expected`.
-fn signature_differences(graph: &GraphProto, spec: &ModelSpec, expected: &EnvSpecLike) -> Vec<String> {
+fn signature_differences(graph: &GraphProto, spec: &ModelSpec, expected: &dyn ExpectedEnv) -> Vec<String> {
     let mut out = Vec::new();
     let names = input_names(graph);
     let mut sorted = names.clone();
@@ -369,6 +369,8 @@ fn output_shapes(model: &TypedModel) -> TractResult<Vec<Vec<usize>>> {
 #[cfg(test)]
 mod tests {
     use lookout_sim::Profile;
+
+    use crate::spec::EnvSpecLike;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
 

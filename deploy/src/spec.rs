@@ -1,12 +1,124 @@
-//! [`EnvSpecLike`]: what a deployment expects of a model, built from the simulation library
-//! (the numbers a worker's `EnvSpec` carries for the same preset).
+//! What a deployment checks a model against ([`ExpectedEnv`]): the spaces and configuration of
+//! an env, either [`EnvSpecLike`], built from the simulation library (the numbers a worker's
+//! `EnvSpec` carries for the same preset), or a worker's own `lookout_proto::EnvSpec` (any
+//! env a worker serves).
 
 use std::path::Path;
 use std::sync::Arc;
 
 use lookout_sim::{
-    map_shape, ConfigError, ConfigFile, EnvConfig, ObservationLayout, Profile, ACTION_HIGH, ACTION_LOW,
+    map_shape, ConfigError, ConfigFile, ConfigFormat, EnvConfig, ObservationLayout, Profile, ACTION_HIGH, ACTION_LOW,
 };
+
+/// The spaces and configuration a model must match, however the deployment knows them.
+pub trait ExpectedEnv {
+    /// The preset's name.
+    fn preset(&self) -> &str;
+    /// The profile's name.
+    fn profile_name(&self) -> &str;
+    /// Whether a model recorded with profile `recorded` was trained in this profile.
+    fn is_profile(&self, recorded: &str) -> bool;
+    /// Floats in the vector observation.
+    fn obs_dim(&self) -> usize;
+    /// The named parts of the vector observation, `(name, floats)`, in order.
+    fn obs_parts(&self) -> Vec<(String, usize)>;
+    /// Shape of the map observation, `[channels, rows, cols]`, when there is one.
+    fn map_shape(&self) -> Option<[usize; 3]>;
+    /// Action values per step.
+    fn action_dim(&self) -> usize;
+    /// Bounds of every action value.
+    fn action_bounds(&self) -> (f32, f32);
+    /// The run's configuration (`config_toml`, the TOML a model records) and this one's, as
+    /// JSON values to compare leaf by leaf; the error says why the run's cannot be read.
+    fn configs(&self, run_toml: &str) -> Result<(serde_json::Value, serde_json::Value), String>;
+}
+
+impl ExpectedEnv for EnvSpecLike {
+    fn preset(&self) -> &str {
+        &self.preset
+    }
+
+    fn profile_name(&self) -> &str {
+        self.profile.name()
+    }
+
+    /// A profile name the simulation accepts names that profile (`default` is `thesis`).
+    fn is_profile(&self, recorded: &str) -> bool {
+        recorded.parse::<Profile>().ok() == Some(self.profile)
+    }
+
+    fn obs_dim(&self) -> usize {
+        self.layout.dim()
+    }
+
+    fn obs_parts(&self) -> Vec<(String, usize)> {
+        self.layout.parts().iter().map(|p| (p.name().to_owned(), p.dims())).collect()
+    }
+
+    fn map_shape(&self) -> Option<[usize; 3]> {
+        self.map_shape
+    }
+
+    fn action_dim(&self) -> usize {
+        self.config.action.kind.dims()
+    }
+
+    fn action_bounds(&self) -> (f32, f32) {
+        (ACTION_LOW, ACTION_HIGH)
+    }
+
+    /// The run's TOML resolved over this preset and profile, so defaults compare as values.
+    fn configs(&self, run_toml: &str) -> Result<(serde_json::Value, serde_json::Value), String> {
+        let run = ConfigFile::parse(run_toml, ConfigFormat::Toml, "lookout.config_toml")
+            .and_then(|file| file.resolve(Some(&self.preset), Some(self.profile)))
+            .map_err(|e| e.to_string())?;
+        let to_value = |cfg: &EnvConfig| serde_json::to_value(cfg).expect("EnvConfig serialises to JSON");
+        Ok((to_value(&run), to_value(&self.config)))
+    }
+}
+
+impl ExpectedEnv for lookout_proto::EnvSpec {
+    fn preset(&self) -> &str {
+        &self.preset
+    }
+
+    fn profile_name(&self) -> &str {
+        &self.profile
+    }
+
+    /// The worker names its profiles by their own names.
+    fn is_profile(&self, recorded: &str) -> bool {
+        recorded == self.profile
+    }
+
+    fn obs_dim(&self) -> usize {
+        self.obs_dim as usize
+    }
+
+    fn obs_parts(&self) -> Vec<(String, usize)> {
+        self.obs_parts.iter().map(|p| (p.name.clone(), p.dims as usize)).collect()
+    }
+
+    fn map_shape(&self) -> Option<[usize; 3]> {
+        self.map_shape.map(|shape| shape.map(|d| d as usize))
+    }
+
+    fn action_dim(&self) -> usize {
+        self.action_dim as usize
+    }
+
+    fn action_bounds(&self) -> (f32, f32) {
+        (self.action_low, self.action_high)
+    }
+
+    /// Both TOML texts as they are: the worker's is its resolved configuration, as the run's.
+    fn configs(&self, run_toml: &str) -> Result<(serde_json::Value, serde_json::Value), String> {
+        let value = |text: &str, whose: &str| {
+            toml::from_str::<serde_json::Value>(text).map_err(|e| format!("{whose} configuration is not TOML: {e}"))
+        };
+        Ok((value(run_toml, "the run's")?, value(&self.config_toml, "the worker's")?))
+    }
+}
 
 /// The observation and action spaces, and the full configuration, of a simulation preset.
 #[derive(Clone, Debug)]
@@ -53,11 +165,6 @@ impl EnvSpecLike {
         })
     }
 
-    /// The preset's name.
-    pub fn preset(&self) -> &str {
-        &self.preset
-    }
-
     /// The simulation profile.
     pub fn profile(&self) -> Profile {
         self.profile
@@ -73,29 +180,9 @@ impl EnvSpecLike {
         &self.layout
     }
 
-    /// Floats in the vector observation.
-    pub fn obs_dim(&self) -> usize {
-        self.layout.dim()
-    }
-
-    /// Shape of the map observation, `[channels, rows, cols]`, when the preset has maps.
-    pub fn map_shape(&self) -> Option<[usize; 3]> {
-        self.map_shape
-    }
-
     /// Bytes of the map observation (0 without maps).
     pub fn map_len(&self) -> usize {
         self.map_shape.map_or(0, |[c, r, w]| c * r * w)
-    }
-
-    /// Action values per step.
-    pub fn action_dim(&self) -> usize {
-        self.config.action.kind.dims()
-    }
-
-    /// Bounds of every action value.
-    pub fn action_bounds(&self) -> (f32, f32) {
-        (ACTION_LOW, ACTION_HIGH)
     }
 }
 

@@ -5,6 +5,7 @@ stepped by the unchanged ``ZenohVecEnv``, passes SB3's environment checks and tr
 
 from __future__ import annotations
 
+import subprocess
 from collections.abc import Iterator
 
 import numpy as np
@@ -19,6 +20,7 @@ from lookout_test_support import REPO_ROOT, free_port, loopback_config, unique_n
 from tests.conftest import WorkerProcess, wait_listening
 
 CARTPOLE_WORKER = REPO_ROOT / "target" / "release" / "lookout-cartpole-worker"
+DEPLOY = REPO_ROOT / "target" / "release" / "lookout-deploy"
 
 
 @pytest.fixture
@@ -124,9 +126,10 @@ def test_lookout_train_into_a_log_file_prints_progress_lines(cartpole: dict, tmp
 
 
 def test_cartpole_end_to_end_with_no_profile_flag(cartpole: dict, tmp_path) -> None:
-    """Another env from training to ONNX with the generic commands: train, evaluate the model
-    and the env's own scripted policy (named as the CartPole worker names its metrics and
-    policies, no soccer in sight), pair them, export the policy."""
+    """Another env from training to the Rust runtime with the generic commands: train, evaluate
+    the model and the env's own scripted policy (named as the CartPole worker names its metrics
+    and policies, no soccer in sight), pair them, export the policy, and play the ONNX policy
+    on the worker with ``lookout-deploy eval --on-workers``: the same games as Python's."""
     import json
 
     from lookout.commands import cli
@@ -156,4 +159,18 @@ def test_cartpole_end_to_end_with_no_profile_flag(cartpole: dict, tmp_path) -> N
     assert cli.main(["eval", "--baseline", "entropy", "--episodes", "2", "--out", str(out), *reach_flags]) == 2, "another env's policy"
     onnx = tmp_path / "pole.onnx"
     assert cli.main(["export", str(run), "--out", str(onnx)]) == 0
-    assert onnx.stat().st_size > 0
+    deploy = [str(DEPLOY), "eval", "--model", str(onnx), "--on-workers", "--namespace", cartpole["namespace"],
+              "--connect", cartpole["endpoint"], "--episodes", "4", "--seed", "1000000"]
+    done = subprocess.run([*deploy, "--json"], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    rust = json.loads(done.stdout)
+    assert (rust["preset"], rust["profile"]) == ("cartpole", "default")
+    assert [m["name"] for m in rust["metrics"]] == ["mean_abs_pole_angle_rad", "mean_abs_cart_position_m"]
+    assert [g["length"] for g in rust["games"]] == [g["length"] for g in model["games"]], "tract's mean is torch's"
+    for ours, theirs in zip(rust["games"], model["games"], strict=True):
+        assert ours["metrics"] == pytest.approx([theirs["mean_abs_pole_angle_rad"], theirs["mean_abs_cart_position_m"]], rel=1e-4)
+    table = subprocess.run(deploy, capture_output=True, text=True, timeout=120).stdout
+    assert "| game | steps | return | pole angle | cart offset |" in table and "| mean |" in table
+    soccer = REPO_ROOT / "deploy" / "tests" / "fixtures" / "position_history.onnx"
+    refused = subprocess.run([*deploy[:3], str(soccer), *deploy[4:], "--env", "cartpole"], capture_output=True, text=True, timeout=120)
+    assert refused.returncode != 0 and "refused the open (InvalidConfig)" in refused.stderr, "a thesis-profile model"

@@ -5,9 +5,9 @@
 use anyhow::{anyhow, Context, Result};
 use clap::Parser;
 use lookout_deploy::cli::{Args, Command, EvalArgs, Ros2Args, ServeArgs};
-use lookout_deploy::eval::{evaluate, EvalReport};
-use lookout_deploy::node::{self, HeadNode};
+use lookout_deploy::node;
 use lookout_deploy::ros2::{launch, ros_args::split_ros_args};
+use lookout_deploy::{evaluate, evaluate_on_workers, EvalReport, HeadNode};
 
 fn main() -> Result<()> {
     let (own, ros_args) = split_ros_args(std::env::args().collect());
@@ -31,11 +31,14 @@ async fn run_ros2(args: &Ros2Args, ros_args: &[String]) -> Result<()> {
 }
 
 fn run_eval(args: &EvalArgs) -> Result<()> {
+    if args.on_workers {
+        return run_eval_on_workers(args);
+    }
     let (policy, spec) = args.model.load()?;
     let actions = args.actions.mode();
     let episodes = evaluate(&policy, &spec, args.seed, args.episodes, actions)?;
     if let Some(path) = &args.trace {
-        lookout_deploy::trace::trace_game(&policy, &spec, args.seed, actions, path)?;
+        lookout_deploy::trace_game(&policy, &spec, args.seed, actions, path)?;
     }
     let report = EvalReport::new(
         &args.model.model.display().to_string(),
@@ -44,6 +47,31 @@ fn run_eval(args: &EvalArgs) -> Result<()> {
         actions,
         &episodes,
     );
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{}", report.table());
+    }
+    Ok(())
+}
+
+fn run_eval_on_workers(args: &EvalArgs) -> Result<()> {
+    let overrides = match &args.model.env_overrides {
+        Some(path) => std::fs::read_to_string(path).with_context(|| format!("cannot read --env-overrides {}", path.display()))?,
+        None => String::new(),
+    };
+    let config = zenoh::Config::try_from(&args.zenoh)?;
+    let learner_id = format!("deploy-{}", std::process::id());
+    let client = lookout_client::Client::connect(config, &args.namespace, &learner_id)?;
+    let report = evaluate_on_workers(
+        &client,
+        &args.model.model,
+        args.model.env.as_deref(),
+        &overrides,
+        args.episodes,
+        args.seed,
+        args.actions.mode(),
+    )?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

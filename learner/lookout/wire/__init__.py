@@ -34,7 +34,6 @@ from lookout._wire import (
     STEP_SEQ_OFFSET,
     AttrReply,
     AttrSet,
-    BasePose,
     Better,
     Closed,
     CloseRequest,
@@ -46,14 +45,11 @@ from lookout._wire import (
     EvaluateRequest,
     GameResult,
     GetAttrRequest,
-    GoalStatus,
     Goodbye,
     LearnerInfo,
     LearnerSession,
     MessageKind,
     MetricSpec,
-    NeckGoal,
-    ObjectEstimate,
     ObservationBatch,
     ObsPart,
     OpenReply,
@@ -61,7 +57,6 @@ from lookout._wire import (
     RenderReply,
     RenderRequest,
     ResetRequest,
-    RobotState,
     SetAttrRequest,
     StepError,
     StepReply,
@@ -108,7 +103,7 @@ def as_dict(message: Any) -> dict[str, Any]:
 def _plain(value: Any) -> Any:
     if isinstance(value, list):
         return [_plain(v) for v in value]
-    if isinstance(value, Better | ErrorCode | GoalStatus | MessageKind):
+    if isinstance(value, Better | ErrorCode | MessageKind):
         return value.name
     if type(value).__module__ == "lookout._wire":
         return as_dict(value)

@@ -7,8 +7,9 @@
 use std::path::PathBuf;
 
 use clap::{Parser, Subcommand};
+use lookout_client::cli::LoadgenArgs;
 use lookout_node::LogArgs;
-use lookout_worker::cli::{LoadgenArgs, ServeArgs};
+use lookout_worker::cli::ServeArgs;
 
 use crate::tools::{BaselinesArgs, BenchArgs};
 
@@ -64,7 +65,7 @@ pub struct GameLogDirError {
 
 impl SoccerServeArgs {
     /// The soccer server these flags describe (game-log directories made canonical).
-    pub fn server(&self) -> Result<lookout_sim::SoccerServer, GameLogDirError> {
+    pub fn server(&self) -> Result<crate::SoccerServer, GameLogDirError> {
         let dirs = self
             .game_log_dir
             .iter()
@@ -75,7 +76,7 @@ impl SoccerServeArgs {
                 })
             })
             .collect::<Result<_, _>>()?;
-        Ok(lookout_sim::SoccerServer::new(dirs))
+        Ok(crate::SoccerServer::new(dirs))
     }
 }
 

@@ -1,5 +1,5 @@
 //! The soccer tools of `lookout-worker`: `bench` and `baselines`, each printing a human line
-//! (prefixed `>> [tool]`) or JSON to stdout. (`loadgen` is the generic worker's.)
+//! (prefixed `>> [tool]`) or JSON to stdout. (`loadgen` is `lookout_client`'s.)
 
 use std::path::PathBuf;
 
@@ -33,7 +33,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 64, allow_negative_numbers = true, value_parser = clap::value_parser!(u32).range(1..))]
     pub envs: u32,
     /// Measurement time, seconds.
-    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true, value_parser = lookout_worker::cli::seconds)]
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true, value_parser = lookout_node::seconds)]
     pub seconds: f64,
     /// Worker threads [default: all cores].
     #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u16).range(1..))]
@@ -46,7 +46,7 @@ pub struct BenchArgs {
 impl BenchArgs {
     /// Runs the benchmark and prints its report.
     pub fn run(&self) -> Result<(), ToolError> {
-        let report = lookout_sim::bench(&lookout_sim::BenchOptions {
+        let report = crate::bench(&crate::BenchOptions {
             preset: self.env.clone(),
             profile: self.profile.parse()?,
             envs: self.envs as usize,
@@ -99,14 +99,14 @@ impl BaselinesArgs {
     pub fn run(&self) -> Result<(), ToolError> {
         let profile: Profile = self.profile.parse()?;
         let results =
-            lookout_sim::evaluate_all_baselines(&self.env, profile, &BaselineKind::ALL, self.seed, self.episodes)?;
+            crate::evaluate_all_baselines(&self.env, profile, &BaselineKind::ALL, self.seed, self.episodes)?;
         if self.json {
             println!("{}", serde_json::to_string_pretty(&results)?);
         } else {
-            print!("{}", lookout_sim::baseline_table(&results));
+            print!("{}", crate::baseline_table(&results));
         }
         if let Some(path) = &self.png {
-            lookout_sim::render_frame(
+            crate::render_frame(
                 &self.env,
                 profile,
                 BaselineKind::StaticPattern,

@@ -1,8 +1,8 @@
 //! The lookout rollout worker: hosts env slots of any environment for any number of learners
 //! over Zenoh. What it serves comes in through the [`EnvServer`] and [`ServedEnvs`] traits of
 //! `lookout_env_api` (re-exported here); the worker knows no environment of its own. The
-//! `lookout-worker` binary (crate `lookout-soccer-worker`) serves the simulation of
-//! `lookout-sim`, `lookout-cartpole-worker` a CartPole.
+//! `lookout-worker` binary serves the simulation of `lookout-sim`, `lookout-cartpole-worker` a
+//! CartPole.
 //!
 //! # Serve your own environment
 //! Implement [`EnvServer`] and [`ServedEnvs`] for it, then call [`serve`] from `main`: you get
@@ -49,8 +49,10 @@
 //! - `session`, `attrs`: one session's envs, attributes and renders.
 //! - [`Settings`] (`settings`), [`RequestError`]/[`StepRejection`]/[`WorkerError`] (`error`),
 //!   `stats` (counters, log rate limit), `shutdown` (the tasks' shutdown listener).
-//! - [`cli`]: the daemon's flags and `loadgen`, shared by every worker binary;
-//!   [`client`]: the Rust learner-side client and the load generator.
+//! - `test_env` (tests only): a tiny environment the unit tests serve, so they need no real
+//!   simulation.
+//! - [`cli`]: the daemon's flags, shared by every worker binary. (The Rust learner-side
+//!   client and the load generator are the `lookout-client` crate.)
 //!
 //! # Example
 //! ```no_run
@@ -74,7 +76,6 @@
 
 mod attrs;
 pub mod cli;
-pub mod client;
 mod error;
 mod evaluations;
 mod limits;
@@ -85,6 +86,8 @@ mod shutdown;
 mod stats;
 mod steps;
 mod table;
+#[cfg(test)]
+mod test_env;
 mod zenoh_io;
 
 use std::sync::Arc;

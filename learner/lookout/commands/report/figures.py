@@ -19,8 +19,6 @@ from lookout.commands.extras import optional_import
 
 #: The colour of each metric of a bar group, in order.
 BAR_COLOURS = ("tab:orange", "tab:blue", "tab:green", "tab:red")
-#: Centre circle of the RoboCup humanoid KidSize field (1.5 m diameter), m.
-CENTRE_CIRCLE_RADIUS_M = 0.75
 DPI = 120
 
 
@@ -106,7 +104,7 @@ def learning_curves(curves: list[Curve], path: Path) -> Path:
 
 
 def coverage_heatmaps(panels: list[CoveragePanel], path: Path) -> Path:
-    """One field-shaped heatmap per panel (x right, y up, origin at a field corner)."""
+    """One heatmap per panel, the grid's own shape (x right, y up, origin at a corner)."""
     plt = pyplot()
     columns = min(3, len(panels))
     rows = math.ceil(len(panels) / columns)
@@ -115,7 +113,6 @@ def coverage_heatmaps(panels: list[CoveragePanel], path: Path) -> Path:
         length_m = panel.counts.shape[1] / panel.cells_per_m
         width_m = panel.counts.shape[0] / panel.cells_per_m
         image = ax.imshow(panel.counts, origin="lower", extent=(0.0, length_m, 0.0, width_m), cmap="inferno", vmin=0.0, interpolation="nearest", aspect="equal")
-        draw_field_lines(ax, length_m, width_m)
         ax.set_title(panel.label, fontsize=10)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
@@ -124,16 +121,6 @@ def coverage_heatmaps(panels: list[CoveragePanel], path: Path) -> Path:
         ax.axis("off")
     fig.tight_layout()
     return save(fig, path)
-
-
-def draw_field_lines(ax, length_m: float, width_m: float) -> None:
-    """Touch lines, halfway line and centre circle, thin and white."""
-    from matplotlib.patches import Circle, Rectangle
-
-    style = {"edgecolor": "white", "facecolor": "none", "linewidth": 0.8, "alpha": 0.7}
-    ax.add_patch(Rectangle((0.0, 0.0), length_m, width_m, **style))
-    ax.plot([length_m / 2, length_m / 2], [0.0, width_m], color="white", linewidth=0.8, alpha=0.7)
-    ax.add_patch(Circle((length_m / 2, width_m / 2), CENTRE_CIRCLE_RADIUS_M, **style))
 
 
 def episode_strip(frames: list[np.ndarray], times_s: list[float], path: Path, title: str) -> Path:

@@ -1,7 +1,7 @@
 """The inputs of ``lookout report``: run folders and eval JSON files, sorted out by content.
 
 A positional input is a run folder (it holds ``run.json``, made by ``lookout train``), an eval
-file (JSON with ``"format": "lookout.eval/1"``, made by ``lookout eval``), or a folder holding
+file (JSON with ``"format": "lookout.eval/2"``, made by ``lookout eval``), or a folder holding
 either at any depth (``runs/``, ``out/eval/``). Each learned run gets one eval: among its
 ``<run>/eval/*.json`` and the given eval files that name it, the one matching the requested
 eval seed, profile and action mode (:class:`Wanted`: a model's mean unless ``--sampled``), the

@@ -5,7 +5,7 @@
   report's own, and ``input_provenance``, its runs' and evals');
 - a **paired file** (``lookout eval --paired-out``, format ``lookout.paired/1``): comparisons
   only, no provenance;
-- an **eval group** (eval files of ``lookout eval``, format ``lookout.eval/1``: a folder of them,
+- an **eval group** (eval files of ``lookout eval``, format ``lookout.eval/2``: a folder of them,
   or files joined by ``+`` in a marker): every model eval of one action mode is one policy, a
   seed per file, and each baseline eval a baseline; the comparisons are computed here with
   :mod:`lookout.commands.paired` (its seeded bootstrap, :data:`~lookout.commands.paired.RESAMPLES`
