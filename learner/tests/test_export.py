@@ -21,6 +21,7 @@ from gymnasium import spaces
 onnx = pytest.importorskip("onnx")
 PPO = pytest.importorskip("stable_baselines3").PPO
 
+from lookout.commands.algos import AlgoError  # noqa: E402
 from lookout.commands.export import ExportArgs, ExportError, export, random_observations, run_export, torch_outputs  # noqa: E402
 from lookout import wire  # noqa: E402
 
@@ -169,7 +170,7 @@ def test_a_std_that_is_not_finite_is_refused_before_writing(tmp_path: Path) -> N
     with torch.no_grad():
         model.policy.log_std[2] = float("nan")
     model.save(run / "model.zip")
-    with pytest.raises(ExportError, match=r"action std exp\(log_std\) is \[1.0, 1.0, nan, 1.0\]"):
+    with pytest.raises(AlgoError, match=r"action std exp\(log_std\) is \[1.0, 1.0, nan, 1.0\]"):
         export(run, tmp_path / "policy.onnx")
     assert not (tmp_path / "policy.onnx").exists()
 

@@ -171,3 +171,23 @@ def _action_noise(noise_type: str, noise_std: float | None, action_dim: int, sou
     if noise_type.strip() == "ornstein-uhlenbeck":
         return OrnsteinUhlenbeckActionNoise(np.zeros(action_dim), sigma)
     raise AlgoError(f"{source}: unknown noise_type {noise_type!r}; use 'normal' or 'ornstein-uhlenbeck'")
+
+
+def action_std(model, algorithm: Algo) -> list[float] | None:
+    """The per-dimension std ``exp(log_std)`` (float32 values, action units) of a PPO, A2C or
+    TRPO policy whose Gaussian does not depend on the state (``DiagGaussianDistribution``), what
+    ``lookout.action_std`` records; ``None`` for gSDE and the off-policy algorithms, whose noise
+    a runtime cannot draw from a fixed std. Raises when the std is not finite and positive."""
+    import numpy as np
+    from stable_baselines3.common.distributions import DiagGaussianDistribution
+
+    policy = model.policy
+    if algorithm.off_policy or not isinstance(policy.action_dist, DiagGaussianDistribution):
+        return None
+    std = policy.log_std.detach().cpu().exp().numpy().astype(np.float32)
+    if std.shape != model.action_space.shape or not np.all(np.isfinite(std) & (std > 0)):
+        raise AlgoError(
+            f"the policy's action std exp(log_std) is {std.tolist()} for actions of shape {model.action_space.shape}: "
+            "expected one finite value > 0 per action dimension"
+        )
+    return [float(x) for x in std]

@@ -467,7 +467,7 @@ def check_samples_a_gaussian(model, algorithm, zip_path: Path) -> None:
     """Refuses ``--sampled`` for a policy whose noise is not a state-independent Gaussian (gSDE,
     SAC, TD3, TQC): the rule ``lookout export`` records as ``lookout.action_std``, so what Python
     samples is what ``lookout-deploy`` can sample."""
-    from lookout.commands.export import action_std
+    from lookout.commands.algos import action_std
 
     if action_std(model, algorithm) is None:
         raise EvaluationError(

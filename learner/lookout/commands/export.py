@@ -75,9 +75,10 @@ from typing import Any
 
 import numpy as np
 
-from lookout.commands.algos import Algo, algo_of_record
+from lookout.commands.algos import Algo, AlgoError, action_std, algo_of_record
 from lookout.commands.options import Command, option
 from lookout.commands.extras import ExtraMissing, optional_import
+from lookout.commands.runs import RunError, resolve_checkpoint
 from lookout.wire.errors import LookoutError
 
 log = logging.getLogger("lookout.export")
@@ -136,34 +137,6 @@ class ExportResult:
 
 
 # --------------------------------------------------------------------------- inputs
-def resolve_checkpoint(run_or_checkpoint: str | Path) -> tuple[Path, dict | None]:
-    """The checkpoint ``.zip`` and the run record (``run.json`` contents, or None).
-
-    A folder means its ``model.zip`` (else its newest ``checkpoints/*.zip``); a file is the
-    checkpoint, and ``run.json`` is looked for beside it and one folder up (``checkpoints/``).
-    """
-    path = Path(run_or_checkpoint)
-    if path.is_dir():
-        zips = sorted((path / "checkpoints").glob("*.zip"), key=lambda p: p.stat().st_mtime)
-        checkpoint = path / "model.zip" if (path / "model.zip").is_file() else (zips[-1] if zips else None)
-        if checkpoint is None:
-            raise ExportError(f"{path} holds no model.zip and no checkpoints/*.zip: is it a run folder?")
-        if checkpoint.parent != path:
-            log.warning(">> [export] %s has no model.zip; exporting the newest checkpoint %s", path, checkpoint.name)
-        search = [path]
-    elif path.is_file():
-        checkpoint, search = path, [path.parent, path.parent.parent]
-    else:
-        raise ExportError(f"{path} does not exist: pass a run folder or a checkpoint .zip")
-    for folder in search:
-        record = folder / "run.json"
-        if record.is_file():
-            try:
-                return checkpoint, json.loads(record.read_text())
-            except json.JSONDecodeError as err:
-                raise ExportError(f"{record} is not valid JSON: {err}") from err
-    return checkpoint, None
-
 
 def env_spec_of(record: Mapping | None, override: Mapping | None = None) -> dict[str, Any]:
     """The env spec an export records: ``override`` or the run record's ``env_spec``, with
@@ -277,24 +250,6 @@ def _actor_critic_graph(policy, input_names: list[str]):
 
     return DeterministicPolicy().eval()
 
-
-def action_std(model, algorithm: Algo) -> list[float] | None:
-    """The per-dimension std ``exp(log_std)`` (float32 values, action units) of a PPO, A2C or
-    TRPO policy whose Gaussian does not depend on the state (``DiagGaussianDistribution``), what
-    ``lookout.action_std`` records; ``None`` for gSDE and the off-policy algorithms, whose noise
-    a runtime cannot draw from a fixed std. Raises when the std is not finite and positive."""
-    from stable_baselines3.common.distributions import DiagGaussianDistribution
-
-    policy = model.policy
-    if algorithm.off_policy or not isinstance(policy.action_dist, DiagGaussianDistribution):
-        return None
-    std = policy.log_std.detach().cpu().exp().numpy().astype(np.float32)
-    if std.shape != model.action_space.shape or not np.all(np.isfinite(std) & (std > 0)):
-        raise ExportError(
-            f"the policy's action std exp(log_std) is {std.tolist()} for actions of shape {model.action_space.shape}: "
-            "expected one finite value > 0 per action dimension"
-        )
-    return [float(x) for x in std]
 
 
 def _input_names(observation_space) -> list[str]:
@@ -553,7 +508,7 @@ def run_export(args: ExportArgs) -> int:
     """``lookout export RUN --out FILE``: exports, prints a summary, returns the exit code."""
     try:
         result = export(args.run, args.out, samples=args.samples, atol=args.atol, value_rtol=args.value_rtol, seed=args.seed)
-    except (ExportError, ExtraMissing) as err:
+    except (ExportError, RunError, AlgoError, ExtraMissing) as err:
         print(f">> [export] error: {err}", file=sys.stderr)
         return 1
     meta = result.metadata

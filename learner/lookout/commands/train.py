@@ -26,6 +26,8 @@ from lookout.client.infos import EPISODE, METRICS
 from lookout.client.local_workers import open_vec_env
 from lookout.client.sim_presets import gym_id
 from lookout.commands.algos import ALGOS, AlgoError, Hyperparams, algo, algo_of_record, hyperparams
+from lookout.commands.runs import RunError, resolve_checkpoint
+from lookout.commands.timing import TimingCallback
 from lookout.commands.options import Command, LearnerOptions, count, file_text, option
 from lookout.commands.ppo_presets import PRESETS, PpoPreset
 from lookout.commands.ppo_presets import preset as ppo_preset
@@ -110,49 +112,6 @@ class ProgressLogCallback(BaseCallback):
         return text
 
 
-class TimingCallback(BaseCallback):
-    """Logs rollout (collection) time and update (gradient) time separately, per iteration and
-    in total, as ``time/rollout_s``, ``time/update_s`` and ``time/rollout_fraction``."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.rollout_s = 0.0
-        self.update_s = 0.0
-        self._rollout_start: float | None = None
-        self._update_start: float | None = None
-
-    def _on_rollout_start(self) -> None:
-        now = time.perf_counter()
-        if self._update_start is not None:
-            self.update_s += now - self._update_start
-        self._rollout_start = now
-
-    def _on_rollout_end(self) -> None:
-        now = time.perf_counter()
-        self.rollout_s += now - self._rollout_start
-        self._update_start = now
-        total = self.rollout_s + self.update_s
-        self.logger.record("time/rollout_s", self.rollout_s)
-        self.logger.record("time/update_s", self.update_s)
-        self.logger.record("time/rollout_fraction", self.rollout_s / total if total else 1.0)
-
-    def _on_step(self) -> bool:
-        return True
-
-    def _on_training_end(self) -> None:
-        if self._update_start is not None:
-            self.update_s += time.perf_counter() - self._update_start
-            self._update_start = None
-
-    def summary(self) -> dict:
-        """Totals for the run record."""
-        total = self.rollout_s + self.update_s
-        return {
-            "rollout_s": self.rollout_s,
-            "update_s": self.update_s,
-            "rollout_fraction": self.rollout_s / total if total else None,
-        }
-
 
 def uses_ppo_preset(args: TrainArgs) -> bool:
     """PPO without a hyperparameter file trains with the PPO preset (``--preset``)."""
@@ -195,8 +154,6 @@ def build_model(args: TrainArgs, venv, run_dir: Path, hp: Hyperparams | None):
     algorithm = algo(args.algo)
     cls = algorithm.load_class()
     if args.resume is not None:
-        from lookout.commands.export import resolve_checkpoint
-
         checkpoint, record = resolve_checkpoint(args.resume)
         trained = algo_of_record(record).name if record else args.algo
         if trained != args.algo:
@@ -305,7 +262,7 @@ def run(args: TrainArgs) -> int:
     """``lookout train``: trains and prints the run folder; 2 on hyperparameters it cannot use."""
     try:
         print(train(args))
-    except AlgoError as err:
+    except (AlgoError, RunError) as err:
         print(f">> [train] error: {err}", file=sys.stderr)
         return 2
     return 0

@@ -19,7 +19,7 @@ One command, one process, so every number comes from the same host state:
    env-steps/s as Python sees it and the p50/p99 of the call.
 2. **PPO time split** — ``ppo_iterations`` iterations of PPO with the ``thesis`` preset on
    ``ZenohVecEnv`` (one local worker): rollout seconds, update seconds
-   (``lookout.commands.train.TimingCallback``), the rollout fraction, and how much of the rollout is
+   (``lookout.commands.timing.TimingCallback``), the rollout fraction, and how much of the rollout is
    spent inside ``venv.step``.
 3. **Report** (:mod:`lookout.commands.bench.results`) — ``<out>/bench.json`` (every cell, skip reasons,
    ratios, issue 4's targets, machine facts, versions), ``<out>/bench.md`` (markdown tables)
@@ -169,7 +169,7 @@ def ppo_split(args: BenchArgs, zenoh_kwargs: dict) -> dict:
 
     from lookout.client.vec_env import ZenohVecEnv
     from lookout.commands.ppo_presets import preset
-    from lookout.commands.train import TimingCallback
+    from lookout.commands.timing import TimingCallback
 
     ppo = preset("thesis")
     venv = StepTimer(ZenohVecEnv(ppo.num_envs, args.env, seed=args.seed, learner_id=args.learner_id, **zenoh_kwargs))
