@@ -72,25 +72,29 @@ class EvaluationError(RuntimeError):
 
 
 @dataclass
-class EvalArgs(LearnerOptions):
+class GamesOptions(LearnerOptions):
+    """What ``lookout eval`` and one policy's evaluation (:class:`EvalArgs`) both take: which
+    games, in which env, on which workers, each declared once."""
+
+    env: str | None = option(None, "preset (default: the run's; for baselines the one the env plays its scripted policies with)")
+    episodes: int = option(10, "number of games")
+    seed: int = option(DEFAULT_EVAL_SEED, "seed of the games (held out from training)")
+    profile: str | None = option(None, "the env's profile (default: the run's; for baselines the workers' advertised default)")
+    local_workers: int = option(1, "local workers to start when none answer (0: never); always private with game logs")
+    device: str = option("cpu", "torch device of the models", choices=["auto", "cpu", "cuda"])
+
+
+@dataclass
+class EvalArgs(GamesOptions):
     """Arguments of one policy's evaluation: ``model`` (a run folder or a ``.zip``) or
     ``baseline`` (a scripted policy the workers advertise, e.g. ``track-search``)."""
 
     model: Path | None = None
     baseline: str | None = None
-    env: str | None = None
-    """Preset; default: the run's (model) or the env's default for its scripted policies (baseline)."""
-    episodes: int = 10
-    seed: int = DEFAULT_EVAL_SEED
-    profile: str | None = None
-    """Simulation profile; default: the run's (model) or the workers' advertised default (baseline)."""
     game_logs: list[Path] = field(default_factory=list)
     """Recorded games (base paths of ``<name>.x3d`` + ``<name>.json``) instead of generators."""
     out: Path | None = None
     """Where the JSON goes (default: ``<run>/eval/<name>.json`` or ``out/eval/<name>.json``)."""
-    local_workers: int = 1
-    """Local workers to start when none answers (0: never); always private with game logs."""
-    device: str = "cpu"
     discover_timeout_s: float = 3.0
     extra_overrides: str | None = None
     """Simulation overrides (TOML) on top of the run's own, or of the baseline's preset: other
@@ -102,16 +106,12 @@ class EvalArgs(LearnerOptions):
 
 
 @dataclass
-class EvalCommandArgs(LearnerOptions):
+class EvalCommandArgs(GamesOptions):
     """Arguments of ``lookout eval``: any number of models and baselines, each evaluated with
     its :class:`EvalArgs`, one table at the end."""
 
     model: list[Path] = option(factory=list, help="run folder or model .zip (repeatable)")
     baseline: list[str] = option(factory=list, help="a scripted policy the workers offer, e.g. track-search (repeatable)")
-    env: str | None = option(None, "preset (default: the run's; for baselines the one the env plays its scripted policies with)")
-    episodes: int = option(10, "number of games")
-    seed: int = option(DEFAULT_EVAL_SEED, "seed of the games (held out from training)")
-    profile: str | None = option(None, "the env's profile (default: the run's; for baselines the workers' advertised default)")
     game_log: list[Path] = option(factory=list, help="recorded game (base path of .x3d + .json; repeatable)")
     extra_overrides: Path | None = option(
         None,
@@ -132,8 +132,6 @@ class EvalCommandArgs(LearnerOptions):
     paired_out: Path | None = option(None, "also write the paired comparisons as JSON to this file (implies --paired)")
     resamples: int = option(RESAMPLES, "bootstrap resamples of the paired comparisons")
     bootstrap_seed: int = option(BOOTSTRAP_SEED, "seed of the paired comparisons' bootstrap")
-    local_workers: int = option(1, "local workers to start when none answer (0: never)")
-    device: str = option("cpu", choices=["auto", "cpu", "cuda"])
     sampled: bool = option(
         False,
         "models play actions sampled from their policy's distribution (seeded by --action-seed) instead of its mean "
