@@ -408,7 +408,10 @@ mod tests {
             preset: "cartpole".into(),
             profile: "default".into(),
             obs_dim: 4,
-            obs_parts: vec![lookout_proto::ObsPart { name: "cart".into(), dims: 4 }],
+            obs_parts: vec![lookout_proto::ObsPart {
+                name: "cart".into(),
+                dims: 4,
+            }],
             map_shape: None,
             action_dim: 1,
             action_low: -1.0,

@@ -73,12 +73,22 @@ impl RemoteReport {
             format!("| {name} | {length:.0} | {ret:.1} | {} |", cells.join(" | "))
         };
         for g in &self.games {
-            lines.push(row(g.game.to_string(), f64::from(g.length), g.episode_return, &g.metrics));
+            lines.push(row(
+                g.game.to_string(),
+                f64::from(g.length),
+                g.episode_return,
+                &g.metrics,
+            ));
         }
         let n = self.games.len().max(1) as f64;
         let mean = |f: &dyn Fn(&RemoteGame) -> f64| self.games.iter().map(f).sum::<f64>() / n;
         let means: Vec<f64> = (0..self.metrics.len()).map(|k| mean(&|g| g.metrics[k])).collect();
-        lines.push(row("mean".into(), mean(&|g| f64::from(g.length)), mean(&|g| g.episode_return), &means));
+        lines.push(row(
+            "mean".into(),
+            mean(&|g| f64::from(g.length)),
+            mean(&|g| g.episode_return),
+            &means,
+        ));
         lines.join("\n") + "\n"
     }
 }
@@ -156,7 +166,8 @@ fn offering_worker(client: &Client, preset: &str) -> Result<String, DeployError>
     }
 }
 
-/// Steps the session until every env's first episode has ended.
+/// Steps the session until every env's first episode has ended (at most the spec's
+/// `episode_steps`, its time limit; a worker whose games run longer is named).
 fn play(
     session: &mut lookout_client::RemoteSession,
     spec: &EnvSpec,
@@ -173,9 +184,20 @@ fn play(
     let (mut obs, mut maps) = (first.obs, first.maps);
     let mut games: Vec<Option<RemoteGame>> = vec![None; n];
     let mut step_actions = vec![0.0; n * action_dim];
+    let mut steps = 0u64;
     while games.iter().any(Option::is_none) {
+        steps += 1;
+        if steps > u64::from(spec.episode_steps) {
+            return Err(PlayError::Malformed(format!(
+                "games that did not end within their time limit of {} steps",
+                spec.episode_steps
+            )));
+        }
         for slot in 0..n {
-            let (o, m) = (&obs[slot * obs_dim..(slot + 1) * obs_dim], &maps[slot * map_len..(slot + 1) * map_len]);
+            let (o, m) = (
+                &obs[slot * obs_dim..(slot + 1) * obs_dim],
+                &maps[slot * map_len..(slot + 1) * map_len],
+            );
             let action = match noise[slot].as_mut() {
                 Some(rng) => policy.act_sampled(o, m, rng)?,
                 None => policy.act_with_maps(o, m)?,
@@ -184,7 +206,10 @@ fn play(
         }
         let reply = session.step(&step_actions)?;
         let values = spec.metrics.len();
-        if reply.episode_metrics.len() != reply.episodes.len() * values || reply.obs.len() != n * obs_dim || reply.maps.len() != n * map_len {
+        if reply.episode_metrics.len() != reply.episodes.len() * values
+            || reply.obs.len() != n * obs_dim
+            || reply.maps.len() != n * map_len
+        {
             return Err(PlayError::Malformed(format!(
                 "a step reply of {} episode ends with {} metric values ({values} per episode), {} observation values and {} map bytes for {n} envs",
                 reply.episodes.len(),

@@ -7,7 +7,8 @@ use std::path::Path;
 use std::sync::Arc;
 
 use lookout_sim::{
-    map_shape, ConfigError, ConfigFile, ConfigFormat, EnvConfig, ObservationLayout, Profile, ACTION_HIGH, ACTION_LOW,
+    map_shape, ConfigError, ConfigFile, ConfigFormat, EnvConfig, ObservationLayout, Profile, ACTION_HIGH,
+    ACTION_LOW,
 };
 
 /// The spaces and configuration a model must match, however the deployment knows them.
@@ -52,7 +53,11 @@ impl ExpectedEnv for EnvSpecLike {
     }
 
     fn obs_parts(&self) -> Vec<(String, usize)> {
-        self.layout.parts().iter().map(|p| (p.name().to_owned(), p.dims())).collect()
+        self.layout
+            .parts()
+            .iter()
+            .map(|p| (p.name().to_owned(), p.dims()))
+            .collect()
     }
 
     fn map_shape(&self) -> Option<[usize; 3]> {
@@ -96,7 +101,10 @@ impl ExpectedEnv for lookout_proto::EnvSpec {
     }
 
     fn obs_parts(&self) -> Vec<(String, usize)> {
-        self.obs_parts.iter().map(|p| (p.name.clone(), p.dims as usize)).collect()
+        self.obs_parts
+            .iter()
+            .map(|p| (p.name.clone(), p.dims as usize))
+            .collect()
     }
 
     fn map_shape(&self) -> Option<[usize; 3]> {
@@ -114,9 +122,13 @@ impl ExpectedEnv for lookout_proto::EnvSpec {
     /// Both TOML texts as they are: the worker's is its resolved configuration, as the run's.
     fn configs(&self, run_toml: &str) -> Result<(serde_json::Value, serde_json::Value), String> {
         let value = |text: &str, whose: &str| {
-            toml::from_str::<serde_json::Value>(text).map_err(|e| format!("{whose} configuration is not TOML: {e}"))
+            toml::from_str::<serde_json::Value>(text)
+                .map_err(|e| format!("{whose} configuration is not TOML: {e}"))
         };
-        Ok((value(run_toml, "the run's")?, value(&self.config_toml, "the worker's")?))
+        Ok((
+            value(run_toml, "the run's")?,
+            value(&self.config_toml, "the worker's")?,
+        ))
     }
 }
 

@@ -527,7 +527,11 @@ fn array_maker(py: Python<'_>) -> PyResult<&ArrayMaker> {
     ARRAY_MAKER.get_or_try_init(py, || {
         let numpy = py.import("numpy")?;
         let dtype = numpy.getattr("dtype")?;
-        let (f32_, f64_, u8_) = (dtype.call1(("<f4",))?, dtype.call1(("<f8",))?, dtype.call1(("u1",))?);
+        let (f32_, f64_, u8_) = (
+            dtype.call1(("<f4",))?,
+            dtype.call1(("<f8",))?,
+            dtype.call1(("u1",))?,
+        );
         let episode = dtype.call1((PyList::new(py, EpisodeEnd::WIRE_FIELDS)?,))?;
         let dtypes =
             [&f32_, &u8_, &u8_, &episode, &f64_, &f32_, &u8_, &f32_, &u8_].map(|d| d.clone().unbind());

@@ -132,13 +132,7 @@ pub struct EvaluateReply {
 /// The metrics of one evaluated game (one full episode).
 #[cfg_attr(
     feature = "python",
-    pyo3::pyclass(
-        module = "lookout._wire",
-        frozen,
-        eq,
-        new = "from_fields",
-        from_py_object
-    )
+    pyo3::pyclass(module = "lookout._wire", frozen, eq, new = "from_fields", from_py_object)
 )]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GameResult {

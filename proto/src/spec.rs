@@ -93,7 +93,9 @@ impl EnvSpec {
         }
         if let Some(shape) = self.map_shape {
             // checked: three u32 can multiply past u64 and wrap to a small number
-            let bytes = shape.iter().try_fold(1u64, |acc, &d| acc.checked_mul(u64::from(d)));
+            let bytes = shape
+                .iter()
+                .try_fold(1u64, |acc, &d| acc.checked_mul(u64::from(d)));
             if !bytes.is_some_and(|b| (1..=Self::MAX_MAP_BYTES).contains(&b)) {
                 return Err(malformed(format!(
                     "map_shape {shape:?} (at most {} bytes)",
@@ -111,9 +113,7 @@ impl EnvSpec {
     /// Bytes of one env's map observation (`c * r * w`), 0 without maps.
     pub fn map_len(&self) -> usize {
         self.map_shape.map_or(0, |[c, r, w]| {
-            (c as usize)
-                .saturating_mul(r as usize)
-                .saturating_mul(w as usize)
+            (c as usize).saturating_mul(r as usize).saturating_mul(w as usize)
         })
     }
 }
@@ -210,23 +210,47 @@ impl MetricSpec {
     /// [`MAX_TEXT_BYTES`](Self::MAX_TEXT_BYTES).
     pub fn check_all(metrics: &[MetricSpec]) -> Result<(), String> {
         if metrics.len() > Self::MAX_METRICS {
-            return Err(format!("{} metrics (at most {})", metrics.len(), Self::MAX_METRICS));
+            return Err(format!(
+                "{} metrics (at most {})",
+                metrics.len(),
+                Self::MAX_METRICS
+            ));
         }
         for (i, m) in metrics.iter().enumerate() {
             let identifier = m.name.as_bytes().first().is_some_and(u8::is_ascii_lowercase)
-                && m.name.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_');
+                && m.name
+                    .bytes()
+                    .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'_');
             let words = !m.label.is_empty()
-                && m.label.split(' ').all(|w| !w.is_empty() && w.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit()));
+                && m.label.split(' ').all(|w| {
+                    !w.is_empty() && w.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit())
+                });
             if !identifier {
-                return Err(format!("metric name {:?} (lower-case letters, digits and _, from a letter)", m.name));
+                return Err(format!(
+                    "metric name {:?} (lower-case letters, digits and _, from a letter)",
+                    m.name
+                ));
             }
             if !words {
-                return Err(format!("metric label {:?} (lower-case words, one space apart)", m.label));
+                return Err(format!(
+                    "metric label {:?} (lower-case words, one space apart)",
+                    m.label
+                ));
             }
-            if [&m.name, &m.label, &m.unit].iter().any(|t| t.len() > Self::MAX_TEXT_BYTES) {
-                return Err(format!("metric {:?} with a text over {} bytes", m.name, Self::MAX_TEXT_BYTES));
+            if [&m.name, &m.label, &m.unit]
+                .iter()
+                .any(|t| t.len() > Self::MAX_TEXT_BYTES)
+            {
+                return Err(format!(
+                    "metric {:?} with a text over {} bytes",
+                    m.name,
+                    Self::MAX_TEXT_BYTES
+                ));
             }
-            if metrics[..i].iter().any(|o| o.name == m.name || o.label == m.label) {
+            if metrics[..i]
+                .iter()
+                .any(|o| o.name == m.name || o.label == m.label)
+            {
                 return Err(format!("metric {:?} (or its label) listed twice", m.name));
             }
         }
@@ -240,13 +264,7 @@ impl MetricSpec {
 /// `num_envs` at 19, then `obs` (its `u64` count at 23, data at 31) and `maps`.
 #[cfg_attr(
     feature = "python",
-    pyo3::pyclass(
-        module = "lookout._wire",
-        frozen,
-        eq,
-        new = "from_fields",
-        from_py_object
-    )
+    pyo3::pyclass(module = "lookout._wire", frozen, eq, new = "from_fields", from_py_object)
 )]
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ObservationBatch {
@@ -391,7 +409,9 @@ mod tests {
         );
         refused(
             EnvSpec {
-                metrics: (0..65).map(|i| metric(&format!("m{i}"), &format!("m{i}"))).collect(),
+                metrics: (0..65)
+                    .map(|i| metric(&format!("m{i}"), &format!("m{i}")))
+                    .collect(),
                 ..good
             },
             "65 metrics",

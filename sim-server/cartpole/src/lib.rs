@@ -99,7 +99,11 @@ impl EnvServer for CartPoleServer {
         _pool: &ThreadPool,
         cancel: &AtomicBool,
     ) -> Result<EvaluateReply, EnvError> {
-        let preset = if request.preset.is_empty() { PRESET } else { &request.preset };
+        let preset = if request.preset.is_empty() {
+            PRESET
+        } else {
+            &request.preset
+        };
         check_configuration(preset, &request.config_overrides, &request.profile)?;
         let policy: fn(&State) -> f64 = match request.policy.as_str() {
             "balance" => |s| BALANCE_GAINS.iter().zip(s).map(|(k, x)| k * x).sum(),
@@ -107,14 +111,20 @@ impl EnvServer for CartPoleServer {
             other => {
                 return Err(EnvError::new(
                     ErrorCode::BadRequest,
-                    format!("unknown scripted policy `{other}`; cartpole plays {}", SCRIPTED_POLICIES.join(", ")),
+                    format!(
+                        "unknown scripted policy `{other}`; cartpole plays {}",
+                        SCRIPTED_POLICIES.join(", ")
+                    ),
                 ))
             }
         };
         let mut games = Vec::with_capacity(request.games.len());
         for &game in &request.games {
             if cancel.load(Ordering::Relaxed) {
-                return Err(EnvError::new(ErrorCode::Internal, "evaluation cancelled: its learner is gone"));
+                return Err(EnvError::new(
+                    ErrorCode::Internal,
+                    "evaluation cancelled: its learner is gone",
+                ));
             }
             games.push(play_game(request.run_seed, game, policy));
         }
@@ -319,7 +329,10 @@ impl CartPoleEnvs {
     fn start(&mut self, slot: usize, episode: u64) {
         self.episodes[slot] = episode;
         self.running[slot] = Episode::start(initial_state(self.seed, self.indices[slot], episode));
-        normalise(&self.running[slot].state, &mut self.obs[slot * OBS_DIM..(slot + 1) * OBS_DIM]);
+        normalise(
+            &self.running[slot].state,
+            &mut self.obs[slot * OBS_DIM..(slot + 1) * OBS_DIM],
+        );
     }
 }
 
@@ -452,7 +465,10 @@ mod tests {
     }
 
     fn rayon_pool() -> lookout_env_api::rayon::ThreadPool {
-        lookout_env_api::rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap()
+        lookout_env_api::rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
     }
 
     #[test]
@@ -472,7 +488,11 @@ mod tests {
         assert_eq!(ends[0].episode_return, f64::from(ends[0].length));
         assert_eq!(metrics.len(), envs.spec().metrics.len());
         assert!(metrics[0] > 0.0 && metrics[0] < MAX_ANGLE_RAD, "{metrics:?}");
-        assert_eq!(envs.attribute("episode_index", 0), Some(2.into()), "reset at 1, then the next");
+        assert_eq!(
+            envs.attribute("episode_index", 0),
+            Some(2.into()),
+            "reset at 1, then the next"
+        );
     }
 
     #[test]
@@ -514,14 +534,21 @@ mod tests {
             assert!(s.length < EPISODE_STEPS / 4, "fell: {}", s.length);
             assert!(b.metrics[0] < s.metrics[0], "{:?} vs {:?}", b.metrics, s.metrics);
         }
-        assert_eq!(evaluate("balance", vec![1]).unwrap().games[0], balance.games[1], "game 1 is game 1");
+        assert_eq!(
+            evaluate("balance", vec![1]).unwrap().games[0],
+            balance.games[1],
+            "game 1 is game 1"
+        );
     }
 
     #[test]
     fn an_unknown_scripted_policy_is_named_with_the_offered_ones() {
         let err = evaluate("entropy", vec![0]).unwrap_err();
         assert_eq!(err.code, ErrorCode::BadRequest);
-        assert!(err.message.contains("`entropy`") && err.message.contains("balance, still"), "{err}");
+        assert!(
+            err.message.contains("`entropy`") && err.message.contains("balance, still"),
+            "{err}"
+        );
         assert_eq!(CartPoleServer.scripted_policies(), SCRIPTED_POLICIES);
     }
 

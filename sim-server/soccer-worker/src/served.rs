@@ -17,17 +17,17 @@ use lookout_proto::{
 use rayon::ThreadPool;
 use serde_json::json;
 
-use lookout_sim::{ACTION_HIGH, ACTION_LOW};
+use lookout_sim::map_shape;
+use lookout_sim::EpisodeSummary;
+use lookout_sim::EvaluatedGame;
+use lookout_sim::GameLog;
+use lookout_sim::Renderer;
+use lookout_sim::SimError;
+use lookout_sim::VecEnv;
 use lookout_sim::{evaluate_games, BaselineKind};
 use lookout_sim::{preset_names, ConfigError, ConfigFile, ConfigFormat, EnvConfig, Profile};
 use lookout_sim::{CoverageCounts, EVALUATION_CELLS_PER_M};
-use lookout_sim::SimError;
-use lookout_sim::EvaluatedGame;
-use lookout_sim::map_shape;
-use lookout_sim::EpisodeSummary;
-use lookout_sim::GameLog;
-use lookout_sim::Renderer;
-use lookout_sim::VecEnv;
+use lookout_sim::{ACTION_HIGH, ACTION_LOW};
 
 /// Most env steps one evaluate request plays (games x episode steps): 64 games of 40,000
 /// steps (10 x the thesis episode), a few seconds of one core.
@@ -61,12 +61,18 @@ impl SoccerServer {
 
     /// The resolved configuration and profile of a preset, its TOML overrides and a profile
     /// name (empty: [`SERVED_DEFAULT_PROFILE`]).
-    fn resolve(&self, preset: &str, overrides: &str, profile: &str) -> Result<(EnvConfig, Profile), EnvError> {
+    fn resolve(
+        &self,
+        preset: &str,
+        overrides: &str,
+        profile: &str,
+    ) -> Result<(EnvConfig, Profile), EnvError> {
         let profile: Profile = match profile {
             "" => SERVED_DEFAULT_PROFILE,
             name => name.parse().map_err(config_error)?,
         };
-        let file = ConfigFile::parse(overrides, ConfigFormat::Toml, "config_overrides").map_err(config_error)?;
+        let file =
+            ConfigFile::parse(overrides, ConfigFormat::Toml, "config_overrides").map_err(config_error)?;
         let cfg = file.resolve(Some(preset), Some(profile)).map_err(config_error)?;
         for log in &cfg.motion.game_logs {
             check_game_log(log, &self.game_log_dirs)?;
@@ -156,7 +162,10 @@ impl EnvServer for SoccerServer {
 fn config_error(err: ConfigError) -> EnvError {
     match err {
         ConfigError::UnknownPreset { .. } => EnvError::new(ErrorCode::UnknownPreset, err.to_string()),
-        other => EnvError::new(ErrorCode::InvalidConfig, format!("invalid configuration: {other}")),
+        other => EnvError::new(
+            ErrorCode::InvalidConfig,
+            format!("invalid configuration: {other}"),
+        ),
     }
 }
 
@@ -210,7 +219,10 @@ fn to_u32(n: usize) -> u32 {
 fn env_spec(envs: &VecEnv, preset: &str, profile: Profile) -> EnvSpec {
     let cfg = envs.config();
     let map_shape = map_shape(&cfg.observation.maps).map(|shape| shape.map(to_u32));
-    debug_assert_eq!(map_shape.map_or(0, |[c, r, w]| (c * r * w) as usize), envs.map_len());
+    debug_assert_eq!(
+        map_shape.map_or(0, |[c, r, w]| (c * r * w) as usize),
+        envs.map_len()
+    );
     EnvSpec {
         preset: preset.to_owned(),
         profile: profile.name().to_owned(),
@@ -253,14 +265,62 @@ pub struct SoccerMetric {
 /// (ball and robot confidence, ball in view, robots in view), the localised fractions of SPEC
 /// section 12.3, then the two spreads, which describe an episode and are not compared.
 pub const SOCCER_METRICS: [SoccerMetric; 8] = [
-    metric("mean_ball_confidence", "ball confidence", Better::Higher, true, |s| s.mean_ball_confidence),
-    metric("mean_robot_confidence", "robot confidence", Better::Higher, true, |s| s.mean_robot_confidence),
-    metric("ball_localised_fraction", "ball localised", Better::Higher, true, |s| s.ball_localised_fraction),
-    metric("robots_localised_fraction", "robots localised", Better::Higher, true, |s| s.robots_localised_fraction),
-    metric("ball_visible_fraction", "ball visible fraction", Better::Higher, false, |s| s.ball_visible_fraction),
-    metric("mean_visible_robots", "visible robots", Better::Higher, false, |s| s.mean_visible_robots),
-    metric("std_ball_confidence", "ball confidence spread", Better::Neither, false, |s| s.std_ball_confidence),
-    metric("std_robot_confidence", "robot confidence spread", Better::Neither, false, |s| s.std_robot_confidence),
+    metric(
+        "mean_ball_confidence",
+        "ball confidence",
+        Better::Higher,
+        true,
+        |s| s.mean_ball_confidence,
+    ),
+    metric(
+        "mean_robot_confidence",
+        "robot confidence",
+        Better::Higher,
+        true,
+        |s| s.mean_robot_confidence,
+    ),
+    metric(
+        "ball_localised_fraction",
+        "ball localised",
+        Better::Higher,
+        true,
+        |s| s.ball_localised_fraction,
+    ),
+    metric(
+        "robots_localised_fraction",
+        "robots localised",
+        Better::Higher,
+        true,
+        |s| s.robots_localised_fraction,
+    ),
+    metric(
+        "ball_visible_fraction",
+        "ball visible fraction",
+        Better::Higher,
+        false,
+        |s| s.ball_visible_fraction,
+    ),
+    metric(
+        "mean_visible_robots",
+        "visible robots",
+        Better::Higher,
+        false,
+        |s| s.mean_visible_robots,
+    ),
+    metric(
+        "std_ball_confidence",
+        "ball confidence spread",
+        Better::Neither,
+        false,
+        |s| s.std_ball_confidence,
+    ),
+    metric(
+        "std_robot_confidence",
+        "robot confidence spread",
+        Better::Neither,
+        false,
+        |s| s.std_robot_confidence,
+    ),
 ];
 
 const fn metric(
@@ -287,7 +347,12 @@ pub fn metric_specs() -> Vec<MetricSpec> {
         .map(|m| MetricSpec {
             name: m.name.to_owned(),
             label: m.label.to_owned(),
-            unit: if m.name == "mean_visible_robots" { "robots" } else { "1" }.to_owned(),
+            unit: if m.name == "mean_visible_robots" {
+                "robots"
+            } else {
+                "1"
+            }
+            .to_owned(),
             better: m.better,
             headline: m.headline,
         })
@@ -470,11 +535,21 @@ mod tests {
     #[test]
     fn a_request_naming_no_profile_gets_the_advertised_default() {
         let server = SoccerServer::default();
-        let (_, profile) = resolve(&server, &OpenRequest { profile: String::new(), ..open_request("") }).unwrap();
+        let (_, profile) = resolve(
+            &server,
+            &OpenRequest {
+                profile: String::new(),
+                ..open_request("")
+            },
+        )
+        .unwrap();
         assert_eq!(profile.name(), server.default_profile());
         assert_eq!(profile, Profile::Game);
         assert!(server.profiles().contains(&server.default_profile()));
-        assert_eq!(server.scripted_policies(), ["entropy", "static-pattern", "random", "track-search"]);
+        assert_eq!(
+            server.scripted_policies(),
+            ["entropy", "static-pattern", "random", "track-search"]
+        );
     }
 
     #[test]
@@ -486,10 +561,16 @@ mod tests {
         assert!(err.to_string().contains("reward.ball_visble"), "{err}");
         request.config_overrides.clear();
         request.preset = "nope".into();
-        assert_eq!(resolve(&server, &request).unwrap_err().code, ErrorCode::UnknownPreset);
+        assert_eq!(
+            resolve(&server, &request).unwrap_err().code,
+            ErrorCode::UnknownPreset
+        );
         request.preset = "pattern_base".into();
         request.profile = "weird".into();
-        assert_eq!(resolve(&server, &request).unwrap_err().code, ErrorCode::InvalidConfig);
+        assert_eq!(
+            resolve(&server, &request).unwrap_err().code,
+            ErrorCode::InvalidConfig
+        );
     }
 
     #[test]
@@ -508,7 +589,9 @@ mod tests {
         let names = |base: &Path| format!("[motion]\ngame_logs = [{:?}]\n", base.display().to_string());
         let inside = open_request(&names(&allowed.join("game")));
         let escaping = open_request(&names(&allowed.join("../secret")));
-        let refused = resolve(&SoccerServer::default(), &inside).unwrap_err().to_string();
+        let refused = resolve(&SoccerServer::default(), &inside)
+            .unwrap_err()
+            .to_string();
         assert!(refused.contains("--game-log-dir"), "{refused}");
         let server = SoccerServer::new(vec![allowed.canonicalize().unwrap()]);
         let (cfg, _) = resolve(&server, &inside).unwrap();
@@ -548,10 +631,19 @@ mod tests {
     #[test]
     fn the_soccer_metrics_are_a_valid_list_with_four_headlines() {
         assert_eq!(lookout_proto::MetricSpec::check_all(&metric_specs()), Ok(()));
-        let headlines: Vec<_> = SOCCER_METRICS.iter().filter(|m| m.headline).map(|m| m.label).collect();
+        let headlines: Vec<_> = SOCCER_METRICS
+            .iter()
+            .filter(|m| m.headline)
+            .map(|m| m.label)
+            .collect();
         assert_eq!(
             headlines,
-            ["ball confidence", "robot confidence", "ball localised", "robots localised"]
+            [
+                "ball confidence",
+                "robot confidence",
+                "ball localised",
+                "robots localised"
+            ]
         );
     }
 }

@@ -298,7 +298,11 @@ impl ServedEnvs for Counters {
 
     fn finished_episodes(&self, ends: &mut Vec<EpisodeEnd>, metrics: &mut Vec<f64>) {
         ends.extend_from_slice(&self.finished);
-        metrics.extend(self.finished.iter().map(|e| e.episode_return / f64::from(e.length.max(1))));
+        metrics.extend(
+            self.finished
+                .iter()
+                .map(|e| e.episode_return / f64::from(e.length.max(1))),
+        );
     }
 
     fn attribute_names(&self) -> &'static [&'static str] {
