@@ -85,7 +85,7 @@ PAGE = (
     + "<!-- generated: headline from r/recipe/report.json with baselines=track-search random -->\n<!-- end generated -->\n\n"
     + "More prose.\n\n"
     + "<!-- generated: levels from r/recipe/report.json -->\n<!-- end generated -->\n\n"
-    + "<!-- generated: sensitivity from\n  exposure 3 ms = r/recipe/report.json,\n  r/mean_only/report.json\n-->\n<!-- end generated -->\n\n"
+    + "<!-- generated: sensitivity from\n  exposure 3 ms = r/recipe/report.json,\n  r/mean_only/report.json\n  with baseline=track-search -->\n<!-- end generated -->\n\n"
     + "<!-- generated: provenance from r/recipe/report.json, r/old/report.json -->\n<!-- end generated -->\n\nThe end.\n"
 )
 
@@ -181,7 +181,7 @@ def test_a_marker_naming_a_missing_record_fails_naming_the_file(page, tmp_path, 
     assert results(page, "--root", tmp_path, "--check") == 2
     err = capsys.readouterr().err
     assert f"{tmp_path / 'r' / 'gone' / 'report.json'}: no such file (named by r/gone/report.json)" in err
-    assert f"{page} line 13, block 'sensitivity from exposure 3 ms = r/recipe/report.json, r/gone/report.json'" in err
+    assert f"{page} line 13, block 'sensitivity from exposure 3 ms = r/recipe/report.json, r/gone/report.json with baseline=track-search'" in err
     assert results(page, "--root", tmp_path) == 2 and page.read_text() == PAGE.replace("r/mean_only/report.json", "r/gone/report.json"), "nothing is written"
 
 
@@ -246,7 +246,7 @@ def test_a_sensitivity_row_of_eval_files_is_their_paired_comparison(tmp_path):
         write_json(folder / f"seed{s}.json", doc)
     write_json(folder / "track-search.json", baseline)
     page = tmp_path / "page.md"
-    page.write_text("<!-- generated: sensitivity from sensitivity/exposure_1ms -->\n<!-- end generated -->\n")
+    page.write_text("<!-- generated: sensitivity from sensitivity/exposure_1ms with baseline=track-search -->\n<!-- end generated -->\n")
 
     assert results(page, "--root", tmp_path) == 0
 
@@ -287,7 +287,7 @@ def test_a_sensitivity_row_of_a_paired_file_reads_its_comparisons(tmp_path):
     write_json(tmp_path / "blur_half" / "paired.json", paired)
     page = tmp_path / "page.md"
     page.write_text(
-        "<!-- generated: sensitivity from blur ramp half = blur_half/paired.json -->\n<!-- end generated -->\n"
+        "<!-- generated: sensitivity from blur ramp half = blur_half/paired.json with baseline=track-search -->\n<!-- end generated -->\n"
         "<!-- generated: provenance from blur_half/paired.json -->\n<!-- end generated -->\n"
     )
 
@@ -302,3 +302,9 @@ def test_a_sensitivity_row_of_a_paired_file_reads_its_comparisons(tmp_path):
 def test_the_committed_results_page_matches_its_records(capsys):
     """Every generated block of docs/results.md is what its records make (none typed or stale)."""
     assert results(REPO_ROOT / "docs" / "results.md", "--root", REPO_ROOT, "--check") == 0, capsys.readouterr().out
+
+
+def test_a_sensitivity_block_names_its_baseline(page: Path) -> None:
+    """Which baseline a row is the policy minus is the page's to say, not a default of lookout's."""
+    page.write_text(page.read_text().replace("\n  with baseline=track-search -->", "\n-->"))
+    assert results(page, "--root", page.parent) == 2

@@ -6,8 +6,8 @@
   lies above zero (the report's ``paired`` entries).
 - :func:`levels`: each policy's and baseline's mean ± std per metric (the report's
   ``configurations``, ``other_actions`` and ``baselines``); ``metrics=`` picks the metrics.
-- :func:`sensitivity`: one row per record, the policy minus ``baseline=`` (default
-  ``track-search``) with intervals, for each action mode any record has.
+- :func:`sensitivity`: one row per record, the policy minus ``baseline=`` (which the marker
+  names) with intervals, for each action mode any record has.
 - :func:`provenance`: where the records were made: each distinct command with its commit
   (short hash, clean or dirty), CPU model, torch's kernels and threads and the library
   versions; "provenance not recorded" for a record without it (a report or eval made before
@@ -30,7 +30,6 @@ from lookout.commands.results.records import Record, RecordError, base_name
 
 #: Each action mode as the tables name it (``lookout report``'s group titles).
 MODE_WORDS = {MEAN_ACTIONS: "action mean", SAMPLED_ACTIONS: "sampled actions"}
-DEFAULT_BASELINE = "track-search"
 
 
 class BlockError(ValueError):
@@ -167,7 +166,9 @@ def configuration_levels(record: Record) -> list[tuple[str, str, int, dict]]:
 # --------------------------------------------------------------------------- sensitivity
 def sensitivity(records: list[tuple[str, Record]], options: dict) -> str:
     """One row per record: its policy minus the baseline, per action mode."""
-    baseline = options.get("baseline", DEFAULT_BASELINE)
+    baseline = options.get("baseline")
+    if baseline is None:
+        raise BlockError("a sensitivity block compares with one baseline: name it, with baseline=NAME")
     modes = [mode for mode in MODE_WORDS if any(mode in record.modes for _, record in records)]
     rows, first = [], None
     for label, record in records:
