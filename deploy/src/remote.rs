@@ -117,6 +117,15 @@ pub fn evaluate_on_workers(
     };
     let mut session = client.open(&worker, params).map_err(worker_error(&worker))?;
     let spec = session.spec().clone();
+    // The spec arrived over the network: its sizes are checked before anything is sized by them.
+    if let Err(err) = spec.check_bounds() {
+        // a close that fails too says nothing more than the spec
+        let _ = session.close();
+        return Err(DeployError::Transport {
+            what: "evaluate on the workers",
+            problem: format!("worker {worker} opened a session whose spec is refused: {err}"),
+        });
+    }
     let played = SharedPolicy::load(model, &spec).and_then(|policy| {
         if let ActionMode::Sampled { .. } = actions {
             policy.sampling_std()?;
