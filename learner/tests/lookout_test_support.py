@@ -89,21 +89,20 @@ def skip_reason() -> str | None:
     return None
 
 
-#: The metrics the soccer workers name in their eval files (``sim-server/sim/src/served.rs``'s
-#: ``SOCCER_METRICS``, then the field coverage and return every evaluation adds), as records:
-#: what synthetic eval files of the report and results tests carry.
-SOCCER_EVAL_METRICS = [
-    {"name": name, "label": label, "unit": unit, "better": better, "headline": headline}
-    for name, label, unit, better, headline in (
-        ("mean_ball_confidence", "ball confidence", "1", "Higher", True),
-        ("mean_robot_confidence", "robot confidence", "1", "Higher", True),
-        ("ball_localised_fraction", "ball localised", "1", "Higher", True),
-        ("robots_localised_fraction", "robots localised", "1", "Higher", True),
-        ("ball_visible_fraction", "ball visible fraction", "1", "Higher", False),
-        ("mean_visible_robots", "visible robots", "robots", "Higher", False),
-        ("std_ball_confidence", "ball confidence spread", "1", "Neither", False),
-        ("std_robot_confidence", "robot confidence spread", "1", "Neither", False),
-        ("field_coverage", "field coverage", "1", "Higher", False),
-        ("episode_return", "episode return", "1", "Higher", False),
-    )
-]
+def _record_metrics_tool():
+    """``learner/tools/name_record_metrics.py``, which holds the soccer workers' metric list."""
+    import importlib.util
+
+    path = REPO_ROOT / "learner" / "tools" / "name_record_metrics.py"
+    spec = importlib.util.spec_from_file_location("name_record_metrics", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_TOOL = _record_metrics_tool()
+#: The metrics the soccer workers name in their eval files (``SOCCER_METRICS`` of
+#: ``sim-server/soccer-worker/src/served.rs``, then the field coverage and return every
+#: evaluation adds), as records: what synthetic eval files of the report and results tests
+#: carry; the list the record tool writes into old files.
+SOCCER_EVAL_METRICS = _TOOL.records([*_TOOL.SOCCER_METRICS, _TOOL.FIELD_COVERAGE, _TOOL.EPISODE_RETURN])
