@@ -4,12 +4,13 @@ commands take, with the same defaults and values (no workers needed: nothing run
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 import pytest
 
 from lookout.commands import cli
-from lookout.commands.options import arguments
+from lookout.commands.options import add_flags, arguments, field_docs, option, plain_help
 
 ZENOH = {"--namespace", "--connect", "--config"}
 #: The commands that open sessions on workers also take the learner id they do it under, and
@@ -60,6 +61,45 @@ def parsed(*argv: str):
     """The arguments dataclass ``lookout argv...`` runs its command with."""
     args = cli.parser().parse_args(list(argv))
     return arguments(args.lookout_command.args, args)
+
+
+@pytest.mark.parametrize("words", sorted(FLAGS), ids=" ".join)
+def test_every_flag_is_helped_by_its_fields_docstring(words: tuple[str, ...]) -> None:
+    parser = subparser(words)
+    docs = field_docs(parser.get_default("lookout_command").args)
+    for action in parser._actions:
+        if not isinstance(action, argparse._HelpAction):
+            assert action.help.endswith(plain_help(docs[action.dest])[1:]), action.dest
+
+
+def test_a_docstring_becomes_plain_help_and_a_no_flag_says_do_not() -> None:
+    @dataclasses.dataclass
+    class Args:
+        watch_s: float = option(2.0)
+        """Refresh every ``watch_s`` seconds, 50 % of :func:`lookout.commands.status.refresh`'s
+        default."""
+        colour: bool = option(True)
+        """Print the table in colour."""
+
+    parser = argparse.ArgumentParser()
+    add_flags(parser, Args)
+    helps = {a.dest: a.help for a in parser._actions}
+    assert helps["watch_s"] == "Refresh every watch_s seconds, 50 %% of refresh's default."
+    assert helps["colour"] == "do not print the table in colour."
+    assert "50 % of refresh's" in " ".join(parser.format_help().split())
+
+
+def test_an_option_without_a_docstring_is_refused_by_name() -> None:
+    @dataclasses.dataclass
+    class Args:
+        seconds: float = option(1.0)
+
+    with pytest.raises(TypeError, match="Args.seconds has no docstring"):
+        add_flags(argparse.ArgumentParser(), Args)
+
+
+def test_plain_help_drops_rest_markup() -> None:
+    assert plain_help("The ``seed`` of :data:`~lookout.x.DEFAULT`,\n   :class:`Grid` ones.") == "The seed of DEFAULT, Grid ones."
 
 
 @pytest.mark.parametrize("words", sorted(FLAGS), ids=" ".join)

@@ -63,29 +63,30 @@ _FLOWS = (("sends", "ingress"), ("receives", "egress"))
 class AclArgs:
     """Arguments of ``lookout acl``."""
 
-    namespace: str = option(keyexpr.DEFAULT_NAMESPACE, "key namespace lookout/<ns>/ of the workers and learners")
-    worker: list[str] = option(
-        factory=list, help="a worker id, or ID=LOGIN (default login worker-ID); repeatable", metavar="ID[=LOGIN]"
-    )
-    learner: list[str] = option(
-        factory=list, help="a learner id, or ID=LOGIN (default login learner-ID); repeatable", metavar="ID[=LOGIN]"
-    )
-    out: str = option("acl", "directory the files go to")
-    listen: list[str] = option(
-        factory=list,
-        help=f"endpoint the router listens on (repeatable; default {DEFAULT_LISTEN}, {DEFAULT_LISTEN_ENCRYPTED} with --tls-key)",
-        metavar="ENDPOINT",
-    )
-    router: list[str] = option(
-        factory=list,
-        help="endpoint the client configs connect to (repeatable; default: the listen endpoints, 0.0.0.0 as 127.0.0.1)",
-        metavar="ENDPOINT",
-    )
-    users_file: str | None = option(None, f"dictionary file path written into the router config (default DIR/{USERS_FILE})")
-    tls_key: str | None = option(None, "the router's TLS private key (PEM path written into its config)")
-    tls_cert: str | None = option(None, "the router's TLS certificate (PEM path written into its config)")
-    tls_ca: str | None = option(None, "the CA certificate the clients check the router's with (PEM path)")
-    credentials: bool = option(True, f"write the router config only, no {USERS_FILE} and client configs")
+    namespace: str = option(keyexpr.DEFAULT_NAMESPACE)
+    """Key namespace lookout/<ns>/ of the workers and learners."""
+    worker: list[str] = option(factory=list, metavar="ID[=LOGIN]")
+    """A worker id, or ID=LOGIN (default login worker-ID); repeatable."""
+    learner: list[str] = option(factory=list, metavar="ID[=LOGIN]")
+    """A learner id, or ID=LOGIN (default login learner-ID); repeatable."""
+    out: str = option("acl")
+    """Directory the files go to."""
+    listen: list[str] = option(factory=list, metavar="ENDPOINT")
+    """Endpoint the router listens on (repeatable; default: tcp/0.0.0.0:7447, quic/0.0.0.0:7447
+    with --tls-key)."""
+    router: list[str] = option(factory=list, metavar="ENDPOINT")
+    """Endpoint the client configs connect to (repeatable; default: the listen endpoints, 0.0.0.0 as
+    127.0.0.1)."""
+    users_file: str | None = option(None)
+    """Dictionary file path written into the router config (default: users.txt in --out)."""
+    tls_key: str | None = option(None)
+    """The router's TLS private key (PEM path written into its config)."""
+    tls_cert: str | None = option(None)
+    """The router's TLS certificate (PEM path written into its config)."""
+    tls_ca: str | None = option(None)
+    """The CA certificate the clients check the router's with (PEM path)."""
+    credentials: bool = option(True)
+    """Write the logins (users.txt) and the client configs, not the router config alone."""
 
 
 # --------------------------------------------------------------------------- the rules

@@ -76,12 +76,18 @@ class GamesOptions(LearnerOptions):
     """What ``lookout eval`` and one policy's evaluation (:class:`EvalArgs`) both take: which
     games, in which env, on which workers, each declared once."""
 
-    env: str | None = option(None, "preset (default: the run's; for baselines the one the env plays its scripted policies with)")
-    episodes: int = option(10, "number of games")
-    seed: int = option(DEFAULT_EVAL_SEED, "seed of the games (held out from training)")
-    profile: str | None = option(None, "the env's profile (default: the run's; for baselines the workers' advertised default)")
-    local_workers: int = option(1, "local workers to start when none answer (0: never); always private with game logs")
-    device: str = option("cpu", "torch device of the models", choices=["auto", "cpu", "cuda"])
+    env: str | None = option(None)
+    """Preset (default: the run's; for baselines the one the env plays its scripted policies with)."""
+    episodes: int = option(10)
+    """Number of games."""
+    seed: int = option(DEFAULT_EVAL_SEED)
+    """Seed of the games (held out from training)."""
+    profile: str | None = option(None)
+    """The env's profile (default: the run's; for baselines the workers' advertised default)."""
+    local_workers: int = option(1)
+    """Local workers to start when none answer (0: never); always private with game logs."""
+    device: str = option("cpu", choices=["auto", "cpu", "cuda"])
+    """Torch device of the models."""
 
 
 @dataclass
@@ -110,45 +116,41 @@ class EvalCommandArgs(GamesOptions):
     """Arguments of ``lookout eval``: any number of models and baselines, each evaluated with
     its :class:`EvalArgs`, one table at the end."""
 
-    model: list[Path] = option(factory=list, help="run folder or model .zip (repeatable)")
-    baseline: list[str] = option(factory=list, help="a scripted policy the workers offer, e.g. track-search (repeatable)")
-    game_log: list[Path] = option(factory=list, help="recorded game (base path of .x3d + .json; repeatable)")
-    extra_overrides: Path | None = option(
-        None,
-        "TOML file of simulation overrides played on top of each model's own and of the baselines' preset: other "
-        "games (e.g. [detection] exposure_s = 0.05); recorded in the eval files, which experiment and report never "
-        "take for a run's own",
-    )
-    out: Path | None = option(
-        None,
-        "results folder (default out/eval; a run's model always writes into <run>/eval/) or, for one policy, a .json file",
-    )
-    json: bool = option(False, "print the results as JSON instead of a table")
-    paired: bool = option(
-        False,
-        "after the table, the paired comparison (A vs B: per-game differences, mean, 95 %% bootstrap interval) of every "
-        "two policies evaluated, A the one given first, models before baselines, runs of one configuration as its seeds",
-    )
-    paired_out: Path | None = option(None, "also write the paired comparisons as JSON to this file (implies --paired)")
-    resamples: int = option(RESAMPLES, "bootstrap resamples of the paired comparisons")
-    bootstrap_seed: int = option(BOOTSTRAP_SEED, "seed of the paired comparisons' bootstrap")
-    sampled: bool = option(
-        False,
-        "models play actions sampled from their policy's distribution (seeded by --action-seed) instead of its mean "
-        "(the same as --actions sampled); baselines are unaffected",
-    )
-    actions: list[str] | None = option(
-        None,
-        "how models choose their actions, comma-separated: mean, sampled, or mean,sampled to evaluate each model both "
-        "ways (an eval file and a table row per mode, the sampled one as '<name> (sampled)'; default: mean, sampled "
-        "with --sampled); baselines play once",
-        type=action_modes,
-        metavar="MODES",
-    )
-    action_seed: int | None = option(
-        None,
-        "with sampled actions: seed of the sampled actions, 0 to 2**64 - 1 (torch's generator, set before the first step; default 0)",
-    )
+    model: list[Path] = option(factory=list)
+    """Run folder or model .zip (repeatable)."""
+    baseline: list[str] = option(factory=list)
+    """A scripted policy the workers offer, e.g. track-search (repeatable)."""
+    game_log: list[Path] = option(factory=list)
+    """Recorded game (base path of .x3d + .json; repeatable)."""
+    extra_overrides: Path | None = option(None)
+    """TOML file of simulation overrides played on top of each model's own and of the baselines' preset: other
+    games (e.g. [detection] exposure_s = 0.05); recorded in the eval files, which experiment and report never
+    take for a run's own."""
+    out: Path | None = option(None)
+    """Results folder (default out/eval; a run's model always writes into <run>/eval/) or, for one policy, a
+    .json file."""
+    json: bool = option(False)
+    """Print the results as JSON instead of a table."""
+    paired: bool = option(False)
+    """After the table, the paired comparison (A vs B: per-game differences, mean, 95 % bootstrap interval)
+    of every two policies evaluated, A the one given first, models before baselines, runs of one configuration
+    as its seeds."""
+    paired_out: Path | None = option(None)
+    """Also write the paired comparisons as JSON to this file (implies --paired)."""
+    resamples: int = option(RESAMPLES)
+    """Bootstrap resamples of the paired comparisons."""
+    bootstrap_seed: int = option(BOOTSTRAP_SEED)
+    """Seed of the paired comparisons' bootstrap."""
+    sampled: bool = option(False)
+    """Models play actions sampled from their policy's distribution (seeded by --action-seed) instead of its
+    mean (the same as --actions sampled); baselines are unaffected."""
+    actions: list[str] | None = option(None, type=action_modes, metavar="MODES")
+    """How models choose their actions, comma-separated: mean, sampled, or mean,sampled to evaluate each model
+    both ways (an eval file and a table row per mode, the sampled one as '<name> (sampled)'; default: mean,
+    sampled with --sampled); baselines play once."""
+    action_seed: int | None = option(None)
+    """With sampled actions: seed of the sampled actions, 0 to 2**64 - 1 (torch's generator, set before the
+    first step; default 0)."""
 
 
 # ----------------------------------------------------------------------------- results

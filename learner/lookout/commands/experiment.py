@@ -261,14 +261,21 @@ def evaluated(run_dir: Path, grid: Grid, actions: str) -> bool:
 class ExperimentArgs(LearnerOptions):
     """Arguments of ``lookout experiment``."""
 
-    grid: Path = option(help="grid file (TOML) or a shipped grid: thesis, thesis_fast, cnn, network, results, recipe", positional=True)
-    out: Path = option(Path("runs/grids"), "folder of the grids' run folders")
-    only: list[str] = option(factory=list, help="run only cells whose name contains this (repeatable)")
-    """Run only the cells whose name contains one of these strings."""
-    local_workers: int = option(1, "local workers to start when none answer (0: never)")
+    grid: Path = option(positional=True)
+    """Grid file (TOML) or a shipped grid: thesis, thesis_fast, cnn, network, results, recipe."""
+    out: Path = option(Path("runs/grids"))
+    """Folder of the grids' run folders."""
+    only: list[str] = option(factory=list)
+    """Run only cells whose name contains this (repeatable)."""
+    local_workers: int = option(1)
+    """Local workers to start when none answer (0: never)."""
     device: str = option("auto", choices=["auto", "cpu", "cuda"])
-    progress: bool = option(True, "no progress bars")
-    profile: str | None = option(None, "the env's profile for every cell (default: the grid's `profile`, the workers' default when it names none)")
+    """Torch device of the training runs."""
+    progress: bool = option(True)
+    """Show progress bars on a terminal (a log gets a progress line every 10 s either way)."""
+    profile: str | None = option(None)
+    """The env's profile for every cell (default: the grid's `profile`, the workers' default when it names
+    none)."""
 
 
 def train_cell(cell: Cell, grid: Grid, run_dir: Path, args: ExperimentArgs) -> None:

@@ -107,16 +107,16 @@ class ExportError(LookoutError):
 class ExportArgs:
     """Arguments of ``lookout export``."""
 
-    run: Path = option(help="run folder (its model.zip) or a checkpoint .zip", positional=True)
-    """A run folder (its ``model.zip`` and ``run.json``) or a checkpoint ``.zip``."""
+    run: Path = option(positional=True)
+    """Run folder (its model.zip and run.json) or a checkpoint .zip."""
     out: Path = option(Path("policy.onnx"))
     """Where the ONNX file goes."""
-    samples: int = option(256, "random observations of the parity check")
+    samples: int = option(256)
     """Random observations of the parity check."""
-    atol: float = option(PARITY_ATOL, "largest accepted |onnx - torch| of an action (and the value's floor)")
-    """Largest allowed |ONNX - torch| of an action, and the absolute floor of the value's tolerance."""
-    value_rtol: float = option(PARITY_VALUE_RTOL, "largest accepted |onnx - torch| of a value, relative to |value|")
-    """Largest allowed |ONNX - torch| of a value relative to its magnitude (on top of ``atol``)."""
+    atol: float = option(PARITY_ATOL)
+    """Largest accepted |onnx - torch| of an action (and the value's floor)."""
+    value_rtol: float = option(PARITY_VALUE_RTOL)
+    """Largest accepted |onnx - torch| of a value, relative to |value|."""
     seed: int = 0
     """Seed of the parity check's random observations."""
 

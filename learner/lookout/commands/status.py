@@ -338,12 +338,14 @@ def open_transport(args: ZenohOptions) -> Transport:
 class StatusArgs(ZenohOptions):
     """Arguments of ``lookout status``."""
 
-    watch: float | None = option(
-        None, f"refresh every SECONDS (default {DEFAULT_WATCH_S:g}) until Ctrl-C", nargs="?", const=DEFAULT_WATCH_S, metavar="SECONDS"
-    )
-    json: bool = option(False, "print the snapshot as JSON (one line per refresh)")
-    timeout_s: float = option(DEFAULT_TIMEOUT_S, "how long each info query waits for answers, s")
-    wait_s: float = option(3.0, "how long the first look may take to find everything, s")
+    watch: float | None = option(None, nargs="?", const=DEFAULT_WATCH_S, metavar="SECONDS")
+    """Refresh every SECONDS (default 2) until Ctrl-C."""
+    json: bool = option(False)
+    """Print the snapshot as JSON (one line per refresh)."""
+    timeout_s: float = option(DEFAULT_TIMEOUT_S)
+    """How long each info query waits for answers, s."""
+    wait_s: float = option(3.0)
+    """How long the first look may take to find everything, s."""
 
 
 def run(args: StatusArgs) -> int:

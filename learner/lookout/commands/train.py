@@ -41,40 +41,42 @@ log = logging.getLogger(__name__)
 class TrainArgs(LearnerOptions):
     """Arguments of ``lookout train``."""
 
-    env: str = option("pattern_base", "simulation preset, e.g. pattern_base, position_demo")
-    """Simulation preset, e.g. ``pattern_base`` or ``position_demo``."""
-    steps: int = option(5_000_000, "total env steps (5e6 works)", type=count)
-    """Total env steps to train for."""
-    envs: int | None = option(None, "number of envs (default: the PPO preset's, or the hyperparameter file's n_envs)")
+    env: str = option("pattern_base")
+    """Simulation preset, e.g. pattern_base, position_demo."""
+    steps: int = option(5_000_000, type=count)
+    """Total env steps (5e6 works)."""
+    envs: int | None = option(None)
+    """Number of envs (default: the PPO preset's, or the hyperparameter file's n_envs)."""
     seed: int = option(0)
     """Run seed: PPO's and the simulation's."""
-    preset: str = option("thesis", "PPO hyperparameters", choices=list(PRESETS))
-    """PPO preset: ``thesis`` (table 5.3) or ``fast`` (wall time on a small CPU)."""
-    algo: str = option("ppo", "learning algorithm (rl-zoo3's names; ppo_lstm is RecurrentPPO)", choices=list(ALGOS))
-    """Learning algorithm, one of :data:`lookout.commands.algos.ALGOS`."""
-    hyperparams: Path | None = option(None, "rl-zoo3-format YAML of hyperparameters (default: lookout/zoo/<algo>.yml; ppo: --preset)")
-    """rl-zoo3-format hyperparameter file (default: the shipped one; ``ppo`` without it: ``preset``)."""
+    preset: str = option("thesis", choices=list(PRESETS))
+    """PPO hyperparameters: thesis (table 5.3) or fast (wall time on a small CPU)."""
+    algo: str = option("ppo", choices=list(ALGOS))
+    """Learning algorithm (rl-zoo3's names; ppo_lstm is RecurrentPPO)."""
+    hyperparams: Path | None = option(None)
+    """rl-zoo3-format YAML of hyperparameters (default: lookout/zoo/<algo>.yml; ppo: --preset)."""
     net_arch: list[int] | None = None
     """Hidden layer sizes of the policy and of the value MLP (default: the preset's 64-64; PPO presets only)."""
-    profile: str | None = option(None, "the env's profile (default: the one the workers advertise)")
-    """The env's profile, one the workers list (``WorkerInfo.profiles``); ``None``: the workers'
-    advertised default. The run records the one used."""
-    env_overrides: str | None = option(None, "TOML/YAML file of simulation overrides", type=file_text)
-    """TOML/YAML text of simulation parameter overrides (on the command line: a file)."""
-    local_workers: int = option(1, "local workers to start when none answer (0: never)")
-    """Local workers to start when none answers in the namespace (0: never start any)."""
+    profile: str | None = option(None)
+    """The env's profile, one the workers list (default, ``None``: the one they advertise); the
+    run records the one used."""
+    env_overrides: str | None = option(None, type=file_text)
+    """TOML/YAML file of simulation overrides."""
+    local_workers: int = option(1)
+    """Local workers to start when none answer (0: never)."""
     device: str = option("auto", choices=["auto", "cpu", "cuda"])
     """Torch device: ``auto``, ``cpu`` or ``cuda``."""
     runs_dir: Path = option(Path("runs"))
     """Where run folders go."""
     run_name: str | None = option(None)
     """Run folder name (default ``<env>__<preset or algo>__<seed>__<timestamp>``)."""
-    resume: Path | None = option(None, "checkpoint .zip (or run folder) to continue from, of the same --algo")
-    """A checkpoint (``.zip``) or run folder to continue training from, trained with the same ``algo``."""
-    checkpoint_every: int = option(250_000, "env steps between checkpoints", type=count)
-    """Save a checkpoint every this many env steps."""
-    progress: bool = option(True, "no progress bar (a log, file or pipe, gets a progress line every 10 s either way)")
-    """Show a progress bar with steps/s on a terminal (elsewhere: a progress line every 10 s)."""
+    resume: Path | None = option(None)
+    """Checkpoint .zip (or run folder) to continue from, of the same --algo."""
+    checkpoint_every: int = option(250_000, type=count)
+    """Env steps between checkpoints."""
+    progress: bool = option(True)
+    """Show a progress bar with steps/s on a terminal (a log, file or pipe gets a progress line
+    every 10 s either way)."""
     step_timeout_s: float = option(5.0)
     """A worker that does not answer a step within this is dropped."""
     discover_timeout_s: float = 3.0

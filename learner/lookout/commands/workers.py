@@ -24,7 +24,8 @@ HELP = "lookout-worker daemons"
 class WorkersListArgs(ZenohOptions):
     """Arguments of ``lookout workers list``."""
 
-    wait_s: float = option(3.0, "how long to look for workers, s")
+    wait_s: float = option(3.0)
+    """How long to look for workers, s."""
 
 
 @dataclass
@@ -32,10 +33,14 @@ class WorkersStartArgs(ZenohOptions):
     """Arguments of ``lookout workers start``: the daemons' own Zenoh flags are the options of
     :class:`ZenohOptions` and ``listen``."""
 
-    count: int = option(1, "number of daemons")
-    capacity: int | None = option(None, "env slots per daemon")
-    threads: int | None = option(None, "stepping threads per daemon")
-    listen: list[str] = option(factory=list, help="Zenoh endpoint to listen on (repeatable; with --count 1)", metavar="ENDPOINT")
+    count: int = option(1)
+    """Number of daemons."""
+    capacity: int | None = option(None)
+    """Env slots per daemon."""
+    threads: int | None = option(None)
+    """Stepping threads per daemon."""
+    listen: list[str] = option(factory=list, metavar="ENDPOINT")
+    """Zenoh endpoint to listen on (repeatable; with --count 1)."""
 
 
 def list_workers(args: WorkersListArgs) -> int:

@@ -71,27 +71,30 @@ class BenchArgs(LearnerOptions):
     """Arguments of ``lookout bench``; with ``connect``, the ``ZenohVecEnv`` cells run on the
     workers there instead of on local ones (and ``zenoh_config`` is the learner's config)."""
 
-    envs: list[int] = option(
-        factory=lambda: [1, 8, 64, 256], help="comma-separated env counts per worker, e.g. 1,8,64,256", type=comma_counts
-    )
-    """Env counts per worker to measure each method at (the baselines: env counts)."""
-    workers: list[int] = option(factory=lambda: [1, 2], help="comma-separated local worker counts, e.g. 1,2", type=comma_counts)
-    """Worker counts of the ``ZenohVecEnv`` columns (local workers; the namespaces have 2
-    worker hosts)."""
-    seconds: float = option(5.0, "measured time per cell, s")
-    warmup_s: float = option(1.0, "untimed stepping before each cell, s")
-    out: Path = option(Path("docs/bench"), "folder for bench.json, bench.md and bench.png")
-    ppo_iterations: int = option(1, "thesis-preset PPO iterations to time (0: skip)")
+    envs: list[int] = option(factory=lambda: [1, 8, 64, 256], type=comma_counts)
+    """Env counts per worker to measure each method at, comma-separated, e.g. 1,8,64,256."""
+    workers: list[int] = option(factory=lambda: [1, 2], type=comma_counts)
+    """Local worker counts of the ZenohVecEnv columns, comma-separated, e.g. 1,2 (the namespace
+    cells have 2 worker hosts)."""
+    seconds: float = option(5.0)
+    """Measured time per cell, s."""
+    warmup_s: float = option(1.0)
+    """Untimed stepping before each cell, s."""
+    out: Path = option(Path("docs/bench"))
+    """Folder for bench.json, bench.md and bench.png."""
+    ppo_iterations: int = option(1)
     """PPO iterations of the ``thesis`` preset to time (0: skip the PPO split)."""
-    env: str = option("pattern_base", "simulation preset")
-    """Simulation preset of the ``ZenohVecEnv`` cells and the PPO split."""
+    env: str = option("pattern_base")
+    """Simulation preset of the ZenohVecEnv cells and the PPO split."""
     seed: int = option(0)
     """Seed of the envs, the random actions and PPO."""
-    device: str = option("cpu", "torch device of the PPO split", choices=["auto", "cpu", "cuda"])
-    rust_sim: bool = option(True, "skip the raw simulation cells (lookout-worker bench)")
-    """Also run ``lookout-worker bench`` (the simulation alone) at each env count."""
-    netns: bool = option(True, "skip the cells across network namespaces")
-    """Also measure ``ZenohVecEnv`` across network namespaces (needs root and ``ip``)."""
+    device: str = option("cpu", choices=["auto", "cpu", "cuda"])
+    """Torch device of the PPO split."""
+    rust_sim: bool = option(True)
+    """Run the raw simulation cells: ``lookout-worker bench``, the simulation alone, at each env
+    count."""
+    netns: bool = option(True)
+    """Measure ``ZenohVecEnv`` across network namespaces too (needs root and ``ip``)."""
 
 
 class NullEnv(gym.Env):

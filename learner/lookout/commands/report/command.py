@@ -59,40 +59,40 @@ def progress(message: str) -> None:
 class ReportArgs(LearnerOptions):
     """Arguments of ``lookout report``."""
 
-    inputs: list[Path] = option(help="run folders, eval JSON files, or folders holding either", positional=True, nargs="+")
-    out: Path = option(Path("report"), "report folder (created)")
-    seed: int | None = option(
-        None,
-        "use the evals of this eval seed (default: each run's newest); also the episode's env seed (default: its run's eval seed)",
-    )
-    profile: str | None = option(None, "use the evals of this profile (as the evals record it)")
-    sampled: bool = option(
-        False,
-        "use the evals in which the models played actions sampled from their policy (`lookout eval --sampled`) instead "
-        "of their mean; the episode samples too (the same as --actions sampled)",
-    )
-    actions: list[str] | None = option(
-        None,
-        "the action modes whose evals to use, comma-separated: mean, sampled, or mean,sampled for both in one report "
-        "(evaluations and paired comparisons for each mode, the sampled side as '<label> (sampled)'; the figures and "
-        "the episode use the first; default: mean, sampled with --sampled)",
-        type=action_modes,
-        metavar="MODES",
-    )
-    episode: bool = option(
-        True,
-        "leave out the episode frames and GIF (needs no worker); else the episode runs on a local worker "
-        "started in a fresh namespace, unless --namespace/--connect/--config name workers",
-    )
-    episode_run: Path | None = option(None, "run whose policy plays the episode (default: the best configuration's first run)")
-    episode_s: float = option(21.0, "game time of the episode, s")
-    strip_frames: int = option(6, "frames in the episode strip")
-    gif_every: int = option(2, "env steps between GIF frames")
-    resamples: int = option(RESAMPLES, "bootstrap resamples of the paired comparisons")
-    bootstrap_seed: int = option(BOOTSTRAP_SEED, "seed of the paired comparisons' bootstrap")
-    namespace: str | None = option(None, "key namespace lookout/<ns>/")
-    """The episode's namespace; None: a local worker in a fresh one, unless ``connect`` or
-    ``zenoh_config`` name workers (then the default namespace)."""
+    inputs: list[Path] = option(positional=True, nargs="+")
+    """Run folders, eval JSON files, or folders holding either."""
+    out: Path = option(Path("report"))
+    """Report folder (created)."""
+    seed: int | None = option(None)
+    """Use the evals of this eval seed (default: each run's newest); also the episode's env seed (default: its
+    run's eval seed)."""
+    profile: str | None = option(None)
+    """Use the evals of this profile (as the evals record it)."""
+    sampled: bool = option(False)
+    """Use the evals in which the models played actions sampled from their policy (`lookout eval --sampled`)
+    instead of their mean; the episode samples too (the same as --actions sampled)."""
+    actions: list[str] | None = option(None, type=action_modes, metavar="MODES")
+    """The action modes whose evals to use, comma-separated: mean, sampled, or mean,sampled for both in one
+    report (evaluations and paired comparisons for each mode, the sampled side as '<label> (sampled)'; the
+    figures and the episode use the first; default: mean, sampled with --sampled)."""
+    episode: bool = option(True)
+    """Leave out the episode frames and GIF (needs no worker); else the episode runs on a local worker started
+    in a fresh namespace, unless --namespace/--connect/--config name workers."""
+    episode_run: Path | None = option(None)
+    """Run whose policy plays the episode (default: the best configuration's first run)."""
+    episode_s: float = option(21.0)
+    """Game time of the episode, s."""
+    strip_frames: int = option(6)
+    """Frames in the episode strip."""
+    gif_every: int = option(2)
+    """Env steps between GIF frames."""
+    resamples: int = option(RESAMPLES)
+    """Bootstrap resamples of the paired comparisons."""
+    bootstrap_seed: int = option(BOOTSTRAP_SEED)
+    """Seed of the paired comparisons' bootstrap."""
+    namespace: str | None = option(None)
+    """Zenoh key namespace lookout/<ns>/ of the episode's worker (default, ``None``: a local worker
+    in a fresh one, unless --connect or --config name workers; then the default namespace)."""
 
 
 def run(args: ReportArgs) -> int:

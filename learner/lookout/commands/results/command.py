@@ -31,12 +31,13 @@ def progress(message: str) -> None:
 class ResultsArgs:
     """Arguments of ``lookout results``."""
 
-    page: Path | None = option(None, f"the markdown page whose generated blocks to make (default {DEFAULT_PAGE})", positional=True, nargs="?")
-    """The page (None: :data:`DEFAULT_PAGE`); its prose outside the markers is never touched."""
-    check: bool = option(False, "write nothing; exit 1 with a diff of each block that differs from its records")
-    """Compare instead of write."""
-    root: Path = option(Path("."), "the folder the markers' record paths are relative to")
-    """Where record paths start (the repository's root)."""
+    page: Path | None = option(None, positional=True, nargs="?")
+    """The markdown page whose generated blocks to make (default, ``None``: docs/results.md); its
+    prose outside the markers is never touched."""
+    check: bool = option(False)
+    """Compare instead of write: exit 1 with a diff of each block that differs from its records."""
+    root: Path = option(Path("."))
+    """The folder the markers' record paths are relative to."""
 
 
 def run(args: ResultsArgs) -> int:
