@@ -24,7 +24,9 @@ build:
 
 # The Python learner in a virtual environment, reinstalled when its dependencies change. pip
 # builds it with maturin (learner/pyproject.toml): the codec extension lookout._wire, compiled
-# from proto/ (proto/python, its own target dir), is rebuilt when the wire's Rust changes.
+# from proto/ (proto/python, its own target dir), is rebuilt when the wire's Rust changes. On a
+# fresh clone the venv's install has just built it: make decided to remake it before that ran,
+# so the recipe looks again and builds only when a source is still newer.
 WIRE_EXT := learner/lookout/_wire.abi3.so
 WIRE_SOURCES := $(wildcard proto/src/*.rs proto/python/src/*.rs) proto/Cargo.toml proto/python/Cargo.toml proto/python/Cargo.lock
 venv: $(STAMP) $(WIRE_EXT)
@@ -34,8 +36,11 @@ $(STAMP): learner/pyproject.toml
 	$(PY) -m pip install --quiet -e './learner[report,export,test]'
 	touch $(STAMP) $(WIRE_EXT)
 $(WIRE_EXT): $(WIRE_SOURCES) | $(STAMP)
-	PATH="$(abspath $(VENV))/bin:$$PATH" $(PY) -m pip install --quiet --no-deps --no-build-isolation -e ./learner
-	touch $(WIRE_EXT)
+	@if [ ! -e $(WIRE_EXT) ] || [ -n "$$(find $(WIRE_SOURCES) -newer $(WIRE_EXT))" ]; then \
+		echo ">> rebuilding the codec extension $(WIRE_EXT)"; \
+		PATH="$(abspath $(VENV))/bin:$$PATH" $(PY) -m pip install --quiet --no-deps --no-build-isolation -e ./learner && \
+		touch $(WIRE_EXT); \
+	fi
 
 # Wheels into dist/: the learner (lookout, with its codec extension; built by maturin, abi3,
 # one per platform), and the release binaries as platform wheels (lookout-worker with

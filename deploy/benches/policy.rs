@@ -3,12 +3,12 @@
 //! observation from a snapshot, policy, neck goal.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use lookout_deploy::{EnvSpecLike, ExpectedEnv, Policy};
+use lookout_deploy::{EnvSpecLike, Policy};
 use lookout_sim::BasePose;
-use lookout_sim::Profile;
 use lookout_sim::ObservationOut;
-use lookout_sim::{HeadBridge, RobotSnapshot};
+use lookout_sim::Profile;
 use lookout_sim::WorldModel;
+use lookout_sim::{HeadBridge, RobotSnapshot};
 
 const MODEL: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),

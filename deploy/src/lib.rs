@@ -16,7 +16,7 @@
 //! rest are private:
 //! - `spec`: [`ExpectedEnv`], what a model is checked against: [`EnvSpecLike`], a preset's
 //!   observation and action spaces and configuration, or a worker's `lookout_proto::EnvSpec`.
-//! - `metadata`: [`ModelSpec`] (with [`PartRecord`]), what a model records, and how it differs
+//! - `metadata`: [`ModelSpec`], what a model records (its spaces a `lookout_proto::Spaces`), and how it differs
 //!   from a spec.
 //! - `policy`: [`Policy`] (load, check, act at batch 1: the mean, or a sample of the
 //!   Gaussian) and [`SharedPolicy`] (one model, many threads).
@@ -62,7 +62,7 @@ mod trace;
 pub use crate::{
     error::DeployError,
     eval::{action_rng, evaluate, play_episode, ActionMode, ActionRng, EvalReport},
-    metadata::{ModelSpec, PartRecord, ACTION_OUTPUT, EXPORT_FORMAT},
+    metadata::{ModelSpec, ACTION_OUTPUT, EXPORT_FORMAT},
     node::{GoalStatus, HeadNode, LocalisedPose, NeckGoal, NodeSettings, NodeStats, ObjectEstimate, RobotState},
     policy::{Policy, SharedPolicy},
     remote::{evaluate_on_workers, RemoteGame, RemoteReport},

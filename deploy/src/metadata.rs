@@ -10,8 +10,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use lookout_proto::PROTOCOL_VERSION;
-use serde::Deserialize;
+use lookout_proto::{Spaces, PROTOCOL_VERSION};
 use serde_json::Value;
 use tract_onnx::pb::ModelProto;
 use tract_onnx::prelude::Framework;
@@ -31,15 +30,6 @@ pub const ACTION_OUTPUT: &str = "clip(mean)";
 /// How many differing configuration keys a mismatch lists before it summarises the rest.
 const LISTED_CONFIG_KEYS: usize = 6;
 
-/// One part of the observation as the model records it.
-#[derive(Clone, Debug, PartialEq, Eq, Deserialize)]
-pub struct PartRecord {
-    /// The part's name, e.g. `"neck_history"`.
-    pub name: String,
-    /// Its number of floats.
-    pub dims: usize,
-}
-
 /// The spaces and provenance a model records.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelSpec {
@@ -47,18 +37,9 @@ pub struct ModelSpec {
     pub preset: String,
     /// Simulation profile of the training run.
     pub profile: String,
-    /// Floats in the vector observation.
-    pub obs_dim: usize,
-    /// The observation parts in order.
-    pub obs_parts: Vec<PartRecord>,
-    /// `[channels, rows, cols]` of the map observation, when the model has one.
-    pub map_shape: Option<[usize; 3]>,
-    /// Action values per step.
-    pub action_dim: usize,
-    /// Lower action bound.
-    pub action_low: f32,
-    /// Upper action bound.
-    pub action_high: f32,
+    /// The spaces of the env the model was trained in, as its workers described them
+    /// (`lookout.obs_dim`, `obs_parts`, `map_shape`, `action_dim`, `action_low`, `action_high`).
+    pub spaces: Spaces,
     /// The policy's Gaussian std per action dimension (action units; `action_dim` values, each
     /// finite and > 0), for sampling `clip(action_mean + std * N(0, 1))`; `None` when the
     /// policy has no state-independent Gaussian (gSDE, SAC, TD3, TQC): it can only play its mean.
@@ -97,6 +78,24 @@ fn json<T: serde::de::DeserializeOwned>(
         key: key.to_owned(),
         problem: e.to_string(),
     })
+}
+
+/// The recorded spaces, within the bounds a worker's spec must keep (`Spaces::check_bounds`,
+/// named as the parts key: the parts must add up to `lookout.obs_dim`).
+fn spaces(props: &HashMap<String, String>) -> Result<Spaces, DeployError> {
+    let spaces = Spaces {
+        obs_dim: parse(props, "lookout.obs_dim")?,
+        obs_parts: json(props, "lookout.obs_parts")?,
+        map_shape: json(props, "lookout.map_shape")?,
+        action_dim: parse(props, "lookout.action_dim")?,
+        action_low: parse(props, "lookout.action_low")?,
+        action_high: parse(props, "lookout.action_high")?,
+    };
+    spaces.check_bounds().map_err(|e| DeployError::Metadata {
+        key: "lookout.obs_parts".into(),
+        problem: e.to_string(),
+    })?;
+    Ok(spaces)
 }
 
 /// `lookout.action_std`: `null`, or `action_dim` finite values > 0.
@@ -171,17 +170,12 @@ impl ModelSpec {
                 ),
             });
         }
-        let action_dim = parse(props, "lookout.action_dim")?;
+        let spaces = spaces(props)?;
         Ok(ModelSpec {
             preset: get(props, "lookout.preset")?.to_owned(),
             profile: get(props, "lookout.profile")?.to_owned(),
-            obs_dim: parse(props, "lookout.obs_dim")?,
-            obs_parts: json(props, "lookout.obs_parts")?,
-            map_shape: json(props, "lookout.map_shape")?,
-            action_dim,
-            action_low: parse(props, "lookout.action_low")?,
-            action_high: parse(props, "lookout.action_high")?,
-            action_std: action_std(props, action_dim)?,
+            action_std: action_std(props, spaces.action_dim as usize)?,
+            spaces,
             algo: get(props, "lookout.algo")?.to_owned(),
             protocol_version: parse(props, "lookout.protocol_version")?,
             config_toml: props.get("lookout.config_toml").cloned(),
@@ -214,50 +208,12 @@ impl ModelSpec {
                 self.profile
             ));
         }
-        if self.obs_dim != expected.obs_dim() {
-            out.push(format!(
-                "model expects {} observation values ({}), preset {preset} has {}",
-                self.obs_dim,
-                self.preset,
-                expected.obs_dim()
-            ));
-        }
-        let parts = |names: Vec<(String, usize)>| {
-            names
-                .iter()
-                .map(|(n, d)| format!("{n}:{d}"))
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        let ours = parts(self.obs_parts.iter().map(|p| (p.name.clone(), p.dims)).collect());
-        let theirs = parts(expected.obs_parts());
-        if ours != theirs {
-            out.push(format!(
-                "observation parts differ: model [{ours}], preset [{theirs}]"
-            ));
-        }
-        if self.map_shape != expected.map_shape() {
-            out.push(format!(
-                "model map observation is {:?}, preset {preset} has {:?}",
-                self.map_shape,
-                expected.map_shape()
-            ));
-        }
-        if self.action_dim != expected.action_dim() {
-            out.push(format!(
-                "model outputs {} action values, preset {preset} takes {}",
-                self.action_dim,
-                expected.action_dim(),
-            ));
-        }
-        if (self.action_low, self.action_high) != expected.action_bounds() {
-            out.push(format!(
-                "model acts in [{}, {}], the simulation in {:?}",
-                self.action_low,
-                self.action_high,
-                expected.action_bounds()
-            ));
-        }
+        out.extend(space_differences(
+            &self.spaces,
+            &self.preset,
+            expected.spaces(),
+            preset,
+        ));
         if self.protocol_version != PROTOCOL_VERSION {
             out.push(format!(
                 "model was exported at protocol v{}, this build speaks v{PROTOCOL_VERSION}",
@@ -296,6 +252,51 @@ impl ModelSpec {
     }
 }
 
+/// Every way the spaces a model was trained in (`model`, of preset `model_preset`) differ from
+/// `env`'s, of preset `preset`.
+fn space_differences(model: &Spaces, model_preset: &str, env: &Spaces, preset: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    if model.obs_dim != env.obs_dim {
+        out.push(format!(
+            "model expects {} observation values ({model_preset}), preset {preset} has {}",
+            model.obs_dim, env.obs_dim
+        ));
+    }
+    let parts = |spaces: &Spaces| {
+        spaces
+            .obs_parts
+            .iter()
+            .map(|p| format!("{}:{}", p.name, p.dims))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let (ours, theirs) = (parts(model), parts(env));
+    if ours != theirs {
+        out.push(format!(
+            "observation parts differ: model [{ours}], preset [{theirs}]"
+        ));
+    }
+    if model.map_shape != env.map_shape {
+        out.push(format!(
+            "model map observation is {:?}, preset {preset} has {:?}",
+            model.map_shape, env.map_shape
+        ));
+    }
+    if model.action_dim != env.action_dim {
+        out.push(format!(
+            "model outputs {} action values, preset {preset} takes {}",
+            model.action_dim, env.action_dim,
+        ));
+    }
+    if (model.action_low, model.action_high) != (env.action_low, env.action_high) {
+        out.push(format!(
+            "model acts in [{}, {}], the env in [{}, {}]",
+            model.action_low, model.action_high, env.action_low, env.action_high
+        ));
+    }
+    out
+}
+
 /// Appends `key (model A, deployment B)` for every leaf where `a` and `b` differ.
 fn diff_leaves(a: &Value, b: &Value, prefix: &str, out: &mut Vec<String>) {
     match (a, b) {
@@ -323,20 +324,18 @@ mod tests {
     use super::*;
 
     fn props(spec: &EnvSpecLike, preset: &str) -> HashMap<String, String> {
-        let parts: Vec<Value> = spec
-            .layout()
-            .parts()
-            .iter()
-            .map(|p| serde_json::json!({"name": p.name(), "dims": p.dims()}))
-            .collect();
+        let spaces = spec.spaces();
         [
             ("lookout.export_format", EXPORT_FORMAT.to_owned()),
             ("lookout.preset", preset.to_owned()),
             ("lookout.profile", "default".to_owned()),
-            ("lookout.obs_dim", spec.obs_dim().to_string()),
-            ("lookout.obs_parts", Value::from(parts).to_string()),
+            ("lookout.obs_dim", spaces.obs_dim.to_string()),
+            (
+                "lookout.obs_parts",
+                serde_json::to_string(&spaces.obs_parts).unwrap(),
+            ),
             ("lookout.map_shape", "null".to_owned()),
-            ("lookout.action_dim", spec.action_dim().to_string()),
+            ("lookout.action_dim", spaces.action_dim.to_string()),
             ("lookout.action_low", "-1.0".to_owned()),
             ("lookout.action_high", "1.0".to_owned()),
             ("lookout.action_output", ACTION_OUTPUT.to_owned()),
@@ -407,15 +406,17 @@ mod tests {
         let cartpole = lookout_proto::EnvSpec {
             preset: "cartpole".into(),
             profile: "default".into(),
-            obs_dim: 4,
-            obs_parts: vec![lookout_proto::ObsPart {
-                name: "cart".into(),
-                dims: 4,
-            }],
-            map_shape: None,
-            action_dim: 1,
-            action_low: -1.0,
-            action_high: 1.0,
+            spaces: Spaces {
+                obs_dim: 4,
+                obs_parts: vec![lookout_proto::ObsPart {
+                    name: "cart".into(),
+                    dims: 4,
+                }],
+                map_shape: None,
+                action_dim: 1,
+                action_low: -1.0,
+                action_high: 1.0,
+            },
             episode_steps: 500,
             dt_s: 0.02,
             metrics: Vec::new(),
@@ -472,6 +473,12 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("eighteen"));
+        p.insert("lookout.obs_dim".into(), "19".into());
+        let err = ModelSpec::from_metadata(&p).unwrap_err().to_string();
+        assert!(
+            err.contains("`lookout.obs_parts`") && err.contains("obs_dim 19 (parts 18"),
+            "{err}"
+        );
     }
 
     #[test]

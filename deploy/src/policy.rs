@@ -109,7 +109,7 @@ impl Policy {
         let out = &mut self.out;
         shared.run(&mut self.state, out, obs, maps)?;
         // The bounds are the simulation's (checked at load), so low < high and clamp is safe.
-        let (low, high) = (shared.spec.action_low, shared.spec.action_high);
+        let (low, high) = (shared.spec.spaces.action_low, shared.spec.spaces.action_high);
         for ((action, &mean), &std) in out.action.iter_mut().zip(&out.action_mean).zip(std) {
             let z: f32 = rng.sample(StandardNormal);
             *action = (mean + std * z).clamp(low, high);
@@ -172,23 +172,25 @@ impl SharedPolicy {
         let mut model = tract_onnx::onnx()
             .model_for_proto_model(&proto)
             .map_err(prepare)?;
+        let spaces = expected.spaces();
+        let map_shape = spaces.map_shape.map(|shape| shape.map(|d| d as usize));
         let (mut vec_input, mut map_input) = (0, None);
         for (index, name) in input_names(graph).iter().enumerate() {
-            let fact: InferenceFact = match (name.as_str(), expected.map_shape()) {
+            let fact: InferenceFact = match (name.as_str(), map_shape) {
                 ("map", Some(shape @ [c, r, w])) => {
                     map_input = Some((index, shape));
                     u8::fact([1, c, r, w]).into()
                 }
                 _ => {
                     vec_input = index;
-                    f32::fact([1, expected.obs_dim()]).into()
+                    f32::fact([1, spaces.obs_dim as usize]).into()
                 }
             };
             model.set_input_fact(index, fact).map_err(prepare)?;
         }
         let typed = model.into_optimized().map_err(prepare)?;
         let shapes = output_shapes(&typed).map_err(prepare)?;
-        let action = vec![1, expected.action_dim()];
+        let action = vec![1, spaces.action_dim as usize];
         let want = [action.clone(), vec![1, 1], action];
         if shapes != want {
             return Err(mismatch(vec![format!(
@@ -210,8 +212,8 @@ impl SharedPolicy {
             State::new(Arc::clone(&self.plan)).map_err(|e| DeployError::Inference(format!("{e:#}")))?;
         Ok(Policy {
             out: Outputs {
-                action: vec![0.0; self.spec.action_dim],
-                action_mean: vec![0.0; self.spec.action_dim],
+                action: vec![0.0; self.spec.spaces.action_dim as usize],
+                action_mean: vec![0.0; self.spec.spaces.action_dim as usize],
                 value: 0.0,
             },
             state,
@@ -234,7 +236,7 @@ impl SharedPolicy {
     /// Runs the graph with `state` on one observation: the clipped mean into `out.action`, the
     /// unclipped mean into `out.action_mean`, the critic into `out.value`.
     fn run(&self, state: &mut State, out: &mut Outputs, obs: &[f32], maps: &[u8]) -> Result<(), DeployError> {
-        let obs_dim = self.spec.obs_dim;
+        let obs_dim = self.spec.spaces.obs_dim as usize;
         if obs.len() != obs_dim {
             return Err(DeployError::InputLength {
                 what: "observation values",
@@ -309,7 +311,7 @@ fn signature_differences(graph: &GraphProto, spec: &ModelSpec, expected: &dyn Ex
     let names = input_names(graph);
     let mut sorted = names.clone();
     sorted.sort();
-    let want: &[&str] = if expected.map_shape().is_some() {
+    let want: &[&str] = if expected.spaces().map_shape.is_some() {
         &["map", "vec"]
     } else {
         &["obs"]
@@ -322,10 +324,10 @@ fn signature_differences(graph: &GraphProto, spec: &ModelSpec, expected: &dyn Ex
     }
     for info in graph.input.iter().filter(|i| names.contains(&i.name)) {
         let (elem, dims) = signature(info);
-        let (want_elem, want_dims) = match (info.name.as_str(), spec.map_shape) {
+        let (want_elem, want_dims) = match (info.name.as_str(), spec.spaces.map_shape) {
             ("map", Some(shape)) => (ONNX_UINT8, shape.iter().map(|&d| d as i64).collect()),
             ("map", None) => continue,
-            _ => (ONNX_FLOAT, vec![spec.obs_dim as i64]),
+            _ => (ONNX_FLOAT, vec![i64::from(spec.spaces.obs_dim)]),
         };
         let declared: Vec<Option<i64>> = dims.iter().skip(1).copied().collect();
         if elem != want_elem || declared != want_dims.iter().map(|&d| Some(d)).collect::<Vec<_>>() {

@@ -185,7 +185,12 @@ fn play(
     actions: ActionMode,
 ) -> Result<Vec<RemoteGame>, PlayError> {
     let n = session.num_envs();
-    let (obs_dim, map_len, action_dim) = (spec.obs_dim as usize, spec.map_len(), spec.action_dim as usize);
+    let spaces = &spec.spaces;
+    let (obs_dim, map_len, action_dim) = (
+        spaces.obs_dim as usize,
+        spaces.map_len(),
+        spaces.action_dim as usize,
+    );
     let mut noise: Vec<Option<ActionRng>> = (0..n as u64)
         .map(|game| actions.seed().map(|action_seed| action_rng(action_seed, game)))
         .collect();

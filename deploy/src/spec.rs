@@ -1,15 +1,13 @@
 //! What a deployment checks a model against ([`ExpectedEnv`]): the spaces and configuration of
-//! an env, either [`EnvSpecLike`], built from the simulation library (the numbers a worker's
-//! `EnvSpec` carries for the same preset), or a worker's own `lookout_proto::EnvSpec` (any
-//! env a worker serves).
+//! an env, either [`EnvSpecLike`], built from the simulation library (its spaces are the ones a
+//! soccer worker's `EnvSpec` carries for the same preset: both are `lookout_sim::spaces`), or a
+//! worker's own `lookout_proto::EnvSpec` (any env a worker serves).
 
 use std::path::Path;
 use std::sync::Arc;
 
-use lookout_sim::{
-    map_shape, ConfigError, ConfigFile, ConfigFormat, EnvConfig, ObservationLayout, Profile, ACTION_HIGH,
-    ACTION_LOW,
-};
+use lookout_proto::Spaces;
+use lookout_sim::{ConfigError, ConfigFile, ConfigFormat, EnvConfig, ObservationLayout, Profile};
 
 /// The spaces and configuration a model must match, however the deployment knows them.
 pub trait ExpectedEnv {
@@ -19,16 +17,8 @@ pub trait ExpectedEnv {
     fn profile_name(&self) -> &str;
     /// Whether a model recorded with profile `recorded` was trained in this profile.
     fn is_profile(&self, recorded: &str) -> bool;
-    /// Floats in the vector observation.
-    fn obs_dim(&self) -> usize;
-    /// The named parts of the vector observation, `(name, floats)`, in order.
-    fn obs_parts(&self) -> Vec<(String, usize)>;
-    /// Shape of the map observation, `[channels, rows, cols]`, when there is one.
-    fn map_shape(&self) -> Option<[usize; 3]>;
-    /// Action values per step.
-    fn action_dim(&self) -> usize;
-    /// Bounds of every action value.
-    fn action_bounds(&self) -> (f32, f32);
+    /// The observation and action spaces.
+    fn spaces(&self) -> &Spaces;
     /// The run's configuration (`config_toml`, the TOML a model records) and this one's, as
     /// JSON values to compare leaf by leaf; the error says why the run's cannot be read.
     fn configs(&self, run_toml: &str) -> Result<(serde_json::Value, serde_json::Value), String>;
@@ -48,28 +38,8 @@ impl ExpectedEnv for EnvSpecLike {
         recorded.parse::<Profile>().ok() == Some(self.profile)
     }
 
-    fn obs_dim(&self) -> usize {
-        self.layout.dim()
-    }
-
-    fn obs_parts(&self) -> Vec<(String, usize)> {
-        self.layout
-            .parts()
-            .iter()
-            .map(|p| (p.name().to_owned(), p.dims()))
-            .collect()
-    }
-
-    fn map_shape(&self) -> Option<[usize; 3]> {
-        self.map_shape
-    }
-
-    fn action_dim(&self) -> usize {
-        self.config.action.kind.dims()
-    }
-
-    fn action_bounds(&self) -> (f32, f32) {
-        (ACTION_LOW, ACTION_HIGH)
+    fn spaces(&self) -> &Spaces {
+        &self.spaces
     }
 
     /// The run's TOML resolved over this preset and profile, so defaults compare as values.
@@ -96,27 +66,8 @@ impl ExpectedEnv for lookout_proto::EnvSpec {
         recorded == self.profile
     }
 
-    fn obs_dim(&self) -> usize {
-        self.obs_dim as usize
-    }
-
-    fn obs_parts(&self) -> Vec<(String, usize)> {
-        self.obs_parts
-            .iter()
-            .map(|p| (p.name.clone(), p.dims as usize))
-            .collect()
-    }
-
-    fn map_shape(&self) -> Option<[usize; 3]> {
-        self.map_shape.map(|shape| shape.map(|d| d as usize))
-    }
-
-    fn action_dim(&self) -> usize {
-        self.action_dim as usize
-    }
-
-    fn action_bounds(&self) -> (f32, f32) {
-        (self.action_low, self.action_high)
+    fn spaces(&self) -> &Spaces {
+        &self.spaces
     }
 
     /// Both TOML texts as they are: the worker's is its resolved configuration, as the run's.
@@ -139,7 +90,7 @@ pub struct EnvSpecLike {
     profile: Profile,
     config: Arc<EnvConfig>,
     layout: ObservationLayout,
-    map_shape: Option<[usize; 3]>,
+    spaces: Spaces,
 }
 
 impl EnvSpecLike {
@@ -167,13 +118,12 @@ impl EnvSpecLike {
     /// The spec of a resolved configuration, named `name` (its preset) under `profile`.
     pub fn from_config(name: &str, profile: Profile, config: EnvConfig) -> Result<Self, ConfigError> {
         config.validate()?;
-        let map_shape = map_shape(&config.observation.maps);
         Ok(EnvSpecLike {
             preset: name.to_owned(),
             profile,
             layout: ObservationLayout::new(&config.observation),
+            spaces: lookout_sim::spaces(&config),
             config: Arc::new(config),
-            map_shape,
         })
     }
 
@@ -192,9 +142,14 @@ impl EnvSpecLike {
         &self.layout
     }
 
+    /// Floats in the vector observation.
+    pub fn obs_dim(&self) -> usize {
+        self.spaces.obs_dim as usize
+    }
+
     /// Bytes of the map observation (0 without maps).
     pub fn map_len(&self) -> usize {
-        self.map_shape.map_or(0, |[c, r, w]| c * r * w)
+        self.spaces.map_len()
     }
 }
 
@@ -205,14 +160,16 @@ mod tests {
     #[test]
     fn presets_give_the_thesis_spaces() {
         let base = EnvSpecLike::for_preset("position_base", Profile::Thesis).unwrap();
+        let spaces = base.spaces();
         assert_eq!(
-            (base.obs_dim(), base.action_dim(), base.map_shape()),
+            (spaces.obs_dim, spaces.action_dim, spaces.map_shape),
             (18, 2, None)
         );
+        assert_eq!(base.obs_dim(), 18);
         let maps = EnvSpecLike::for_preset("pattern_history_maps", Profile::Reference).unwrap();
-        assert_eq!((maps.obs_dim(), maps.action_dim()), (22, 4));
+        assert_eq!((maps.spaces().obs_dim, maps.spaces().action_dim), (22, 4));
         assert_eq!(
-            (maps.map_shape(), maps.map_len()),
+            (maps.spaces().map_shape, maps.map_len()),
             (Some([2, 60, 90]), 2 * 60 * 90)
         );
         assert!(EnvSpecLike::for_preset("position_bsae", Profile::Thesis).is_err());

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use lookout_deploy::node::{self, keyexpr};
 use lookout_deploy::{
     action_rng, ActionMode, ActionRng, GoalStatus, HeadNode, LocalisedPose, NeckGoal, NodeSettings,
-    ExpectedEnv, ObjectEstimate, Policy, RobotState,
+    ObjectEstimate, Policy, RobotState,
 };
 use lookout_node::ZenohArgs;
 use lookout_proto::{decode, encode};

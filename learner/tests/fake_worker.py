@@ -102,9 +102,8 @@ class FakeWorker:
 
     def _spec(self) -> wire.EnvSpec:
         parts = [wire.ObsPart("index", 1), wire.ObsPart("episode", 1), wire.ObsPart("step", 1), wire.ObsPart("mix", 1)]
-        return wire.EnvSpec(
-            "pattern_base", "default", OBS_DIM, parts, self.map_shape, ACTION_DIM, -1.0, 1.0, self.episode_steps, 0.1, FAKE_METRICS, ""
-        )
+        spaces = wire.Spaces(OBS_DIM, parts, self.map_shape, ACTION_DIM, -1.0, 1.0)
+        return wire.EnvSpec("pattern_base", "default", spaces, self.episode_steps, 0.1, FAKE_METRICS, "")
 
     def _on_control(self, query: zenoh.Query) -> None:
         try:

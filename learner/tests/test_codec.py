@@ -39,12 +39,14 @@ METRICS = [
 SPEC = wire.EnvSpec(
     preset="balance",
     profile="default",
-    obs_dim=4,
-    obs_parts=[wire.ObsPart("cart", 2), wire.ObsPart("pole", 2)],
-    map_shape=(2, 3, 4),
-    action_dim=2,
-    action_low=-1.0,
-    action_high=1.0,
+    spaces=wire.Spaces(
+        obs_dim=4,
+        obs_parts=[wire.ObsPart("cart", 2), wire.ObsPart("pole", 2)],
+        map_shape=(2, 3, 4),
+        action_dim=2,
+        action_low=-1.0,
+        action_high=1.0,
+    ),
     episode_steps=500,
     dt_s=0.0625,
     metrics=METRICS,
@@ -337,7 +339,8 @@ def test_spaces_out_of_bounds_are_refused_at_decode() -> None:
     """An ``OpenReply`` whose map shape multiplies past 2^64 (to 4 when it wraps) or whose
     observation is 2^31 floats is refused before the learner sizes anything by it."""
     for map_shape, obs_dim in (([968973220, 49477, 384773], 4), (None, 2**31)):
-        spec = wire.replace(SPEC, map_shape=map_shape, obs_dim=obs_dim, obs_parts=[wire.ObsPart("x", obs_dim)])
+        spaces = wire.replace(SPEC.spaces, map_shape=map_shape, obs_dim=obs_dim, obs_parts=[wire.ObsPart("x", obs_dim)])
+        spec = wire.replace(SPEC, spaces=spaces)
         with pytest.raises(errors.Malformed, match="map_shape|obs_dim"):
             wire.decode(wire.encode(wire.OpenReply(SESSION, CAPABILITY, spec)), wire.MessageKind.ControlReply)
 

@@ -44,7 +44,7 @@ def test_truncation_sets_time_limit_truncated() -> None:
 
 def test_box_spec_gives_array_terminal_observation() -> None:
     reply = golden_reply(terminal_maps=b"")
-    box = wire.replace(SPEC, map_shape=None)
+    box = wire.replace(SPEC, spaces=wire.replace(SPEC.spaces, map_shape=None))
     out = infos.new_infos(3)
     infos.fill_episode_ends(out, reply, np.arange(3), box, 0.0)
     np.testing.assert_array_equal(out[1]["terminal_observation"], ramp(4, 10.0, 0.5))

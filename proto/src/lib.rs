@@ -117,7 +117,7 @@ pub use crate::{
     reply::{
         AttrReply, ControlReply, ErrorReply, EvaluateReply, GameResult, OpenReply, RenderReply,
     },
-    spec::{Better, EnvSpec, MetricSpec, ObsPart, ObservationBatch},
+    spec::{Better, EnvSpec, MetricSpec, ObsPart, ObservationBatch, Spaces},
     step::{
         check_actions, peek_step_seq, ActionError, EpisodeEnd, StepError, StepReply,
         StepReplyLayout, StepRequest, STEP_SEQ_OFFSET,

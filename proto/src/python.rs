@@ -27,7 +27,7 @@ use crate::{
     AttrReply, Better, Capability, CloseRequest, ControlReply, ControlRequest, DecodeError, EnvSpec,
     EpisodeEnd, ErrorCode, ErrorReply, EvaluateReply, EvaluateRequest, GameResult, GetAttrRequest, Goodbye,
     LearnerInfo, LearnerSession, Message, MessageKind, MetricSpec, ObsPart, ObservationBatch, OpenReply,
-    OpenRequest, RenderReply, RenderRequest, ResetRequest, SetAttrRequest, StepError, StepReply,
+    OpenRequest, RenderReply, RenderRequest, ResetRequest, SetAttrRequest, Spaces, StepError, StepReply,
     StepReplyLayout, StepRequest, WorkerInfo, HEADER_LEN, MAGIC, MAX_EVALUATE_GAMES, MAX_MESSAGE_BYTES,
     PROTOCOL_VERSION, STEP_SEQ_OFFSET,
 };
@@ -132,7 +132,7 @@ reprs!(
 );
 
 #[pymethods]
-impl EnvSpec {
+impl Spaces {
     /// Bytes of one env's map observation, 0 without maps.
     #[getter(map_len)]
     fn py_map_len(&self) -> usize {
@@ -141,8 +141,59 @@ impl EnvSpec {
 
     fn __repr__(&self) -> String {
         format!(
-            "EnvSpec(preset={:?}, profile={:?}, obs_dim={}, action_dim={}, map_shape={:?}, episode_steps={}, dt_s={})",
-            self.preset, self.profile, self.obs_dim, self.action_dim, self.map_shape, self.episode_steps, self.dt_s
+            "Spaces(obs_dim={}, action_dim={}, map_shape={:?}, action_low={}, action_high={})",
+            self.obs_dim, self.action_dim, self.map_shape, self.action_low, self.action_high
+        )
+    }
+}
+
+/// The spaces' fields read through the spec, as Python callers always have (`spec.obs_dim` is
+/// `spec.spaces.obs_dim`).
+#[pymethods]
+impl EnvSpec {
+    #[getter]
+    fn obs_dim(&self) -> u32 {
+        self.spaces.obs_dim
+    }
+
+    #[getter]
+    fn obs_parts(&self) -> Vec<ObsPart> {
+        self.spaces.obs_parts.clone()
+    }
+
+    #[getter]
+    fn map_shape(&self) -> Option<[u32; 3]> {
+        self.spaces.map_shape
+    }
+
+    #[getter]
+    fn action_dim(&self) -> u32 {
+        self.spaces.action_dim
+    }
+
+    #[getter]
+    fn action_low(&self) -> f32 {
+        self.spaces.action_low
+    }
+
+    #[getter]
+    fn action_high(&self) -> f32 {
+        self.spaces.action_high
+    }
+
+    #[getter]
+    fn map_len(&self) -> usize {
+        self.spaces.map_len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "EnvSpec(preset={:?}, profile={:?}, spaces={}, episode_steps={}, dt_s={})",
+            self.preset,
+            self.profile,
+            self.spaces.__repr__(),
+            self.episode_steps,
+            self.dt_s
         )
     }
 }
@@ -644,6 +695,7 @@ pub fn register(module: &Bound<'_, PyModule>) -> PyResult<()> {
         LearnerSession,
         Goodbye,
         EnvSpec,
+        Spaces,
         ObsPart,
         ObservationBatch,
         OpenRequest,

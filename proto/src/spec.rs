@@ -1,4 +1,5 @@
-//! The spaces of a session ([`EnvSpec`]) and a batch of observations ([`ObservationBatch`]).
+//! The spaces of an env ([`Spaces`]), a session's spec ([`EnvSpec`]) and a batch of
+//! observations ([`ObservationBatch`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -9,13 +10,8 @@ fn malformed(what: String) -> DecodeError {
     DecodeError::Malformed(format!("EnvSpec with {what}"))
 }
 
-/// Observation and action spaces of a session, and the resolved configuration: the payload of
-/// `ControlReply::Opened`. The learner builds its gymnasium spaces from this.
-///
-/// Observations are `obs_dim` `f32`s per env, the concatenation of `obs_parts` in order; with
-/// `map_shape = Some([c, r, w])` each env also has a `u8` map of `c x r x w` (channels, rows,
-/// columns, row-major) and the gymnasium space is a `Dict` of both. Actions are `action_dim`
-/// `f32`s per env in `[action_low, action_high]`.
+/// A session's spaces, its episodes and the resolved configuration: the payload of
+/// `ControlReply::Opened`. The learner builds its gymnasium spaces from [`EnvSpec::spaces`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(
     feature = "python",
@@ -36,19 +32,9 @@ pub struct EnvSpec {
     /// without profiles).
     #[serde(deserialize_with = "text::string")]
     pub profile: String,
-    /// Length of one env's observation vector (`f32`s); the sum of `obs_parts[..].dims`.
-    pub obs_dim: u32,
-    /// The named parts of the observation vector, in order.
-    pub obs_parts: Vec<ObsPart>,
-    /// Shape of one env's map observation, `[channels, rows, cols]`; `None` when the
-    /// observation is the vector alone (a gymnasium `Box`).
-    pub map_shape: Option<[u32; 3]>,
-    /// Length of one env's action vector (`f32`s).
-    pub action_dim: u32,
-    /// Lower bound of every action component.
-    pub action_low: f32,
-    /// Upper bound of every action component.
-    pub action_high: f32,
+    /// What the env's policy reads and writes (on the wire its fields in place: bincode writes
+    /// a nested struct as its fields).
+    pub spaces: Spaces,
     /// Steps after which an episode is truncated (time limit).
     pub episode_steps: u32,
     /// Simulated time per env step, seconds.
@@ -63,6 +49,50 @@ pub struct EnvSpec {
 }
 
 impl EnvSpec {
+    /// Checks what a worker sent before a learner allocates anything for it: the spaces
+    /// ([`Spaces::check_bounds`]) and the metrics ([`MetricSpec::check_all`]).
+    pub fn check_bounds(&self) -> Result<(), DecodeError> {
+        self.spaces.check_bounds()?;
+        MetricSpec::check_all(&self.metrics).map_err(malformed)
+    }
+}
+
+/// The observation and action spaces of an env: the one description of them, which a worker
+/// sends in its [`EnvSpec`], a model's record holds and a deployment checks a model by.
+///
+/// Observations are `obs_dim` `f32`s per env, the concatenation of `obs_parts` in order; with
+/// `map_shape = Some([c, r, w])` each env also has a `u8` map of `c x r x w` (channels, rows,
+/// columns, row-major) and the gymnasium space is a `Dict` of both. Actions are `action_dim`
+/// `f32`s per env in `[action_low, action_high]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "python",
+    pyo3::pyclass(
+        module = "lookout._wire",
+        frozen,
+        eq,
+        get_all,
+        new = "from_fields",
+        from_py_object
+    )
+)]
+pub struct Spaces {
+    /// Length of one env's observation vector (`f32`s); the sum of `obs_parts[..].dims`.
+    pub obs_dim: u32,
+    /// The named parts of the observation vector, in order.
+    pub obs_parts: Vec<ObsPart>,
+    /// Shape of one env's map observation, `[channels, rows, cols]`; `None` when the
+    /// observation is the vector alone (a gymnasium `Box`).
+    pub map_shape: Option<[u32; 3]>,
+    /// Length of one env's action vector (`f32`s).
+    pub action_dim: u32,
+    /// Lower bound of every action component.
+    pub action_low: f32,
+    /// Upper bound of every action component.
+    pub action_high: f32,
+}
+
+impl Spaces {
     /// The largest observation a learner accepts from a worker, floats per env.
     pub const MAX_OBS_DIM: u32 = 1 << 16;
     /// The largest action a learner accepts from a worker, floats per env.
@@ -70,7 +100,7 @@ impl EnvSpec {
     /// The largest map observation a learner accepts from a worker, bytes per env.
     pub const MAX_MAP_BYTES: u64 = 1 << 24;
 
-    /// Checks the spaces a worker sent before a learner allocates anything for them (a
+    /// Checks spaces a worker sent before a learner allocates anything for them (a
     /// 100-byte reply claiming `obs_dim = 2^31` is refused instead of costing tens of GB): an
     /// observation of 1 to [`MAX_OBS_DIM`](Self::MAX_OBS_DIM) floats that its parts add up
     /// to, an action of 1 to [`MAX_ACTION_DIM`](Self::MAX_ACTION_DIM) floats with finite
@@ -107,7 +137,7 @@ impl EnvSpec {
         if !(low.is_finite() && high.is_finite() && low < high) {
             return Err(malformed(format!("action bounds [{low}, {high}]")));
         }
-        MetricSpec::check_all(&self.metrics).map_err(|e| malformed(e))
+        Ok(())
     }
 
     /// Bytes of one env's map observation (`c * r * w`), 0 without maps.
@@ -307,15 +337,17 @@ mod tests {
         let good = EnvSpec {
             preset: "p".into(),
             profile: "game".into(),
-            obs_dim: 3,
-            obs_parts: vec![ObsPart {
-                name: "x".into(),
-                dims: 3,
-            }],
-            map_shape: Some([1, 2, 3]),
-            action_dim: 2,
-            action_low: -1.0,
-            action_high: 1.0,
+            spaces: Spaces {
+                obs_dim: 3,
+                obs_parts: vec![ObsPart {
+                    name: "x".into(),
+                    dims: 3,
+                }],
+                map_shape: Some([1, 2, 3]),
+                action_dim: 2,
+                action_low: -1.0,
+                action_high: 1.0,
+            },
             episode_steps: 10,
             dt_s: 0.1,
             metrics: vec![MetricSpec {
@@ -328,57 +360,61 @@ mod tests {
             config_toml: String::new(),
         };
         assert_eq!(good.check_bounds(), Ok(()));
+        let spaced = |spaces: Spaces| EnvSpec {
+            spaces,
+            ..good.clone()
+        };
         let refused = |spec: EnvSpec, what: &str| match spec.check_bounds() {
             Err(DecodeError::Malformed(text)) => assert!(text.contains(what), "{text}"),
             other => panic!("{what}: {other:?}"),
         };
         refused(
-            EnvSpec {
+            spaced(Spaces {
                 obs_dim: 1 << 31,
-                ..good.clone()
-            },
+                ..good.spaces.clone()
+            }),
             "obs_dim 2147483648",
         );
         refused(
-            EnvSpec {
+            spaced(Spaces {
                 obs_dim: 4,
-                ..good.clone()
-            },
+                ..good.spaces.clone()
+            }),
             "parts 3",
         );
         refused(
-            EnvSpec {
+            spaced(Spaces {
                 action_dim: 0,
-                ..good.clone()
-            },
+                ..good.spaces.clone()
+            }),
             "action_dim 0",
         );
         refused(
-            EnvSpec {
+            spaced(Spaces {
                 map_shape: Some([u32::MAX; 3]),
-                ..good.clone()
-            },
+                ..good.spaces.clone()
+            }),
             "map_shape",
         );
         // 968973220 x 49477 x 384773 = 2^64 + 4: a wrapping product would read 4 bytes
-        let wrapping = EnvSpec {
+        let wrapping = spaced(Spaces {
             map_shape: Some([968_973_220, 49_477, 384_773]),
-            ..good.clone()
-        };
-        assert_eq!(wrapping.map_len(), usize::MAX);
+            ..good.spaces.clone()
+        });
+        assert_eq!(wrapping.spaces.map_len(), usize::MAX);
         refused(wrapping, "map_shape");
         refused(
-            EnvSpec {
+            spaced(Spaces {
                 action_low: f32::NAN,
-                ..good.clone()
-            },
+                ..good.spaces.clone()
+            }),
             "action bounds",
         );
         refused(
-            EnvSpec {
+            spaced(Spaces {
                 action_high: -1.0,
-                ..good.clone()
-            },
+                ..good.spaces.clone()
+            }),
             "action bounds [-1, -1]",
         );
         let metric = |name: &str, label: &str| MetricSpec {
@@ -423,22 +459,24 @@ mod tests {
         let mut spec = EnvSpec {
             preset: "p".into(),
             profile: "default".into(),
-            obs_dim: 2,
-            obs_parts: vec![ObsPart {
-                name: "x".into(),
-                dims: 2,
-            }],
-            map_shape: Some([2, 3, 4]),
-            action_dim: 2,
-            action_low: -1.0,
-            action_high: 1.0,
+            spaces: Spaces {
+                obs_dim: 2,
+                obs_parts: vec![ObsPart {
+                    name: "x".into(),
+                    dims: 2,
+                }],
+                map_shape: Some([2, 3, 4]),
+                action_dim: 2,
+                action_low: -1.0,
+                action_high: 1.0,
+            },
             episode_steps: 10,
             dt_s: 0.05,
             metrics: Vec::new(),
             config_toml: String::new(),
         };
-        assert_eq!(spec.map_len(), 24);
-        spec.map_shape = None;
-        assert_eq!(spec.map_len(), 0);
+        assert_eq!(spec.spaces.map_len(), 24);
+        spec.spaces.map_shape = None;
+        assert_eq!(spec.spaces.map_len(), 0);
     }
 }

@@ -117,21 +117,23 @@ fn spec() -> EnvSpec {
     EnvSpec {
         preset: "balance".into(),
         profile: "default".into(),
-        obs_dim: 4,
-        obs_parts: vec![
-            ObsPart {
-                name: "cart".into(),
-                dims: 2,
-            },
-            ObsPart {
-                name: "pole".into(),
-                dims: 2,
-            },
-        ],
-        map_shape: Some([2, 3, 4]),
-        action_dim: 2,
-        action_low: -1.0,
-        action_high: 1.0,
+        spaces: Spaces {
+            obs_dim: 4,
+            obs_parts: vec![
+                ObsPart {
+                    name: "cart".into(),
+                    dims: 2,
+                },
+                ObsPart {
+                    name: "pole".into(),
+                    dims: 2,
+                },
+            ],
+            map_shape: Some([2, 3, 4]),
+            action_dim: 2,
+            action_low: -1.0,
+            action_high: 1.0,
+        },
         episode_steps: 500,
         dt_s: 0.0625,
         metrics: metrics(),

@@ -37,7 +37,7 @@ def make_run(folder: Path, worker) -> Path:
             model.policy.action_net.weight.mul_(20.0)
         folder.mkdir(parents=True)
         model.save(folder / "model.zip")
-        record = {"args": {"env": "position_history", "env_overrides": OVERRIDES, "profile": "default", "seed": 0}, "env_spec": wire.as_dict(venv.env_spec)}
+        record = {"args": {"env": "position_history", "env_overrides": OVERRIDES, "profile": "default", "seed": 0}, "env_spec": wire.spec_record(venv.env_spec)}
         (folder / "run.json").write_text(json.dumps(record))
     finally:
         venv.close()

@@ -125,6 +125,26 @@ def test_lookout_train_into_a_log_file_prints_progress_lines(cartpole: dict, tmp
     assert any(summary.startswith("last ") and "return" in summary for _, summary in lines), lines
 
 
+def test_a_baseline_evaluation_into_a_log_file_says_how_many_games_are_played(cartpole: dict, tmp_path) -> None:
+    """A scripted policy's games run on the workers in requests; the log says after them how
+    many games of how many were played, how fast, and on how many workers."""
+    import os
+    import re
+    import subprocess
+    import sys
+
+    log = tmp_path / "eval.log"
+    argv = [sys.executable, "-m", "lookout.commands.cli", "eval", "--baseline", "balance", "--episodes", "6", "--out",
+            str(tmp_path / "eval"), "--local-workers", "0", "--namespace", cartpole["namespace"], "--connect", cartpole["endpoint"]]
+    with log.open("w") as out:
+        done = subprocess.run(argv, stdout=out, stderr=subprocess.STDOUT, env={**os.environ, "LOOKOUT_PROGRESS_EVERY_S": "0"}, timeout=300)
+    text = log.read_text()
+    assert done.returncode == 0, text[-3000:]
+    counts = re.findall(r">> \[eval\] (\d) / 6 games \(\d+ %\), [\d,.]+ games/s, .*; 1 worker\(s\)", text)
+    assert counts and counts[-1] == "6", text[-3000:]
+    assert [int(c) for c in counts] == sorted(int(c) for c in counts), "the count only grows"
+
+
 def test_cartpole_end_to_end_with_no_profile_flag(cartpole: dict, tmp_path) -> None:
     """Another env from training to the Rust runtime with the generic commands: train, evaluate
     the model and the env's own scripted policy (named as the CartPole worker names its metrics

@@ -620,8 +620,8 @@ def forged_replies(ctx: Ctx) -> None:
     err = wire.StepError(SESSION, s.seq + 1, wire.ErrorCode.BadRequest, "forged")
     h.put(keyexpr.step_errors(ns, "w9", ctx.victim, SESSION), wire.encode(err))
     h.put(keyexpr.step_errors(ns, wid, ctx.victim, SESSION + 1), wire.encode(err))
-    forged_spec = wire.EnvSpec(PRESET, "default", FORGED_OPENED_OBS_DIM, [wire.ObsPart("x", FORGED_OPENED_OBS_DIM)],
-                            None, 2, -1.0, 1.0, 40, 0.1, [], "")
+    forged_spaces = wire.Spaces(FORGED_OPENED_OBS_DIM, [wire.ObsPart("x", FORGED_OPENED_OBS_DIM)], None, 2, -1.0, 1.0)
+    forged_spec = wire.EnvSpec(PRESET, "default", forged_spaces, 40, 0.1, [], "")
     opened = wire.encode(wire.OpenReply(SESSION, bytes(16), forged_spec))
     ctx.notes["forged_opened_bytes"] = len(opened)
     # Were it read (it answers first, before the learner knows the worker), it is refused at

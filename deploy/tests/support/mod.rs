@@ -51,26 +51,19 @@ pub fn spec(preset: &str) -> EnvSpecLike {
 /// The `env_spec` a worker reports for `preset` (what `run.json` records), built from the sim.
 pub fn spec_record(preset: &str, with_config: bool) -> Value {
     let spec = spec(preset);
-    let parts: Vec<Value> = spec
-        .layout()
-        .parts()
-        .iter()
-        .map(|p| json!({"name": p.name(), "dims": p.dims()}))
-        .collect();
-    let (low, high) = spec.action_bounds();
-    json!({
+    let mut record = serde_json::to_value(spec.spaces()).unwrap();
+    let rest = json!({
         "preset": preset,
         "profile": spec.profile().name(),
-        "obs_dim": spec.obs_dim(),
-        "obs_parts": parts,
-        "map_shape": spec.map_shape(),
-        "action_dim": spec.action_dim(),
-        "action_low": low,
-        "action_high": high,
         "episode_steps": spec.config().episode_steps,
         "dt_s": spec.config().dt_s,
         "config_toml": with_config.then(|| spec.config().to_toml()),
-    })
+    });
+    record
+        .as_object_mut()
+        .unwrap()
+        .extend(rest.as_object().unwrap().clone());
+    record
 }
 
 /// The Python that runs the exporter: `$LOOKOUT_PYTHON`, else the repository's `.venv`;

@@ -461,9 +461,14 @@ class Transport:
         return out
 
     def control_many(
-        self, requests: Sequence[tuple[str, wire.ControlRequest]], timeout_s: float
+        self,
+        requests: Sequence[tuple[str, wire.ControlRequest]],
+        timeout_s: float,
+        on_result: Callable[[Any], None] = lambda result: None,
     ) -> list[wire.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError]:
-        """Sends every ``(worker_id, request)`` at once, then collects the replies in order.
+        """Sends every ``(worker_id, request)`` at once, then collects the replies in order,
+        handing each result to ``on_result`` as it is collected (a progress line of long
+        requests).
 
         A reply that is a Zenoh error becomes a :class:`WorkerErrorReply`, no reply a
         :class:`WorkerTimeout`, an undecodable one its :class:`DecodeError`; a lookout
@@ -471,7 +476,7 @@ class Transport:
         that answers ``Busy`` (too many control requests in flight) is asked again after a
         short, growing pause, until ``timeout_s`` has passed.
         """
-        results = self._control_once(requests, timeout_s)
+        results = self._control_once(requests, timeout_s, on_result)
         deadline, pause_s = time.monotonic() + timeout_s, BUSY_RETRY_FIRST_S
         while True:
             busy = [i for i, r in enumerate(results) if isinstance(r, wire.ErrorReply) and r.code == wire.ErrorCode.Busy]
@@ -479,12 +484,15 @@ class Transport:
                 return results
             time.sleep(pause_s)
             pause_s = min(2 * pause_s, BUSY_RETRY_MAX_S)
-            again = self._control_once([requests[i] for i in busy], max(0.1, deadline - time.monotonic()))
+            again = self._control_once([requests[i] for i in busy], max(0.1, deadline - time.monotonic()), on_result)
             for i, result in zip(busy, again, strict=True):
                 results[i] = result
 
     def _control_once(
-        self, requests: Sequence[tuple[str, wire.ControlRequest]], timeout_s: float
+        self,
+        requests: Sequence[tuple[str, wire.ControlRequest]],
+        timeout_s: float,
+        on_result: Callable[[Any], None] = lambda result: None,
     ) -> list[wire.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError]:
         handlers = []
         for wid, req in requests:
@@ -510,6 +518,7 @@ class Transport:
                         result = with_peer(err, f"worker {wid}")
                 break
             results.append(result)
+            on_result(result)
         return results
 
     def _from_worker(self, wid: str, key: str, reply: zenoh.Reply) -> bool:

@@ -618,13 +618,19 @@ class BaselineGames:
         weights = [max(1, w.cores) for w in workers]
         results: list[tuple] = []
         alive = [w.worker_id for w in workers]
+        progress = ProgressLog("eval", len(games), "games", lambda: f"{len(alive)} worker(s)")
+
+        def played(reply) -> None:
+            if isinstance(reply, wire.EvaluateReply):
+                progress.update(progress.done + len(reply.games))
+
         attempt = 0
         while chunks:
             if not alive:
                 raise EvaluationError(f"every worker failed the evaluation requests; {sum(map(len, chunks))} games unplayed")
             plan = [(assign_worker(k, alive, weights), chunk) for k, chunk in enumerate(chunks)]
             requests = [(wid, self._request(chunk, attempt * 1000 + k)) for k, (wid, chunk) in enumerate(plan)]
-            replies = transport.control_many(requests, EVALUATE_TIMEOUT_S)
+            replies = transport.control_many(requests, EVALUATE_TIMEOUT_S, played)
             failed = []
             for (wid, chunk), reply in zip(plan, replies, strict=True):
                 if isinstance(reply, wire.EvaluateReply):
@@ -637,6 +643,7 @@ class BaselineGames:
                     alive = [a for a in alive if a != wid]
                     failed.append(chunk)
             chunks, attempt = failed, attempt + 1
+        progress.finish()
         return self._records(results)
 
     def _played_as(self, reply, wid: str) -> None:

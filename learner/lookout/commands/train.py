@@ -183,7 +183,7 @@ def write_record(run_dir: Path, args: TrainArgs, venv, hp: Hyperparams | None, t
     record = {
         "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(args).items()},
         **hyper,
-        "env_spec": wire.as_dict(venv.env_spec),
+        "env_spec": wire.spec_record(venv.env_spec),
         "provenance": origin,
         "timing": timing.summary() if timing else None,
         **extra,

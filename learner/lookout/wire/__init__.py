@@ -58,6 +58,7 @@ from lookout._wire import (
     RenderRequest,
     ResetRequest,
     SetAttrRequest,
+    Spaces,
     StepError,
     StepReply,
     StepReplyView,
@@ -98,6 +99,15 @@ def replace(message: Any, **changes: Any) -> Any:
 def as_dict(message: Any) -> dict[str, Any]:
     """``message`` as plain data for JSON: nested messages as dicts, enums by name."""
     return {name: _plain(getattr(message, name)) for name in field_names(type(message))}
+
+
+def spec_record(spec: EnvSpec) -> dict[str, Any]:
+    """``spec`` as a run records it (``run.json``'s ``env_spec``): its fields as plain data, the
+    spaces' fields in their place, as the wire has them."""
+    record: dict[str, Any] = {}
+    for name, value in as_dict(spec).items():
+        record.update(value if name == "spaces" else {name: value})
+    return record
 
 
 def _plain(value: Any) -> Any:

@@ -25,7 +25,7 @@ use lookout_env_api::rayon::ThreadPool;
 use lookout_env_api::{serde_json, EnvError, EnvServer, ResetStart, ServedEnvs, StepOutputs, StepThreads};
 use lookout_proto::{
     Better, EnvSpec, EpisodeEnd, ErrorCode, EvaluateReply, EvaluateRequest, GameResult, MetricSpec, ObsPart,
-    OpenRequest,
+    OpenRequest, Spaces,
 };
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -344,12 +344,14 @@ fn spec() -> EnvSpec {
     EnvSpec {
         preset: PRESET.to_owned(),
         profile: PROFILE.to_owned(),
-        obs_dim: OBS_DIM as u32,
-        obs_parts: vec![part("cart_position_velocity"), part("pole_angle_velocity")],
-        map_shape: None,
-        action_dim: 1,
-        action_low: -1.0,
-        action_high: 1.0,
+        spaces: Spaces {
+            obs_dim: OBS_DIM as u32,
+            obs_parts: vec![part("cart_position_velocity"), part("pole_angle_velocity")],
+            map_shape: None,
+            action_dim: 1,
+            action_low: -1.0,
+            action_high: 1.0,
+        },
         episode_steps: EPISODE_STEPS,
         dt_s: DT_S,
         metrics: metric_specs(),

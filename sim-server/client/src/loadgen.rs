@@ -124,12 +124,12 @@ fn split(envs: usize, workers: usize, i: usize) -> usize {
 
 fn action_batches(session: &RemoteSession) -> Vec<Vec<f32>> {
     let spec = session.spec();
-    let len = session.num_envs() * spec.action_dim as usize;
+    let len = session.num_envs() * spec.spaces.action_dim as usize;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(session.session_id());
     (0..ACTION_BATCHES)
         .map(|_| {
             (0..len)
-                .map(|_| rng.random_range(spec.action_low..=spec.action_high))
+                .map(|_| rng.random_range(spec.spaces.action_low..=spec.spaces.action_high))
                 .collect()
         })
         .collect()

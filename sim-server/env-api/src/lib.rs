@@ -169,7 +169,7 @@ pub trait ServedEnvs: Send + 'static {
 
     /// Action values per env.
     fn action_dim(&self) -> usize {
-        self.spec().action_dim as usize
+        self.spec().spaces.action_dim as usize
     }
 
     /// Starts new episodes.

@@ -46,7 +46,7 @@ use nalgebra::Vector2;
 
 use crate::action::{joint_target, unit_action, JointTarget, Neck, SpeedCap, NO_SPEED_CAP};
 use crate::camera::{BasePose, Camera, CameraPose};
-use crate::config::{ActionKind, EnvConfig, EpisodeEnd, FirstObservation};
+use crate::config::{ActionKind, EnvConfig, TimeLimitEnd, FirstObservation};
 use crate::coverage::{CoverageCounts, EpisodeCoverage};
 use crate::detection::{Detector, ObjectClass};
 use crate::field::{clip_to_field, NUM_OBSERVED_ROBOTS, NUM_ROBOTS};
@@ -351,8 +351,8 @@ impl SoccerEnv {
         let over = ep.k >= cfg.episode_steps;
         StepOutcome {
             reward: r,
-            terminated: over && cfg.episode_end == EpisodeEnd::Terminated,
-            truncated: over && cfg.episode_end == EpisodeEnd::Truncated,
+            terminated: over && cfg.episode_end == TimeLimitEnd::Terminated,
+            truncated: over && cfg.episode_end == TimeLimitEnd::Truncated,
         }
     }
 

@@ -62,6 +62,7 @@ mod observation;
 mod render;
 mod reward;
 mod rng;
+mod spaces;
 mod validate;
 mod vec_env;
 mod world_model;
@@ -83,6 +84,7 @@ pub use crate::{
     observation::ObservationLayout,
     render::{BallMark, EstimateMark, RenderError, Renderer, RobotMark, Scene, ViewHistory},
     rng::{episode_rng, uniform, SimRng},
+    spaces::spaces,
     vec_env::{load_game_logs, FinishedEpisode, VecEnv},
     world_model::{Estimate, WorldModel},
 };

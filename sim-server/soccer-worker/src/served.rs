@@ -11,13 +11,12 @@ use std::sync::Arc;
 
 use lookout_env_api::{EnvError, EnvServer, ResetStart, ServedEnvs, StepOutputs, StepThreads};
 use lookout_proto::{
-    Better, EnvSpec, EpisodeEnd, ErrorCode, EvaluateReply, EvaluateRequest, GameResult, MetricSpec, ObsPart,
+    Better, EnvSpec, EpisodeEnd, ErrorCode, EvaluateReply, EvaluateRequest, GameResult, MetricSpec,
     OpenRequest,
 };
 use rayon::ThreadPool;
 use serde_json::json;
 
-use lookout_sim::map_shape;
 use lookout_sim::EpisodeSummary;
 use lookout_sim::EvaluatedGame;
 use lookout_sim::GameLog;
@@ -27,7 +26,6 @@ use lookout_sim::VecEnv;
 use lookout_sim::{evaluate_games, BaselineKind};
 use lookout_sim::{preset_names, ConfigError, ConfigFile, ConfigFormat, EnvConfig, Profile};
 use lookout_sim::{CoverageCounts, EVALUATION_CELLS_PER_M};
-use lookout_sim::{ACTION_HIGH, ACTION_LOW};
 
 /// Most env steps one evaluate request plays (games x episode steps): 64 games of 40,000
 /// steps (10 x the thesis episode), a few seconds of one core.
@@ -218,28 +216,10 @@ fn to_u32(n: usize) -> u32 {
 /// The spaces and resolved configuration of `envs`, opened as `preset` under `profile`.
 fn env_spec(envs: &VecEnv, preset: &str, profile: Profile) -> EnvSpec {
     let cfg = envs.config();
-    let map_shape = map_shape(&cfg.observation.maps).map(|shape| shape.map(to_u32));
-    debug_assert_eq!(
-        map_shape.map_or(0, |[c, r, w]| (c * r * w) as usize),
-        envs.map_len()
-    );
     EnvSpec {
         preset: preset.to_owned(),
         profile: profile.name().to_owned(),
-        obs_dim: to_u32(envs.obs_dim()),
-        obs_parts: envs
-            .layout()
-            .parts()
-            .iter()
-            .map(|part| ObsPart {
-                name: part.name().to_owned(),
-                dims: to_u32(part.dims()),
-            })
-            .collect(),
-        map_shape,
-        action_dim: to_u32(envs.action_dim()),
-        action_low: ACTION_LOW,
-        action_high: ACTION_HIGH,
+        spaces: lookout_sim::spaces(cfg),
         episode_steps: cfg.episode_steps,
         dt_s: cfg.dt_s,
         metrics: metric_specs(),
@@ -519,12 +499,12 @@ mod tests {
         let cfg = Arc::new(EnvConfig::preset("pattern_base_maps", Profile::Thesis).unwrap());
         let envs = VecEnv::new(cfg, 0, &[0]).unwrap();
         let spec = env_spec(&envs, "pattern_base_maps", Profile::Thesis);
-        assert_eq!(spec.obs_dim as usize, envs.obs_dim());
-        assert_eq!(spec.obs_parts.iter().map(|p| p.dims).sum::<u32>(), spec.obs_dim);
-        assert_eq!(spec.map_len(), envs.map_len());
-        assert_eq!(spec.map_shape, Some([2, 60, 90]));
+        let spaces = &spec.spaces;
+        assert_eq!(spaces.obs_dim as usize, envs.obs_dim());
+        assert_eq!(spaces.map_len(), envs.map_len());
+        assert_eq!(spaces.map_shape, Some([2, 60, 90]));
         assert_eq!(
-            (spec.action_dim, spec.action_low, spec.action_high),
+            (spaces.action_dim, spaces.action_low, spaces.action_high),
             (4, -1.0, 1.0)
         );
         assert_eq!(spec.profile, "thesis");

@@ -179,7 +179,7 @@ mod tests {
         assert_eq!(s.get_attr("episode_index", &[1]).unwrap(), ["0"]);
         assert_eq!(s.get_attr("render_mode", &[0]).unwrap(), ["\"rgb_array\""]);
         let spec: serde_json::Value = serde_json::from_str(&s.get_attr("spec", &[0]).unwrap()[0]).unwrap();
-        assert_eq!(spec["action_dim"], 4);
+        assert_eq!(spec["spaces"]["action_dim"], 4);
         let err = s.set_attr("preset", "1", &[]).unwrap_err();
         assert!(err.to_string().contains("read-only"), "{err}");
     }

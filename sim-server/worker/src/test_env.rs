@@ -14,7 +14,7 @@ use std::sync::atomic::AtomicBool;
 use lookout_env_api::{EnvError, EnvServer, ResetStart, ServedEnvs, StepOutputs, StepThreads};
 use lookout_proto::{
     Better, EnvSpec, EpisodeEnd, ErrorCode, EvaluateReply, EvaluateRequest, GameResult, MetricSpec, ObsPart,
-    OpenRequest,
+    OpenRequest, Spaces,
 };
 use rayon::ThreadPool;
 use serde_json::json;
@@ -190,15 +190,17 @@ impl Counters {
             spec: EnvSpec {
                 preset: PRESET.to_owned(),
                 profile: "default".to_owned(),
-                obs_dim: OBS_DIM as u32,
-                obs_parts: vec![ObsPart {
-                    name: "progress_start".to_owned(),
-                    dims: OBS_DIM as u32,
-                }],
-                map_shape: None,
-                action_dim: ACTION_DIM as u32,
-                action_low: -1.0,
-                action_high: 1.0,
+                spaces: Spaces {
+                    obs_dim: OBS_DIM as u32,
+                    obs_parts: vec![ObsPart {
+                        name: "progress_start".to_owned(),
+                        dims: OBS_DIM as u32,
+                    }],
+                    map_shape: None,
+                    action_dim: ACTION_DIM as u32,
+                    action_low: -1.0,
+                    action_high: 1.0,
+                },
                 episode_steps,
                 dt_s: 0.1,
                 metrics: metrics(),

@@ -95,10 +95,10 @@ impl Default for NoiseConfig {
     }
 }
 
-/// How an episode ends after `episode_steps`.
+/// How an episode ends at its time limit, after `episode_steps`.
 #[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
-pub enum EpisodeEnd {
+pub enum TimeLimitEnd {
     /// A time-limit truncation (the thesis: no terminal state exists).
     Truncated,
     /// A termination without truncation flag (reference code: gym `done`).
@@ -124,7 +124,7 @@ pub struct EnvConfig {
     /// Steps per episode. Default 4000 = 400 s (reference: 4002).
     pub episode_steps: u32,
     /// How the last step ends the episode. Default `truncated` (reference: `terminated`).
-    pub episode_end: EpisodeEnd,
+    pub episode_end: TimeLimitEnd,
     /// The reset observation. Default `fresh_world` (reference: `zeros`).
     pub first_observation: FirstObservation,
     /// Action space.
@@ -156,7 +156,7 @@ impl Default for EnvConfig {
         EnvConfig {
             dt_s: 0.1,
             episode_steps: 4000,
-            episode_end: EpisodeEnd::Truncated,
+            episode_end: TimeLimitEnd::Truncated,
             first_observation: FirstObservation::FreshWorld,
             action: ActionConfig::default(),
             observation: ObservationConfig::default(),

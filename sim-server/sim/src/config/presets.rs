@@ -10,7 +10,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::{
-    ActionHistoryEncoding, ActionKind, ConfigError, EnvConfig, EpisodeEnd, FirstObservation, JointMotion,
+    ActionHistoryEncoding, ActionKind, ConfigError, EnvConfig, TimeLimitEnd, FirstObservation, JointMotion,
     OutOfRangeTarget, VelocityTiltInput,
 };
 use crate::camera::{CameraChain, LookAtMode};
@@ -157,7 +157,7 @@ fn apply_reference_profile(cfg: &mut EnvConfig, observation: ObservationVariant)
     cfg.observation.maps.robot_channel = false;
     cfg.observation.action_history_encoding = ActionHistoryEncoding::ReferenceDoubleMapped;
     cfg.episode_steps = 4002;
-    cfg.episode_end = EpisodeEnd::Terminated;
+    cfg.episode_end = TimeLimitEnd::Terminated;
     cfg.first_observation = FirstObservation::Zeros;
     cfg.motion.robot.initial_y_min_m = 1.0;
 }

@@ -2,10 +2,10 @@
 
 use std::sync::Arc;
 
-use lookout_proto::ErrorCode;
 use lookout_client::{ClientError, OpenParams};
-use lookout_sim::{ConfigFile, ConfigFormat, Profile};
+use lookout_proto::ErrorCode;
 use lookout_sim::VecEnv;
+use lookout_sim::{ConfigFile, ConfigFormat, Profile};
 
 use crate::helpers::{actions, bits, Worker};
 
@@ -27,8 +27,12 @@ fn open_step_close_over_the_wire() {
         .expect("open");
     assert_eq!(client.info(&worker.id).expect("info").free_slots, 12);
     let spec = session.spec().clone();
-    assert_eq!((spec.obs_dim, spec.action_dim, spec.map_shape), (18, 4, None));
-    assert_eq!(spec.obs_parts.iter().map(|p| p.dims).sum::<u32>(), 18);
+    let spaces = &spec.spaces;
+    assert_eq!(
+        (spaces.obs_dim, spaces.action_dim, spaces.map_shape),
+        (18, 4, None)
+    );
+    assert_eq!(spaces.obs_parts.iter().map(|p| p.dims).sum::<u32>(), 18);
     let first = session.reset(None).expect("reset");
     assert_eq!(first.obs.len(), 4 * 18);
     for t in 1..=5 {
