@@ -33,7 +33,7 @@ FLAGS = {
     ("experiment",): {"grid", "--out", "--only", "--local-workers", "--device", "--no-progress", "--profile", *LEARNER},
     ("bench",): {
         "--envs", "--workers", "--seconds", "--warmup-s", "--out", "--ppo-iterations", "--env", "--seed", "--device",
-        "--no-rust-sim", "--no-netns", *LEARNER,
+        "--no-rust-sim", "--no-netns", "--wan", "--wan-delays-ms", "--wan-envs", "--wan-jitter-pct", "--wan-loss-pct", *LEARNER,
     },
     ("report",): {
         "inputs", "--out", "--seed", "--profile", "--no-episode", "--episode-run", "--episode-s", "--strip-frames",
@@ -121,6 +121,7 @@ def test_the_defaults_are_the_documented_ones() -> None:
     assert (evaluate.model, evaluate.baseline, evaluate.episodes, evaluate.seed, evaluate.device) == ([], [], 10, 1_000_000, "cpu")
     bench = parsed("bench")
     assert (bench.envs, bench.workers, bench.out, bench.device, bench.rust_sim, bench.netns) == ([1, 8, 64, 256], [1, 2], Path("docs/bench"), "cpu", True, True)
+    assert (bench.wan, bench.wan_delays_ms, bench.wan_envs, bench.wan_jitter_pct, bench.wan_loss_pct) == (False, [0, 1, 10, 50], [8, 64, 256], 10, 1)
     report = parsed("report", "runs")
     assert (report.inputs, report.out, report.episode, report.namespace, report.episode_s) == ([Path("runs")], Path("report"), True, None, 21.0)
     status = parsed("status")

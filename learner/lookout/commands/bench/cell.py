@@ -120,7 +120,8 @@ def zenoh_sweep(
 ) -> list[dict]:
     """One cell per entry of ``envs_per_worker``: a ``ZenohVecEnv`` of ``n x workers`` envs on
     the workers at ``connect`` (``workers=None``: on however many answer). Each cell records
-    the worker count and how many envs each worker hosted (``placement``). ``learner_id``:
+    the worker count, how many envs each worker hosted (``placement``) and how many times a
+    worker was lost while it ran (``worker_losses``, past ``step_timeout_s`` or its lease). ``learner_id``:
     the id of every cell's env (one after the other; default a new one each)."""
     from lookout.client.vec_env import ZenohVecEnv
 
@@ -134,9 +135,10 @@ def zenoh_sweep(
         try:
             cell = measure(backend, venv, seconds, warmup_s, seed)
             hosted = Counter(w for w, idx in venv.placement() for _ in idx)
+            lost = venv.learner_info().lost_workers
         finally:
             venv.close()
-        cell.update(workers=found, envs_per_worker=n, placement=sorted(hosted.values(), reverse=True))
+        cell.update(workers=found, envs_per_worker=n, placement=sorted(hosted.values(), reverse=True), worker_losses=lost)
         cells.append(cell)
     return cells
 

@@ -25,6 +25,11 @@ One command, one process, so every number comes from the same host state:
    ratios, issue 4's targets, machine facts, versions), ``<out>/bench.md`` (markdown tables)
    and ``<out>/bench.png`` (env-steps/s and p50 latency against envs per worker).
 
+4. **WAN** (``--wan``, instead of 1-3; :mod:`lookout.commands.bench.wan`) — the namespace cells
+   with a delay, jitter and loss on every worker host's link, one grid of delays
+   (``--wan-delays-ms``), worker counts and env counts (``--wan-envs``), against the step model
+   of :mod:`lookout.commands.bench.wan_model`: ``<out>/wan.json`` and ``<out>/wan.md``.
+
 The host may be shared and noisy: every cell records the load average before and after it;
 compare cells of one run with each other rather than across runs.
 
@@ -43,7 +48,6 @@ import logging
 import os
 import platform
 import subprocess
-import sys
 import tempfile
 import time
 from dataclasses import asdict, dataclass
@@ -55,14 +59,14 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecEnvWrapper
 
+from lookout.commands.bench import wan as wan_grid
 from lookout.commands.bench.cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS, load1, measure, zenoh_sweep
+from lookout.commands.bench.lab import log_cell, netns_sweep
 from lookout.commands.bench.results import markdown, plot, ratios, targets
 from lookout.commands.options import Command, LearnerOptions, comma_counts, option
 
 log = logging.getLogger(__name__)
 
-#: Port the workers listen on in their namespaces (each host has its own address).
-NETNS_WORKER_PORT = 7460
 PPO_SPLIT = "PPO split"
 
 
@@ -95,6 +99,18 @@ class BenchArgs(LearnerOptions):
     count."""
     netns: bool = option(True)
     """Measure ``ZenohVecEnv`` across network namespaces too (needs root and ``ip``)."""
+    wan: bool = option(False)
+    """Run only the WAN grid (:mod:`lookout.commands.bench.wan`): namespace cells whose worker
+    links have a delay, jitter and loss, written to wan.json and wan.md in ``out``."""
+    wan_delays_ms: list[float] = option(factory=lambda: [0.0, 1.0, 10.0, 50.0], type=wan_grid.delays_ms)
+    """One-way delays of each worker host's link in the WAN grid, ms, comma-separated (RTT is
+    twice each; 0 is the clean reference)."""
+    wan_envs: list[int] = option(factory=lambda: [8, 64, 256], type=comma_counts)
+    """Env counts per worker of the WAN grid, comma-separated."""
+    wan_jitter_pct: float = option(10.0)
+    """Jitter of the WAN links, percent of the delay (uniform, +-)."""
+    wan_loss_pct: float = option(1.0)
+    """Packets the WAN links drop in each direction, percent."""
 
 
 class NullEnv(gym.Env):
@@ -236,12 +252,6 @@ def baseline_cells(args: BenchArgs) -> list[dict]:
     return cells
 
 
-def log_cell(c: dict) -> None:
-    workers = "" if c["workers"] is None else f" x{c['workers']}"
-    latency = "" if c["step_p50_us"] is None else f", p50 {c['step_p50_us']:.1f} us, p99 {c['step_p99_us']:.1f} us"
-    log.info(">> [bench] %-20s %4d envs/worker: %10.0f env-steps/s%s", c["backend"] + workers, c["envs_per_worker"], c["env_steps_per_s"], latency)
-
-
 def loopback_cells(args: BenchArgs, binary: Path | None) -> tuple[list[dict], str]:
     """``ZenohVecEnv`` over the ``connect`` workers, or over 1, 2, ... fresh local workers
     (``args.workers``) with a slot for every env; returns the cells and where they ran."""
@@ -293,44 +303,10 @@ def netns_cells(args: BenchArgs, binary: Path | None) -> tuple[list[dict], list[
             except RuntimeError as err:
                 return [], [{"backend": ZENOH_NETNS, "reason": f"namespaces could not be created: {err}"}]
             for w in (w for w in args.workers if w <= len(netns.WORKER_HOSTS)):
-                cells += netns_sweep(args, binary, topo, netns.WORKER_HOSTS[:w])
+                cells += netns_sweep(args, binary, topo, netns.WORKER_HOSTS[:w], args.envs)
         finally:
             topo.close()
     return cells, skipped
-
-
-def netns_sweep(args: BenchArgs, binary: Path, topo, hosts: tuple[str, ...]) -> list[dict]:
-    """One worker in each of ``hosts``, the learner's :mod:`lookout.commands.bench.cell` in ``ln``."""
-    from lookout.commands.bench.netns import HOST_ADDRS
-
-    port = NETNS_WORKER_PORT + len(hosts)
-    endpoints = [f"tcp/{HOST_ADDRS[h]}:{port}" for h in hosts]
-    procs = []
-    for h, endpoint in zip(hosts, endpoints):
-        worker_args = [
-            str(binary), "--listen", endpoint, "--no-multicast-scouting", "--namespace", args.namespace,
-            "--id", f"bench-{h}", "--capacity", str(max(args.envs)), "--log-level", "warn",
-        ]
-        procs.append(topo.start(h, f"worker-{h}-of-{len(hosts)}", worker_args))
-    for h, proc in zip(hosts, procs):
-        topo.wait_listening(h, HOST_ADDRS[h], port, proc)
-    learner = [
-        sys.executable, "-m", "lookout.commands.bench.cell", "--backend", ZENOH_NETNS, "--namespace", args.namespace,
-        *[flag for e in endpoints for flag in ("--connect", e)], "--workers", str(len(hosts)),
-        "--envs-per-worker", ",".join(map(str, args.envs)), "--env", args.env, "--seconds", str(args.seconds),
-        "--warmup-s", str(args.warmup_s), "--seed", str(args.seed),
-    ]
-    timeout_s = 60 + len(args.envs) * (args.seconds + args.warmup_s + 30)
-    done = subprocess.run(["ip", "netns", "exec", topo.ns["ln"], *learner], capture_output=True, text=True, timeout=timeout_s)
-    if done.returncode != 0:
-        raise RuntimeError(f"the learner in namespace {topo.ns['ln']} failed:\n{done.stderr[-3000:]}\n{topo.tails()}")
-    for proc in procs:
-        proc.terminate()
-        proc.wait(timeout=10)
-    cells = json.loads(done.stdout)
-    for c in cells:
-        log_cell(c)
-    return cells
 
 
 def run_bench(args: BenchArgs) -> dict:
@@ -389,7 +365,12 @@ def run_bench(args: BenchArgs) -> dict:
 
 
 def run(args: BenchArgs) -> int:
-    """``lookout bench``: runs the benchmark and prints its markdown tables."""
+    """``lookout bench``: runs the benchmark (with ``--wan``, the WAN grid alone) and prints its markdown tables."""
+    if args.wan:
+        from lookout.client.local_workers import find_worker_binary
+
+        print(wan_grid.markdown(wan_grid.run_wan(args, find_worker_binary(build=True))), end="")
+        return 0
     print(markdown(run_bench(args)), end="")
     return 0
 
