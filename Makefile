@@ -15,7 +15,7 @@ STAMP := $(VENV)/.installed
 # through `lookout-router`, the same Zenoh library built with the workspace.
 ZENOHD := .tools/bin/zenohd
 
-.PHONY: all build venv zenohd wheels demo demo-run test test-rust test-python bench clean
+.PHONY: all build venv zenohd wheels demo demo-run test test-rust test-python bench bench-wan clean
 
 all: build venv
 
@@ -103,6 +103,13 @@ bench: build venv
 	$(WORKER) bench --env pattern_base --envs 256 --seconds 5 --threads 1 --json
 	$(WORKER) bench --env pattern_base_maps --envs 256 --seconds 5 --threads 1 --json
 	$(CARGO) bench -p lookout-sim
+
+# The WAN table of docs/performance.md into $(OUT)/bench/wan.{json,md}: delays 0,1,10,50 ms on
+# the worker hosts' links (namespaces: needs root). Where the kernel has no sch_netem the links
+# are a userspace NFQUEUE delay line, which needs iptables-legacy (Debian's iptables).
+bench-wan: build venv
+	command -v iptables-legacy >/dev/null || apt-get install -y --no-install-recommends iptables
+	$(VENV)/bin/lookout bench --wan --seconds 5 --out $(OUT)/bench
 
 clean:
 	$(CARGO) clean

@@ -29,10 +29,13 @@ def log_cell(c: dict) -> None:
 
 def netns_sweep(
     args, binary: Path, topo: Topology, hosts: tuple[str, ...], envs: list[int], backend: str = ZENOH_NETNS,
+    seconds: float | None = None,
 ) -> list[dict]:
     """One worker in each of ``hosts`` of ``topo``, the learner's :mod:`lookout.commands.bench.cell`
     in ``ln``, one cell (labelled ``backend``) per env count per worker in ``envs``; ``args`` is ``lookout bench``'s
-    ``BenchArgs`` (namespace, env, seconds, warmup, seed)."""
+    ``BenchArgs`` (namespace, env, seconds, warmup, seed); ``seconds`` overrides its measured time
+    per cell."""
+    seconds = args.seconds if seconds is None else seconds
     port = NETNS_WORKER_PORT + len(hosts)
     endpoints = [f"tcp/{HOST_ADDRS[h]}:{port}" for h in hosts]
     procs = []
@@ -47,10 +50,10 @@ def netns_sweep(
     learner = [
         sys.executable, "-m", "lookout.commands.bench.cell", "--backend", backend, "--namespace", args.namespace,
         *[flag for e in endpoints for flag in ("--connect", e)], "--workers", str(len(hosts)),
-        "--envs-per-worker", ",".join(map(str, envs)), "--env", args.env, "--seconds", str(args.seconds),
+        "--envs-per-worker", ",".join(map(str, envs)), "--env", args.env, "--seconds", str(seconds),
         "--warmup-s", str(args.warmup_s), "--seed", str(args.seed),
     ]
-    timeout_s = 60 + len(envs) * (args.seconds + args.warmup_s + 30)
+    timeout_s = 60 + len(envs) * (seconds + args.warmup_s + 30)
     done = subprocess.run(["ip", "netns", "exec", topo.ns["ln"], *learner], capture_output=True, text=True, timeout=timeout_s)
     if done.returncode != 0:
         raise RuntimeError(f"the learner in namespace {topo.ns['ln']} failed:\n{done.stderr[-3000:]}\n{topo.tails()}")

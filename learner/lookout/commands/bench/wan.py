@@ -31,6 +31,9 @@ log = logging.getLogger("lookout.commands.bench.command")
 ZENOH_WAN = "ZenohVecEnv WAN"
 #: RTTs the "envs per host to hide it" table is given for, ms.
 HIDE_RTTS_MS = (2.0, 20.0, 100.0)
+#: Fewest steps a cell times: at long RTTs a cell runs longer than ``--seconds`` (200 steps of
+#: 100 ms are 20 s), so that its p99 rests on more than a handful of steps.
+MIN_TIMED_STEPS = 200
 #: Shares of the step the RTT may take in that table.
 HIDE_SHARES = (0.5, 0.2)
 
@@ -84,7 +87,8 @@ def wan_row(args, binary: Path, topo: netns.Topology, hosts: tuple[str, ...], li
     procs = {h: wan_link.impair(topo, h, link, backend) for h in hosts} if link is not None else {}
     try:
         rtt_ms = max(wan_link.rtt_p50_ms(topo, h) for h in hosts)
-        cells = netns_sweep(args, binary, topo, hosts, args.wan_envs, backend=ZENOH_WAN)
+        seconds = max(args.seconds, MIN_TIMED_STEPS * (0.0 if link is None else link.rtt_ms / 1000.0))
+        cells = netns_sweep(args, binary, topo, hosts, args.wan_envs, backend=ZENOH_WAN, seconds=seconds)
     finally:
         for h, proc in procs.items():
             wan_link.lift(topo, h, backend, proc)
