@@ -9,7 +9,7 @@ import struct
 
 import pytest
 
-from lookout.commands.bench import delayline, wan
+from lookout.commands.bench import delayline, wan, wan_link
 from lookout.commands.bench.wan_link import LinkImpairment
 from lookout.commands.bench.wan_model import StepModel, envs_to_hide, fit
 from lookout.commands.cli import main
@@ -71,6 +71,19 @@ def test_a_link_gives_netem_its_arguments_and_refuses_bad_values() -> None:
             LinkImpairment(**bad)
 
 
+def test_bad_jitter_or_loss_is_refused_before_the_grid_starts() -> None:
+    args = argparse.Namespace(wan_delays_ms=[0.0, 10.0], wan_jitter_pct=150.0, wan_loss_pct=1.0)
+    with pytest.raises(ValueError, match="jitter_ms"):
+        wan.wan_cells(args, binary=None)
+
+
+def test_without_netem_or_iptables_the_reason_names_both(monkeypatch) -> None:
+    monkeypatch.setattr(wan_link.shutil, "which", lambda name: None)
+    assert wan_link.netem_skip_reason() == "no `tc` command (iproute2)"
+    backend, why = wan_link.link_backend()
+    assert backend is None and "`tc`" in why and "iptables-legacy" in why
+
+
 # --------------------------------------------------------------------------- the delay line
 def test_the_delay_line_holds_packets_in_order_and_drops_its_share() -> None:
     line = delayline.DelayLine(delay_ms=10, jitter_ms=2, loss_pct=1, seed=3)
@@ -113,6 +126,12 @@ def test_the_wan_tables_compare_each_cell_with_the_model() -> None:
     }
     text = wan.markdown(result)
     # model: 21 ms measured RTT + 0.9 ms of the clean 64-env step
-    assert "| 20 | 21.00 | 1 | 64 | 21.00 | 42.0 | 21.00 | 3,048 | 21.90 | 0.96 | 2,922 | 1.04 | 0 | 2.0 |" in text
-    assert "| 20 | 21.00 | 2 | 8 | 22.00 | 44.0 | 22.00 | 727 | - | - | - | - | 0 | 2.0 |" in text
+    assert "| 20 | 21.00 | 1 | 64 | 21.00 | 42.0 | 21.00 | 3,048 | 21.90 | 0.96 | 2,922 | 1.04 | - | 0 | 2.0 |" in text
+    assert "| 20 | 21.00 | 2 | 8 | 22.00 | 44.0 | 22.00 | 727 | - | - | - | - | - | 0 | 2.0 |" in text
     assert len(result["hide"]) == len(wan.HIDE_RTTS_MS) * len(wan.FITS)
+
+
+def test_the_retransmit_share_is_the_mean_excess_over_the_tail() -> None:
+    lossy = {**cell(20, 1, 8, 20.0), "loss_pct": 1.0, "step_p99_us": 220_000.0, "step_mean_s": 0.026}
+    assert wan.retransmit_share(lossy) == pytest.approx(0.03)
+    assert wan.retransmit_share({**lossy, "loss_pct": 0.0}) is None

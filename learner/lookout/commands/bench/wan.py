@@ -58,7 +58,9 @@ def link_of(delay_ms: float, jitter_pct: float, loss_pct: float) -> wan_link.Lin
 
 
 def wan_cells(args, binary: Path | None) -> tuple[list[dict], list[dict], str | None]:
-    """The grid (see the module docs); returns the cells, the skip reasons and the link backend."""
+    """The grid (see the module docs); returns the cells, the skip reasons and the link backend.
+    Bad jitter or loss is refused (ValueError naming it) before anything starts."""
+    links = [link_of(delay, args.wan_jitter_pct, args.wan_loss_pct) for delay in args.wan_delays_ms]
     reason = netns.netns_skip_reason() if binary is not None else "no local lookout-worker binary to start in the namespaces"
     backend, why = (None, None) if reason else wan_link.link_backend()
     if reason or backend is None:
@@ -70,8 +72,7 @@ def wan_cells(args, binary: Path | None) -> tuple[list[dict], list[dict], str | 
         topo = netns.Topology(Path(logs))
         try:
             topo.create()
-            for delay in args.wan_delays_ms:
-                link = link_of(delay, args.wan_jitter_pct, args.wan_loss_pct)
+            for link in links:
                 for w in counts:
                     cells += wan_row(args, binary, topo, netns.WORKER_HOSTS[:w], link, backend)
         finally:
@@ -130,6 +131,15 @@ def hide_table(fitted: dict[int, dict[str, StepModel]]) -> list[dict]:
     ]
 
 
+def retransmit_share(c: dict) -> float | None:
+    """Estimated share of a lossy cell's steps that waited for a TCP retransmission:
+    ``(mean - p50) / (p99 - p50)``, the extra mean time over what such a step costs (a lost
+    segment costs about the p99, an RTO of 200 ms or more); None on a loss-free link."""
+    if not c.get("loss_pct") or c["step_p99_us"] <= c["step_p50_us"]:
+        return None
+    return max(0.0, (c["step_mean_s"] * 1e6 - c["step_p50_us"]) / (c["step_p99_us"] - c["step_p50_us"]))
+
+
 def cell_row(c: dict, fits: dict[str, StepModel] | None) -> str:
     """One cell's row: measured, and each fit's prediction (``-`` without a fit)."""
     if fits is None:
@@ -140,7 +150,7 @@ def cell_row(c: dict, fits: dict[str, StepModel] | None) -> str:
     return (
         f"| {c['rtt_ms']:g} | {c['rtt_measured_ms']:.2f} | {c['workers']} | {c['envs_per_worker']} | "
         f"{c['step_p50_us'] / 1000:.2f} | {c['step_p99_us'] / 1000:.1f} | {c['step_mean_s'] * 1000:.2f} | {c['env_steps_per_s']:,.0f} | "
-        f"{model} | {c['worker_losses']} | {c['load1_before']:.1f} |"
+        f"{model} | {'-' if (hit := retransmit_share(c)) is None else f'{hit * 100:.1f}'} | {c['worker_losses']} | {c['load1_before']:.1f} |"
     )
 
 
@@ -151,8 +161,8 @@ def markdown(result: dict) -> str:
         f"{' / '.join(f'{v:.2f}' for v in result['load_avg_start'])} at start, "
         f"{' / '.join(f'{v:.2f}' for v in result['load_avg_end'])} at end.", "",
         "| RTT ms | measured | workers | envs/worker | step p50 ms | p99 ms | mean ms | env-steps/s "
-        "| model p50 ms | p50 / model | model env-steps/s | measured / model | losses | load |",
-        "|" + "---:|" * 14,
+        "| model p50 ms | p50 / model | model env-steps/s | measured / model | retransmit % | losses | load |",
+        "|" + "---:|" * 15,
     ]
     fitted = {int(w): {name: StepModel(**m) for name, m in fits.items()} for w, fits in result["models"].items()}
     lines += [cell_row(c, fitted.get(c["workers"])) for c in result["cells"]]
