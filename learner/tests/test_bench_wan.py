@@ -64,7 +64,7 @@ def test_a_link_gives_netem_its_arguments_and_refuses_bad_values() -> None:
     link = LinkImpairment(delay_ms=10, jitter_ms=1, loss_pct=1)
     assert link.rtt_ms == 20
     assert link.netem_args() == ["delay", "10ms", "1ms", "loss", "1%"]
-    assert wan.link_of(0, 10, 1) is None
+    assert wan.link_of(0, 10, 1).clean and not wan.link_of(1, 10, 0).clean
     assert wan.link_of(50, 10, 1) == LinkImpairment(50, 5, 1)
     for bad in ({"delay_ms": -1}, {"delay_ms": 1, "jitter_ms": 2}, {"delay_ms": 1, "loss_pct": 100}):
         with pytest.raises(ValueError, match="delay_ms"):

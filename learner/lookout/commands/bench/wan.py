@@ -50,10 +50,10 @@ def delays_ms(text: str) -> list[float]:
     return values
 
 
-def link_of(delay_ms: float, jitter_pct: float, loss_pct: float) -> wan_link.LinkImpairment | None:
-    """The impairment of one grid row; None for the clean reference (delay 0)."""
+def link_of(delay_ms: float, jitter_pct: float, loss_pct: float) -> wan_link.LinkImpairment:
+    """The link of one grid row; delay 0 is the clean reference (no jitter, no loss)."""
     if delay_ms == 0:
-        return None
+        return wan_link.LinkImpairment(0.0)
     return wan_link.LinkImpairment(delay_ms, delay_ms * jitter_pct / 100.0, loss_pct)
 
 
@@ -80,24 +80,25 @@ def wan_cells(args, binary: Path | None) -> tuple[list[dict], list[dict], str | 
     return cells, [], backend
 
 
-def wan_row(args, binary: Path, topo: netns.Topology, hosts: tuple[str, ...], link, backend: str) -> list[dict]:
+def wan_row(
+    args, binary: Path, topo: netns.Topology, hosts: tuple[str, ...], link: wan_link.LinkImpairment, backend: str,
+) -> list[dict]:
     """The cells of one delay and worker count, with the link imposed on every host in ``hosts``;
     each records the configured RTT and the measured one (the slowest host's TCP round trip p50,
     :func:`lookout.commands.bench.wan_link.rtt_p50_ms`), which the model uses."""
-    log.info(">> [bench] WAN: %s on %d worker host(s)", "clean links" if link is None else link, len(hosts))
-    procs = {h: wan_link.impair(topo, h, link, backend) for h in hosts} if link is not None else {}
+    log.info(">> [bench] WAN: %s on %d worker host(s)", "clean links" if link.clean else link, len(hosts))
+    procs = {} if link.clean else {h: wan_link.impair(topo, h, link, backend) for h in hosts}
     try:
         rtt_ms = max(wan_link.rtt_p50_ms(topo, h) for h in hosts)
-        seconds = max(args.seconds, MIN_TIMED_STEPS * (0.0 if link is None else link.rtt_ms / 1000.0))
+        seconds = max(args.seconds, MIN_TIMED_STEPS * link.rtt_ms / 1000.0)
         cells = netns_sweep(args, binary, topo, hosts, args.wan_envs, backend=ZENOH_WAN, seconds=seconds)
     finally:
         for h, proc in procs.items():
             wan_link.lift(topo, h, backend, proc)
     for c in cells:
         c.update(
-            delay_ms=0.0 if link is None else link.delay_ms, rtt_ms=0.0 if link is None else link.rtt_ms,
-            rtt_measured_ms=rtt_ms, jitter_ms=0.0 if link is None else link.jitter_ms, loss_pct=0.0 if link is None else link.loss_pct,
-            link_backend=None if link is None else backend, step_mean_s=c["envs"] / c["env_steps_per_s"],
+            delay_ms=link.delay_ms, rtt_ms=link.rtt_ms, rtt_measured_ms=rtt_ms, jitter_ms=link.jitter_ms, loss_pct=link.loss_pct,
+            link_backend=None if link.clean else backend, step_mean_s=c["envs"] / c["env_steps_per_s"],
         )
     return cells
 

@@ -73,6 +73,11 @@ class LinkImpairment:
             raise ValueError(f"a link needs delay_ms >= 0, 0 <= jitter_ms <= delay_ms and 0 <= loss_pct < 100, got {self}")
 
     @property
+    def clean(self) -> bool:
+        """Whether the link does nothing (no delay, no loss): then nothing is imposed."""
+        return self.delay_ms == 0 and self.loss_pct == 0
+
+    @property
     def rtt_ms(self) -> float:
         """The round trip it adds, ms."""
         return 2.0 * self.delay_ms
