@@ -135,3 +135,35 @@ def test_the_client_does_not_import_the_commands() -> None:
 def test_every_module_says_what_it_is_for() -> None:
     undocumented = [name for name, path in modules().items() if not ast.get_docstring(ast.parse(path.read_text()))]
     assert undocumented == []
+
+
+#: The one command composed of others: a grid is training runs and their evaluations.
+COMPOSED = {"lookout.commands.experiment": {"lookout.commands.train", "lookout.commands.evaluate"}}
+
+
+def command_scopes() -> dict[str, str]:
+    """Each command's module, or its package when it is made of several modules."""
+    from lookout.commands import cli, workers
+
+    scopes = {}
+    for command in cli.COMMANDS + workers.COMMANDS:
+        module = command.run.__module__
+        package = module.rpartition(".")[0]
+        scopes[command.name] = package if package != "lookout.commands" else module
+    return scopes
+
+
+def test_a_command_imports_shared_modules_not_another_command() -> None:
+    scopes = set(command_scopes().values())
+    inside = lambda name, scope: name == scope or name.startswith(scope + ".")
+    crossing = [
+        (name, target)
+        for name, targets in import_graph().items()
+        for own in scopes
+        if inside(name, own)
+        for target in sorted(targets)
+        for other in scopes - {own}
+        if inside(target, other) and other not in COMPOSED.get(own, set())
+    ]
+    assert crossing == []
+    assert {"lookout.commands.train", "lookout.commands.status", "lookout.commands.report"} <= scopes

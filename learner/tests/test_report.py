@@ -17,8 +17,9 @@ from PIL import Image
 from lookout.commands import cli
 from lookout.commands.report import figures
 from lookout.commands.report.command import FIGURE_FILES
-from lookout.commands.report.data import combine_curves, configurations, read_learning_curve, summed_coverage
-from lookout.commands.report.inputs import Wanted, collect
+from lookout.commands.configurations import configurations
+from lookout.commands.report.data import combine_curves, read_learning_curve, summed_coverage
+from lookout.commands.run_evals import Wanted, collect
 from lookout_test_support import SOCCER_EVAL_METRICS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

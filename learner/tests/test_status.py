@@ -14,7 +14,7 @@ import zenoh
 
 from lookout import ZenohVecEnv
 from lookout.client.meter import RATE_WINDOW_S, SAMPLE_PERIOD_S, StepMeter
-from lookout.commands import cli, status
+from lookout.commands import cli, namespace_view, status
 from lookout import wire
 from lookout.wire import keyexpr
 
@@ -222,7 +222,7 @@ def test_the_meter_reports_the_rate_over_the_last_window() -> None:
 def test_plain_tables_align_columns_and_keep_note_rows_whole() -> None:
     ours = wire.PROTOCOL_VERSION
     info = wire.WorkerInfo("w-long-name", "0.1.0", ours, "h", 2, 64, 60, [], [], "", [], "", 1, 10, 12345.6, 0, 0, 0, 3700.0)
-    text = status.plain(status.workers_table([info, status.Unreadable("w9", "protocol v3 (ours v1)", 3)]))
+    text = namespace_view.plain(namespace_view.workers_table([info, namespace_view.Unreadable("w9", "protocol v3 (ours v1)", 3)]))
     lines = text.splitlines()
     assert lines[0] == "workers (2)"
     assert lines[1].index("host") == lines[2].index(" h ") + 1
@@ -251,13 +251,13 @@ def test_wire_strings_are_shown_literally_never_as_rich_markup() -> None:
         wire.LearnerInfo, learner_id=f"l{evil}", host=f"lh{evil}", version=f"lv{evil}", preset=f"p{evil}",
         sessions=[wire.LearnerSession(f"s{evil}", 0, 2)],
     )
-    snapshot = status.Snapshot(
-        "ns", time.time(), [worker, status.Unreadable(f"u{evil}", f"why{evil}")], [learner, status.Unreadable(f"ul{evil}", "silent")]
+    snapshot = namespace_view.Snapshot(
+        "ns", time.time(), [worker, namespace_view.Unreadable(f"u{evil}", f"why{evil}")], [learner, namespace_view.Unreadable(f"ul{evil}", "silent")]
     )
-    out = status.Output(as_json_lines=False)
+    out = namespace_view.Output(as_json_lines=False)
     buffer = io.StringIO()
     out.console, out.rich = Console(file=buffer, force_terminal=True, color_system="truecolor", width=400), True
-    out.show(snapshot, status.tables(snapshot))
+    out.show(snapshot, namespace_view.tables(snapshot))
     text = buffer.getvalue()
     for shown in ["w", "h", "v", "u", "why", "l", "lh", "lv", "p", "ul"]:
         assert f"{shown}{evil}" in text, (shown, text)

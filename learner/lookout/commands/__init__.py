@@ -13,7 +13,8 @@
   comparisons, and :mod:`~lookout.commands.eval_file`, what its result files say about
   themselves to the commands that read them),
   :mod:`~lookout.commands.export`, :mod:`~lookout.commands.experiment` (its shipped grids in
-  ``grids/``), :mod:`~lookout.commands.status`, :mod:`~lookout.commands.workers`;
+  ``grids/``), :mod:`~lookout.commands.status` and :mod:`~lookout.commands.workers` (both
+  show :mod:`~lookout.commands.namespace_view`);
 - :mod:`lookout.commands.bench` and :mod:`lookout.commands.report`: the two commands made of
   several modules.
 """

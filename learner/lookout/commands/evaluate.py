@@ -848,8 +848,8 @@ def paired_sides(written: list[tuple[dict, Path]]) -> list:
     """The sides to pair, as ``lookout report`` makes them: learned runs grouped into
     configurations (each run one seed) per action mode, those of sampled actions labelled
     ``<label> (sampled)``, then each baseline."""
-    from lookout.commands.report.data import actions_labelled, configurations, paired_sides as report_sides
-    from lookout.commands.report.inputs import Eval, Run
+    from lookout.commands.configurations import actions_labelled, configurations, paired_sides as report_sides
+    from lookout.commands.run_evals import Eval, Run
 
     runs: dict[str | None, list] = {}
     baselines = []

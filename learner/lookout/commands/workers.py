@@ -2,7 +2,7 @@
 
 - ``lookout workers start --count N``: N ``lookout-worker`` daemons in the foreground (see
   :mod:`lookout.client.local_workers`) until Ctrl-C or SIGTERM, or until one of them exits.
-- ``lookout workers list``: the workers table of ``lookout status`` (:mod:`lookout.commands.status`)
+- ``lookout workers list``: the workers table of ``lookout status`` (:mod:`lookout.commands.namespace_view`)
   once; exit code 1 when no worker answers.
 """
 
@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass
 
 from lookout.commands.options import Command, ZenohOptions, option
-from lookout.commands.status import DEFAULT_TIMEOUT_S, Output, first_look, open_transport, workers_table
+from lookout.commands.namespace_view import DEFAULT_TIMEOUT_S, Output, first_look, open_transport, workers_table
 
 #: Help of ``lookout workers``.
 HELP = "lookout-worker daemons"

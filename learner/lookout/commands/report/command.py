@@ -1,7 +1,7 @@
 """``lookout report <inputs...> --out DIR``: a self-contained report folder of runs and evals.
 
 Inputs are run folders, eval JSON files, or folders holding either (see
-:mod:`lookout.commands.report.inputs`). The folder gets ``report.md`` (relative links only), the
+:mod:`lookout.commands.run_evals`). The folder gets ``report.md`` (relative links only), the
 aggregated numbers in ``report.json``, and the figures:
 
 - ``baseline_comparison.png``: the best configuration against the baselines (thesis figure 5.1);
@@ -98,9 +98,10 @@ class ReportArgs(LearnerOptions):
 def run(args: ReportArgs) -> int:
     from lookout.commands.provenance import provenance
     from lookout.commands.metrics import MetricsMissing
-    from lookout.commands.report.data import actions_labelled, bar_metrics, configurations, report_metrics
+    from lookout.commands.configurations import actions_labelled, configurations
+    from lookout.commands.report.data import bar_metrics, report_metrics
     from lookout.commands.extras import ExtraMissing
-    from lookout.commands.report.inputs import collect
+    from lookout.commands.run_evals import collect
     from lookout.commands.report.markdown import markdown
 
     if args.sampled and args.actions is not None:
@@ -160,9 +161,9 @@ def report_actions(args: ReportArgs) -> list[str]:
 
 
 def wanted_evals(args: ReportArgs, actions: str | None = None):
-    """Which eval of each run the report uses (:class:`~lookout.commands.report.inputs.Wanted`),
+    """Which eval of each run the report uses (:class:`~lookout.commands.run_evals.Wanted`),
     in the first action mode or in ``actions``."""
-    from lookout.commands.report.inputs import Wanted
+    from lookout.commands.run_evals import Wanted
 
     modes = report_actions(args)
     actions = actions or modes[0]
@@ -173,8 +174,9 @@ def other_action_runs(args: ReportArgs, inputs) -> list:
     """The runs with their evals of each action mode after the first
     (:class:`~lookout.commands.report.data.ActionRuns`); what they skip joins ``inputs.skipped``
     (once: the baselines' reasons are the same in every mode)."""
-    from lookout.commands.report.data import ActionRuns, actions_labelled, configurations
-    from lookout.commands.report.inputs import collect
+    from lookout.commands.configurations import actions_labelled, configurations
+    from lookout.commands.report.data import ActionRuns
+    from lookout.commands.run_evals import collect
 
     found = []
     for actions in report_actions(args)[1:]:
@@ -187,7 +189,7 @@ def other_action_runs(args: ReportArgs, inputs) -> list:
 def pair_policies(report: Report, args: ReportArgs) -> None:
     """The paired comparisons of every two policies on the same games."""
     from lookout.commands.paired import compare_all
-    from lookout.commands.report.data import paired_sides
+    from lookout.commands.configurations import paired_sides
 
     sides = paired_sides([c for _, configs in report.configs_by_actions for c in configs], report.inputs.baselines)
     progress(f"pairing {len(sides)} policies ({args.resamples:,} bootstrap resamples, seed {args.bootstrap_seed})")
@@ -250,7 +252,8 @@ def draw_learning_curves(report: Report) -> None:
 def draw_coverage(report: Report) -> None:
     """Figure 5.5: configurations (seeds summed), then baselines."""
     from lookout.commands.report import figures
-    from lookout.commands.report.data import baseline_label, summed_coverage
+    from lookout.commands.configurations import baseline_label
+    from lookout.commands.report.data import summed_coverage
 
     groups = [(c.label, [run.eval for run in c.runs]) for c in report.configs]
     groups += [(baseline_label(e, report.inputs.baselines), [e]) for e in report.inputs.baselines]
@@ -265,7 +268,7 @@ def draw_episode(report: Report, args: ReportArgs) -> None:
     from lookout.client.local_workers import WorkerBinaryNotFound
     from lookout.commands.report import figures
     from lookout.commands.report.episode_frames import EpisodeSettings, evenly_spaced, record_episode
-    from lookout.commands.report.inputs import read_run_record
+    from lookout.commands.run_evals import read_run_record
     from lookout.wire.errors import LookoutError
 
     candidates = [args.episode_run] if args.episode_run else [run.path for run in (report.best.runs if report.best else []) if run.record]
@@ -333,7 +336,8 @@ def run_evals(report: Report, run_dir: Path) -> list:
 
 def report_json(report: Report, args: ReportArgs) -> dict:
     """The aggregated numbers of every section."""
-    from lookout.commands.report.data import actions_name, baseline_comparison, baseline_label, eval_row, origins, run_row
+    from lookout.commands.configurations import actions_name, baseline_label
+    from lookout.commands.report.data import baseline_comparison, eval_row, origins, run_row
 
     metrics = report.metrics
 

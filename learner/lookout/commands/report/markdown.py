@@ -7,7 +7,8 @@ import time
 
 from lookout.commands.eval_file import SAMPLED_ACTIONS
 from lookout.commands.paired import Comparison, markdown_comparisons, signed
-from lookout.commands.report.data import Origin, Report, actions_name, actions_phrase, baseline_label, eval_row, origins, run_row
+from lookout.commands.configurations import actions_name, baseline_label
+from lookout.commands.report.data import Origin, Report, actions_phrase, eval_row, origins, run_row
 
 
 def markdown(report: Report) -> str:

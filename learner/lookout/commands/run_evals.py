@@ -1,4 +1,5 @@
-"""The inputs of ``lookout report``: run folders and eval JSON files, sorted out by content.
+"""Run folders and eval JSON files, sorted out by content: the inputs of ``lookout report``,
+and the runs whose configurations ``lookout eval --paired`` pairs.
 
 A positional input is a run folder (it holds ``run.json``, made by ``lookout train``), an eval
 file (JSON with ``"format": "lookout.eval/2"``, made by ``lookout eval``), or a folder holding
