@@ -15,7 +15,7 @@ STAMP := $(VENV)/.installed
 # through `lookout-router`, the same Zenoh library built with the workspace.
 ZENOHD := .tools/bin/zenohd
 
-.PHONY: all build venv zenohd wheels demo demo-run test test-rust test-python bench clean
+.PHONY: all build venv zenohd wheels demo demo-run test test-rust test-python bench bench-instructions clean
 
 all: build venv
 
@@ -102,7 +102,18 @@ bench: build venv
 	$(VENV)/bin/lookout bench --seconds 2 --out $(OUT)/bench
 	$(WORKER) bench --env pattern_base --envs 256 --seconds 5 --threads 1 --json
 	$(WORKER) bench --env pattern_base_maps --envs 256 --seconds 5 --threads 1 --json
-	$(CARGO) bench -p lookout-sim
+	$(CARGO) bench -p lookout-sim --bench step --bench camera
+
+# Instruction counts of the env step per profile and of its components under callgrind
+# (sim-server/sim/benches/instructions.rs), against the recorded baseline of main before issue
+# 23 (sim-server/sim/benches/instructions_baseline.txt). iai-callgrind's runner must be the
+# library's version; it is installed into ~/.cargo/bin when missing.
+IAI_VERSION := 0.16.1
+bench-instructions:
+	@$(CARGO) install --list | grep -q '^iai-callgrind-runner v$(IAI_VERSION):' || $(CARGO) install iai-callgrind-runner --version $(IAI_VERSION) --locked
+	@mkdir -p $(OUT)
+	$(CARGO) bench -p lookout-sim --bench instructions | tee $(OUT)/instructions.txt
+	$(PYTHON) docs/tools/instructions_table.py $(OUT)/instructions.txt sim-server/sim/benches/instructions_baseline.txt
 
 clean:
 	$(CARGO) clean

@@ -70,6 +70,7 @@ pub use crate::{
     action::{ACTION_HIGH, ACTION_LOW},
     baselines::{evaluate_baseline, evaluate_games, run_episode, BaselineKind, HeadPolicy},
     camera::{BasePose, Camera, CameraConfig, CameraPose},
+    detection::{Detector, ObjectClass},
     config::{preset_names, ConfigError, ConfigFile, ConfigFormat, EnvConfig, Profile},
     coverage::{CoverageCounts, EVALUATION_CELLS_PER_M},
     env::{EnvView, ObservationOut, SoccerEnv, StepOutcome},
