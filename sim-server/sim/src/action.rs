@@ -7,8 +7,6 @@
 //! instant, speed-limited (the thesis) or time-optimal under speed and acceleration limits
 //! (the `game` profile, [`crate::dynamics`]).
 
-use std::f64::consts::TAU;
-
 use nalgebra::Vector2;
 
 use serde::{Deserialize, Serialize};
@@ -16,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use crate::camera::{JointLimits, LookAtMode};
 use crate::dynamics::{advance, HeadConfig, JointDynamics, JointState};
 use crate::field::{FIELD_LENGTH_M, FIELD_WIDTH_M};
+use crate::wave::{wave, WaveTable};
 
 /// How the policy's action maps to neck joint targets (SPEC section 7).
 #[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq, Eq)]
@@ -151,9 +150,35 @@ pub enum JointTarget {
     LookAt(Vector2<f64>),
 }
 
+/// The Pattern action's pan and tilt waves at every step of an episode, tabulated (shared by
+/// the envs of one configuration, [`WaveTable`]).
+#[derive(Clone, Debug)]
+pub struct PatternWaves {
+    pan: WaveTable,
+    tilt: WaveTable,
+}
+
+impl PatternWaves {
+    /// The waves of `cfg` at step `dt_s` for episodes of `episode_steps` steps.
+    pub fn new(cfg: &ActionConfig, dt_s: f64, episode_steps: u32) -> Self {
+        PatternWaves {
+            pan: WaveTable::shared(cfg.pattern_pan_period_s, dt_s, episode_steps),
+            tilt: WaveTable::shared(cfg.pattern_tilt_period_s, dt_s, episode_steps),
+        }
+    }
+}
+
 /// The joint target of action `x` at step `k` (SPEC step 1); `current` is the normalised
-/// (pan_n, tilt_n) before the step. `x` has exactly `kind.dims()` components.
-pub fn joint_target(cfg: &ActionConfig, x: &[f32], k: u32, dt_s: f64, current: (f64, f64)) -> JointTarget {
+/// (pan_n, tilt_n) before the step. `x` has exactly `kind.dims()` components. `waves` are the
+/// Pattern action's tabulated waves of this `cfg` and `dt_s`, if at hand (else computed).
+pub fn joint_target(
+    cfg: &ActionConfig,
+    waves: Option<&PatternWaves>,
+    x: &[f32],
+    k: u32,
+    dt_s: f64,
+    current: (f64, f64),
+) -> JointTarget {
     let a = |i: usize| unit_action(x[i]);
     match cfg.kind {
         ActionKind::Position => JointTarget::Normalised {
@@ -171,11 +196,16 @@ pub fn joint_target(cfg: &ActionConfig, x: &[f32], k: u32, dt_s: f64, current: (
             }
         }
         ActionKind::Pattern => {
-            let t_s = f64::from(k) * dt_s;
-            let wave = |period_s: f64| ((TAU * t_s / period_s).sin() + 1.0) / 2.0;
+            let (pan_wave, tilt_wave) = match waves {
+                Some(w) => (w.pan.at(k), w.tilt.at(k)),
+                None => {
+                    let t_s = f64::from(k) * dt_s;
+                    (wave(cfg.pattern_pan_period_s, t_s), wave(cfg.pattern_tilt_period_s, t_s))
+                }
+            };
             JointTarget::Normalised {
-                pan_n: (wave(cfg.pattern_pan_period_s) * a(0) + a(1) - 0.5).clamp(0.0, 1.0),
-                tilt_n: (wave(cfg.pattern_tilt_period_s) * a(2) + a(3) - 0.5).clamp(0.0, 1.0),
+                pan_n: (pan_wave * a(0) + a(1) - 0.5).clamp(0.0, 1.0),
+                tilt_n: (tilt_wave * a(2) + a(3) - 0.5).clamp(0.0, 1.0),
             }
         }
         ActionKind::Absolute => {
@@ -347,9 +377,23 @@ mod tests {
             kind: ActionKind::Pattern,
             ..ActionConfig::default()
         };
-        match joint_target(&cfg, &[1.0, 0.0, 1.0, 0.0], k, 0.1, (0.5, 0.0)) {
+        match joint_target(&cfg, None, &[1.0, 0.0, 1.0, 0.0], k, 0.1, (0.5, 0.0)) {
             JointTarget::Normalised { pan_n, .. } => pan_n,
             other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn tabulated_pattern_waves_give_the_computed_targets_bit_for_bit() {
+        let cfg = ActionConfig {
+            kind: ActionKind::Pattern,
+            ..ActionConfig::default()
+        };
+        let waves = PatternWaves::new(&cfg, 0.1, 400);
+        let x = [0.3, -0.2, 0.9, 0.1];
+        for k in [0, 1, 17, 399, 400, 401, 5000] {
+            let tabulated = joint_target(&cfg, Some(&waves), &x, k, 0.1, (0.5, 0.0));
+            assert_eq!(tabulated, joint_target(&cfg, None, &x, k, 0.1, (0.5, 0.0)), "k = {k}");
         }
     }
 
@@ -359,7 +403,7 @@ mod tests {
             kind: ActionKind::Pattern,
             ..ActionConfig::default()
         };
-        let target = |k| match joint_target(&cfg, &[1.0, 0.0, 1.0, 0.0], k, 0.1, (0.5, 0.0)) {
+        let target = |k| match joint_target(&cfg, None, &[1.0, 0.0, 1.0, 0.0], k, 0.1, (0.5, 0.0)) {
             JointTarget::Normalised { pan_n, tilt_n } => (pan_n, tilt_n),
             other => panic!("{other:?}"),
         };
@@ -389,7 +433,7 @@ mod tests {
             ..ActionConfig::default()
         };
         assert_eq!(
-            joint_target(&cfg, &[1.0, -1.0], 0, 0.1, (0.5, 0.5)),
+            joint_target(&cfg, None, &[1.0, -1.0], 0, 0.1, (0.5, 0.5)),
             JointTarget::Normalised {
                 pan_n: 0.55,
                 tilt_n: 0.45
@@ -400,7 +444,7 @@ mod tests {
             ..cfg
         };
         assert_eq!(
-            joint_target(&reference, &[1.0, -1.0], 0, 0.1, (0.5, 0.5)),
+            joint_target(&reference, None, &[1.0, -1.0], 0, 0.1, (0.5, 0.5)),
             JointTarget::Normalised {
                 pan_n: 0.55,
                 tilt_n: 0.55
@@ -415,7 +459,7 @@ mod tests {
             ..ActionConfig::default()
         };
         assert_eq!(
-            joint_target(&cfg, &[1.0, -1.0], 0, 0.1, (0.5, 0.0)),
+            joint_target(&cfg, None, &[1.0, -1.0], 0, 0.1, (0.5, 0.0)),
             JointTarget::LookAt(Vector2::new(9.0, 0.0))
         );
     }

@@ -44,7 +44,7 @@ use std::sync::Arc;
 
 use nalgebra::Vector2;
 
-use crate::action::{joint_target, unit_action, JointTarget, Neck, SpeedCap, NO_SPEED_CAP};
+use crate::action::{joint_target, unit_action, JointTarget, Neck, PatternWaves, SpeedCap, NO_SPEED_CAP};
 use crate::camera::{BasePose, Camera, CameraPose};
 use crate::config::{ActionKind, EnvConfig, EpisodeEnd, FirstObservation};
 use crate::coverage::{CoverageCounts, EpisodeCoverage};
@@ -105,6 +105,8 @@ struct Episode {
     previous_action: [f64; 2],
     world_model: WorldModel,
     camera_pose: CameraPose,
+    /// `(sin, cos)` of the agent's noisy yaw this step, from the camera pose's base frame.
+    agent_heading_sin_cos: (f64, f64),
     ball_visible: bool,
     /// Visibility per observation slot.
     robot_visible: [bool; NUM_OBSERVED_ROBOTS],
@@ -121,6 +123,8 @@ pub struct SoccerEnv {
     cfg: Arc<EnvConfig>,
     logs: Arc<[Arc<GameLog>]>,
     camera: Camera,
+    /// The Pattern action's tabulated waves (Pattern configurations only).
+    pattern_waves: Option<PatternWaves>,
     /// The detection model, when enabled.
     detector: Option<Detector>,
     layout: ObservationLayout,
@@ -148,6 +152,8 @@ impl SoccerEnv {
         env_index: u64,
     ) -> Result<Self, GameLogError> {
         let camera = Camera::new(&cfg.camera);
+        let pattern_waves = (cfg.action.kind == ActionKind::Pattern)
+            .then(|| PatternWaves::new(&cfg.action, cfg.dt_s, cfg.episode_steps));
         let detector = cfg
             .detection
             .enabled
@@ -164,6 +170,7 @@ impl SoccerEnv {
             cfg,
             logs,
             camera,
+            pattern_waves,
             detector,
             layout,
             maps,
@@ -202,6 +209,7 @@ impl SoccerEnv {
             previous_action: [0.5, 0.5],
             world_model: WorldModel::default(),
             camera_pose: camera.pose(&BasePose::default(), 0.0, 0.0),
+            agent_heading_sin_cos: (0.0, 1.0),
             ball_visible: false,
             robot_visible: [false; NUM_OBSERVED_ROBOTS],
             ball_detected: false,
@@ -210,7 +218,9 @@ impl SoccerEnv {
         };
         let (ball, robots) = episode.motion.current();
         episode.apply_noise(cfg, cfg.robot_orientation_sigma_rad(), ball, &robots);
-        episode.camera_pose = camera.pose(&episode.robots[0], 0.0, 0.0);
+        let frame = episode.robots[0].frame();
+        episode.camera_pose = camera.pose_in(&frame, 0.0, 0.0);
+        episode.agent_heading_sin_cos = frame.heading_sin_cos();
         Ok(episode)
     }
 
@@ -296,6 +306,7 @@ impl SoccerEnv {
         let SoccerEnv {
             cfg,
             camera,
+            pattern_waves,
             detector,
             layout,
             maps,
@@ -306,7 +317,8 @@ impl SoccerEnv {
             ..
         } = self;
         let cfg = &**cfg;
-        let target = joint_target(&cfg.action, action, ep.k, cfg.dt_s, ep.neck.velocity_base_n());
+        let waves = pattern_waves.as_ref();
+        let target = joint_target(&cfg.action, waves, action, ep.k, cfg.dt_s, ep.neck.velocity_base_n());
         let (ball, robots) = ep.motion.step(&cfg.motion, cfg.dt_s, &mut ep.rng);
         ep.apply_noise(cfg, *orientation_sigma_rad, ball, &robots);
         match target {
@@ -406,6 +418,7 @@ fn write_observation(
 ) {
     let inputs = ObservationInputs {
         agent: &ep.robots[0],
+        heading_sin_cos: ep.agent_heading_sin_cos,
         neck_n: ep.neck.normalised(),
         previous_neck_n: ep.previous_neck_n,
         t_s: f64::from(ep.k) * cfg.dt_s,
@@ -461,15 +474,17 @@ impl Episode {
     /// drawn; with one, the draws follow the order of `crate::detection`.
     fn observe(&mut self, camera: &Camera, detector: Option<&Detector>, pose_timing_sigma_s: f64, decay_per_step: f64) {
         let joints_rad = (self.neck.pan_rad, self.neck.tilt_rad);
+        let frame = self.robots[0].frame();
+        self.agent_heading_sin_cos = frame.heading_sin_cos();
         let timing_pose = match detector {
             Some(_) if pose_timing_sigma_s > 0.0 => {
                 let turn_rad = self.timing_turn_rad(pose_timing_sigma_s);
-                let (pose, timing) = camera.pose_and_turned(&self.robots[0], joints_rad, turn_rad);
+                let (pose, timing) = camera.pose_and_turned(&frame, joints_rad, turn_rad);
                 self.camera_pose = pose;
                 Some(timing)
             }
             _ => {
-                self.camera_pose = camera.pose(&self.robots[0], joints_rad.0, joints_rad.1);
+                self.camera_pose = camera.pose_in(&frame, joints_rad.0, joints_rad.1);
                 None
             }
         };

@@ -177,6 +177,7 @@ impl HeadBridge {
         }
         let inputs = ObservationInputs {
             agent: &snapshot.agent,
+            heading_sin_cos: snapshot.agent.yaw_rad.sin_cos(),
             neck_n,
             previous_neck_n: self.previous_neck_n,
             t_s: f64::from(self.k.saturating_sub(1)) * self.dt_s,
@@ -198,7 +199,7 @@ impl HeadBridge {
     /// range: the target of the env's step before the speed limit.
     pub fn neck_goal_rad(&self, snapshot: &RobotSnapshot, action: &[f32]) -> (f64, f64) {
         let base_n = self.velocity_base_n.unwrap_or_else(|| self.neck_n(snapshot));
-        let goal = match joint_target(&self.action, action, self.k, self.dt_s, base_n) {
+        let goal = match joint_target(&self.action, None, action, self.k, self.dt_s, base_n) {
             JointTarget::Normalised { pan_n, tilt_n } => {
                 let mut neck = self.goal_neck;
                 neck.pan_rad = snapshot.neck_pan_rad;

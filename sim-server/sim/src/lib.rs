@@ -26,7 +26,7 @@
 //! `field`, `rng` (frame convention, deterministic streams per (seed, env, episode)),
 //! `motion` (generators, game scenes, game-log player), `camera` (kinematic chain, projection,
 //! visibility, footprint, look-at), `detection` (the `game` profile's detection model), `dynamics` (its time-optimal neck and pose timing), `world_model`, `action`, `observation`, `maps`, `reward`, `metrics`,
-//! `coverage` (the pieces of one step), `env`, `vec_env`, `head`, `baselines`, and `evaluate`
+//! `coverage` (the pieces of one step), `wave` (sines of the step index, tabulated), `env`, `vec_env`, `head`, `baselines`, and `evaluate`
 //! (aggregates over games).
 //!
 //! # Example
@@ -64,12 +64,13 @@ mod reward;
 mod rng;
 mod validate;
 mod vec_env;
+mod wave;
 mod world_model;
 
 pub use crate::{
     action::{ACTION_HIGH, ACTION_LOW},
     baselines::{evaluate_baseline, evaluate_games, run_episode, BaselineKind, HeadPolicy},
-    camera::{BasePose, Camera, CameraConfig, CameraPose},
+    camera::{BaseFrame, BasePose, Camera, CameraConfig, CameraPose},
     detection::{Detector, ObjectClass},
     config::{preset_names, ConfigError, ConfigFile, ConfigFormat, EnvConfig, Profile},
     coverage::{CoverageCounts, EVALUATION_CELLS_PER_M},

@@ -156,6 +156,8 @@ impl ObservationLayout {
 pub struct ObservationInputs<'a> {
     /// The agent's (noisy) base pose.
     pub agent: &'a BasePose,
+    /// `agent.yaw_rad.sin_cos()` (the env has it from the camera pose's base frame).
+    pub heading_sin_cos: (f64, f64),
     /// Current neck joints, normalised (pan_n, tilt_n).
     pub neck_n: (f64, f64),
     /// Neck joints of the previous step, normalised.
@@ -191,7 +193,7 @@ impl ObservationLayout {
                     push(inputs.agent.y_m / FIELD_WIDTH_M);
                 }
                 ObsPart::BaseHeading => {
-                    let (sin, cos) = inputs.agent.yaw_rad.sin_cos();
+                    let (sin, cos) = inputs.heading_sin_cos;
                     push((sin + 1.0) / 2.0);
                     push((cos + 1.0) / 2.0);
                 }
@@ -266,6 +268,7 @@ mod tests {
         };
         let inputs = ObservationInputs {
             agent: &agent,
+            heading_sin_cos: agent.yaw_rad.sin_cos(),
             neck_n: (0.25, 1.0),
             previous_neck_n: (0.5, 0.5),
             t_s: 2.5,

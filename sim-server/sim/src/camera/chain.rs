@@ -90,18 +90,46 @@ pub struct BasePose {
     pub yaw_rad: f64,
 }
 
+/// A base pose's frame, computed once per pose: its axes, its origin, and the sine and cosine
+/// of its yaw that the axes are built from (the observation's heading entries use them too).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BaseFrame {
+    /// The field-frame directions of the base x, y and z axes.
+    axes: [Vector3<f64>; 3],
+    /// The origin of `base_footprint` in the field frame, metres.
+    origin_m: Vector3<f64>,
+    /// `yaw_rad.sin_cos()`.
+    heading_sin_cos: (f64, f64),
+}
+
+impl BaseFrame {
+    /// `(sin yaw, cos yaw)` of the base, as `f64::sin_cos` gives them.
+    pub fn heading_sin_cos(&self) -> (f64, f64) {
+        self.heading_sin_cos
+    }
+}
+
 impl BasePose {
     /// The field-frame directions of the base x, y and z axes: the columns of
     /// `Rz(yaw) Ry(pitch) Rx(roll)`.
     pub(super) fn axes(&self) -> [Vector3<f64>; 3] {
+        self.frame().axes
+    }
+
+    /// The base's frame: three `sin_cos`.
+    pub fn frame(&self) -> BaseFrame {
         let (sr, cr) = self.roll_rad.sin_cos();
         let (sp, cp) = self.pitch_rad.sin_cos();
         let (sy, cy) = self.yaw_rad.sin_cos();
-        [
-            Vector3::new(cy * cp, sy * cp, -sp),
-            Vector3::new(cy * sp * sr - sy * cr, sy * sp * sr + cy * cr, cp * sr),
-            Vector3::new(cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr),
-        ]
+        BaseFrame {
+            axes: [
+                Vector3::new(cy * cp, sy * cp, -sp),
+                Vector3::new(cy * sp * sr - sy * cr, sy * sp * sr + cy * cr, cp * sr),
+                Vector3::new(cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr),
+            ],
+            origin_m: self.origin_m(),
+            heading_sin_cos: (sy, cy),
+        }
     }
 
     /// The origin of `base_footprint` in the field frame, metres.
@@ -126,21 +154,25 @@ impl Camera {
     /// Full forward kinematics field -> `camera_optical_frame` for this base pose and joint
     /// angles (radians). Five `sin_cos`, a few 3-vector operations, no allocation.
     pub fn pose(&self, base: &BasePose, pan_rad: f64, tilt_rad: f64) -> CameraPose {
-        self.pose_on(&base.axes(), base.origin_m(), pan_rad, tilt_rad)
+        self.pose_in(&base.frame(), pan_rad, tilt_rad)
+    }
+
+    /// The pose on a base frame already computed ([`BasePose::frame`]): two `sin_cos`.
+    pub fn pose_in(&self, frame: &BaseFrame, pan_rad: f64, tilt_rad: f64) -> CameraPose {
+        self.pose_on(&frame.axes, frame.origin_m, pan_rad, tilt_rad)
     }
 
     /// The poses at joint angles `(pan_rad, tilt_rad)` and at the same angles turned by
-    /// `(d_pan_rad, d_tilt_rad)`, on one base pose (its axes computed once): seven `sin_cos`.
+    /// `(d_pan_rad, d_tilt_rad)`, on one base frame: four `sin_cos`.
     pub fn pose_and_turned(
         &self,
-        base: &BasePose,
+        frame: &BaseFrame,
         (pan_rad, tilt_rad): (f64, f64),
         (d_pan_rad, d_tilt_rad): (f64, f64),
     ) -> (CameraPose, CameraPose) {
-        let (axes, origin_m) = (base.axes(), base.origin_m());
         (
-            self.pose_on(&axes, origin_m, pan_rad, tilt_rad),
-            self.pose_on(&axes, origin_m, pan_rad + d_pan_rad, tilt_rad + d_tilt_rad),
+            self.pose_in(frame, pan_rad, tilt_rad),
+            self.pose_in(frame, pan_rad + d_pan_rad, tilt_rad + d_tilt_rad),
         )
     }
 

@@ -36,7 +36,7 @@ mod look_at;
 #[cfg(test)]
 mod test_support;
 
-pub use chain::{BasePose, CameraPose};
+pub use chain::{BaseFrame, BasePose, CameraPose};
 pub use look_at::LookAtMode;
 
 use chain::{ChainOffsets, URDF_HEAD_HEIGHT_M};
