@@ -117,6 +117,17 @@ impl ObsPart {
 pub struct ObservationLayout {
     parts: Vec<ObsPart>,
     dim: usize,
+    /// Whether `parts` has `NeckHistory`, `Phase` and `ActionHistory` (in that order, between
+    /// `NeckJoints` and `Ball`).
+    optional: Optional,
+}
+
+/// The optional parts of a layout.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Optional {
+    neck_history: bool,
+    phase: bool,
+    action_history: bool,
 }
 
 impl ObservationLayout {
@@ -137,7 +148,12 @@ impl ObservationLayout {
         .flatten()
         .collect();
         let dim = parts.iter().map(|p| p.dims()).sum();
-        ObservationLayout { parts, dim }
+        let optional = Optional {
+            neck_history: cfg.neck_history,
+            phase: cfg.phase,
+            action_history: cfg.action_history,
+        };
+        ObservationLayout { parts, dim, optional }
     }
 
     /// The parts in order.
@@ -179,54 +195,47 @@ fn estimate_entries(e: &Estimate) -> [f64; 3] {
 }
 
 impl ObservationLayout {
-    /// Writes the observation into `out` (length [`dim`](Self::dim)).
+    /// Writes the observation into `out` (length [`dim`](Self::dim)), part by part in the order
+    /// of [`parts`](Self::parts), straight-line: each part converts a fixed-size array.
     pub fn write(&self, cfg: &ObservationConfig, inputs: &ObservationInputs, out: &mut [f32]) {
-        let mut i = 0;
-        let mut push = |v: f64| {
-            out[i] = v as f32;
-            i += 1;
-        };
-        for part in &self.parts {
-            match part {
-                ObsPart::BasePosition => {
-                    push(inputs.agent.x_m / FIELD_LENGTH_M);
-                    push(inputs.agent.y_m / FIELD_WIDTH_M);
-                }
-                ObsPart::BaseHeading => {
-                    let (sin, cos) = inputs.heading_sin_cos;
-                    push((sin + 1.0) / 2.0);
-                    push((cos + 1.0) / 2.0);
-                }
-                ObsPart::NeckJoints => {
-                    push(inputs.neck_n.0);
-                    push(inputs.neck_n.1);
-                }
-                ObsPart::NeckHistory => {
-                    push(inputs.previous_neck_n.0);
-                    push(inputs.previous_neck_n.1);
-                }
-                ObsPart::Phase => push(((TAU * inputs.t_s / cfg.phase_period_s).sin() + 1.0) / 2.0),
-                ObsPart::ActionHistory => {
-                    for a in inputs.previous_action {
-                        let a = a.clamp(0.0, 1.0);
-                        push(match cfg.action_history_encoding {
-                            ActionHistoryEncoding::Unit => a,
-                            ActionHistoryEncoding::ReferenceDoubleMapped => (a + 1.0) / 2.0,
-                        });
-                    }
-                }
-                ObsPart::Ball => estimate_entries(&inputs.world_model.ball)
-                    .into_iter()
-                    .for_each(&mut push),
-                ObsPart::Robots => {
-                    for robot in &inputs.world_model.robots {
-                        estimate_entries(robot).into_iter().for_each(&mut push);
-                    }
-                }
-            }
+        debug_assert_eq!(out.len(), self.dim);
+        let mut rest = out;
+        let agent = inputs.agent;
+        put(&mut rest, [agent.x_m / FIELD_LENGTH_M, agent.y_m / FIELD_WIDTH_M]);
+        let (sin, cos) = inputs.heading_sin_cos;
+        put(&mut rest, [(sin + 1.0) / 2.0, (cos + 1.0) / 2.0]);
+        put(&mut rest, [inputs.neck_n.0, inputs.neck_n.1]);
+        if self.optional.neck_history {
+            put(&mut rest, [inputs.previous_neck_n.0, inputs.previous_neck_n.1]);
         }
-        debug_assert_eq!(i, self.dim);
+        if self.optional.phase {
+            put(&mut rest, [((TAU * inputs.t_s / cfg.phase_period_s).sin() + 1.0) / 2.0]);
+        }
+        if self.optional.action_history {
+            put(&mut rest, inputs.previous_action.map(|a| {
+                let a = a.clamp(0.0, 1.0);
+                match cfg.action_history_encoding {
+                    ActionHistoryEncoding::Unit => a,
+                    ActionHistoryEncoding::ReferenceDoubleMapped => (a + 1.0) / 2.0,
+                }
+            }));
+        }
+        put(&mut rest, estimate_entries(&inputs.world_model.ball));
+        for robot in &inputs.world_model.robots {
+            put(&mut rest, estimate_entries(robot));
+        }
+        debug_assert!(rest.is_empty());
     }
+}
+
+/// Writes `values` as float32 at the front of `out` and moves `out` past them.
+#[inline]
+fn put<const N: usize>(out: &mut &mut [f32], values: [f64; N]) {
+    let (head, rest) = std::mem::take(out).split_at_mut(N);
+    for (o, v) in head.iter_mut().zip(values) {
+        *o = v as f32;
+    }
+    *out = rest;
 }
 
 #[cfg(test)]
