@@ -200,7 +200,10 @@ pub fn joint_target(
                 Some(w) => (w.pan.at(k), w.tilt.at(k)),
                 None => {
                     let t_s = f64::from(k) * dt_s;
-                    (wave(cfg.pattern_pan_period_s, t_s), wave(cfg.pattern_tilt_period_s, t_s))
+                    (
+                        wave(cfg.pattern_pan_period_s, t_s),
+                        wave(cfg.pattern_tilt_period_s, t_s),
+                    )
                 }
             };
             JointTarget::Normalised {

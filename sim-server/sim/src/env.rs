@@ -318,7 +318,8 @@ impl SoccerEnv {
         } = self;
         let cfg = &**cfg;
         let waves = pattern_waves.as_ref();
-        let target = joint_target(&cfg.action, waves, action, ep.k, cfg.dt_s, ep.neck.velocity_base_n());
+        let current_n = ep.neck.velocity_base_n();
+        let target = joint_target(&cfg.action, waves, action, ep.k, cfg.dt_s, current_n);
         let (ball, robots) = ep.motion.step(&cfg.motion, cfg.dt_s, &mut ep.rng);
         ep.apply_noise(cfg, *orientation_sigma_rad, ball, &robots);
         match target {

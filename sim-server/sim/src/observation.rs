@@ -209,16 +209,22 @@ impl ObservationLayout {
             put(&mut rest, [inputs.previous_neck_n.0, inputs.previous_neck_n.1]);
         }
         if self.optional.phase {
-            put(&mut rest, [((TAU * inputs.t_s / cfg.phase_period_s).sin() + 1.0) / 2.0]);
+            put(
+                &mut rest,
+                [((TAU * inputs.t_s / cfg.phase_period_s).sin() + 1.0) / 2.0],
+            );
         }
         if self.optional.action_history {
-            put(&mut rest, inputs.previous_action.map(|a| {
-                let a = a.clamp(0.0, 1.0);
-                match cfg.action_history_encoding {
-                    ActionHistoryEncoding::Unit => a,
-                    ActionHistoryEncoding::ReferenceDoubleMapped => (a + 1.0) / 2.0,
-                }
-            }));
+            put(
+                &mut rest,
+                inputs.previous_action.map(|a| {
+                    let a = a.clamp(0.0, 1.0);
+                    match cfg.action_history_encoding {
+                        ActionHistoryEncoding::Unit => a,
+                        ActionHistoryEncoding::ReferenceDoubleMapped => (a + 1.0) / 2.0,
+                    }
+                }),
+            );
         }
         put(&mut rest, estimate_entries(&inputs.world_model.ball));
         for robot in &inputs.world_model.robots {
