@@ -8,12 +8,16 @@ use crate::field::{clip_to_field, FIELD_LENGTH_M, FIELD_WIDTH_M};
 use crate::rng::{chance, normal, uniform, SimRng};
 
 /// The largest turn of one step, with its sine and cosine (computed once per episode, so a
-/// step turns without trigonometry beyond one `atan2`).
+/// step turns without trigonometry beyond one `atan2`, and without that when the turn is
+/// certainly larger than one step).
 #[derive(Clone, Copy, Debug)]
 pub(super) struct TurnStep {
     rad: f64,
     sin: f64,
     cos: f64,
+    /// `tan(rad)` enlarged by 1e-9 (relative), far beyond the rounding of `atan2` and of the
+    /// test's product; infinite when `rad` is 1.5 or more (no shortcut then).
+    beyond_tan: f64,
 }
 
 impl TurnStep {
@@ -21,7 +25,28 @@ impl TurnStep {
     pub(super) fn new(cfg: &GameSceneConfig, dt_s: f64) -> Self {
         let rad = cfg.max_turn_rate_rad_s * dt_s;
         let (sin, cos) = rad.sin_cos();
-        Self { rad, sin, cos }
+        let beyond_tan = if rad < 1.5 {
+            rad.tan() * (1.0 + 1e-9)
+        } else {
+            f64::INFINITY
+        };
+        Self {
+            rad,
+            sin,
+            cos,
+            beyond_tan,
+        }
+    }
+
+    /// Whether the angle `atan2(cross, dot)` between a heading and a direction (`cross` and
+    /// `dot` their cross and dot products) certainly exceeds `rad` in magnitude: beyond
+    /// `atan(beyond_tan)` in front, or at least a right angle behind (while `rad < 1.5`).
+    fn certainly_beyond(&self, cross: f64, dot: f64) -> bool {
+        if dot > 0.0 {
+            cross.abs() > dot * self.beyond_tan
+        } else {
+            self.beyond_tan.is_finite()
+        }
     }
 }
 
@@ -89,15 +114,22 @@ impl Player {
     /// Turns towards the direction of `towards` (non-zero) by at most one [`TurnStep`].
     fn turn_towards(&mut self, turn: &TurnStep, towards: Vector2<f64>) {
         let h = self.heading;
-        let error_rad = (h.x * towards.y - h.y * towards.x).atan2(h.dot(&towards));
-        if error_rad.abs() <= turn.rad {
-            self.heading = towards.normalize();
-            self.pose.yaw_rad += error_rad;
-        } else {
-            let sin = turn.sin.copysign(error_rad);
-            let rotated = Vector2::new(h.x * turn.cos - h.y * sin, h.x * sin + h.y * turn.cos);
-            self.heading = rotated.normalize();
-            self.pose.yaw_rad += turn.rad.copysign(error_rad);
+        let (cross, dot) = (h.x * towards.y - h.y * towards.x, h.dot(&towards));
+        let error_rad = (!turn.certainly_beyond(cross, dot)).then(|| cross.atan2(dot));
+        match error_rad {
+            Some(error_rad) if error_rad.abs() <= turn.rad => {
+                self.heading = towards.normalize();
+                self.pose.yaw_rad += error_rad;
+            }
+            _ => {
+                // `atan2(cross, dot)` has the sign of `cross` (zeros included): a turn certainly
+                // beyond one step needs no more.
+                let side = error_rad.unwrap_or(cross);
+                let sin = turn.sin.copysign(side);
+                let rotated = Vector2::new(h.x * turn.cos - h.y * sin, h.x * sin + h.y * turn.cos);
+                self.heading = rotated.normalize();
+                self.pose.yaw_rad += turn.rad.copysign(side);
+            }
         }
     }
 
@@ -200,6 +232,22 @@ mod tests {
             fallen_steps: 0,
             wait_steps: None,
         }
+    }
+
+    #[test]
+    fn a_turn_certainly_beyond_one_step_is_beyond_it_by_atan2_too() {
+        let turn = turn();
+        let mut rng = episode_rng(1, 2, 3);
+        let mut beyond = 0;
+        for _ in 0..1_000_000 {
+            let angle_rad = uniform(&mut rng, -3.2, 3.2) * uniform(&mut rng, 0.0, 1.0).powi(4);
+            let (cross, dot) = (angle_rad.sin() * 2.5, angle_rad.cos() * 2.5);
+            if turn.certainly_beyond(cross, dot) {
+                beyond += 1;
+                assert!(cross.atan2(dot).abs() > turn.rad, "{cross} {dot}");
+            }
+        }
+        assert!(beyond > 100_000, "the shortcut is taken: {beyond}");
     }
 
     #[test]
