@@ -132,11 +132,61 @@ pub fn map_shape(cfg: &MapConfig) -> Option<[usize; 3]> {
     })
 }
 
+/// The view history's per-step decay of a cell value `v`: `(v as f64 * view_decay) as u8`.
+#[derive(Clone, Debug)]
+enum Decay {
+    /// `v - #{k : v > steps[k]}`: the decayed value drops by one at each of a few steps (the
+    /// default 0.99 has three: at 1, 101 and 201), which the compiler vectorises; unused
+    /// steps are 255, which no `v` exceeds.
+    Steps([u8; DECAY_STEPS]),
+    /// The value table, for decays with more steps.
+    Table([u8; 256]),
+}
+
+/// The most steps of [`Decay::Steps`].
+const DECAY_STEPS: usize = 4;
+
+impl Decay {
+    /// The decay by `view_decay`, tabulated, then as steps when it has at most `DECAY_STEPS`
+    /// of one each.
+    fn new(view_decay: f64) -> Self {
+        let mut table = [0u8; 256];
+        for (v, out) in table.iter_mut().enumerate() {
+            *out = (v as f64 * view_decay) as u8;
+        }
+        let mut steps = [u8::MAX; DECAY_STEPS];
+        let mut n = 0;
+        let fall = |v: usize| v as i32 - i32::from(table[v]);
+        for v in 1..=255u8 {
+            match fall(v.into()) - fall(usize::from(v) - 1) {
+                0 => {}
+                1 if n < DECAY_STEPS => {
+                    steps[n] = v - 1;
+                    n += 1;
+                }
+                _ => return Decay::Table(table),
+            }
+        }
+        Decay::Steps(steps)
+    }
+
+    /// Decays every cell of `view`.
+    fn apply(&self, view: &mut [u8]) {
+        match self {
+            Decay::Steps(steps) => view.iter_mut().for_each(|v| {
+                let x = *v;
+                *v = steps.iter().fold(x, |y, &s| y - u8::from(x > s));
+            }),
+            Decay::Table(table) => view.iter_mut().for_each(|v| *v = table[*v as usize]),
+        }
+    }
+}
+
 /// The view history and the robot-estimate channel of one env.
 #[derive(Clone, Debug)]
 pub struct FeatureMaps {
     grid: Grid,
-    decay_lut: [u8; 256],
+    decay: Decay,
     robot_channel: bool,
     view: Vec<u8>,
 }
@@ -145,13 +195,9 @@ impl FeatureMaps {
     /// Empty maps for a configuration.
     pub fn new(cfg: &MapConfig) -> Self {
         let grid = Grid::new(cfg.cells_per_m);
-        let mut decay_lut = [0u8; 256];
-        for (v, out) in decay_lut.iter_mut().enumerate() {
-            *out = (v as f64 * cfg.view_decay) as u8;
-        }
         FeatureMaps {
             grid,
-            decay_lut,
+            decay: Decay::new(cfg.view_decay),
             robot_channel: cfg.robot_channel,
             view: vec![0; grid.len()],
         }
@@ -174,8 +220,7 @@ impl FeatureMaps {
 
     /// One step of the view history: decay, then fill the field of view with 255.
     pub fn update_view(&mut self, fov_polygon_m: &[Vector2<f64>; 4]) {
-        let lut = &self.decay_lut;
-        self.view.iter_mut().for_each(|v| *v = lut[*v as usize]);
+        self.decay.apply(&mut self.view);
         let (cols, view) = (self.grid.cols, &mut self.view);
         self.grid.for_each_span(fov_polygon_m, |row, c0, c1| {
             view[row * cols + c0..=row * cols + c1].fill(255)
@@ -222,6 +267,20 @@ mod tests {
             Vector2::new(x1, y1),
             Vector2::new(x0, y1),
         ]
+    }
+
+    #[test]
+    fn the_decay_steps_decay_every_value_as_the_table_does() {
+        for view_decay in [0.99, 0.999, 0.995, 0.98, 0.9, 0.5, 1.0, 0.0] {
+            let decay = Decay::new(view_decay);
+            let mut values: Vec<u8> = (0..=255).collect();
+            decay.apply(&mut values);
+            for (v, decayed) in values.iter().enumerate() {
+                assert_eq!(*decayed, (v as f64 * view_decay) as u8, "{view_decay}: {v}");
+            }
+        }
+        assert!(matches!(Decay::new(0.99), Decay::Steps([0, 100, 200, 255])));
+        assert!(matches!(Decay::new(0.5), Decay::Table(_)));
     }
 
     #[test]
