@@ -13,7 +13,11 @@ pub fn wave(period_s: f64, t_s: f64) -> f64 {
     ((TAU * t_s / period_s).sin() + 1.0) / 2.0
 }
 
-/// [`wave`] at `t = k dt` for `k` in `0..=steps`, and computed directly beyond.
+/// Longest table, steps (800 kB): longer episodes compute the steps beyond it.
+const MAX_TABULATED_STEPS: u32 = 100_000;
+
+/// [`wave`] at `t = k dt` for `k` in `0..=steps` (at most [`MAX_TABULATED_STEPS`]), and
+/// computed directly beyond.
 #[derive(Clone, Debug)]
 pub struct WaveTable {
     period_s: f64,
@@ -32,6 +36,7 @@ impl WaveTable {
     /// The table of `period_s` at step `dt_s` for episodes of `steps` steps, shared with every
     /// other holder of the same one.
     pub fn shared(period_s: f64, dt_s: f64, steps: u32) -> Self {
+        let steps = steps.min(MAX_TABULATED_STEPS);
         let key = (period_s.to_bits(), dt_s.to_bits(), steps);
         let mut shared = SHARED.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
         shared.retain(|(_, table)| table.strong_count() > 0);
@@ -85,6 +90,7 @@ mod tests {
         );
         assert!(Arc::ptr_eq(&a.values, &b.values));
         assert!(!Arc::ptr_eq(&a.values, &WaveTable::shared(8.0, 0.05, 124).values));
+        assert_eq!(WaveTable::shared(8.0, 0.05, u32::MAX).values.len(), 100_001);
         let weak = Arc::downgrade(&a.values);
         drop((a, b));
         assert_eq!(weak.strong_count(), 0);
