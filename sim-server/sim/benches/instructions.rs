@@ -63,7 +63,9 @@ fn env_step(mut s: Stepping) -> Stepping {
     s
 }
 
-/// Random base poses with sway and joint angles in range, as the env draws them.
+/// Random base poses with sway and joint angles in range, as the env draws them (the bounds
+/// are rounded, not `TAU` and `FRAC_PI_2`: they are the recorded baseline's inputs).
+#[allow(clippy::approx_constant)]
 fn poses_and_joints() -> Vec<(BasePose, f64, f64)> {
     let mut rng = episode_rng(1, 2, 3);
     (0..CALLS)

@@ -140,7 +140,7 @@ enum Decay {
     /// steps are 255, which no `v` exceeds.
     Steps([u8; DECAY_STEPS]),
     /// The value table, for decays with more steps.
-    Table([u8; 256]),
+    Table(Box<[u8; 256]>),
 }
 
 /// The most steps of [`Decay::Steps`].
@@ -164,7 +164,7 @@ impl Decay {
                     steps[n] = v - 1;
                     n += 1;
                 }
-                _ => return Decay::Table(table),
+                _ => return Decay::Table(Box::new(table)),
             }
         }
         Decay::Steps(steps)
