@@ -90,6 +90,16 @@ pub fn peek_header(bytes: &[u8]) -> Result<Header, DecodeError> {
 /// be valid ([`DecodeError::Malformed`], [`DecodeError::Truncated`]) and must fill the input
 /// exactly ([`DecodeError::TrailingBytes`]).
 pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
+    let (message, used) = decode_prefix(bytes)?;
+    match bytes.len() - used {
+        0 => Ok(message),
+        extra => Err(DecodeError::TrailingBytes { extra }),
+    }
+}
+
+/// Decodes the message `bytes` start with, with its length (header and body): what follows
+/// is a seal (module `seal`) the caller checks. The checks of [`decode`] but the last.
+pub fn decode_prefix<M: Message>(bytes: &[u8]) -> Result<(M, usize), DecodeError> {
     let header = peek_header(bytes)?;
     if header.kind != M::KIND {
         return Err(DecodeError::WrongKind {
@@ -100,10 +110,7 @@ pub fn decode<M: Message>(bytes: &[u8]) -> Result<M, DecodeError> {
     let body = bytes.get(HEADER_LEN..).ok_or(DecodeError::Truncated)?;
     let (message, used) =
         bincode::serde::decode_from_slice::<M, _>(body, wire_config()).map_err(DecodeError::from_bincode)?;
-    match body.len() - used {
-        0 => Ok(message),
-        extra => Err(DecodeError::TrailingBytes { extra }),
-    }
+    Ok((message, HEADER_LEN + used))
 }
 
 #[cfg(test)]

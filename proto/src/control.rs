@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::seal::KeyShare;
 use crate::text;
 
 /// A control-plane request. Wire: `u32` variant index (Open 0, Reset 1, Close 2, GetAttr 3,
@@ -12,7 +13,9 @@ use crate::text;
 /// A session on a worker is owned by (`learner_id`, `session_id`) and named by the
 /// [`Capability`] its `Open` returned: every request on a session carries all three, and a
 /// worker answers a request for a session that is not open, or with another capability,
-/// with `ErrorCode::UnknownSession`.
+/// with `ErrorCode::UnknownSession`. Every request but `Open` and `Evaluate` travels sealed
+/// with the session's key and the next control sequence number (module `seal`), and so does
+/// its reply; one whose seal fails is counted as forged and answered unsealed.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ControlRequest {
     /// Open a session; answered by `ControlReply::Opened`.
@@ -75,9 +78,10 @@ impl ControlRequest {
 
 /// What names an open session: 128 random bits from the worker's OS random number generator,
 /// returned by `Open` ([`OpenReply::capability`](crate::OpenReply)) and carried by every
-/// request on the session and every [`StepRequest`](crate::StepRequest). Knowing a learner's
-/// id (it is in its liveliness token) and counting session ids is not enough to act on its
-/// sessions. Wire: 16 bytes. Its `Debug` shows only the first 2 bytes, so logs never hold one.
+/// request on the session and every [`StepRequest`](crate::StepRequest). An identifier, not
+/// a secret: it travels in clear, and what proves a message is the session owner's is its
+/// seal under the session's key (module `seal`), which never crosses the wire. Wire: 16
+/// bytes. Its `Debug` shows only the first 2 bytes.
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct Capability(pub [u8; 16]);
 
@@ -141,6 +145,8 @@ pub struct OpenRequest {
     /// 0 for every slot. A learner that reopens slots after losing a worker passes each env's
     /// next episode number, so the env continues its stream instead of replaying episode 0.
     pub first_episodes: Vec<u64>,
+    /// The learner's fresh X25519 share of the session's key exchange (`seal::Handshake`).
+    pub learner_share: KeyShare,
 }
 
 /// Reset every env of a session; the reply carries the first observations.
@@ -371,6 +377,7 @@ mod tests {
                 run_seed: 3,
                 env_indices: vec![4, 5],
                 first_episodes: vec![0, 3],
+                learner_share: KeyShare([9; 32]),
             }),
             ControlRequest::Reset(ResetRequest {
                 learner_id: "l".into(),

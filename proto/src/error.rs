@@ -65,6 +65,13 @@ pub enum DecodeError {
         "message too large: the payload or a length inside it exceeds the {MAX_MESSAGE_BYTES}-byte limit"
     )]
     TooLarge,
+    /// A sealed message whose tag is not its session's (forged, altered, reflected, or of
+    /// another session), or a session message without a seal. See the `seal` module.
+    #[error(
+        "message not authenticated by its session's key (forged, altered or reflected by another \
+         peer on the network, or of another session): dropped"
+    )]
+    Unauthenticated,
     /// A complete message was decoded but bytes remain after it.
     #[error("{extra} trailing bytes after a complete message (sender and receiver disagree on the layout)")]
     TrailingBytes {

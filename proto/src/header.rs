@@ -9,7 +9,7 @@ pub const MAGIC: [u8; 4] = *b"LKT\0";
 /// The protocol version this build speaks. Bumped on any change to a message's bytes; peers
 /// with different versions refuse each other's messages with
 /// [`DecodeError::VersionMismatch`].
-pub const PROTOCOL_VERSION: u16 = 4;
+pub const PROTOCOL_VERSION: u16 = 5;
 
 /// Length of the [`Header`] in bytes: 4 (magic) + 2 (version) + 1 (kind).
 pub const HEADER_LEN: usize = 7;

@@ -15,6 +15,8 @@
 //! - `header`: the 7-byte [`Header`] (magic, [`PROTOCOL_VERSION`], kind).
 //! - `codec`: [`encode`], [`encode_into`], [`decode`], [`peek_header`] and the [`Message`]
 //!   trait.
+//! - `seal`: the session's key exchange ([`Handshake`], [`KeyShare`]) and the seal every
+//!   message on a session carries ([`SessionKey`]).
 //! - `info`: presence messages, [`WorkerInfo`], [`LearnerInfo`] (with [`LearnerSession`]) and
 //!   [`Goodbye`].
 //! - `control`: control-plane requests, [`ControlRequest`] and its request structs.
@@ -47,7 +49,7 @@
 //! | offset | size | field              | value                                         |
 //! |--------|------|--------------------|-----------------------------------------------|
 //! | 0      | 4    | magic              | `4C 4B 54 00` (`b"LKT\0"`, [`MAGIC`])          |
-//! | 4      | 2    | `protocol_version` | `u16` little-endian, [`PROTOCOL_VERSION`] = 4 |
+//! | 4      | 2    | `protocol_version` | `u16` little-endian, [`PROTOCOL_VERSION`] = 5 |
 //! | 6      | 1    | `kind`             | `u8`, [`MessageKind`] (1 ..= 10, table below) |
 //! | 7      | ...  | body               | the message, encoded as described next        |
 //!
@@ -82,6 +84,14 @@
 //! [`EpisodeEnd`] is fixed-size (17 bytes), so `StepReply::episodes` is a packed numpy
 //! structured array, and `StepReply::episode_metrics` a flat `f64` array (episodes x metrics). Offsets are not aligned to the element size; numpy reads unaligned data.
 //!
+//! **Sealed messages.** On an open session, every message but the `Open` request (every
+//! [`StepRequest`], [`StepReply`] and [`StepError`], every [`ControlRequest`] but `Open` and
+//! `Evaluate`, and the [`ControlReply`] to each, `Opened` included) travels sealed: the encoded
+//! message, then a `u64` sequence number and a 16-byte tag ([`SEAL_LEN`] = 24 bytes; keyed
+//! BLAKE3 under the session's key for that direction, over everything before the tag). The
+//! arrays of a sealed message lie where they lie in the bare one. A step's sequence number is
+//! its `seq`; control requests count from 1 on their own, and a reply carries its request's.
+//!
 //! Decoding is total: any byte string gives a message or a [`DecodeError`], never a panic, and
 //! never allocates much more than the input's own size. `proto/golden/*.bin` hold one encoded
 //! instance of every message (`proto/golden/README.md` lists their values): the contract's
@@ -96,6 +106,7 @@ mod info;
 mod kind;
 pub mod keyexpr;
 mod reply;
+mod seal;
 mod spec;
 mod step;
 mod text;
@@ -104,7 +115,7 @@ mod text;
 pub mod python;
 
 pub use crate::{
-    codec::{decode, encode, encode_into, peek_header, Message},
+    codec::{decode, decode_prefix, encode, encode_into, peek_header, Message},
     control::{
         Capability, CloseRequest, ControlRequest, EvaluateRequest, GetAttrRequest, OpenRequest,
         RenderRequest, ResetRequest, SetAttrRequest, MAX_EVALUATE_GAMES,
@@ -117,6 +128,7 @@ pub use crate::{
     reply::{
         AttrReply, ControlReply, ErrorReply, EvaluateReply, GameResult, OpenReply, RenderReply,
     },
+    seal::{Handshake, HandshakeError, KeyShare, SessionKey, SEAL_LEN, TAG_LEN},
     spec::{Better, EnvSpec, MetricSpec, ObsPart, ObservationBatch},
     step::{
         check_actions, peek_step_seq, ActionError, EpisodeEnd, StepError, StepReply,

@@ -11,7 +11,10 @@
 //!   [`decode`] gives one back, checking the kind when asked to.
 //! - The hot path: [`decode_step_reply`] views a [`StepReply`]'s arrays in the received bytes
 //!   (numpy, no copy) by its [`StepReplyLayout`]; [`StepRequestEncoder`] writes a session's
-//!   step requests.
+//!   step requests, sealed.
+//! - The session keys: [`PyHandshake`] (`Handshake`) is one side of an `Open`'s key exchange,
+//!   [`PySessionKey`] (`SessionKey`) seals what a side sends and opens what it receives
+//!   (module `seal`); a [`KeyShare`] is 32 `bytes`.
 //! - A [`DecodeError`] is raised as the exception class of `lookout.wire.errors` named after
 //!   its variant, with this crate's message.
 
@@ -24,7 +27,7 @@ use pyo3::types::{PyBytes, PyList};
 use pyo3::IntoPyObjectExt;
 
 use crate::{
-    AttrReply, Better, Capability, CloseRequest, ControlReply, ControlRequest, DecodeError, EnvSpec,
+    AttrReply, Better, Capability, Handshake, KeyShare, SessionKey, CloseRequest, ControlReply, ControlRequest, DecodeError, EnvSpec,
     EpisodeEnd, ErrorCode, ErrorReply, EvaluateReply, EvaluateRequest, GameResult, GetAttrRequest, Goodbye,
     LearnerInfo, LearnerSession, Message, MessageKind, MetricSpec, ObsPart, ObservationBatch, OpenReply,
     OpenRequest, RenderReply, RenderRequest, ResetRequest, SetAttrRequest, StepError, StepReply,
@@ -325,6 +328,38 @@ impl<'a, 'py> FromPyObject<'a, 'py> for Capability {
     }
 }
 
+impl<'py> IntoPyObject<'py> for KeyShare {
+    type Target = PyBytes;
+    type Output = Bound<'py, PyBytes>;
+    type Error = std::convert::Infallible;
+
+    fn into_pyobject(self, py: Python<'py>) -> Result<Self::Output, Self::Error> {
+        Ok(PyBytes::new(py, &self.0))
+    }
+}
+
+impl<'py> IntoPyObject<'py> for &KeyShare {
+    type Target = PyBytes;
+    type Output = Bound<'py, PyBytes>;
+    type Error = std::convert::Infallible;
+
+    fn into_pyobject(self, py: Python<'py>) -> Result<Self::Output, Self::Error> {
+        Ok(PyBytes::new(py, &self.0))
+    }
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for KeyShare {
+    type Error = PyErr;
+
+    fn extract(obj: Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let bytes: PyBackedBytes = obj.extract()?;
+        let array = <[u8; KeyShare::LEN]>::try_from(&*bytes).map_err(|_| {
+            PyValueError::new_err(format!("a key share is {} bytes, got {}", KeyShare::LEN, bytes.len()))
+        })?;
+        Ok(KeyShare(array))
+    }
+}
+
 /// `DecodeError` as the `lookout.wire.errors` exception named after its variant.
 fn decode_error(py: Python<'_>, err: DecodeError) -> PyErr {
     let text = err.to_string();
@@ -342,6 +377,7 @@ fn decode_error(py: Python<'_>, err: DecodeError) -> PyErr {
             DecodeError::WrongKind { .. } => errors.getattr("WrongKind")?.call1((text,))?,
             DecodeError::TooLarge => errors.getattr("TooLarge")?.call1((text,))?,
             DecodeError::TrailingBytes { .. } => errors.getattr("TrailingBytes")?.call1((text,))?,
+            DecodeError::Unauthenticated => errors.getattr("Unauthenticated")?.call1((text,))?,
         };
         Ok(PyErr::from_value(exception))
     })();
@@ -554,8 +590,13 @@ fn array_maker(py: Python<'_>) -> PyResult<&ArrayMaker> {
 /// `numpy.frombuffer` over the payload (an empty array, shared, when it has no elements).
 #[pyfunction]
 pub fn decode_step_reply(payload: &Bound<'_, PyBytes>) -> PyResult<StepReplyView> {
+    step_reply_view(payload, payload.as_bytes().len())
+}
+
+/// The [`StepReplyView`] of the first `len` bytes of `payload` (a sealed reply's message).
+fn step_reply_view(payload: &Bound<'_, PyBytes>, len: usize) -> PyResult<StepReplyView> {
     let py = payload.py();
-    let layout = StepReplyLayout::read(payload.as_bytes()).map_err(|err| decode_error(py, err))?;
+    let layout = StepReplyLayout::read(&payload.as_bytes()[..len]).map_err(|err| decode_error(py, err))?;
     let maker = array_maker(py)?;
     let mut arrays = Vec::with_capacity(layout.arrays.len());
     for (k, &(offset, count)) in layout.arrays.iter().enumerate() {
@@ -586,19 +627,20 @@ pub fn decode_step_reply(payload: &Bound<'_, PyBytes>) -> PyResult<StepReplyView
     })
 }
 
-/// One session's step requests: the session id and capability are kept, each
+/// One session's step requests: the session id, capability and key are kept, each
 /// [`encode`](StepRequestEncoder::encode) writes the sequence number and the actions and
-/// returns the message.
+/// returns the message, sealed with `seq`.
 #[pyclass(module = "lookout._wire")]
 pub struct StepRequestEncoder {
     request: StepRequest,
+    key: SessionKey,
     buf: Vec<u8>,
 }
 
 #[pymethods]
 impl StepRequestEncoder {
     #[new]
-    fn new(session_id: u64, capability: Capability, num_actions: usize) -> Self {
+    fn new(session_id: u64, capability: Capability, num_actions: usize, key: &PySessionKey) -> Self {
         let request = StepRequest {
             session_id,
             seq: 0,
@@ -607,6 +649,7 @@ impl StepRequestEncoder {
         };
         StepRequestEncoder {
             buf: crate::encode(&request),
+            key: key.key.clone(),
             request,
         }
     }
@@ -629,7 +672,102 @@ impl StepRequestEncoder {
         actions.copy_to_slice(py, &mut self.request.actions)?;
         self.request.seq = seq;
         crate::encode_into(&self.request, &mut self.buf);
+        self.key.seal(&mut self.buf, seq);
         Ok(PyBytes::new(py, &self.buf))
+    }
+}
+
+/// One side of a session's key exchange (`Handshake` in Python): `share` goes to the peer,
+/// then `learner_key` (the learner, with the worker's share) or `worker_key` (the worker, with
+/// the learner's) makes the session's key, once.
+#[pyclass(module = "lookout._wire", name = "Handshake")]
+pub struct PyHandshake {
+    handshake: Option<Handshake>,
+    share: KeyShare,
+}
+
+#[pymethods]
+impl PyHandshake {
+    #[new]
+    fn new() -> PyResult<Self> {
+        let handshake = Handshake::new().map_err(|err| PyValueError::new_err(err.to_string()))?;
+        Ok(PyHandshake {
+            share: handshake.share(),
+            handshake: Some(handshake),
+        })
+    }
+
+    /// This side's share (32 bytes), for the peer.
+    #[getter]
+    fn share(&self) -> KeyShare {
+        self.share
+    }
+
+    /// The learner's session key, from the worker's share (an `OpenReply`'s `worker_share`).
+    fn learner_key(&mut self, worker_share: KeyShare) -> PyResult<PySessionKey> {
+        let key = self.take()?.learner_key(&worker_share);
+        key.map(|key| PySessionKey { key }).map_err(|err| PyValueError::new_err(err.to_string()))
+    }
+
+    /// The worker's session key, from the learner's share (an `OpenRequest`'s `learner_share`).
+    fn worker_key(&mut self, learner_share: KeyShare) -> PyResult<PySessionKey> {
+        let key = self.take()?.worker_key(&learner_share);
+        key.map(|key| PySessionKey { key }).map_err(|err| PyValueError::new_err(err.to_string()))
+    }
+}
+
+impl PyHandshake {
+    fn take(&mut self) -> PyResult<Handshake> {
+        self.handshake
+            .take()
+            .ok_or_else(|| PyValueError::new_err("this handshake already made its session key"))
+    }
+}
+
+/// A session's key on one side (`SessionKey` in Python): seals what this side sends, opens
+/// what the other side sealed; a payload that does not open raises
+/// `lookout.wire.errors.Unauthenticated`.
+#[pyclass(module = "lookout._wire", name = "SessionKey", frozen)]
+pub struct PySessionKey {
+    key: SessionKey,
+}
+
+#[pymethods]
+impl PySessionKey {
+    /// `payload` (an encoded message) sealed with `seq`.
+    fn seal<'py>(&self, py: Python<'py>, payload: PyBackedBytes, seq: u64) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.key.sealed(&payload, seq))
+    }
+
+    /// (the message, its sequence number) of a sealed `payload`, decoded as `decode` does
+    /// (with `kind`, another kind is a `WrongKind` error).
+    #[pyo3(signature = (payload, kind = None))]
+    fn open(&self, py: Python<'_>, payload: PyBackedBytes, kind: Option<MessageKind>) -> PyResult<(Py<PyAny>, u64)> {
+        let (message, seq) = self.key.open(&payload).map_err(|err| decode_error(py, err))?;
+        let found = crate::peek_header(message).map_err(|err| decode_error(py, err))?.kind;
+        if let Some(expected) = kind.filter(|&expected| expected != found) {
+            return Err(decode_error(py, DecodeError::WrongKind { expected, found }));
+        }
+        Ok((decoded(py, message, found)?, seq))
+    }
+
+    /// The [`StepReplyView`] of a sealed step reply, when it opens with sequence number `seq`
+    /// (a reply sealed with another is `Unauthenticated`: a replay).
+    fn step_reply(&self, payload: &Bound<'_, PyBytes>, seq: u64) -> PyResult<StepReplyView> {
+        let py = payload.py();
+        let (message, sealed_seq) = self.key.open(payload.as_bytes()).map_err(|err| decode_error(py, err))?;
+        if sealed_seq != seq {
+            return Err(decode_error(py, DecodeError::Unauthenticated));
+        }
+        let view = step_reply_view(payload, message.len())?;
+        if view.seq != seq {
+            return Err(decode_error(py, DecodeError::Unauthenticated));
+        }
+        Ok(view)
+    }
+
+    fn __repr__(&self) -> &'static str {
+        "SessionKey(..)"
     }
 }
 
@@ -671,6 +809,8 @@ pub fn register(module: &Bound<'_, PyModule>) -> PyResult<()> {
         MessageKind,
         StepReplyView,
         StepRequestEncoder,
+        PyHandshake,
+        PySessionKey,
     );
     module.add_function(wrap_pyfunction!(encode, module)?)?;
     module.add_function(wrap_pyfunction!(decode, module)?)?;
@@ -683,6 +823,8 @@ pub fn register(module: &Bound<'_, PyModule>) -> PyResult<()> {
     module.add("MAX_MESSAGE_BYTES", MAX_MESSAGE_BYTES)?;
     module.add("MAX_EVALUATE_GAMES", MAX_EVALUATE_GAMES)?;
     module.add("CAPABILITY_LEN", Capability::LEN)?;
+    module.add("KEY_SHARE_LEN", KeyShare::LEN)?;
+    module.add("SEAL_LEN", crate::SEAL_LEN)?;
     module.add("STEP_SEQ_OFFSET", STEP_SEQ_OFFSET)?;
     module.add("EPISODE_FIELDS", PyList::new(py, EpisodeEnd::WIRE_FIELDS)?)?;
     Ok(())

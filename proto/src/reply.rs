@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::control::Capability;
 use crate::error::{DecodeError, ErrorCode};
 use crate::spec::{EnvSpec, MetricSpec, ObservationBatch};
+use crate::seal::KeyShare;
 use crate::text;
 
 /// The answer to a control request. Wire: `u32` variant index (Opened 0, Reset 1, Closed 2,
@@ -48,6 +49,10 @@ pub struct OpenReply {
     pub session_id: u64,
     /// The session's capability: every later request on it and every step carries it.
     pub capability: Capability,
+    /// The worker's fresh X25519 share of the session's key exchange: with the learner's it
+    /// makes the session's key (`seal::Handshake`). The `Opened` reply is sealed with that key
+    /// and sequence number 0.
+    pub worker_share: KeyShare,
     /// The session's spaces and resolved configuration.
     pub spec: EnvSpec,
 }

@@ -17,7 +17,7 @@ fn blessing() -> bool {
 fn samples_match_the_golden_files() {
     let dir = golden_dir();
     let mut stale = Vec::new();
-    for sample in samples::all() {
+    for sample in samples::golden() {
         let path = dir.join(format!("{}.bin", sample.name));
         if blessing() {
             std::fs::write(&path, &sample.bytes)
@@ -43,7 +43,7 @@ fn samples_match_the_golden_files() {
 
 #[test]
 fn golden_files_decode_to_their_samples() {
-    for sample in samples::all() {
+    for sample in samples::golden() {
         let path = golden_dir().join(format!("{}.bin", sample.name));
         let Ok(golden) = std::fs::read(&path) else {
             continue;
@@ -58,7 +58,7 @@ fn golden_files_decode_to_their_samples() {
 
 #[test]
 fn golden_dir_holds_exactly_the_samples() {
-    let mut expected: Vec<String> = samples::all().iter().map(|s| format!("{}.bin", s.name)).collect();
+    let mut expected: Vec<String> = samples::golden().iter().map(|s| format!("{}.bin", s.name)).collect();
     expected.sort();
     let mut found: Vec<String> = std::fs::read_dir(golden_dir())
         .expect("proto/golden exists")
@@ -80,7 +80,7 @@ fn golden_dir_holds_exactly_the_samples() {
 #[test]
 fn readme_lists_every_file_with_its_size() {
     let readme = std::fs::read_to_string(golden_dir().join("README.md")).expect("proto/golden/README.md");
-    for sample in samples::all() {
+    for sample in samples::golden() {
         let file = format!("`{}.bin`", sample.name);
         let size = format!("| {} |", sample.bytes.len());
         assert!(

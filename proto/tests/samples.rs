@@ -83,6 +83,87 @@ const CAPABILITY: Capability = Capability([
 ]);
 const LEARNER: &str = "learner-1";
 
+/// The learner's side of the samples' key exchange: the secret of 32 bytes 0x11.
+fn learner_handshake() -> Handshake {
+    Handshake::from_secret([0x11; 32])
+}
+
+/// The worker's side: the secret of 32 bytes 0x22.
+fn worker_handshake() -> Handshake {
+    Handshake::from_secret([0x22; 32])
+}
+
+/// The samples' session key as (the learner's, the worker's).
+fn session_keys() -> (SessionKey, SessionKey) {
+    let (learner, worker) = (learner_handshake(), worker_handshake());
+    let (learner_share, worker_share) = (learner.share(), worker.share());
+    (
+        learner.learner_key(&worker_share).expect("a valid share"),
+        worker.worker_key(&learner_share).expect("a valid share"),
+    )
+}
+
+/// A sample sealed with `seal`'s key and `seq`; it decodes to itself once `open` opened it.
+fn sealed_sample<M: Message + PartialEq + 'static>(
+    name: &'static str,
+    message: M,
+    (seal, open): (SessionKey, SessionKey),
+    seq: u64,
+) -> Sample {
+    Sample {
+        name,
+        kind: M::KIND,
+        bytes: seal.sealed(&encode(&message), seq),
+        decodes_to_itself: Box::new(move |bytes| {
+            open.open(bytes)
+                .is_ok_and(|(inner, got)| got == seq && decode::<M>(inner).as_ref() == Ok(&message))
+        }),
+    }
+}
+
+/// Every golden file's sample: [`all`] and [`sealed`].
+pub fn golden() -> Vec<Sample> {
+    all().into_iter().chain(sealed()).collect()
+}
+
+/// The sealed samples: the step request of [`all`] as the learner seals it (seq 7), the step
+/// reply as the worker does, and a close request with its reply (control seq 3).
+pub fn sealed() -> Vec<Sample> {
+    let by_learner = || session_keys();
+    let by_worker = || {
+        let (learner, worker) = session_keys();
+        (worker, learner)
+    };
+    let pick = |name: &str| {
+        all()
+            .into_iter()
+            .find(|s| s.name == name)
+            .expect("a sample of that name")
+            .bytes
+    };
+    vec![
+        sealed_sample(
+            "sealed_step_request",
+            decode::<StepRequest>(&pick("step_request")).expect("the sample decodes"),
+            by_learner(),
+            7,
+        ),
+        sealed_sample(
+            "sealed_step_reply",
+            decode::<StepReply>(&pick("step_reply")).expect("the sample decodes"),
+            by_worker(),
+            7,
+        ),
+        sealed_sample(
+            "sealed_control_request_close",
+            decode::<ControlRequest>(&pick("control_request_close")).expect("the sample decodes"),
+            by_learner(),
+            3,
+        ),
+        sealed_sample("sealed_control_reply_closed", ControlReply::Closed, by_worker(), 3),
+    ]
+}
+
 /// `count` floats `start, start + step, ...`.
 fn ramp(count: usize, start: f32, step: f32) -> Vec<f32> {
     (0..count).map(|i| start + step * i as f32).collect()
@@ -177,6 +258,7 @@ pub fn all() -> Vec<Sample> {
                 run_seed: 1234,
                 env_indices: vec![0, 1, 2],
                 first_episodes: vec![0, 5, 7],
+                learner_share: learner_handshake().share(),
             }),
         ),
         sample(
@@ -246,6 +328,7 @@ pub fn all() -> Vec<Sample> {
             ControlReply::Opened(OpenReply {
                 session_id: SESSION,
                 capability: CAPABILITY,
+                worker_share: worker_handshake().share(),
                 spec: spec(),
             }),
         ),

@@ -54,6 +54,11 @@ class WrongKind(DecodeError):
     """The payload holds another message than the one asked for."""
 
 
+class Unauthenticated(DecodeError):
+    """A message on a session whose seal is not its session's key's: forged, altered, replayed
+    (a sequence number already used) or reflected by another peer, or of another session."""
+
+
 class Malformed(DecodeError):
     """The body is not a valid encoding of the message (bad enum index, bool, UTF-8, ...), or
     its values cannot be used (spaces out of bounds, sizes that do not match)."""

@@ -196,7 +196,8 @@ mod tests {
                 capability: *s.capability(),
                 actions: vec![0.0; 4],
             };
-            s.step(1, &lookout_proto::encode(&request)).unwrap();
+            let key = crate::session::tests::LEARNER_SECRET.key(&s.share());
+            s.step(1, &key.sealed(&lookout_proto::encode(&request), seq)).unwrap();
         }
         let last: serde_json::Value =
             serde_json::from_str(&s.get_attr("last_episode", &[0]).unwrap()[0]).unwrap();

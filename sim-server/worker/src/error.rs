@@ -42,6 +42,32 @@ pub enum RequestError {
         /// The session the request named.
         session_id: u64,
     },
+    /// The request names an open session with its capability but is not sealed with the
+    /// session's key: it does not come from the learner that opened it (the capability
+    /// travels in clear). Counted as forged.
+    #[error(
+        "session {session_id} of learner {learner_id} on worker {worker_id}: the request is not sealed \
+         with the session's key (only the learner that opened a session can act on it)"
+    )]
+    Unsealed {
+        /// The worker.
+        worker_id: String,
+        /// The learner the request named.
+        learner_id: String,
+        /// The session the request named.
+        session_id: u64,
+    },
+    /// The session's key exchange failed (a weak share, no OS randomness).
+    #[error(transparent)]
+    Handshake(#[from] lookout_proto::HandshakeError),
+    /// A sealed request whose control sequence number was used already: a replay.
+    #[error("control seq {seq} is not above the session's last one ({last}): a replayed request, refused")]
+    StaleControl {
+        /// The request's control seq.
+        seq: u64,
+        /// The last control seq the session answered.
+        last: u64,
+    },
     /// The learner would hold more slots here than one learner may.
     #[error(
         "learner {learner_id} holds {held} slots on worker {worker_id} and asks for {requested} more; one \
@@ -224,7 +250,9 @@ impl RequestError {
     pub fn code(&self) -> ErrorCode {
         match self {
             RequestError::Decode(err) => ErrorCode::from(err),
-            RequestError::UnknownSession { .. } | RequestError::WrongCapability { .. } => ErrorCode::UnknownSession,
+            RequestError::UnknownSession { .. }
+            | RequestError::WrongCapability { .. }
+            | RequestError::Unsealed { .. } => ErrorCode::UnknownSession,
             RequestError::LearnerQuota { .. } => ErrorCode::CapacityExhausted,
             RequestError::Busy { .. } => ErrorCode::Busy,
             RequestError::CapacityExhausted { .. } => ErrorCode::CapacityExhausted,
@@ -302,9 +330,10 @@ pub enum StepRejection {
         /// The last seq stepped.
         last: u64,
     },
-    /// The request does not carry the session's capability: not from its owner. Counted and
-    /// dropped; no `StepError` goes to the owner, whose training it must not disturb.
-    #[error("the step request does not carry the session's capability (not from its owner)")]
+    /// The request does not carry the session's capability, or is not sealed with the
+    /// session's key: not from its owner. Counted and dropped; no `StepError` goes to the
+    /// owner, whose training it must not disturb.
+    #[error("the step request is not sealed with the session's key (not from its owner)")]
     Forged,
     /// The actions break the rule of every batch (count, finiteness).
     #[error(transparent)]

@@ -1,4 +1,5 @@
-//! The worker's request handling, independent of Zenoh: control requests in, replies out;
+//! The worker's request handling, independent of Zenoh: control requests in, replies out
+//! (sealed with the session's key when the request was sealed with it);
 //! learner liveliness in, sessions freed; step payloads in, step replies (or errors) out
 //! through a [`Transport`] (the data plane is in `steps`). `zenoh_io` implements the
 //! transport and feeds this from its callbacks.
@@ -9,8 +10,8 @@ use std::time::{Duration, Instant};
 use lookout_env_api::{EnvServer, StepThreads};
 use rayon::ThreadPool;
 use lookout_proto::{
-    decode, AttrReply, ControlReply, ControlRequest, EvaluateRequest, OpenReply, OpenRequest, WorkerInfo,
-    MAX_EVALUATE_GAMES, PROTOCOL_VERSION,
+    decode_prefix, encode, AttrReply, ControlReply, ControlRequest, DecodeError, EvaluateRequest, OpenReply,
+    OpenRequest, WorkerInfo, MAX_EVALUATE_GAMES, PROTOCOL_VERSION,
 };
 use tracing::{info, warn};
 
@@ -19,7 +20,7 @@ use crate::evaluations::Evaluations;
 use crate::session::Session;
 use crate::settings::Settings;
 use crate::stats::{RateLimit, Stats};
-use crate::table::{lock, SessionTable};
+use crate::table::{lock, Entry, SessionTable};
 
 /// At most one log line per this interval about refused requests of each plane.
 const LOG_INTERVAL: Duration = Duration::from_secs(1);
@@ -112,9 +113,11 @@ impl<T: Transport> Service<T> {
         }
     }
 
-    /// Answers one control request payload; a failure is an error reply, never silence.
-    pub(crate) fn control(&self, payload: &[u8]) -> ControlReply {
-        self.try_control(payload).unwrap_or_else(|err| self.refuse(&err))
+    /// Answers one control request payload with the encoded reply, sealed when the request
+    /// was sealed with its session's key; a failure is an error reply, never silence.
+    pub(crate) fn control(&self, payload: &[u8]) -> Vec<u8> {
+        self.try_control(payload)
+            .unwrap_or_else(|err| encode(&self.refuse(&err)))
     }
 
     /// The error reply of a refused request, counted and logged (rate-limited, clipped).
@@ -127,28 +130,95 @@ impl<T: Transport> Service<T> {
         ControlReply::Error(reply)
     }
 
-    /// The reply to a control request that arrived while `in_flight` others were being
-    /// answered: `Busy` (the learner retries).
-    pub(crate) fn busy(&self, in_flight: usize) -> ControlReply {
-        self.refuse(&RequestError::Busy {
+    /// The encoded reply to the control request `payload` that arrived while `in_flight`
+    /// others were being answered: `Busy` (the learner retries), sealed with the request's
+    /// seq when the request was sealed with its session's key.
+    pub(crate) fn busy(&self, in_flight: usize, payload: &[u8]) -> Vec<u8> {
+        let mut reply = encode(&self.refuse(&RequestError::Busy {
             worker_id: self.settings.worker_id.clone(),
             in_flight,
-        })
+        }));
+        let sealed = decode_prefix::<ControlRequest>(payload).ok().and_then(|(request, used)| {
+            let entry = self.table.get(request.learner_id(), request.session_id())?;
+            let (message, seq) = entry.key.open(payload).ok()?;
+            (message.len() == used).then(|| (entry, seq))
+        });
+        if let Some((entry, seq)) = sealed {
+            entry.key.seal(&mut reply, seq);
+        }
+        reply
     }
 
-    fn try_control(&self, payload: &[u8]) -> Result<ControlReply, RequestError> {
-        let request: ControlRequest = decode(payload)?;
+    fn try_control(&self, payload: &[u8]) -> Result<Vec<u8>, RequestError> {
+        let (request, used) = decode_prefix::<ControlRequest>(payload)?;
         lookout_proto::validate_segment(request.learner_id()).map_err(RequestError::LearnerId)?;
         crate::limits::check_request(&request)?;
+        let unsealed = |used: usize| match payload.len() - used {
+            0 => Ok(()),
+            extra => Err(DecodeError::TrailingBytes { extra }),
+        };
+        match &request {
+            ControlRequest::Open(r) => {
+                unsealed(used)?;
+                self.open(r)
+            }
+            ControlRequest::Evaluate(r) => {
+                unsealed(used)?;
+                Ok(encode(&self.evaluate(r)?))
+            }
+            _ => self.on_session(&request, payload, used),
+        }
+    }
+
+    /// Answers a request on a session, sealed with the session's key (`used` bytes of
+    /// `payload` are the request, the rest its seal). A request sealed with the last control
+    /// seq gets that reply again, nothing done twice; one below it is refused.
+    fn on_session(&self, request: &ControlRequest, payload: &[u8], used: usize) -> Result<Vec<u8>, RequestError> {
+        let (learner_id, session_id) = (request.learner_id(), request.session_id());
+        let capability = request.capability().expect("a request on a session carries its capability");
+        let entry = self.table.find(learner_id, session_id, capability)?;
+        let seq = match entry.key.open(payload) {
+            Ok((message, seq)) if message.len() == used => seq,
+            _ => {
+                self.stats.add_forged();
+                return Err(RequestError::Unsealed {
+                    worker_id: self.settings.worker_id.clone(),
+                    learner_id: learner_id.to_owned(),
+                    session_id,
+                });
+            }
+        };
+        let mut control = lock(&entry.control);
+        if seq == control.last_seq {
+            return Ok(control.last_reply.clone());
+        }
+        if seq < control.last_seq {
+            return Err(RequestError::StaleControl {
+                seq,
+                last: control.last_seq,
+            });
+        }
+        let reply = self
+            .session_request(request, &entry)
+            .unwrap_or_else(|err| self.refuse(&err));
+        let mut bytes = encode(&reply);
+        entry.key.seal(&mut bytes, seq);
+        control.last_seq = seq;
+        control.last_reply.clone_from(&bytes);
+        Ok(bytes)
+    }
+
+    /// Carries out a request on the open session `entry`, its seal checked.
+    fn session_request(&self, request: &ControlRequest, entry: &Entry<T::Outbox>) -> Result<ControlReply, RequestError> {
         let (learner_id, session_id) = (request.learner_id(), request.session_id());
         let on_session = |f: &dyn Fn(&mut Session) -> Result<ControlReply, RequestError>| {
-            let capability = request.capability().expect("a request on a session carries its capability");
-            let entry = self.table.find(learner_id, session_id, capability)?;
             let mut session = lock(&entry.session);
             f(&mut session)
         };
-        match &request {
-            ControlRequest::Open(r) => self.open(r),
+        match request {
+            ControlRequest::Open(_) | ControlRequest::Evaluate(_) => {
+                unreachable!("answered by try_control: they act on no open session")
+            }
             ControlRequest::Close(r) => {
                 self.table.close(learner_id, session_id, &r.capability)?;
                 info!(learner = %learner_id, session = session_id, "session closed");
@@ -168,7 +238,6 @@ impl<T: Transport> Service<T> {
             ControlRequest::Render(r) => {
                 on_session(&|s| Ok(ControlReply::Rendered(s.render(&r.slots, r.px_per_m)?)))
             }
-            ControlRequest::Evaluate(r) => self.evaluate(r),
         }
     }
 
@@ -198,7 +267,8 @@ impl<T: Transport> Service<T> {
         Ok(ControlReply::Evaluated(reply))
     }
 
-    fn open(&self, request: &OpenRequest) -> Result<ControlReply, RequestError> {
+    /// Opens a session; its `Opened` reply is sealed with the new key and control seq 0.
+    fn open(&self, request: &OpenRequest) -> Result<Vec<u8>, RequestError> {
         let envs = request.env_indices.len();
         let reservation = self
             .table
@@ -208,8 +278,14 @@ impl<T: Transport> Service<T> {
             .transport
             .outbox(&request.learner_id, request.session_id)
             .map_err(RequestError::Transport)?;
-        let (spec, capability) = (session.spec().clone(), *session.capability());
-        reservation.commit(session, outbox);
+        let mut opened = encode(&ControlReply::Opened(OpenReply {
+            session_id: request.session_id,
+            capability: *session.capability(),
+            worker_share: session.share(),
+            spec: session.spec().clone(),
+        }));
+        session.key().seal(&mut opened, 0);
+        reservation.commit(session, outbox, opened.clone());
         info!(
             learner = %request.learner_id,
             session = request.session_id,
@@ -217,11 +293,7 @@ impl<T: Transport> Service<T> {
             preset = %request.preset,
             "session opened"
         );
-        Ok(ControlReply::Opened(OpenReply {
-            session_id: request.session_id,
-            capability,
-            spec,
-        }))
+        Ok(opened)
     }
 
     /// A learner's liveliness token appeared.
@@ -259,10 +331,14 @@ impl<T: Transport> Service<T> {
 pub(crate) mod tests {
     use std::sync::Mutex;
 
-    use lookout_proto::{encode, keyexpr, Capability, CloseRequest, ErrorCode, PROTOCOL_VERSION};
+    use std::cell::Cell;
+
+    use lookout_proto::{
+        decode, encode, keyexpr, Capability, CloseRequest, ErrorCode, SessionKey, PROTOCOL_VERSION, SEAL_LEN,
+    };
 
     use super::*;
-    use crate::session::tests::{open_request, threads};
+    use crate::session::tests::{open_request, threads, LEARNER_SECRET};
     use crate::test_env::{TestServer, PRESET};
 
     /// Records what the service publishes: (key or outbox id, bytes).
@@ -299,8 +375,56 @@ pub(crate) mod tests {
         Service::new(settings, Recorder::default(), server, t, eval_pool)
     }
 
+    /// The reply to an unsealed request (`Open`, `Evaluate`, or one forged without the key),
+    /// its seal, if any, not checked.
     pub(crate) fn control(s: &Service<Recorder>, request: ControlRequest) -> ControlReply {
-        s.control(&encode(&request))
+        reply_of(&s.control(&encode(&request)))
+    }
+
+    /// Decodes a reply, dropping a seal unchecked.
+    pub(crate) fn reply_of(bytes: &[u8]) -> ControlReply {
+        decode(bytes).unwrap_or_else(|_| decode(&bytes[..bytes.len() - SEAL_LEN]).unwrap())
+    }
+
+    /// A session as the test learner holds it: its capability, key and last control seq.
+    pub(crate) struct Held {
+        pub(crate) capability: Capability,
+        pub(crate) key: SessionKey,
+        seq: Cell<u64>,
+    }
+
+    impl Held {
+        /// The sealed payload of `request` with the next control seq, and that seq.
+        pub(crate) fn seal(&self, request: &ControlRequest) -> (Vec<u8>, u64) {
+            self.seq.set(self.seq.get() + 1);
+            (self.key.sealed(&encode(request), self.seq.get()), self.seq.get())
+        }
+
+        /// Sends `request` sealed and opens the reply, which must be sealed with its seq.
+        pub(crate) fn control(&self, s: &Service<Recorder>, request: ControlRequest) -> ControlReply {
+            let (payload, seq) = self.seal(&request);
+            let reply = s.control(&payload);
+            let (message, sealed_seq) = self.key.open(&reply).expect("a sealed reply");
+            assert_eq!(sealed_seq, seq);
+            decode(message).unwrap()
+        }
+    }
+
+    /// Opens session `session_id` of `envs` envs for `learner` and checks the `Opened` seal.
+    pub(crate) fn held(s: &Service<Recorder>, learner: &str, session_id: u64, envs: u32) -> Held {
+        let mut request = open_request(session_id, envs, "");
+        request.learner_id = learner.into();
+        let bytes = s.control(&encode(&ControlRequest::Open(request)));
+        let ControlReply::Opened(opened) = reply_of(&bytes) else {
+            panic!("the open failed: {:?}", reply_of(&bytes))
+        };
+        let key = LEARNER_SECRET.key(&opened.worker_share);
+        assert_eq!(key.open(&bytes).map(|(_, seq)| seq), Ok(0), "Opened is sealed with seq 0");
+        Held {
+            capability: opened.capability,
+            key,
+            seq: Cell::new(0),
+        }
     }
 
     fn error_code(reply: ControlReply) -> ErrorCode {
@@ -310,24 +434,12 @@ pub(crate) mod tests {
         }
     }
 
-    /// The capability an `Opened` reply returned.
-    pub(crate) fn capability(reply: &ControlReply) -> Capability {
-        match reply {
-            ControlReply::Opened(opened) => opened.capability,
-            other => panic!("expected Opened, got {other:?}"),
-        }
-    }
-
-    pub(crate) fn open(s: &Service<Recorder>, learner: &str, session_id: u64, envs: u32) -> ControlReply {
-        let mut request = open_request(session_id, envs, "");
-        request.learner_id = learner.into();
-        control(s, ControlRequest::Open(request))
-    }
 
     #[test]
     fn slots_are_counted_and_refused_clearly() {
         let s = service(8);
-        let capability = capability(&open(&s, "a", 1, 6));
+        let a = held(&s, "a", 1, 6);
+        let capability = a.capability;
         assert_eq!(
             error_code(open(&s, "a", 1, 1)),
             ErrorCode::BadRequest,
@@ -344,26 +456,60 @@ pub(crate) mod tests {
         );
         assert_eq!((s.info().free_slots, s.info().sessions), (2, 1));
         let close = |learner: &str, capability: Capability| {
-            control(
-                &s,
-                ControlRequest::Close(CloseRequest {
-                    learner_id: learner.into(),
-                    session_id: 1,
-                    capability,
-                }),
-            )
+            ControlRequest::Close(CloseRequest {
+                learner_id: learner.into(),
+                session_id: 1,
+                capability,
+            })
         };
         assert_eq!(
-            error_code(close("b", capability)),
+            error_code(reply_of(&s.control(&a.seal(&close("b", capability)).0))),
             ErrorCode::UnknownSession,
             "not b's session"
         );
-        let ControlReply::Error(forged) = close("a", Capability([0; 16])) else {
+        let ControlReply::Error(forged) = reply_of(&s.control(&a.seal(&close("a", Capability([0; 16]))).0)) else {
             panic!("a close without the capability was accepted")
         };
         assert!(forged.message.contains("not named by this capability"), "{}", forged.message);
-        assert_eq!(close("a", capability), ControlReply::Closed);
+        let ControlReply::Error(unsealed) = control(&s, close("a", capability)) else {
+            panic!("a close with the capability but without the key was accepted")
+        };
+        assert!(unsealed.message.contains("not sealed with the session's key"), "{}", unsealed.message);
+        assert_eq!(s.info().forged_messages, 1);
+        assert_eq!(a.control(&s, close("a", capability)), ControlReply::Closed);
         assert_eq!(s.info().free_slots, 8);
+    }
+
+    #[test]
+    fn a_replayed_control_request_does_nothing_twice() {
+        let s = service(8);
+        let a = held(&s, "a", 1, 2);
+        let reset = ControlRequest::Reset(lookout_proto::ResetRequest {
+            learner_id: "a".into(),
+            session_id: 1,
+            capability: a.capability,
+            reseed: None,
+            options_json: String::new(),
+        });
+        let (first, _) = a.seal(&reset);
+        let reply = s.control(&first);
+        let episode = |s: &Service<Recorder>| {
+            let entry = s.table.get("a", 1).unwrap();
+            let session = lock(&entry.session);
+            session.envs().attribute("episode_index", 0).unwrap()
+        };
+        let after_one = episode(&s);
+        assert_eq!(s.control(&first), reply, "the same seq gets the same reply");
+        assert_eq!(episode(&s), after_one, "and resets nothing");
+        a.control(&s, reset.clone());
+        let ControlReply::Error(stale) = reply_of(&s.control(&first)) else {
+            panic!("an old request was answered")
+        };
+        assert!(stale.message.contains("replayed"), "{}", stale.message);
+        assert!(a.key.open(&s.control(&first)).is_err(), "and its refusal is not sealed");
+        let mut flipped = first.clone();
+        flipped[12] ^= 4;
+        assert!(a.key.open(&s.control(&flipped)).is_err());
     }
 
     #[test]
@@ -375,7 +521,7 @@ pub(crate) mod tests {
             capability: Capability([0; 16]),
         }));
         bytes[4..6].copy_from_slice(&(PROTOCOL_VERSION + 1).to_le_bytes());
-        let ControlReply::Error(err) = s.control(&bytes) else {
+        let ControlReply::Error(err) = reply_of(&s.control(&bytes)) else {
             panic!()
         };
         assert_eq!(err.code, ErrorCode::VersionMismatch);
@@ -385,13 +531,20 @@ pub(crate) mod tests {
             "{}",
             err.message
         );
-        assert_eq!(error_code(s.control(b"garbage")), ErrorCode::BadRequest);
+        assert_eq!(error_code(reply_of(&s.control(b"garbage"))), ErrorCode::BadRequest);
         let mut request = open_request(1, 1, "");
         request.learner_id = "a/b".into();
         assert_eq!(
             error_code(control(&s, ControlRequest::Open(request))),
             ErrorCode::BadRequest
         );
+    }
+
+    /// Opens a session and returns the reply (its seal dropped unchecked).
+    pub(crate) fn open(s: &Service<Recorder>, learner: &str, session_id: u64, envs: u32) -> ControlReply {
+        let mut request = open_request(session_id, envs, "");
+        request.learner_id = learner.into();
+        control(s, ControlRequest::Open(request))
     }
 
     #[test]

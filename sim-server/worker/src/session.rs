@@ -1,15 +1,16 @@
 //! One session: K env slots of one configuration, owned by one learner. It holds the
-//! environment's [`ServedEnvs`] opened for an `OpenRequest`, resets them, and turns each
-//! `StepRequest` payload into an encoded `StepReply` without allocating on the way (the reply
-//! and its buffer are reused).
+//! environment's [`ServedEnvs`] opened for an `OpenRequest` and the session's key (from the
+//! key exchange of that `Open`), resets the envs, and turns each sealed `StepRequest` payload
+//! into a sealed `StepReply` without allocating on the way (the reply and its buffer are
+//! reused).
 
 use std::collections::HashMap;
 use std::time::Instant;
 
 use lookout_env_api::{EnvServer, ResetStart, ServedEnvs, StepThreads};
 use lookout_proto::{
-    check_actions, decode, encode_into, Capability, EnvSpec, EpisodeEnd, ObservationBatch, OpenRequest,
-    StepReply, StepRequest,
+    check_actions, decode, encode, encode_into, Capability, EnvSpec, EpisodeEnd, Handshake, KeyShare,
+    ObservationBatch, OpenRequest, SessionKey, StepError, StepReply, StepRequest,
 };
 
 use crate::error::{RequestError, StepRejection};
@@ -57,6 +58,10 @@ pub(crate) struct Session {
     session_id: u64,
     /// What names the session (random, from the OS); every step must carry it.
     capability: Capability,
+    /// The session's key (seals what the worker sends, opens what the learner sealed).
+    key: SessionKey,
+    /// The worker's share of the key exchange, for the `OpenReply`.
+    share: KeyShare,
     envs: Box<dyn ServedEnvs>,
     /// The episodes the first reset starts at; `Some` until the first reset or step.
     first_episodes: Option<Vec<u64>>,
@@ -84,10 +89,15 @@ impl Session {
             got if got == n => request.first_episodes.clone(),
             got => return Err(RequestError::FirstEpisodes { got, envs: n }),
         };
+        let handshake = Handshake::new()?;
+        let share = handshake.share();
+        let key = handshake.worker_key(&request.learner_share)?;
         let envs = server.open(request, threads)?;
         Ok(Session {
             session_id: request.session_id,
             capability: new_capability()?,
+            key,
+            share,
             reply: empty_reply(request.session_id, n),
             attrs: UserAttributes::new(n),
             first_episodes: Some(first_episodes),
@@ -100,6 +110,24 @@ impl Session {
     /// What names the session.
     pub(crate) fn capability(&self) -> &Capability {
         &self.capability
+    }
+
+    /// The session's key.
+    pub(crate) fn key(&self) -> &SessionKey {
+        &self.key
+    }
+
+    /// The worker's share of the session's key exchange.
+    pub(crate) fn share(&self) -> KeyShare {
+        self.share
+    }
+
+    /// The encoded `StepError` of a refused request of `seq` that was sealed with the
+    /// session's key, itself sealed: the owner trusts it.
+    pub(crate) fn sealed_error(&self, error: &StepError) -> Vec<u8> {
+        let mut bytes = encode(error);
+        self.key.seal(&mut bytes, error.seq);
+        bytes
     }
 
     /// The envs.
@@ -139,10 +167,16 @@ impl Session {
         })
     }
 
-    /// Steps every env with the actions of the encoded `StepRequest` in `payload`, which
-    /// arrived on the key of session `key_session`; returns the encoded `StepReply`.
+    /// Steps every env with the actions of the sealed `StepRequest` in `payload`, which
+    /// arrived on the key of session `key_session`; returns the sealed `StepReply`. A payload
+    /// that does not open with the session's key is [`StepRejection::Forged`], whatever it
+    /// holds: it moves nothing.
     pub(crate) fn step(&mut self, key_session: u64, payload: &[u8]) -> Result<&[u8], StepRejection> {
-        let request: StepRequest = decode(payload)?;
+        let (message, sealed_seq) = self.key.open(payload).map_err(|_| StepRejection::Forged)?;
+        let request: StepRequest = decode(message)?;
+        if request.seq != sealed_seq {
+            return Err(StepRejection::Forged);
+        }
         self.check(key_session, &request)?;
         self.last_seq = request.seq;
         self.first_episodes = None;
@@ -151,6 +185,7 @@ impl Session {
         let step_time_us = u32::try_from(started.elapsed().as_micros()).unwrap_or(u32::MAX);
         self.fill_reply(request.seq, step_time_us);
         encode_into(&self.reply, &mut self.buf);
+        self.key.seal(&mut self.buf, request.seq);
         Ok(&self.buf)
     }
 
@@ -262,6 +297,24 @@ pub(crate) mod tests {
             run_seed: 5,
             env_indices: (0..envs).collect(),
             first_episodes: vec![],
+            learner_share: LEARNER_SECRET.share(),
+        }
+    }
+
+    /// The learner secret of every test's key exchange.
+    pub(crate) const LEARNER_SECRET: TestSecret = TestSecret([7; 32]);
+
+    /// A fixed learner secret: its handshake can be made again for each key.
+    pub(crate) struct TestSecret([u8; 32]);
+
+    impl TestSecret {
+        pub(crate) fn share(&self) -> KeyShare {
+            Handshake::from_secret(self.0).share()
+        }
+
+        /// The learner's key of a session whose worker sent `worker_share`.
+        pub(crate) fn key(&self, worker_share: &KeyShare) -> SessionKey {
+            Handshake::from_secret(self.0).learner_key(worker_share).unwrap()
         }
     }
 
@@ -285,12 +338,19 @@ pub(crate) mod tests {
     }
 
     fn step_bytes_for(s: &Session, seq: u64, actions: Vec<f32>) -> Vec<u8> {
-        encode(&StepRequest {
+        let request = encode(&StepRequest {
             session_id: 1,
             seq,
             capability: *s.capability(),
             actions,
-        })
+        });
+        LEARNER_SECRET.key(&s.share()).sealed(&request, seq)
+    }
+
+    fn open_reply(s: &Session, bytes: &[u8], seq: u64) -> StepReply {
+        let (message, sealed_seq) = LEARNER_SECRET.key(&s.share()).open(bytes).unwrap();
+        assert_eq!(sealed_seq, seq);
+        decode(message).unwrap()
     }
 
     #[test]
@@ -302,7 +362,7 @@ pub(crate) mod tests {
         for seq in 1..=3 {
             let bytes = s.step(1, &step_bytes_for(&s, seq, vec![0.25; 8])).unwrap().to_vec();
             local.step(&[0.25; 8]).unwrap();
-            let reply: StepReply = decode(&bytes).unwrap();
+            let reply = open_reply(&s, &bytes, seq);
             let out = local.outputs();
             assert_eq!((reply.seq, reply.obs.as_slice()), (seq, out.obs));
             assert_eq!(reply.rewards, out.rewards);
@@ -315,8 +375,8 @@ pub(crate) mod tests {
     #[test]
     fn bad_steps_are_rejected_with_a_reason() {
         let mut s = session(2, "");
-        let codes = |s: &mut Session, key, bytes: Vec<u8>| s.step(key, &bytes).unwrap_err().code();
-        assert_eq!(codes(&mut s, 1, vec![1, 2, 3]), ErrorCode::BadRequest);
+        let sealed_garbage = LEARNER_SECRET.key(&s.share()).sealed(&[1, 2, 3], 1);
+        assert_eq!(s.step(1, &sealed_garbage).unwrap_err().code(), ErrorCode::BadRequest);
         let wrong_count = s.step(1, &step_bytes_for(&s, 1, vec![0.0; 3])).unwrap_err();
         assert_eq!(wrong_count.to_string(), "expected 8 actions (2 envs x 4), got 3");
         let mut nan = vec![0.0; 8];
@@ -343,14 +403,36 @@ pub(crate) mod tests {
         let mut s = session(2, "");
         let mut forged = *s.capability();
         forged.0[3] ^= 0x80;
-        let trap = encode(&StepRequest {
+        let wrong_capability = LEARNER_SECRET.key(&s.share()).sealed(
+            &encode(&StepRequest {
+                session_id: 1,
+                seq: u64::MAX,
+                capability: forged,
+                actions: vec![0.0; 8],
+            }),
+            u64::MAX,
+        );
+        assert!(matches!(s.step(1, &wrong_capability).unwrap_err(), StepRejection::Forged));
+        let right_capability_no_key = encode(&StepRequest {
             session_id: 1,
             seq: u64::MAX,
-            capability: forged,
+            capability: *s.capability(),
             actions: vec![0.0; 8],
         });
-        assert!(matches!(s.step(1, &trap).unwrap_err(), StepRejection::Forged));
+        assert!(matches!(s.step(1, &right_capability_no_key).unwrap_err(), StepRejection::Forged));
+        let mut flipped = step_bytes_for(&s, u64::MAX, vec![0.0; 8]);
+        flipped[50] ^= 1;
+        assert!(matches!(s.step(1, &flipped).unwrap_err(), StepRejection::Forged));
         assert!(s.step(1, &step_bytes_for(&s, 1, vec![0.0; 8])).is_ok(), "the owner's seq 1 still steps");
+    }
+
+    #[test]
+    fn a_replayed_or_reflected_step_fails() {
+        let mut s = session(2, "");
+        let first = step_bytes_for(&s, 1, vec![0.0; 8]);
+        let reply = s.step(1, &first).unwrap().to_vec();
+        assert!(matches!(s.step(1, &first).unwrap_err(), StepRejection::Stale { seq: 1, last: 1 }));
+        assert!(matches!(s.step(1, &reply).unwrap_err(), StepRejection::Forged), "a reply sent back");
     }
 
     #[test]

@@ -47,7 +47,8 @@ impl Stats {
         self.dropped.fetch_add(1, Ordering::Relaxed);
     }
 
-    /// Counts one step request without its session's capability (dropped too).
+    /// Counts one message on a session not sealed with its key, or without its capability
+    /// (dropped too).
     pub(crate) fn add_forged(&self) {
         self.forged.fetch_add(1, Ordering::Relaxed);
         self.add_dropped();

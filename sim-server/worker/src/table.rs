@@ -10,7 +10,7 @@ use std::collections::{HashMap, HashSet};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
-use lookout_proto::Capability;
+use lookout_proto::{Capability, SessionKey};
 
 use crate::error::RequestError;
 use crate::session::Session;
@@ -28,7 +28,21 @@ pub(crate) struct Entry<O> {
     pub(crate) outbox: O,
     /// What names the session; every request on it must carry it.
     capability: Capability,
+    /// The session's key: every control request on it must be sealed with it.
+    pub(crate) key: SessionKey,
+    /// The session's control plane; locked for the duration of one control request on it,
+    /// so its requests are answered one at a time, in their order.
+    pub(crate) control: Mutex<ControlState>,
     num_envs: u32,
+}
+
+/// Where a session's control requests are: the last control seq answered and that reply
+/// (sealed), which a request of the same seq gets again (a replay does nothing twice).
+pub(crate) struct ControlState {
+    /// The control seq of the last answered request (0: the `Open`).
+    pub(crate) last_seq: u64,
+    /// Its sealed reply.
+    pub(crate) last_reply: Vec<u8>,
 }
 
 /// The sessions of one learner.
@@ -321,10 +335,16 @@ pub(crate) struct Reservation<'t, O> {
 }
 
 impl<O> Reservation<'_, O> {
-    /// Turns the reservation into the open session.
-    pub(crate) fn commit(mut self, session: Session, outbox: O) -> Arc<Entry<O>> {
+    /// Turns the reservation into the open session, whose `Open` was answered `opened`
+    /// (sealed, control seq 0).
+    pub(crate) fn commit(mut self, session: Session, outbox: O, opened: Vec<u8>) -> Arc<Entry<O>> {
         let entry = Arc::new(Entry {
             capability: *session.capability(),
+            key: session.key().clone(),
+            control: Mutex::new(ControlState {
+                last_seq: 0,
+                last_reply: opened,
+            }),
             session: Mutex::new(session),
             outbox,
             num_envs: self.slots,
@@ -380,7 +400,7 @@ mod tests {
         ));
         drop(pending);
         assert_eq!(table.usage(), (8, 0), "a failed open gives its slots back");
-        table.reserve("l", 1, 2).unwrap().commit(session(2, ""), ());
+        table.reserve("l", 1, 2).unwrap().commit(session(2, ""), (), Vec::new());
         assert_eq!(table.usage(), (6, 1));
         assert!(table.get("l", 1).is_some() && table.get("m", 1).is_none());
         assert_eq!(table.learner_gone("l"), 1);
@@ -397,7 +417,7 @@ mod tests {
         let table: SessionTable<()> = SessionTable::new("w", 8, 8);
         let s = session(2, "");
         let capability = *s.capability();
-        table.reserve("l", 1, 2).unwrap().commit(s, ());
+        table.reserve("l", 1, 2).unwrap().commit(s, (), Vec::new());
         let mut forged = capability;
         forged.0[0] ^= 1;
         let err = table.find("l", 1, &forged).err().unwrap();
@@ -412,7 +432,7 @@ mod tests {
     #[test]
     fn a_learner_holds_at_most_its_quota() {
         let table: SessionTable<()> = SessionTable::new("w", 16, 6);
-        table.reserve("a", 1, 4).unwrap().commit(session(4, ""), ());
+        table.reserve("a", 1, 4).unwrap().commit(session(4, ""), (), Vec::new());
         let err = table.reserve("a", 2, 3).err().unwrap();
         assert!(matches!(err, RequestError::LearnerQuota { held: 4, max: 6, .. }), "{err}");
         assert!(table.reserve("b", 1, 6).is_ok(), "another learner has its own quota");

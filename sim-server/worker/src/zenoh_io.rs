@@ -273,7 +273,8 @@ async fn serve_control(
             break;
         };
         let Ok(permit) = Arc::clone(&in_flight).try_acquire_owned() else {
-            let reply = encode(&worker.busy(limit));
+            let payload = query.payload().map(|p| p.to_bytes()).unwrap_or_default();
+            let reply = worker.busy(limit, &payload);
             if let Err(err) = query.reply(query.key_expr().clone(), reply).await {
                 warn!(cause = %err, "control reply not sent");
             }
@@ -282,7 +283,7 @@ async fn serve_control(
         let (worker, done) = (Arc::clone(&worker), done.clone());
         tokio::task::spawn_blocking(move || {
             let payload = query.payload().map(|p| p.to_bytes()).unwrap_or_default();
-            let reply = encode(&worker.control(&payload));
+            let reply = worker.control(&payload);
             if let Err(err) = query.reply(query.key_expr().clone(), reply).wait() {
                 warn!(cause = %err, "control reply not sent");
             }
