@@ -43,6 +43,7 @@ from lookout.client.gym_env import register_envs
 from lookout.version import __version__
 from lookout.wire import PROTOCOL_VERSION
 from lookout.wire.errors import (
+    AccessRefused,
     CapacityShort,
     DecodeError,
     LookoutError,
@@ -60,6 +61,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "PROTOCOL_VERSION",
+    "AccessRefused",
     "CapacityShort",
     "DecodeError",
     "LookoutError",

@@ -1,7 +1,8 @@
 """A Python stand-in for ``lookout-worker``: the worker side of the protocol over real Zenoh,
 stepping :mod:`toy_env` dynamics. Lets the ``ZenohVecEnv`` tests run (placement, auto-reset,
 seeding, worker loss, step timeouts, version mismatch) without the Rust daemon. Its messages
-go through the codec (``lookout.wire.encode``) as a worker's do.
+go through the codec (``lookout.wire.encode``) as a worker's do, and are sealed with each
+session's key (``wire.Handshake``, ``wire.SessionKey``) as a worker's are.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ class FakeSession:
     ret: list[float] = field(default_factory=list)
     last_seq: int = 0
     attrs: list[dict] = field(default_factory=list)
+    key: wire.SessionKey | None = None
 
 
 class FakeWorker:
@@ -107,15 +109,34 @@ class FakeWorker:
         )
 
     def _on_control(self, query: zenoh.Query) -> None:
+        payload, key, seq = query.payload.to_bytes(), None, 0
         try:
-            req = wire.decode(query.payload.to_bytes(), wire.MessageKind.ControlRequest)
+            req, key, seq = self._unsealed(payload)
             reply = self._handle(req)
+            if isinstance(reply, tuple):
+                reply, key = reply
         except DecodeError as err:
             reply = wire.ErrorReply(wire.ErrorCode.BadRequest, str(err))
         except Exception as err:  # noqa: BLE001
             code = wire.ErrorCode.VersionMismatch if "version" in str(err) else wire.ErrorCode.Internal
             reply = wire.ErrorReply(code, str(err))
-        query.reply(query.key_expr, self._versioned(wire.encode(reply)))
+        bytes_ = wire.encode(reply)
+        if key is not None:
+            bytes_ = key.seal(bytes_, seq)
+        query.reply(query.key_expr, self._versioned(bytes_))
+
+    def _unsealed(self, payload: bytes) -> tuple[wire.ControlRequest, wire.SessionKey | None, int]:
+        """(the request, its session's key, its control seq) of a control payload: sealed on
+        a session, else plain (key ``None``)."""
+        try:
+            return wire.decode(payload, wire.MessageKind.ControlRequest), None, 0
+        except wire.errors.TrailingBytes:
+            req = wire.decode(payload[: -wire.SEAL_LEN], wire.MessageKind.ControlRequest)
+        s = self.sessions.get((req.learner_id, req.session_id))
+        if s is None or s.key is None:
+            raise DecodeError(f"no session {req.session_id} to open a sealed request of")
+        req, seq = s.key.open(payload, wire.MessageKind.ControlRequest)
+        return req, s.key, seq
 
     def _obs(self, s: FakeSession) -> tuple[np.ndarray, np.ndarray]:
         vec = np.concatenate([toy_obs(s.run_seed, i, e, t, self.episode_steps) for i, e, t in zip(s.env_indices, s.episode, s.step)])
@@ -135,10 +156,14 @@ class FakeWorker:
                     return wire.ErrorReply(wire.ErrorCode.CapacityExhausted, f"worker {self.wid} has {self.free_slots()} free slots, {len(req.env_indices)} requested")
                 k = len(req.env_indices)
                 firsts = req.first_episodes or [0] * k
+                handshake = wire.Handshake()
+                session_key = handshake.worker_key(req.learner_share)
                 self.sessions[key] = FakeSession(
-                    list(req.env_indices), req.run_seed, [e - 1 for e in firsts], [0] * k, [0.0] * k, 0, [{} for _ in range(k)]
+                    list(req.env_indices), req.run_seed, [e - 1 for e in firsts], [0] * k, [0.0] * k, 0, [{} for _ in range(k)],
+                    session_key,
                 )
-                return wire.OpenReply(req.session_id, fake_capability(req.session_id), self._spec())
+                opened = wire.OpenReply(req.session_id, fake_capability(req.session_id), handshake.share, self._spec())
+                return opened, session_key
             s = self.sessions.get(key)
             if s is None or req.capability != fake_capability(req.session_id):
                 return wire.ErrorReply(wire.ErrorCode.UnknownSession, f"no session {req.session_id}")
@@ -172,13 +197,18 @@ class FakeWorker:
             return
         chunks = str(sample.key_expr).split("/")
         lid, sid = chunks[5], int(chunks[6])
-        req = wire.decode(sample.payload.to_bytes(), wire.MessageKind.StepRequest)
         with self._lock:
             s = self.sessions.get((lid, sid))
-            k = len(s.env_indices) if s else 0
-            if s is None or len(req.actions) != k * ACTION_DIM:
-                err = wire.StepError(sid, req.seq, wire.ErrorCode.BadRequest, f"expected {k * ACTION_DIM} actions, got {len(req.actions)}")
+            if s is None or s.key is None:
+                err = wire.StepError(sid, 0, wire.ErrorCode.UnknownSession, f"no session {sid}")
                 self.session.put(keyexpr.step_errors(self.ns, self.wid, lid, sid), self._versioned(wire.encode(err)))
+                return
+            req, _ = s.key.open(sample.payload.to_bytes(), wire.MessageKind.StepRequest)
+            k = len(s.env_indices)
+            if len(req.actions) != k * ACTION_DIM:
+                err = wire.StepError(sid, req.seq, wire.ErrorCode.BadRequest, f"expected {k * ACTION_DIM} actions, got {len(req.actions)}")
+                sealed = s.key.seal(wire.encode(err), req.seq)
+                self.session.put(keyexpr.step_errors(self.ns, self.wid, lid, sid), self._versioned(sealed))
                 return
             if req.seq <= s.last_seq:
                 return
@@ -210,7 +240,8 @@ class FakeWorker:
                 vec, maps.tobytes(),
             )
             self.steps_served += 1
-        self.session.put(keyexpr.step_results(self.ns, self.wid, lid, sid), self._versioned(wire.encode(reply)))
+            sealed = s.key.seal(wire.encode(reply), req.seq)
+        self.session.put(keyexpr.step_results(self.ns, self.wid, lid, sid), self._versioned(sealed))
 
     def goodbye(self, reason: str = "SIGTERM") -> None:
         payload = wire.encode(wire.Goodbye(self.wid, reason))

@@ -54,10 +54,17 @@ SPEC = wire.EnvSpec(
 #: The capability of every golden message: the bytes 0xA0 ... 0xAF.
 CAPABILITY = bytes(range(0xA0, 0xB0))
 
+#: The two sides of the golden messages' key exchange (proto/golden/README.md).
+LEARNER_HANDSHAKE = wire.Handshake.from_secret(b"\x11" * 32)
+WORKER_HANDSHAKE = wire.Handshake.from_secret(b"\x22" * 32)
+LEARNER_KEY = LEARNER_HANDSHAKE.learner_key(WORKER_HANDSHAKE.share)
+WORKER_KEY = WORKER_HANDSHAKE.worker_key(LEARNER_HANDSHAKE.share)
+
 # --------------------------------------------------------------------------- learner-sent
 REQUESTS = {
     "control_request_open": wire.OpenRequest(
-        LEARNER, SESSION, "pattern_base", "[reward]\nscale = 2.0\n", "default", 1234, [0, 1, 2], [0, 5, 7]
+        LEARNER, SESSION, "pattern_base", "[reward]\nscale = 2.0\n", "default", 1234, [0, 1, 2], [0, 5, 7],
+        LEARNER_HANDSHAKE.share,
     ),
     "control_request_reset": wire.ResetRequest(LEARNER, SESSION, CAPABILITY, 99, "{}"),
     "control_request_close": wire.CloseRequest(LEARNER, SESSION, CAPABILITY),
@@ -88,24 +95,59 @@ def test_step_request_encodes_to_the_golden_bytes() -> None:
     np.testing.assert_array_equal(decoded.actions, actions)
 
 
-def test_step_request_encoder_writes_each_step_of_a_session() -> None:
-    enc = wire.StepRequestEncoder(SESSION, CAPABILITY, 6)
+def test_step_request_encoder_writes_each_step_of_a_session_sealed() -> None:
+    enc = wire.StepRequestEncoder(SESSION, CAPABILITY, 6, LEARNER_KEY)
     enc.encode(1, np.zeros((3, 2), np.float32))
-    assert enc.encode(7, ramp(6, -0.5, 0.25).reshape(3, 2)) == golden("step_request")
+    assert enc.encode(7, ramp(6, -0.5, 0.25).reshape(3, 2)) == golden("sealed_step_request")
     # a non-contiguous slice of a bigger float32 batch works too
     big = np.zeros((5, 4), np.float32)
     big[1:4, ::2] = ramp(6, -0.5, 0.25).reshape(3, 2)
-    assert enc.encode(7, big[1:4, ::2]) == golden("step_request")
+    assert enc.encode(7, big[1:4, ::2]) == golden("sealed_step_request")
+    assert golden("sealed_step_request")[: -wire.SEAL_LEN] == golden("step_request")
 
 
 def test_step_request_encoder_refuses_the_wrong_count_and_type() -> None:
-    enc = wire.StepRequestEncoder(SESSION, CAPABILITY, 6)
+    enc = wire.StepRequestEncoder(SESSION, CAPABILITY, 6, LEARNER_KEY)
     with pytest.raises(ValueError, match="steps 6 action values, got 5"):
         enc.encode(1, np.zeros(5, np.float32))
     with pytest.raises(BufferError):
         enc.encode(1, np.zeros(6, np.float64))
     with pytest.raises(ValueError, match="capability is 16 bytes, got 3"):
-        wire.StepRequestEncoder(SESSION, b"abc", 6)
+        wire.StepRequestEncoder(SESSION, b"abc", 6, LEARNER_KEY)
+
+
+def test_sealed_goldens_open_with_the_other_sides_key_only() -> None:
+    request, seq = WORKER_KEY.open(golden("sealed_step_request"), wire.MessageKind.StepRequest)
+    assert (seq, request) == (7, wire.decode(golden("step_request"), wire.MessageKind.StepRequest))
+    assert WORKER_KEY.open(golden("sealed_control_request_close")) == (REQUESTS["control_request_close"], 3)
+    assert LEARNER_KEY.open(golden("sealed_control_reply_closed"), wire.MessageKind.ControlReply) == (wire.Closed(), 3)
+    assert WORKER_KEY.seal(golden("control_reply_closed"), 3) == golden("sealed_control_reply_closed")
+    view = LEARNER_KEY.step_reply(golden("sealed_step_reply"), 7)
+    np.testing.assert_array_equal(view.rewards, [1.0, -0.5, 0.25])
+    for key, name in ((LEARNER_KEY, "sealed_step_request"), (WORKER_KEY, "sealed_step_reply")):
+        with pytest.raises(errors.Unauthenticated, match="not authenticated by its session's key"):
+            key.open(golden(name))  # reflected: sealed for the other direction
+    with pytest.raises(errors.Unauthenticated):
+        LEARNER_KEY.step_reply(golden("sealed_step_reply"), 8)  # a replay of another step's reply
+    flipped = bytearray(golden("sealed_step_reply"))
+    flipped[40] ^= 1
+    with pytest.raises(errors.Unauthenticated):
+        LEARNER_KEY.step_reply(bytes(flipped), 7)
+    with pytest.raises(errors.Unauthenticated):
+        LEARNER_KEY.step_reply(golden("step_reply"), 7)  # unsealed
+
+
+def test_an_opened_reply_gives_the_key_only_sealed_with_it() -> None:
+    sealed = WORKER_KEY.seal(golden("control_reply_opened"), 0)
+    opened, key = LEARNER_HANDSHAKE.opened(sealed)
+    assert opened == wire.decode(golden("control_reply_opened"), wire.MessageKind.ControlReply)
+    assert key.seal(b"x", 1) == LEARNER_KEY.seal(b"x", 1), "the same key as the samples' exchange makes"
+    with pytest.raises(errors.Unauthenticated):
+        LEARNER_HANDSHAKE.opened(golden("control_reply_opened"))
+    with pytest.raises(errors.Unauthenticated):
+        LEARNER_HANDSHAKE.opened(WORKER_KEY.seal(golden("control_reply_opened"), 1))
+    with pytest.raises(errors.Unauthenticated):
+        wire.Handshake().opened(sealed)
 
 
 def test_learner_info() -> None:
@@ -130,7 +172,7 @@ def test_worker_info() -> None:
 
 def test_control_reply_opened() -> None:
     reply = wire.decode(golden("control_reply_opened"), wire.MessageKind.ControlReply)
-    assert reply == wire.OpenReply(SESSION, CAPABILITY, SPEC)
+    assert reply == wire.OpenReply(SESSION, CAPABILITY, WORKER_HANDSHAKE.share, SPEC)
     assert reply.spec.map_len == 24
     assert wire.encode(reply) == golden("control_reply_opened")
 
@@ -187,7 +229,7 @@ def test_a_reply_whose_metrics_do_not_add_up_is_malformed() -> None:
         wire.decode(wire.encode(short), wire.MessageKind.ControlReply)
     bad_name = wire.replace(SPEC, metrics=[wire.MetricSpec("Upright", "upright", "1", wire.Better.Higher, True)])
     with pytest.raises(errors.Malformed, match='metric name "Upright"'):
-        wire.decode(wire.encode(wire.OpenReply(SESSION, CAPABILITY, bad_name)), wire.MessageKind.ControlReply)
+        wire.decode(wire.encode(wire.OpenReply(SESSION, CAPABILITY, WORKER_HANDSHAKE.share, bad_name)), wire.MessageKind.ControlReply)
 
 
 def test_step_reply() -> None:
@@ -339,7 +381,7 @@ def test_spaces_out_of_bounds_are_refused_at_decode() -> None:
     for map_shape, obs_dim in (([968973220, 49477, 384773], 4), (None, 2**31)):
         spec = wire.replace(SPEC, map_shape=map_shape, obs_dim=obs_dim, obs_parts=[wire.ObsPart("x", obs_dim)])
         with pytest.raises(errors.Malformed, match="map_shape|obs_dim"):
-            wire.decode(wire.encode(wire.OpenReply(SESSION, CAPABILITY, spec)), wire.MessageKind.ControlReply)
+            wire.decode(wire.encode(wire.OpenReply(SESSION, CAPABILITY, WORKER_HANDSHAKE.share, spec)), wire.MessageKind.ControlReply)
 
 
 def test_oversized_payload_is_refused() -> None:

@@ -284,7 +284,8 @@ def test_a_refused_step_raises_at_once(fake_workers) -> None:
 
         class ShortEncoder:  # sends one action too few
             def encode(self, seq: int, actions: np.ndarray) -> bytes:
-                return wire.encode(wire.StepRequest(session.session_id, seq, session.capability, actions.ravel()[:3]))
+                request = wire.encode(wire.StepRequest(session.session_id, seq, session.capability, actions.ravel()[:3]))
+                return session.key.seal(request, seq)
 
         session.encoder = ShortEncoder()
         t0 = time.monotonic()
@@ -295,18 +296,21 @@ def test_a_refused_step_raises_at_once(fake_workers) -> None:
         env.close()
 
 
-def test_a_step_error_about_another_step_is_ignored(fake_workers) -> None:
+def test_a_step_error_about_another_step_or_unsealed_is_ignored(fake_workers) -> None:
     a = fake_workers(capacity=4)
     env = make_env(fake_workers, 2)
     try:
         env.reset()
         env.step(zeros(2))
         session = env._fleet.sessions[0]
-        forged = wire.StepError(session.session_id, session.seq + 100, wire.ErrorCode.BadRequest, "not about our step")
-        a.session.put(keyexpr.step_errors(a.ns, a.wid, env.learner_id, session.session_id), wire.encode(forged))
+        errors_key = keyexpr.step_errors(a.ns, a.wid, env.learner_id, session.session_id)
+        other = wire.StepError(session.session_id, session.seq + 100, wire.ErrorCode.BadRequest, "not about our step")
+        a.session.put(errors_key, a.sessions[(env.learner_id, session.session_id)].key.seal(wire.encode(other), other.seq))
+        ours = wire.StepError(session.session_id, session.seq + 1, wire.ErrorCode.BadRequest, "forged: no key")
+        a.session.put(errors_key, wire.encode(ours))
         deadline = time.monotonic() + 5.0
-        while env._fleet.foreign_step_errors == 0:
-            assert time.monotonic() < deadline, "the learner never took the step error"
+        while env._fleet.foreign_step_errors == 0 or env.transport.foreign_messages == 0:
+            assert time.monotonic() < deadline, "the learner never took the step errors"
             env.step(zeros(2))
         env.step(zeros(2))
     finally:

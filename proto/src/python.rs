@@ -679,11 +679,10 @@ impl StepRequestEncoder {
 
 /// One side of a session's key exchange (`Handshake` in Python): `share` goes to the peer,
 /// then `learner_key` (the learner, with the worker's share) or `worker_key` (the worker, with
-/// the learner's) makes the session's key, once.
-#[pyclass(module = "lookout._wire", name = "Handshake")]
+/// the learner's) makes the session's key.
+#[pyclass(module = "lookout._wire", name = "Handshake", frozen)]
 pub struct PyHandshake {
-    handshake: Option<Handshake>,
-    share: KeyShare,
+    handshake: Handshake,
 }
 
 #[pymethods]
@@ -691,36 +690,54 @@ impl PyHandshake {
     #[new]
     fn new() -> PyResult<Self> {
         let handshake = Handshake::new().map_err(|err| PyValueError::new_err(err.to_string()))?;
-        Ok(PyHandshake {
-            share: handshake.share(),
-            handshake: Some(handshake),
-        })
+        Ok(PyHandshake { handshake })
+    }
+
+    /// The handshake of a given 32-byte secret: for golden files and tests, never a session.
+    #[staticmethod]
+    fn from_secret(secret: [u8; 32]) -> Self {
+        PyHandshake {
+            handshake: Handshake::from_secret(secret),
+        }
     }
 
     /// This side's share (32 bytes), for the peer.
     #[getter]
     fn share(&self) -> KeyShare {
-        self.share
+        self.handshake.share()
     }
 
     /// The learner's session key, from the worker's share (an `OpenReply`'s `worker_share`).
-    fn learner_key(&mut self, worker_share: KeyShare) -> PyResult<PySessionKey> {
-        let key = self.take()?.learner_key(&worker_share);
+    fn learner_key(&self, worker_share: KeyShare) -> PyResult<PySessionKey> {
+        let key = self.handshake.learner_key(&worker_share);
         key.map(|key| PySessionKey { key }).map_err(|err| PyValueError::new_err(err.to_string()))
     }
 
     /// The worker's session key, from the learner's share (an `OpenRequest`'s `learner_share`).
-    fn worker_key(&mut self, learner_share: KeyShare) -> PyResult<PySessionKey> {
-        let key = self.take()?.worker_key(&learner_share);
+    fn worker_key(&self, learner_share: KeyShare) -> PyResult<PySessionKey> {
+        let key = self.handshake.worker_key(&learner_share);
         key.map(|key| PySessionKey { key }).map_err(|err| PyValueError::new_err(err.to_string()))
     }
-}
 
-impl PyHandshake {
-    fn take(&mut self) -> PyResult<Handshake> {
-        self.handshake
-            .take()
-            .ok_or_else(|| PyValueError::new_err("this handshake already made its session key"))
+    /// (the `OpenReply`, the learner's session key) of a sealed `Opened` reply to the `Open`
+    /// that carried this handshake's share: sealed with the key its `worker_share` makes and
+    /// control seq 0, else `Unauthenticated` (its spec is checked as `decode` checks it).
+    fn opened(&self, py: Python<'_>, payload: PyBackedBytes) -> PyResult<(OpenReply, PySessionKey)> {
+        let (reply, used) = crate::decode_prefix::<ControlReply>(&payload).map_err(|err| decode_error(py, err))?;
+        let ControlReply::Opened(opened) = reply else {
+            return Err(decode_error(py, DecodeError::Unauthenticated));
+        };
+        let key = self
+            .handshake
+            .learner_key(&opened.worker_share)
+            .map_err(|_| decode_error(py, DecodeError::Unauthenticated))?;
+        match key.open(&payload) {
+            Ok((message, 0)) if message.len() == used => {
+                opened.spec.check_bounds().map_err(|err| decode_error(py, err))?;
+                Ok((opened, PySessionKey { key }))
+            }
+            _ => Err(decode_error(py, DecodeError::Unauthenticated)),
+        }
     }
 }
 

@@ -58,7 +58,8 @@ pub enum HandshakeError {
     WeakShare,
 }
 
-/// One side's half of a session's key exchange: a fresh X25519 secret, used once.
+/// One side's half of a session's key exchange: a fresh X25519 secret, for one session (a
+/// learner may check several `Opened` replies with it, when a forger answers too).
 pub struct Handshake {
     secret: StaticSecret,
     share: KeyShare,
@@ -85,13 +86,13 @@ impl Handshake {
     }
 
     /// The learner's key, from the worker's share in the `OpenReply`.
-    pub fn learner_key(self, worker: &KeyShare) -> Result<SessionKey, HandshakeError> {
+    pub fn learner_key(&self, worker: &KeyShare) -> Result<SessionKey, HandshakeError> {
         let (send, receive) = self.derive(worker, &self.share, worker)?;
         Ok(SessionKey { send, receive })
     }
 
     /// The worker's key, from the learner's share in the `OpenRequest`.
-    pub fn worker_key(self, learner: &KeyShare) -> Result<SessionKey, HandshakeError> {
+    pub fn worker_key(&self, learner: &KeyShare) -> Result<SessionKey, HandshakeError> {
         let (to_worker, to_learner) = self.derive(learner, learner, &self.share)?;
         Ok(SessionKey {
             send: to_learner,

@@ -40,7 +40,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from lookout import ZenohVecEnv
+from lookout import AccessRefused, ZenohVecEnv
 from lookout.commands import cli
 from lookout import wire
 from lookout.wire import keyexpr
@@ -430,3 +430,24 @@ def test_lookout_train_and_eval_with_the_learner_id_of_their_login(lab: Lab, tmp
     allowed = [line for line in router_log.splitlines() if f"is authorized to Put (ingress) on {actions}" in line]
     assert denied == [] and allowed, denied[:3]
     assert [(r["policy"]["kind"], r["episodes"]) for r in results] == [("model", 2), ("baseline", 2)]
+
+
+def test_a_learner_without_the_id_of_its_login_is_told_why(lab: Lab) -> None:
+    """A learner with the victim's login but another learner id (what a command picks without
+    ``--learner-id``): the router drops its token and its steps, silently. Its ``Open`` and
+    ``Reset`` pass (control queries to any worker are allowed), its first step is never
+    answered, and it stops at that step's deadline with an error naming the access control and
+    ``--learner-id``, instead of dropping and re-placing its envs again and again."""
+    t0 = time.monotonic()
+    env = ZenohVecEnv(
+        NUM_ENVS, PRESET, namespace=lab.namespace, zenoh_config=lab.config(VICTIM), learner_id="not-its-login", seed=SEED,
+        env_overrides={"episode_steps": EPISODE_STEPS}, discover_timeout_s=10.0, control_timeout_s=5.0, step_timeout_s=3.0,
+    )
+    try:
+        env.reset()
+        with pytest.raises(AccessRefused, match=r"an access control \(ACL, `lookout acl`\) drops .* --learner-id"):
+            env.step(np.zeros((NUM_ENVS, env.action_space.shape[0]), np.float32))
+    finally:
+        env.close()
+    assert time.monotonic() - t0 < 15.0, "it fails within seconds"
+

@@ -28,9 +28,14 @@ The rows (what the victim saw, what was counted, the RSS) go to the fault table 
 ``tests/faults/fault_table.py``: printed at the end, and written to ``$LOOKOUT_HOSTILE_TABLE``
 (JSON and ``.md``) when that is set; ``docs/faults.md`` ("Hostile peers") holds a measured copy.
 
-Not done here (see ``docs/security.md``): eavesdropping a capability off ``lookout/<ns>/**``
-and forging with it, a peer that answers as a worker before the learner's first query to it,
-and a goodbye or step reply forged on the real worker's own keys; without ACLs they work.
+Issue 22 adds the attacks of a peer that sees the traffic, all without an access control:
+reading a step request off ``lookout/<ns>/**`` and forging a close, a reset and steps with
+what it read, replaying the victim's own step requests and step replies, a goodbye on the
+worker's own key and a step reply on the worker's own results key. Every session is keyed by
+its ``Open``'s X25519 exchange and every message on it sealed (``proto/src/seal.rs``), so
+these fail too. Not done here (see ``docs/security.md``): an active man in the middle of the
+``Open`` itself, and a peer that answers as a worker before the learner's first query to it;
+without identities (TLS/QUIC and the access control) they work.
 """
 
 from __future__ import annotations
@@ -57,7 +62,7 @@ from lookout import ZenohVecEnv
 from lookout.client.transport import make_config
 from lookout import wire
 from lookout.wire import keyexpr
-from lookout.wire.errors import Malformed
+from lookout.wire.errors import Malformed, Unauthenticated
 from lookout_test_support import free_port, loopback_config, skip_reason, stop_process, unique_namespace, worker_binary
 from tests.faults.fault_table import FaultTable, markdown
 
@@ -218,6 +223,42 @@ class Hostile:
     def put(self, key: str, payload: bytes) -> None:
         self.session.put(key, payload, congestion_control=zenoh.CongestionControl.BLOCK)
 
+    def open_own(self, lid: str, session_id: int, preset: str, overrides: str, envs: list[int]) -> OwnSession:
+        """Opens a session of its own (a learner in its own right), with the key exchange."""
+        handshake = wire.Handshake()
+        request = wire.OpenRequest(lid, session_id, preset, overrides, "default", 1, envs, [], handshake.share)
+        for reply in self.ask(request):
+            assert reply.ok is not None, reply.err.payload.to_bytes()
+            payload = reply.ok.payload.to_bytes()
+            try:
+                return OwnSession(self, *handshake.opened(payload))
+            except Unauthenticated:
+                raise AssertionError(wire.decode(payload, wire.MessageKind.ControlReply)) from None
+        raise AssertionError("the open got no reply")
+
+
+@dataclass
+class OwnSession:
+    """A session the hostile peer opened itself: its requests go sealed, as a learner's do."""
+
+    hostile: Hostile
+    opened: wire.OpenReply
+    key: wire.SessionKey
+    seq: int = 0
+
+    @property
+    def capability(self) -> bytes:
+        return self.opened.capability
+
+    def control(self, request: wire.ControlRequest) -> wire.ControlReply:
+        self.seq += 1
+        for reply in self.hostile.ask(self.key.seal(wire.encode(request), self.seq)):
+            assert reply.ok is not None, reply.err.payload.to_bytes()
+            answer, seq = self.key.open(reply.ok.payload.to_bytes(), wire.MessageKind.ControlReply)
+            assert seq == self.seq
+            return answer
+        raise AssertionError("the control query got no reply")
+
 
 def first_reply(handler) -> wire.ControlReply:
     for reply in handler:
@@ -305,6 +346,8 @@ class Attack:
     finish: Callable[[Ctx], None] | None = None
     #: The victim step before which ``start`` runs (``finish`` runs before ``FINISH_AT``).
     at: int = ATTACK_AT
+    #: What is checked of the attacked run against the clean one once it is over.
+    check: Callable[[Run, Run, Ctx], None] | None = None
 
 
 class Recorder(VecEnvWrapper):
@@ -490,25 +533,24 @@ def attrs(ctx: Ctx) -> None:
     h = ctx.hostile
     h.declare_learner("mallory")
     before = counters(h.info())
-    opened = h.control(wire.OpenRequest("mallory", 1, PRESET, f"episode_steps = {EPISODE_STEPS}", "default", 1, [0, 1], []))
-    assert isinstance(opened, wire.OpenReply), opened
-    cap = opened.capability
+    own = h.open_own("mallory", 1, PRESET, f"episode_steps = {EPISODE_STEPS}", [0, 1])
+    cap = own.capability
     big = json.dumps("x" * 200_000)
     t0 = time.monotonic()
-    assert isinstance(h.control(wire.SetAttrRequest("mallory", 1, cap, "junk", big, [0])), wire.AttrSet)
-    refused(h.control(wire.GetAttrRequest("mallory", 1, cap, "junk", [0] * 5000)), wire.ErrorCode.BadRequest)
-    refused(h.control(wire.GetAttrRequest("mallory", 1, cap, "junk", [0, 0])), wire.ErrorCode.BadRequest)
-    one = h.control(wire.GetAttrRequest("mallory", 1, cap, "junk", [0]))
+    assert isinstance(own.control(wire.SetAttrRequest("mallory", 1, cap, "junk", big, [0])), wire.AttrSet)
+    refused(own.control(wire.GetAttrRequest("mallory", 1, cap, "junk", [0] * 5000)), wire.ErrorCode.BadRequest)
+    refused(own.control(wire.GetAttrRequest("mallory", 1, cap, "junk", [0, 0])), wire.ErrorCode.BadRequest)
+    one = own.control(wire.GetAttrRequest("mallory", 1, cap, "junk", [0]))
     assert isinstance(one, wire.AttrReply) and one.values_json == [big]
     # Over the 1 MiB value cap: refused before it is parsed, quoting a prefix only.
     huge = json.dumps("y" * (2 << 20))
-    refused(h.control(wire.SetAttrRequest("mallory", 1, cap, "junk", huge, [0])), wire.ErrorCode.BadRequest, "limit")
+    refused(own.control(wire.SetAttrRequest("mallory", 1, cap, "junk", huge, [0])), wire.ErrorCode.BadRequest, "limit")
     # The same on the victim's session, without its capability.
     for req in (wire.SetAttrRequest(ctx.victim, SESSION, os.urandom(16), "junk", big, [0]),
                 wire.GetAttrRequest(ctx.victim, SESSION, os.urandom(16), "junk", [0] * 5000)):
         refused(h.control(req), wire.ErrorCode.UnknownSession, "is not named by this capability")
     ctx.notes["wall_s"] = round(time.monotonic() - t0, 3)
-    assert isinstance(h.control(wire.CloseRequest("mallory", 1, cap)), wire.Closed)
+    assert isinstance(own.control(wire.CloseRequest("mallory", 1, cap)), wire.Closed)
     h.drop_learner("mallory")
     d = delta(counters(h.info()), before)
     assert d["refused"] == 5, d
@@ -622,7 +664,7 @@ def forged_replies(ctx: Ctx) -> None:
     h.put(keyexpr.step_errors(ns, wid, ctx.victim, SESSION + 1), wire.encode(err))
     forged_spec = wire.EnvSpec(PRESET, "default", FORGED_OPENED_OBS_DIM, [wire.ObsPart("x", FORGED_OPENED_OBS_DIM)],
                             None, 2, -1.0, 1.0, 40, 0.1, [], "")
-    opened = wire.encode(wire.OpenReply(SESSION, bytes(16), forged_spec))
+    opened = wire.encode(wire.OpenReply(SESSION, bytes(16), wire.Handshake().share, forged_spec))
     ctx.notes["forged_opened_bytes"] = len(opened)
     # Were it read (it answers first, before the learner knows the worker), it is refused at
     # decode, before anything of that size is allocated.
@@ -631,7 +673,9 @@ def forged_replies(ctx: Ctx) -> None:
 
     def answer(query: zenoh.Query) -> None:
         ctx.state["answered"] = ctx.state.get("answered", 0) + 1
-        request = wire.decode(query.payload.to_bytes(), wire.MessageKind.ControlRequest) if query.payload is not None else None
+        # What it hears is sealed: the request, then the seal.
+        heard = query.payload.to_bytes()[: -wire.SEAL_LEN] if query.payload is not None else b""
+        request = wire.decode(heard, wire.MessageKind.ControlRequest) if heard else None
         ctx.state.setdefault("heard", []).append(request)
         query.reply(keyexpr.worker_control(ns, wid), opened)
 
@@ -653,12 +697,13 @@ def forged_replies_finish(ctx: Ctx) -> None:
     assert answered >= 1 and 1 <= foreign <= 1 + answered, (foreign, answered)
     # w9's step error: on a key of the victim's session, but w9 holds none of its sessions.
     assert step_errors == 0, step_errors
-    # The known gap (docs/security.md): a queryable on the worker's key hears the victim's
-    # control requests, capability included; only access control keeps it from declaring one.
+    # A queryable on the worker's key hears the victim's control requests, capability included
+    # (only access control keeps it from declaring one); without the session's key that
+    # capability forges nothing (sniff_then_forge).
     (s,) = env._fleet.sessions
     heard = [r for r in ctx.state["heard"] if isinstance(r, wire.ResetRequest)]
     assert heard and heard[0].capability == s.capability
-    ctx.notes["known_gap"] = "the forged queryable heard the victim's ResetRequest, capability included"
+    ctx.notes["heard"] = "the forged queryable heard the victim's sealed ResetRequest, capability included"
     ctx.notes["counted"] = (
         f"victim's dropped_messages +{dropped} (the step reply), foreign_messages +{foreign} (1 step error whose "
         f"key disagrees with it, {foreign - 1} of {answered} forged control replies to its reset, read and ignored; one "
@@ -670,7 +715,8 @@ def quota(ctx: Ctx) -> None:
     h = ctx.hostile
     h.declare_learner("mallory-q")
     before = counters(h.info())
-    reply = h.control(wire.OpenRequest("mallory-q", 1, PRESET, "", "default", 1, list(range(QUOTA + 1)), []))
+    reply = h.control(wire.OpenRequest("mallory-q", 1, PRESET, "", "default", 1, list(range(QUOTA + 1)), [],
+                                       wire.Handshake().share))
     refused(reply, wire.ErrorCode.CapacityExhausted, "--max-slots-per-learner")
     ctx.notes["worker_said"] = reply.message[:200]
     h.drop_learner("mallory-q")
@@ -684,23 +730,105 @@ def _cpu_s(lab: LoggedWorker) -> float:
     return (int(stat[11]) + int(stat[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def eavesdrop(ctx: Ctx) -> None:
-    """Not refused, and not meant to be (docs/security.md): a subscriber on the namespace reads
-    the capability off the victim's step requests. It forges nothing with it here; what it
-    could do with it is what per-identity access control is for."""
+def sniff(ctx: Ctx) -> None:
+    """A subscriber on the namespace (invisible to the others) records every message: the
+    victim's step requests and replies, capability and seq in clear."""
     h = ctx.hostile
-    seen: list[bytes] = []
-    sub = h.session.declare_subscriber(keyexpr.namespace_all(h.ns), lambda s: seen.append(s.payload.to_bytes()))
+    seen: list[tuple[str, bytes]] = []
+    sub = h.session.declare_subscriber(
+        keyexpr.namespace_all(h.ns), lambda s: seen.append((str(s.key_expr), s.payload.to_bytes()))
+    )
     ctx.state["sub"], ctx.state["seen"] = sub, seen
 
 
-def eavesdrop_finish(ctx: Ctx) -> None:
-    ctx.state.pop("sub").undeclare()
+def sniffed(ctx: Ctx, kind: wire.MessageKind) -> list[tuple[str, bytes]]:
+    """The recorded messages of ``kind`` (header byte 6), as (key, payload)."""
+    ctx.state["sub"].undeclare()
+    return [(k, p) for k, p in ctx.state["seen"] if p[6:7] == bytes([kind.value])]
+
+
+def sniff_then_forge(ctx: Ctx) -> None:
+    """With the capability and seq read off the last step request it saw: a close, a reset
+    and a step with the next seq, each as it read it (no seal), sealed with a key of its own,
+    and the step with its bytes flipped; then the step request itself, replayed as it is."""
+    h, ns, wid = ctx.hostile, ctx.hostile.ns, ctx.hostile.wid
+    steps = sniffed(ctx, wire.MessageKind.StepRequest)
+    key, payload = steps[-1]
+    request = wire.decode(payload[: -wire.SEAL_LEN], wire.MessageKind.StepRequest)
     (s,) = ctx.env._fleet.sessions
-    steps = [p for p in ctx.state["seen"] if p[6:7] == bytes([wire.MessageKind.StepRequest.value])]
-    assert steps and all(wire.decode(p, wire.MessageKind.StepRequest).capability == s.capability for p in steps)
-    ctx.notes["known_gap"] = f"read the victim's capability off {len(steps)} step requests"
-    ctx.notes["counted"] = "nothing (a subscriber is invisible to the others)"
+    assert request.capability == s.capability, "the capability travels in clear: read off the wire"
+    before = counters(h.info())
+    mine = wire.Handshake().learner_key(wire.Handshake().share)  # a key, not the session's
+    for forged in (wire.CloseRequest(ctx.victim, SESSION, request.capability),
+                   wire.ResetRequest(ctx.victim, SESSION, request.capability, 12345, "{}")):
+        for attempt in (wire.encode(forged), mine.seal(wire.encode(forged), 1)):
+            refused(h.control(attempt), wire.ErrorCode.UnknownSession, "not sealed with the session's key")
+    next_step = wire.encode(wire.replace(request, seq=request.seq + 1))
+    flipped = bytearray(payload)
+    flipped[wire.HEADER_LEN + 8] ^= 1  # the seq: one more, as the owner's next
+    for forged in (next_step, mine.seal(next_step, request.seq + 1), bytes(flipped)):
+        h.put(key, forged)
+    h.put(key, payload)  # the replay
+    wait_until(lambda: counters(h.info())["dropped"] >= before["dropped"] + 8, "the worker drops the forged steps")
+    d = delta(counters(h.info()), before)
+    assert d == {"forged": 7, "dropped": 8, "refused": 4}, d
+    ctx.notes["read"] = f"{len(steps)} step requests, the capability in clear in each"
+    ctx.notes["worker_said"] = "UnknownSession: ... the request is not sealed with the session's key"
+    ctx.notes["counted"] = ("forged_messages +7 (4 control requests, 3 steps), dropped_messages +8 (those and the "
+                            "replayed step, a seq already stepped), refused_requests +4")
+
+
+def replayed_replies(ctx: Ctx) -> None:
+    """The victim's own step replies, read off the wire, published again on the worker's
+    results key, the last one with its seq set to the victim's next (its seal then fails)."""
+    h, env = ctx.hostile, ctx.env
+    replies = sniffed(ctx, wire.MessageKind.StepReply)
+    assert replies, "the sniffer read no step reply"
+    before = env.dropped_messages
+    key, last = replies[-1]
+    bumped = bytearray(last)
+    (s,) = env._fleet.sessions
+    bumped[15:23] = (s.seq + 1).to_bytes(8, "little")
+    for _, payload in replies[-3:]:
+        h.put(key, payload)
+    h.put(key, bytes(bumped))
+    ctx.state["before"] = before
+    ctx.state["sent"] = min(3, len(replies)) + 1
+
+
+def replayed_replies_check(run: Run, clean: Run, ctx: Ctx) -> None:
+    dropped = run.dropped_messages - clean.dropped_messages
+    assert dropped == ctx.state["sent"], (dropped, ctx.state["sent"])
+    ctx.notes["counted"] = f"victim's dropped_messages +{dropped} (the replayed and the altered replies)"
+
+
+def forged_own_keys(ctx: Ctx) -> None:
+    """On the worker's own keys: a goodbye (``Goodbye(w0)`` on ``worker/w0/goodbye``) and a
+    step reply with the victim's next seq, unsealed and sealed with a key of its own, on the
+    session's results key."""
+    h, ns, wid, env = ctx.hostile, ctx.hostile.ns, ctx.hostile.wid, ctx.env
+    (s,) = env._fleet.sessions
+    ctx.state["before"] = (env.dropped_messages, env.transport.foreign_messages)
+    h.put(keyexpr.worker_goodbye(ns, wid), wire.encode(wire.Goodbye(wid, "forged on its own key")))
+    k, spec = s.k, s.spec
+    reply = wire.encode(wire.StepReply(SESSION, s.seq + 1, k, 0, np.ones(k, np.float32), bytes(k), bytes(k), [], [],
+                                       [], b"", np.zeros(k * spec.obs_dim, np.float32), bytes(k * spec.map_len)))
+    mine = wire.Handshake().learner_key(wire.Handshake().share)
+    results = keyexpr.step_results(ns, wid, ctx.victim, SESSION)
+    h.put(results, reply)
+    h.put(results, mine.seal(reply, s.seq + 1))
+    ctx.state["t0"] = time.monotonic()
+
+
+def forged_own_keys_finish(ctx: Ctx) -> None:
+    env = ctx.env
+    wait_until(lambda: env.transport.foreign_messages > ctx.state["before"][1], "the victim ignores the goodbye",
+               timeout_s=10.0)
+    dropped = env.dropped_messages - ctx.state["before"][0]
+    assert dropped == 2, dropped
+    assert not env._fleet.lost_workers
+    ctx.notes["counted"] = ("victim's foreign_messages +1 (the goodbye of a worker whose liveliness token stayed, "
+                            "looked up 2 s after it), dropped_messages +2 (the step replies)")
 
 
 ATTACKS = [
@@ -714,7 +842,9 @@ ATTACKS = [
     Attack("control_flood", control_flood_start, control_flood_finish, at=RESET_AT),
     Attack("forged_replies", forged_replies, forged_replies_finish),
     Attack("quota", quota),
-    Attack("eavesdrop", eavesdrop, eavesdrop_finish),
+    Attack("sniff_then_forge", sniff, sniff_then_forge),
+    Attack("replayed_replies", sniff, replayed_replies, check=replayed_replies_check),
+    Attack("forged_own_keys", forged_own_keys, forged_own_keys_finish),
 ]
 
 DESCRIPTIONS = {
@@ -733,7 +863,13 @@ DESCRIPTIONS = {
                       "step error on w0's key of session 2 naming session 1, and a second queryable on "
                       f"`worker/w0/control` answering a forged `Opened` (obs_dim = 2**31) to the victim's reset",
     "quota": f"`OpenRequest` of {QUOTA + 1} envs with `--max-slots-per-learner {QUOTA}`",
-    "eavesdrop": "(known gap, passive) a subscriber on `lookout/<ns>/**` during 50 victim steps",
+    "sniff_then_forge": "a subscriber on `lookout/<ns>/**` for 50 victim steps; with the capability and seq of the "
+                        "last step request it read: `Close` and `Reset` unsealed and sealed with its own key, the next "
+                        "step unsealed, sealed with its own key and with a flipped bit, and the step request replayed",
+    "replayed_replies": "a subscriber on `lookout/<ns>/**` for 50 victim steps, then the last 3 step replies it "
+                        "read published again on the worker's results key, and the last with the victim's next seq",
+    "forged_own_keys": "`Goodbye(w0)` on `worker/w0/goodbye` (the worker's own key), and a step reply of the "
+                       "victim's next seq on the worker's own results key, unsealed and sealed with a key of its own",
 }
 
 
@@ -754,6 +890,8 @@ def test_hostile_peer_changes_nothing(lab, clean_run, attack) -> None:
     )
     if attack.name == "seq_trap":
         seq_trap_check(run, clean_run)
+    if attack.check is not None:
+        attack.check(run, clean_run, ctx)
     total = delta(worker_counters(lab), before)
     window = slice(attack.at, FINISH_AT if attack.finish else attack.at + 5)
     slow = max(run.step_s[window])

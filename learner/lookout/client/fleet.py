@@ -170,9 +170,10 @@ class Fleet:
     def _open_request(self, indices: list[int], first_episodes: np.ndarray | None) -> wire.OpenRequest:
         s_ = self.settings
         firsts = [] if first_episodes is None else [int(first_episodes[i]) for i in indices]
+        session_id = next(self._session_ids)
         return wire.OpenRequest(
-            self.transport.learner_id, next(self._session_ids), s_.env_name, s_.overrides_toml,
-            s_.profile, self.run_seed, indices, firsts,
+            self.transport.learner_id, session_id, s_.env_name, s_.overrides_toml,
+            s_.profile, self.run_seed, indices, firsts, self.transport.key_share(session_id),
         )
 
     def open(self, indices: np.ndarray, first_episodes: np.ndarray | None, find_timeout_s: float) -> list[Session]:

@@ -1,5 +1,5 @@
 """One open session on one worker, as the learner holds it: which global envs it hosts, its
-spaces, its step-request publisher and reusable request buffer, and its sequence number.
+spaces, its key, its step-request publisher and reusable request buffer, and its sequence number.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lookout.wire import EnvSpec, OpenReply, StepRequestEncoder
+from lookout.wire import EnvSpec, OpenReply, SessionKey, StepRequestEncoder
 
 if TYPE_CHECKING:
     from lookout.client.transport import Transport
@@ -32,12 +32,15 @@ class Session:
 
     worker_id: str
     session_id: int
-    #: The 16 random bytes the worker named the session by; every request on it carries them.
+    #: The 16 random bytes the worker named the session by; every request on it carries them
+    #: (an identifier: what proves a request is ours is its seal, by the transport's key).
     capability: bytes = field(repr=False)
     #: Global env index of each slot: slot ``k`` is env ``env_indices[k]`` of the run.
     env_indices: np.ndarray
     spec: EnvSpec
     publisher: Any = field(repr=False)
+    #: The session's key: its step replies open with it.
+    key: SessionKey = field(repr=False)
     encoder: StepRequestEncoder = field(repr=False)
     #: Where the session's envs sit in the learner's (N, ...) arrays.
     sel: slice | np.ndarray = field(repr=False)
@@ -56,7 +59,11 @@ class Session:
             env_indices=env_indices,
             spec=spec,
             publisher=transport.publisher(worker_id, opened.session_id),
-            encoder=StepRequestEncoder(opened.session_id, opened.capability, int(env_indices.size) * spec.action_dim),
+            key=transport.session_key(worker_id, opened.session_id),
+            encoder=StepRequestEncoder(
+                opened.session_id, opened.capability, int(env_indices.size) * spec.action_dim,
+                transport.session_key(worker_id, opened.session_id),
+            ),
             sel=selector(env_indices),
         )
 

@@ -8,8 +8,11 @@ One :class:`Transport` per ``ZenohVecEnv`` owns one Zenoh session and, on it:
 - the learner's info queryable ``lookout/<ns>/learner/<lid>/info``, when given an ``info``
   function: it answers a ``LearnerInfo`` for ``lookout status``;
 - a liveliness subscriber on the worker tokens (``history=True``) and a goodbye subscriber:
-  a token's ``DELETE`` or a ``Goodbye`` marks the worker lost, a ``PUT`` marks it joined (the
-  learner then looks for a rebalance, see :mod:`lookout.client.rebalance`);
+  a token's ``DELETE`` marks the worker lost, a ``PUT`` marks it joined (the learner then
+  looks for a rebalance, see :mod:`lookout.client.rebalance`). A ``Goodbye`` is only a hint
+  (anyone can publish one on a worker's key): it gives the reason the loss is logged with,
+  and the worker is dropped only once its token goes; a goodbye from a worker whose token is
+  still there after :data:`GOODBYE_CONFIRM_S` is counted in ``foreign_messages`` and ignored;
 - the step results subscriber (default FIFO handler; blocking ``recv()`` is the fastest
   receive path measured, see ``reference/zenoh-notes.md``) and a step-error subscriber;
 - a watchdog thread that enforces the step deadline without per-step cost: ``recv()`` has no
@@ -20,6 +23,12 @@ One :class:`Transport` per ``ZenohVecEnv`` owns one Zenoh session and, on it:
 Control requests are ``session.get`` queries with a timeout; both reply arms are handled.
 A control or info reply counts only when it comes on the key of the worker it is from and from
 the Zenoh peer that first answered as that worker (see :meth:`Transport.worker_infos`).
+
+Every session's key lives here (:meth:`Transport.key_share` starts an ``Open``'s key exchange,
+the sealed ``Opened`` reply ends it): a request on a session goes sealed with its key and the
+session's next control seq, and only a reply sealed with the same counts; a step error counts
+only sealed with its session's key. Anything else on our keys is counted in
+``foreign_messages`` and ignored.
 """
 
 from __future__ import annotations
@@ -41,7 +50,7 @@ import zenoh
 from lookout.client.meter import StepMeter
 from lookout import wire
 from lookout.wire import keyexpr
-from lookout.wire.errors import DecodeError, ProtocolVersionMismatch, WorkerErrorReply, WorkerTimeout
+from lookout.wire.errors import DecodeError, ProtocolVersionMismatch, Unauthenticated, WorkerErrorReply, WorkerTimeout
 
 log = logging.getLogger("lookout.transport")
 
@@ -56,6 +65,13 @@ T = TypeVar("T")
 
 #: Least time left for asking the silent workers one by one after a wildcard info query, seconds.
 MIN_INFO_FALLBACK_S = 0.05
+
+#: How long after a worker's goodbye its liveliness token is looked for: still there, the
+#: goodbye was not the worker's (a real one withdraws its token right after), seconds.
+GOODBYE_CONFIRM_S = 2.0
+
+#: Request types that act on an open session: sealed with its key.
+SESSION_REQUESTS = (wire.ResetRequest, wire.CloseRequest, wire.GetAttrRequest, wire.SetAttrRequest, wire.RenderRequest)
 
 #: How often the watchdog checks the armed deadline, seconds.
 WATCHDOG_PERIOD_S = 0.05
@@ -187,6 +203,12 @@ class Transport:
         #: Messages on our keys whose payload disagrees with the key they came on, or replies
         #: from a peer other than the worker they name: counted and ignored.
         self.foreign_messages = 0
+        # session id -> the handshake of its Open in flight; (worker id, session id) -> [the
+        # session's key, its last control seq]
+        self._handshakes: dict[int, wire.Handshake] = {}
+        self._keys: dict[tuple[str, int], list[Any]] = {}
+        # worker id -> the reason of its goodbye, for the loss its token's DELETE reports
+        self._goodbyes_said: dict[str, str] = {}
         # worker id -> the Zenoh id of the peer that first answered as that worker, by a control
         # or an info reply (trust on first use; forgotten when the worker's token goes, so a
         # restarted worker is learned again)
@@ -236,7 +258,8 @@ class Transport:
                 self._worker_zids.pop(wid, None)
                 self._alive.discard(wid)
                 self._departed.add(wid)
-                self._lost[wid] = "its liveliness token disappeared"
+                said = self._goodbyes_said.pop(wid, None)
+                self._lost[wid] = f"it said goodbye ({said})" if said else "its liveliness token disappeared"
             else:
                 # A loss stays reported until take_lost(): a worker whose token is back before
                 # the learner looked (restarted under the same id) no longer has our sessions.
@@ -257,10 +280,25 @@ class Transport:
             log.warning("ignoring a goodbye naming worker %.64r published on %s", bye.worker_id, sample.key_expr)
             return
         with self._lock:
-            self._alive.discard(bye.worker_id)
-            self._departed.add(bye.worker_id)
-            self._lost[bye.worker_id] = f"it said goodbye ({bye.reason[:200]})"
-        self._event()
+            self._goodbyes_said[bye.worker_id] = bye.reason[:200]
+        timer = threading.Timer(GOODBYE_CONFIRM_S, self._confirm_goodbye, (bye.worker_id,))
+        timer.daemon = True
+        timer.start()
+
+    def _confirm_goodbye(self, wid: str) -> None:
+        """A goodbye is only a hint: a worker whose token is still there after it did not say
+        it (a real one withdraws its token right after); counted and forgotten."""
+        if self._closed:
+            return
+        try:
+            still_there = wid in self._query_tokens(keyexpr.worker_token(self.namespace, wid), keyexpr.parse_worker_token, 1.0)
+        except zenoh.ZError:
+            return
+        with self._lock:
+            if not still_there or self._goodbyes_said.pop(wid, None) is None:
+                return
+        self.foreign_messages += 1
+        log.warning(">> [learner] ignoring a goodbye published for worker %s, whose liveliness token is still there", wid)
 
     def _on_step_error(self, sample: zenoh.Sample) -> None:
         parts = keyexpr.parse_session_key(self.namespace, str(sample.key_expr))
@@ -268,12 +306,20 @@ class Transport:
             self.foreign_messages += 1
             return
         wid, _, key_sid, _ = parts
+        keyed = self._keys.get((wid, key_sid))
         try:
-            err = wire.decode(sample.payload.to_bytes(), wire.MessageKind.StepError)
+            if keyed is None:
+                raise Unauthenticated(f"a step error for session {key_sid}, which this learner has not opened on {wid}")
+            err, seq = keyed[0].open(sample.payload.to_bytes(), wire.MessageKind.StepError)
+        except Unauthenticated:
+            # The worker's refusal of a session it does not have cannot be sealed: the step's
+            # deadline finds that out; a forger's cannot be told from it.
+            self.foreign_messages += 1
+            return
         except DecodeError as decode_err:
             log.warning("ignoring a malformed step error from worker %s: %s", wid, decode_err)
             return
-        if err.session_id != key_sid:
+        if err.session_id != key_sid or err.seq != seq:
             self.foreign_messages += 1
             return
         self._step_errors.append((wid, err))
@@ -483,18 +529,62 @@ class Transport:
             for i, result in zip(busy, again, strict=True):
                 results[i] = result
 
+    # ----------------------------------------------------------------- session keys
+    def key_share(self, session_id: int) -> bytes:
+        """Starts the key exchange of session ``session_id``'s ``Open``: the share its
+        ``OpenRequest`` carries (the ``Opened`` reply ends it, in :meth:`control_many`)."""
+        handshake = self._handshakes[session_id] = wire.Handshake()
+        return handshake.share
+
+    def session_key(self, worker_id: str, session_id: int) -> wire.SessionKey:
+        """The key of a session opened on ``worker_id``."""
+        return self._keys[(worker_id, session_id)][0]
+
+    def _sealed(self, wid: str, req: wire.ControlRequest) -> tuple[bytes, int | None]:
+        """The payload of ``req``, sealed with its session's key and next control seq when it
+        acts on a session (with that seq), else as encoded (``None``)."""
+        payload = wire.encode(req)
+        keyed = self._keys.get((wid, req.session_id)) if isinstance(req, SESSION_REQUESTS) else None
+        if keyed is None:
+            return payload, None
+        keyed[1] += 1
+        return keyed[0].seal(payload, keyed[1]), keyed[1]
+
+    def _reply(self, wid: str, req: wire.ControlRequest, seq: int | None, payload: bytes) -> wire.ControlReply:
+        """The reply in ``payload`` to ``req`` (sent with control seq ``seq``), when it is the
+        worker's: raises :class:`Unauthenticated` for one that is not sealed as it must be."""
+        if isinstance(req, wire.OpenRequest) and req.session_id in self._handshakes:
+            try:
+                refusal = wire.decode(payload, wire.MessageKind.ControlReply)
+            except DecodeError:
+                refusal = None  # sealed, as an Opened reply is
+            if isinstance(refusal, wire.ErrorReply):
+                return refusal  # a refusal of an Open has no key to be sealed with
+            opened, key = self._handshakes[req.session_id].opened(payload)
+            self._keys[(wid, req.session_id)] = [key, 0]
+            return opened
+        if seq is None:
+            return wire.decode(payload, wire.MessageKind.ControlReply)
+        reply, sealed_seq = self._keys[(wid, req.session_id)][0].open(payload, wire.MessageKind.ControlReply)
+        if sealed_seq != seq:
+            raise Unauthenticated(f"a reply sealed with control seq {sealed_seq}, not {seq}: a replay")
+        if isinstance(req, wire.CloseRequest) and isinstance(reply, wire.Closed):
+            self._keys.pop((wid, req.session_id), None)
+        return reply
+
     def _control_once(
         self, requests: Sequence[tuple[str, wire.ControlRequest]], timeout_s: float
     ) -> list[wire.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError]:
-        handlers = []
+        handlers, seqs = [], []
         for wid, req in requests:
             key = keyexpr.worker_control(self.namespace, wid)
-            payload = wire.encode(req)
+            payload, seq = self._sealed(wid, req)
+            seqs.append(seq)
             handlers.append(
                 self.session.get(key, payload=payload, timeout=timeout_s, consolidation=zenoh.ConsolidationMode.NONE)
             )
         results: list[wire.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError] = []
-        for (wid, req), handler in zip(requests, handlers, strict=True):
+        for (wid, req), seq, handler in zip(requests, seqs, handlers, strict=True):
             what = type(req).__name__
             result: wire.ControlReply | WorkerTimeout | WorkerErrorReply | DecodeError
             result = WorkerTimeout(wid, what, timeout_s)
@@ -503,12 +593,18 @@ class Transport:
                     continue
                 if reply.ok is None:
                     result = WorkerErrorReply(wid, what, "zenoh", _err_text(reply))
-                else:
-                    try:
-                        result = wire.decode(reply.ok.payload.to_bytes(), wire.MessageKind.ControlReply)
-                    except DecodeError as err:
-                        result = with_peer(err, f"worker {wid}")
+                    break
+                try:
+                    result = self._reply(wid, req, seq, reply.ok.payload.to_bytes())
+                except Unauthenticated:
+                    self.foreign_messages += 1
+                    log.warning(">> [learner] ignoring a %s reply on worker %s's key not sealed with the session's key", what, wid)
+                    continue
+                except DecodeError as err:
+                    result = with_peer(err, f"worker {wid}")
                 break
+            if isinstance(req, wire.OpenRequest) and not _busy(result):
+                self._handshakes.pop(req.session_id, None)
             results.append(result)
         return results
 
@@ -566,6 +662,11 @@ class Transport:
             self.session.close()
         except zenoh.ZError as err:
             log.warning(">> [learner] the Zenoh session did not close cleanly: %s", err)
+
+
+def _busy(result: object) -> bool:
+    """Whether ``result`` is a worker's ``Busy`` (the request is sent again)."""
+    return isinstance(result, wire.ErrorReply) and result.code == wire.ErrorCode.Busy
 
 
 def with_peer(err: DecodeError, peer: str) -> DecodeError:

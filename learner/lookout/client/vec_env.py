@@ -94,7 +94,7 @@ from lookout.client.transport import Transport, make_config
 from lookout.version import __version__
 from lookout import wire
 from lookout.wire import keyexpr
-from lookout.wire.errors import DecodeError, LookoutError, Malformed
+from lookout.wire.errors import AccessRefused, DecodeError, LookoutError, Malformed
 
 log = logging.getLogger("lookout.vec_env")
 
@@ -441,6 +441,7 @@ class ZenohVecEnv(VecEnv):
                             del pending[sid]
                     continue
                 if time.monotonic() >= self._deadline:
+                    self._check_access(list(pending.values()), replies)
                     reason = f"no step reply within {self.step_timeout_s:g} s"
                     for s in pending.values():
                         fleet.exclude(s.worker_id, reason)
@@ -449,14 +450,17 @@ class ZenohVecEnv(VecEnv):
                 key, payload = transport.recv()
                 if not payload:
                     continue  # a wake-up: re-check events and the deadline
+                s = _session_of(self.namespace, key, pending)
+                if s is None:
+                    self.dropped_messages += 1
+                    continue
                 try:
-                    reply = wire.decode_step_reply(payload)
+                    reply = s.key.step_reply(payload, s.seq)
                 except DecodeError as err:
                     self.dropped_messages += 1
                     log.debug("dropped a step message: %s", err)
                     continue
-                s = pending.get(reply.session_id)
-                if s is None or reply.seq != s.seq or not _sent_by_its_worker(self.namespace, key, s):
+                if reply.session_id != s.session_id:
                     self.dropped_messages += 1
                     continue
                 del pending[reply.session_id]
@@ -470,6 +474,21 @@ class ZenohVecEnv(VecEnv):
         finally:
             transport.disarm()
         return replies, dead
+
+    def _check_access(self, silent: list[Session], replies: dict[Session, wire.StepReplyView]) -> None:
+        """At a step deadline: raises :class:`AccessRefused` when no step of the run was ever
+        answered and every silent worker still holds its token and answers an info query (an
+        access control that drops this learner's steps, silently, as Zenoh's does)."""
+        assert self.transport is not None
+        if self.meter.env_steps_total or replies or not silent:
+            return
+        workers = sorted({s.worker_id for s in silent})
+        if not set(workers) <= self.transport.alive():
+            return
+        for wid in workers:
+            if not any(isinstance(i, wire.WorkerInfo) for i in self.transport.worker_infos(1.0, wid)):
+                return
+        raise AccessRefused(self.learner_id, workers, self.step_timeout_s)
 
     def _new_obs(self) -> VecEnvObs:
         spec = self.env_spec
@@ -530,10 +549,12 @@ class ZenohVecEnv(VecEnv):
         return self._fleet
 
 
-def _sent_by_its_worker(namespace: str, key: str, s: Session) -> bool:
-    """Whether a step reply for ``s`` arrived on the key of ``s``'s worker and session."""
+def _session_of(namespace: str, key: str, pending: dict[int, Session]) -> Session | None:
+    """The pending session a step reply on ``key`` is for: the one of its worker and session
+    id, whose key then opens it; ``None`` for a key of no pending session."""
     parts = keyexpr.parse_session_key(namespace, key)
-    return parts is not None and parts[0] == s.worker_id and parts[2] == s.session_id
+    s = pending.get(parts[2]) if parts is not None else None
+    return s if s is not None and parts is not None and parts[0] == s.worker_id else None
 
 
 def _step_reply_problem(s: Session, r: wire.StepReplyView) -> str | None:

@@ -8,6 +8,11 @@
   refuses another kind), :func:`decode_step_reply` views a step reply's arrays in the payload
   (numpy, no copy) and :class:`StepRequestEncoder` writes a session's step requests. Decoding is
   total: any byte string gives a message or a :class:`lookout.wire.errors.DecodeError`.
+- A session's key: :class:`Handshake` is one side of an ``Open``'s X25519 exchange (its
+  ``share`` travels in the ``OpenRequest``, ``opened()`` checks the sealed ``OpenReply`` and
+  gives the key), :class:`SessionKey` seals what a side sends and opens what the other sealed
+  (``lookout_proto``'s ``seal`` module: HKDF-SHA256, keyed BLAKE3, one key per direction); a
+  payload that does not open raises :class:`lookout.wire.errors.Unauthenticated`.
 - :mod:`lookout.wire.keyexpr`: every Zenoh key expression, as a function;
 - :mod:`lookout.wire.errors`: every exception the learner raises.
 
@@ -27,6 +32,8 @@ from lookout._wire import (
     CAPABILITY_LEN,
     EPISODE_FIELDS,
     HEADER_LEN,
+    KEY_SHARE_LEN,
+    SEAL_LEN,
     MAGIC,
     MAX_EVALUATE_GAMES,
     MAX_MESSAGE_BYTES,
@@ -46,6 +53,7 @@ from lookout._wire import (
     GameResult,
     GetAttrRequest,
     Goodbye,
+    Handshake,
     LearnerInfo,
     LearnerSession,
     MessageKind,
@@ -57,6 +65,7 @@ from lookout._wire import (
     RenderReply,
     RenderRequest,
     ResetRequest,
+    SessionKey,
     SetAttrRequest,
     StepError,
     StepReply,

@@ -90,6 +90,23 @@ class NoWorkersFound(LookoutError):
         )
 
 
+class AccessRefused(LookoutError):
+    """No step of the run was ever answered, though every worker it was placed on holds its
+    liveliness token and answers info queries: an access control drops this learner's messages
+    (its learner id is not its login's)."""
+
+    def __init__(self, learner_id: str, workers: list[str], step_timeout_s: float) -> None:
+        self.learner_id = learner_id
+        self.workers = workers
+        super().__init__(
+            f"no step of this learner (id {learner_id!r}) was answered within {step_timeout_s:g} s, though "
+            f"worker{'s' if len(workers) > 1 else ''} {', '.join(workers)} hold their liveliness tokens and answer "
+            "queries: an access control (ACL, `lookout acl`) drops this learner's messages, which it allows only "
+            "under the learner id of its login; start it with `--learner-id <the id of your login>` "
+            "(ZenohVecEnv(learner_id=...)); see docs/security.md, \"Access control per identity\""
+        )
+
+
 class CapacityShort(LookoutError):
     """The workers of the namespace have fewer free env slots than the run needs."""
 

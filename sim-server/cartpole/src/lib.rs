@@ -456,6 +456,7 @@ mod tests {
             run_seed: seed,
             env_indices: (0..envs).collect(),
             first_episodes: vec![],
+            learner_share: lookout_proto::KeyShare([1; 32]),
         };
         let threads = StepThreads {
             pool: Arc::new(rayon_pool()),
@@ -563,6 +564,7 @@ mod tests {
             run_seed: 0,
             env_indices: vec![0],
             first_episodes: vec![],
+            learner_share: lookout_proto::KeyShare([1; 32]),
         };
         let threads = StepThreads {
             pool: Arc::new(rayon_pool()),

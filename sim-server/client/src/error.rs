@@ -12,6 +12,9 @@ pub enum ClientError {
     /// A namespace or learner id that cannot be a key segment.
     #[error("bad namespace or learner id: {0}")]
     Id(#[from] KeyError),
+    /// The session's key exchange could not start (no OS randomness).
+    #[error("{0}")]
+    Handshake(String),
     /// Zenoh refused an operation (open, declare, put, get).
     #[error("zenoh failed to {doing}: {cause}")]
     Zenoh {

@@ -38,7 +38,7 @@ mod remote;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-use lookout_proto::{keyexpr, validate_segment, ControlReply, ControlRequest, OpenRequest, WorkerInfo};
+use lookout_proto::{keyexpr, validate_segment, ControlReply, ControlRequest, Handshake, OpenRequest, WorkerInfo};
 use zenoh::liveliness::LivelinessToken;
 use zenoh::{Config, Session, Wait};
 
@@ -192,6 +192,7 @@ impl Client {
     /// id of this client.
     pub fn open(&self, worker: &str, params: OpenParams) -> Result<RemoteSession, ClientError> {
         let session_id = self.next_session.fetch_add(1, Ordering::Relaxed);
+        let handshake = Handshake::new().map_err(|err| ClientError::Handshake(err.to_string()))?;
         let num_envs = params.env_indices.len();
         let request = ControlRequest::Open(OpenRequest {
             learner_id: self.link.learner_id.clone(),
@@ -202,24 +203,25 @@ impl Client {
             run_seed: params.run_seed,
             env_indices: params.env_indices,
             first_episodes: params.first_episodes,
+            learner_share: handshake.share(),
         });
         let channels = Channels::declare(&self.link, worker, session_id)?;
-        match self.link.control(worker, &request)? {
-            ControlReply::Opened(opened) => Ok(RemoteSession::new(
+        match self.link.open(worker, &request, handshake)? {
+            (ControlReply::Opened(opened), Some(key)) => Ok(RemoteSession::new(
                 self.link.clone(),
                 worker,
-                (session_id, opened.capability),
+                (session_id, opened.capability, key),
                 num_envs,
                 opened.spec,
                 channels,
             )),
-            ControlReply::Error(err) => Err(ClientError::Refused {
+            (ControlReply::Error(err), _) => Err(ClientError::Refused {
                 worker: worker.to_owned(),
                 what: "open",
                 code: err.code,
                 message: err.message,
             }),
-            other => Err(ClientError::Unexpected {
+            (other, _) => Err(ClientError::Unexpected {
                 worker: worker.to_owned(),
                 what: "open",
                 expected: "Opened",

@@ -3,15 +3,17 @@
 //! Steps are pub/sub: [`send_step`](RemoteSession::send_step) publishes a `StepRequest` with
 //! the next `seq`, [`recv_step`](RemoteSession::recv_step) waits for the `StepReply` (or
 //! `StepError`) of that `seq`, skipping anything older. Splitting the two lets a caller step
-//! sessions on several workers at once.
+//! sessions on several workers at once. Everything is sealed with the session's key; a
+//! message that does not open with it (another peer's, or a replay) is skipped.
 
+use std::cell::Cell;
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
 use std::time::Instant;
 
 use lookout_proto::{
     decode, encode_into, keyexpr, Capability, CloseRequest, ControlReply, ControlRequest, EnvSpec, GetAttrRequest,
-    ObservationBatch, RenderReply, RenderRequest, ResetRequest, SetAttrRequest, StepError, StepReply,
-    StepRequest,
+    ObservationBatch, RenderReply, RenderRequest, ResetRequest, SessionKey, SetAttrRequest, StepError,
+    StepReply, StepRequest,
 };
 use zenoh::bytes::ZBytes;
 use zenoh::pubsub::{Publisher, Subscriber};
@@ -80,6 +82,9 @@ pub struct RemoteSession {
     worker: String,
     session_id: u64,
     capability: Capability,
+    key: SessionKey,
+    /// The control seq of the last control request on the session (0: the `Open`).
+    control_seq: Cell<u64>,
     num_envs: usize,
     spec: EnvSpec,
     request: StepRequest,
@@ -89,11 +94,11 @@ pub struct RemoteSession {
 
 impl RemoteSession {
     /// The session `session_id` of `num_envs` envs the worker opened with `spec`, named by
-    /// `capability`.
+    /// `capability`, keyed by `key`.
     pub(crate) fn new(
         link: Link,
         worker: &str,
-        (session_id, capability): (u64, Capability),
+        (session_id, capability, key): (u64, Capability, SessionKey),
         num_envs: usize,
         spec: EnvSpec,
         channels: Channels,
@@ -102,6 +107,8 @@ impl RemoteSession {
             worker: worker.to_owned(),
             session_id,
             capability,
+            key,
+            control_seq: Cell::new(0),
             num_envs,
             spec,
             request: StepRequest {
@@ -171,6 +178,7 @@ impl RemoteSession {
         self.request.actions.clear();
         self.request.actions.extend_from_slice(actions);
         encode_into(&self.request, &mut self.buf);
+        self.key.seal(&mut self.buf, self.request.seq);
         self.channels
             .publisher
             .put(self.buf.as_slice())
@@ -198,15 +206,20 @@ impl RemoteSession {
                     })
                 }
             };
+            let (Incoming::Reply(bytes) | Incoming::Error(bytes)) = &incoming;
+            let bytes = bytes.to_bytes();
+            let Some(message) = self.opened(&bytes) else {
+                continue;
+            };
             match incoming {
-                Incoming::Reply(bytes) => {
-                    let reply: StepReply = self.decode("step reply", &bytes)?;
+                Incoming::Reply(_) => {
+                    let reply: StepReply = self.decode("step reply", message)?;
                     if reply.seq == self.request.seq {
                         return Ok(reply);
                     }
                 }
-                Incoming::Error(bytes) => {
-                    let error: StepError = self.decode("step error", &bytes)?;
+                Incoming::Error(_) => {
+                    let error: StepError = self.decode("step error", message)?;
                     if error.seq == self.request.seq {
                         return Err(ClientError::Refused {
                             worker: self.worker.clone(),
@@ -279,9 +292,21 @@ impl RemoteSession {
         }
     }
 
-    /// Sends a control request; an error reply becomes [`ClientError::Refused`].
+    /// The message inside `bytes` when it is sealed with the session's key and the seq of the
+    /// last step request; else `None` (another peer's, or a replay).
+    fn opened<'a>(&self, bytes: &'a [u8]) -> Option<&'a [u8]> {
+        match self.key.open(bytes) {
+            Ok((message, seq)) if seq == self.request.seq => Some(message),
+            _ => None,
+        }
+    }
+
+    /// Sends a control request sealed with the next control seq; an error reply becomes
+    /// [`ClientError::Refused`].
     fn control(&self, what: &'static str, request: &ControlRequest) -> Result<ControlReply, ClientError> {
-        match self.link.control(&self.worker, request)? {
+        self.control_seq.set(self.control_seq.get() + 1);
+        let seq = self.control_seq.get();
+        match self.link.sealed_control(&self.worker, request, &self.key, seq)? {
             ControlReply::Error(err) => Err(ClientError::Refused {
                 worker: self.worker.clone(),
                 what,
@@ -301,12 +326,8 @@ impl RemoteSession {
         }
     }
 
-    fn decode<M: lookout_proto::Message>(
-        &self,
-        what: &'static str,
-        bytes: &ZBytes,
-    ) -> Result<M, ClientError> {
-        decode(&bytes.to_bytes()).map_err(|source| ClientError::Decode {
+    fn decode<M: lookout_proto::Message>(&self, what: &'static str, bytes: &[u8]) -> Result<M, ClientError> {
+        decode(bytes).map_err(|source| ClientError::Decode {
             worker: self.worker.clone(),
             what,
             source,

@@ -507,6 +507,7 @@ mod tests {
             run_seed: 5,
             env_indices: vec![0],
             first_episodes: vec![],
+            learner_share: lookout_proto::KeyShare([1; 32]),
         }
     }
 

@@ -5,7 +5,7 @@
 //! already stepped), which only the owner's own traffic could make useful to anyone else.
 
 use lookout_proto::keyexpr::parse_session_key;
-use lookout_proto::{encode, peek_step_seq, StepError};
+use lookout_proto::{encode, peek_header, peek_step_seq, DecodeError, StepError};
 use tracing::warn;
 
 use crate::error::StepRejection;
@@ -24,6 +24,10 @@ impl<T: Transport> Service<T> {
             return;
         };
         let (learner_id, session_id) = (parts.learner_id, parts.session_id);
+        if let Err(err @ DecodeError::VersionMismatch { .. }) = peek_header(payload) {
+            // No key of ours can open another version's message: say why, unsealed.
+            return self.reject(learner_id, session_id, peek_step_seq(payload), &StepRejection::Decode(err));
+        }
         let Some(entry) = self.table.get(learner_id, session_id) else {
             let err = StepRejection::UnknownSession {
                 learner_id: learner_id.to_owned(),
@@ -58,8 +62,8 @@ impl<T: Transport> Service<T> {
         }
     }
 
-    /// Publishes the unsealed refusal of a request for a session this worker does not have
-    /// (no key to seal it with: a learner takes it as a hint).
+    /// Publishes the unsealed refusal of a request for a session this worker does not have,
+    /// or of another protocol version (no key to seal it with: a learner takes it as a hint).
     fn reject(&self, learner_id: &str, session_id: u64, seq: u64, err: &StepRejection) {
         let error = step_error(session_id, seq, err);
         self.transport
