@@ -29,7 +29,7 @@ from .fault_ledger import LedgerCallback, StepLedger
 from lookout.client.transport import make_config
 from lookout import wire
 from lookout.wire import keyexpr
-from lookout.wire.errors import DecodeError
+from lookout.wire.errors import DecodeError, ProtocolVersionMismatch
 
 pytestmark = pytest.mark.worker
 
@@ -93,8 +93,9 @@ def garbage(rng: np.random.Generator, count: int) -> list[bytes]:
 
 def refused_steps(session_id: int, action_count: int) -> list[bytes]:
     """Step requests for a real session that decode but are refused without being stepped:
-    the burst does not know the session's capability (``FORGED``), so each is counted and
-    dropped, whatever else is wrong with it (a seq far ahead of the learner's included)."""
+    the burst knows neither the session's capability (``FORGED``) nor its key, so each is
+    counted and dropped, whatever else is wrong with it (a seq far ahead of the learner's
+    included)."""
     actions = np.zeros(action_count, np.float32)
     return [
         wire.encode(wire.StepRequest(session_id, 0, FORGED, actions)),  # stale
@@ -111,12 +112,15 @@ FORGED = bytes(16)
 
 
 def answered_with_a_step_error(payload: bytes) -> bool:
-    """Whether the worker answers a refused step on the owner's key with a ``StepError``: one
-    that does not decode is; a whole request with the wrong capability is dropped silently."""
+    """Whether the worker answers a refused step on the owner's key with a ``StepError``: only
+    one of another protocol version is (no key opens it, so the worker says why, unsealed);
+    anything else not sealed with the session's key is dropped silently, as forged."""
     try:
-        wire.decode(payload, wire.MessageKind.StepRequest)
-    except DecodeError:
+        wire.peek_kind(payload)
+    except ProtocolVersionMismatch:
         return True
+    except DecodeError:
+        return False
     return False
 
 
@@ -250,7 +254,7 @@ def train(open_env, burst_for=None):
             burst.stop.set()
             thread.join(BURST_TIMEOUT_S)
     weights = [p.detach().clone() for p in model.policy.parameters()]
-    dropped = (env.dropped_messages, env._fleet.foreign_step_errors)
+    dropped = (env.dropped_messages, env._fleet.foreign_step_errors, env.transport.foreign_messages)
     env.close()
     return ledger, weights, dropped, started[0][0] if started else None
 
@@ -269,11 +273,16 @@ def test_a_burst_of_malformed_messages_changes_nothing(worker, open_env, info_pr
     assert dirty.returns == clean.returns and len(clean.returns) >= 2 * NUM_ENVS
     assert dirty.lost_env_steps == 0
     assert all(bool((a == b).all()) for a, b in zip(clean_weights, dirty_weights, strict=True))
-    assert clean_dropped == (0, 0)
-    assert dirty_dropped == (burst.result_puts, burst.foreign_step_errors)
+    assert clean_dropped == (0, 0, 0)
+    # Every step error of the burst (garbage, a forged one, the worker's own unsealed refusals of
+    # another version's steps) fails its session's seal: counted as foreign, none reaches the
+    # fleet; a garbage goodbye may, rarely, decode and name another worker: foreign too.
+    dropped, step_errors, foreign = dirty_dropped
+    assert (dropped, step_errors) == (burst.result_puts, 0)
+    expected = LEARNER_EVENT_GARBAGE * len(burst.sessions) + burst.foreign_step_errors
+    assert expected <= foreign <= expected + LEARNER_EVENT_GARBAGE * len(burst.sessions), (foreign, expected)
     learner_log("ignoring a malformed goodbye")
-    learner_log("ignoring a malformed step error")
-    malformed_events = 2 * LEARNER_EVENT_GARBAGE * len(burst.sessions)
+    malformed_events = LEARNER_EVENT_GARBAGE * len(burst.sessions)
     assert sum("ignoring a malformed" in r.getMessage() for r in caplog.records) >= malformed_events
     counted: dict[str, int] = {}
 
@@ -293,8 +302,8 @@ def test_a_burst_of_malformed_messages_changes_nothing(worker, open_env, info_pr
         f"{INFO_GARBAGE * len(ids)} info queries, {learner_puts} results / step errors / goodbyes to the "
         "learner, a ghost worker token",
         "no change to the run: the same episode returns and policy weights as the run without the burst; "
-        "one warning `ignoring a malformed goodbye on <key>: ...` / `ignoring a malformed step error from "
-        f"worker <id>: ...` per malformed goodbye or step error ({malformed_events} sent)",
+        f"one warning `ignoring a malformed goodbye on <key>: ...` per malformed goodbye ({malformed_events} sent); "
+        "every step error of the burst not sealed with its session's key, counted in the learner's foreign_messages",
         None,
         dirty.lost_env_steps,
         f"sent while the learner took vector steps {BURST_START // NUM_ENVS}..{burst.finished_at_step} "
