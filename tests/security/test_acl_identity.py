@@ -226,6 +226,24 @@ def control(session: zenoh.Session, ns: str, request: wire.ControlRequest, timeo
     return [wire.decode(r.ok.payload.to_bytes(), wire.MessageKind.ControlReply) for r in replies if r.ok is not None]
 
 
+def open_and_close(session: zenoh.Session, ns: str, learner_id: str, session_id: int) -> list[wire.ControlReply]:
+    """Opens session ``session_id`` of one env on w0 in ``learner_id``'s name (with the key
+    exchange), then closes it (sealed with the key); the two replies."""
+    key = keyexpr.worker_control(ns, WORKER)
+    handshake = wire.Handshake()
+    request = wire.OpenRequest(learner_id, session_id, PRESET, "", "default", 1, [0], [], handshake.share)
+    out: list[wire.ControlReply] = []
+    for reply in session.get(key, payload=wire.encode(request), timeout=QUERY_TIMEOUT_S):
+        if reply.ok is None:
+            continue
+        opened, session_key = handshake.opened(reply.ok.payload.to_bytes())
+        out.append(opened)
+        close = session_key.seal(wire.encode(wire.CloseRequest(learner_id, session_id, opened.capability)), 1)
+        out += [session_key.open(r.ok.payload.to_bytes(), wire.MessageKind.ControlReply)[0]
+                for r in session.get(key, payload=close, timeout=QUERY_TIMEOUT_S) if r.ok is not None]
+    return out
+
+
 def worker_info(session: zenoh.Session, ns: str) -> wire.WorkerInfo:
     for reply in session.get(keyexpr.worker_info(ns, WORKER), timeout=QUERY_TIMEOUT_S):
         if reply.ok is not None:
@@ -299,9 +317,7 @@ class Attack:
         if who == MALLORY:
             # ...nor can it tell whose name a learner opens a session in: mallory opens one as
             # the victim (it holds its capability, but can neither step it nor hear its replies).
-            opened = control(session, ns, wire.OpenRequest(VICTIM, 99, PRESET, "", "default", 1, [0], []))
-            self.squat = opened + [r for o in opened if isinstance(o, wire.OpenReply)
-                                   for r in control(session, ns, wire.CloseRequest(VICTIM, 99, o.capability))]
+            self.squat = open_and_close(session, ns, VICTIM, 99)
         return forged
 
     def check(self, env: ZenohVecEnv) -> None:
@@ -445,7 +461,7 @@ def test_a_learner_without_the_id_of_its_login_is_told_why(lab: Lab) -> None:
     )
     try:
         env.reset()
-        with pytest.raises(AccessRefused, match=r"an access control \(ACL, `lookout acl`\) drops .* --learner-id"):
+        with pytest.raises(AccessRefused, match=r"an access control \(ACL, `lookout acl`\) drops .*`--learner-id <the id of your login>`"):
             env.step(np.zeros((NUM_ENVS, env.action_space.shape[0]), np.float32))
     finally:
         env.close()

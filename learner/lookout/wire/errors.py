@@ -100,8 +100,9 @@ class AccessRefused(LookoutError):
         self.workers = workers
         super().__init__(
             f"no step of this learner (id {learner_id!r}) was answered within {step_timeout_s:g} s, though "
-            f"worker{'s' if len(workers) > 1 else ''} {', '.join(workers)} hold their liveliness tokens and answer "
-            "queries: an access control (ACL, `lookout acl`) drops this learner's messages, which it allows only "
+            + (f"workers {', '.join(workers)} hold their liveliness tokens and answer queries" if len(workers) > 1
+               else f"worker {workers[0]} holds its liveliness token and answers queries")
+            + ": an access control (ACL, `lookout acl`) drops this learner's messages, which it allows only "
             "under the learner id of its login; start it with `--learner-id <the id of your login>` "
             "(ZenohVecEnv(learner_id=...)); see docs/security.md, \"Access control per identity\""
         )

@@ -152,7 +152,6 @@ impl<T: Transport> Service<T> {
     fn try_control(&self, payload: &[u8]) -> Result<Vec<u8>, RequestError> {
         let (request, used) = decode_prefix::<ControlRequest>(payload)?;
         lookout_proto::validate_segment(request.learner_id()).map_err(RequestError::LearnerId)?;
-        crate::limits::check_request(&request)?;
         let unsealed = |used: usize| match payload.len() - used {
             0 => Ok(()),
             extra => Err(DecodeError::TrailingBytes { extra }),
@@ -160,10 +159,12 @@ impl<T: Transport> Service<T> {
         match &request {
             ControlRequest::Open(r) => {
                 unsealed(used)?;
+                crate::limits::check_request(&request)?;
                 self.open(r)
             }
             ControlRequest::Evaluate(r) => {
                 unsealed(used)?;
+                crate::limits::check_request(&request)?;
                 Ok(encode(&self.evaluate(r)?))
             }
             _ => self.on_session(&request, payload, used),
@@ -208,8 +209,10 @@ impl<T: Transport> Service<T> {
         Ok(bytes)
     }
 
-    /// Carries out a request on the open session `entry`, its seal checked.
+    /// Carries out a request on the open session `entry`, its seal checked (so its refusal,
+    /// one over the limits included, goes sealed to its owner).
     fn session_request(&self, request: &ControlRequest, entry: &Entry<T::Outbox>) -> Result<ControlReply, RequestError> {
+        crate::limits::check_request(request)?;
         let (learner_id, session_id) = (request.learner_id(), request.session_id());
         let on_session = |f: &dyn Fn(&mut Session) -> Result<ControlReply, RequestError>| {
             let mut session = lock(&entry.session);
