@@ -158,7 +158,10 @@ impl SessionKey {
     /// is the peer's under this session's key; else [`DecodeError::Unauthenticated`]. The
     /// caller checks the sequence number (it is authentic, not necessarily new).
     pub fn open<'a>(&self, payload: &'a [u8]) -> Result<(&'a [u8], u64), DecodeError> {
-        let split = payload.len().checked_sub(TAG_LEN).ok_or(DecodeError::Unauthenticated)?;
+        let split = payload
+            .len()
+            .checked_sub(TAG_LEN)
+            .ok_or(DecodeError::Unauthenticated)?;
         let (signed, got) = payload.split_at(split);
         let message_len = signed.len().checked_sub(8).ok_or(DecodeError::Unauthenticated)?;
         if !bool::from(tag(&self.receive, signed).ct_eq(got)) {
@@ -206,7 +209,10 @@ mod tests {
         let other = Handshake::from_secret([3; 32])
             .worker_key(&Handshake::from_secret([1; 32]).share())
             .unwrap();
-        assert_eq!(other.open(&learner.sealed(b"m", 1)), Err(DecodeError::Unauthenticated));
+        assert_eq!(
+            other.open(&learner.sealed(b"m", 1)),
+            Err(DecodeError::Unauthenticated)
+        );
     }
 
     #[test]
@@ -234,22 +240,35 @@ mod tests {
     #[test]
     fn a_reflected_message_fails() {
         let (learner, worker) = pair();
-        assert_eq!(learner.open(&learner.sealed(b"m", 1)), Err(DecodeError::Unauthenticated));
-        assert_eq!(worker.open(&worker.sealed(b"m", 1)), Err(DecodeError::Unauthenticated));
+        assert_eq!(
+            learner.open(&learner.sealed(b"m", 1)),
+            Err(DecodeError::Unauthenticated)
+        );
+        assert_eq!(
+            worker.open(&worker.sealed(b"m", 1)),
+            Err(DecodeError::Unauthenticated)
+        );
     }
 
     #[test]
     fn short_or_unsealed_payloads_fail() {
         let (_, worker) = pair();
         for len in [0, 1, TAG_LEN, SEAL_LEN - 1] {
-            assert_eq!(worker.open(&vec![0; len]), Err(DecodeError::Unauthenticated), "{len} bytes");
+            assert_eq!(
+                worker.open(&vec![0; len]),
+                Err(DecodeError::Unauthenticated),
+                "{len} bytes"
+            );
         }
     }
 
     #[test]
     fn a_low_order_share_is_refused() {
         let worker = Handshake::from_secret([2; 32]);
-        assert_eq!(worker.worker_key(&KeyShare([0; 32])).unwrap_err(), HandshakeError::WeakShare);
+        assert_eq!(
+            worker.worker_key(&KeyShare([0; 32])).unwrap_err(),
+            HandshakeError::WeakShare
+        );
     }
 
     #[test]
