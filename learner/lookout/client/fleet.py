@@ -4,8 +4,9 @@ opening, resetting, reopening after a worker is lost, and closing.
 :class:`Fleet` is the control-plane half of ``ZenohVecEnv`` (the data-plane half, one
 message per session per step, stays in :mod:`lookout.client.vec_env`). It keeps the invariants the
 VecEnv relies on: every global env index 0..N-1 is hosted by exactly one open session; all
-sessions have the same spaces; a worker that was lost, said goodbye, or did not answer in time
-is never placed on again (unless it comes back with a new liveliness token, for the first two).
+sessions have the same spaces; a worker whose liveliness token went (after a goodbye or not) is
+not placed on again until it declares a token again, and one that did not answer in time not
+for :data:`EXCLUSION_S` (a goodbye alone is a hint: anyone can publish one on a worker's key).
 
 A worker that declares a token (joins, or comes back after a cut) sets :attr:`Fleet.joined`;
 :mod:`lookout.client.rebalance` then moves envs to it at an episode boundary, through
@@ -105,7 +106,7 @@ class Fleet:
         return self.transport.events != self._events_seen
 
     def poll_events(self) -> None:
-        """Takes liveliness/goodbye losses and step errors from the transport; a step error
+        """Takes liveliness losses and step errors from the transport; a step error
         for the last step request of one of our sessions raises :class:`StepRefused`. One
         naming another ``seq`` refused a message that was not ours (garbage, or another
         program publishing on our session's key): counted in :attr:`foreign_step_errors`."""

@@ -29,7 +29,7 @@ Termination or truncation as the environment decides (the time limit is
 ``infos[i]["terminal_observation"]`` holds the last observation, ``infos[i]["TimeLimit.truncated"]``
 is ``truncated and not terminated``, and ``infos[i]["episode"] = {"r", "l", "t"}`` plus
 ``infos[i]["lookout.metrics"]`` (the env's metrics, named by its spec; see :mod:`lookout.client.infos`). An env whose
-worker is lost (liveliness token gone, goodbye, or no reply within ``step_timeout_s``) returns
+worker is lost (liveliness token gone, after its goodbye or not, or no reply within ``step_timeout_s``) returns
 a truncated step with its last observation as ``terminal_observation`` and
 ``infos[i]["lookout.worker_lost"] = True``; its slot is reopened on the remaining workers
 (waiting up to ``capacity_wait_s`` for capacity) and continues with its next episode.
