@@ -40,7 +40,7 @@ import numpy as np
 import pytest
 import zenoh
 
-from lookout import ZenohVecEnv
+from lookout import AccessRefused, ZenohVecEnv
 from lookout.commands import cli
 from lookout import wire
 from lookout.wire import keyexpr
@@ -226,6 +226,24 @@ def control(session: zenoh.Session, ns: str, request: wire.ControlRequest, timeo
     return [wire.decode(r.ok.payload.to_bytes(), wire.MessageKind.ControlReply) for r in replies if r.ok is not None]
 
 
+def open_and_close(session: zenoh.Session, ns: str, learner_id: str, session_id: int) -> list[wire.ControlReply]:
+    """Opens session ``session_id`` of one env on w0 in ``learner_id``'s name (with the key
+    exchange), then closes it (sealed with the key); the two replies."""
+    key = keyexpr.worker_control(ns, WORKER)
+    handshake = wire.Handshake()
+    request = wire.OpenRequest(learner_id, session_id, PRESET, "", "default", 1, [0], [], handshake.share)
+    out: list[wire.ControlReply] = []
+    for reply in session.get(key, payload=wire.encode(request), timeout=QUERY_TIMEOUT_S):
+        if reply.ok is None:
+            continue
+        opened, session_key = handshake.opened(reply.ok.payload.to_bytes())
+        out.append(opened)
+        close = session_key.seal(wire.encode(wire.CloseRequest(learner_id, session_id, opened.capability)), 1)
+        out += [session_key.open(r.ok.payload.to_bytes(), wire.MessageKind.ControlReply)[0]
+                for r in session.get(key, payload=close, timeout=QUERY_TIMEOUT_S) if r.ok is not None]
+    return out
+
+
 def worker_info(session: zenoh.Session, ns: str) -> wire.WorkerInfo:
     for reply in session.get(keyexpr.worker_info(ns, WORKER), timeout=QUERY_TIMEOUT_S):
         if reply.ok is not None:
@@ -299,9 +317,7 @@ class Attack:
         if who == MALLORY:
             # ...nor can it tell whose name a learner opens a session in: mallory opens one as
             # the victim (it holds its capability, but can neither step it nor hear its replies).
-            opened = control(session, ns, wire.OpenRequest(VICTIM, 99, PRESET, "", "default", 1, [0], []))
-            self.squat = opened + [r for o in opened if isinstance(o, wire.OpenReply)
-                                   for r in control(session, ns, wire.CloseRequest(VICTIM, 99, o.capability))]
+            self.squat = open_and_close(session, ns, VICTIM, 99)
         return forged
 
     def check(self, env: ZenohVecEnv) -> None:
@@ -430,3 +446,24 @@ def test_lookout_train_and_eval_with_the_learner_id_of_their_login(lab: Lab, tmp
     allowed = [line for line in router_log.splitlines() if f"is authorized to Put (ingress) on {actions}" in line]
     assert denied == [] and allowed, denied[:3]
     assert [(r["policy"]["kind"], r["episodes"]) for r in results] == [("model", 2), ("baseline", 2)]
+
+
+def test_a_learner_without_the_id_of_its_login_is_told_why(lab: Lab) -> None:
+    """A learner with the victim's login but another learner id (what a command picks without
+    ``--learner-id``): the router drops its token and its steps, silently. Its ``Open`` and
+    ``Reset`` pass (control queries to any worker are allowed), its first step is never
+    answered, and it stops at that step's deadline with an error naming the access control and
+    ``--learner-id``, instead of dropping and re-placing its envs again and again."""
+    t0 = time.monotonic()
+    env = ZenohVecEnv(
+        NUM_ENVS, PRESET, namespace=lab.namespace, zenoh_config=lab.config(VICTIM), learner_id="not-its-login", seed=SEED,
+        env_overrides={"episode_steps": EPISODE_STEPS}, discover_timeout_s=10.0, control_timeout_s=5.0, step_timeout_s=3.0,
+    )
+    try:
+        env.reset()
+        with pytest.raises(AccessRefused, match=r"an access control \(ACL, `lookout acl`\) drops .*`--learner-id <the id of your login>`"):
+            env.step(np.zeros((NUM_ENVS, env.action_space.shape[0]), np.float32))
+    finally:
+        env.close()
+    assert time.monotonic() - t0 < 15.0, "it fails within seconds"
+

@@ -54,6 +54,11 @@ class WrongKind(DecodeError):
     """The payload holds another message than the one asked for."""
 
 
+class Unauthenticated(DecodeError):
+    """A message on a session whose seal is not its session's key's: forged, altered, replayed
+    (a sequence number already used) or reflected by another peer, or of another session."""
+
+
 class Malformed(DecodeError):
     """The body is not a valid encoding of the message (bad enum index, bool, UTF-8, ...), or
     its values cannot be used (spaces out of bounds, sizes that do not match)."""
@@ -82,6 +87,24 @@ class NoWorkersFound(LookoutError):
             f"no lookout workers found in namespace {namespace!r} within {timeout_s:g} s{extra} "
             f"(start one with `lookout-worker --namespace {namespace}` or `lookout workers start --namespace {namespace}`, or pass "
             "connect=['tcp/<host>:<port>'] / --connect to reach workers on other hosts)"
+        )
+
+
+class AccessRefused(LookoutError):
+    """No step of the run was ever answered, though every worker it was placed on holds its
+    liveliness token and answers info queries: an access control drops this learner's messages
+    (its learner id is not its login's)."""
+
+    def __init__(self, learner_id: str, workers: list[str], step_timeout_s: float) -> None:
+        self.learner_id = learner_id
+        self.workers = workers
+        super().__init__(
+            f"no step of this learner (id {learner_id!r}) was answered within {step_timeout_s:g} s, though "
+            + (f"workers {', '.join(workers)} hold their liveliness tokens and answer queries" if len(workers) > 1
+               else f"worker {workers[0]} holds its liveliness token and answers queries")
+            + ": an access control (ACL, `lookout acl`) drops this learner's messages, which it allows only "
+            "under the learner id of its login; start it with `--learner-id <the id of your login>` "
+            "(ZenohVecEnv(learner_id=...)); see docs/security.md, \"Access control per identity\""
         )
 
 
