@@ -692,10 +692,11 @@ def forged_replies_finish(ctx: Ctx) -> None:
     answered = ctx.state.get("answered", 0)
     # The step reply names the seq the learner sent next, but came on w9's key: dropped.
     assert dropped == 1, dropped
-    # The step error of session 2's key naming session 1, and each forged control reply that
-    # arrived before the worker's (one that arrives after it is never looked at).
-    assert answered >= 1 and 1 <= foreign <= 1 + answered, (foreign, answered)
-    # w9's step error: on a key of the victim's session, but w9 holds none of its sessions.
+    # The step errors of session 2's key naming session 1 and of w9's key (neither sealed with a
+    # session key of ours; the second may still be in flight), and each forged control reply
+    # that arrived before the worker's (one that arrives after it is never looked at).
+    assert answered >= 1 and 1 <= foreign <= 2 + answered, (foreign, answered)
+    # w9's step error never reaches the sessions: w9 holds none of them.
     assert step_errors == 0, step_errors
     # A queryable on the worker's key hears the victim's control requests, capability included
     # (only access control keeps it from declaring one); without the session's key that
