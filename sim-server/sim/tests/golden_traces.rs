@@ -3,7 +3,7 @@
 //! the trace crosses two auto-resets), compared bit for bit with `tests/golden/step_traces.txt`.
 //!
 //! Each line of the file is one vector step: the step index, every env's reward as the bits of
-//! its `f32`, the done flags (`.` running, `T` truncated, `X` terminated), and FNV-1a hashes of
+//! its `f32`, the done flags (`.` running, `T` truncated, `E` terminated), and FNV-1a hashes of
 //! the observations, the maps, the terminal observations and the finished episodes' summaries.
 //! A mismatch names the first line that differs, so a change shows where the trace leaves the
 //! pinned one. These pin the simulation's outputs through optimisations of its step: a change
@@ -52,10 +52,10 @@ impl Fnv {
     }
 }
 
-/// The flag of one env: `.` running, `T` truncated, `X` terminated.
+/// The flag of one env: `.` running, `T` truncated, `E` terminated (the episode ended).
 fn flag(terminated: bool, truncated: bool) -> char {
     match (terminated, truncated) {
-        (true, _) => 'X',
+        (true, _) => 'E',
         (false, true) => 'T',
         (false, false) => '.',
     }
