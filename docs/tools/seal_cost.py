@@ -1,6 +1,7 @@
 """What the session keys cost the learner per call (issue 22): a step reply viewed unsealed
-(``decode_step_reply``, what protocol 4 did) and opened sealed (``SessionKey.step_reply``), a
-step request encoded and sealed, and one ``Open``'s key exchange on the learner's side
+(``decode_step_reply``, what protocol 4 did) and read sealed into the batch arrays
+(``StepReplyReader.read_into``: the tag checked, the reply checked and copied), the reply's tag
+alone, a step request encoded and sealed, and one ``Open``'s key exchange on the learner's side
 (``Handshake()``, then ``opened()`` of the sealed reply, which derives the key). Rounds of
 calls alternate the unsealed and the sealed path; prints the median per-call time of each and
 the median of the per-round ratios with their range.
@@ -59,20 +60,23 @@ def main() -> None:
     p.add_argument("--calls", type=int, default=20000)
     args = p.parse_args()
     learner, worker = keys()
-    print("| call | unsealed, us | sealed, us | sealed / unsealed per round (median, range) |")
+    spaces = wire.Spaces(args.obs_dim, [wire.ObsPart("x", args.obs_dim)], None, args.action_dim, -1.0, 1.0)
+    spec = wire.EnvSpec("p", "default", spaces, 40, 0.1, [], "")
+    print("| call | protocol 4 (unsealed), us | protocol 5 (sealed), us | 5 / 4 per round (median, range) |")
     print("|---|---:|---:|---:|")
     for envs in (int(e) for e in args.envs.split(",")):
         plain = step_reply(envs, args.obs_dim)
         sealed = worker.seal(plain, 7)
-        compare(f"{envs} envs: step reply ({len(plain)} B) viewed", lambda: wire.decode_step_reply(plain),
-                lambda: learner.step_reply(sealed, 7), args.rounds, args.calls)
+        reader = wire.StepReplyReader(learner, 1, envs, spec)
+        batch = (np.empty((envs, args.obs_dim), np.float32), None, np.empty(envs, np.float32), np.empty((2, envs), np.uint8))
+        compare(f"{envs} envs: step reply ({len(plain)} B) viewed / read into the batch", lambda: wire.decode_step_reply(plain),
+                lambda: reader.read_into(sealed, 7, 0, *batch), args.rounds, args.calls)
+        compare(f"{envs} envs: the reply's tag alone (a seal)", lambda: None, lambda: worker.seal(plain, 7), args.rounds, args.calls)
         actions = np.zeros(envs * args.action_dim, np.float32)
         request = wire.StepRequest(1, 7, bytes(16), actions)
         encoder = wire.StepRequestEncoder(1, bytes(16), actions.size, learner)
         compare(f"{envs} envs: step request encoded", lambda: wire.encode(request),
                 lambda: encoder.encode(7, actions), args.rounds, args.calls)
-    spec = wire.EnvSpec("p", "default", args.obs_dim, [wire.ObsPart("x", args.obs_dim)], None, 2, -1.0, 1.0, 40, 0.1, [], "")
-
     def exchange() -> None:
         handshake, peer = wire.Handshake(), wire.Handshake()
         key = peer.worker_key(handshake.share)

@@ -124,19 +124,106 @@ def test_sealed_goldens_open_with_the_other_sides_key_only() -> None:
     assert WORKER_KEY.open(golden("sealed_control_request_close")) == (REQUESTS["control_request_close"], 3)
     assert LEARNER_KEY.open(golden("sealed_control_reply_closed"), wire.MessageKind.ControlReply) == (wire.Closed(), 3)
     assert WORKER_KEY.seal(golden("control_reply_closed"), 3) == golden("sealed_control_reply_closed")
-    view = LEARNER_KEY.step_reply(golden("sealed_step_reply"), 7)
-    np.testing.assert_array_equal(view.rewards, [1.0, -0.5, 0.25])
+    _, fault, _ = read_golden_reply(golden("sealed_step_reply"), 7, *batch_of(3))
+    assert fault is None
     for key, name in ((LEARNER_KEY, "sealed_step_request"), (WORKER_KEY, "sealed_step_reply")):
         with pytest.raises(errors.Unauthenticated, match="not authenticated by its session's key"):
             key.open(golden(name))  # reflected: sealed for the other direction
-    with pytest.raises(errors.Unauthenticated):
-        LEARNER_KEY.step_reply(golden("sealed_step_reply"), 8)  # a replay of another step's reply
     flipped = bytearray(golden("sealed_step_reply"))
     flipped[40] ^= 1
-    with pytest.raises(errors.Unauthenticated):
-        LEARNER_KEY.step_reply(bytes(flipped), 7)
-    with pytest.raises(errors.Unauthenticated):
-        LEARNER_KEY.step_reply(golden("step_reply"), 7)  # unsealed
+    for payload, seq in ((golden("sealed_step_reply"), 8), (bytes(flipped), 7), (golden("step_reply"), 7)):
+        batch = batch_of(3)
+        with pytest.raises(errors.Unauthenticated):  # a replay of another step's reply, an altered one, an unsealed one
+            read_golden_reply(payload, seq, *batch)
+        assert_untouched(batch)
+
+
+#: The golden step reply, decoded (session 42, step 7, 3 envs; slot 1's episode ended).
+GOLDEN_REPLY = wire.decode((GOLDEN_DIR / "step_reply.bin").read_bytes(), wire.MessageKind.StepReply)
+#: What the batch arrays hold before a reply is read into them.
+UNWRITTEN_OBS, UNWRITTEN_MAP = -7.0, 9
+
+
+def batch_of(n: int) -> tuple[dict, np.ndarray, np.ndarray]:
+    """Batch arrays of ``n`` envs for ``SPEC`` (observations, rewards, flags), none written."""
+    obs = {"vec": np.full((n, 4), UNWRITTEN_OBS, np.float32), "map": np.full((n, 2, 3, 4), UNWRITTEN_MAP, np.uint8)}
+    return obs, np.full(n, UNWRITTEN_OBS, np.float32), np.zeros((2, n), np.uint8)
+
+
+def assert_untouched(batch: tuple[dict, np.ndarray, np.ndarray]) -> None:
+    obs, rewards, flags = batch
+    assert (obs["vec"] == UNWRITTEN_OBS).all() and (obs["map"] == UNWRITTEN_MAP).all()
+    assert (rewards == UNWRITTEN_OBS).all() and not flags.any()
+
+
+def read_golden_reply(payload: bytes, seq: int, obs: dict, rewards: np.ndarray, flags: np.ndarray, rows=0, envs: int = 3):
+    reader = wire.StepReplyReader(LEARNER_KEY, SESSION, envs, SPEC)
+    return reader.read_into(payload, seq, rows, obs["vec"], obs["map"], rewards, flags)
+
+
+def sealed_reply(**changes) -> bytes:
+    return WORKER_KEY.seal(wire.encode(wire.replace(GOLDEN_REPLY, **changes)), 7)
+
+
+@pytest.mark.parametrize("rows", [1, np.array([4, 0, 2], np.int64)], ids=["contiguous", "scattered"])
+def test_a_step_reply_is_read_into_its_sessions_rows_of_the_batch_only(rows) -> None:
+    obs, rewards, flags = batch = batch_of(5)
+    step_time_us, fault, ended = read_golden_reply(golden("sealed_step_reply"), 7, *batch, rows=rows)
+    at = np.arange(1, 4) if isinstance(rows, int) else rows
+    assert (step_time_us, fault) == (GOLDEN_REPLY.step_time_us, None)
+    np.testing.assert_array_equal(obs["vec"][at], np.reshape(GOLDEN_REPLY.obs, (3, 4)))
+    np.testing.assert_array_equal(obs["map"][at], np.frombuffer(GOLDEN_REPLY.maps, np.uint8).reshape(3, 2, 3, 4))
+    np.testing.assert_array_equal(rewards[at], GOLDEN_REPLY.rewards)
+    terminated, truncated = flags.view(bool)
+    assert terminated[at].tolist() == [False, True, False] and not truncated.any()
+    others = np.setdiff1d(np.arange(5), at)
+    assert (obs["vec"][others] == UNWRITTEN_OBS).all() and (rewards[others] == UNWRITTEN_OBS).all()
+    assert ended is not None and ended.episodes["slot"].tolist() == [1]  # the ended episode, for the infos
+    np.testing.assert_array_equal(ended.episode_metrics, [0.875, 0.4375])
+
+
+def test_a_step_reply_without_ended_episodes_gives_no_view() -> None:
+    payload = sealed_reply(terminated=bytes(3), episodes=[], episode_metrics=[], terminal_obs=[], terminal_maps=b"")
+    assert read_golden_reply(payload, 7, *batch_of(3))[1:] == (None, None)
+
+
+@pytest.mark.parametrize(
+    ("changes", "envs", "fault"),
+    [
+        ({"session_id": 43}, 3, "names session 43, step 7"),
+        ({"seq": 6}, 3, "names session 42, step 6"),
+        ({}, 4, "does not match the session's 4 envs"),
+        ({"rewards": [1.0, 2.0]}, 3, "does not match the session's 3 envs"),
+        ({"episodes": [wire.EpisodeEnd(3, 17, 3.5, False)]}, 3, "does not match the session's 3 envs"),
+        ({"episode_metrics": [0.5]}, 3, "does not match the session's 3 envs"),
+        ({"obs": [float("nan")] + [0.0] * 11}, 3, "holds a NaN or infinite observation or reward"),
+        ({"rewards": [1.0, float("inf"), 0.0]}, 3, "holds a NaN or infinite observation or reward"),
+        ({"terminal_obs": [0.0, float("-inf"), 0.0, 0.0]}, 3, "holds a NaN or infinite observation or reward"),
+        ({"episode_metrics": [float("nan"), 0.0]}, 3, "holds a NaN or infinite observation or reward"),
+    ],
+)
+def test_an_authentic_step_reply_that_cannot_be_used_is_a_fault_and_writes_nothing(changes, envs, fault) -> None:
+    batch = batch_of(5)
+    assert fault in read_golden_reply(sealed_reply(**changes), 7, *batch, envs=envs)[1]
+    assert_untouched(batch)
+
+
+def test_batch_arrays_the_reader_cannot_write_are_refused() -> None:
+    payload = golden("sealed_step_reply")
+    obs, rewards, flags = batch_of(5)
+    frozen = obs["vec"].copy()
+    frozen.flags.writeable = False
+    cases = [
+        (dict(obs, vec=np.zeros((5, 3), np.float32)), rewards, flags, 0, "batch arrays of 5 envs"),
+        (dict(obs, vec=frozen), rewards, flags, 0, "obs must be a writable"),
+        (dict(obs, vec=np.zeros((5, 8), np.float32)[:, ::2]), rewards, flags, 0, "obs must be a writable"),
+        (obs, obs["vec"].reshape(-1)[:5], flags, 0, "overlap"),
+        (obs, rewards, flags, 3, "rows 3..6 are outside the batch of 5"),
+        (obs, rewards, flags, np.array([0, 5, 1], np.int64), "3 row indices below 5"),
+    ]
+    for case_obs, case_rewards, case_flags, rows, match in cases:
+        with pytest.raises(ValueError, match=re.escape(match)):
+            read_golden_reply(payload, 7, case_obs, case_rewards, case_flags, rows=rows)
 
 
 def test_an_opened_reply_gives_the_key_only_sealed_with_it() -> None:

@@ -281,11 +281,12 @@ def test_a_refused_step_raises_at_once(fake_workers) -> None:
     try:
         env.reset()
         session = env._fleet.sessions[0]
+        key = env.transport.session_key(session.worker_id, session.session_id)
 
         class ShortEncoder:  # sends one action too few
             def encode(self, seq: int, actions: np.ndarray) -> bytes:
                 request = wire.encode(wire.StepRequest(session.session_id, seq, session.capability, actions.ravel()[:3]))
-                return session.key.seal(request, seq)
+                return key.seal(request, seq)
 
         session.encoder = ShortEncoder()
         t0 = time.monotonic()

@@ -113,6 +113,8 @@ mod text;
 
 #[cfg(feature = "python")]
 pub mod python;
+#[cfg(feature = "python")]
+pub mod python_reader;
 
 pub use crate::{
     codec::{decode, decode_prefix, encode, encode_into, peek_header, Message},

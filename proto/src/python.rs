@@ -11,7 +11,9 @@
 //!   [`decode`] gives one back, checking the kind when asked to.
 //! - The hot path: [`decode_step_reply`] views a [`StepReply`]'s arrays in the received bytes
 //!   (numpy, no copy) by its [`StepReplyLayout`]; [`StepRequestEncoder`] writes a session's
-//!   step requests, sealed.
+//!   step requests, sealed; [`StepReplyReader`](crate::python_reader::StepReplyReader)
+//!   (module `python_reader`) reads a session's sealed step replies straight into the
+//!   learner's batch arrays.
 //! - The session keys: [`PyHandshake`] (`Handshake`) is one side of an `Open`'s key exchange,
 //!   [`PySessionKey`] (`SessionKey`) seals what a side sends and opens what it receives
 //!   (module `seal`); a [`KeyShare`] is 32 `bytes`.
@@ -412,7 +414,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for KeyShare {
 }
 
 /// `DecodeError` as the `lookout.wire.errors` exception named after its variant.
-fn decode_error(py: Python<'_>, err: DecodeError) -> PyErr {
+pub(crate) fn decode_error(py: Python<'_>, err: DecodeError) -> PyErr {
     let text = err.to_string();
     let raised = (|| -> PyResult<PyErr> {
         let errors = py.import("lookout.wire.errors")?;
@@ -645,7 +647,7 @@ pub fn decode_step_reply(payload: &Bound<'_, PyBytes>) -> PyResult<StepReplyView
 }
 
 /// The [`StepReplyView`] of the first `len` bytes of `payload` (a sealed reply's message).
-fn step_reply_view(payload: &Bound<'_, PyBytes>, len: usize) -> PyResult<StepReplyView> {
+pub(crate) fn step_reply_view(payload: &Bound<'_, PyBytes>, len: usize) -> PyResult<StepReplyView> {
     let py = payload.py();
     let layout = StepReplyLayout::read(&payload.as_bytes()[..len]).map_err(|err| decode_error(py, err))?;
     let maker = array_maker(py)?;
@@ -797,7 +799,7 @@ impl PyHandshake {
 /// `lookout.wire.errors.Unauthenticated`.
 #[pyclass(module = "lookout._wire", name = "SessionKey", frozen)]
 pub struct PySessionKey {
-    key: SessionKey,
+    pub(crate) key: SessionKey,
 }
 
 #[pymethods]
@@ -817,21 +819,6 @@ impl PySessionKey {
             return Err(decode_error(py, DecodeError::WrongKind { expected, found }));
         }
         Ok((decoded(py, message, found)?, seq))
-    }
-
-    /// The [`StepReplyView`] of a sealed step reply, when it opens with sequence number `seq`
-    /// (a reply sealed with another is `Unauthenticated`: a replay).
-    fn step_reply(&self, payload: &Bound<'_, PyBytes>, seq: u64) -> PyResult<StepReplyView> {
-        let py = payload.py();
-        let (message, sealed_seq) = self.key.open(payload.as_bytes()).map_err(|err| decode_error(py, err))?;
-        if sealed_seq != seq {
-            return Err(decode_error(py, DecodeError::Unauthenticated));
-        }
-        let view = step_reply_view(payload, message.len())?;
-        if view.seq != seq {
-            return Err(decode_error(py, DecodeError::Unauthenticated));
-        }
-        Ok(view)
     }
 
     fn __repr__(&self) -> &'static str {

@@ -1,5 +1,6 @@
-"""One open session on one worker, as the learner holds it: which global envs it hosts, its
-spaces, its key, its step-request publisher and reusable request buffer, and its sequence number.
+"""One open session on one worker, as the learner holds it: which global envs it hosts (and
+where they sit in the learner's batch arrays), its spaces, its step-request publisher, its
+request encoder and reply reader (both keyed with the session's key), and its sequence number.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lookout.wire import EnvSpec, OpenReply, SessionKey, StepRequestEncoder
+from lookout.wire import EnvSpec, OpenReply, StepReplyReader, StepRequestEncoder, keyexpr
 
 if TYPE_CHECKING:
     from lookout.client.transport import Transport
@@ -26,6 +27,12 @@ def selector(env_indices: np.ndarray) -> slice | np.ndarray:
     return env_indices
 
 
+def reader_rows(sel: slice | np.ndarray) -> int | np.ndarray:
+    """What :meth:`StepReplyReader.read_into` takes for the rows of ``sel``: the first of a
+    contiguous run, else the row of each slot (C-contiguous ``int64``)."""
+    return sel.start if isinstance(sel, slice) else np.ascontiguousarray(sel, np.int64)
+
+
 @dataclass(eq=False)
 class Session:
     """Session ``session_id`` of this learner on worker ``worker_id``."""
@@ -39,11 +46,15 @@ class Session:
     env_indices: np.ndarray
     spec: EnvSpec
     publisher: Any = field(repr=False)
-    #: The session's key: its step replies open with it.
-    key: SessionKey = field(repr=False)
     encoder: StepRequestEncoder = field(repr=False)
+    #: Opens the session's step replies with its key and writes them into the batch arrays.
+    reader: StepReplyReader = field(repr=False)
     #: Where the session's envs sit in the learner's (N, ...) arrays.
     sel: slice | np.ndarray = field(repr=False)
+    #: The same, as the reader takes it (:func:`reader_rows`).
+    rows: int | np.ndarray = field(repr=False)
+    #: The key expression its step replies arrive on.
+    results_key: str = field(repr=False)
     #: ``seq`` of the last step request sent (0 before the first).
     seq: int = 0
 
@@ -52,6 +63,9 @@ class Session:
         cls, transport: Transport, worker_id: str, opened: OpenReply, env_indices: np.ndarray, spec: EnvSpec
     ) -> Session:
         """The learner side of a session the worker just opened (its ``OpenReply``)."""
+        key = transport.session_key(worker_id, opened.session_id)
+        k = int(env_indices.size)
+        sel = selector(env_indices)
         return cls(
             worker_id=worker_id,
             session_id=opened.session_id,
@@ -59,12 +73,11 @@ class Session:
             env_indices=env_indices,
             spec=spec,
             publisher=transport.publisher(worker_id, opened.session_id),
-            key=transport.session_key(worker_id, opened.session_id),
-            encoder=StepRequestEncoder(
-                opened.session_id, opened.capability, int(env_indices.size) * spec.action_dim,
-                transport.session_key(worker_id, opened.session_id),
-            ),
-            sel=selector(env_indices),
+            encoder=StepRequestEncoder(opened.session_id, opened.capability, k * spec.action_dim, key),
+            reader=StepReplyReader(key, opened.session_id, k, spec),
+            sel=sel,
+            rows=reader_rows(sel),
+            results_key=keyexpr.step_results(transport.namespace, worker_id, transport.learner_id, opened.session_id),
         )
 
     @property

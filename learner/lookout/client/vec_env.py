@@ -198,7 +198,7 @@ class ZenohVecEnv(VecEnv):
         dead: list[tuple[Session, str]] = []
         if self.waiting:  # a pending step is cancelled: collect and discard it
             try:
-                _, dead = self._collect()
+                _, dead = self._collect(*self._new_batch())
             finally:
                 self.waiting = False
         known = {s for s, _ in dead}
@@ -237,7 +237,8 @@ class ZenohVecEnv(VecEnv):
         if actions.size != self._n * action_dim:
             raise ValueError(f"expected {self._n} x {action_dim} actions, got shape {actions.shape}")
         actions = actions.reshape(self._n, action_dim)
-        fleet.poll_events()
+        if fleet.has_events():
+            fleet.poll_events()
         self._deadline = time.monotonic() + self.step_timeout_s
         assert self.transport is not None
         self.transport.arm(self._deadline)
@@ -249,34 +250,23 @@ class ZenohVecEnv(VecEnv):
         self.waiting = True
 
     def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, flags = self._new_batch()
         try:
-            replies, dead = self._collect()
+            ended, dead = self._collect(obs, rewards, flags)
         finally:
             self.waiting = False
-        spec, n = self.env_spec, self._n
-        obs = self._new_obs()
-        write = self._writer(obs)
-        rewards = np.zeros(n, np.float32)
-        terminated = np.zeros(n, bool)
-        truncated = np.zeros(n, bool)
-        infos = info_dicts.new_infos(n)
-        elapsed = time.monotonic() - self._t0
-        slowest = 0
-        for s, r in replies.items():
-            rewards[s.sel] = r.rewards
-            terminated[s.sel] = r.terminated
-            truncated[s.sel] = r.truncated
-            write(s, r.obs, r.maps)
-            if r.episodes.shape[0]:
-                info_dicts.fill_episode_ends(infos, r, s.env_indices, spec, elapsed)
-            slowest = max(slowest, r.step_time_us)
-        self.last_step_time_us = slowest
-        self.meter.env_steps_total += n
+        terminated, truncated = flags.view(bool)
+        infos = info_dicts.new_infos(self._n)
+        if ended:
+            elapsed = time.monotonic() - self._t0
+            for s, reply in ended:
+                info_dicts.fill_episode_ends(infos, reply, s.env_indices, self.env_spec, elapsed)
+        self.meter.env_steps_total += self._n
         if dead:
             fleet = self._open_fleet()
             lost = np.sort(np.concatenate([s.env_indices for s, _ in dead]))
             target = self._ep_num + 1
-            fleet.reset(fleet.reopen(dead, target), None, self._last_options_json, target, write)
+            fleet.reset(fleet.reopen(dead, target), None, self._last_options_json, target, self._writer(obs))
             info_dicts.fill_worker_lost(infos, lost, self._last_obs)
             truncated[lost] = True
             terminated[lost] = False
@@ -298,7 +288,7 @@ class ZenohVecEnv(VecEnv):
         try:
             if self.waiting and self._fleet is not None:
                 try:
-                    self._collect()
+                    self._collect(*self._new_batch())
                 except LookoutError as err:
                     log.debug("ignoring %s while draining the last step", err)
                 self.waiting = False
@@ -421,27 +411,35 @@ class ZenohVecEnv(VecEnv):
         return [(s.worker_id, s.env_indices.tolist()) for s in self._open_fleet().sessions]
 
     # ================================================================= data plane internals
-    def _collect(self) -> tuple[dict[Session, wire.StepReplyView], list[tuple[Session, str]]]:
+    def _collect(
+        self, obs: VecEnvObs, rewards: np.ndarray, flags: np.ndarray
+    ) -> tuple[list[tuple[Session, wire.StepReplyView]], list[tuple[Session, str]]]:
         """Receives one reply per live session until all arrived, their worker is lost, or the
-        deadline passes; late, duplicate and undecodable messages are counted and dropped."""
+        deadline passes, each written into the batch arrays as it arrives (``flags``: 2 x N,
+        terminated and truncated; see :class:`lookout.wire.StepReplyReader`); late, duplicate
+        and unauthenticated messages are counted and dropped. Returns the sessions whose reply
+        ended episodes (with the reply) and the dead sessions (with why), and sets
+        :attr:`last_step_time_us`."""
         assert self.transport is not None and self._fleet is not None
         transport, fleet = self.transport, self._fleet
         lost = fleet.lost_workers
-        replies: dict[Session, wire.StepReplyView] = {}
+        vec, maps = (obs["vec"], obs["map"]) if isinstance(obs, dict) else (obs, None)
+        ended: list[tuple[Session, wire.StepReplyView]] = []
+        slowest = answered = 0
         # Sessions of workers lost before step_async were sent nothing.
         dead = [(s, lost[s.worker_id]) for s in fleet.sessions if s.worker_id in lost]
-        pending = {s.session_id: s for s in fleet.sessions if s.worker_id not in lost}
+        pending = {s.results_key: s for s in fleet.sessions if s.worker_id not in lost}
         try:
             while pending:
                 if fleet.has_events():
                     fleet.poll_events()
-                    for sid, s in list(pending.items()):
+                    for key, s in list(pending.items()):
                         if s.worker_id in lost:
                             dead.append((s, lost[s.worker_id]))
-                            del pending[sid]
+                            del pending[key]
                     continue
                 if time.monotonic() >= self._deadline:
-                    self._check_access(list(pending.values()), replies)
+                    self._check_access(list(pending.values()), answered)
                     reason = f"no step reply within {self.step_timeout_s:g} s"
                     for s in pending.values():
                         fleet.exclude(s.worker_id, reason)
@@ -450,37 +448,37 @@ class ZenohVecEnv(VecEnv):
                 key, payload = transport.recv()
                 if not payload:
                     continue  # a wake-up: re-check events and the deadline
-                s = _session_of(self.namespace, key, pending)
+                s = pending.get(key)
                 if s is None:
                     self.dropped_messages += 1
                     continue
                 try:
-                    reply = s.key.step_reply(payload, s.seq)
+                    step_time_us, fault, reply = s.reader.read_into(payload, s.seq, s.rows, vec, maps, rewards, flags)
                 except DecodeError as err:
                     self.dropped_messages += 1
                     log.debug("dropped a step message: %s", err)
                     continue
-                if reply.session_id != s.session_id:
-                    self.dropped_messages += 1
+                del pending[key]
+                if fault:
+                    log.warning(">> [learner] worker %s is faulty: %s", s.worker_id, fault)
+                    fleet.exclude(s.worker_id, fault)
+                    dead.append((s, fault))
                     continue
-                del pending[reply.session_id]
-                problem = _step_reply_problem(s, reply)
-                if problem:
-                    log.warning(">> [learner] worker %s is faulty: %s", s.worker_id, problem)
-                    fleet.exclude(s.worker_id, problem)
-                    dead.append((s, problem))
-                    continue
-                replies[s] = reply
+                answered += 1
+                slowest = max(slowest, step_time_us)
+                if reply is not None:
+                    ended.append((s, reply))
         finally:
             transport.disarm()
-        return replies, dead
+        self.last_step_time_us = slowest
+        return ended, dead
 
-    def _check_access(self, silent: list[Session], replies: dict[Session, wire.StepReplyView]) -> None:
+    def _check_access(self, silent: list[Session], answered: int) -> None:
         """At a step deadline: raises :class:`AccessRefused` when no step of the run was ever
-        answered and every silent worker still holds its token and answers an info query (an
+        answered (``answered``: the replies of this step read so far) and every silent worker still holds its token and answers an info query (an
         access control that drops this learner's steps, silently, as Zenoh's does)."""
         assert self.transport is not None
-        if self.meter.env_steps_total or replies or not silent:
+        if self.meter.env_steps_total or answered or not silent:
             return
         workers = sorted({s.worker_id for s in silent})
         if not set(workers) <= self.transport.alive():
@@ -489,6 +487,11 @@ class ZenohVecEnv(VecEnv):
             if not any(isinstance(i, wire.WorkerInfo) for i in self.transport.worker_infos(1.0, wid)):
                 return
         raise AccessRefused(self.learner_id, workers, self.step_timeout_s)
+
+    def _new_batch(self) -> tuple[VecEnvObs, np.ndarray, np.ndarray]:
+        """Fresh arrays of one step: observations, rewards and flags (2 x N ``uint8``:
+        terminated, truncated), zero where no reply writes."""
+        return self._new_obs(), np.zeros(self._n, np.float32), np.zeros((2, self._n), np.uint8)
 
     def _new_obs(self) -> VecEnvObs:
         spec = self.env_spec
@@ -547,31 +550,6 @@ class ZenohVecEnv(VecEnv):
         if self._closed or self._fleet is None:
             raise RuntimeError("this ZenohVecEnv is closed")
         return self._fleet
-
-
-def _session_of(namespace: str, key: str, pending: dict[int, Session]) -> Session | None:
-    """The pending session a step reply on ``key`` is for: the one of its worker and session
-    id, whose key then opens it; ``None`` for a key of no pending session."""
-    parts = keyexpr.parse_session_key(namespace, key)
-    s = pending.get(parts[2]) if parts is not None else None
-    return s if s is not None and parts is not None and parts[0] == s.worker_id else None
-
-
-def _step_reply_problem(s: Session, r: wire.StepReplyView) -> str | None:
-    """Why a step reply of session ``s`` cannot be used (its sizes do not match the session's
-    envs, or it holds a NaN or infinite observation or reward), or ``None``. Such a reply
-    makes its worker faulty: its envs end as for a lost worker, the numbers never reach PPO."""
-    spec, k, e = s.spec, s.k, r.episodes.shape[0]
-    ok = (r.num_envs, r.rewards.size, r.terminated.size, r.truncated.size) == (k, k, k, k)
-    ok = ok and r.obs.size == k * spec.obs_dim and r.maps.size == k * spec.map_len
-    ok = ok and r.terminal_obs.size == e * spec.obs_dim and r.terminal_maps.size == e * spec.map_len
-    ok = ok and (e == 0 or r.episode_metrics.size == e * len(spec.metrics))
-    if not ok or (e and int(r.episodes["slot"].max()) >= k):
-        return f"its step reply for session {s.session_id} does not match the session's {k} envs"
-    if not (np.isfinite(r.obs).all() and np.isfinite(r.rewards).all() and np.isfinite(r.terminal_obs).all()
-            and np.isfinite(r.episode_metrics).all()):
-        return f"its step reply for session {s.session_id} holds a NaN or infinite observation or reward"
-    return None
 
 
 def _attr_error(s: Session, what: str, res: Any) -> Exception:

@@ -6,7 +6,9 @@
   ``StepReply``, ...; the unit replies are ``Closed`` and ``AttrSet``), :func:`encode` takes
   any message, :func:`decode` gives one back (``decode(payload, MessageKind.ControlReply)``
   refuses another kind), :func:`decode_step_reply` views a step reply's arrays in the payload
-  (numpy, no copy) and :class:`StepRequestEncoder` writes a session's step requests. Decoding is
+  (numpy, no copy), :class:`StepRequestEncoder` writes a session's step requests and
+  :class:`StepReplyReader` reads a session's sealed step replies straight into the learner's
+  batch arrays (``proto/src/python_reader.rs``). Decoding is
   total: any byte string gives a message or a :class:`lookout.wire.errors.DecodeError`.
 - A session's key: :class:`Handshake` is one side of an ``Open``'s X25519 exchange (its
   ``share`` travels in the ``OpenRequest``, ``opened()`` checks the sealed ``OpenReply`` and
@@ -70,6 +72,7 @@ from lookout._wire import (
     Spaces,
     StepError,
     StepReply,
+    StepReplyReader,
     StepReplyView,
     StepRequest,
     StepRequestEncoder,

@@ -13,7 +13,9 @@ One command, one process, so every number comes from the same host state:
      namespaces cannot be created (not root, no ``ip``),
    - SB3 ``SubprocVecEnv`` and ``DummyVecEnv`` over :class:`NullEnv`, a pure-Python env with the
      same spaces that does no work (the pure transport comparison; ``n`` envs, no workers),
-   - the raw Rust simulation (``lookout-worker bench``: stepping only, no transport, no Python).
+   - the raw Rust simulation (``lookout-worker bench``: stepping only, no transport, no Python),
+   - the raw Zenoh ping-pong (:mod:`lookout.commands.bench.pingpong`): a step's bytes to a
+     second Python process and back, no codec, no env: the floor of a ``ZenohVecEnv`` step.
 
    Each cell warms up, then times every ``step()`` call (:func:`lookout.commands.bench.cell.measure`):
    env-steps/s as Python sees it and the p50/p99 of the call.
@@ -62,6 +64,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv,
 from lookout.commands.bench import wan as wan_grid
 from lookout.commands.bench.cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS, load1, measure, zenoh_sweep
 from lookout.commands.bench.lab import log_cell, netns_sweep
+from lookout.commands.bench.pingpong import PingPongServer, measure_ping_pong
 from lookout.commands.bench.results import markdown, plot, ratios, targets
 from lookout.commands.options import Command, LearnerOptions, comma_counts, option
 
@@ -252,6 +255,18 @@ def baseline_cells(args: BenchArgs) -> list[dict]:
     return cells
 
 
+def ping_pong_cells(args: BenchArgs) -> list[dict]:
+    """The raw Zenoh ping-pong at each env count (one answering process on loopback)."""
+    from lookout.client.local_workers import free_tcp_port
+
+    cells = []
+    with PingPongServer(f"tcp/127.0.0.1:{free_tcp_port()}") as server:
+        for n in args.envs:
+            cells.append(measure_ping_pong(n, args.seconds, args.warmup_s, server.endpoint))
+            log_cell(cells[-1])
+    return cells
+
+
 def loopback_cells(args: BenchArgs, binary: Path | None) -> tuple[list[dict], str]:
     """``ZenohVecEnv`` over the ``connect`` workers, or over 1, 2, ... fresh local workers
     (``args.workers``) with a slot for every env; returns the cells and where they ran."""
@@ -324,6 +339,7 @@ def run_bench(args: BenchArgs) -> dict:
     started = time.strftime("%Y-%m-%d %H:%M:%S")
     facts = machine_facts(binary)
     cells, where = loopback_cells(args, binary)
+    cells += ping_pong_cells(args)
     more, skipped = netns_cells(args, binary)
     cells += more
     if not args.rust_sim:

@@ -1,5 +1,5 @@
-"""The report of ``lookout bench``: ratios measured in one run, issue 4's targets against the
-measured values, the markdown tables (``bench.md``) and the plot (``bench.png``).
+"""The report of ``lookout bench``: ratios measured in one run, issue 4's and issue 23's targets
+against the measured values, the markdown tables (``bench.md``) and the plot (``bench.png``).
 
 Everything here reads the result dict that ``bench.json`` holds; nothing is measured.
 """
@@ -9,9 +9,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from lookout.commands.bench.cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS
+from lookout.commands.bench.pingpong import PING_PONG
 
 #: Order of the methods in tables and legends.
-METHODS = (ZENOH, ZENOH_NETNS, DUMMY, SUBPROC, RUST_SIM)
+METHODS = (ZENOH, ZENOH_NETNS, PING_PONG, DUMMY, SUBPROC, RUST_SIM)
 
 
 def _rates(cells: list[dict]) -> dict[tuple[str, int | None, int], float]:
@@ -27,6 +28,7 @@ def ratios(cells: list[dict]) -> list[dict]:
     pairs = [
         ((ZENOH, 1), (SUBPROC, None)),
         ((ZENOH, 1), (DUMMY, None)),
+        ((ZENOH, 1), (PING_PONG, None)),
         ((ZENOH_NETNS, 1), (ZENOH, 1)),
         ((ZENOH_NETNS, 2), (ZENOH, 2)),
         ((ZENOH, 2), (ZENOH, 1)),
@@ -49,11 +51,12 @@ def label(backend: str, workers: int | None) -> str:
 
 
 def targets(cells: list[dict], ppo: dict | None) -> list[dict]:
-    """Issue 4's targets (one loopback worker) with the measured values; a target whose cell
-    was not measured in this run says so (``measured`` None, ``met`` None)."""
+    """Issue 4's and issue 23's targets (one loopback worker) with the measured values; a
+    target whose cell was not measured in this run says so (``measured`` None, ``met`` None)."""
     cell = {(c["backend"], c["workers"], c["envs_per_worker"]): c for c in cells}
     zen8, zen64 = cell.get((ZENOH, 1, 8)), cell.get((ZENOH, 1, 64))
     sub8, sub64 = cell.get((SUBPROC, None, 8)), cell.get((SUBPROC, None, 64))
+    ping8, dummy64 = cell.get((PING_PONG, None, 8)), cell.get((DUMMY, None, 64))
     out = []
 
     def add(target: str, measured: float | None, threshold_met, shown) -> None:
@@ -73,6 +76,14 @@ def targets(cells: list[dict], ppo: dict | None) -> list[dict]:
         zen8 and sub8 and zen8["env_steps_per_s"] / sub8["env_steps_per_s"], lambda v: v > 1, lambda v: f"{v:.1f}x",
     )
     add("thesis PPO: rollout <= 10% of wall time", ppo and ppo["rollout_fraction"], lambda v: v <= 0.10, lambda v: f"{100 * v:.1f}%")
+    add(
+        "8 envs: p50 step() <= 1.2x the raw Zenoh ping-pong's",
+        zen8 and ping8 and zen8["step_p50_us"] / ping8["step_p50_us"], lambda v: v <= 1.2, lambda v: f"{v:.2f}x",
+    )
+    add(
+        "64 envs: >= 0.5x DummyVecEnv's no-op env-steps/s",
+        zen64 and dummy64 and zen64["env_steps_per_s"] / dummy64["env_steps_per_s"], lambda v: v >= 0.5, lambda v: f"{v:.2f}x",
+    )
     return out
 
 
@@ -121,7 +132,7 @@ def markdown(result: dict) -> str:
             f"| {ppo['rollout_s']:.2f} | {ppo['update_s']:.2f} | {100 * ppo['rollout_fraction']:.1f}% "
             f"| {ppo['env_step_s']:.2f} ({100 * ppo['env_step_fraction_of_rollout']:.0f}%) | {ppo['rollout_env_steps_per_s']:,.0f} |",
         ]
-    lines += ["", "| target (issue 4) | measured | met |", "|---|---:|---|"]
+    lines += ["", "| target | measured | met |", "|---|---:|---|"]
     for t in result["targets"]:
         met = "-" if t["met"] is None else ("yes" if t["met"] else "no")
         lines.append(f"| {t['target']} | {t['shown']} | {met} |")
@@ -149,7 +160,7 @@ def plot(result: dict, path: Path) -> None:
     fig, (rate_ax, lat_ax) = plt.subplots(1, 2, figsize=(12, 4.8))
     for name, cells in series.items():
         x = [c["envs_per_worker"] for c in cells]
-        style = "--" if cells[0]["backend"] in (DUMMY, SUBPROC, RUST_SIM) else "-"
+        style = "--" if cells[0]["backend"] in (DUMMY, SUBPROC, RUST_SIM, PING_PONG) else "-"
         rate_ax.plot(x, [c["env_steps_per_s"] for c in cells], style, marker="o", label=name)
         timed = [c for c in cells if c["step_p50_us"] is not None]
         if timed:

@@ -1,0 +1,1 @@
+"""Cross-component tests (a package, so the conftest modules of the folders do not collide)."""
