@@ -4,6 +4,7 @@ the ratios with a paired 95 % interval (Student t over the rounds' log ratios; r
 builds, so load that drifts from round to round cancels).
 
     .venv/bin/python docs/tools/alternation_table.py out/alternate
+    .venv/bin/python docs/tools/alternation_table.py out/alternate --builds old,new,hmac   # each against the first
 """
 
 from __future__ import annotations
@@ -53,24 +54,28 @@ def paired_interval(ratios: list[float]) -> tuple[float, float, float]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("out", type=Path)
+    p.add_argument("--builds", default="old,new", help="build names, comma-separated: each after the first against the first")
     args = p.parse_args()
-    rounds = sorted({int(f.stem.rsplit("-", 1)[1]) for f in args.out.glob("loadgen-new-*.json")})
+    base, *others = args.builds.split(",")
+    rounds = sorted({int(f.stem.rsplit("-", 1)[1]) for f in args.out.glob(f"loadgen-{base}-*.json")})
     figures = FIGURES + bench_figures(8) + bench_figures(64)
-    print("| figure | rounds | old (median) | new (median) | new / old per round: median (range) | geometric mean [95 % paired interval] |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print(f"| figure | build | rounds | {base} (median) | build (median) | build / {base} per round: median (range) "
+          "| geometric mean [95 % paired interval] |")
+    print("|---|---|---:|---:|---:|---:|---:|")
     for label, stem, get in figures:
-        pairs = []
-        for r in rounds:
-            old, new = read(args.out, stem, "old", r), read(args.out, stem, "new", r)
-            if old is not None and new is not None:
-                pairs.append((get(old), get(new)))
-        if not pairs:
-            continue
-        ratios = [n / o for o, n in pairs]
-        gm, lo, hi = paired_interval(ratios)
-        print(f"| {label} | {len(pairs)} | {statistics.median(o for o, _ in pairs):,.1f} | "
-              f"{statistics.median(n for _, n in pairs):,.1f} | {statistics.median(ratios):.3f} "
-              f"({min(ratios):.2f}-{max(ratios):.2f}) | {gm:.3f} [{lo:.3f}, {hi:.3f}] |")
+        for build in others:
+            pairs = []
+            for r in rounds:
+                old, new = read(args.out, stem, base, r), read(args.out, stem, build, r)
+                if old is not None and new is not None:
+                    pairs.append((get(old), get(new)))
+            if not pairs:
+                continue
+            ratios = [n / o for o, n in pairs]
+            gm, lo, hi = paired_interval(ratios)
+            print(f"| {label} | {build} | {len(pairs)} | {statistics.median(o for o, _ in pairs):,.1f} | "
+                  f"{statistics.median(n for _, n in pairs):,.1f} | {statistics.median(ratios):.3f} "
+                  f"({min(ratios):.2f}-{max(ratios):.2f}) | {gm:.3f} [{lo:.3f}, {hi:.3f}] |")
 
 
 if __name__ == "__main__":

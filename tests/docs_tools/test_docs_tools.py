@@ -4,9 +4,12 @@ the current codec, and the alternation summary computes its ratios and interval 
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from lookout_test_support import REPO_ROOT
 
@@ -42,7 +45,18 @@ def test_the_alternation_table_pairs_the_rounds(tmp_path: Path) -> None:
         write_round(tmp_path, "new", round_, 110_000 * speed, 200 / speed / 1.1)
     rows = run_tool(str(TOOLS / "alternation_table.py"), str(tmp_path)).splitlines()
     throughput = next(r for r in rows if r.startswith("| loadgen 64 envs, env-steps/s"))
-    assert "| 3 | 200,000.0 | 220,000.0 | 1.100 (1.10-1.10) | 1.100 [1.100, 1.100] |" in throughput
+    assert "| new | 3 | 200,000.0 | 220,000.0 | 1.100 (1.10-1.10) | 1.100 [1.100, 1.100] |" in throughput
     latency = next(r for r in rows if r.startswith("| loadgen 64 envs, p50"))
     assert "0.909 [0.909, 0.909]" in latency
     assert not any(r.startswith("| bench") for r in rows), "no bench rows without bench runs"
+
+
+@pytest.mark.worker
+def test_floor_pairs_gives_each_ratio_with_its_interval() -> None:
+    out = run_tool(str(TOOLS / "floor_pairs.py"), "--envs", "8", "--rounds", "2", "--seconds", "0.1")
+    row = next(line for line in out.splitlines() if line.startswith("| 8 |"))
+    ratio = r"(\d+\.\d+) \[(\d+\.\d+), (\d+\.\d+)\]"
+    match = re.fullmatch(rf"\| 8 \| 2 \| [\d.]+ \| [\d.]+ \| [\d.]+ \| {ratio} \| {ratio} \|", row)
+    assert match, row
+    low, mid, high = float(match[2]), float(match[1]), float(match[3])
+    assert 0 < low <= mid <= high
