@@ -24,7 +24,7 @@ One command, one process, so every number comes from the same host state:
    (``lookout.commands.timing.TimingCallback``), the rollout fraction, and how much of the rollout is
    spent inside ``venv.step``.
 3. **Report** (:mod:`lookout.commands.bench.results`) — ``<out>/bench.json`` (every cell, skip reasons,
-   ratios, issue 4's targets, machine facts, versions), ``<out>/bench.md`` (markdown tables)
+   ratios, issue 4's and issue 23's targets, machine facts, versions), ``<out>/bench.md`` (markdown tables)
    and ``<out>/bench.png`` (env-steps/s and p50 latency against envs per worker).
 
 4. **WAN** (``--wan``, instead of 1-3; :mod:`lookout.commands.bench.wan`) — the namespace cells
