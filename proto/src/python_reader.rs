@@ -140,7 +140,7 @@ impl StepReplyReader {
             k,
             k,
             ended,
-            if ended == 0 { 0 } else { ended * self.metrics },
+            ended * self.metrics,
             ended * self.obs_dim,
             ended * self.map_len,
             k * self.obs_dim,
@@ -334,7 +334,7 @@ impl<'a> RowIndex<'a> {
             Rows::First(first) => {
                 return Err(PyValueError::new_err(format!(
                     "rows {first}..{} are outside the batch of {envs}",
-                    first + slots
+                    first.saturating_add(slots)
                 )))
             }
         };
