@@ -15,9 +15,9 @@ from stable_baselines3.common.env_checker import check_env
 
 from lookout import wire
 from lookout.commands import ppo_presets
-from lookout.commands.bench.cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS
+from lookout.commands.bench.cell import DUMMY, PING_PONG, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS
 from lookout.commands.bench.command import NullEnv
-from lookout.commands.bench.pingpong import PING_PONG, message_bytes
+from lookout.commands.bench.pingpong import message_bytes
 from lookout.commands.bench.results import METHODS, targets
 from lookout.commands.cli import main
 from lookout.commands.ppo_presets import PpoPreset

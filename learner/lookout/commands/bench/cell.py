@@ -25,6 +25,7 @@ ZENOH_NETNS = "ZenohVecEnv netns"
 SUBPROC = "SubprocVecEnv"
 DUMMY = "DummyVecEnv"
 RUST_SIM = "raw Rust sim"
+PING_PONG = "raw Zenoh ping-pong"
 #: Distinct random action vectors cycled through in a cell.
 ACTION_CYCLE = 256
 #: How long to wait for every worker of a sweep to answer, s.

@@ -21,11 +21,11 @@ import time
 import numpy as np
 
 from lookout import wire
+from lookout.commands.bench.cell import PING_PONG, load1
 
 #: Spaces of ``pattern_base`` (the bench's :class:`lookout.commands.bench.command.NullEnv` has the same).
 OBS_DIM, ACTION_DIM = 18, 4
 REQUEST_KEY, REPLY_KEY = "lookout-bench/pingpong/request", "lookout-bench/pingpong/reply"
-PING_PONG = "raw Zenoh ping-pong"
 #: How long to wait for the answering process to be ready, s.
 READY_TIMEOUT_S = 20.0
 
@@ -72,8 +72,6 @@ def measure_ping_pong(envs: int, seconds: float, warmup_s: float, endpoint: str)
     ``endpoint`` for ``seconds`` (after ``warmup_s``), as :func:`lookout.commands.bench.cell.measure`
     reports a vector env's steps."""
     import zenoh
-
-    from lookout.commands.bench.cell import load1
 
     request_bytes, reply_bytes = message_bytes(envs)
     request = reply_bytes.to_bytes(8, "little") + bytes(request_bytes - 8)

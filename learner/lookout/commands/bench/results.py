@@ -8,8 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lookout.commands.bench.cell import DUMMY, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS
-from lookout.commands.bench.pingpong import PING_PONG
+from lookout.commands.bench.cell import DUMMY, PING_PONG, RUST_SIM, SUBPROC, ZENOH, ZENOH_NETNS
 
 #: Order of the methods in tables and legends.
 METHODS = (ZENOH, ZENOH_NETNS, PING_PONG, DUMMY, SUBPROC, RUST_SIM)
