@@ -17,6 +17,7 @@ import os
 import sys
 import time
 from collections import Counter
+from collections.abc import Callable
 
 import numpy as np
 
@@ -37,6 +38,42 @@ def load1() -> float:
     return os.getloadavg()[0]
 
 
+def time_calls(call: Callable[[int], object], seconds: float, warmup_s: float) -> tuple[list[int], float]:
+    """Calls ``call(i)`` for i = 0, 1, ...: ``warmup_s`` untimed (and at least 10 calls), then
+    ``seconds`` timed; returns each timed call's duration in nanoseconds and the timed loop's
+    wall time in seconds."""
+    perf = time.perf_counter_ns
+    warm_end = perf() + int(warmup_s * 1e9)
+    i = 0
+    while perf() < warm_end or i < 10:
+        call(i)
+        i += 1
+    durations: list[int] = []
+    start = perf()
+    end = start + int(seconds * 1e9)
+    t1 = start
+    while t1 < end:
+        t0 = perf()
+        call(i)
+        t1 = perf()
+        durations.append(t1 - t0)
+        i += 1
+    return durations, (t1 - start) / 1e9
+
+
+def timing(durations: list[int], wall_s: float, envs: int) -> dict:
+    """What a cell reports of its timed calls of ``envs`` env steps each: their count, the
+    loop's wall time, env-steps/s and the p50/p99 of a call in microseconds."""
+    p50, p99 = np.percentile(np.asarray(durations, np.float64) / 1000.0, [50, 99])
+    return {
+        "vector_steps": len(durations),
+        "seconds": wall_s,
+        "env_steps_per_s": len(durations) * envs / wall_s,
+        "step_p50_us": float(p50),
+        "step_p99_us": float(p99),
+    }
+
+
 def measure(backend: str, venv, seconds: float, warmup_s: float, seed: int) -> dict:
     """Steps ``venv`` with cycled random actions (pre-generated, so action generation is not
     timed) for ``warmup_s`` untimed, then ``seconds`` timed; returns the cell: env-steps/s as
@@ -47,38 +84,22 @@ def measure(backend: str, venv, seconds: float, warmup_s: float, seed: int) -> d
     actions = rng.uniform(space.low, space.high, (ACTION_CYCLE, venv.num_envs, *space.shape)).astype(space.dtype)
     load_before = load1()
     venv.reset()
-    step, perf = venv.step, time.perf_counter_ns
-    warm_end = perf() + int(warmup_s * 1e9)
-    i = 0
-    while perf() < warm_end or i < 10:
-        step(actions[i % ACTION_CYCLE])
-        i += 1
     worker_us: list[int] | None = [] if hasattr(venv, "last_step_time_us") else None
-    durations: list[int] = []
-    start = perf()
-    end = start + int(seconds * 1e9)
-    t1 = start
-    while t1 < end:
-        t0 = perf()
-        step(actions[i % ACTION_CYCLE])
-        t1 = perf()
-        durations.append(t1 - t0)
+
+    def step(i: int) -> None:
+        venv.step(actions[i % ACTION_CYCLE])
         if worker_us is not None:
             worker_us.append(venv.last_step_time_us)
-        i += 1
-    wall_s = (t1 - start) / 1e9
-    p50, p99 = np.percentile(np.asarray(durations, np.float64) / 1000.0, [50, 99])
+
+    durations, wall_s = time_calls(step, seconds, warmup_s)
     return {
         "backend": backend,
         "workers": None,
         "envs_per_worker": venv.num_envs,
         "envs": venv.num_envs,
-        "vector_steps": len(durations),
-        "seconds": wall_s,
-        "env_steps_per_s": len(durations) * venv.num_envs / wall_s,
-        "step_p50_us": float(p50),
-        "step_p99_us": float(p99),
-        "worker_step_p50_us": None if worker_us is None else float(np.median(worker_us)),
+        **timing(durations, wall_s, venv.num_envs),
+        # the timed calls' worker times: the last len(durations) of all calls'
+        "worker_step_p50_us": None if worker_us is None else float(np.median(worker_us[-len(durations):])),
         "load1_before": load_before,
         "load1_after": load1(),
     }

@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from lookout import wire
-from lookout.commands.bench.cell import PING_PONG, load1
+from lookout.commands.bench.cell import PING_PONG, load1, time_calls, timing
 
 #: Spaces of ``pattern_base`` (the bench's :class:`lookout.commands.bench.command.NullEnv` has the same).
 OBS_DIM, ACTION_DIM = 18, 4
@@ -80,36 +80,22 @@ def measure_ping_pong(envs: int, seconds: float, warmup_s: float, endpoint: str)
         publisher = session.declare_publisher(REQUEST_KEY)
         subscriber = session.declare_subscriber(REPLY_KEY)
         load_before = load1()
-        put, recv, perf = publisher.put, subscriber.recv, time.perf_counter_ns
+        put, recv = publisher.put, subscriber.recv
         _wait_for_route(put, subscriber, request)
-        warm_end = perf() + int(warmup_s * 1e9)
-        while perf() < warm_end:
+
+        def round_trip(_: int) -> None:
             put(request)
             recv().payload.to_bytes()
-        durations: list[int] = []
-        start = perf()
-        end = start + int(seconds * 1e9)
-        t1 = start
-        while t1 < end:
-            t0 = perf()
-            put(request)
-            recv().payload.to_bytes()
-            t1 = perf()
-            durations.append(t1 - t0)
+
+        durations, wall_s = time_calls(round_trip, seconds, warmup_s)
     finally:
         session.close()
-    p50, p99 = np.percentile(np.asarray(durations, np.float64) / 1000.0, [50, 99])
-    wall_s = (t1 - start) / 1e9
     return {
         "backend": PING_PONG,
         "workers": None,
         "envs_per_worker": envs,
         "envs": envs,
-        "vector_steps": len(durations),
-        "seconds": wall_s,
-        "env_steps_per_s": len(durations) * envs / wall_s,
-        "step_p50_us": float(p50),
-        "step_p99_us": float(p99),
+        **timing(durations, wall_s, envs),
         "request_bytes": request_bytes,
         "reply_bytes": reply_bytes,
         "load1_before": load_before,
