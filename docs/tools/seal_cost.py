@@ -71,7 +71,8 @@ def main() -> None:
         batch = (np.empty((envs, args.obs_dim), np.float32), None, np.empty(envs, np.float32), np.empty((2, envs), np.uint8))
         compare(f"{envs} envs: step reply ({len(plain)} B) viewed / read into the batch", lambda: wire.decode_step_reply(plain),
                 lambda: reader.read_into(sealed, 7, 0, *batch), args.rounds, args.calls)
-        compare(f"{envs} envs: the reply's tag alone (a seal)", lambda: None, lambda: worker.seal(plain, 7), args.rounds, args.calls)
+        tag_us = statistics.median(per_call_us(lambda: worker.seal(plain, 7), args.calls) for _ in range(args.rounds))
+        print(f"| {envs} envs: the reply's tag alone (a seal) | - | {tag_us:.2f} | - |")
         actions = np.zeros(envs * args.action_dim, np.float32)
         request = wire.StepRequest(1, 7, bytes(16), actions)
         encoder = wire.StepRequestEncoder(1, bytes(16), actions.size, learner)
